@@ -1,0 +1,31 @@
+"""What a block knows about itself beyond its signals.
+
+python-control systems carry signals and states, not initial values or the
+instants of their discontinuities. Each factory records those here, so that
+:func:`hysteresis_ftc.initial_state` and :func:`hysteresis_ftc.simulate` can
+read them off any block diagram built from the blocks.
+"""
+
+from __future__ import annotations
+
+import numpy as np
+
+__all__ = ["attach", "block_info"]
+
+_ATTR = "_hysteresis_ftc"
+
+
+def attach(sys, *, factory, params, x0=(), events=()):
+    """Record the factory, its parameters, initial state and event times."""
+    setattr(sys, _ATTR, {
+        "factory": factory,
+        "params": dict(params),
+        "x0": np.asarray(x0, dtype=float).reshape(-1),
+        "events": tuple(float(e) for e in events),
+    })
+    return sys
+
+
+def block_info(sys):
+    """The record of :func:`attach`, or ``None`` for a foreign system."""
+    return getattr(sys, _ATTR, None)

@@ -1,0 +1,177 @@
+"""Simulation across failure instants, with errors that say where it stopped."""
+
+from __future__ import annotations
+
+import time
+
+import control as ct
+import numpy as np
+
+from ._initial_state import initial_state
+from ._meta import block_info
+from ._validation import check_int, check_real, fail
+
+__all__ = ["simulate", "SimulationError", "event_times"]
+
+_CALLER = "simulate"
+_METHODS = ("LSODA", "Radau", "BDF", "RK45", "RK23", "DOP853")
+
+
+class SimulationError(RuntimeError):
+    """The integration of a closed loop failed.
+
+    Attributes
+    ----------
+    t_reached : float
+        The last time the solver reached.
+    solver_message : str
+        The solver's own message.
+    response : control.TimeResponseData or None
+        The response up to ``t_reached`` on the requested time grid.
+    """
+
+    def __init__(self, message, *, t_reached, solver_message, response=None):
+        super().__init__(message)
+        self.t_reached = t_reached
+        self.solver_message = solver_message
+        self.response = response
+
+
+def event_times(system):
+    """Instants of the discontinuities recorded by the blocks of ``system``."""
+    info = block_info(system)
+    times = set(info["events"]) if info is not None else set()
+    for sub in getattr(system, "syslist", ()):
+        times |= set(event_times(sub))
+    return tuple(sorted(times))
+
+
+def _response(system, t, y, x, success=True, message=None):
+    return ct.TimeResponseData(
+        t, y, x, np.zeros((0, t.size)), issiso=False, output_labels=system.output_labels,
+        state_labels=system.state_labels, input_labels=[],
+        title=f"Response of {system.name}", sysname=system.name,
+        success=success, message=message, plot_inputs=False)
+
+
+def simulate(system, t_final, *, initial=None, n_points=1001, method="LSODA",
+             rtol=1e-6, atol=1e-8, max_step=None, state_bound=1e8,
+             timeout=120.0):
+    """Simulate a closed loop with ``control.input_output_response``.
+
+    The horizon is cut at every failure instant recorded by the blocks, and
+    each segment is integrated separately from the state where the previous
+    one ended: a failure is a discontinuity that no step-size control should
+    have to discover.
+
+    Parameters
+    ----------
+    system : control.NonlinearIOSystem
+        A loop without external inputs, typically from
+        :func:`hysteresis_ftc.systems.closed_loop`.
+    t_final : float, > 0
+        Horizon in seconds.
+    initial : dict or array_like, optional
+        Initial state, by name (see :func:`initial_state`) or as a full
+        vector; by default the blocks' own initial values.
+    n_points : int, >= 2, default=1001
+        Number of equally spaced output points on ``[0, t_final]``.
+    method : str, default="LSODA"
+        A ``scipy.integrate.solve_ivp`` method. LSODA switches to a stiff
+        method by itself, which the high-gain terms of (8) call for.
+    rtol, atol : float, > 0
+        Solver tolerances.
+    max_step : float, > 0, optional
+        Largest step; unbounded by default.
+    state_bound : float, > 0, default=1e8
+        The run stops with :class:`SimulationError` when any state exceeds it
+        in magnitude (a finite escape or a diverging gain).
+    timeout : float, > 0 or None, default=120.0
+        Wall-clock limit in seconds; a run that exceeds it stops with
+        :class:`SimulationError` instead of hanging.
+
+    Returns
+    -------
+    control.TimeResponseData
+        Outputs and states on the grid, indexable by name
+        (``response.outputs["y"]``).
+
+    Raises
+    ------
+    SimulationError
+        When the solver fails, a state exceeds ``state_bound`` or the time
+        limit is reached; it carries the time reached, the solver's message
+        and the response so far.
+    """
+    if not isinstance(system, ct.NonlinearIOSystem):
+        fail(_CALLER, "system", "a control.NonlinearIOSystem", system, TypeError)
+    if system.ninputs:
+        fail(_CALLER, "system", "a system without external inputs (a closed loop)",
+             system)
+    t_final = check_real(_CALLER, "t_final", t_final, low=0.0, closed="neither")
+    n_points = check_int(_CALLER, "n_points", n_points, low=2)
+    if method not in _METHODS:
+        fail(_CALLER, "method", f"one of {list(_METHODS)}", method)
+    rtol = check_real(_CALLER, "rtol", rtol, low=0.0, closed="neither")
+    atol = check_real(_CALLER, "atol", atol, low=0.0, closed="neither")
+    state_bound = check_real(_CALLER, "state_bound", state_bound, low=0.0,
+                             closed="neither")
+    if timeout is not None:
+        timeout = check_real(_CALLER, "timeout", timeout, low=0.0, closed="neither")
+    if initial is None or isinstance(initial, dict):
+        x = initial_state(system, initial)
+    else:
+        x = np.asarray(initial, dtype=float).reshape(-1)
+        if x.size != system.nstates or not np.all(np.isfinite(x)):
+            fail(_CALLER, "initial", f"a dict of state names or {system.nstates} "
+                 "finite floats", initial)
+
+    deadline = None if timeout is None else time.perf_counter() + timeout
+
+    def escaped(t, y):
+        return state_bound - np.max(np.abs(y))
+    escaped.terminal = True
+
+    def overtime(t, y):
+        return deadline - time.perf_counter()
+    overtime.terminal = True
+
+    kwargs = dict(rtol=rtol, atol=atol,
+                  events=[escaped] + ([overtime] if deadline is not None else []))
+    if max_step is not None:
+        kwargs["max_step"] = check_real(_CALLER, "max_step", max_step, low=0.0,
+                                        closed="neither")
+
+    grid = np.linspace(0.0, t_final, n_points)
+    cuts = [e for e in event_times(system) if 0.0 < e < t_final]
+    bounds = [0.0, *cuts, t_final]
+    ts, ys, xs = [], [], []
+    for k in range(len(bounds) - 1):
+        t0, t1 = bounds[k], bounds[k + 1]
+        last = k == len(bounds) - 2
+        keep = (grid >= t0) & ((grid <= t1) if last else (grid < t1))
+        times = np.unique(np.r_[t0, grid[keep], t1])
+        resp = ct.input_output_response(
+            system, times, np.zeros((0, times.size)), x, ignore_errors=True,
+            solve_ivp_method=method, solve_ivp_kwargs=kwargs, squeeze=False)
+        t_seg = resp.time
+        ok = np.isin(t_seg, grid[keep])
+        ts.append(t_seg[ok])
+        ys.append(np.asarray(resp.outputs)[:, ok])
+        xs.append(np.asarray(resp.states)[:, ok])
+        if not resp.success or t_seg.size < times.size:
+            t_reached = float(t_seg[-1]) if t_seg.size else t0
+            if not resp.success:
+                why = resp.message
+            elif np.max(np.abs(resp.states[:, -1])) >= state_bound * (1 - 1e-9):
+                why = f"a state exceeded state_bound = {state_bound:g}"
+            else:
+                why = f"the time limit of {timeout:g} s was reached"
+            partial = _response(system, np.concatenate(ts), np.hstack(ys),
+                                np.hstack(xs), success=False, message=why)
+            raise SimulationError(
+                f"Simulation of {system.name} stopped at t = {t_reached:.6g} s "
+                f"of {t_final:g} s ({method}): {why}", t_reached=t_reached,
+                solver_message=why, response=partial)
+        x = np.asarray(resp.states)[:, -1]
+    return _response(system, np.concatenate(ts), np.hstack(ys), np.hstack(xs))

@@ -1,0 +1,160 @@
+"""Validation of user input, with one message shape for every factory.
+
+Every check names the caller, the parameter, the expected domain and the
+value received, for example::
+
+    The 'chi1' parameter of bouc_wen_actuator must be a finite float > 0.
+    Got -1.0 instead.
+
+Types are checked before values, so a string never reaches numpy.
+"""
+
+from __future__ import annotations
+
+import numbers
+import math
+
+import numpy as np
+
+__all__ = [
+    "check_real",
+    "check_vector",
+    "check_spd",
+    "check_int",
+    "check_callable",
+    "fail",
+]
+
+
+def fail(caller, name, expected, value, exc=ValueError):
+    """Raise ``exc`` with the house message for a bad parameter."""
+    raise exc(
+        f"The {name!r} parameter of {caller} must be {expected}. "
+        f"Got {value!r} instead."
+    )
+
+
+def _domain(low, high, closed):
+    lo_op = ">=" if closed in ("both", "left") else ">"
+    hi_op = "<=" if closed in ("both", "right") else "<"
+    parts = []
+    if low is not None:
+        parts.append(f"{lo_op} {low}")
+    if high is not None:
+        parts.append(f"{hi_op} {high}")
+    return " and ".join(parts)
+
+
+def _is_real_scalar(value):
+    return isinstance(value, numbers.Real) and not isinstance(value, bool)
+
+
+def check_real(caller, name, value, *, low=None, high=None, closed="both"):
+    """Return ``value`` as a finite float inside ``[low, high]``.
+
+    Parameters
+    ----------
+    caller, name : str
+        The function and parameter, for the message.
+    value : object
+        The value to check.
+    low, high : float or None
+        Bounds of the domain; ``None`` means unbounded.
+    closed : {"both", "left", "right", "neither"}
+        Which bounds belong to the domain.
+    """
+    domain = _domain(low, high, closed)
+    expected = "a finite float" + (f" {domain}" if domain else "")
+    if isinstance(value, np.ndarray) and value.ndim == 0:
+        value = value.item()
+    if not _is_real_scalar(value):
+        fail(caller, name, expected, value, TypeError)
+    value = float(value)
+    if not math.isfinite(value):
+        fail(caller, name, expected, value)
+    lo_ok = low is None or (value >= low if closed in ("both", "left") else value > low)
+    hi_ok = high is None or (value <= high if closed in ("both", "right") else value < high)
+    if not (lo_ok and hi_ok):
+        fail(caller, name, expected, value)
+    return value
+
+
+def check_int(caller, name, value, *, low=None):
+    """Return ``value`` as an int ``>= low``."""
+    expected = "an integer" + (f" >= {low}" if low is not None else "")
+    if not isinstance(value, numbers.Integral) or isinstance(value, bool):
+        fail(caller, name, expected, value, TypeError)
+    if low is not None and value < low:
+        fail(caller, name, expected, value)
+    return int(value)
+
+
+def check_vector(caller, name, value, *, length, low=None, high=None,
+                 closed="both", scalar_ok=False):
+    """Return ``value`` as a finite float array of shape ``(length,)``.
+
+    A scalar is broadcast to ``length`` entries when ``scalar_ok`` is true.
+    """
+    domain = _domain(low, high, closed)
+    expected = (f"a sequence of {length} finite floats"
+                + (f", each {domain}" if domain else ""))
+    if scalar_ok and _is_real_scalar(value):
+        value = [value] * length
+    if isinstance(value, (str, bytes)) or not np.iterable(value):
+        fail(caller, name, expected, value, TypeError)
+    items = list(value)
+    if not all(_is_real_scalar(v) or (isinstance(v, np.ndarray) and v.ndim == 0
+                                      and np.isrealobj(v)) for v in items):
+        fail(caller, name, expected, value, TypeError)
+    arr = np.asarray(items, dtype=float)
+    if arr.shape != (length,):
+        fail(caller, name, expected + f" (got length {arr.size})", value)
+    if not np.all(np.isfinite(arr)):
+        fail(caller, name, expected, value)
+    for v in arr:
+        lo_ok = low is None or (v >= low if closed in ("both", "left") else v > low)
+        hi_ok = high is None or (v <= high if closed in ("both", "right") else v < high)
+        if not (lo_ok and hi_ok):
+            fail(caller, name, expected, value)
+    return arr
+
+
+def check_spd(caller, name, value, *, size):
+    """Return a symmetric positive definite ``(size, size)`` float matrix.
+
+    A positive scalar ``g`` means ``g * I``; a vector of positive entries a
+    diagonal matrix.
+    """
+    expected = (f"a positive float, {size} positive floats (a diagonal), or "
+                f"a symmetric positive definite {size}x{size} matrix")
+    if _is_real_scalar(value):
+        g = float(value)
+        if not (math.isfinite(g) and g > 0):
+            fail(caller, name, expected, value)
+        return g * np.eye(size)
+    if isinstance(value, (str, bytes)) or not np.iterable(value):
+        fail(caller, name, expected, value, TypeError)
+    try:
+        arr = np.asarray(value, dtype=float)
+    except (TypeError, ValueError) as exc:
+        raise TypeError(
+            f"The {name!r} parameter of {caller} must be {expected}. "
+            f"Got {value!r} instead.") from exc
+    if arr.shape == (size,):
+        if not (np.all(np.isfinite(arr)) and np.all(arr > 0)):
+            fail(caller, name, expected, value)
+        return np.diag(arr)
+    if arr.shape != (size, size) or not np.all(np.isfinite(arr)):
+        fail(caller, name, expected, value)
+    if not np.allclose(arr, arr.T, rtol=1e-12, atol=0.0):
+        fail(caller, name, expected + " (it is not symmetric)", value)
+    if np.linalg.eigvalsh(arr).min() <= 0:
+        fail(caller, name, expected + " (it is not positive definite)", value)
+    return arr
+
+
+def check_callable(caller, name, value, expected):
+    """Return ``value`` if it is callable."""
+    if not callable(value):
+        fail(caller, name, expected, value, TypeError)
+    return value

@@ -1,0 +1,74 @@
+"""Parameter update laws (12) and (13)."""
+
+from __future__ import annotations
+
+import control as ct
+import numpy as np
+
+from .._meta import attach
+from .._model import StrictFeedbackModel
+from .._validation import check_spd, check_vector, fail
+
+__all__ = ["adaptive_laws"]
+
+_CALLER = "adaptive_laws"
+
+
+def adaptive_laws(model, *, name="adaptation", Gamma=1.0, Gamma_k=1.0,
+                  a_hat0=None, k_hat0=None):
+    """Update laws ``a_hat' = Gamma tau_rho`` (12), ``k_hat' = -Gamma_k omega z_rho`` (13).
+
+    Parameters
+    ----------
+    model : StrictFeedbackModel
+    name : str, default="adaptation"
+    Gamma : float, q floats, or SPD (q, q) matrix, default=1.0
+        Adaptation gain of ``a_hat``. The controller's tuning functions use
+        the same matrix: give both blocks the same value (``closed_loop``
+        does).
+    Gamma_k : float, m + 1 floats, or SPD (m + 1, m + 1) matrix, default=1.0
+        Adaptation gain of ``k_hat``.
+    a_hat0 : sequence of q floats, default=zeros
+        Initial ``a_hat``.
+    k_hat0 : sequence of m + 1 floats, default=``[1, 0, ..., 0]``
+        Initial ``k_hat = [k_1, k_21, ..., k_2m]``.
+
+    Returns
+    -------
+    control.NonlinearIOSystem
+        Inputs ``tau[i]`` (q), ``omega[i]`` (m + 1), ``z_rho``; states and
+        outputs ``a_hat[i]``, ``k_hat[i]``; outputs also ``a_hat_dot[i]``,
+        ``k_hat_dot[i]``.
+    """
+    if not isinstance(model, StrictFeedbackModel):
+        fail(_CALLER, "model", "a StrictFeedbackModel", model, TypeError)
+    q, nk = model.q, model.m + 1
+    Gamma = check_spd(_CALLER, "Gamma", Gamma, size=q)
+    Gamma_k = check_spd(_CALLER, "Gamma_k", Gamma_k, size=nk)
+    a_hat0 = (np.zeros(q) if a_hat0 is None
+              else check_vector(_CALLER, "a_hat0", a_hat0, length=q))
+    if k_hat0 is None:
+        k_hat0 = np.r_[1.0, np.zeros(nk - 1)]
+    else:
+        k_hat0 = check_vector(_CALLER, "k_hat0", k_hat0, length=nk)
+
+    def rates(u):
+        return np.concatenate([Gamma @ u[:q], -(Gamma_k @ u[q:q + nk]) * u[q + nk]])
+
+    def update(t, x, u, params):
+        return rates(u)
+
+    def output(t, x, u, params):
+        return np.concatenate([x, rates(u)])
+
+    states = [f"a_hat[{i}]" for i in range(q)] + [f"k_hat[{i}]" for i in range(nk)]
+    sys = ct.nlsys(
+        update, output, name=name,
+        inputs=[f"tau[{i}]" for i in range(q)]
+        + [f"omega[{i}]" for i in range(nk)] + ["z_rho"],
+        outputs=states + [f"a_hat_dot[{i}]" for i in range(q)]
+        + [f"k_hat_dot[{i}]" for i in range(nk)],
+        states=states)
+    return attach(sys, factory="adaptive_laws", x0=np.concatenate([a_hat0, k_hat0]),
+                  params=dict(model=model, Gamma=Gamma, Gamma_k=Gamma_k,
+                              a_hat0=a_hat0, k_hat0=k_hat0))

@@ -1,0 +1,91 @@
+"""Adaptive backstepping controller with three high-gain terms, (5)-(11)."""
+
+from __future__ import annotations
+
+import control as ct
+import numpy as np
+
+from .. import gains as _gains
+from .._design import design_backstepping
+from .._meta import attach
+from .._model import StrictFeedbackModel
+from .._validation import check_spd, check_vector, fail
+
+__all__ = ["backstepping_controller"]
+
+_CALLER = "backstepping_controller"
+
+
+def backstepping_controller(model, *, name="controller", c=None, Gamma=1.0,
+                            gain="bounded"):
+    """Adaptive backstepping controller of the paper, (5)-(11).
+
+    The stabilising functions, regressors and tuning functions are derived
+    symbolically for ``model`` (once, cached) and compiled to scalar code.
+    The final stabilising function (8) carries the three high-gain terms
+    ``-exp(f) z_rho``, ``-exp(f) delta^2 z_rho`` and
+    ``-exp(f) sum beta_j^2 z_rho`` against the disturbance, the modelling
+    error and the hysteresis; the command is the law (11),
+    ``uc_j = sign(b_j) / beta_j(x) * k_hat^T omega``.
+
+    Parameters
+    ----------
+    model : StrictFeedbackModel
+    name : str, default="controller"
+    c : sequence of rho floats, each > 0, default=all 1.0
+        Design gains ``c_1 .. c_rho`` of (6) and (8).
+    Gamma : float, q floats, or SPD (q, q) matrix, default=1.0
+        The adaptation gain of (12), which the tuning functions of (6)-(8)
+        contain; it must equal the one of :func:`adaptive_laws`.
+    gain : HighGain or str, default="bounded"
+        The high-gain function ``exp(f(t))`` of (8); see
+        :mod:`hysteresis_ftc.gains`.
+
+    Returns
+    -------
+    control.NonlinearIOSystem
+        No state. Inputs, in order: ``x[i]``, ``xi[i]``, ``a_hat[i]``,
+        ``k_hat[i]``, ``yr[k]`` (``k = 0 .. rho + 1``), then the rates
+        ``x_dot[i]``, ``xi_dot[i]``, ``a_hat_dot[i]``, ``k_hat_dot[i]``.
+        Outputs: the commands ``uc[j]`` (11) and their exact derivatives
+        ``uc_dot[j]`` (NOTES.md item 5), and the diagnostics ``z[i]`` (5),
+        ``alpha_rho`` (8), ``tau[i]`` (``tau_rho``, (9)) and ``omega[i]`` (10).
+    """
+    if not isinstance(model, StrictFeedbackModel):
+        fail(_CALLER, "model", "a StrictFeedbackModel", model, TypeError)
+    rho, q, m, nz = model.rho, model.q, model.m, model.nz
+    c = (np.ones(rho) if c is None
+         else check_vector(_CALLER, "c", c, length=rho, low=0.0, closed="neither",
+                           scalar_ok=True))
+    Gamma = check_spd(_CALLER, "Gamma", Gamma, size=q)
+    try:
+        gain = _gains.by_name(gain)
+    except ValueError as exc:
+        raise ValueError(
+            f"The 'gain' parameter of {_CALLER} must be a HighGain or one of "
+            f"'bounded', 'literal', 'polynomial', 'constant'. Got {gain!r} "
+            f"instead.") from exc
+
+    design = design_backstepping(model)
+    fun = design.controller_function
+    consts = [*c.tolist(), *Gamma.reshape(-1).tolist()]
+    n_first = rho + nz + q + (m + 1) + (rho + 2)
+    g_value, g_rate = gain.value, gain.rate
+
+    def output(t, x, u, params):
+        ul = u.tolist()
+        return np.array(fun(*ul[:n_first], t, g_value(t), g_rate(t),
+                            *ul[n_first:], *consts))
+
+    def vec(base, n):
+        return [f"{base}[{i}]" for i in range(n)]
+
+    inputs = (vec("x", rho) + vec("xi", nz) + vec("a_hat", q) + vec("k_hat", m + 1)
+              + vec("yr", rho + 2) + vec("x_dot", rho) + vec("xi_dot", nz)
+              + vec("a_hat_dot", q) + vec("k_hat_dot", m + 1))
+    outputs = (vec("uc", m) + vec("uc_dot", m) + vec("z", rho) + ["alpha_rho"]
+               + vec("tau", q) + vec("omega", m + 1))
+    sys = ct.nlsys(None, output, name=name, inputs=inputs, outputs=outputs,
+                   )
+    return attach(sys, factory="backstepping_controller",
+                  params=dict(model=model, c=c, Gamma=Gamma, gain=gain))

@@ -1,0 +1,79 @@
+"""Actuator failure switch, the failure model (3) with Remark 1."""
+
+from __future__ import annotations
+
+import control as ct
+import numpy as np
+
+from .._meta import attach
+from ..failures import PartialLoss, Stuck
+
+__all__ = ["failure_switch"]
+
+_CALLER = "failure_switch"
+
+
+def check_failure(caller, name, failure):
+    """Validate one failure description (``None``, PartialLoss or Stuck)."""
+    if failure is None or isinstance(failure, (PartialLoss, Stuck)):
+        return failure
+    if isinstance(failure, (list, tuple)):
+        if len(failure) > 1:
+            kinds = [type(f).__name__ if f is not None else "None" for f in failure]
+            what = ("a recovery" if any(f is None for f in failure[1:])
+                    else "a second failure")
+            raise ValueError(
+                f"The {name!r} parameter of {caller} must be one failure or "
+                f"None: an actuator fails at most once and never recovers "
+                f"(Remark 1), so {what} is not allowed. Got {kinds} instead.")
+        return check_failure(caller, name, failure[0] if failure else None)
+    raise TypeError(
+        f"The {name!r} parameter of {caller} must be None, PartialLoss(at, rho) "
+        f"or Stuck(at, value). Got {failure!r} instead.")
+
+
+def failure_switch(*, name="failure", failure=None):
+    """Actuator failure switch: ``u = rho v + u_k`` after ``t_F`` (3).
+
+    Parameters
+    ----------
+    name : str, default="failure"
+    failure : None, PartialLoss or Stuck, default=None
+        ``None`` is a healthy actuator (``u = v``). ``PartialLoss(at, rho)``
+        gives ``u = rho v`` for ``t >= at``; ``Stuck(at, value)`` gives
+        ``u = value`` for ``t >= at`` (``value = 0``: floating). One failure
+        at most, never a recovery (Remark 1).
+
+    Returns
+    -------
+    control.NonlinearIOSystem
+        Input ``v``; output ``u``; no state. Its failure instant is a
+        discontinuity that :func:`hysteresis_ftc.simulate` integrates across
+        segment by segment.
+
+    Examples
+    --------
+    >>> from hysteresis_ftc.blocks import failure_switch
+    >>> from hysteresis_ftc.failures import Stuck
+    >>> sw = failure_switch(name="failure1", failure=Stuck(at=3.0, value=45.0))
+    >>> float(sw.output(2.9, [], [10.0])[0]), float(sw.output(3.0, [], [10.0])[0])
+    (10.0, 45.0)
+    """
+    failure = check_failure(_CALLER, "failure", failure)
+    if failure is None:
+        def output(t, x, u, params):
+            return np.array([u[0]])
+        events = ()
+    else:
+        at, rho, uk = failure.at, failure.effectiveness, failure.stuck_value
+
+        def output(t, x, u, params):
+            if t < at:
+                return np.array([u[0]])
+            return np.array([rho * u[0] + uk])
+        events = (at,)
+
+    sys = ct.nlsys(None, output, name=name, inputs=["v"], outputs=["u"],
+                   )
+    return attach(sys, factory="failure_switch", events=events,
+                  params=dict(failure=failure))

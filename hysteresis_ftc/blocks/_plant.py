@@ -1,0 +1,131 @@
+"""The strict-feedback plant (1), with what only the plant knows."""
+
+from __future__ import annotations
+
+import control as ct
+import numpy as np
+import sympy as sp
+
+from .._meta import attach
+from .._model import StrictFeedbackModel
+from .._validation import check_vector, fail
+
+__all__ = ["plant"]
+
+_CALLER = "plant"
+
+
+def _time_function(name, value, model, allowed, what):
+    """Turn ``eta`` or ``d`` into (sympy expression or None, callable or None)."""
+    if value is None:
+        return sp.Integer(0), None
+    if callable(value) and not isinstance(value, sp.Basic):
+        return sp.Integer(0), value
+    if isinstance(value, (str, bytes, bool)):
+        fail(_CALLER, name, f"None, a sympy expression of {what} or a callable",
+             value, TypeError)
+    try:
+        expr = sp.sympify(value, strict=True)
+    except (sp.SympifyError, TypeError) as exc:
+        raise TypeError(
+            f"The {name!r} parameter of {_CALLER} must be None, a sympy "
+            f"expression of {what} or a callable. Got {value!r} instead.") from exc
+    extra = expr.free_symbols - set(allowed)
+    if extra:
+        fail(_CALLER, name, f"an expression of {what} only (it uses "
+             f"{', '.join(sorted(map(str, extra)))})", value)
+    return expr, None
+
+
+def plant(model, *, name="plant", a=None, b=None, eta=None, d=None, x0=None,
+          xi0=None):
+    """The plant (1) of ``model`` with its true parameters.
+
+    Parameters
+    ----------
+    model : StrictFeedbackModel
+        The declared plant class.
+    name : str, default="plant"
+    a : sequence of q floats, default=zeros
+        True parameter vector ``a`` (unknown to the controller).
+    b : sequence of m floats, default=``model.b_sign``
+        True input gains ``b_j``; their signs must be ``model.b_sign``.
+    eta : None, sympy expression of ``x, xi, t``, or callable ``eta(t, x)``
+        Modelling error in the last equation; the controller only knows
+        the bound ``model.delta``.
+    d : None, sympy expression of ``t``, or callable ``d(t)``
+        Bounded disturbance in the last equation.
+    x0 : sequence of rho floats, default=zeros
+        Initial chain state.
+    xi0 : sequence of nz floats, default=zeros
+        Initial zero-dynamics state.
+
+    Returns
+    -------
+    control.NonlinearIOSystem
+        Inputs ``u[j]``; states ``x[i]``, ``xi[i]``; outputs ``x[i]``,
+        ``xi[i]``, ``y`` and the state derivative ``x_dot[i]``, ``xi_dot[i]``
+        (from which the exact command derivative is formed without an
+        algebraic loop: NOTES.md item 5).
+    """
+    if not isinstance(model, StrictFeedbackModel):
+        fail(_CALLER, "model", "a StrictFeedbackModel", model, TypeError)
+    rho, q, m, nz = model.rho, model.q, model.m, model.nz
+    a = np.zeros(q) if a is None else check_vector(_CALLER, "a", a, length=q)
+    if b is None:
+        b = np.array(model.b_sign, dtype=float)
+    else:
+        b = check_vector(_CALLER, "b", b, length=m)
+        if np.any(np.sign(b) != np.array(model.b_sign)):
+            fail(_CALLER, "b", f"nonzero with the model's signs {list(model.b_sign)}", b)
+    x0 = np.zeros(rho) if x0 is None else check_vector(_CALLER, "x0", x0, length=rho)
+    xi0 = np.zeros(nz) if xi0 is None else check_vector(_CALLER, "xi0", xi0, length=nz)
+
+    t = model.t
+    eta_expr, eta_fun = _time_function("eta", eta, model, model.x + model.xi + (t,),
+                                       "x, xi and t")
+    d_expr, d_fun = _time_function("d", d, model, (t,), "t")
+
+    u_sym = sp.symbols(f"u1:{m + 1}")
+    a_sym, b_sym = model.a_symbols, sp.symbols(f"b1:{m + 1}")
+    a_vec = sp.Matrix(a_sym)
+    rhs = [model.x[i + 1] + (model.phi[i, :] * a_vec)[0] for i in range(rho - 1)]
+    rhs.append(model.phi0 + (model.phi[rho - 1, :] * a_vec)[0]
+               + sum(b_sym[j] * model.beta[j] * u_sym[j] for j in range(m))
+               + eta_expr + d_expr)
+    rhs += list(model.psi + model.phi_xi * a_vec)
+    fun = sp.lambdify([t, *model.x, *model.xi, *u_sym, *a_sym, *b_sym], rhs,
+                      modules="math", cse=True)
+    consts = [*a.tolist(), *b.tolist()]
+    n = rho + nz
+
+    if eta_fun is None and d_fun is None:
+        def derivative(t, x, u):
+            return fun(t, *x.tolist(), *u.tolist(), *consts)
+    else:
+        def derivative(t, x, u):
+            dx = fun(t, *x.tolist(), *u.tolist(), *consts)
+            if eta_fun is not None:
+                dx[rho - 1] += float(eta_fun(t, x[:rho]))
+            if d_fun is not None:
+                dx[rho - 1] += float(d_fun(t))
+            return dx
+
+    def update(t, x, u, params):
+        return np.array(derivative(t, x, u))
+
+    def output(t, x, u, params):
+        out = np.empty(2 * n + 1)
+        out[:n] = x
+        out[n] = x[0]
+        out[n + 1:] = derivative(t, x, u)
+        return out
+
+    x_names = [f"x[{i}]" for i in range(rho)] + [f"xi[{i}]" for i in range(nz)]
+    dot_names = ([f"x_dot[{i}]" for i in range(rho)]
+                 + [f"xi_dot[{i}]" for i in range(nz)])
+    sys = ct.nlsys(update, output, name=name,
+                   inputs=[f"u[{j}]" for j in range(m)],
+                   outputs=x_names + ["y"] + dot_names, states=x_names)
+    return attach(sys, factory="plant", x0=np.concatenate([x0, xi0]),
+                  params=dict(model=model, a=a, b=b, eta=eta, d=d, x0=x0, xi0=xi0))

@@ -1,0 +1,62 @@
+"""Reference signal ``y_r(t)`` and its derivatives."""
+
+from __future__ import annotations
+
+import control as ct
+import numpy as np
+import sympy as sp
+
+from .._meta import attach
+from .._validation import check_int, fail
+
+__all__ = ["reference"]
+
+_CALLER = "reference"
+
+
+def reference(expr, *, name="reference", order=3, t=None):
+    """Reference ``y_r(t)`` with its derivatives up to ``order``.
+
+    The derivatives are taken symbolically once, so they are exact.
+
+    Parameters
+    ----------
+    expr : sympy expression of ``t``, or a number
+        The reference, for example ``sympy.sin(3 * t)`` (Section 5).
+    name : str, default="reference"
+    order : int, >= 0, default=3
+        Highest derivative output. The controller of a relative-degree
+        ``rho`` design needs ``rho + 1`` (the last for the command rate).
+    t : sympy.Symbol, default=Symbol("t")
+        The time symbol in ``expr``.
+
+    Returns
+    -------
+    control.NonlinearIOSystem
+        No input, no state; outputs ``yr[0]`` (``y_r``) .. ``yr[order]``.
+    """
+    order = check_int(_CALLER, "order", order, low=0)
+    t = sp.Symbol("t") if t is None else t
+    if not isinstance(t, sp.Symbol):
+        fail(_CALLER, "t", "a sympy Symbol", t, TypeError)
+    if isinstance(expr, (str, bytes, bool)):
+        fail(_CALLER, "expr", "a sympy expression of t", expr, TypeError)
+    try:
+        expr = sp.sympify(expr, strict=True)
+    except (sp.SympifyError, TypeError) as exc:
+        raise TypeError(f"The 'expr' parameter of {_CALLER} must be a sympy "
+                        f"expression of t. Got {expr!r} instead.") from exc
+    if expr.free_symbols - {t}:
+        fail(_CALLER, "expr", f"an expression of {t} only", expr)
+    derivs = [expr]
+    for _ in range(order):
+        derivs.append(sp.diff(derivs[-1], t))
+    fun = sp.lambdify([t], derivs, modules="math", cse=True)
+
+    def output(t, x, u, params):
+        return np.array(fun(t), dtype=float)
+
+    sys = ct.nlsys(None, output, name=name, inputs=0,
+                   outputs=[f"yr[{k}]" for k in range(order + 1)])
+    return attach(sys, factory="reference",
+                  params=dict(expr=expr, order=order, t=t))

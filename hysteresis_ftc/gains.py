@@ -1,0 +1,142 @@
+"""High-gain functions ``exp(f(t))`` for the three high-gain terms of (8).
+
+The paper asks that ``f`` be bounded *and* that ``int_0^t exp(-f)`` converge
+as ``t -> oo``; no function does both (NOTES.md item 2). Each gain here says
+which of the two it meets, and what the proof then gives:
+
+============  =============================  =========  ==================  =========================
+name          gain ``exp(f(t))``             bounded    ``int exp(-f)`` <oo  what it gives
+============  =============================  =========  ==================  =========================
+bounded       ``exp(2.5 atan t)``  (<= 50.8)   yes        no                  practical (UUB) tracking
+literal       ``exp(exp(2.5 atan t))``         yes (1e22) no                  unusable: solver stops
+polynomial    ``(1 + t)**p``, ``p > 1``        no         yes                 asymptotic tracking
+constant      ``g``                            yes        no                  practical tracking
+============  =============================  =========  ==================  =========================
+
+``bounded`` is the likely intent of Section 5 and the default for the
+paper's figures (NOTES.md item 3).
+"""
+
+from __future__ import annotations
+
+import math
+from dataclasses import dataclass, field
+
+import sympy as sp
+
+from ._validation import check_real
+
+__all__ = ["HighGain", "bounded", "literal", "polynomial", "constant", "by_name"]
+
+_t = sp.Symbol("t")
+
+
+@dataclass(frozen=True)
+class HighGain:
+    """A high-gain function ``g(t) = exp(f(t))`` and its rate ``g'(t)``.
+
+    Attributes
+    ----------
+    name : str
+        Short name, as accepted by :func:`by_name`.
+    expr : sympy.Expr
+        ``g`` as an expression of the symbol ``t``.
+    bounded : bool
+        Whether ``f`` (equivalently ``g``) is bounded on ``[0, oo)``.
+    integral_condition : bool
+        Whether ``int_0^oo 1/g(t) dt`` is finite, the condition the proof
+        of asymptotic tracking (24) needs.
+    description : str
+        What the gain is and what it gives.
+    """
+
+    name: str
+    expr: sp.Expr
+    bounded: bool
+    integral_condition: bool
+    description: str
+    _value: object = field(init=False, repr=False, compare=False)
+    _rate: object = field(init=False, repr=False, compare=False)
+
+    def __post_init__(self):
+        object.__setattr__(self, "_value", sp.lambdify(_t, self.expr, "math"))
+        object.__setattr__(self, "_rate",
+                           sp.lambdify(_t, sp.diff(self.expr, _t), "math"))
+
+    def value(self, t):
+        """``g(t)``; ``inf`` where it overflows a float."""
+        try:
+            return float(self._value(t))
+        except OverflowError:
+            return math.inf
+
+    def rate(self, t):
+        """``g'(t)``; ``inf`` where it overflows a float."""
+        try:
+            return float(self._rate(t))
+        except OverflowError:
+            return math.inf
+
+    def __call__(self, t):
+        return self.value(t)
+
+
+def bounded(k=2.5):
+    """``exp(k atan t)``: the gain of Section 5 read as intended (default).
+
+    Bounded by ``exp(k pi / 2)`` (about 50.8 for ``k = 2.5``); meets the
+    boundedness condition but not the integral condition, so the proof gives
+    uniformly ultimately bounded tracking, not asymptotic tracking.
+    """
+    k = check_real("gains.bounded", "k", k, low=0.0, closed="neither")
+    return HighGain("bounded", sp.exp(k * sp.atan(_t)), True, False,
+                    f"exp({k:g} atan t), bounded by {math.exp(k * math.pi / 2):.4g}")
+
+
+def literal(k=2.5):
+    """``exp(exp(k atan t))``: Section 5's text read literally.
+
+    Bounded only by ``exp(exp(k pi / 2))`` (about 1e22); it reaches 3e8 at
+    t = 2.5 s and no double-precision solver gets far with it.
+    """
+    k = check_real("gains.literal", "k", k, low=0.0, closed="neither")
+    return HighGain("literal", sp.exp(sp.exp(k * sp.atan(_t))), True, False,
+                    f"exp(exp({k:g} atan t)), the paper's text read literally")
+
+
+def polynomial(p=2.0):
+    """``(1 + t)**p`` with ``p > 1``: unbounded, meets the integral condition.
+
+    ``int_0^oo (1 + t)**(-p) dt = 1 / (p - 1)``, so (24) holds and the
+    tracking error tends to zero, at the price of a gain growing without
+    bound.
+    """
+    p = check_real("gains.polynomial", "p", p, low=1.0, closed="neither")
+    return HighGain("polynomial", (1 + _t) ** sp.Float(p), False, True,
+                    f"(1 + t)**{p:g}, unbounded; asymptotic tracking")
+
+
+def constant(g=10.0):
+    """A constant gain ``g > 0``: bounded, integral condition not met."""
+    g = check_real("gains.constant", "g", g, low=0.0, closed="neither")
+    return HighGain("constant", sp.Float(g), True, False, f"constant {g:g}")
+
+
+_FACTORIES = {"bounded": bounded, "literal": literal, "polynomial": polynomial,
+              "constant": constant}
+
+
+def by_name(gain):
+    """Return ``gain`` if it is a :class:`HighGain`, else build it by name.
+
+    Parameters
+    ----------
+    gain : HighGain or {"bounded", "literal", "polynomial", "constant"}
+    """
+    if isinstance(gain, HighGain):
+        return gain
+    if isinstance(gain, str) and gain in _FACTORIES:
+        return _FACTORIES[gain]()
+    raise ValueError(
+        "The 'gain' parameter must be a HighGain or one of "
+        f"{sorted(_FACTORIES)}. Got {gain!r} instead.")

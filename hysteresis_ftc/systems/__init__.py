@@ -1,0 +1,6 @@
+"""Worked systems: the closed loop and the paper's Section 5 example."""
+
+from ._closed_loop import closed_loop as closed_loop
+from . import paper as paper
+
+__all__ = ["closed_loop", "paper"]

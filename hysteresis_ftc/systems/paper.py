@@ -1,0 +1,93 @@
+"""The simulation example of Section 5 of the paper, equations (25)-(26).
+
+The plant (25): ``rho = 2``, ``m = 2``, ``q = 1``,
+
+* ``x1' = x2 + (1 + x1^2) theta``,
+* ``x2' = (1 + sin x1) theta + b1 beta1 u1 + b2 beta2 u2 + eta``,
+* ``beta1 = 1.9 + 0.1 sin x1``, ``beta2 = exp(x1)``, ``theta = 2``,
+  ``b1 = b2 = 1``, ``eta = 0.1 x1^2 (1 + sin t)(1 + sin x2)`` bounded by
+  ``delta = 0.4 x1^2``; reference ``y_r = sin 3t``;
+
+Bouc-Wen actuators with ``mu_j1 = mu_j2 = 1``, ``chi_j1 = 1``, ``chi_j2 = 0``,
+``L_j = 1``; the design values (26). The three failure cases:
+
+1. no failure;
+2. ``u1`` stuck at 45 from t = 3 s;
+3. ``u2`` stuck at 40 from t = 3 s, and ``u1`` at 40 % effectiveness
+   (``rho_1 = 0.4``) from t = 6 s.
+"""
+
+from __future__ import annotations
+
+import sympy as sp
+
+from .._model import StrictFeedbackModel
+from ..failures import PartialLoss, Stuck
+from ._closed_loop import closed_loop
+
+__all__ = ["model", "PARAMETERS", "TRUTH", "CASES", "failures", "closed_loop_case"]
+
+t = sp.Symbol("t")
+x1, x2 = sp.symbols("x1 x2")
+
+
+def model():
+    """The plant class (25) as the controller knows it."""
+    return _MODEL
+
+
+_MODEL = StrictFeedbackModel(
+    x=[x1, x2], phi=[1 + x1**2, 1 + sp.sin(x1)],
+    beta=[sp.Float(1.9) + sp.Float(0.1) * sp.sin(x1), sp.exp(x1)], b_sign=[1, 1],
+    delta=sp.Float(0.4) * x1**2, t=t, name="paper (25)")
+
+#: What only the plant knows: ``theta = 2``, ``b = [1, 1]`` and ``eta``.
+TRUTH = dict(
+    a=[2.0], b=[1.0, 1.0],
+    eta=sp.Float(0.1) * x1**2 * (1 + sp.sin(t)) * (1 + sp.sin(x2)),
+)
+
+#: Design values and initial conditions (26).
+PARAMETERS = dict(
+    c=[60.0, 60.0], Gamma=0.0005, Gamma_k=0.0001, a_hat0=[1.5],
+    k_hat0=[0.4, 0.0, 0.0], x0=[0.3, 0.0],
+    actuators=dict(mu1=1.0, mu2=1.0, chi1=1.0, chi2=0.0, L=1.0),
+    reference=sp.sin(3 * t),
+)
+
+#: Failure scenarios of Cases 1-3.
+CASES = {
+    1: (None, None),
+    2: (Stuck(at=3.0, value=45.0), None),
+    3: (PartialLoss(at=6.0, rho=0.4), Stuck(at=3.0, value=40.0)),
+}
+
+
+def failures(case):
+    """The failures of Case 1, 2 or 3, one entry per actuator."""
+    if case not in CASES:
+        raise ValueError(f"The 'case' parameter of paper.failures must be one of "
+                         f"{sorted(CASES)}. Got {case!r} instead.")
+    return list(CASES[case])
+
+
+def closed_loop_case(case, *, gain="bounded", **overrides):
+    """The closed loop of Case ``case`` with the values (26).
+
+    Parameters
+    ----------
+    case : {1, 2, 3}
+    gain : HighGain or str, default="bounded"
+        High-gain reading; see :mod:`hysteresis_ftc.gains`.
+    **overrides
+        Any keyword of :func:`closed_loop` to replace the paper's value
+        (for example ``Gamma=0.05`` or ``lag=1e-3``).
+
+    Returns
+    -------
+    control.InterconnectedSystem
+    """
+    kwargs = dict(TRUTH, **PARAMETERS, failures=failures(case), gain=gain,
+                  name=f"paper_case{case}")
+    kwargs.update(overrides)
+    return closed_loop(_MODEL, **kwargs)
