@@ -1,0 +1,31 @@
+"""Command line: ``hysteresis-ftc SUBCOMMAND ...``."""
+
+from __future__ import annotations
+
+import argparse
+import sys
+
+from ._cli import COMMANDS
+
+__all__ = ["main"]
+
+
+def build_parser():
+    """The argument parser with every subcommand of :mod:`hysteresis_ftc._cli`."""
+    parser = argparse.ArgumentParser(
+        prog="hysteresis-ftc",
+        description="Adaptive failure compensation of hysteretic actuators.")
+    sub = parser.add_subparsers(dest="command", required=True)
+    for command in COMMANDS:
+        command.add_parser(sub)
+    return parser
+
+
+def main(argv=None):
+    """Entry point of the ``hysteresis-ftc`` script."""
+    args = build_parser().parse_args(argv)
+    return args.run(args)
+
+
+if __name__ == "__main__":  # pragma: no cover
+    sys.exit(main())

@@ -1,0 +1,5 @@
+"""Test configuration: headless plotting."""
+
+import matplotlib
+
+matplotlib.use("Agg")
