@@ -12,6 +12,8 @@ from importlib.metadata import PackageNotFoundError, version as _version
 from ._model import StrictFeedbackModel as StrictFeedbackModel
 from ._design import (BacksteppingDesign as BacksteppingDesign,
                       design_backstepping as design_backstepping)
+from ._compile import (AlgebraicLoopError as AlgebraicLoopError,
+                       compile_loop as compile_loop)
 from ._initial_state import initial_state as initial_state
 from ._simulate import SimulationError as SimulationError, simulate as simulate
 from . import blocks as blocks
@@ -25,10 +27,12 @@ except PackageNotFoundError:  # pragma: no cover - running from a source tree
     __version__ = "0+unknown"
 
 __all__ = [
+    "AlgebraicLoopError",
     "BacksteppingDesign",
     "SimulationError",
     "StrictFeedbackModel",
     "blocks",
+    "compile_loop",
     "design_backstepping",
     "failures",
     "gains",

@@ -18,9 +18,14 @@ import sympy as sp
 __all__ = ["BacksteppingDesign", "design_backstepping"]
 
 
-def _compile(args, exprs):
-    """Scalar code for ``exprs``: one call returns the list of values."""
-    return sp.lambdify(args, list(exprs), modules="math", cse=True)
+def _compile(args, exprs, vectorized=False):
+    """Code for ``exprs`` with common subexpressions: one call, a list of values.
+
+    Scalar code uses the ``math`` module (no numpy overhead on floats); the
+    vectorised variant uses numpy and accepts arrays.
+    """
+    return sp.lambdify(args, list(exprs), modules="numpy" if vectorized else "math",
+                       cse=True)
 
 
 @dataclass(frozen=True, eq=False)
@@ -99,6 +104,46 @@ class BacksteppingDesign:
     def controller_function(self):
         """Compiled ``controller_outputs`` as a function of ``controller_args``."""
         return _compile(self.controller_args, self.controller_outputs)
+
+    @functools.cached_property
+    def command_outputs(self):
+        """The outputs that do not depend on the rates: all but ``uc_dot``."""
+        return (list(self.uc) + list(self.z) + [self.alpha[-1]]
+                + list(self.tau[-1]) + list(self.omega))
+
+    @functools.cached_property
+    def command_function(self):
+        """Compiled :attr:`command_outputs` of :attr:`controller_args`."""
+        return _compile(self.controller_args, self.command_outputs)
+
+    @functools.cached_property
+    def rate_function(self):
+        """Compiled ``uc_dot`` of :attr:`controller_args`."""
+        return _compile(self.controller_args, self.uc_dot)
+
+    @functools.cached_property
+    def vectorized_functions(self):
+        """numpy variants of (:attr:`command_function`, :attr:`rate_function`)."""
+        return (_compile(self.controller_args, self.command_outputs, True),
+                _compile(self.controller_args, self.uc_dot, True))
+
+    @functools.cached_property
+    def input_symbols(self):
+        """The symbols of :attr:`controller_args` fed by the block's inputs."""
+        m = self.model
+        return (list(m.x) + list(m.xi) + list(self.a_hat) + list(self.k_hat)
+                + list(self.yr) + list(self.x_dot) + list(self.xi_dot)
+                + list(self.a_hat_dot) + list(self.k_hat_dot))
+
+    @functools.cached_property
+    def jacobian_function(self):
+        """Compiled Jacobian of :attr:`controller_outputs` w.r.t. the inputs.
+
+        Returns the flat row-major list of the ``(n_outputs, n_inputs)``
+        matrix.
+        """
+        jac = sp.Matrix(self.controller_outputs).jacobian(self.input_symbols)
+        return _compile(self.controller_args, list(jac))
 
     @functools.cached_property
     def error_function(self):

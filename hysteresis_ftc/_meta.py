@@ -15,13 +15,18 @@ __all__ = ["attach", "block_info"]
 _ATTR = "_hysteresis_ftc"
 
 
-def attach(sys, *, factory, params, x0=(), events=()):
-    """Record the factory, its parameters, initial state and event times."""
+def attach(sys, *, factory, params, x0=(), events=(), kernel=None):
+    """Record the factory, its parameters, initial state, event times and kernel.
+
+    ``kernel`` is the block's :class:`~hysteresis_ftc._kernel.Kernel`, the fast
+    path that :func:`hysteresis_ftc.compile_loop` uses.
+    """
     setattr(sys, _ATTR, {
         "factory": factory,
         "params": dict(params),
         "x0": np.asarray(x0, dtype=float).reshape(-1),
         "events": tuple(float(e) for e in events),
+        "kernel": kernel,
     })
     return sys
 

@@ -7,6 +7,7 @@ import time
 import control as ct
 import numpy as np
 
+from ._compile import CompiledLoop
 from ._initial_state import initial_state
 from ._meta import block_info
 from ._validation import check_int, check_real, fail
@@ -54,9 +55,18 @@ def _response(system, t, y, x, success=True, message=None):
         success=success, message=message, plot_inputs=False)
 
 
+def _plan(system):
+    """The compiled plan of ``system``, built once and kept on the system."""
+    plan = getattr(system, "compiled", None)
+    if plan is None and isinstance(system, ct.InterconnectedSystem):
+        plan = CompiledLoop(system)
+        system.compiled = plan
+    return plan
+
+
 def simulate(system, t_final, *, initial=None, n_points=1001, method="LSODA",
              rtol=1e-6, atol=1e-8, max_step=None, state_bound=1e8,
-             timeout=120.0):
+             timeout=120.0, compiled=True, jacobian=True):
     """Simulate a closed loop with ``control.input_output_response``.
 
     The horizon is cut at every failure instant recorded by the blocks, and
@@ -89,6 +99,15 @@ def simulate(system, t_final, *, initial=None, n_points=1001, method="LSODA",
     timeout : float, > 0 or None, default=120.0
         Wall-clock limit in seconds; a run that exceeds it stops with
         :class:`SimulationError` instead of hanging.
+    compiled : bool, default=True
+        Integrate the loop compiled by :func:`hysteresis_ftc.compile_loop`
+        (same trajectories, a fraction of the cost) and compute the outputs
+        in one vectorised call after the solve. ``False`` integrates
+        ``system`` itself, through python-control's own evaluation.
+    jacobian : bool, default=True
+        Give the implicit methods (LSODA, Radau, BDF) the loop's Jacobian,
+        assembled from the blocks' symbolic Jacobians, instead of letting
+        them estimate it by finite differences. Only with ``compiled``.
 
     Returns
     -------
@@ -138,6 +157,15 @@ def simulate(system, t_final, *, initial=None, n_points=1001, method="LSODA",
 
     kwargs = dict(rtol=rtol, atol=atol,
                   events=[escaped] + ([overtime] if deadline is not None else []))
+    plan = _plan(system) if compiled else None
+    if plan is not None:
+        rhs = plan.rhs
+        target = ct.nlsys(lambda t, x, u, params: rhs(t, x), None, inputs=0,
+                          states=list(system.state_labels), name=system.name)
+        if jacobian and plan.jacobian is not None and method in ("LSODA", "Radau", "BDF"):
+            kwargs["jac"] = plan.jacobian
+    else:
+        target = system
     if max_step is not None:
         kwargs["max_step"] = check_real(_CALLER, "max_step", max_step, low=0.0,
                                         closed="neither")
@@ -152,13 +180,13 @@ def simulate(system, t_final, *, initial=None, n_points=1001, method="LSODA",
         keep = (grid >= t0) & ((grid <= t1) if last else (grid < t1))
         times = np.unique(np.r_[t0, grid[keep], t1])
         resp = ct.input_output_response(
-            system, times, np.zeros((0, times.size)), x, ignore_errors=True,
+            target, times, np.zeros((0, times.size)), x, ignore_errors=True,
             solve_ivp_method=method, solve_ivp_kwargs=kwargs, squeeze=False)
         t_seg = resp.time
         ok = np.isin(t_seg, grid[keep])
         ts.append(t_seg[ok])
-        ys.append(np.asarray(resp.outputs)[:, ok])
         xs.append(np.asarray(resp.states)[:, ok])
+        ys.append(np.asarray(resp.outputs)[:, ok] if plan is None else None)
         if not resp.success or t_seg.size < times.size:
             t_reached = float(t_seg[-1]) if t_seg.size else t0
             if not resp.success:
@@ -167,11 +195,21 @@ def simulate(system, t_final, *, initial=None, n_points=1001, method="LSODA",
                 why = f"a state exceeded state_bound = {state_bound:g}"
             else:
                 why = f"the time limit of {timeout:g} s was reached"
-            partial = _response(system, np.concatenate(ts), np.hstack(ys),
-                                np.hstack(xs), success=False, message=why)
+            partial = _assemble(system, plan, ts, ys, xs, success=False, message=why)
             raise SimulationError(
                 f"Simulation of {system.name} stopped at t = {t_reached:.6g} s "
                 f"of {t_final:g} s ({method}): {why}", t_reached=t_reached,
                 solver_message=why, response=partial)
         x = np.asarray(resp.states)[:, -1]
-    return _response(system, np.concatenate(ts), np.hstack(ys), np.hstack(xs))
+    return _assemble(system, plan, ts, ys, xs)
+
+
+def _assemble(system, plan, ts, ys, xs, success=True, message=None):
+    t, X = np.concatenate(ts), np.hstack(xs)
+    if plan is None:
+        Y = np.hstack(ys)
+    elif t.size:
+        Y = plan.outputs_vectorized(t, X)
+    else:
+        Y = np.zeros((system.noutputs, 0))
+    return _response(system, t, Y, X, success=success, message=message)

@@ -22,6 +22,7 @@ from __future__ import annotations
 import math
 from dataclasses import dataclass, field
 
+import numpy as np
 import sympy as sp
 
 from ._validation import check_real
@@ -57,11 +58,27 @@ class HighGain:
     description: str
     _value: object = field(init=False, repr=False, compare=False)
     _rate: object = field(init=False, repr=False, compare=False)
+    _values: object = field(init=False, repr=False, compare=False)
+    _rates: object = field(init=False, repr=False, compare=False)
 
     def __post_init__(self):
+        rate = sp.diff(self.expr, _t)
         object.__setattr__(self, "_value", sp.lambdify(_t, self.expr, "math"))
-        object.__setattr__(self, "_rate",
-                           sp.lambdify(_t, sp.diff(self.expr, _t), "math"))
+        object.__setattr__(self, "_rate", sp.lambdify(_t, rate, "math"))
+        object.__setattr__(self, "_values", sp.lambdify(_t, self.expr, "numpy"))
+        object.__setattr__(self, "_rates", sp.lambdify(_t, rate, "numpy"))
+
+    def values(self, t):
+        """``g`` at every entry of the array ``t`` (``inf`` on overflow)."""
+        t = np.asarray(t, dtype=float)
+        with np.errstate(over="ignore"):
+            return np.broadcast_to(np.asarray(self._values(t), dtype=float), t.shape)
+
+    def rates(self, t):
+        """``g'`` at every entry of the array ``t`` (``inf`` on overflow)."""
+        t = np.asarray(t, dtype=float)
+        with np.errstate(over="ignore", invalid="ignore"):
+            return np.broadcast_to(np.asarray(self._rates(t), dtype=float), t.shape)
 
     def value(self, t):
         """``g(t)``; ``inf`` where it overflows a float."""

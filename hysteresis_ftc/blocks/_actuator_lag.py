@@ -5,6 +5,7 @@ from __future__ import annotations
 import control as ct
 import numpy as np
 
+from .._kernel import Kernel, Stage
 from .._meta import attach
 from .._validation import check_real
 
@@ -36,13 +37,25 @@ def actuator_lag(*, name="lag", tau=0.01, w0=0.0):
     tau = check_real(_CALLER, "tau", tau, low=0.0, closed="neither")
     w0 = check_real(_CALLER, "w0", w0)
 
+    def rate(t, xs, us):
+        return [(us[0] - xs[0]) / tau]
+
+    def state(t, xs, us):
+        return [xs[0]]
+
     def update(t, x, u, params):
-        return np.array([(u[0] - x[0]) / tau])
+        return np.array(rate(t, x, u))
 
     def output(t, x, u, params):
         return np.array([x[0], (u[0] - x[0]) / tau])
 
+    def jacobian(t, xs, us):
+        return (np.array([[-1.0 / tau]]), np.array([[1.0 / tau]]),
+                np.array([[1.0], [-1.0 / tau]]), np.array([[0.0], [1.0 / tau]]))
+
+    kernel = Kernel(stages=(Stage((0,), (), state, state), Stage((1,), (0,), rate, rate)),
+                    update=rate, jacobian=jacobian, name=name)
     sys = ct.nlsys(update, output, name=name, inputs=["uc"],
                    outputs=["w", "w_dot"], states=["w"])
-    return attach(sys, factory="actuator_lag", x0=[w0],
+    return attach(sys, factory="actuator_lag", x0=[w0], kernel=kernel,
                   params=dict(tau=tau, w0=w0))

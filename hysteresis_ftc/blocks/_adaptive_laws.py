@@ -5,6 +5,7 @@ from __future__ import annotations
 import control as ct
 import numpy as np
 
+from .._kernel import Kernel, Stage
 from .._meta import attach
 from .._model import StrictFeedbackModel
 from .._validation import check_spd, check_vector, fail
@@ -52,14 +53,37 @@ def adaptive_laws(model, *, name="adaptation", Gamma=1.0, Gamma_k=1.0,
     else:
         k_hat0 = check_vector(_CALLER, "k_hat0", k_hat0, length=nk)
 
-    def rates(u):
-        return np.concatenate([Gamma @ u[:q], -(Gamma_k @ u[q:q + nk]) * u[q + nk]])
+    G = Gamma.tolist()
+    Gk = Gamma_k.tolist()
+
+    def rates(t, xs, us):  # also correct on arrays over time points
+        tau, omega, z_rho = us[:q], us[q:q + nk], us[q + nk]
+        return ([sum(g * v for g, v in zip(row, tau)) for row in G]
+                + [-z_rho * sum(g * v for g, v in zip(row, omega)) for row in Gk])
+
+    def estimates(t, xs, us):
+        return list(xs)
 
     def update(t, x, u, params):
-        return rates(u)
+        return np.array(rates(t, x, u.tolist()))
 
     def output(t, x, u, params):
-        return np.concatenate([x, rates(u)])
+        return np.concatenate([x, rates(t, x, u.tolist())])
+
+    n = q + nk
+
+    def jacobian(t, xs, us):
+        omega, z_rho = np.asarray(us[q:q + nk]), us[q + nk]
+        Fu = np.zeros((n, n + 1))
+        Fu[:q, :q] = Gamma
+        Fu[q:, q:q + nk] = -z_rho * Gamma_k
+        Fu[q:, n] = -(Gamma_k @ omega)
+        return (np.zeros((n, n)), Fu, np.vstack([np.eye(n), np.zeros((n, n))]),
+                np.vstack([np.zeros((n, n + 1)), Fu]))
+
+    kernel = Kernel(stages=(Stage(tuple(range(n)), (), estimates, estimates),
+                            Stage(tuple(range(n, 2 * n)), tuple(range(n + 1)), rates, rates)),
+                    update=rates, jacobian=jacobian, name=name)
 
     states = [f"a_hat[{i}]" for i in range(q)] + [f"k_hat[{i}]" for i in range(nk)]
     sys = ct.nlsys(
@@ -69,6 +93,6 @@ def adaptive_laws(model, *, name="adaptation", Gamma=1.0, Gamma_k=1.0,
         outputs=states + [f"a_hat_dot[{i}]" for i in range(q)]
         + [f"k_hat_dot[{i}]" for i in range(nk)],
         states=states)
-    return attach(sys, factory="adaptive_laws", x0=np.concatenate([a_hat0, k_hat0]),
+    return attach(sys, factory="adaptive_laws", kernel=kernel, x0=np.concatenate([a_hat0, k_hat0]),
                   params=dict(model=model, Gamma=Gamma, Gamma_k=Gamma_k,
                               a_hat0=a_hat0, k_hat0=k_hat0))

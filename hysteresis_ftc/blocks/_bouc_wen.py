@@ -5,6 +5,7 @@ from __future__ import annotations
 import control as ct
 import numpy as np
 
+from .._kernel import Kernel, Stage
 from .._meta import attach
 from .._validation import check_real
 
@@ -80,14 +81,33 @@ def bouc_wen_actuator(*, name="actuator", mu1=1.0, mu2=1.0, chi1=1.0,
     L = check_real(_CALLER, "L", L, low=1.0)
     zeta0 = check_real(_CALLER, "zeta0", zeta0)
 
+    def rate(t, xs, us):
+        return [bouc_wen_rate(xs[0], us[1], chi1, chi2, L)]
+
+    def v(t, xs, us):
+        return [mu1 * us[0] + mu2 * xs[0]]
+
+    def jacobian(t, xs, us):
+        zeta, ud = xs[0], us[1]
+        az = abs(zeta)
+        pw = 1.0 if L == 1.0 else az ** (L - 1.0)
+        sz = (zeta > 0) - (zeta < 0)
+        su = (ud > 0) - (ud < 0)
+        dz = -chi1 * abs(ud) * L * pw - chi2 * ud * L * pw * sz
+        du = 1.0 - chi1 * su * pw * zeta - chi2 * az * pw
+        return (np.array([[dz]]), np.array([[0.0, du]]), np.array([[mu2]]),
+                np.array([[mu1, 0.0]]))
+
     def update(t, x, u, params):
-        return np.array([bouc_wen_rate(x[0], u[1], chi1, chi2, L)])
+        return np.array(rate(t, x, u))
 
     def output(t, x, u, params):
-        return np.array([mu1 * u[0] + mu2 * x[0]])
+        return np.array(v(t, x, u))
 
+    kernel = Kernel(stages=(Stage((0,), (0,), v, v),), update=rate,
+                    jacobian=jacobian, name=name)
     sys = ct.nlsys(update, output, name=name, inputs=["uc", "uc_dot"],
                    outputs=["v"], states=["zeta"])
-    return attach(sys, factory="bouc_wen_actuator", x0=[zeta0],
+    return attach(sys, factory="bouc_wen_actuator", x0=[zeta0], kernel=kernel,
                   params=dict(mu1=mu1, mu2=mu2, chi1=chi1, chi2=chi2, L=L,
                               zeta0=zeta0))

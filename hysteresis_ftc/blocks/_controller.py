@@ -7,6 +7,7 @@ import numpy as np
 
 from .. import gains as _gains
 from .._design import design_backstepping
+from .._kernel import Kernel, Stage
 from .._meta import attach
 from .._model import StrictFeedbackModel
 from .._validation import check_spd, check_vector, fail
@@ -67,15 +68,50 @@ def backstepping_controller(model, *, name="controller", c=None, Gamma=1.0,
             f"instead.") from exc
 
     design = design_backstepping(model)
-    fun = design.controller_function
+    command, rate = design.command_function, design.rate_function
     consts = [*c.tolist(), *Gamma.reshape(-1).tolist()]
     n_first = rho + nz + q + (m + 1) + (rho + 2)
     g_value, g_rate = gain.value, gain.rate
 
+    def args(t, us):
+        return [*us[:n_first], t, g_value(t), g_rate(t), *us[n_first:], *consts]
+
+    def command_stage(t, xs, us):
+        return command(*args(t, us))
+
+    def rate_stage(t, xs, us):
+        return rate(*args(t, us))
+
+    def vargs(t, us):
+        return [*us[:n_first], t, gain.values(t), gain.rates(t), *us[n_first:],
+                *consts]
+
+    def v_command_stage(t, xs, us):
+        return design.vectorized_functions[0](*vargs(t, us))
+
+    def v_rate_stage(t, xs, us):
+        return design.vectorized_functions[1](*vargs(t, us))
+
+    n_out = 3 * m + rho + 2 + q
+    n_in = n_first + rho + nz + q + m + 1
+    order = list(range(m)) + list(range(2 * m, n_out)) + list(range(m, 2 * m))
+
     def output(t, x, u, params):
         ul = u.tolist()
-        return np.array(fun(*ul[:n_first], t, g_value(t), g_rate(t),
-                            *ul[n_first:], *consts))
+        y = np.empty(n_out)
+        y[order] = command_stage(t, (), ul) + rate_stage(t, (), ul)
+        return y
+
+    def jacobian(t, xs, us):
+        Hu = np.array(design.jacobian_function(*args(t, us)), dtype=float).reshape(n_out, n_in)
+        return (np.zeros((0, 0)), np.zeros((0, n_in)), np.zeros((n_out, 0)), Hu)
+
+    kernel = Kernel(
+        stages=(Stage(tuple(order[: n_out - m]), tuple(range(n_first)),
+                      command_stage, v_command_stage),
+                Stage(tuple(range(m, 2 * m)), tuple(range(n_in)), rate_stage,
+                      v_rate_stage)),
+        jacobian=jacobian, name=name)
 
     def vec(base, n):
         return [f"{base}[{i}]" for i in range(n)]
@@ -87,5 +123,5 @@ def backstepping_controller(model, *, name="controller", c=None, Gamma=1.0,
                + vec("tau", q) + vec("omega", m + 1))
     sys = ct.nlsys(None, output, name=name, inputs=inputs, outputs=outputs,
                    )
-    return attach(sys, factory="backstepping_controller",
+    return attach(sys, factory="backstepping_controller", kernel=kernel,
                   params=dict(model=model, c=c, Gamma=Gamma, gain=gain))

@@ -5,6 +5,7 @@ from __future__ import annotations
 import control as ct
 import numpy as np
 
+from .._kernel import Kernel, Stage
 from .._meta import attach
 from ..failures import PartialLoss, Stuck
 
@@ -61,19 +62,27 @@ def failure_switch(*, name="failure", failure=None):
     """
     failure = check_failure(_CALLER, "failure", failure)
     if failure is None:
-        def output(t, x, u, params):
-            return np.array([u[0]])
-        events = ()
+        at, rho, uk, events = np.inf, 1.0, 0.0, ()
     else:
         at, rho, uk = failure.at, failure.effectiveness, failure.stuck_value
-
-        def output(t, x, u, params):
-            if t < at:
-                return np.array([u[0]])
-            return np.array([rho * u[0] + uk])
         events = (at,)
 
-    sys = ct.nlsys(None, output, name=name, inputs=["v"], outputs=["u"],
-                   )
-    return attach(sys, factory="failure_switch", events=events,
+    def u(t, xs, us):
+        return [us[0]] if t < at else [rho * us[0] + uk]
+
+    def u_vectorized(t, xs, us):
+        return [np.where(t < at, us[0], rho * us[0] + uk)]
+
+    def output(t, x, v, params):
+        return np.array(u(t, x, v))
+
+    def jacobian(t, xs, us):
+        gain = 1.0 if t < at else rho
+        return (np.zeros((0, 0)), np.zeros((0, 1)), np.zeros((1, 0)),
+                np.array([[gain]]))
+
+    kernel = Kernel(stages=(Stage((0,), (0,), u, u_vectorized),), jacobian=jacobian,
+                    name=name)
+    sys = ct.nlsys(None, output, name=name, inputs=["v"], outputs=["u"])
+    return attach(sys, factory="failure_switch", events=events, kernel=kernel,
                   params=dict(failure=failure))

@@ -2,10 +2,13 @@
 
 from __future__ import annotations
 
+import functools
+
 import control as ct
 import numpy as np
 import sympy as sp
 
+from .._kernel import Kernel, Stage
 from .._meta import attach
 from .._model import StrictFeedbackModel
 from .._validation import check_vector, fail
@@ -35,6 +38,44 @@ def _time_function(name, value, model, allowed, what):
         fail(_CALLER, name, f"an expression of {what} only (it uses "
              f"{', '.join(sorted(map(str, extra)))})", value)
     return expr, None
+
+
+class _PlantCode:
+    """Compiled right-hand side of (1) for one model, ``eta`` and ``d``.
+
+    Arguments of every function: ``t, x..., xi..., u..., a..., b...``.
+    Cached per (model, eta, d), so rebuilding a loop for each run of a
+    study does not compile again.
+    """
+
+    def __init__(self, model, eta_expr, d_expr):
+        t, rho, m = model.t, model.rho, model.m
+        u_sym = sp.symbols(f"u1:{m + 1}")
+        a_vec = sp.Matrix(model.a_symbols)
+        b_sym = sp.symbols(f"b1:{m + 1}")
+        rhs = [model.x[i + 1] + (model.phi[i, :] * a_vec)[0] for i in range(rho - 1)]
+        rhs.append(model.phi0 + (model.phi[rho - 1, :] * a_vec)[0]
+                   + sum(b_sym[j] * model.beta[j] * u_sym[j] for j in range(m))
+                   + eta_expr + d_expr)
+        rhs += list(model.psi + model.phi_xi * a_vec)
+        self.rhs = rhs
+        self.args = [t, *model.x, *model.xi, *u_sym, *model.a_symbols, *b_sym]
+        self.wrt = [*model.x, *model.xi, *u_sym]
+        self.scalar = sp.lambdify(self.args, rhs, modules="math", cse=True)
+
+    @functools.cached_property
+    def vectorized(self):
+        return sp.lambdify(self.args, self.rhs, modules="numpy", cse=True)
+
+    @functools.cached_property
+    def jacobian(self):
+        J = sp.Matrix(self.rhs).jacobian(self.wrt)
+        return sp.lambdify(self.args, list(J), modules="math", cse=True)
+
+
+@functools.lru_cache(maxsize=64)
+def _plant_code(model, eta_expr, d_expr):
+    return _PlantCode(model, eta_expr, d_expr)
 
 
 def plant(model, *, name="plant", a=None, b=None, eta=None, d=None, x0=None,
@@ -86,39 +127,55 @@ def plant(model, *, name="plant", a=None, b=None, eta=None, d=None, x0=None,
                                        "x, xi and t")
     d_expr, d_fun = _time_function("d", d, model, (t,), "t")
 
-    u_sym = sp.symbols(f"u1:{m + 1}")
-    a_sym, b_sym = model.a_symbols, sp.symbols(f"b1:{m + 1}")
-    a_vec = sp.Matrix(a_sym)
-    rhs = [model.x[i + 1] + (model.phi[i, :] * a_vec)[0] for i in range(rho - 1)]
-    rhs.append(model.phi0 + (model.phi[rho - 1, :] * a_vec)[0]
-               + sum(b_sym[j] * model.beta[j] * u_sym[j] for j in range(m))
-               + eta_expr + d_expr)
-    rhs += list(model.psi + model.phi_xi * a_vec)
-    fun = sp.lambdify([t, *model.x, *model.xi, *u_sym, *a_sym, *b_sym], rhs,
-                      modules="math", cse=True)
+    code = _plant_code(model, eta_expr, d_expr)
+    fun = code.scalar
     consts = [*a.tolist(), *b.tolist()]
     n = rho + nz
 
-    if eta_fun is None and d_fun is None:
-        def derivative(t, x, u):
-            return fun(t, *x.tolist(), *u.tolist(), *consts)
-    else:
-        def derivative(t, x, u):
-            dx = fun(t, *x.tolist(), *u.tolist(), *consts)
-            if eta_fun is not None:
-                dx[rho - 1] += float(eta_fun(t, x[:rho]))
-            if d_fun is not None:
-                dx[rho - 1] += float(d_fun(t))
-            return dx
+    def derivative(t, xs, us):
+        dx = fun(t, *xs, *us, *consts)
+        if eta_fun is not None:
+            dx[rho - 1] += float(eta_fun(t, np.asarray(xs[:rho])))
+        if d_fun is not None:
+            dx[rho - 1] += float(d_fun(t))
+        return dx
+
+    def derivative_vectorized(t, xs, us):
+        dx = [np.broadcast_to(v, t.shape).astype(float)
+              for v in code.vectorized(t, *xs, *us, *consts)]
+        if eta_fun is not None:
+            X = np.array(xs[:rho])
+            dx[rho - 1] = dx[rho - 1] + np.array(
+                [float(eta_fun(tk, X[:, k])) for k, tk in enumerate(t)])
+        if d_fun is not None:
+            dx[rho - 1] = dx[rho - 1] + np.array([float(d_fun(tk)) for tk in t])
+        return dx
+
+    def state_outputs(t, xs, us):
+        return [*xs, xs[0]]
+
+    def jacobian(t, xs, us):
+        J = np.array(code.jacobian(t, *xs, *us, *consts), dtype=float).reshape(n, n + m)
+        Fx, Fu = J[:, :n], J[:, n:]
+        Hx = np.vstack([np.eye(n), np.eye(1, n), Fx])
+        Hu = np.vstack([np.zeros((n + 1, m)), Fu])
+        return Fx, Fu, Hx, Hu
+
+    exact = eta_fun is None and d_fun is None
+    kernel = Kernel(
+        stages=(Stage(tuple(range(n + 1)), (), state_outputs, state_outputs),
+                Stage(tuple(range(n + 1, 2 * n + 1)), tuple(range(m)), derivative,
+                      derivative_vectorized)),
+        update=derivative, jacobian=jacobian if exact else None, name=name)
 
     def update(t, x, u, params):
-        return np.array(derivative(t, x, u))
+        return np.array(derivative(t, x.tolist(), u.tolist()))
 
     def output(t, x, u, params):
         out = np.empty(2 * n + 1)
         out[:n] = x
         out[n] = x[0]
-        out[n + 1:] = derivative(t, x, u)
+        out[n + 1:] = derivative(t, x.tolist(), u.tolist())
         return out
 
     x_names = [f"x[{i}]" for i in range(rho)] + [f"xi[{i}]" for i in range(nz)]
@@ -127,5 +184,5 @@ def plant(model, *, name="plant", a=None, b=None, eta=None, d=None, x0=None,
     sys = ct.nlsys(update, output, name=name,
                    inputs=[f"u[{j}]" for j in range(m)],
                    outputs=x_names + ["y"] + dot_names, states=x_names)
-    return attach(sys, factory="plant", x0=np.concatenate([x0, xi0]),
+    return attach(sys, factory="plant", kernel=kernel, x0=np.concatenate([x0, xi0]),
                   params=dict(model=model, a=a, b=b, eta=eta, d=d, x0=x0, xi0=xi0))

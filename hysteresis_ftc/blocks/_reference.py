@@ -2,16 +2,29 @@
 
 from __future__ import annotations
 
+import functools
+
 import control as ct
 import numpy as np
 import sympy as sp
 
+from .._kernel import Kernel, Stage
 from .._meta import attach
 from .._validation import check_int, fail
 
 __all__ = ["reference"]
 
 _CALLER = "reference"
+
+
+@functools.lru_cache(maxsize=64)
+def _reference_code(expr, order, t):
+    """Scalar and vectorised code of ``expr`` and its first ``order`` derivatives."""
+    derivs = [expr]
+    for _ in range(order):
+        derivs.append(sp.diff(derivs[-1], t))
+    return (sp.lambdify([t], derivs, modules="math", cse=True),
+            sp.lambdify([t], derivs, modules="numpy", cse=True))
 
 
 def reference(expr, *, name="reference", order=3, t=None):
@@ -48,15 +61,24 @@ def reference(expr, *, name="reference", order=3, t=None):
                         f"expression of t. Got {expr!r} instead.") from exc
     if expr.free_symbols - {t}:
         fail(_CALLER, "expr", f"an expression of {t} only", expr)
-    derivs = [expr]
-    for _ in range(order):
-        derivs.append(sp.diff(derivs[-1], t))
-    fun = sp.lambdify([t], derivs, modules="math", cse=True)
+    fun, vfun = _reference_code(expr, order, t)
+
+    def yr(t, xs, us):
+        return fun(t)
+
+    def yr_vectorized(t, xs, us):
+        return vfun(t)
 
     def output(t, x, u, params):
         return np.array(fun(t), dtype=float)
 
+    def jacobian(t, xs, us):
+        return (np.zeros((0, 0)), np.zeros((0, 0)), np.zeros((order + 1, 0)),
+                np.zeros((order + 1, 0)))
+
+    kernel = Kernel(stages=(Stage(tuple(range(order + 1)), (), yr, yr_vectorized),),
+                    jacobian=jacobian, name=name)
     sys = ct.nlsys(None, output, name=name, inputs=0,
                    outputs=[f"yr[{k}]" for k in range(order + 1)])
-    return attach(sys, factory="reference",
+    return attach(sys, factory="reference", kernel=kernel,
                   params=dict(expr=expr, order=order, t=t))

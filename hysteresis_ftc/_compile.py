@@ -1,0 +1,289 @@
+"""Compile a block diagram into one system that evaluates each block once.
+
+``control.interconnect`` evaluates a loop by sweeping over every block until
+the signals stop changing, on every right-hand-side call. The loops of this
+package have no algebraic loop at the level of signals, only at the level of
+blocks (the controller's command drives the actuators, whose outputs drive the
+plant, whose state derivative the controller needs for the command rate), so
+one pass in a fixed order suffices once each block's outputs are split into
+the *stages* of its :class:`~hysteresis_ftc._kernel.Kernel`. That order is
+computed once here, and the pass is generated as straight-line Python code
+with the index maps baked in.
+"""
+
+from __future__ import annotations
+
+import control as ct
+import numpy as np
+
+from ._kernel import generic_kernel
+from ._meta import attach, block_info
+
+__all__ = ["compile_loop", "CompiledLoop", "AlgebraicLoopError"]
+
+
+class AlgebraicLoopError(ValueError):
+    """The blocks' stages form a cycle: no evaluation order exists."""
+
+
+def _kernel(sys):
+    info = block_info(sys)
+    if info is not None and info.get("kernel") is not None:
+        return info["kernel"]
+    return generic_kernel(sys)
+
+
+def _term(src, gain):
+    if gain == 1.0:
+        return src
+    if gain == -1.0:
+        return f"-{src}"
+    return f"{gain!r} * {src}"
+
+
+def _sum(terms):
+    return " + ".join(terms) if terms else "0.0"
+
+
+class CompiledLoop:
+    """Evaluation plan of an interconnected system (see :func:`compile_loop`).
+
+    Attributes
+    ----------
+    order : list of (str, int)
+        Block names and stage numbers in evaluation order.
+    rhs : callable
+        ``rhs(t, x)`` with ``x`` a numpy array, returning the derivative.
+    outputs : callable
+        ``outputs(t, x)`` returning the loop outputs.
+    outputs_vectorized : callable
+        ``outputs_vectorized(t, X)`` for ``t`` of shape ``(N,)`` and ``X`` of
+        shape ``(nstates, N)``, returning ``(noutputs, N)``.
+    jacobian : callable or None
+        ``jacobian(t, x)`` of the loop's right-hand side, assembled from the
+        blocks' Jacobians, or ``None`` if a block has none.
+    """
+
+    def __init__(self, loop):
+        if not isinstance(loop, ct.InterconnectedSystem):
+            raise TypeError(
+                "The 'loop' parameter of compile_loop must be a "
+                f"control.InterconnectedSystem. Got {loop!r} instead.")
+        if loop.ninputs:
+            raise ValueError(
+                "The 'loop' parameter of compile_loop must have no external "
+                f"inputs (a closed loop). Got {loop.ninputs} inputs instead.")
+        self.loop = loop
+        subs = loop.syslist
+        self.kernels = [_kernel(s) for s in subs]
+        x_off, u_off, y_off = [0], [0], [0]
+        for s in subs:
+            x_off.append(x_off[-1] + s.nstates)
+            u_off.append(u_off[-1] + s.ninputs)
+            y_off.append(y_off[-1] + s.noutputs)
+        self.x_off, self.u_off, self.y_off = x_off, u_off, y_off
+        C = loop.connect_map
+        self.C = C
+        n_y = y_off[-1]
+
+        producer = {}
+        nodes = []
+        for b, (s, k) in enumerate(zip(subs, self.kernels)):
+            covered = sorted(o for st in k.stages for o in st.outputs)
+            if covered != list(range(s.noutputs)):
+                raise ValueError(f"the kernel of block {s.name!r} does not compute "
+                                 "each of its outputs exactly once")
+            for si, st in enumerate(k.stages):
+                node = len(nodes)
+                nodes.append((b, si))
+                for o in st.outputs:
+                    producer[y_off[b] + o] = node
+        deps = []
+        for b, si in nodes:
+            st = self.kernels[b].stages[si]
+            need = set()
+            for i in st.inputs:
+                row = C[u_off[b] + i]
+                need |= {producer[j] for j in np.flatnonzero(row)}
+            deps.append(need)
+        self.order_nodes = self._toposort(nodes, deps, subs)
+        self.order = [(subs[nodes[n][0]].name, nodes[n][1]) for n in self.order_nodes]
+        self.nodes = nodes
+        self._build()
+
+    @staticmethod
+    def _toposort(nodes, deps, subs):
+        remaining = {n: set(d) for n, d in enumerate(deps)}
+        order = []
+        while remaining:
+            ready = sorted(n for n, d in remaining.items() if not d)
+            if not ready:
+                cycle = sorted({subs[nodes[n][0]].name for n in remaining})
+                raise AlgebraicLoopError(
+                    "The block diagram has an algebraic loop through the blocks "
+                    f"{cycle}: each needs an output of another in the same pass. "
+                    "Break it with a state (for example actuator_lag) or give the "
+                    "blocks kernels whose stages separate the feedthrough.")
+            for n in ready:
+                order.append(n)
+                del remaining[n]
+            for d in remaining.values():
+                d.difference_update(ready)
+        return order
+
+    def _input_exprs(self, b):
+        """Source expressions of block ``b``'s inputs in terms of ``o[...]``."""
+        exprs = []
+        for i in range(self.loop.syslist[b].ninputs):
+            row = self.C[self.u_off[b] + i]
+            exprs.append(_sum([_term(f"o[{j}]", float(row[j]))
+                               for j in np.flatnonzero(row)]))
+        return exprs
+
+    def _build(self):
+        subs, ns = self.loop.syslist, {}
+        n_y = self.y_off[-1]
+        body = [f"o = [0.0] * {n_y}"]
+        for n in self.order_nodes:
+            b, si = self.nodes[n]
+            st = self.kernels[b].stages[si]
+            ns[f"f{b}_{si}"] = st.fn
+            ns[f"v{b}_{si}"] = st.vfn
+            xs = f"x[{self.x_off[b]}:{self.x_off[b + 1]}]" if subs[b].nstates else "()"
+            us = "[" + ", ".join(self._input_exprs(b)) + "]" if subs[b].ninputs else "()"
+            body.append(f"r = F{b}_{si}(t, {xs}, {us})")
+            for k, o in enumerate(st.outputs):
+                body.append(f"o[{self.y_off[b] + o}] = r[{k}]")
+        out_rows = []
+        Om = self.loop.output_map
+        for r in range(Om.shape[0]):
+            terms = []
+            for j in np.flatnonzero(Om[r]):
+                if j < n_y:
+                    terms.append(_term(f"o[{j}]", float(Om[r, j])))
+                else:  # an output taken from a block input
+                    b = int(np.searchsorted(self.u_off, j - n_y, side="right") - 1)
+                    expr = self._input_exprs(b)[j - n_y - self.u_off[b]]
+                    terms.append(_term(f"({expr})", float(Om[r, j])))
+            out_rows.append(_sum(terms))
+        upd = []
+        for b, (s, k) in enumerate(zip(subs, self.kernels)):
+            if s.nstates:
+                ns[f"u{b}"] = k.update
+                us = "[" + ", ".join(self._input_exprs(b)) + "]" if s.ninputs else "()"
+                upd.append(f"U{b}(t, x[{self.x_off[b]}:{self.x_off[b + 1]}], {us})")
+        glue = "\n    ".join(body)
+
+        def make(kind, src):
+            code = src.replace("F", "f" if kind == "scalar" else "v").replace(
+                "U", "u")
+            env = dict(ns, np=np)
+            exec(code, env)
+            return env
+
+        rhs_src = ("def rhs(t, x):\n    x = x.tolist()\n    " + glue
+                   + "\n    return np.array(" + (" + ".join(upd) or "[]") + ")\n")
+        out_src = ("def outputs(t, x):\n    x = x.tolist()\n    " + glue
+                   + "\n    return np.array([" + ", ".join(out_rows) + "])\n")
+        vout_src = ("def outputs_vectorized(t, x):\n    x = list(x)\n    "
+                    + glue + "\n    return np.array(np.broadcast_arrays("
+                    + ", ".join(out_rows) + ", t)[:-1], dtype=float)\n")
+        self.source = rhs_src
+        self.rhs = make("scalar", rhs_src)["rhs"]
+        self.outputs = make("scalar", out_src)["outputs"]
+        if all(self.kernels[b].stages[si].vfn is not None for b, si in self.nodes):
+            self.outputs_vectorized = make("vector", vout_src)["outputs_vectorized"]
+        else:
+            self.outputs_vectorized = self._outputs_pointwise
+        if all(k.jacobian is not None for k in self.kernels):
+            self.jacobian = self._jacobian
+            sig_src = ("def signals(t, x):\n    x = x.tolist()\n    " + glue
+                       + "\n    return o\n")
+            self._signals = make("scalar", sig_src)["signals"]
+        else:
+            self.jacobian = None
+
+    def _outputs_pointwise(self, t, X):
+        return np.column_stack([self.outputs(tk, X[:, k]) for k, tk in enumerate(t)])
+
+    def _jacobian(self, t, x):
+        """``d f / d x`` of the loop by the chain rule through the connections.
+
+        With block Jacobians ``Fx, Fu, Hx, Hu`` stacked block-diagonally and
+        the connection map ``C`` (``u = C y``), the outputs satisfy
+        ``dy = Hx dx + Hu C dy``, so ``dy/dx = (I - Hu C)^-1 Hx`` (the matrix
+        is invertible: the stages are ordered, so ``Hu C`` is nilpotent), and
+        ``J = Fx + Fu C dy/dx``.
+        """
+        o = self._signals(t, x)
+        subs = self.loop.syslist
+        nx, nu, ny = self.x_off[-1], self.u_off[-1], self.y_off[-1]
+        Fx, Fu = np.zeros((nx, nx)), np.zeros((nx, nu))
+        Hx, Hu = np.zeros((ny, nx)), np.zeros((ny, nu))
+        u_all = self.C @ np.asarray(o, dtype=float)
+        xl = x.tolist()
+        for b, (s, k) in enumerate(zip(subs, self.kernels)):
+            xs = xl[self.x_off[b]:self.x_off[b + 1]]
+            us = u_all[self.u_off[b]:self.u_off[b + 1]].tolist()
+            fx, fu, hx, hu = k.jacobian(t, xs, us)
+            xsl = slice(self.x_off[b], self.x_off[b + 1])
+            usl = slice(self.u_off[b], self.u_off[b + 1])
+            ysl = slice(self.y_off[b], self.y_off[b + 1])
+            if s.nstates:
+                Fx[xsl, xsl] = fx
+                Fu[xsl, usl] = fu
+            Hx[ysl, xsl] = hx
+            Hu[ysl, usl] = hu
+        dy_dx = np.linalg.solve(np.eye(ny) - Hu @ self.C, Hx)
+        return Fx + Fu @ (self.C @ dy_dx)
+
+
+def compile_loop(loop):
+    """Compile an interconnected closed loop into a single fast system.
+
+    The result has the same (no) inputs, outputs, states and signal names as
+    ``loop``; its update and output functions evaluate every block stage
+    once, in a topological order computed here, with index maps fixed at
+    compile time, instead of python-control's fixed-point sweep. It is
+    simulated with ``control.input_output_response`` like any system.
+
+    Parameters
+    ----------
+    loop : control.InterconnectedSystem
+        A loop without external inputs, for example from
+        :func:`hysteresis_ftc.systems.closed_loop`. Blocks from outside the
+        package are evaluated through their python-control functions (one
+        stage reading all inputs).
+
+    Returns
+    -------
+    control.NonlinearIOSystem
+        The compiled loop. Its ``compiled`` attribute is the
+        :class:`CompiledLoop` plan (order, Jacobian, vectorised outputs).
+
+    Raises
+    ------
+    AlgebraicLoopError
+        If the stages form a cycle; the message names the blocks.
+
+    Examples
+    --------
+    >>> from hysteresis_ftc.systems import paper
+    >>> from hysteresis_ftc import compile_loop
+    >>> fast = compile_loop(paper.closed_loop_case(1))
+    >>> fast.state_labels == paper.closed_loop_case(1).state_labels
+    True
+    """
+    plan = CompiledLoop(loop)
+    rhs, out = plan.rhs, plan.outputs
+
+    sys = ct.nlsys(lambda t, x, u, params: rhs(t, x),
+                   lambda t, x, u, params: out(t, x),
+                   name=loop.name, inputs=0, outputs=list(loop.output_labels),
+                   states=list(loop.state_labels))
+    sys.compiled = plan
+    info = block_info(loop)
+    if info is not None:
+        attach(sys, factory="compile_loop", params=dict(info["params"]),
+               x0=info["x0"], events=info["events"])
+    return sys

@@ -1,0 +1,91 @@
+"""Fast evaluation protocol of a block, used by :func:`compile_loop`.
+
+A python-control system evaluates its outputs as one function of numpy
+arrays. A :class:`Kernel` says more about a block of this package:
+
+* its outputs come in *stages*, each a function of some of the inputs
+  only (the controller's command ``uc`` does not depend on the plant's
+  ``x_dot``; only its rate ``uc_dot`` does), which lets a loop with
+  feedthrough in both directions be evaluated in one ordered pass;
+* every function takes and returns plain Python lists of floats, with no
+  per-call numpy overhead on scalars;
+* optional vectorised variants evaluate all time points at once, and an
+  optional Jacobian serves the stiff solvers.
+"""
+
+from __future__ import annotations
+
+from dataclasses import dataclass, field
+
+import numpy as np
+
+__all__ = ["Kernel", "Stage", "generic_kernel"]
+
+
+@dataclass(frozen=True)
+class Stage:
+    """Some outputs of a block as a function of some of its inputs.
+
+    Attributes
+    ----------
+    outputs : tuple of int
+        Indices of the block outputs this stage computes, in the order the
+        function returns them.
+    inputs : tuple of int
+        Indices of the block inputs the stage reads (others may be stale).
+    fn : callable
+        ``fn(t, xs, us) -> list`` on Python floats.
+    vfn : callable or None
+        ``vfn(t, xs, us) -> list`` where ``t`` and every entry of ``xs``,
+        ``us`` are 1-D arrays over time points; entries of the result may be
+        scalars (broadcast).
+    """
+
+    outputs: tuple
+    inputs: tuple
+    fn: object
+    vfn: object = None
+
+
+@dataclass(frozen=True)
+class Kernel:
+    """Fast functions of one block.
+
+    Attributes
+    ----------
+    stages : tuple of Stage
+        Together they compute every output exactly once.
+    update : callable or None
+        ``update(t, xs, us) -> list`` state derivative; ``None`` if no state.
+    jacobian : callable or None
+        ``jacobian(t, xs, us) -> (Fx, Fu, Hx, Hu)``: derivatives of the
+        update and of all outputs with respect to the states and inputs, as
+        numpy arrays.
+    """
+
+    stages: tuple
+    update: object = None
+    jacobian: object = None
+    name: str = field(default="")
+
+
+def generic_kernel(sys):
+    """A kernel for any python-control system: one stage reading all inputs.
+
+    Used for blocks from outside the package; correct, not fast, and
+    without a Jacobian (the compiled loop then lets the solver estimate it).
+    """
+    nin, nout = sys.ninputs, sys.noutputs
+
+    def fn(t, xs, us):
+        return np.asarray(sys._out(t, np.asarray(xs, float), np.asarray(us, float)),
+                          dtype=float).reshape(-1).tolist()
+
+    update = None
+    if sys.nstates:
+        def update(t, xs, us):
+            return np.asarray(sys._rhs(t, np.asarray(xs, float), np.asarray(us, float)),
+                              dtype=float).reshape(-1).tolist()
+
+    return Kernel(stages=(Stage(tuple(range(nout)), tuple(range(nin)), fn),),
+                  update=update, name=sys.name)
