@@ -2,9 +2,12 @@
 
 from __future__ import annotations
 
+import math
+
 import numpy as np
 
-__all__ = ["paper_metrics", "total_variation"]
+__all__ = ["paper_metrics", "total_variation", "integral_squared_error",
+           "max_error_final", "recovery_time", "study_metrics"]
 
 
 def total_variation(signal):
@@ -51,3 +54,110 @@ def paper_metrics(response, *, window=1.0):
         "a_hat_final": [float(out[a][-1]) for a in _labels(response, "a_hat")],
         "k_hat_final": [float(out[k][-1]) for k in _labels(response, "k_hat")],
     }
+
+
+# --------------------------------------------------------------------------
+# Metrics of a parameter study (one row of the table per run)
+# --------------------------------------------------------------------------
+
+def _trapezoid(y, t):
+    return float(np.trapezoid(y, t) if hasattr(np, "trapezoid") else np.trapz(y, t))
+
+
+def integral_squared_error(response):
+    """``int_0^T e(t)^2 dt`` by the trapezoidal rule on the output grid."""
+    t = np.asarray(response.time)
+    e = np.asarray(response.outputs["e"])
+    return _trapezoid(e**2, t)
+
+
+def max_error_final(response, *, window=1.0):
+    """``max |e(t)|`` over the final ``window`` seconds of the horizon."""
+    t = np.asarray(response.time)
+    e = np.asarray(response.outputs["e"])
+    return float(np.max(np.abs(e[t >= t[-1] - window])))
+
+
+def recovery_time(response, at, *, tol=0.05, until=None):
+    """Time from a failure at ``at`` until ``|e|`` stays within ``tol``.
+
+    Parameters
+    ----------
+    response : control.TimeResponseData
+    at : float
+        The failure instant.
+    tol : float, > 0, default=0.05
+        The band ``|e| <= tol`` the error must enter and stay in.
+    until : float, optional
+        End of the window in which it must stay (the next failure); the end
+        of the horizon by default.
+
+    Returns
+    -------
+    float
+        ``t_in - at``, where ``t_in`` is the first grid time from which
+        ``|e| <= tol`` up to ``until``; ``0.0`` if the error never leaves
+        the band, ``nan`` if the failure falls outside the horizon or the
+        error is outside the band at the end of the window.
+    """
+    t = np.asarray(response.time)
+    e = np.abs(np.asarray(response.outputs["e"]))
+    end = t[-1] if until is None else until
+    sel = (t >= at) & (t <= end)
+    if not np.any(sel) or at > t[-1]:
+        return math.nan
+    ts, es = t[sel], e[sel]
+    outside = np.nonzero(es > tol)[0]
+    if outside.size == 0:
+        return 0.0
+    last = outside[-1]
+    if last == ts.size - 1:
+        return math.nan
+    return float(ts[last + 1] - at)
+
+
+def study_metrics(response, *, window=1.0, failure_times=None, recovery_tol=0.05):
+    """The standard metrics of a parameter study, as flat scalars.
+
+    Parameters
+    ----------
+    response : control.TimeResponseData
+        A closed-loop response (outputs ``e``, ``uc[j]``, ``a_hat[i]``,
+        ``k_hat[i]``).
+    window : float, > 0, default=1.0
+        Final window of ``max_abs_e_final``, in seconds.
+    failure_times : dict, optional
+        ``{j: t_F}``, 0-based actuator index to failure instant, for the
+        recovery times.
+    recovery_tol : float, > 0, default=0.05
+        Error band of :func:`recovery_time`.
+
+    Returns
+    -------
+    dict of str to float
+        ``ise`` (integral of ``e^2``), ``max_abs_e_final`` (max ``|e|`` over
+        the final window), ``uc_peak[j]`` and ``uc_tv[j]`` (peak of
+        ``|uc_j|`` and its total variation, a chattering measure),
+        ``recovery_failure<j+1>`` (time from the failure of actuator ``j``
+        until ``|e| <= recovery_tol`` for good, up to the next failure),
+        ``a_hat_final[i]``, ``k_hat_final[i]`` (final estimates).
+    """
+    out = response.outputs
+    row = {"ise": integral_squared_error(response),
+           "max_abs_e_final": max_error_final(response, window=window)}
+    for lab in _labels(response, "uc"):
+        j = lab[3:-1]
+        sig = np.asarray(out[lab])
+        row[f"uc_peak[{j}]"] = float(np.max(np.abs(sig)))
+        row[f"uc_tv[{j}]"] = total_variation(sig)
+    times = dict(failure_times or {})
+    instants = sorted(times.values())
+    for j, at in sorted(times.items()):
+        later = [s for s in instants if s > at]
+        row[f"recovery_failure{j + 1}"] = recovery_time(
+            response, at, tol=recovery_tol, until=later[0] if later else None)
+    for lab in _labels(response, "a_hat"):
+        row[f"a_hat_final[{lab[6:-1]}]"] = float(np.asarray(out[lab])[-1])
+    for lab in _labels(response, "k_hat"):
+        row[f"k_hat_final[{lab[6:-1]}]"] = float(np.asarray(out[lab])[-1])
+    return row

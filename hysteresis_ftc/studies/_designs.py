@@ -1,0 +1,445 @@
+"""Designs of a parameter study: which runs to make, and what to make of them.
+
+Each design lists its runs (a dict of parameter values by name, and a group
+label) and analyses the table of results:
+
+* :class:`OneAtATime` -- each parameter swept alone over given values, the
+  others at the loop's values;
+* :class:`Grid` -- the full factorial of given values;
+* :class:`LocalSensitivity` -- normalised local sensitivities
+  ``S = (dM/dp) p / M`` by central differences, with the solver tolerance
+  set well below the step and a check that says when it is not, or when the
+  difference is below the solver's noise;
+* :class:`Morris`, :class:`Sobol`, :class:`FAST` -- global sensitivity with
+  SALib: its sampler gives the runs, the study's engine evaluates them, and
+  its analyser turns the table into indices (Morris ``mu*`` and ``sigma``;
+  Sobol ``S1`` and ``ST``; eFAST ``S1`` and ``ST``; each with confidence
+  intervals).
+"""
+
+from __future__ import annotations
+
+import itertools
+import math
+import numbers
+
+import numpy as np
+
+__all__ = ["Design", "OneAtATime", "Grid", "LocalSensitivity", "Morris", "Sobol",
+           "FAST", "DESIGNS"]
+
+
+def _check_values(design, values):
+    if not isinstance(values, dict) or not values:
+        raise ValueError(f"The 'values' parameter of {design} must be a non-empty dict "
+                         f"of parameter name -> sequence of values. Got {values!r} instead.")
+    out = {}
+    for name, vals in values.items():
+        if isinstance(vals, (str, bytes)) or not np.iterable(vals):
+            raise ValueError(f"The values of {name!r} in {design} must be a non-empty "
+                             f"sequence. Got {vals!r} instead.")
+        vals = [v.item() if isinstance(v, np.generic) else v for v in vals]
+        if not vals:
+            raise ValueError(f"The values of {name!r} in {design} must be a non-empty "
+                             "sequence. Got [] instead.")
+        out[name] = vals
+    return out
+
+
+def _check_bounds(design, bounds):
+    if not isinstance(bounds, dict) or not bounds:
+        raise ValueError(f"The 'bounds' parameter of {design} must be a non-empty dict "
+                         f"of parameter name -> (low, high). Got {bounds!r} instead.")
+    out = {}
+    for name, b in bounds.items():
+        ok = (isinstance(b, (list, tuple)) and len(b) == 2
+              and all(isinstance(v, numbers.Real) and not isinstance(v, bool)
+                      and math.isfinite(v) for v in b) and b[0] < b[1])
+        if not ok:
+            raise ValueError(f"The bounds of {name!r} in {design} must be (low, high) "
+                             f"with finite low < high. Got {b!r} instead.")
+        out[name] = (float(b[0]), float(b[1]))
+    return out
+
+
+class Design:
+    """Base class: a list of runs and the analysis of their table."""
+
+    kind = "design"
+
+    def parameters(self):
+        """Names of the parameters the design varies."""
+        raise NotImplementedError
+
+    def runs(self, loop):
+        """``[(values, group), ...]`` in run order."""
+        raise NotImplementedError
+
+    def solver_overrides(self, solver):
+        """Changes to the solver options the design needs (none by default)."""
+        return {}
+
+    def analyse(self, table, loop, outputs, solver):
+        """What the design concludes from ``table`` for each metric in ``outputs``."""
+        return {}
+
+    def to_dict(self):
+        """JSON-ready description (the ``[design]`` and ``[parameters]`` tables)."""
+        raise NotImplementedError
+
+
+class OneAtATime(Design):
+    """Each parameter swept alone, the others at the loop's values.
+
+    Parameters
+    ----------
+    values : dict of str to sequence
+        Parameter name -> values to run.
+    """
+
+    kind = "oat"
+
+    def __init__(self, values):
+        self.values = _check_values("OneAtATime", values)
+
+    def parameters(self):
+        return list(self.values)
+
+    def runs(self, loop):
+        return [({n: v}, n) for n, vals in self.values.items() for v in vals]
+
+    def to_dict(self):
+        return {"design": {"kind": self.kind}, "parameters": dict(self.values)}
+
+
+class Grid(Design):
+    """The full factorial of the given values (the last name varies fastest).
+
+    Parameters
+    ----------
+    values : dict of str to sequence
+    """
+
+    kind = "grid"
+
+    def __init__(self, values):
+        self.values = _check_values("Grid", values)
+
+    def parameters(self):
+        return list(self.values)
+
+    def runs(self, loop):
+        names = list(self.values)
+        return [(dict(zip(names, combo)), "grid")
+                for combo in itertools.product(*self.values.values())]
+
+    def to_dict(self):
+        return {"design": {"kind": self.kind}, "parameters": dict(self.values)}
+
+
+class LocalSensitivity(Design):
+    """Normalised local sensitivities by central differences.
+
+    For each parameter ``p`` with value ``p0`` at the point, the runs
+    ``p0 - dp`` and ``p0 + dp`` with ``dp = rel_step * |p0|`` (``rel_step``
+    when ``p0 = 0``) give ``dM/dp = (M+ - M-) / (2 dp)`` and the normalised
+    sensitivity ``S = dM/dp * p0 / M0``.
+
+    The difference quotient is only as good as the solver is accurate:
+    its error is about ``rtol / rel_step`` relative. The design therefore
+    runs the solver with ``rtol = rel_step * 1e-4`` (and ``atol = rtol *
+    1e-2``) unless told otherwise, and its analysis says
+    ``tolerance_ok = False`` when ``rtol > rel_step * 1e-2``, and
+    ``resolved = False`` when ``|M+ - M-|`` is below ``100 rtol (|M0| +
+    atol)``, the noise the solver may leave in ``M``.
+
+    Parameters
+    ----------
+    parameters : sequence of str
+        Names to differentiate with respect to.
+    rel_step : float, 0 < rel_step < 1, default=1e-2
+    at : dict, optional
+        The point (name -> value); the loop's own values by default.
+    rtol, atol : float, optional
+        Solver tolerances; ``rel_step * 1e-4`` and ``rtol * 1e-2`` by default.
+    """
+
+    kind = "local"
+
+    def __init__(self, parameters, *, rel_step=1e-2, at=None, rtol=None, atol=None):
+        if isinstance(parameters, str) or not np.iterable(parameters) or not list(parameters):
+            raise ValueError("The 'parameters' parameter of LocalSensitivity must be a "
+                             f"non-empty sequence of names. Got {parameters!r} instead.")
+        self.names = list(parameters)
+        if not (isinstance(rel_step, numbers.Real) and 0 < rel_step < 1):
+            raise ValueError("The 'rel_step' parameter of LocalSensitivity must be a "
+                             f"float in (0, 1). Got {rel_step!r} instead.")
+        self.rel_step = float(rel_step)
+        self.at = dict(at or {})
+        for key, val in (("rtol", rtol), ("atol", atol)):
+            if val is not None and not (isinstance(val, numbers.Real) and val > 0):
+                raise ValueError(f"The {key!r} parameter of LocalSensitivity must be a "
+                                 f"float > 0. Got {val!r} instead.")
+        self.rtol = None if rtol is None else float(rtol)
+        self.atol = None if atol is None else float(atol)
+
+    def parameters(self):
+        return list(self.names)
+
+    def _point(self, loop):
+        point = {}
+        for n in self.names:
+            v = self.at.get(n, loop.nominal(n))
+            if v is None or not isinstance(v, numbers.Real):
+                raise ValueError(f"LocalSensitivity needs a numeric value of {n!r} at the "
+                                 "point; the loop has none: give it in 'at'.")
+            point[n] = float(v)
+        return {**self.at, **point}
+
+    def _step(self, p0):
+        return self.rel_step * abs(p0) if p0 != 0 else self.rel_step
+
+    def runs(self, loop):
+        point = self._point(loop)
+        out = [(dict(point), "base")]
+        for n in self.names:
+            dp = self._step(point[n])
+            out.append(({**point, n: point[n] - dp}, f"{n}-"))
+            out.append(({**point, n: point[n] + dp}, f"{n}+"))
+        return out
+
+    def solver_overrides(self, solver):
+        rtol = self.rtol if self.rtol is not None else self.rel_step * 1e-4
+        atol = self.atol if self.atol is not None else rtol * 1e-2
+        return {"rtol": rtol, "atol": atol}
+
+    def analyse(self, table, loop, outputs, solver):
+        rtol, atol = solver["rtol"], solver["atol"]
+        tolerance_ok = rtol <= self.rel_step * 1e-2
+        point = self._point(loop)
+        by_group = {g: rows for g, rows in table.groupby("group")}
+        result = {}
+        for metric in outputs:
+            entry = {}
+            base = by_group.get("base")
+            m0 = float(base[metric].iloc[0]) if base is not None and metric in base else math.nan
+            for n in self.names:
+                dp = self._step(point[n])
+                lo, hi = by_group.get(f"{n}-"), by_group.get(f"{n}+")
+                if lo is None or hi is None or metric not in table:
+                    entry[n] = {"derivative": math.nan, "normalised": math.nan,
+                                "resolved": False, "tolerance_ok": tolerance_ok,
+                                "note": "a run is missing"}
+                    continue
+                mm, mp = float(lo[metric].iloc[0]), float(hi[metric].iloc[0])
+                deriv = (mp - mm) / (2 * dp)
+                norm = deriv * point[n] / m0 if m0 != 0 and math.isfinite(m0) else math.nan
+                noise = 100 * rtol * (abs(m0) + atol)
+                resolved = bool(math.isfinite(deriv) and abs(mp - mm) >= noise)
+                notes = []
+                if not tolerance_ok:
+                    notes.append(f"solver rtol = {rtol:g} is not well below the step "
+                                 f"rel_step = {self.rel_step:g} (needs rtol <= "
+                                 f"{self.rel_step * 1e-2:g}): the quotient may be noise")
+                if not resolved:
+                    notes.append(f"|M+ - M-| = {abs(mp - mm):.3g} is below the solver "
+                                 f"noise floor {noise:.3g}: sensitivity not resolved "
+                                 "(it may be zero)")
+                entry[n] = {"derivative": deriv, "normalised": norm, "value": point[n],
+                            "step": dp, "metric": m0, "resolved": resolved,
+                            "tolerance_ok": tolerance_ok, "note": "; ".join(notes)}
+            result[metric] = entry
+        return result
+
+    def to_dict(self):
+        d = {"kind": self.kind, "rel_step": self.rel_step}
+        if self.rtol is not None:
+            d["rtol"] = self.rtol
+        if self.atol is not None:
+            d["atol"] = self.atol
+        return {"design": d,
+                "parameters": {n: self.at.get(n, "loop") for n in self.names},
+                **({"set": {k: v for k, v in self.at.items() if k not in self.names}}
+                   if set(self.at) - set(self.names) else {})}
+
+
+class _SALibDesign(Design):
+    def __init__(self, bounds, *, seed=0, conf_level=0.95, num_resamples=100):
+        self.bounds = _check_bounds(type(self).__name__, bounds)
+        self.seed = int(seed)
+        self.conf_level = float(conf_level)
+        self.num_resamples = int(num_resamples)
+
+    def parameters(self):
+        return list(self.bounds)
+
+    @property
+    def problem(self):
+        """The SALib problem dict."""
+        return {"num_vars": len(self.bounds), "names": list(self.bounds),
+                "bounds": [list(b) for b in self.bounds.values()]}
+
+    def samples(self):
+        """The SALib sample matrix ``X`` (one row per run)."""
+        raise NotImplementedError
+
+    def runs(self, loop):
+        names = list(self.bounds)
+        return [(dict(zip(names, map(float, row))), self.kind) for row in self.samples()]
+
+    def _y(self, table, metric):
+        t = table.sort_values("run")
+        if metric not in t:
+            return None, f"metric {metric!r} is in no row"
+        y = t[metric].to_numpy(dtype=float)
+        bad = int(np.sum(~np.isfinite(y)))
+        if bad:
+            return None, (f"{bad} of {y.size} runs failed or gave a non-finite "
+                          f"{metric!r}; {type(self).__name__} indices need every run")
+        return y, None
+
+    def analyse(self, table, loop, outputs, solver):
+        out = {}
+        for metric in outputs:
+            y, err = self._y(table, metric)
+            if err:
+                out[metric] = {"error": err}
+                continue
+            res = self._analyse(y, table)
+            out[metric] = {k: np.asarray(v).tolist() for k, v in res.items()
+                           if k in self._keys}
+            out[metric]["names"] = list(self.bounds)
+        return out
+
+    def _base_dict(self):
+        return {"seed": self.seed, "conf_level": self.conf_level,
+                "num_resamples": self.num_resamples}
+
+    def to_dict(self):
+        return {"design": {"kind": self.kind, **self._options(), **self._base_dict()},
+                "parameters": {n: {"low": b[0], "high": b[1]} for n, b in self.bounds.items()}}
+
+
+class Morris(_SALibDesign):
+    """Morris elementary effects screening (SALib).
+
+    Parameters
+    ----------
+    bounds : dict of str to (low, high)
+    trajectories : int, >= 2, default=10
+        Number of trajectories ``r``; the design makes ``r (k + 1)`` runs.
+    levels : int, default=4
+        Number of grid levels ``p``.
+    seed : int, default=0
+    conf_level, num_resamples
+        Bootstrap confidence interval of ``mu*``.
+    """
+
+    kind = "morris"
+    _keys = ("mu", "mu_star", "sigma", "mu_star_conf")
+
+    def __init__(self, bounds, *, trajectories=10, levels=4, **kw):
+        super().__init__(bounds, **kw)
+        self.trajectories = int(trajectories)
+        self.levels = int(levels)
+        if self.trajectories < 2 or self.levels < 2:
+            raise ValueError("Morris needs trajectories >= 2 and levels >= 2. Got "
+                             f"{trajectories!r} and {levels!r} instead.")
+
+    def samples(self):
+        from SALib.sample import morris
+        return morris.sample(self.problem, self.trajectories, num_levels=self.levels,
+                             seed=self.seed)
+
+    def _analyse(self, y, table):
+        from SALib.analyze import morris
+        x = self.samples()
+        return morris.analyze(self.problem, x, y, num_resamples=self.num_resamples,
+                              conf_level=self.conf_level, num_levels=self.levels,
+                              seed=self.seed)
+
+    def _options(self):
+        return {"trajectories": self.trajectories, "levels": self.levels}
+
+
+class Sobol(_SALibDesign):
+    """Sobol first-order and total indices with Saltelli's sampling (SALib).
+
+    Parameters
+    ----------
+    bounds : dict of str to (low, high)
+    n : int, a power of 2, default=64
+        Base sample size; the design makes ``n (k + 2)`` runs
+        (``n (2k + 2)`` with ``second_order``).
+    second_order : bool, default=False
+    seed : int, default=0
+    conf_level, num_resamples
+        Bootstrap confidence intervals of ``S1`` and ``ST``.
+    """
+
+    kind = "sobol"
+    _keys = ("S1", "S1_conf", "ST", "ST_conf", "S2", "S2_conf")
+
+    def __init__(self, bounds, *, n=64, second_order=False, **kw):
+        super().__init__(bounds, **kw)
+        n = int(n)
+        if n < 2 or n & (n - 1):
+            raise ValueError(f"The 'n' parameter of Sobol must be a power of 2 >= 2. "
+                             f"Got {n!r} instead.")
+        self.n = n
+        self.second_order = bool(second_order)
+
+    def samples(self):
+        from SALib.sample import sobol
+        return sobol.sample(self.problem, self.n, calc_second_order=self.second_order,
+                            seed=self.seed)
+
+    def _analyse(self, y, table):
+        from SALib.analyze import sobol
+        return sobol.analyze(self.problem, y, calc_second_order=self.second_order,
+                             num_resamples=self.num_resamples,
+                             conf_level=self.conf_level, seed=self.seed)
+
+    def _options(self):
+        return {"n": self.n, "second_order": self.second_order}
+
+
+class FAST(_SALibDesign):
+    """Extended FAST first-order and total indices (SALib).
+
+    Parameters
+    ----------
+    bounds : dict of str to (low, high)
+    n : int, > 4 M^2, default=65
+        Samples per parameter; the design makes ``n k`` runs.
+    M : int, default=4
+        Interference parameter (number of harmonics).
+    seed : int, default=0
+    """
+
+    kind = "fast"
+    _keys = ("S1", "S1_conf", "ST", "ST_conf")
+
+    def __init__(self, bounds, *, n=65, M=4, **kw):
+        super().__init__(bounds, **kw)
+        self.n, self.M = int(n), int(M)
+        if self.M < 1 or self.n <= 4 * self.M**2:
+            raise ValueError(f"FAST needs M >= 1 and n > 4 M^2 = {4 * self.M**2}. Got "
+                             f"n = {n!r}, M = {M!r} instead.")
+
+    def samples(self):
+        from SALib.sample import fast_sampler
+        return fast_sampler.sample(self.problem, self.n, M=self.M, seed=self.seed)
+
+    def _analyse(self, y, table):
+        from SALib.analyze import fast
+        return fast.analyze(self.problem, y, M=self.M, num_resamples=self.num_resamples,
+                            conf_level=self.conf_level, seed=self.seed)
+
+    def _options(self):
+        return {"n": self.n, "M": self.M}
+
+
+#: Design classes by the name used in a study file.
+DESIGNS = {"oat": OneAtATime, "grid": Grid, "local": LocalSensitivity,
+           "morris": Morris, "sobol": Sobol, "fast": FAST}

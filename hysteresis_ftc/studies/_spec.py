@@ -1,0 +1,392 @@
+"""Study files: the TOML format of ``hysteresis-ftc sweep STUDY.toml``.
+
+A study file has up to seven tables; only ``[study]``, ``[loop]`` and
+``[parameters]`` are required. Parameter names are TOML quoted keys
+(``"actuator1.chi1"``); :meth:`Loop.names` lists those a loop accepts.
+
+.. code-block:: toml
+
+    [study]
+    name = "case3_chi1"             # required; used for the output files
+    description = "..."             # optional
+    design = "sobol"                # required: oat | grid | local | morris | sobol | fast
+    outputs = ["ise", "max_abs_e_final"]   # metrics to analyse and plot
+
+    [loop]
+    case = 3                        # the paper's Case 1, 2 or 3 ...
+    # factory = "mypkg.loops:my_loop"   # ... or a function returning a Loop
+    gain = "bounded"                # bounded | literal | polynomial | constant,
+                                    # or a table: gain = { name = "polynomial", p = 2 }
+    [loop.set]                      # values fixed for every run, by name
+    "lag.tau" = 0.001
+
+    [simulation]                    # keywords of hysteresis_ftc.simulate
+    t_final = 10.0                  # horizon, s (default 10)
+    n_points = 1001                 # output grid (default 1001)
+    method = "LSODA"                # optional: rtol, atol, max_step, timeout too
+
+    [metrics]
+    window = 1.0                    # final window of max_abs_e_final, s
+    recovery_tol = 0.05             # error band of the recovery times
+    functions = ["mypkg.metrics:overshoot"]   # user metrics f(response, params)
+
+    [design]                        # options of the design (all optional)
+    n = 64                          # sobol: base samples (power of 2); fast: samples per parameter
+    second_order = false            # sobol
+    trajectories = 10               # morris
+    levels = 4                      # morris
+    M = 4                           # fast
+    rel_step = 0.01                 # local: relative step of the central differences
+    seed = 0                        # morris, sobol, fast
+    conf_level = 0.95               # morris, sobol, fast
+    num_resamples = 100             # morris, sobol, fast
+
+    [parameters]                    # what varies, by name; the form depends on the design
+    # oat, grid: a list of values, or a range
+    "adaptation.Gamma" = { low = 1e-4, high = 1.0, num = 9, scale = "log" }
+    "gain" = ["bounded", "polynomial"]
+    # local: the point (a number), or "loop" for the loop's own value
+    # "plant.a[0]" = "loop"
+    # morris, sobol, fast: the range
+    # "actuator1.chi1" = { low = 0.5, high = 1.5 }   # or [0.5, 1.5]
+
+    [engine]                        # defaults for the command line's options
+    name = "joblib"                 # serial | joblib | dask
+    workers = 2
+    # scheduler = "tcp://scheduler:8786"   # dask only
+    # batch_size = 8
+
+A file with an unknown table or key, a value of the wrong type or outside
+its domain, or a parameter the loop does not have, is rejected with a
+:class:`SpecError` that names the offending key, for example
+``key 'simulation.t_final' must be a number > 0; got 'ten'``.
+"""
+
+from __future__ import annotations
+
+import math
+import numbers
+import tomllib
+from pathlib import Path
+
+import numpy as np
+
+__all__ = ["SpecError", "load", "parse", "build_study"]
+
+_METHODS = ("LSODA", "Radau", "BDF", "RK45", "RK23", "DOP853")
+_GAINS = ("bounded", "literal", "polynomial", "constant")
+_TABLES = ("study", "loop", "simulation", "metrics", "design", "parameters", "engine")
+_DESIGN_KEYS = {
+    "oat": (), "grid": (),
+    "local": ("rel_step", "rtol", "atol"),
+    "morris": ("trajectories", "levels", "seed", "conf_level", "num_resamples"),
+    "sobol": ("n", "second_order", "seed", "conf_level", "num_resamples"),
+    "fast": ("n", "M", "seed", "conf_level", "num_resamples"),
+}
+
+
+class SpecError(ValueError):
+    """A study file that cannot be used; ``key`` is the offending key."""
+
+    def __init__(self, source, key, message):
+        self.source, self.key = source, key
+        super().__init__(f"{source}: key {key!r} {message}")
+
+
+def _qkey(*parts):
+    out = []
+    for p in parts:
+        out.append(f'"{p}"' if any(ch in p for ch in ".[] ") else p)
+    return ".".join(out)
+
+
+class _Checker:
+    def __init__(self, source):
+        self.source = source
+
+    def error(self, key, message):
+        raise SpecError(self.source, key, message)
+
+    def table(self, data, key, allowed, required=()):
+        if not isinstance(data, dict):
+            self.error(key, f"must be a table; got {data!r}")
+        for k in data:
+            if k not in allowed:
+                self.error(f"{key}.{_qkey(k)}" if key else _qkey(k),
+                           f"is not a known key{' of [' + key + ']' if key else ''}; "
+                           f"known keys: {', '.join(allowed)}")
+        for k in required:
+            if k not in data:
+                self.error(f"{key}.{k}" if key else k, "is required but missing")
+        return data
+
+    def number(self, key, value, *, low=None, closed=False, integer=False):
+        ok_type = (isinstance(value, numbers.Integral) if integer
+                   else isinstance(value, numbers.Real)) and not isinstance(value, bool)
+        what = "an integer" if integer else "a number"
+        if low is not None:
+            what += f" {'>=' if closed else '>'} {low:g}"
+        if not ok_type or not math.isfinite(value):
+            self.error(key, f"must be {what}; got {value!r}")
+        if low is not None and (value < low if closed else value <= low):
+            self.error(key, f"must be {what}; got {value!r}")
+        return int(value) if integer else float(value)
+
+    def string(self, key, value, choices=None):
+        if not isinstance(value, str):
+            self.error(key, f"must be a string; got {value!r}")
+        if choices is not None and value not in choices:
+            self.error(key, f"must be one of {', '.join(map(repr, choices))}; got {value!r}")
+        return value
+
+    def strings(self, key, value):
+        if not isinstance(value, list) or not all(isinstance(v, str) for v in value):
+            self.error(key, f"must be a list of strings; got {value!r}")
+        return list(value)
+
+
+def load(source):
+    """``(spec, source_name)`` from a path, TOML text or a dict; validated."""
+    if isinstance(source, dict):
+        return parse(source, "<spec>"), "<spec>"
+    path = Path(source)
+    if not path.exists():
+        raise FileNotFoundError(f"The study file {str(path)!r} does not exist.")
+    try:
+        data = tomllib.loads(path.read_text())
+    except tomllib.TOMLDecodeError as exc:
+        raise SpecError(str(path), "<file>", f"is not valid TOML: {exc}") from exc
+    return parse(data, str(path)), str(path)
+
+
+def parse(data, source="<spec>"):
+    """Validate a parsed study file and return it normalised (defaults filled)."""
+    c = _Checker(source)
+    c.table(data, "", _TABLES, required=("study", "loop", "parameters"))
+    out = {}
+
+    st = c.table(data["study"], "study", ("name", "description", "design", "outputs"),
+                 required=("name", "design"))
+    kind = c.string("study.design", st["design"], tuple(_DESIGN_KEYS))
+    out["study"] = {"name": c.string("study.name", st["name"]),
+                    "description": c.string("study.description", st.get("description", "")),
+                    "design": kind,
+                    "outputs": c.strings("study.outputs",
+                                         st.get("outputs", ["ise", "max_abs_e_final"]))}
+    if not out["study"]["name"]:
+        c.error("study.name", "must not be empty")
+
+    lp = c.table(data["loop"], "loop", ("case", "factory", "gain", "set"))
+    loop = {}
+    if ("case" in lp) == ("factory" in lp):
+        c.error("loop.case", "or 'loop.factory' is required (exactly one of them)")
+    if "case" in lp:
+        loop["case"] = c.number("loop.case", lp["case"], integer=True)
+        if loop["case"] not in (1, 2, 3):
+            c.error("loop.case", f"must be 1, 2 or 3; got {lp['case']!r}")
+    else:
+        loop["factory"] = c.string("loop.factory", lp["factory"])
+        if ":" not in loop["factory"]:
+            c.error("loop.factory", f"must be 'module:function'; got {lp['factory']!r}")
+    gain = lp.get("gain", "bounded")
+    if isinstance(gain, dict):
+        c.table(gain, "loop.gain", ("name", "k", "p", "g"), required=("name",))
+        c.string("loop.gain.name", gain["name"], _GAINS)
+        for k in ("k", "p", "g"):
+            if k in gain:
+                c.number(f"loop.gain.{k}", gain[k])
+    else:
+        c.string("loop.gain", gain, _GAINS)
+    loop["gain"] = gain
+    loop_set = c.table(lp.get("set", {}), "loop.set", tuple(lp.get("set", {})))
+    for k, v in loop_set.items():
+        if not (isinstance(v, (str, numbers.Real)) and not isinstance(v, bool)):
+            c.error(_qkey("loop", "set", k), f"must be a number or a string; got {v!r}")
+    loop["set"] = dict(loop_set)
+    out["loop"] = loop
+
+    sim = c.table(data.get("simulation", {}), "simulation",
+                  ("t_final", "n_points", "method", "rtol", "atol", "max_step", "timeout"))
+    simulation = {"t_final": c.number("simulation.t_final", sim.get("t_final", 10.0), low=0),
+                  "n_points": c.number("simulation.n_points", sim.get("n_points", 1001),
+                                       low=2, closed=True, integer=True)}
+    if "method" in sim:
+        simulation["method"] = c.string("simulation.method", sim["method"], _METHODS)
+    for k in ("rtol", "atol", "max_step", "timeout"):
+        if k in sim:
+            simulation[k] = c.number(f"simulation.{k}", sim[k], low=0)
+    out["simulation"] = simulation
+
+    met = c.table(data.get("metrics", {}), "metrics", ("window", "recovery_tol", "functions"))
+    out["metrics"] = {
+        "window": c.number("metrics.window", met.get("window", 1.0), low=0),
+        "recovery_tol": c.number("metrics.recovery_tol", met.get("recovery_tol", 0.05), low=0),
+        "functions": c.strings("metrics.functions", met.get("functions", []))}
+    for i, f in enumerate(out["metrics"]["functions"]):
+        if ":" not in f:
+            c.error(f"metrics.functions[{i}]", f"must be 'module:function'; got {f!r}")
+
+    des = c.table(data.get("design", {}), "design", _DESIGN_KEYS[kind])
+    design = {}
+    for k, v in des.items():
+        key = f"design.{k}"
+        if k in ("trajectories", "levels", "n", "M", "num_resamples"):
+            design[k] = c.number(key, v, low=1, closed=True, integer=True)
+        elif k == "seed":
+            design[k] = c.number(key, v, low=0, closed=True, integer=True)
+        elif k == "second_order":
+            if not isinstance(v, bool):
+                c.error(key, f"must be true or false; got {v!r}")
+            design[k] = v
+        elif k == "conf_level":
+            design[k] = c.number(key, v, low=0)
+            if design[k] >= 1:
+                c.error(key, f"must be a number in (0, 1); got {v!r}")
+        else:
+            design[k] = c.number(key, v, low=0)
+    if kind == "sobol" and "n" in design and design["n"] & (design["n"] - 1):
+        c.error("design.n", f"must be a power of 2 for a Sobol design; got {design['n']!r}")
+    if kind == "fast" and design.get("n", 65) <= 4 * design.get("M", 4) ** 2:
+        c.error("design.n", f"must exceed 4 M^2 = {4 * design.get('M', 4) ** 2} for a "
+                f"FAST design; got {design.get('n', 65)!r}")
+    if kind == "local" and "rel_step" in design and design["rel_step"] >= 1:
+        c.error("design.rel_step", f"must be a number in (0, 1); got {design['rel_step']!r}")
+    out["design"] = design
+
+    params = data["parameters"]
+    if not isinstance(params, dict) or not params:
+        c.error("parameters", f"must be a non-empty table of parameter names; got {params!r}")
+    out["parameters"] = {name: _parameter(c, kind, name, value)
+                         for name, value in params.items()}
+
+    eng = c.table(data.get("engine", {}), "engine",
+                  ("name", "workers", "scheduler", "batch_size"))
+    engine = {}
+    if "name" in eng:
+        engine["name"] = c.string("engine.name", eng["name"], ("serial", "joblib", "dask"))
+    for k in ("workers", "batch_size"):
+        if k in eng:
+            engine[k] = c.number(f"engine.{k}", eng[k], low=1, closed=True, integer=True)
+    if "scheduler" in eng:
+        engine["scheduler"] = c.string("engine.scheduler", eng["scheduler"])
+    if engine:
+        out["engine"] = engine
+    return out
+
+
+def _parameter(c, kind, name, value):
+    key = _qkey("parameters", name)
+    if kind in ("oat", "grid"):
+        if isinstance(value, list):
+            if not value:
+                c.error(key, "must be a non-empty list of values or a range table")
+            for i, v in enumerate(value):
+                if not (isinstance(v, (str, numbers.Real)) and not isinstance(v, bool)):
+                    c.error(f"{key}[{i}]", f"must be a number or a string; got {v!r}")
+            return list(value)
+        if isinstance(value, dict):
+            c.table(value, key, ("low", "high", "num", "scale"),
+                    required=("low", "high", "num"))
+            low = c.number(f"{key}.low", value["low"])
+            high = c.number(f"{key}.high", value["high"])
+            num = c.number(f"{key}.num", value["num"], low=1, closed=True, integer=True)
+            scale = c.string(f"{key}.scale", value.get("scale", "linear"), ("linear", "log"))
+            if scale == "log":
+                if low <= 0 or high <= 0:
+                    c.error(f"{key}.low", f"and 'high' must be > 0 for a log range; "
+                            f"got {low!r}, {high!r}")
+                return [float(v) for v in np.geomspace(low, high, num)]
+            return [float(v) for v in np.linspace(low, high, num)]
+        c.error(key, f"must be a list of values or a table {{low, high, num, scale}} for "
+                f"a {kind!r} design; got {value!r}")
+    if kind == "local":
+        if value == "loop":
+            return "loop"
+        if isinstance(value, numbers.Real) and not isinstance(value, bool) \
+                and math.isfinite(value):
+            return float(value)
+        c.error(key, f"must be a number (the point) or \"loop\" for a 'local' design; "
+                f"got {value!r}")
+    if isinstance(value, dict):
+        c.table(value, key, ("low", "high"), required=("low", "high"))
+        low, high = value["low"], value["high"]
+    elif isinstance(value, list) and len(value) == 2:
+        low, high = value
+    else:
+        c.error(key, f"must be a range {{ low = ..., high = ... }} or [low, high] for a "
+                f"{kind!r} design; got {value!r}")
+    low = c.number(f"{key}.low", low)
+    high = c.number(f"{key}.high", high)
+    if not low < high:
+        c.error(key, f"must have low < high; got low = {low!r}, high = {high!r}")
+    return {"low": low, "high": high}
+
+
+def build_study(spec, source="<spec>"):
+    """The :class:`~hysteresis_ftc.studies.sweep.Study` of a parsed spec.
+
+    Parameter names and the ends of every range are checked against the
+    loop here; errors name the key.
+    """
+    from . import _designs
+    from ._parameters import Loop, ParameterError
+    from .sweep import Study, _resolve_function
+
+    c = _Checker(source)
+    lp = spec["loop"]
+    if "case" in lp:
+        loop = Loop.paper(lp["case"], gain=lp["gain"])
+    else:
+        try:
+            factory = _resolve_function(lp["factory"])
+            loop = factory()
+        except Exception as exc:  # noqa: BLE001 - reported with the key
+            c.error("loop.factory", f"could not make a Loop: {exc}")
+        if not isinstance(loop, Loop):
+            c.error("loop.factory", f"must return a Loop; got {loop!r}")
+    for name, value in lp["set"].items():
+        try:
+            loop = loop.fix({name: value})
+        except ParameterError as exc:
+            c.error(_qkey("loop", "set", name), f"is not usable: {exc}")
+    for i, ref in enumerate(spec["metrics"]["functions"]):
+        try:
+            _resolve_function(ref)
+        except ValueError as exc:
+            c.error(f"metrics.functions[{i}]", f"is not usable: {exc}")
+
+    kind = spec["study"]["design"]
+    params = spec["parameters"]
+    for name in params:
+        try:
+            loop.canonical(name)
+        except ParameterError as exc:
+            c.error(_qkey("parameters", name), f"is not a parameter of the loop: {exc}")
+    for name, value in params.items():
+        if value == "loop":
+            continue
+        ends = (value if isinstance(value, list) else
+                [value["low"], value["high"]] if isinstance(value, dict) else [value])
+        nums = [v for v in ends if isinstance(v, numbers.Real)]
+        probes = ([min(nums), max(nums)] if len(nums) == len(ends) else list(ends))
+        for v in dict.fromkeys(probes):
+            try:
+                loop.build({name: v})
+            except ParameterError as exc:
+                c.error(_qkey("parameters", name), f"has a value outside its domain: {exc}")
+
+    d = spec["design"]
+    if kind in ("oat", "grid"):
+        design = _designs.DESIGNS[kind](params)
+    elif kind == "local":
+        at = {n: v for n, v in params.items() if v != "loop"}
+        design = _designs.LocalSensitivity(list(params), at=at, **d)
+    else:
+        bounds = {n: (v["low"], v["high"]) for n, v in params.items()}
+        design = _designs.DESIGNS[kind](bounds, **d)
+    st, sim, met = spec["study"], spec["simulation"], spec["metrics"]
+    solver = {k: v for k, v in sim.items() if k not in ("t_final", "n_points")}
+    return Study(loop, design, name=st["name"], description=st["description"],
+                 t_final=sim["t_final"], n_points=sim["n_points"], solver=solver,
+                 window=met["window"], recovery_tol=met["recovery_tol"],
+                 functions=met["functions"], outputs=st["outputs"], spec=spec)

@@ -1,0 +1,443 @@
+"""Parameter studies: sweeps, local and global sensitivity, in parallel.
+
+A :class:`Study` is a closed loop (:class:`Loop`), a design (which runs to
+make), the simulation options and the metrics. :meth:`Study.run` checks
+every parameter name and value before anything starts, makes the runs on
+an engine (serial, joblib by default, Dask), saves each finished batch,
+and returns a :class:`StudyResult`: a tidy table with one row per run and
+the design's analysis. A study file (TOML, see :mod:`._spec`) describes
+the same thing for the command line ``hysteresis-ftc sweep``.
+
+Examples
+--------
+>>> from hysteresis_ftc.studies.sweep import Loop, OneAtATime, Study
+>>> study = Study(Loop.paper(1), OneAtATime({"adaptation.Gamma": [5e-4, 5e-2]}),
+...               t_final=0.05, n_points=11, name="doc")
+>>> result = study.run(engine="serial", progress=False)
+>>> list(result.table["status"])
+['ok', 'ok']
+"""
+
+from __future__ import annotations
+
+import importlib
+import math
+import numbers
+import shutil
+import time
+import traceback
+from pathlib import Path
+
+from .._simulate import SimulationError, simulate
+from . import _spec
+from ._designs import (DESIGNS, FAST, Design, Grid, LocalSensitivity, Morris,
+                       OneAtATime, Sobol)
+from ._engines import DaskEngine, JoblibEngine, SerialEngine, batches, get_engine
+from ._parameters import Loop, ParameterError
+from ._results import ResultStore, StudyResult, rows_to_table
+from .metrics import study_metrics
+
+__all__ = ["Study", "run_study", "load_study", "Loop", "ParameterError", "StudyResult",
+           "OneAtATime", "Grid", "LocalSensitivity", "Morris", "Sobol", "FAST",
+           "SerialEngine", "JoblibEngine", "DaskEngine", "SpecError"]
+
+SpecError = _spec.SpecError
+
+_SOLVER_KEYS = ("method", "rtol", "atol", "max_step", "timeout")
+_DEFAULT_OUTPUTS = ("ise", "max_abs_e_final")
+
+
+def _version():
+    from .. import __version__
+    return __version__
+
+
+def _resolve_function(ref):
+    """A metric function from a callable or a ``"module:function"`` string."""
+    if callable(ref):
+        return ref
+    if not isinstance(ref, str) or ":" not in ref:
+        raise ValueError(f"A metric function must be a callable or a 'module:function' "
+                         f"string. Got {ref!r} instead.")
+    mod, _, attr = ref.partition(":")
+    try:
+        obj = importlib.import_module(mod)
+        for part in attr.split("."):
+            obj = getattr(obj, part)
+    except (ImportError, AttributeError) as exc:
+        raise ValueError(f"The metric function {ref!r} cannot be imported: {exc}") from exc
+    if not callable(obj):
+        raise ValueError(f"The metric function {ref!r} is not callable.")
+    return obj
+
+
+def _function_name(ref):
+    if isinstance(ref, str):
+        return ref.rpartition(":")[2].rpartition(".")[2]
+    return getattr(ref, "__name__", type(ref).__name__)
+
+
+def _function_ref(ref):
+    if isinstance(ref, str):
+        return ref
+    mod, qual = getattr(ref, "__module__", None), getattr(ref, "__qualname__", None)
+    return f"{mod}:{qual}" if mod and qual else repr(ref)
+
+
+def evaluate_run(loop, values, *, t_final, n_points, solver, window=1.0,
+                 recovery_tol=0.05, functions=()):
+    """Build the loop with ``values``, simulate it and compute the metrics.
+
+    Never raises for a bad run: a :class:`~hysteresis_ftc.SimulationError`
+    gives ``status = "failed"``, any other exception ``status = "error"``,
+    each with its message; the metrics are then absent (NaN in the table).
+
+    Parameters
+    ----------
+    loop : Loop
+    values : dict
+        Parameter values by name.
+    t_final, n_points, solver
+        Horizon, grid and the solver keywords of :func:`hysteresis_ftc.simulate`.
+    window, recovery_tol
+        Options of :func:`~hysteresis_ftc.studies.metrics.study_metrics`.
+    functions : sequence of callables or "module:function" strings
+        User metrics ``f(response, params) -> float or dict``, where
+        ``params`` holds every parameter value of the run by name (the
+        loop's fixed ones too). A float goes in the column named after the
+        function, a dict's items in columns named by their keys.
+
+    Returns
+    -------
+    dict
+        The row: metrics, ``status``, ``message``, ``t_reached``, ``wall_s``.
+    """
+    start = time.perf_counter()
+    row = {"status": "ok", "message": "", "t_reached": math.nan}
+    stage = "build"
+    try:
+        system = loop.build(values)
+        stage = "simulate"
+        response = simulate(system, t_final, n_points=n_points, **solver)
+        row["t_reached"] = float(response.time[-1])
+        stage = "metrics"
+        metrics = study_metrics(response, window=window,
+                                failure_times=loop.failure_times(values),
+                                recovery_tol=recovery_tol)
+        params = {**loop.fixed, **values}
+        response.params = params
+        response.loop = loop
+        response.solver = dict(solver, t_final=t_final, n_points=n_points)
+        for ref in functions:
+            stage = f"metric function {_function_name(ref)!r}"
+            out = _resolve_function(ref)(response, params)
+            if isinstance(out, dict):
+                metrics.update({str(k): _scalar(v) for k, v in out.items()})
+            else:
+                metrics[_function_name(ref)] = _scalar(out)
+        row.update(metrics)
+    except SimulationError as exc:
+        row.update(status="failed", message=str(exc), t_reached=float(exc.t_reached))
+    except Exception as exc:  # noqa: BLE001 - one bad run must not stop the study
+        last = traceback.extract_tb(exc.__traceback__)[-1]
+        row.update(status="error",
+                   message=f"{stage}: {type(exc).__name__}: {exc} "
+                           f"({Path(last.filename).name}:{last.lineno})")
+    row["wall_s"] = time.perf_counter() - start
+    return row
+
+
+def _scalar(v):
+    if isinstance(v, bool):
+        return float(v)
+    if isinstance(v, numbers.Real):
+        return float(v)
+    if hasattr(v, "item") and getattr(v, "size", 2) == 1:
+        return float(v.item())
+    if isinstance(v, str):
+        return v
+    raise TypeError(f"A metric function must return a number or a dict of numbers. "
+                    f"Got {v!r} instead.")
+
+
+_WORKER_LOOPS = {}
+
+
+def _run_batch(task):
+    """Evaluate one batch in a worker: ``task = (loop, options, [(run, values, group)])``."""
+    loop, options, items = task
+    loop = _WORKER_LOOPS.setdefault(loop.token, loop)
+    if len(_WORKER_LOOPS) > 16:  # keep the cache small
+        _WORKER_LOOPS.pop(next(iter(_WORKER_LOOPS)))
+        _WORKER_LOOPS[loop.token] = loop
+    rows = []
+    for run, values, group in items:
+        row = {"run": run, "group": group, **values}
+        row.update(evaluate_run(loop, values, **options))
+        rows.append(row)
+    return rows
+
+
+class Study:
+    """A parameter study of a closed loop.
+
+    Parameters
+    ----------
+    loop : Loop
+        The loop to rebuild per run (:meth:`Loop.paper` for the paper's).
+    design : Design
+        :class:`OneAtATime`, :class:`Grid`, :class:`LocalSensitivity`,
+        :class:`Morris`, :class:`Sobol` or :class:`FAST`.
+    name : str, default="study"
+    description : str, default=""
+    t_final : float, > 0, default=10.0
+        Horizon of every run, in seconds.
+    n_points : int, >= 2, default=1001
+        Output grid of every run.
+    solver : dict, optional
+        ``method``, ``rtol``, ``atol``, ``max_step``, ``timeout`` of
+        :func:`hysteresis_ftc.simulate` (its defaults otherwise; a
+        :class:`LocalSensitivity` design tightens ``rtol`` and ``atol``).
+    window : float, > 0, default=1.0
+        Final window of the ``max_abs_e_final`` metric.
+    recovery_tol : float, > 0, default=0.05
+        Error band of the recovery times.
+    functions : sequence of callables or "module:function" strings
+        User metrics; see :func:`evaluate_run`.
+    outputs : sequence of str, optional
+        The metrics the design analyses and the plots show; ``ise`` and
+        ``max_abs_e_final`` by default.
+    spec : dict, optional
+        The specification to save (set by :func:`load_study`; built from
+        the arguments otherwise).
+    """
+
+    def __init__(self, loop, design, *, name="study", description="", t_final=10.0,
+                 n_points=1001, solver=None, window=1.0, recovery_tol=0.05,
+                 functions=(), outputs=None, spec=None):
+        if not isinstance(loop, Loop):
+            raise TypeError(f"The 'loop' parameter of Study must be a Loop. Got "
+                            f"{loop!r} instead.")
+        if not isinstance(design, Design):
+            raise TypeError(f"The 'design' parameter of Study must be a Design "
+                            f"({', '.join(sorted(DESIGNS))}). Got {design!r} instead.")
+        self.loop, self.design = loop, design
+        self.name, self.description = str(name), str(description)
+        if not (isinstance(t_final, numbers.Real) and t_final > 0):
+            raise ValueError(f"The 't_final' parameter of Study must be a float > 0. "
+                             f"Got {t_final!r} instead.")
+        if not (isinstance(n_points, numbers.Integral) and n_points >= 2):
+            raise ValueError(f"The 'n_points' parameter of Study must be an integer >= 2. "
+                             f"Got {n_points!r} instead.")
+        self.t_final, self.n_points = float(t_final), int(n_points)
+        solver = dict(solver or {})
+        unknown = set(solver) - set(_SOLVER_KEYS)
+        if unknown:
+            raise ValueError(f"The 'solver' parameter of Study takes keys among "
+                             f"{list(_SOLVER_KEYS)}. Got {sorted(unknown)} instead.")
+        self.solver = solver
+        self.window, self.recovery_tol = float(window), float(recovery_tol)
+        self.functions = list(functions)
+        for ref in self.functions:
+            _resolve_function(ref)
+        if outputs is None:
+            outputs = list(_DEFAULT_OUTPUTS)
+        self.outputs = [str(o) for o in outputs]
+        self._spec = spec
+
+    # ----------------------------------------------------------------- spec
+    def spec(self):
+        """The specification, as a study file holds it (see :mod:`._spec`)."""
+        if self._spec is not None:
+            return self._spec
+        d = self.design.to_dict()
+        loop = self.loop.describe()
+        return {
+            "study": {"name": self.name, "description": self.description,
+                      "design": self.design.kind, "outputs": list(self.outputs)},
+            "loop": loop,
+            "simulation": {"t_final": self.t_final, "n_points": self.n_points,
+                           **self.solver},
+            "metrics": {"window": self.window, "recovery_tol": self.recovery_tol,
+                        "functions": [_function_ref(f) for f in self.functions]},
+            "design": {k: v for k, v in d["design"].items() if k != "kind"},
+            "parameters": d["parameters"],
+        }
+
+    def solver_options(self):
+        """The solver keywords of every run (with the design's changes)."""
+        solver = {"rtol": 1e-6, "atol": 1e-8, **self.solver}
+        solver.update(self.design.solver_overrides(solver))
+        return solver
+
+    def runs(self):
+        """``[(run, values, group), ...]`` of the design."""
+        return [(i, values, group) for i, (values, group)
+                in enumerate(self.design.runs(self.loop))]
+
+    def check(self):
+        """Validate every run's names and values; raises :class:`ParameterError`."""
+        runs = self.runs()
+        self.loop.check([values for _, values, _ in runs])
+        return runs
+
+    # ------------------------------------------------------------------ run
+    def run(self, out=None, *, engine="joblib", workers=None, scheduler=None,
+            batch_size=None, progress=True, resume=True):
+        """Make the runs and analyse them.
+
+        Parameters
+        ----------
+        out : path, optional
+            Directory for ``study.json``, ``chunks/`` and ``results.csv``;
+            nothing is written without it. A directory that holds an
+            interrupted run of the same study is resumed.
+        engine : {"joblib", "serial", "dask"} or engine object, default="joblib"
+        workers : int, optional
+            Worker processes (all cores by default).
+        scheduler : str or distributed object, optional
+            Dask scheduler address, ``Client`` or cluster (``engine="dask"``).
+        batch_size : int, optional
+            Runs per task; by default about four tasks per worker, at most 64
+            runs each.
+        progress : bool, default=True
+            Show a progress bar (runs done, failures, time left) on stderr.
+        resume : bool, default=True
+            Reuse the finished runs saved in ``out``; ``False`` discards them.
+
+        Returns
+        -------
+        StudyResult
+
+        Raises
+        ------
+        ParameterError
+            Before any run, for an unknown name or a value outside its domain.
+        """
+        runs = self.check()
+        spec = self.spec()
+        solver = self.solver_options()
+        options = dict(t_final=self.t_final, n_points=self.n_points, solver=solver,
+                       window=self.window, recovery_tol=self.recovery_tol,
+                       functions=list(self.functions))
+        eng = get_engine(engine, workers=workers, scheduler=scheduler)
+        store = None
+        done = {}
+        meta = {"version": _version(), "engine": eng.describe(), "n_runs": len(runs),
+                "solver": solver}
+        key_spec = {k: v for k, v in spec.items() if k != "engine"}
+        if out is not None:
+            store = ResultStore(out)
+            if not resume and store.chunks.exists():
+                shutil.rmtree(store.chunks)
+            store.open(key_spec, meta)
+            done = _matching(store.done(), runs)
+        todo = [r for r in runs if r[0] not in done]
+        rows = list(done.values())
+        n_failed = sum(r.get("status") != "ok" for r in rows)
+        bar = _progress(progress, total=len(runs), initial=len(rows), desc=self.name)
+        bar.set_postfix(failed=n_failed)
+        try:
+            if todo:
+                if isinstance(eng, DaskEngine):
+                    eng.client()
+                tasks = [(self.loop, options, b)
+                         for b in batches(todo, eng.workers, batch_size)]
+                for chunk in eng.map(_run_batch, tasks):
+                    if store is not None:
+                        store.write_chunk(chunk)
+                    rows.extend(chunk)
+                    n_failed += sum(r["status"] != "ok" for r in chunk)
+                    bar.update(len(chunk))
+                    bar.set_postfix(failed=n_failed)
+        finally:
+            bar.close()
+            eng.close()
+        table = rows_to_table(rows, _parameter_columns(runs))
+        analysis = self.design.analyse(table, self.loop, self.outputs, solver)
+        if store is not None:
+            store.write_table(table)
+            store.write_meta(key_spec, meta, status="complete", analysis=analysis)
+        return StudyResult(name=self.name, design=self.design.kind, table=table,
+                           parameters=tuple(self.design.parameters()),
+                           outputs=tuple(self.outputs), analysis=analysis, spec=spec,
+                           version=_version(), out_dir=None if out is None else str(out))
+
+    def __repr__(self):
+        return (f"Study({self.name!r}, {self.loop!r}, {type(self.design).__name__}, "
+                f"{len(self.runs())} runs, t_final={self.t_final:g})")
+
+
+def _parameter_columns(runs):
+    cols = {}
+    for _, values, _ in runs:
+        for k in values:
+            cols[k] = None
+    return list(cols)
+
+
+def _matching(saved, runs):
+    """The saved rows whose parameters are those of the same run now."""
+    out = {}
+    for run, values, _ in runs:
+        row = saved.get(run)
+        if row is None:
+            continue
+        if all(_same(row.get(k), v) for k, v in values.items()):
+            out[run] = row
+    return out
+
+
+def _same(a, b):
+    if isinstance(a, numbers.Real) and isinstance(b, numbers.Real):
+        return a == b or (math.isnan(a) and math.isnan(b))
+    return a == b
+
+
+class _NoBar:
+    def update(self, n):
+        pass
+
+    def set_postfix(self, **kw):
+        pass
+
+    def close(self):
+        pass
+
+
+def _progress(enabled, **kw):
+    if not enabled:
+        return _NoBar()
+    from tqdm.auto import tqdm
+    return tqdm(unit="run", smoothing=0.1, **kw)
+
+
+def load_study(path_or_spec):
+    """A :class:`Study` from a study file (TOML) or an already parsed dict.
+
+    Raises
+    ------
+    SpecError
+        Naming the offending key (also for an unknown parameter name or a
+        value outside its domain).
+    """
+    spec, source = _spec.load(path_or_spec)
+    return _spec.build_study(spec, source)
+
+
+def run_study(study, out=None, **kwargs):
+    """Run a :class:`Study`, a study file or a parsed spec; see :meth:`Study.run`.
+
+    The ``[engine]`` table of a study file gives the defaults of ``engine``,
+    ``workers``, ``scheduler`` and ``batch_size``; keywords given here win.
+    """
+    if not isinstance(study, Study):
+        study = load_study(study)
+    eng = dict((study._spec or {}).get("engine", {}))
+    defaults = {"engine": eng.get("name", "joblib"), "workers": eng.get("workers"),
+                "scheduler": eng.get("scheduler"), "batch_size": eng.get("batch_size")}
+    for k, v in defaults.items():
+        if kwargs.get(k) is None and v is not None:
+            kwargs[k] = v
+    return study.run(out, **kwargs)
+
