@@ -3,6 +3,6 @@
 A new subcommand is one new module here and one line in :data:`COMMANDS`.
 """
 
-from . import reproduce
+from . import reproduce, sweep
 
-COMMANDS = [reproduce]
+COMMANDS = [reproduce, sweep]

@@ -2,5 +2,6 @@
 
 from . import metrics as metrics
 from . import paper as paper
+from . import sweep as sweep
 
-__all__ = ["metrics", "paper"]
+__all__ = ["metrics", "paper", "sweep"]
