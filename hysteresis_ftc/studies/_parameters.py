@@ -35,6 +35,8 @@ name                            closed_loop keyword it changes
 ``gain.k``, ``gain.p``, ``gain.g``  the parameter of that reading
                                 (``k`` of bounded and literal, ``p`` of
                                 polynomial, ``g`` of constant)
+``case``                        the paper's failure case 1, 2 or 3 (loops
+                                made with :meth:`Loop.paper` only)
 ==============================  ==============================================
 
 Signal indices start at 0 (``plant.a[0]``), block numbers at 1
@@ -243,6 +245,8 @@ class Loop:
             elif isinstance(f, PartialLoss):
                 out += [f"failure{j + 1}.at", f"failure{j + 1}.rho"]
         out += ["lag.tau", "gain", "gain.k", "gain.p", "gain.g"]
+        if self._paper_case is not None:
+            out.append("case")
         self._names = tuple(out)
         return list(out)
 
@@ -301,6 +305,8 @@ class Loop:
             return float(getattr(b["failures"][int(block[7:]) - 1], attr))
         if block == "lag":
             return b["lag"]
+        if block == "case":
+            return self._paper_case[0]
         if block == "gain":
             kind, gkw, _ = self._gain
             if attr is None:
@@ -311,6 +317,11 @@ class Loop:
         raise AssertionError(name)  # pragma: no cover
 
     def _check_type(self, name, value):
+        if name == "case":
+            if value not in _paper.CASES or isinstance(value, bool):
+                raise ParameterError(f"Parameter 'case' must be one of "
+                                     f"{sorted(_paper.CASES)}. Got {value!r} instead.")
+            return int(value)
         if name == "gain":
             if not isinstance(value, str) or value not in _GAIN_PARAMS:
                 raise ParameterError(
@@ -369,8 +380,12 @@ class Loop:
                                                   or n in ("adaptation.Gamma",
                                                            "adaptation.Gamma_k")), n))
         fail_kw = {}
+        if "case" in canon:
+            kw["failures"] = _paper.failures(canon["case"])
         for name in order:
             value = canon[name]
+            if name == "case":
+                continue
             block, attr, idx = _NAME_RE.match(name).groups()
             idx = None if idx is None else int(idx)
             if block in ("plant", "controller"):
@@ -406,6 +421,15 @@ class Loop:
                     gobj = None
         for j, changes in fail_kw.items():
             f = kw["failures"][j]
+            if f is None:
+                bad = ", ".join(f"'failure{j + 1}.{k}'" for k in changes)
+                raise ParameterError(f"Parameter {bad} does not apply: actuator {j + 1} "
+                                     f"does not fail in Case {canon.get('case')}.")
+            if (isinstance(f, Stuck) and "rho" in changes) or (
+                    isinstance(f, PartialLoss) and "value" in changes):
+                bad = ", ".join(f"'failure{j + 1}.{k}'" for k in changes)
+                raise ParameterError(f"Parameter {bad} does not apply to the failure "
+                                     f"{f!r} of actuator {j + 1}.")
             fields = {"at": f.at, **({"value": f.value} if isinstance(f, Stuck)
                                      else {"rho": f.rho}), **changes}
             try:
@@ -450,7 +474,10 @@ class Loop:
         """``{j: at}`` for each failing actuator ``j`` (0-based) after ``values``."""
         values = {**self._fixed, **dict(values or {})}
         out = {}
-        for j, f in enumerate(self._base["failures"]):
+        failures = self._base["failures"]
+        if "case" in values:
+            failures = _paper.failures(values["case"])
+        for j, f in enumerate(failures):
             if f is None:
                 continue
             key = f"failure{j + 1}.at"

@@ -37,7 +37,8 @@ from ._parameters import Loop, ParameterError
 from ._results import ResultStore, StudyResult, rows_to_table
 from .metrics import study_metrics
 
-__all__ = ["Study", "run_study", "load_study", "Loop", "ParameterError", "StudyResult",
+__all__ = ["Study", "run_study", "load_study", "evaluate_run", "RunParams", "Loop",
+           "ParameterError", "StudyResult",
            "OneAtATime", "Grid", "LocalSensitivity", "Morris", "Sobol", "FAST",
            "SerialEngine", "JoblibEngine", "DaskEngine", "SpecError"]
 
@@ -103,8 +104,9 @@ def evaluate_run(loop, values, *, t_final, n_points, solver, window=1.0,
         Options of :func:`~hysteresis_ftc.studies.metrics.study_metrics`.
     functions : sequence of callables or "module:function" strings
         User metrics ``f(response, params) -> float or dict``, where
-        ``params`` holds every parameter value of the run by name (the
-        loop's fixed ones too). A float goes in the column named after the
+        ``params`` maps every parameter name to its value in the run (a
+        :class:`RunParams`: the run's values, the loop's fixed ones, and the
+        loop's own value of any other name). A float goes in the column named after the
         function, a dict's items in columns named by their keys.
 
     Returns
@@ -124,7 +126,7 @@ def evaluate_run(loop, values, *, t_final, n_points, solver, window=1.0,
         metrics = study_metrics(response, window=window,
                                 failure_times=loop.failure_times(values),
                                 recovery_tol=recovery_tol)
-        params = {**loop.fixed, **values}
+        params = RunParams(loop, {**loop.fixed, **values})
         response.params = params
         response.loop = loop
         response.solver = dict(solver, t_final=t_final, n_points=n_points)
@@ -158,6 +160,17 @@ def _scalar(v):
         return v
     raise TypeError(f"A metric function must return a number or a dict of numbers. "
                     f"Got {v!r} instead.")
+
+
+class RunParams(dict):
+    """The parameter values of one run; other names give the loop's value."""
+
+    def __init__(self, loop, values):
+        super().__init__(values)
+        self._loop = loop
+
+    def __missing__(self, name):
+        return self._loop.nominal(name)
 
 
 _WORKER_LOOPS = {}
