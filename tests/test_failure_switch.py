@@ -1,0 +1,229 @@
+"""The failure switch, the failure model (3) with Remark 1 and Assumption 2.
+
+After its instant ``t_F`` a failed actuator delivers ``u = rho v + u_k``
+with ``rho u_k = 0``: ``rho = 1`` healthy, ``0 < rho < 1`` partial loss,
+``rho = 0`` stuck at ``u_k`` (``u_k = 0``: floating). One failure per
+actuator, never a recovery (Remark 1); at most ``m - 1`` stuck (Assumption 2).
+"""
+
+import math
+
+import control as ct
+import numpy as np
+import pytest
+import sympy as sp
+
+from hysteresis_ftc import StrictFeedbackModel
+from hysteresis_ftc._meta import block_info
+from hysteresis_ftc.blocks import PartialLoss, Stuck, failure_switch
+from hysteresis_ftc.systems import closed_loop, paper
+
+V_VALUES = [-7.5, -1.0, 0.0, 0.3, 12.0]
+
+
+def out(sw, t, v):
+    y = sw.output(t, np.zeros(0), np.array([v]))
+    assert y.shape == (1,)
+    return float(y[0])
+
+
+# --------------------------------------------------------------------------
+# Outputs before and after the failure instant.
+# --------------------------------------------------------------------------
+
+@pytest.mark.parametrize("v", V_VALUES)
+@pytest.mark.parametrize("t", [0.0, 2.9, 3.0, 1e3])
+def test_healthy_passes_v_through(t, v):
+    assert out(failure_switch(), t, v) == v
+    assert out(failure_switch(failure=None), t, v) == v
+
+
+@pytest.mark.parametrize("v", V_VALUES)
+@pytest.mark.parametrize("rho", [0.4, 1e-3, 0.999])
+def test_partial_loss_scales_after_its_instant(rho, v):
+    sw = failure_switch(name="failure1", failure=PartialLoss(at=6.0, rho=rho))
+    for t in (0.0, 5.0, 6.0 - 1e-9):
+        assert out(sw, t, v) == v
+    for t in (6.0, 6.0 + 1e-9, 7.0, 100.0):
+        assert out(sw, t, v) == pytest.approx(rho * v, rel=1e-15, abs=0.0)
+
+
+@pytest.mark.parametrize("v", V_VALUES)
+@pytest.mark.parametrize("value", [45.0, 40.0, -3.0])
+def test_stuck_holds_its_value_after_its_instant(value, v):
+    sw = failure_switch(failure=Stuck(at=3.0, value=value))
+    for t in (0.0, 2.999999):
+        assert out(sw, t, v) == v
+    for t in (3.0, 3.5, 50.0):
+        assert out(sw, t, v) == value
+
+
+@pytest.mark.parametrize("v", V_VALUES)
+def test_floating_actuator_outputs_zero(v):
+    for sw in (failure_switch(failure=Stuck(at=1.0)),
+               failure_switch(failure=Stuck(at=1.0, value=0.0))):
+        assert out(sw, 0.5, v) == v
+        assert out(sw, 1.0, v) == 0.0
+        assert out(sw, 9.0, v) == 0.0
+
+
+def test_failure_at_time_zero_is_failed_from_the_start():
+    assert out(failure_switch(failure=Stuck(at=0.0, value=2.0)), 0.0, 5.0) == 2.0
+    assert out(failure_switch(failure=PartialLoss(at=0.0, rho=0.5)), 0.0, 5.0) == 2.5
+
+
+def test_switch_over_a_time_series():
+    # The block alone in input_output_response: a ramp v = t through a
+    # partial loss at t = 1 and a stuck actuator at t = 2.
+    T = np.linspace(0.0, 3.0, 31)
+    for failure, expected in [
+            (PartialLoss(at=1.0, rho=0.25), np.where(T < 1.0, T, 0.25 * T)),
+            (Stuck(at=2.0, value=-4.0), np.where(T < 2.0, T, -4.0))]:
+        sw = failure_switch(failure=failure)
+        resp = ct.input_output_response(sw, T, T[None, :])
+        np.testing.assert_allclose(np.asarray(resp.outputs).ravel(), expected,
+                                   rtol=1e-15, atol=1e-15)
+
+
+def test_signals_and_recorded_event():
+    sw = failure_switch(name="failure2", failure=Stuck(at=3.0, value=40.0))
+    assert isinstance(sw, ct.NonlinearIOSystem)
+    assert sw.name == "failure2"
+    assert sw.input_labels == ["v"]
+    assert sw.output_labels == ["u"]
+    assert sw.nstates == 0
+    # the failure instant is recorded for segment-by-segment simulation
+    assert block_info(sw)["events"] == (3.0,)
+    assert block_info(failure_switch())["events"] == ()
+
+
+@pytest.mark.parametrize("failure, rho, uk", [
+    (PartialLoss(at=1.0, rho=0.4), 0.4, 0.0),
+    (Stuck(at=1.0, value=45.0), 0.0, 45.0),
+    (Stuck(at=1.0), 0.0, 0.0),
+])
+def test_failure_descriptions_satisfy_rho_uk_zero(failure, rho, uk):
+    # the corrected (3): u = rho v + u_k with rho u_k = 0
+    assert failure.effectiveness == rho
+    assert failure.stuck_value == uk
+    assert failure.effectiveness * failure.stuck_value == 0.0
+
+
+# --------------------------------------------------------------------------
+# Bad failure descriptions.
+# --------------------------------------------------------------------------
+
+@pytest.mark.parametrize("rho", [0.0, 1.0, 1.5, -0.1, math.nan, math.inf])
+def test_partial_loss_rho_outside_open_unit_interval(rho):
+    with pytest.raises(ValueError, match=r"The 'rho' parameter of PartialLoss "
+                       r"must be a finite float > 0\.0 and < 1\.0"):
+        PartialLoss(at=1.0, rho=rho)
+
+
+@pytest.mark.parametrize("rho", ["0.5", None, [0.5], True])
+def test_partial_loss_rho_wrong_type(rho):
+    with pytest.raises(TypeError, match="'rho' parameter of PartialLoss"):
+        PartialLoss(at=1.0, rho=rho)
+
+
+@pytest.mark.parametrize("cls, kw", [(PartialLoss, dict(rho=0.5)), (Stuck, {})])
+@pytest.mark.parametrize("at", [-0.1, -1e-12, math.nan, -math.inf, math.inf])
+def test_bad_failure_instant(cls, kw, at):
+    with pytest.raises(ValueError, match=f"The 'at' parameter of {cls.__name__} "
+                       r"must be a finite float >= 0\.0"):
+        cls(at=at, **kw)
+
+
+@pytest.mark.parametrize("cls, kw", [(PartialLoss, dict(rho=0.5)), (Stuck, {})])
+def test_failure_instant_wrong_type(cls, kw):
+    with pytest.raises(TypeError, match=f"'at' parameter of {cls.__name__}"):
+        cls(at="3", **kw)
+
+
+@pytest.mark.parametrize("value", [math.nan, math.inf])
+def test_stuck_value_not_finite(value):
+    with pytest.raises(ValueError, match="'value' parameter of Stuck"):
+        Stuck(at=1.0, value=value)
+
+
+def test_stuck_value_wrong_type():
+    with pytest.raises(TypeError, match="'value' parameter of Stuck"):
+        Stuck(at=1.0, value="45")
+
+
+@pytest.mark.parametrize("failure", ["stuck", 0.4, {"at": 1.0}, Stuck])
+def test_switch_rejects_what_is_not_a_failure(failure):
+    with pytest.raises(TypeError, match="'failure' parameter of failure_switch"):
+        failure_switch(failure=failure)
+
+
+@pytest.mark.parametrize("failures", [
+    [PartialLoss(at=1.0, rho=0.5), Stuck(at=2.0, value=0.0)],
+    (Stuck(at=2.0, value=1.0), PartialLoss(at=3.0, rho=0.5)),
+    [PartialLoss(at=1.0, rho=0.5), PartialLoss(at=2.0, rho=0.2)],
+])
+def test_second_failure_is_rejected(failures):
+    with pytest.raises(ValueError, match=r"'failure' parameter of failure_switch.*"
+                       r"fails at most once.*Remark 1.*a second failure"):
+        failure_switch(failure=failures)
+
+
+@pytest.mark.parametrize("failures", [
+    [Stuck(at=1.0, value=3.0), None],
+    [PartialLoss(at=1.0, rho=0.5), None],
+])
+def test_recovery_is_rejected(failures):
+    with pytest.raises(ValueError, match=r"'failure' parameter of failure_switch.*"
+                       r"never recovers.*Remark 1.*a recovery"):
+        failure_switch(failure=failures)
+
+
+def test_second_failure_through_closed_loop_names_the_actuator():
+    with pytest.raises(ValueError, match=r"'failures\[0\]' parameter of "
+                       r"closed_loop.*Remark 1"):
+        paper.closed_loop_case(
+            1, failures=[[Stuck(at=1.0), PartialLoss(at=2.0, rho=0.5)], None])
+
+
+# --------------------------------------------------------------------------
+# Assumption 2: at most m - 1 actuators stuck.
+# --------------------------------------------------------------------------
+
+def small_model(m):
+    x1, x2 = sp.symbols("x1 x2")
+    return StrictFeedbackModel(x=[x1, x2], phi=[x1, 0], beta=[1] * m,
+                               b_sign=[1] * m, name=f"m{m}")
+
+
+def test_paper_model_with_both_actuators_stuck_is_rejected():
+    with pytest.raises(ValueError, match=r"'failures' parameter of closed_loop "
+                       r"makes 2 of the 2 actuators stuck; Assumption 2 allows "
+                       r"at most m - 1 = 1"):
+        paper.closed_loop_case(1, failures=[Stuck(at=3.0, value=45.0),
+                                            Stuck(at=5.0, value=0.0)])
+
+
+def test_one_stuck_and_one_partial_loss_is_accepted():
+    loop = paper.closed_loop_case(3)
+    assert sorted(block_info(loop)["events"]) == [3.0, 6.0]
+
+
+def test_all_actuators_with_partial_loss_is_accepted():
+    loop = paper.closed_loop_case(1, failures=[PartialLoss(at=1.0, rho=0.5),
+                                               PartialLoss(at=2.0, rho=0.1)])
+    assert isinstance(loop, ct.InterconnectedSystem)
+
+
+def test_single_actuator_cannot_be_stuck():
+    with pytest.raises(ValueError, match=r"makes 1 of the 1 actuators stuck; "
+                       r"Assumption 2 allows at most m - 1 = 0"):
+        closed_loop(small_model(1), failures=[Stuck(at=1.0)])
+
+
+def test_three_actuators_two_stuck_accepted_three_rejected():
+    model = small_model(3)
+    loop = closed_loop(model, failures=[Stuck(at=1.0), None, Stuck(at=2.0, value=1.0)])
+    assert isinstance(loop, ct.InterconnectedSystem)
+    with pytest.raises(ValueError, match=r"makes 3 of the 3 actuators stuck.*"
+                       r"Assumption 2"):
+        closed_loop(model, failures=[Stuck(at=1.0)] * 3)
