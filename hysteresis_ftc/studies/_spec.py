@@ -23,7 +23,8 @@ A study file has up to seven tables; only ``[study]``, ``[loop]`` and
     [simulation]                    # keywords of hysteresis_ftc.simulate
     t_final = 10.0                  # horizon, s (default 10)
     n_points = 1001                 # output grid (default 1001)
-    method = "LSODA"                # optional: rtol, atol, max_step, timeout too
+    method = "LSODA"                # optional: rtol, atol, max_step, timeout,
+                                    # state_bound too
 
     [metrics]
     window = 1.0                    # final window of max_abs_e_final, s
@@ -206,13 +207,14 @@ def parse(data, source="<spec>"):
     out["loop"] = loop
 
     sim = c.table(data.get("simulation", {}), "simulation",
-                  ("t_final", "n_points", "method", "rtol", "atol", "max_step", "timeout"))
+                  ("t_final", "n_points", "method", "rtol", "atol", "max_step", "timeout",
+                   "state_bound"))
     simulation = {"t_final": c.number("simulation.t_final", sim.get("t_final", 10.0), low=0),
                   "n_points": c.number("simulation.n_points", sim.get("n_points", 1001),
                                        low=2, closed=True, integer=True)}
     if "method" in sim:
         simulation["method"] = c.string("simulation.method", sim["method"], _METHODS)
-    for k in ("rtol", "atol", "max_step", "timeout"):
+    for k in ("rtol", "atol", "max_step", "timeout", "state_bound"):
         if k in sim:
             simulation[k] = c.number(f"simulation.{k}", sim[k], low=0)
     out["simulation"] = simulation

@@ -44,7 +44,7 @@ __all__ = ["Study", "run_study", "load_study", "evaluate_run", "RunParams", "Loo
 
 SpecError = _spec.SpecError
 
-_SOLVER_KEYS = ("method", "rtol", "atol", "max_step", "timeout")
+_SOLVER_KEYS = ("method", "rtol", "atol", "max_step", "timeout", "state_bound")
 _DEFAULT_OUTPUTS = ("ise", "max_abs_e_final")
 
 
@@ -208,7 +208,8 @@ class Study:
     n_points : int, >= 2, default=1001
         Output grid of every run.
     solver : dict, optional
-        ``method``, ``rtol``, ``atol``, ``max_step``, ``timeout`` of
+        ``method``, ``rtol``, ``atol``, ``max_step``, ``timeout``,
+        ``state_bound`` of
         :func:`hysteresis_ftc.simulate` (its defaults otherwise; a
         :class:`LocalSensitivity` design tightens ``rtol`` and ``atol``).
     window : float, > 0, default=1.0

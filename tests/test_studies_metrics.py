@@ -1,0 +1,59 @@
+"""Study metrics against closed forms on hand-made responses."""
+
+import math
+
+import control as ct
+import numpy as np
+import pytest
+
+from hysteresis_ftc.studies.metrics import (integral_squared_error, max_error_final,
+                                            recovery_time, study_metrics)
+
+
+def response(t, **signals):
+    labels = list(signals)
+    y = np.vstack([np.asarray(signals[k], dtype=float) for k in labels])
+    return ct.TimeResponseData(t, y, np.zeros((0, t.size)), np.zeros((0, t.size)),
+                               output_labels=labels, issiso=False)
+
+
+T = np.linspace(0.0, np.pi, 20001)
+
+
+def test_integral_squared_error_of_a_sine():
+    r = response(T, e=np.sin(T))
+    # int_0^pi sin^2 = pi / 2; trapezoidal error ~ h^2
+    assert integral_squared_error(r) == pytest.approx(np.pi / 2, rel=1e-8)
+
+
+def test_max_error_over_the_final_window():
+    r = response(T, e=np.cos(T))
+    assert max_error_final(r, window=0.5) == pytest.approx(1.0)  # cos(pi) = -1
+    assert max_error_final(response(T, e=T), window=1.0) == pytest.approx(np.pi)
+
+
+def test_recovery_time_of_an_exponential_transient():
+    t = np.linspace(0.0, 10.0, 100001)
+    at, tol = 2.0, 0.05
+    e = np.where(t < at, 0.0, np.exp(-(t - at)))
+    r = response(t, e=e)
+    # |e| = exp(-(t - at)) <= tol from t - at = ln(1/tol)
+    assert recovery_time(r, at, tol=tol) == pytest.approx(math.log(1 / tol), abs=2e-4)
+    assert recovery_time(r, 20.0, tol=tol) != recovery_time(r, 20.0, tol=tol)  # nan
+    assert recovery_time(response(t, e=0 * t), at, tol=tol) == 0.0
+    assert math.isnan(recovery_time(response(t, e=np.ones_like(t)), at, tol=tol))
+
+
+def test_study_metrics_names_and_values():
+    t = np.linspace(0.0, 2.0, 2001)
+    uc0 = np.sin(2 * np.pi * t)  # two periods: total variation 8, peak 1
+    r = response(t, e=0 * t, **{"uc[0]": uc0, "uc[1]": 3 * t, "a_hat[0]": 1 + t,
+                                "k_hat[0]": -t})
+    m = study_metrics(r, failure_times={1: 0.5})
+    assert m["uc_peak[0]"] == pytest.approx(1.0, rel=1e-5)
+    assert m["uc_tv[0]"] == pytest.approx(8.0, rel=1e-5)
+    assert m["uc_peak[1]"] == pytest.approx(6.0)
+    assert m["uc_tv[1]"] == pytest.approx(6.0)
+    assert m["a_hat_final[0]"] == 3.0 and m["k_hat_final[0]"] == -2.0
+    assert m["recovery_failure2"] == 0.0
+    assert m["ise"] == 0.0
