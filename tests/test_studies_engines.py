@@ -1,0 +1,70 @@
+"""The same study on every engine gives the same table."""
+
+import pandas as pd
+import pytest
+import sympy as sp
+
+import hysteresis_ftc as hf
+from hysteresis_ftc.failures import Stuck
+from hysteresis_ftc.studies._engines import batches
+from hysteresis_ftc.studies.sweep import DaskEngine, Grid, Loop, Study
+
+x1, t = sp.symbols("x1 t")
+MODEL = hf.StrictFeedbackModel(x=[x1], phi=[x1], beta=[1, 1], b_sign=[1, 1], t=t)
+
+
+def study():
+    loop = Loop(MODEL, a=[0.5], c=[2.0], gain={"name": "constant", "g": 1.0}, Gamma=1.0,
+                Gamma_k=1.0, reference=sp.sin(t), x0=[0.3],
+                failures=[Stuck(at=0.1, value=0.5), None])
+    design = Grid({"controller.c[0]": [1.0, 2.0, 3.0], "failure1.value": [0.0, 0.5],
+                   "plant.a[0]": [0.25, 4000.0]})  # a = 4000 diverges: failed rows too
+    return Study(loop, design, t_final=0.2, n_points=21,
+                 solver={"state_bound": 5.0, "timeout": 60.0})
+
+
+def _same(a, b):
+    cols = [c for c in a.table.columns if c != "wall_s"]
+    pd.testing.assert_frame_equal(a.table[cols], b.table[cols])
+
+
+@pytest.fixture(scope="module")
+def serial():
+    return study().run(engine="serial", progress=False)
+
+
+def test_batches_cover_every_run_once():
+    items = list(range(23))
+    parts = batches(items, workers=2)
+    assert [i for p in parts for i in p] == items
+    assert len(parts) == 8  # about four per worker
+    assert batches(items, 2, batch_size=10)[-1] == [20, 21, 22]
+
+
+@pytest.mark.slow
+def test_joblib_gives_the_serial_table(serial):
+    assert serial.n_failed == 6
+    _same(study().run(engine="joblib", workers=2, progress=False), serial)
+
+
+@pytest.mark.slow
+def test_dask_local_cluster_gives_the_serial_table(serial):
+    from distributed import LocalCluster
+
+    with LocalCluster(n_workers=2, processes=True, threads_per_worker=1,
+                      dashboard_address=None) as cluster:
+        engine = DaskEngine(scheduler=cluster)
+        result = study().run(engine=engine, batch_size=3, progress=False)
+        assert engine.workers == 2
+    _same(result, serial)
+
+
+@pytest.mark.slow
+def test_dask_at_a_scheduler_address_gives_the_serial_table(serial):
+    from distributed import LocalCluster
+
+    with LocalCluster(n_workers=2, processes=True, threads_per_worker=1,
+                      dashboard_address=None) as cluster:
+        result = study().run(engine="dask", scheduler=cluster.scheduler_address,
+                             progress=False)
+    _same(result, serial)
