@@ -1,0 +1,255 @@
+"""Contract of every block factory, and of every public docstring.
+
+Each factory in :mod:`hysteresis_ftc.blocks` constructs with its defaults,
+returns a ``control.NonlinearIOSystem`` whose signals carry the documented
+names, takes keyword-only parameters, and rejects bad values with the house
+message naming the parameter and the factory (STYLE.md).
+"""
+
+import importlib
+import inspect
+import math
+import re
+import warnings
+
+import control as ct
+import pytest
+import sympy as sp
+from numpydoc.docscrape import ClassDoc, FunctionDoc
+
+import hysteresis_ftc
+from hysteresis_ftc import StrictFeedbackModel, blocks, gains, systems
+from hysteresis_ftc.blocks import PartialLoss, Stuck
+
+x1, x2, z1 = sp.symbols("x1 x2 z1")
+q_sym = sp.Symbol("q")
+
+#: A small model with every dimension distinct: rho = 2, q = 2, m = 2, nz = 1.
+MODEL = StrictFeedbackModel(
+    x=[x1, x2], phi=[[x1, 0], [0, x1 * x2]], beta=[1, 2 + sp.sin(x1)],
+    b_sign=[1, -1], xi=[z1], psi=[-z1 + x1], phi_xi=[[0, x2]], name="small")
+
+
+def vec(base, n):
+    return [f"{base}[{i}]" for i in range(n)]
+
+
+# factory name -> (call with keyword overrides, documented inputs, outputs, states)
+FACTORIES = {
+    "bouc_wen_actuator": (
+        lambda **kw: blocks.bouc_wen_actuator(**kw),
+        ["uc", "uc_dot"], ["v"], ["zeta"]),
+    "actuator_lag": (
+        lambda **kw: blocks.actuator_lag(**kw),
+        ["uc"], ["w", "w_dot"], ["w"]),
+    "failure_switch": (
+        lambda **kw: blocks.failure_switch(**kw),
+        ["v"], ["u"], []),
+    "plant": (
+        lambda model=MODEL, **kw: blocks.plant(model, **kw),
+        vec("u", 2),
+        vec("x", 2) + vec("xi", 1) + ["y"] + vec("x_dot", 2) + vec("xi_dot", 1),
+        vec("x", 2) + vec("xi", 1)),
+    "backstepping_controller": (
+        lambda model=MODEL, **kw: blocks.backstepping_controller(model, **kw),
+        vec("x", 2) + vec("xi", 1) + vec("a_hat", 2) + vec("k_hat", 3)
+        + vec("yr", 4) + vec("x_dot", 2) + vec("xi_dot", 1) + vec("a_hat_dot", 2)
+        + vec("k_hat_dot", 3),
+        vec("uc", 2) + vec("uc_dot", 2) + vec("z", 2) + ["alpha_rho"]
+        + vec("tau", 2) + vec("omega", 3),
+        []),
+    "adaptive_laws": (
+        lambda model=MODEL, **kw: blocks.adaptive_laws(model, **kw),
+        vec("tau", 2) + vec("omega", 3) + ["z_rho"],
+        vec("a_hat", 2) + vec("k_hat", 3) + vec("a_hat_dot", 2) + vec("k_hat_dot", 3),
+        vec("a_hat", 2) + vec("k_hat", 3)),
+    "reference": (
+        lambda expr=sp.sin(3 * sp.Symbol("t")), **kw: blocks.reference(expr, **kw),
+        [], vec("yr", 4), []),
+}
+
+
+def test_every_factory_is_covered():
+    factories = {name for name in blocks.__all__
+                 if inspect.isfunction(getattr(blocks, name))}
+    assert factories == set(FACTORIES)
+
+
+@pytest.mark.parametrize("factory", sorted(FACTORIES))
+def test_constructs_with_defaults_and_named_signals(factory):
+    make, inputs, outputs, states = FACTORIES[factory]
+    sys = make()
+    assert isinstance(sys, ct.NonlinearIOSystem)
+    assert sys.input_labels == inputs
+    assert sys.output_labels == outputs
+    assert sys.state_labels == states
+    assert sys.isctime()
+
+
+@pytest.mark.parametrize("factory", sorted(FACTORIES))
+def test_name_is_used(factory):
+    sys = FACTORIES[factory][0](name="my_block")
+    assert sys.name == "my_block"
+
+
+@pytest.mark.parametrize("factory", sorted(FACTORIES))
+def test_parameters_are_keyword_only(factory):
+    sig = inspect.signature(getattr(blocks, factory))
+    positional = [p.name for p in sig.parameters.values()
+                  if p.kind is not inspect.Parameter.KEYWORD_ONLY]
+    assert positional in ([], ["model"], ["expr"])
+    assert not any(p.kind is inspect.Parameter.VAR_KEYWORD
+                   for p in sig.parameters.values())
+
+
+@pytest.mark.parametrize("factory", sorted(FACTORIES))
+def test_misspelt_keyword_is_rejected(factory):
+    with pytest.raises(TypeError, match="unexpected keyword argument 'nmae'"):
+        FACTORIES[factory][0](nmae="x")
+
+
+BAD = [
+    # factory, keywords, exception, parameter
+    ("bouc_wen_actuator", dict(mu1="1"), TypeError, "mu1"),
+    ("bouc_wen_actuator", dict(mu1=math.nan), ValueError, "mu1"),
+    ("bouc_wen_actuator", dict(mu1=0.0), ValueError, "mu1"),
+    ("bouc_wen_actuator", dict(mu2=-0.1), ValueError, "mu2"),
+    ("bouc_wen_actuator", dict(mu2=math.inf), ValueError, "mu2"),
+    ("bouc_wen_actuator", dict(chi1=-1.0), ValueError, "chi1"),
+    ("bouc_wen_actuator", dict(chi1=0), ValueError, "chi1"),
+    ("bouc_wen_actuator", dict(chi1=None), TypeError, "chi1"),
+    ("bouc_wen_actuator", dict(chi1=True), TypeError, "chi1"),
+    ("bouc_wen_actuator", dict(chi2=1.5), ValueError, "chi2"),
+    ("bouc_wen_actuator", dict(chi1=0.5, chi2=-0.6), ValueError, "chi2"),
+    ("bouc_wen_actuator", dict(chi2=math.nan), ValueError, "chi2"),
+    ("bouc_wen_actuator", dict(L=0.5), ValueError, "L"),
+    ("bouc_wen_actuator", dict(L="2"), TypeError, "L"),
+    ("bouc_wen_actuator", dict(zeta0=math.inf), ValueError, "zeta0"),
+    ("bouc_wen_actuator", dict(zeta0=[0.0]), TypeError, "zeta0"),
+    ("actuator_lag", dict(tau=0.0), ValueError, "tau"),
+    ("actuator_lag", dict(tau=-1.0), ValueError, "tau"),
+    ("actuator_lag", dict(tau=math.nan), ValueError, "tau"),
+    ("actuator_lag", dict(tau="0.1"), TypeError, "tau"),
+    ("actuator_lag", dict(w0=math.inf), ValueError, "w0"),
+    ("actuator_lag", dict(w0="0"), TypeError, "w0"),
+    ("failure_switch", dict(failure="stuck"), TypeError, "failure"),
+    ("failure_switch", dict(failure=0.5), TypeError, "failure"),
+    ("failure_switch", dict(failure=[PartialLoss(at=1.0, rho=0.5), Stuck(at=2.0)]),
+     ValueError, "failure"),
+    ("plant", dict(model="paper"), TypeError, "model"),
+    ("plant", dict(a=[1.0]), ValueError, "a"),                 # q = 2
+    ("plant", dict(a=[1.0, 2.0, 3.0]), ValueError, "a"),
+    ("plant", dict(a=[1.0, math.nan]), ValueError, "a"),
+    ("plant", dict(a="12"), TypeError, "a"),
+    ("plant", dict(a=1.0), TypeError, "a"),
+    ("plant", dict(b=[1.0, 1.0]), ValueError, "b"),            # sign of b_2 is -1
+    ("plant", dict(b=[0.0, -1.0]), ValueError, "b"),
+    ("plant", dict(b=[1.0]), ValueError, "b"),
+    ("plant", dict(b=[1.0, -math.inf]), ValueError, "b"),
+    ("plant", dict(x0=[0.0]), ValueError, "x0"),
+    ("plant", dict(x0=[0.0, math.nan]), ValueError, "x0"),
+    ("plant", dict(xi0=[0.0, 0.0]), ValueError, "xi0"),        # nz = 1
+    ("plant", dict(eta="x1"), TypeError, "eta"),
+    ("plant", dict(eta=x1 * q_sym), ValueError, "eta"),
+    ("plant", dict(d=x1), ValueError, "d"),                    # d(t) only
+    ("plant", dict(d=math.nan), ValueError, "d"),
+    ("backstepping_controller", dict(model=None), TypeError, "model"),
+    ("backstepping_controller", dict(c=[1.0]), ValueError, "c"),   # rho = 2
+    ("backstepping_controller", dict(c=[1.0, 0.0]), ValueError, "c"),
+    ("backstepping_controller", dict(c=[1.0, math.nan]), ValueError, "c"),
+    ("backstepping_controller", dict(c="11"), TypeError, "c"),
+    ("backstepping_controller", dict(Gamma=-1.0), ValueError, "Gamma"),
+    ("backstepping_controller", dict(Gamma=math.inf), ValueError, "Gamma"),
+    ("backstepping_controller", dict(Gamma=[1.0, 2.0, 3.0]), ValueError, "Gamma"),
+    ("backstepping_controller", dict(Gamma="1"), TypeError, "Gamma"),
+    ("backstepping_controller", dict(Gamma=[[1.0, 0.5], [0.0, 1.0]]), ValueError,
+     "Gamma"),
+    ("backstepping_controller", dict(gain="fast"), ValueError, "gain"),
+    ("backstepping_controller", dict(gain=3.0), TypeError, "gain"),
+    ("adaptive_laws", dict(model=3), TypeError, "model"),
+    ("adaptive_laws", dict(Gamma=[[1.0, 2.0], [2.0, 1.0]]), ValueError, "Gamma"),
+    ("adaptive_laws", dict(Gamma_k=[1.0, 1.0]), ValueError, "Gamma_k"),  # m + 1 = 3
+    ("adaptive_laws", dict(Gamma_k=math.nan), ValueError, "Gamma_k"),
+    ("adaptive_laws", dict(Gamma_k="x"), TypeError, "Gamma_k"),
+    ("adaptive_laws", dict(a_hat0=[1.0]), ValueError, "a_hat0"),
+    ("adaptive_laws", dict(a_hat0=[math.inf, 0.0]), ValueError, "a_hat0"),
+    ("adaptive_laws", dict(k_hat0=[1.0, 0.0]), ValueError, "k_hat0"),
+    ("adaptive_laws", dict(k_hat0="abc"), TypeError, "k_hat0"),
+    ("reference", dict(expr="sin(t)"), TypeError, "expr"),
+    ("reference", dict(expr=x1), ValueError, "expr"),
+    ("reference", dict(expr=math.nan), ValueError, "expr"),
+    ("reference", dict(order=-1), ValueError, "order"),
+    ("reference", dict(order=1.5), TypeError, "order"),
+    ("reference", dict(t="t"), TypeError, "t"),
+] + [(factory, dict(name=3), TypeError, "name") for factory in sorted(FACTORIES)]
+
+
+@pytest.mark.parametrize(
+    "factory, kw, exc, param", BAD,
+    ids=[f"{f}-{p}-{i}" for i, (f, _, _, p) in enumerate(BAD)])
+def test_rejects_bad_value_naming_the_parameter(factory, kw, exc, param):
+    with pytest.raises(exc, match=re.escape(f"The '{param}' parameter of {factory}")):
+        FACTORIES[factory][0](**kw)
+
+
+def test_message_shape():
+    # STYLE.md: domain and value received, in one sentence shape
+    with pytest.raises(ValueError, match=re.escape(
+            "The 'chi1' parameter of bouc_wen_actuator must be a finite float "
+            "> 0.0. Got -1.0 instead.")):
+        blocks.bouc_wen_actuator(chi1=-1.0)
+
+
+# --------------------------------------------------------------------------
+# Meta-test: every public name has a numpydoc docstring.
+# --------------------------------------------------------------------------
+
+NAMESPACES = [hysteresis_ftc, blocks, gains, systems]
+
+
+def public_objects():
+    for mod in NAMESPACES:
+        for name in mod.__all__:
+            yield f"{mod.__name__}.{name}", getattr(mod, name)
+
+
+PUBLIC = dict(public_objects())
+
+
+def documented_names(doc):
+    names = set()
+    for p in doc["Parameters"]:
+        names.update(n.strip().lstrip("*") for n in p.name.split(","))
+    return names
+
+
+@pytest.mark.parametrize("path", sorted(PUBLIC))
+def test_public_name_has_numpydoc_docstring(path):
+    obj = PUBLIC[path]
+    assert inspect.getdoc(obj), f"{path} has no docstring"
+    if inspect.ismodule(obj):
+        return
+    with warnings.catch_warnings():
+        warnings.simplefilter("error")   # numpydoc warns on malformed sections
+        doc = ClassDoc(obj) if inspect.isclass(obj) else FunctionDoc(obj)
+    assert "".join(doc["Summary"]).strip(), f"{path} has no summary line"
+    if inspect.isfunction(obj):
+        assert doc["Parameters"] or doc["Returns"], \
+            f"{path} has neither a Parameters nor a Returns section"
+
+
+@pytest.mark.parametrize("path", sorted(p for p, o in PUBLIC.items()
+                                        if inspect.isfunction(o)))
+def test_function_documents_every_parameter(path):
+    obj = PUBLIC[path]
+    doc = FunctionDoc(obj)
+    params = [p.name for p in inspect.signature(obj).parameters.values()
+              if p.kind not in (p.VAR_POSITIONAL, p.VAR_KEYWORD)]
+    missing = [p for p in params if p not in documented_names(doc)]
+    assert not missing, f"{path} does not document {missing}"
+
+
+def test_all_names_exist():
+    for mod in NAMESPACES + [importlib.import_module("hysteresis_ftc.failures")]:
+        for name in mod.__all__:
+            assert hasattr(mod, name), f"{mod.__name__}.__all__ lists {name!r}"
