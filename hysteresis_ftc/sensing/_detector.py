@@ -1,0 +1,427 @@
+"""Multiple-model failure detector: filterpy's IMM over failure hypotheses."""
+
+from __future__ import annotations
+
+import math
+
+import control as ct
+import numpy as np
+from filterpy.kalman import IMMEstimator
+
+from .._meta import attach
+from .._validation import check_real, check_vector, fail
+from ._discrete import DiscreteModel, measurement_index
+from ._estimator import default_process_covariance, default_process_std
+from ._noise import check_covariance, check_levels, measurement_covariance
+from ._ukf import BatchUKF, sigma_points
+
+__all__ = ["failure_detector", "HEALTHY", "STUCK", "PARTIAL"]
+
+_CALLER = "failure_detector"
+
+#: Codes of the ``status[j]`` outputs.
+HEALTHY, STUCK, PARTIAL = 0, 1, 2
+
+
+def failure_detector(model, *, Ts, lag, measured=("y",), noise_std=0.0,
+                     quantization=0.0, a=None, b=None, actuators=None, x0=None,
+                     P0=None, Q=None, R=None, process_std=None, stuck_std=50.0,
+                     effectiveness=(0.5, 0.3), max_effectiveness=0.9,
+                     drift=0.01, switch_probability=1e-3, return_probability=1e-2,
+                     threshold=0.95, dwell=0.02, alpha=1.0, beta=2.0, kappa=0.0,
+                     substeps=None, name="detector"):
+    """Interacting-multiple-model detector of actuator failures (3).
+
+    A discrete-time block (period ``Ts``) built on
+    :class:`filterpy.kalman.IMMEstimator` over unscented Kalman filters,
+    one per hypothesis about the actuators:
+
+    * ``base``: no failure beyond those already confirmed;
+    * ``stuck[j]``: actuator ``j`` is stuck at an unknown value ``s_j``
+      (``u_j = s_j``, total loss of effectiveness);
+    * ``partial[j]``: actuator ``j`` delivers ``u_j = r_j v_j`` with an
+      unknown effectiveness ``0 <= r_j <= max_effectiveness``.
+
+    Every filter estimates ``[x, xi, s_1..s_m, r_1..r_m]`` with the
+    declared plant driven through a model of the lags and Bouc-Wen
+    actuators (as :func:`ukf_estimator`); a parameter that a hypothesis
+    does not use is reset each period to its prior (``s_j`` to the modelled
+    actuator output with standard deviation ``stuck_std``, ``r_j`` to
+    ``effectiveness``), so that the IMM's mixing hands a newly likely
+    hypothesis a sensible starting value. A failure is *confirmed* when its
+    hypothesis holds a probability above ``threshold`` for ``dwell``
+    seconds; it is then permanent (Remark 1), becomes part of the base
+    model, and the bank is rebuilt with the hypotheses still possible:
+    other actuators may fail, but at most ``m - 1`` may be stuck
+    (Assumption 2).
+
+    Parameters
+    ----------
+    model : StrictFeedbackModel
+    Ts : float, > 0
+        Sample period in seconds.
+    lag : float, > 0
+        Actuator lag time constant of the model.
+    measured, noise_std, quantization, a, b, actuators, x0, P0, R, process_std
+        As for :func:`ukf_estimator` (``x0`` and ``P0`` concern the plant
+        state ``[x, xi]``).
+    Q : covariance (n, n), optional
+        Process noise of the plant state per period (default as for
+        :func:`ukf_estimator`); the parameters get their own.
+    stuck_std : float, > 0, default=50.0
+        Prior standard deviation of a stuck value about the current
+        actuator output.
+    effectiveness : (float, float), default=(0.5, 0.3)
+        Prior mean and standard deviation of a partial effectiveness.
+    max_effectiveness : float, 0 < . < 1, default=0.9
+        The largest effectiveness a partial loss may have: without a
+        margin below 1 a partial-loss hypothesis could mimic the healthy
+        one exactly.
+    drift : float, >= 0, default=0.01
+        Relative random-walk rate (per second) of an estimated stuck value
+        or effectiveness: ``drift * stuck_std`` and ``drift``.
+    switch_probability : float, 0 < . < 1, default=1e-3
+        Markov probability per period that a healthy actuator fails in a
+        given way (base -> a failure hypothesis).
+    return_probability : float, 0 < . < 1, default=1e-2
+        Markov probability per period of a tentative hypothesis returning
+        to the base one before it is confirmed; larger than
+        ``switch_probability`` so that uninformative data favour the base.
+    threshold : float, 0.5 < . < 1, default=0.95
+        Confirmation probability.
+    dwell : float, >= 0, default=0.02
+        Seconds the probability must stay above ``threshold``.
+    alpha, beta, kappa, substeps
+        As for :func:`ukf_estimator`.
+    name : str, default="detector"
+
+    Returns
+    -------
+    control.NonlinearIOSystem
+        Discrete time (``dt = Ts``). Inputs ``meas[k]``, ``uc[j]``.
+        Outputs ``x_hat[i]``, ``x_std[i]``, ``cov[k]`` (the IMM estimate of
+        ``[x, xi]``, so the block can feed a controller), ``p_base``,
+        ``p_stuck[j]``, ``p_partial[j]`` (hypothesis probabilities; a
+        confirmed failure shows probability 1), ``status[j]`` (0 healthy, 1
+        stuck, 2 partial; confirmed failures only), ``stuck_value[j]``,
+        ``effectiveness[j]`` (estimates under the hypothesis, ``nan`` when
+        it is not in the bank), ``detected_at[j]`` (confirmation time,
+        ``nan`` before).
+
+    Notes
+    -----
+    filterpy's ``IMMEstimator.predict(u)`` passes ``u`` to each filter's
+    ``predict`` as its first positional argument, which for an unscented
+    filter is the time step; the held command therefore reaches the
+    filters through their process functions, and ``predict`` is called
+    without arguments. The transition matrix ``M[i, j]`` is the probability
+    of switching from hypothesis ``i`` to ``j`` (rows sum to one), which is
+    what filterpy's code computes with (its docstring says the reverse).
+    """
+    dm = DiscreteModel(_CALLER, model, Ts=Ts, a=a, b=b, actuators=actuators,
+                       lag=lag, substeps=substeps)
+    Ts, n, m = dm.Ts, dm.n, dm.m
+    measured, index = measurement_index(_CALLER, model, measured)
+    k = len(measured)
+    noise_std = check_levels(_CALLER, "noise_std", noise_std, k)
+    quantization = check_levels(_CALLER, "quantization", quantization, k)
+    x0 = np.zeros(n) if x0 is None else check_vector(_CALLER, "x0", x0, length=n)
+    P0 = np.eye(n) if P0 is None else check_covariance(_CALLER, "P0", P0, n)
+    if Q is None:
+        if process_std is None:
+            process_std = default_process_std(model, noise_std, Ts)
+        process_std = check_vector(_CALLER, "process_std", process_std, length=n,
+                                   low=0.0, scalar_ok=True)
+        Q = default_process_covariance(model, Ts, np.maximum(process_std, 1e-9 / Ts))
+    elif process_std is not None:
+        fail(_CALLER, "process_std", "None when Q is given", process_std)
+    Q = check_covariance(_CALLER, "Q", Q, n)
+    R = (measurement_covariance(noise_std, quantization) if R is None
+         else check_covariance(_CALLER, "R", R, k))
+    stuck_std = check_real(_CALLER, "stuck_std", stuck_std, low=0.0, closed="neither")
+    eff = check_vector(_CALLER, "effectiveness", effectiveness, length=2)
+    if not (0.0 < eff[0] < 1.0 and eff[1] > 0.0):
+        fail(_CALLER, "effectiveness", "(mean, std) with 0 < mean < 1 and std > 0",
+             effectiveness)
+    r_max = check_real(_CALLER, "max_effectiveness", max_effectiveness, low=0.0,
+                       high=1.0, closed="neither")
+    drift = check_real(_CALLER, "drift", drift, low=0.0)
+    p_sw = check_real(_CALLER, "switch_probability", switch_probability, low=0.0,
+                      high=1.0, closed="neither")
+    p_ret = check_real(_CALLER, "return_probability", return_probability, low=0.0,
+                       high=1.0, closed="neither")
+    threshold = check_real(_CALLER, "threshold", threshold, low=0.5, high=1.0,
+                           closed="neither")
+    dwell = check_real(_CALLER, "dwell", dwell, low=0.0)
+    n_dwell = max(1, int(math.ceil(dwell / Ts - 1e-9)))
+    alpha = check_real(_CALLER, "alpha", alpha, low=0.0, high=1.0, closed="right")
+    beta = check_real(_CALLER, "beta", beta, low=0.0)
+
+    na = n + 2 * m
+    kappa = check_real(_CALLER, "kappa", kappa, low=-na, closed="neither")
+    H = 1 + 2 * m
+    kinds = [(None, HEALTHY)] + [(j, STUCK) for j in range(m)] + [
+        (j, PARTIAL) for j in range(m)]
+    hyp_names = ["base"] + [f"stuck[{j}]" for j in range(m)] + [
+        f"partial[{j}]" for j in range(m)]
+    i_s, i_r = n, n + m
+    var_s_reset, var_r_reset = stuck_std ** 2, eff[1] ** 2
+    var_s_walk = max((drift * stuck_std * Ts) ** 2, 1e-18)
+    var_r_walk = max((drift * Ts) ** 2, 1e-18)
+    points = sigma_points(na, alpha, beta, kappa)
+    filters = [BatchUKF(dim_x=na, dim_z=k, dt=Ts, hx=lambda s: s[index],
+                        fx_batch=None, points=points) for _ in range(H)]
+    for f in filters:
+        f.R = R
+
+    def modes(h, status):
+        """Mode of each actuator under hypothesis ``h`` given the confirmed ones."""
+        mode = status.astype(int).copy()
+        j, kind = kinds[h]
+        if j is not None:
+            mode[j] = kind
+        return mode
+
+    def allowed(status):
+        """Active hypotheses: base plus each failure still possible."""
+        active = [0]
+        n_stuck = int(np.sum(status == STUCK))
+        for h in range(1, H):
+            j, kind = kinds[h]
+            if status[j] != HEALTHY:
+                continue
+            if kind == STUCK and n_stuck + 1 > m - 1:
+                continue
+            active.append(h)
+        return active
+
+    def q_matrix(mode):
+        Qa = np.zeros((na, na))
+        Qa[:n, :n] = Q
+        for j in range(m):
+            Qa[i_s + j, i_s + j] = var_s_walk if mode[j] == STUCK else var_s_reset
+            Qa[i_r + j, i_r + j] = var_r_walk if mode[j] == PARTIAL else var_r_reset
+        return Qa
+
+    def make_fx(mode, A, uc, box):
+        stuck = np.flatnonzero(mode == STUCK)
+        partial = np.flatnonzero(mode == PARTIAL)
+
+        def plant_input(v, X):
+            U = np.tile(v, (X.shape[0], 1))
+            if stuck.size:
+                U[:, stuck] = X[:, i_s + stuck]
+            if partial.size:
+                U[:, partial] = np.clip(X[:, i_r + partial], 0.0, r_max) * v[partial]
+            return U
+
+        def fx_batch(sigmas, dt):
+            X, A1 = dm.predict(sigmas, A, uc, plant_input, dt)
+            v_end = dm.output(A1)
+            for j in range(m):
+                if mode[j] != STUCK:
+                    X[:, i_s + j] = v_end[j]
+                if mode[j] != PARTIAL:
+                    X[:, i_r + j] = eff[0]
+                else:
+                    X[:, i_r + j] = np.clip(X[:, i_r + j], 0.0, r_max)
+            box["A"] = A1
+            return X
+
+        return fx_batch
+
+    nP = na * na
+    per = na + nP
+    o_mu = H * per
+    o_status = o_mu + H
+    o_det = o_status + m
+    o_count = o_det + m
+    o_act = o_count + H
+    n_state = o_act + 2 * m
+
+    def transition(active):
+        L = len(active)
+        M = np.zeros((L, L))
+        M[0, 1:] = p_sw
+        M[0, 0] = 1.0 - p_sw * (L - 1)
+        for i in range(1, L):
+            M[i, 0] = p_ret
+            M[i, i] = 1.0 - p_ret
+        return M
+
+    last = {}
+
+    def correct(t, state, z):
+        """Update with ``z`` and confirm failures, once per sample.
+
+        ``output`` and ``update`` need the same posterior; the last one is
+        kept with a snapshot of the filters it leaves behind.
+        """
+        state = np.asarray(state, dtype=float)
+        key = (float(t), state.tobytes(), np.asarray(z, dtype=float).tobytes())
+        if last.get("key") == key:
+            post, snap = last["value"]
+            for h, (xs, Ps) in snap.items():
+                filters[h].x, filters[h].P = xs.copy(), Ps.copy()
+            return post
+        post = _correct(t, state, z)
+        snap = {h: (filters[h].x.copy(), filters[h].P.copy()) for h in post["active"]}
+        last.update(key=key, value=(post, snap))
+        return post
+
+    def _correct(t, state, z):
+        status = state[o_status:o_status + m].round().astype(int)
+        detected = state[o_det:o_det + m].copy()
+        counts = state[o_count:o_count + H].copy()
+        mu_prev = state[o_mu:o_mu + H].copy()
+        active = allowed(status)
+        for h in active:
+            xh = state[h * per:h * per + na]
+            Ph = state[h * per + na:(h + 1) * per].reshape(na, na)
+            filters[h].load(xh, Ph)
+        imm = None
+        if len(active) > 1:
+            imm = IMMEstimator([filters[h] for h in active], mu_prev[active],
+                               transition(active))
+            imm.update(z)
+            mu_post = np.zeros(H)
+            mu_post[active] = imm.mu
+        else:
+            filters[0].update(z)
+            mu_post = np.zeros(H)
+            mu_post[0] = 1.0
+        for h in range(1, H):
+            counts[h] = counts[h] + 1 if (h in active and mu_post[h] > threshold) else 0
+        confirmed = None
+        ready = [h for h in active[1:] if counts[h] >= n_dwell]
+        if ready:
+            confirmed = max(ready, key=lambda h: mu_post[h])
+            j, kind = kinds[confirmed]
+            status[j] = kind
+            detected[j] = t
+            counts[:] = 0
+        return dict(status=status, detected=detected, counts=counts, mu=mu_post,
+                    active=active, imm=imm, confirmed=confirmed,
+                    A=state[o_act:o_act + 2 * m].copy(), mu_prev=mu_prev)
+
+    def estimate(post):
+        """Combined estimate of the full augmented state and its covariance."""
+        if post["confirmed"] is not None:
+            f = filters[post["confirmed"]]
+            return f.x.copy(), f.P.copy()
+        if post["imm"] is not None:
+            return post["imm"].x.copy(), post["imm"].P.copy()
+        return filters[0].x.copy(), filters[0].P.copy()
+
+    def output(t, x, u, params):
+        post = correct(t, x, np.asarray(u[:k], dtype=float))
+        xa, Pa = estimate(post)
+        status, mu = post["status"], post["mu"]
+        p_stuck = np.where(status == STUCK, 1.0, mu[1:1 + m])
+        p_partial = np.where(status == PARTIAL, 1.0, mu[1 + m:1 + 2 * m])
+        p_base = 0.0 if post["confirmed"] is not None else mu[0]
+        stuck_value = np.full(m, np.nan)
+        eff_value = np.full(m, np.nan)
+        for j in range(m):
+            if status[j] == STUCK:
+                stuck_value[j] = xa[i_s + j]
+            elif 1 + j in post["active"]:
+                stuck_value[j] = filters[1 + j].x[i_s + j]
+            if status[j] == PARTIAL:
+                eff_value[j] = min(max(xa[i_r + j], 0.0), r_max)
+            elif 1 + m + j in post["active"]:
+                eff_value[j] = min(max(filters[1 + m + j].x[i_r + j], 0.0), r_max)
+        detected = np.where(post["detected"] >= 0, post["detected"], np.nan)
+        P = Pa[:n, :n]
+        return np.concatenate([
+            xa[:n], np.sqrt(np.maximum(np.diag(P), 0.0)), P.reshape(-1), [p_base],
+            p_stuck, p_partial, status.astype(float), stuck_value, eff_value,
+            detected])
+
+    def update(t, x, u, params):
+        post = correct(t, x, np.asarray(u[:k], dtype=float))
+        uc = np.asarray(u[k:k + m], dtype=float)
+        status, A = post["status"], post["A"]
+        new = np.zeros(n_state)
+        box = {}
+        if post["confirmed"] is not None:
+            # the confirmed hypothesis becomes the base; restart the bank from it
+            src = filters[post["confirmed"]]
+            xs, Ps = src.x.copy(), src.P.copy()
+            active = allowed(status)
+            for h in active:
+                filters[h].x, filters[h].P = xs.copy(), Ps.copy()
+            mu = np.zeros(H)
+            mu[active] = p_sw
+            mu[0] = 1.0 - p_sw * (len(active) - 1)
+            for h in active:
+                mode = modes(h, status)
+                filters[h].fx_batch = make_fx(mode, A, uc, box)
+                filters[h].Q = q_matrix(mode)
+                filters[h].predict()
+        else:
+            active = post["active"]
+            mu = post["mu"]
+            for h in active:
+                mode = modes(h, status)
+                filters[h].fx_batch = make_fx(mode, A, uc, box)
+                filters[h].Q = q_matrix(mode)
+            if post["imm"] is not None:
+                post["imm"].predict()
+            else:
+                filters[0].predict()
+        for h in range(H):
+            if h in active:
+                f = filters[h]
+                new[h * per:h * per + na] = f.x
+                new[h * per + na:(h + 1) * per] = (0.5 * (f.P + f.P.T)).reshape(-1)
+            else:  # not in the bank: keep a well-formed placeholder
+                new[h * per:(h + 1) * per] = x[h * per:(h + 1) * per]
+        new[o_mu:o_mu + H] = mu
+        new[o_status:o_status + m] = status
+        new[o_det:o_det + m] = post["detected"]
+        new[o_count:o_count + H] = post["counts"]
+        new[o_act:o_act + 2 * m] = box["A"]
+        return new
+
+    # initial state: every filter at the same prior
+    xa0 = np.concatenate([x0, np.zeros(m), np.full(m, eff[0])])
+    Pa0 = np.zeros((na, na))
+    Pa0[:n, :n] = P0
+    Pa0[i_s:i_s + m, i_s:i_s + m] = np.eye(m) * var_s_reset
+    Pa0[i_r:i_r + m, i_r:i_r + m] = np.eye(m) * var_r_reset
+    s0 = np.zeros(n_state)
+    for h in range(H):
+        s0[h * per:h * per + na] = xa0
+        s0[h * per + na:(h + 1) * per] = Pa0.reshape(-1)
+    mu0 = np.full(H, p_sw)
+    mu0[0] = 1.0 - p_sw * (H - 1)
+    s0[o_mu:o_mu + H] = mu0
+    s0[o_det:o_det + m] = -1.0
+
+    states = ([f"{hn}_{c}[{i}]" for hn in hyp_names for c, size in
+               (("x", na), ("P", nP)) for i in range(size)]
+              + [f"mu_{hn}" for hn in hyp_names] + [f"status[{j}]" for j in range(m)]
+              + [f"detected[{j}]" for j in range(m)]
+              + [f"count_{hn}" for hn in hyp_names]
+              + [f"w[{j}]" for j in range(m)] + [f"zeta[{j}]" for j in range(m)])
+    outputs = ([f"x_hat[{i}]" for i in range(n)] + [f"x_std[{i}]" for i in range(n)]
+               + [f"cov[{i}]" for i in range(n * n)] + ["p_base"]
+               + [f"p_stuck[{j}]" for j in range(m)]
+               + [f"p_partial[{j}]" for j in range(m)]
+               + [f"status[{j}]" for j in range(m)]
+               + [f"stuck_value[{j}]" for j in range(m)]
+               + [f"effectiveness[{j}]" for j in range(m)]
+               + [f"detected_at[{j}]" for j in range(m)])
+    sys = ct.nlsys(update, output, dt=Ts, name=name,
+                   inputs=[f"meas[{i}]" for i in range(k)] + [f"uc[{j}]" for j in range(m)],
+                   outputs=outputs, states=states)
+    return attach(sys, factory="failure_detector", x0=s0,
+                  params=dict(model=model, Ts=Ts, measured=measured, index=index,
+                              noise_std=noise_std, quantization=quantization,
+                              a=dm.a, b=dm.b, lag=dm.tau, Q=Q, R=R,
+                              stuck_std=stuck_std, effectiveness=tuple(eff),
+                              max_effectiveness=r_max, drift=drift,
+                              switch_probability=p_sw,
+                              return_probability=p_ret, threshold=threshold,
+                              dwell=dwell, n_dwell=n_dwell, hypotheses=hyp_names))

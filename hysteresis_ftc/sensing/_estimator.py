@@ -1,0 +1,227 @@
+"""Unscented Kalman filter on the declared plant, as a discrete-time block."""
+
+from __future__ import annotations
+
+import control as ct
+import numpy as np
+
+from .._meta import attach
+from .._validation import check_real, check_vector, fail
+from ._discrete import DiscreteModel, measurement_index
+from ._noise import check_covariance, check_levels, measurement_covariance
+from ._ukf import BatchUKF, sigma_points
+
+__all__ = ["ukf_estimator", "default_process_covariance"]
+
+_CALLER = "ukf_estimator"
+
+
+def default_process_covariance(model, Ts, process_std):
+    """``Q = diag((process_std * Ts)**2)`` for the plant states.
+
+    ``process_std[i]`` is the size (one standard deviation) of the
+    unmodelled part of the rate of state ``i``, in state units per second:
+    over one period it accumulates to ``process_std[i] * Ts``.
+    """
+    return np.diag((np.asarray(process_std, dtype=float) * Ts) ** 2)
+
+
+def default_process_std(model, noise_std, Ts):
+    """Default unmodelled rates: what a sensor of this noise cannot resolve.
+
+    The last chain state carries the modelling error ``eta``, the
+    disturbance and the actuator mismatch; it gets ``max(1, delta(0))``
+    (``delta`` the declared bound of ``eta`` at the origin, in state units
+    per second). Every other state gets the rate at which one noise
+    standard deviation is crossed in 100 periods, ``noise / (100 Ts)``,
+    floored at ``1e-3``: small against what the measurements resolve.
+    """
+    import sympy as sp
+
+    n, rho = model.n, model.rho
+    level = float(np.max(noise_std)) if np.size(noise_std) else 0.0
+    std = np.full(n, max(level / (100.0 * Ts), 1e-3))
+    subs = {s: 0.0 for s in model.x + (model.t,)}
+    try:
+        delta0 = abs(float(sp.sympify(model.delta).subs(subs)))
+    except (TypeError, ValueError):
+        delta0 = 0.0
+    std[rho - 1] = max(1.0, delta0)
+    return std
+
+
+def ukf_estimator(model, *, Ts, lag, measured=("y",), noise_std=0.0,
+                  quantization=0.0, a=None, b=None, actuators=None, x0=None,
+                  P0=None, Q=None, R=None, process_std=None, alpha=1.0, beta=2.0,
+                  kappa=0.0, substeps=None, name="estimator"):
+    """Unscented Kalman filter of the plant state from sampled measurements.
+
+    A discrete-time block (period ``Ts``) wrapping
+    :class:`filterpy.kalman.UnscentedKalmanFilter` with
+    :class:`filterpy.kalman.MerweScaledSigmaPoints`. Its process model is
+    the declared plant (1) -- the regressors, ``beta_j`` and zero dynamics
+    of ``model`` with nominal ``a`` and ``b``, compiled with
+    ``sympy.lambdify`` -- driven through a model of the lags and Bouc-Wen
+    actuators (2) by the held command, and integrated over one period with
+    Runge-Kutta steps. Its measurement model picks the ``measured`` states.
+
+    At sample ``k`` the block's state is the prior ``x_hat(k | k-1)``,
+    ``P(k | k-1)`` and the actuator-model state. Its output is the
+    posterior after the measurement ``meas(k)``; its update is that
+    posterior propagated over ``[t_k, t_k + Ts]`` under the command
+    ``uc(k)`` applied on that interval.
+
+    Parameters
+    ----------
+    model : StrictFeedbackModel
+        The declared plant.
+    Ts : float, > 0
+        Sample period in seconds.
+    lag : float, > 0
+        Time constant of the actuator lags of the model.
+    measured : sequence of str, default=("y",)
+        The measured signals, among ``"y"`` (= ``x[0]``), ``"x[i]"``,
+        ``"xi[i]"``.
+    noise_std : float or sequence, >= 0, default=0.0
+        Standard deviation of each measurement's noise; sets the default
+        ``R``.
+    quantization : float or sequence, >= 0, default=0.0
+        Quantisation step of each measurement (variance ``q**2 / 12`` in
+        the default ``R``).
+    a, b : sequence of float, optional
+        Nominal plant parameters of the model (defaults: zeros and
+        ``model.b_sign``).
+    actuators : dict or sequence of m dicts, optional
+        Bouc-Wen parameters ``mu1, mu2, chi1, chi2, L`` of the model (for
+        example identified ones); defaults those of
+        :func:`~hysteresis_ftc.blocks.bouc_wen_actuator`.
+    x0 : sequence of n floats, default=zeros
+        Initial estimate of ``[x, xi]``.
+    P0 : covariance (n, n), default=identity
+        Initial covariance; must be symmetric positive definite.
+    Q : covariance (n, n), optional
+        Process noise per period. Default
+        ``diag((process_std * Ts)**2)``.
+    R : covariance, optional
+        Measurement noise. Default ``diag(noise_std**2 + quantization**2 / 12)``
+        (floored at ``1e-12``).
+    process_std : float or sequence of n floats, >= 0, optional
+        Size of the unmodelled rate of each state (state units per
+        second), used for the default ``Q``; see
+        :func:`default_process_std`.
+    alpha, beta, kappa : float, default=1.0, 2.0, 0.0
+        Parameters of the Merwe sigma points; ``kappa = 0`` with
+        ``alpha = 1`` keeps every weight non-negative but the centre
+        covariance weight.
+    substeps : int, optional
+        Runge-Kutta steps per period (default: steps of at most half the
+        lag).
+    name : str, default="estimator"
+
+    Returns
+    -------
+    control.NonlinearIOSystem
+        Discrete time (``dt = Ts``). Inputs ``meas[k]`` (in the order of
+        ``measured``) and ``uc[j]``. Outputs ``x_hat[i]`` (``[x, xi]``),
+        ``x_std[i]`` (posterior standard deviations), ``cov[k]`` (the
+        posterior covariance, row-major) and ``nis`` (the normalised
+        innovation squared, chi-square with ``len(measured)`` degrees of
+        freedom when the filter is consistent).
+
+    Raises
+    ------
+    ValueError
+        For a non-positive ``Ts``, a signal that the plant does not have,
+        or a ``Q``, ``R`` or ``P0`` that is not positive definite.
+    """
+    dm = DiscreteModel(_CALLER, model, Ts=Ts, a=a, b=b, actuators=actuators,
+                       lag=lag, substeps=substeps)
+    Ts = dm.Ts
+    n, m = dm.n, dm.m
+    measured, index = measurement_index(_CALLER, model, measured)
+    k = len(measured)
+    noise_std = check_levels(_CALLER, "noise_std", noise_std, k)
+    quantization = check_levels(_CALLER, "quantization", quantization, k)
+    x0 = np.zeros(n) if x0 is None else check_vector(_CALLER, "x0", x0, length=n)
+    P0 = np.eye(n) if P0 is None else check_covariance(_CALLER, "P0", P0, n)
+    if Q is None:
+        if process_std is None:
+            process_std = default_process_std(model, noise_std, Ts)
+        process_std = check_vector(_CALLER, "process_std", process_std, length=n,
+                                   low=0.0, scalar_ok=True)
+        Q = default_process_covariance(model, Ts, np.maximum(process_std, 1e-9 / Ts))
+    elif process_std is not None:
+        fail(_CALLER, "process_std", "None when Q is given", process_std)
+    Q = check_covariance(_CALLER, "Q", Q, n)
+    R = (measurement_covariance(noise_std, quantization) if R is None
+         else check_covariance(_CALLER, "R", R, k))
+    alpha = check_real(_CALLER, "alpha", alpha, low=0.0, high=1.0, closed="right")
+    beta = check_real(_CALLER, "beta", beta, low=0.0)
+    kappa = check_real(_CALLER, "kappa", kappa, low=-n, closed="neither")
+
+    def healthy(v, X):
+        return np.broadcast_to(v, (X.shape[0], m))
+
+    ukf = BatchUKF(dim_x=n, dim_z=k, dt=Ts, hx=lambda s: s[index],
+                   fx_batch=None, points=sigma_points(n, alpha, beta, kappa))
+    ukf.Q, ukf.R = Q, R
+    nP = n * n
+
+    def unpack(x):
+        return x[:n], x[n:n + nP].reshape(n, n), x[n + nP:]
+
+    last = {}
+
+    def correct(x, u):
+        """Posterior from the prior in ``x`` and the readings in ``u``.
+
+        ``output`` and ``update`` need the same posterior at each sample;
+        the last one is kept so that it is computed once.
+        """
+        x = np.asarray(x, dtype=float)
+        z = np.asarray(u[:k], dtype=float)
+        key = (x.tobytes(), z.tobytes())
+        if last.get("key") != key:
+            xp, Pp, A = unpack(x)
+            ukf.load(xp, Pp)
+            ukf.update(z)
+            nis = float(ukf.y @ ukf.SI @ ukf.y)
+            last.update(key=key, value=(ukf.x.copy(), ukf.P.copy(), A.copy(), nis))
+        return last["value"]
+
+    def output(t, x, u, params):
+        xh, P, _, nis = correct(x, u)
+        return np.concatenate([xh, np.sqrt(np.maximum(np.diag(P), 0.0)),
+                               P.reshape(-1), [nis]])
+
+    def update(t, x, u, params):
+        xh, P, A, _ = correct(x, u)
+        uc = np.asarray(u[k:k + m], dtype=float)
+        box = {}
+
+        def fx_batch(sigmas, dt):
+            X, A1 = dm.predict(sigmas, A, uc, healthy, dt)
+            box["A"] = A1
+            return X
+
+        ukf.fx_batch = fx_batch
+        ukf.x, ukf.P = xh, P
+        ukf.predict()
+        P_new = 0.5 * (ukf.P + ukf.P.T)
+        return np.concatenate([ukf.x, P_new.reshape(-1), box["A"]])
+
+    states = ([f"x_hat[{i}]" for i in range(n)] + [f"P[{i}]" for i in range(nP)]
+              + [f"w[{j}]" for j in range(m)] + [f"zeta[{j}]" for j in range(m)])
+    sys = ct.nlsys(update, output, dt=Ts, name=name,
+                   inputs=[f"meas[{i}]" for i in range(k)] + [f"uc[{j}]" for j in range(m)],
+                   outputs=([f"x_hat[{i}]" for i in range(n)]
+                            + [f"x_std[{i}]" for i in range(n)]
+                            + [f"cov[{i}]" for i in range(nP)] + ["nis"]),
+                   states=states)
+    x_init = np.concatenate([x0, P0.reshape(-1), np.zeros(2 * m)])
+    return attach(sys, factory="ukf_estimator", x0=x_init,
+                  params=dict(model=model, Ts=Ts, measured=measured, index=index,
+                              noise_std=noise_std, quantization=quantization,
+                              a=dm.a, b=dm.b, lag=dm.tau, Q=Q, R=R, x0=x0, P0=P0,
+                              alpha=alpha, beta=beta, kappa=kappa,
+                              substeps=dm.substeps))
