@@ -180,7 +180,8 @@ def run_linearization(field):
             summary=(f"The Jacobian{_fmt_point(p.parameters)} has an eigenvalue "
                      f"with positive real part (max Re = "
                      f"{p.eigenvalues.real.max():.4g}), so the unforced "
-                     "equilibrium is unstable and the field is not ISS there."))
+                     "equilibrium is unstable and the field is not ISS"
+                     + (" for that parameter." if p.parameters else ".")))
     if critical and field.linear:
         p = critical[0]
         return LinearizationEvidence(

@@ -263,7 +263,7 @@ class Counterexample:
     xi0 : numpy.ndarray
         Initial state.
     input : str
-        The input, described (``"constant x = [1.0]"``, ...).
+        The input, described (``"x = [1.0] (constant)"``, ...).
     input_bound : float
         ``sup_t |x(t)|_inf``.
     parameters : dict

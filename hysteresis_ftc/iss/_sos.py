@@ -648,7 +648,8 @@ def run_sos(field, degrees=(2, 4), max_gram=80, tol=1e-6):
         l=to_xi(_to_expr(lpoly, syms)), degree=att.degree,
         summary=(f"A degree-{att.degree} SOS ISS-Lyapunov function with "
                  f"dV/dt <= -l(xi) + sigma(x){where} ({check}) makes the field "
-                 "ISS for every parameter in the box."))
+                 + ("ISS for every parameter in the box." if field.active
+                    else "ISS.")))
 
 
 def sos_certificate(f, xi, x, a=None, a_box=None, *, equilibrium=None,

@@ -1,0 +1,341 @@
+"""The layered check and its verdict."""
+
+from __future__ import annotations
+
+import math
+import time
+import warnings
+
+from .._validation import check_int, check_real, fail
+from ._falsify import run_falsify
+from ._field import make_field
+from ._linearization import run_linearization
+from ._region import run_region
+from ._report import ISSReport
+from ._robust_lmi import run_lmi
+from ._sos import run_sos
+
+__all__ = ["check_iss", "check_zero_dynamics", "quick_check", "ISSWarning",
+           "warn_unless_iss", "LAYERS"]
+
+#: Layer names, cheap to expensive.
+LAYERS = ("linearization", "lmi", "sos", "region", "falsification")
+
+_KIND_PHRASE = {
+    "proof": "proved",
+    "verified certificate": "by a verified certificate (a proof up to the "
+                            "floating-point eigenvalue bound)",
+    "numerical certificate": "by a numerical certificate only (not verified; "
+                             "not a proof)",
+    "evidence": "by evidence only (not a proof)",
+}
+_RANK = {"proof": 0, "verified certificate": 1, "numerical certificate": 2,
+         "evidence": 3}
+
+
+class ISSWarning(UserWarning):
+    """Input-to-state stability of the zero dynamics (Assumption 4) is not
+    established."""
+
+
+def _lc(sentence):
+    """A summary sentence as a clause: no final period, lower-case start."""
+    s = sentence.rstrip(".")
+    return s[:1].lower() + s[1:]
+
+
+def _combine(field, layers):
+    """(verdict, guarantee, locally_iss) from the evidence of the layers."""
+    box = " for every parameter in the box" if field.active else ""
+    refuted = [ev for ev in layers if ev.result == "not ISS" and ev.kind != "evidence"]
+    escapes = [ev for ev in layers if ev.result == "not ISS" and ev.kind == "evidence"]
+    globals_ = sorted((ev for ev in layers if ev.result == "ISS"
+                       and ev.kind != "evidence"), key=lambda ev: _RANK[ev.kind])
+    locals_ = sorted((ev for ev in layers if ev.result == "locally ISS"
+                      and ev.kind != "evidence"), key=lambda ev: _RANK[ev.kind])
+    if refuted:
+        ev = min(refuted, key=lambda ev: _RANK[ev.kind])
+        return ("not ISS",
+                f"Not ISS, {_KIND_PHRASE[ev.kind]} ({ev.layer}): {_lc(ev.summary)}.",
+                False)
+    if globals_:
+        ev = globals_[0]
+        if escapes and ev.kind == "numerical certificate":
+            return ("inconclusive",
+                    f"Inconclusive: an unverified certificate ({ev.layer}) says ISS "
+                    f"but a simulation escapes ({_lc(escapes[0].summary)}).", None)
+        return ("ISS", f"ISS{box}, {_KIND_PHRASE[ev.kind]} ({ev.layer}): "
+                       f"{_lc(ev.summary)}.", True)
+    if escapes:
+        ev = escapes[0]
+        tail = (f"; locally ISS is {_KIND_PHRASE[locals_[0].kind]} "
+                f"({locals_[0].layer})" if locals_ else "")
+        return ("not ISS", f"Not ISS, by simulation (evidence, not a proof): "
+                           f"{_lc(ev.summary)}{tail}.", True if locals_ else None)
+    if locals_:
+        ev = locals_[0]
+        return ("locally ISS",
+                f"Locally ISS{box}, {_KIND_PHRASE[ev.kind]} ({ev.layer}): "
+                f"{_lc(ev.summary)}; global ISS is neither established nor "
+                "refuted.", True)
+    ran = ", ".join(f"{ev.layer}: {ev.result}" for ev in layers) or "no layer ran"
+    return ("inconclusive",
+            f"Inconclusive: no layer established or refuted ISS ({ran}).", None)
+
+
+def _layers_arg(caller, layers):
+    if layers == "auto":
+        return None
+    if isinstance(layers, str):
+        layers = (layers,)
+    if not isinstance(layers, (list, tuple)) or not layers or any(
+            name not in LAYERS for name in layers):
+        fail(caller, "layers", f'"auto" or a non-empty sequence of names among '
+             f"{list(LAYERS)}", layers,
+             TypeError if not isinstance(layers, (list, tuple, str)) else ValueError)
+    return tuple(name for name in LAYERS if name in layers)
+
+
+def _run(field, layers, *, degrees, radii, falsify_options):
+    runners = {
+        "linearization": lambda: run_linearization(field),
+        "lmi": lambda: run_lmi(field),
+        "sos": lambda: run_sos(field, degrees=degrees),
+        "region": lambda: run_region(field, radii=radii),
+        "falsification": lambda: run_falsify(field, **falsify_options),
+    }
+    done = []
+    if layers is not None:
+        return [runners[name]() for name in layers]
+    # auto: stop as soon as the global question is settled
+    lin = runners["linearization"]()
+    done.append(lin)
+    if lin.result == "not ISS" or (lin.result == "ISS" and lin.kind == "proof"):
+        return done
+    if field.active and field.smooth:
+        lmi = runners["lmi"]()
+        done.append(lmi)
+        if lmi.result == "ISS" and lmi.kind == "verified certificate":
+            return done
+
+    def settled():
+        return any(ev.result == "ISS" and ev.kind in ("proof", "verified certificate")
+                   for ev in done)
+
+    if field.polynomial:
+        done.append(runners["sos"]())
+    if not settled() and field.smooth and (not field.polynomial or field.nz <= 4):
+        done.append(runners["region"]())
+    if not settled():
+        done.append(runners["falsification"]())
+    return done
+
+
+def check_iss(f, xi, x, a=None, a_box=None, *, equilibrium=None, layers="auto",
+              degrees=(2, 4), radii=(math.inf, 1.0, 0.1), input_bound=1.0,
+              state_radius=2.0, t_final=20.0, seed=0):
+    """Is ``xi' = f(xi, x, a)`` input-to-state stable with respect to ``x``?
+
+    Runs the layers cheap to expensive and combines what they find into a
+    verdict and a one-sentence guarantee that says what the verdict is worth:
+
+    1. ``"linearization"`` -- the Jacobian at the equilibrium, decided in
+       exact rational arithmetic where possible: **proof** of local ISS
+       (Hurwitz, one parameter value) or of "not ISS" (an eigenvalue with
+       positive real part); over a box the sampled values are **evidence**.
+    2. ``"lmi"`` -- one Lyapunov matrix for the vertex Jacobians (cvxpy,
+       Clarabel), checked exactly after rounding: **verified certificate**
+       of local ISS on the whole box.
+    3. ``"sos"`` -- a polynomial ISS-Lyapunov function in dissipation form,
+       by increasing degree, for polynomial fields: **verified certificate**
+       of ISS when the a-posteriori Gram check passes, **numerical
+       certificate** otherwise; none found is "no certificate at this
+       degree", never "not ISS".
+    4. ``"region"`` -- contraction in a weighted max-norm, by interval
+       arithmetic: **proof** of ISS with a linear gain (whole space) or of
+       local ISS on an explicit region.
+    5. ``"falsification"`` -- simulations with bounded adversarial inputs:
+       a reproduced escape is **evidence** of "not ISS"; otherwise an
+       estimated asymptotic gain, **evidence** only.
+
+    Parameters
+    ----------
+    f : sympy expression or sequence of len(xi) expressions
+        The field. Floats are read as the decimals they print as.
+    xi : sequence of sympy.Symbol
+        The state.
+    x : sequence of sympy.Symbol
+        The input (for zero dynamics, the chain states ``x_1 .. x_rho``).
+    a : sequence of sympy.Symbol, default=None
+        Uncertain parameters.
+    a_box : sequence of len(a) (low, high) pairs, or dict, default=None
+        Their box; required for every parameter ``f`` uses. A pair with
+        ``low == high`` fixes the value.
+    equilibrium : sequence of len(xi) floats, default=zeros
+        ``xi*`` with ``f(xi*, 0, a) = 0`` for every ``a`` in the box.
+    layers : "auto" or sequence of str, default="auto"
+        ``"auto"`` runs what applies and stops once the answer is settled
+        (linearisation; the LMI with a box; SOS for polynomial fields; the
+        region check and falsification while ISS is not established).
+        A sequence runs exactly those layers, in the order above.
+    degrees : sequence of even int, default=(2, 4)
+        Degrees of the SOS search.
+    radii : sequence of float, default=(inf, 1.0, 0.1)
+        Regions of the contraction test.
+    input_bound, state_radius, t_final, seed
+        Options of the falsification layer; see :func:`falsify`.
+
+    Returns
+    -------
+    ISSReport
+
+    Raises
+    ------
+    TypeError, ValueError
+        For a field of the wrong shape, a symbol used but not declared, a
+        box with ``low > high``, an equilibrium that is not one; the
+        message names the parameter.
+
+    Examples
+    --------
+    >>> import sympy as sp
+    >>> from hysteresis_ftc.iss import check_iss
+    >>> xi, x = sp.symbols("xi x")
+    >>> check_iss(-xi**3 + x, [xi], [x]).verdict
+    'ISS'
+    >>> report = check_iss(-xi + xi**2 * x, [xi], [x])
+    >>> report.verdict, report.locally_iss
+    ('not ISS', True)
+    """
+    start = time.perf_counter()
+    caller = "check_iss"
+    selected = _layers_arg(caller, layers)
+    field = make_field(caller, f, xi, x, a, a_box, equilibrium)
+    falsify_options = dict(
+        input_bound=check_real(caller, "input_bound", input_bound, low=0.0),
+        state_radius=check_real(caller, "state_radius", state_radius, low=0.0,
+                                closed="neither"),
+        t_final=check_real(caller, "t_final", t_final, low=0.0, closed="neither"),
+        seed=check_int(caller, "seed", seed))
+    degrees = _degrees(caller, degrees)
+    radii = _radii(caller, radii)
+    evidence = _run(field, selected, degrees=degrees, radii=radii,
+                    falsify_options=falsify_options)
+    verdict, guarantee, local = _combine(field, evidence)
+    return ISSReport(verdict=verdict, guarantee=guarantee, locally_iss=local,
+                     layers=tuple(evidence), wall_time=time.perf_counter() - start,
+                     field=field)
+
+
+def _degrees(caller, degrees):
+    items = degrees if isinstance(degrees, (list, tuple)) else (degrees,)
+    if not items or not all(isinstance(d, int) and not isinstance(d, bool)
+                            and d >= 2 and d % 2 == 0 for d in items):
+        fail(caller, "degrees", "a non-empty sequence of even integers >= 2", degrees)
+    return tuple(items)
+
+
+def _radii(caller, radii):
+    items = radii if isinstance(radii, (list, tuple)) else (radii,)
+    if not items or not all(isinstance(r, (int, float)) and not isinstance(r, bool)
+                            and r > 0 for r in items):
+        fail(caller, "radii", "a non-empty sequence of floats > 0 (inf allowed)",
+             radii)
+    return tuple(float(r) for r in items)
+
+
+def _zero_dynamics(caller, model):
+    from .._model import StrictFeedbackModel
+
+    if not isinstance(model, StrictFeedbackModel):
+        fail(caller, "model", "a StrictFeedbackModel", model, TypeError)
+    if model.nz == 0:
+        fail(caller, "model", "a model with zero dynamics (xi non-empty)", model)
+    return model.zero_dynamics()
+
+
+def check_zero_dynamics(model, *, a_box=None, **options):
+    """:func:`check_iss` on the zero dynamics of Assumption 4 of a model.
+
+    The field is ``psi(x, xi) + phi_xi(x, xi) a`` from
+    :meth:`StrictFeedbackModel.zero_dynamics`, with input ``x`` (the chain
+    states) and parameters ``model.a_symbols``.
+
+    Parameters
+    ----------
+    model : StrictFeedbackModel
+        With at least one zero-dynamics state.
+    a_box : sequence of q (low, high) pairs, or dict, default=None
+        The box of the unknown ``a``; required for the parameters the zero
+        dynamics use.
+    **options
+        Keywords of :func:`check_iss` (``layers``, ``degrees``, ...).
+
+    Returns
+    -------
+    ISSReport
+    """
+    f, xi, x, a = _zero_dynamics("check_zero_dynamics", model)
+    return check_iss(f, xi, x, a, a_box, **options)
+
+
+def quick_check(model, *, a_box=None):
+    """The cheap layers on a model's zero dynamics.
+
+    Runs the linearisation and, when ``a_box`` has a nondegenerate range,
+    the robust LMI. They can establish local ISS (a proof, or a verified
+    certificate over the box) or refute ISS (a proof), never global ISS
+    unless the field is linear: the verdict is then ``"locally ISS"`` at
+    best. Intended for :func:`hysteresis_ftc.systems.closed_loop`; use
+    :func:`check_zero_dynamics` for the full report.
+
+    Parameters
+    ----------
+    model : StrictFeedbackModel
+    a_box : sequence of q (low, high) pairs, or dict, default=None
+        A pair ``(v, v)`` fixes a parameter (for example the plant's true
+        value).
+
+    Returns
+    -------
+    ISSReport
+    """
+    start = time.perf_counter()
+    f, xi, x, a = _zero_dynamics("quick_check", model)
+    field = make_field("quick_check", f, xi, x, a, a_box)
+    evidence = [run_linearization(field)]
+    if field.active and evidence[0].result != "not ISS":
+        evidence.append(run_lmi(field))
+    verdict, guarantee, local = _combine(field, evidence)
+    return ISSReport(verdict=verdict, guarantee=guarantee, locally_iss=local,
+                     layers=tuple(evidence), wall_time=time.perf_counter() - start,
+                     field=field)
+
+
+def warn_unless_iss(report, *, name="the zero dynamics", stacklevel=2):
+    """Issue an :class:`ISSWarning` naming the verdict unless it is ``"ISS"``.
+
+    Parameters
+    ----------
+    report : ISSReport
+    name : str, default="the zero dynamics"
+        What was checked, for the message.
+    stacklevel : int, default=2
+        As for :func:`warnings.warn`, counted from the caller of this
+        function.
+
+    Returns
+    -------
+    bool
+        Whether a warning was issued.
+    """
+    if not isinstance(report, ISSReport):
+        fail("warn_unless_iss", "report", "an ISSReport", report, TypeError)
+    if report.verdict == "ISS":
+        return False
+    warnings.warn(ISSWarning(
+        f"ISS of {name} is not established (verdict: {report.verdict!r}). "
+        f"{report.guarantee} Assumption 4 of the paper needs ISS; "
+        "hysteresis_ftc.iss.check_zero_dynamics(model, a_box=...) gives the full "
+        "report."), stacklevel=stacklevel + 1)
+    return True
