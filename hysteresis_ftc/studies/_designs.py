@@ -296,6 +296,9 @@ class _SALibDesign(Design):
         if bad:
             return None, (f"{bad} of {y.size} runs failed or gave a non-finite "
                           f"{metric!r}; {type(self).__name__} indices need every run")
+        if self.kind != "morris" and np.ptp(y) == 0:
+            return None, (f"{metric!r} is the same in every run (variance 0): "
+                          f"{type(self).__name__} indices are undefined")
         return y, None
 
     def analyse(self, table, loop, outputs, solver):

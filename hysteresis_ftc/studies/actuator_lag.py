@@ -1,0 +1,97 @@
+"""Built-in study: the actuator lag ``tau`` going to zero.
+
+NOTES.md item 5: the Bouc-Wen actuator needs ``u_c'``. The loop can give
+it exactly (the chain rule along the closed loop) or, like a physical
+actuator with finite bandwidth, through a first-order lag
+``tau w' = u_c - w`` whose ``w'`` is explicit. As ``tau -> 0`` the lagged
+loop should tend to the exact one. The study file
+``specs/actuator_lag.toml`` sweeps ``tau`` over three decades on Case 2;
+:func:`deviation_from_exact` measures ``max |y - y_exact|`` and
+``max_j max |u_j - u_j,exact|`` against the same loop without lag, and
+:func:`convergence_order` fits the order of the decay.
+
+The lags start at ``w(0) = 0`` while the command starts at ``u_c(0) != 0``,
+so ``u`` has a boundary layer of a few ``tau`` in which it differs from the
+exact loop by ``O(1)``: ``dev_u`` is taken after ``10 tau``, ``dev_y`` over
+the whole horizon (the layer's effect on ``y`` is ``O(tau)``).
+"""
+
+from __future__ import annotations
+
+import numpy as np
+
+from .._simulate import simulate
+from ._builtin import run_builtin
+from ._plots import plot_sweep
+
+__all__ = ["run", "plot", "deviation_from_exact", "convergence_order"]
+
+NAME = "actuator_lag"
+_EXACT = {}
+
+
+def _exact(response):
+    loop, solver = response.loop, dict(response.solver)
+    values = {k: v for k, v in response.params.items() if k != "lag.tau"}
+    values["lag.tau"] = None
+    key = (loop.token, repr(sorted(values.items())), repr(sorted(solver.items())))
+    if key not in _EXACT:
+        t_final, n_points = solver.pop("t_final"), solver.pop("n_points")
+        _EXACT.clear()  # one reference per worker at a time is enough
+        _EXACT[key] = simulate(loop.build(values), t_final, n_points=n_points, **solver)
+    return _EXACT[key]
+
+
+def deviation_from_exact(response, params):
+    """``dev_y = max |y - y_exact|`` and ``dev_u = max_j max_(t >= 10 tau) |u_j - u_j,exact|``.
+
+    ``y_exact``, ``u_exact`` come from the same loop with ``lag.tau = None``
+    (exact command derivative), simulated on the same grid with the same
+    solver options (once per worker process).
+    """
+    exact = _exact(response)
+    out, ref = response.outputs, exact.outputs
+    us = [lab for lab in response.output_labels if lab.startswith("u[")]
+    tau = params["lag.tau"]
+    after = np.asarray(response.time) >= (10 * tau if tau is not None else 0.0)
+    dev_u = max((float(np.max(np.abs(np.asarray(out[u])[after] - np.asarray(ref[u])[after]),
+                              initial=0.0)) for u in us), default=0.0)
+    return {"dev_y": float(np.max(np.abs(np.asarray(out["y"]) - np.asarray(ref["y"])))),
+            "dev_u": dev_u}
+
+
+def convergence_order(result, metric="dev_y", smallest=3):
+    """Slope of ``log metric`` against ``log tau`` over the ``smallest`` values of tau."""
+    t = result.table[result.table["status"] == "ok"].sort_values("lag.tau")
+    t = t[np.isfinite(t[metric]) & (t[metric] > 0)].head(smallest)
+    if len(t) < 2:
+        return float("nan")
+    return float(np.polyfit(np.log(t["lag.tau"]), np.log(t[metric]), 1)[0])
+
+
+def run(out=None, *, engine="joblib", workers=None, progress=True, **overrides):
+    """Run the study; returns a :class:`~hysteresis_ftc.studies.sweep.StudyResult`.
+
+    Parameters as in :func:`hysteresis_ftc.studies.adaptation_gain.run`.
+    """
+    return run_builtin(NAME, out, engine=engine, workers=workers, progress=progress,
+                       **overrides)
+
+
+def plot(result, ax=None):
+    """Deviation from the exact loop against ``tau`` (log-log), slope-1 guide."""
+    ax = plot_sweep(result, "dev_y", "lag.tau", ax=ax, label=r"max $|y - y_{exact}|$",
+                    logy=True)
+    plot_sweep(result, "dev_u", "lag.tau", ax=ax, label=r"max $|u - u_{exact}|$",
+               logy=True)
+    t = result.table[result.table["status"] == "ok"].sort_values("lag.tau")
+    if len(t):
+        tau = t["lag.tau"].to_numpy()
+        ref = t["dev_y"].to_numpy()[0] * tau / tau[0]
+        ax.plot(tau, ref, ":", color="grey", label=r"slope 1 ($\propto \tau$)")
+    ax.set_xlabel(r"lag time constant $\tau$ [s]")
+    ax.set_ylabel("deviation from the exact-derivative loop")
+    order = convergence_order(result)
+    ax.set_title(f"Case 2: lagged actuators, observed order {order:.2f}")
+    ax.legend(loc="best")
+    return ax

@@ -1,0 +1,68 @@
+"""Built-in study: the adaptation gain ``Gamma`` against the error floor.
+
+NOTES.md item 4: with the paper's ``Gamma = 0.0005`` the estimate
+``a_hat`` barely moves from 1.5 towards ``theta = 2`` in 10 s, and the first
+backstepping step leaves a tracking error of about
+``(theta - a_hat) * phi_1 / c_1``, on the order of ``1e-2``: the error does
+not "vanish". This study sweeps ``Gamma`` over five decades on Case 1 (study
+file ``specs/adaptation_gain.toml``) and records the maximum error over the
+last second, the integral of squared error, the final estimate and the
+command's total variation.
+
+:func:`plot` draws the error floor against ``Gamma`` together with the
+floor predicted from the final estimate, ``(theta - a_hat(T)) * max phi_1 /
+c_1`` with ``max phi_1 = 1 + max y_r^2 = 2`` (the first step's residual),
+so a reader sees whether the floor is the estimation error and nothing else.
+"""
+
+from __future__ import annotations
+
+import numpy as np
+
+from ..systems import paper as _paper
+from ._builtin import run_builtin
+from ._plots import plot_sweep
+
+__all__ = ["run", "plot", "predicted_floor"]
+
+NAME = "adaptation_gain"
+
+
+def run(out=None, *, engine="joblib", workers=None, progress=True, **overrides):
+    """Run the study; returns a :class:`~hysteresis_ftc.studies.sweep.StudyResult`.
+
+    Parameters
+    ----------
+    out : path, optional
+        Output directory (resumable); nothing is written without it.
+    engine, workers, progress
+        See :meth:`~hysteresis_ftc.studies.sweep.Study.run`.
+    **overrides
+        ``t_final``, ``n_points``, ``parameters``, ``design``, ``loop_set``
+        replacing the study file's (see
+        :func:`~hysteresis_ftc.studies._builtin.load_builtin`).
+    """
+    return run_builtin(NAME, out, engine=engine, workers=workers, progress=progress,
+                       **overrides)
+
+
+def predicted_floor(a_hat_final):
+    """``(theta - a_hat) * max phi_1 / c_1`` of NOTES.md item 4 (``theta = 2``, ``c_1 = 60``)."""
+    theta = _paper.TRUTH["a"][0]
+    c1 = _paper.PARAMETERS["c"][0]
+    return np.abs(theta - np.asarray(a_hat_final, dtype=float)) * 2.0 / c1
+
+
+def plot(result, ax=None):
+    """Error floor against ``Gamma`` (log-log), with the predicted floor."""
+    ax = plot_sweep(result, "max_abs_e_final", "adaptation.Gamma", ax=ax,
+                    label="max |e| over the last second", logy=True)
+    t = result.table[result.table["status"] == "ok"].sort_values("adaptation.Gamma")
+    ax.plot(t["adaptation.Gamma"], predicted_floor(t["a_hat_final[0]"]), "--",
+            label=r"$(\theta - \hat a(T))\,\max\varphi_1 / c_1$")
+    ax.axvline(_paper.PARAMETERS["Gamma"], color="grey", lw=0.8, ls=":")
+    ax.set_xlabel(r"adaptation gain $\Gamma$")
+    ax.set_ylabel("tracking error")
+    ax.set_title("Case 1: error floor against the adaptation gain")
+    ax.legend(loc="best")
+    return ax

@@ -1,0 +1,92 @@
+"""Built-in study: the three readings of the high-gain function on Cases 1-3.
+
+NOTES.md items 2 and 3: the paper's condition on the gain cannot hold, and
+"the high-gain function" reads three ways. The study file
+``specs/gain_readings.toml`` runs every case under
+
+* ``literal`` -- ``exp(exp(2.5 atan t))``, the text read literally: where
+  does the solver stop (``t_reached``)?
+* ``bounded`` -- ``exp(2.5 atan t) <= 50.8``, the likely intent: what error
+  floor does it reach?
+* ``polynomial`` -- ``(1 + t)^2``, unbounded, meets the integral condition
+  of the proof: does the error keep going down (asymptotic tracking), and
+  what does it cost in control effort (peak and total variation of the
+  commands)?
+
+:func:`error_envelope` records ``max |e|`` over the second (a tenth of the
+horizon) before ``T/5``, ``T/2`` and ``T``, so a decay shows as a falling
+sequence.
+"""
+
+from __future__ import annotations
+
+import numpy as np
+
+from ._builtin import run_builtin
+
+__all__ = ["run", "plot", "error_envelope"]
+
+NAME = "gain_readings"
+
+
+def error_envelope(response, params):
+    """``max |e|`` over the windows ending at ``T/5``, ``T/2`` and ``T``.
+
+    Each window is ``min(1, T/10)`` long; keys ``max_abs_e_t<time>``
+    (``max_abs_e_t2``, ``max_abs_e_t5``, ``max_abs_e_t10`` for ``T = 10``).
+    """
+    t = np.asarray(response.time)
+    e = np.abs(np.asarray(response.outputs["e"]))
+    T = t[-1]
+    w = min(1.0, T / 10)
+    out = {}
+    for end in (T / 5, T / 2, T):
+        sel = (t > end - w - 1e-12) & (t <= end + 1e-12)
+        out[f"max_abs_e_t{end:g}"] = float(np.max(e[sel]))
+    return out
+
+
+def run(out=None, *, engine="joblib", workers=None, progress=True, **overrides):
+    """Run the study; returns a :class:`~hysteresis_ftc.studies.sweep.StudyResult`.
+
+    Parameters as in :func:`hysteresis_ftc.studies.adaptation_gain.run`.
+    """
+    return run_builtin(NAME, out, engine=engine, workers=workers, progress=progress,
+                       **overrides)
+
+
+def plot(result, ax=None):
+    """The error envelope over time for each case and reading; failed runs marked.
+
+    Each curve is ``max |e|`` over the windows of :func:`error_envelope`
+    against the window's end; a run that stopped is a red cross at the time
+    it reached.
+    """
+    import matplotlib.pyplot as plt
+
+    if ax is None:
+        _, ax = plt.subplots(figsize=(6.4, 4.0))
+    t = result.table
+    env = sorted((c for c in t.columns if c.startswith("max_abs_e_t")),
+                 key=lambda c: float(c[len("max_abs_e_t"):]))
+    times = [float(c[len("max_abs_e_t"):]) for c in env]
+    styles = {1: "-", 2: "--", 3: ":"}
+    colours = {"literal": "C3", "bounded": "C0", "polynomial": "C2"}
+    for _, row in t.iterrows():
+        style = styles.get(int(row["case"]), "-")
+        colour = colours.get(row["gain"], "k")
+        if row["status"] == "ok":
+            ax.plot(times, [row[c] for c in env], style, marker="o", color=colour,
+                    label=f"Case {int(row['case'])}, {row['gain']}")
+        else:
+            ax.plot([row["t_reached"]], [0.0], "x", color="red", ms=9, mew=2,
+                    transform=ax.get_xaxis_transform(), clip_on=False,
+                    label=f"Case {int(row['case'])}, {row['gain']}: stopped at "
+                          f"t = {row['t_reached']:.2f} s")
+    ax.set_yscale("log")
+    ax.set_xlabel("end of the one-second window [s]")
+    ax.set_ylabel("max |e| over the window")
+    ax.set_title("Readings of the high-gain function")
+    ax.grid(True, alpha=0.3)
+    ax.legend(fontsize=7, loc="best")
+    return ax
