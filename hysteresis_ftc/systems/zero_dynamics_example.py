@@ -1,0 +1,120 @@
+"""A second worked system: relative degree 2 with one-dimensional zero dynamics.
+
+The plant has order ``n = 3`` and relative degree ``rho = 2``; the third
+state ``xi`` is not driven by the inputs, and its dynamics (Assumption 4)
+must be ISS with respect to the chain states for the design to apply:
+
+* ``x1' = x2 + a1 x1``,
+* ``x2' = xi + a2 x1 x2 + b1 beta1(x) u1 + b2 beta2(x) u2 + eta(x, t)``,
+* ``xi' = -xi - a2 xi^3 + x1 x2``, i.e. ``psi = -xi + x1 x2`` and
+  ``phi_xi = [0, -xi^3]``;
+
+with ``beta1 = 2 + cos x1``, ``beta2 = 1 + x2^2 / 4``, ``b = [1, 0.8]``
+(signs known, values not), the unknown ``a = [0.5, 1.0]`` in the box
+:data:`A_BOX` ``a1 in [0, 1]``, ``a2 in [0.5, 2]``, and the modelling error
+``eta = 0.1 x1 sin(t) cos(x2)``, bounded by ``delta = 0.05 (1 + x1^2)``
+(since ``|x1| <= (1 + x1^2) / 2``).
+
+The zero dynamics are ISS for every ``a2 > 0``: with ``V = xi^2``,
+``V' = -2 xi^2 - 2 a2 xi^4 + 2 xi x1 x2 <= -xi^2 + (x1 x2)^2``. The SOS layer
+of :mod:`hysteresis_ftc.iss` finds and verifies such a certificate for the
+whole box (:func:`check`). The closed loop of :func:`closed_loop_example`
+tracks ``y_r = 0.5 sin 2t`` with two Bouc-Wen actuators, the second of
+which sticks at 0.5 from ``t = 1.5`` s (a total loss of effectiveness that
+leaves the first actuator alone, Assumption 2).
+"""
+
+from __future__ import annotations
+
+import sympy as sp
+
+from .._model import StrictFeedbackModel
+from ..failures import Stuck
+from ._closed_loop import closed_loop
+
+__all__ = ["model", "A_BOX", "TRUTH", "PARAMETERS", "FAILURES", "check",
+           "closed_loop_example"]
+
+t = sp.Symbol("t")
+x1, x2, xi = sp.symbols("x1 x2 xi")
+
+_MODEL = StrictFeedbackModel(
+    x=[x1, x2], phi=[[x1, 0], [0, x1 * x2]],
+    beta=[2 + sp.cos(x1), 1 + x2**2 / 4], b_sign=[1, 1],
+    phi0=xi, delta=sp.Rational(1, 20) * (1 + x1**2),
+    xi=[xi], psi=[-xi + x1 * x2], phi_xi=[[0, -xi**3]], t=t,
+    name="zero-dynamics example")
+
+#: The box of the unknown ``a = (a1, a2)`` that the ISS check covers.
+A_BOX = ((0.0, 1.0), (0.5, 2.0))
+
+#: What only the plant knows.
+TRUTH = dict(
+    a=[0.5, 1.0], b=[1.0, 0.8],
+    eta=sp.Rational(1, 10) * x1 * sp.sin(t) * sp.cos(x2),
+)
+
+#: Design values and initial conditions.
+PARAMETERS = dict(
+    c=[8.0, 8.0], Gamma=[5.0, 5.0], Gamma_k=0.5, a_hat0=[0.0, 0.0],
+    k_hat0=[0.5, 0.0, 0.0], x0=[0.2, 0.0], xi0=[0.5],
+    actuators=dict(mu1=1.0, mu2=0.5, chi1=1.0, chi2=0.2, L=1.0),
+    reference=sp.Rational(1, 2) * sp.sin(2 * t),
+)
+
+#: Actuator 1 healthy; actuator 2 stuck at 0.5 from t = 1.5 s.
+FAILURES = (None, Stuck(at=1.5, value=0.5))
+
+
+def model():
+    """The plant class as the controller knows it.
+
+    Returns
+    -------
+    StrictFeedbackModel
+        ``rho = 2``, ``q = 2``, ``m = 2``, ``nz = 1``.
+    """
+    return _MODEL
+
+
+def check(**options):
+    """The full ISS report of the zero dynamics over :data:`A_BOX`.
+
+    Parameters
+    ----------
+    **options
+        Keywords of :func:`hysteresis_ftc.iss.check_iss`.
+
+    Returns
+    -------
+    hysteresis_ftc.iss.ISSReport
+        Verdict ``"ISS"``, by a verified SOS certificate.
+    """
+    from ..iss import check_zero_dynamics
+
+    return check_zero_dynamics(_MODEL, a_box=A_BOX, **options)
+
+
+def closed_loop_example(*, failures=FAILURES, gain="bounded", **overrides):
+    """The closed loop with Bouc-Wen actuators and the failure :data:`FAILURES`.
+
+    Parameters
+    ----------
+    failures : sequence of 2 of None, PartialLoss or Stuck, default=FAILURES
+        One entry per actuator.
+    gain : HighGain or str, default="bounded"
+        High-gain function; see :mod:`hysteresis_ftc.gains`.
+    **overrides
+        Any keyword of :func:`hysteresis_ftc.systems.closed_loop` to replace
+        the values of :data:`TRUTH` and :data:`PARAMETERS`.
+
+    Returns
+    -------
+    control.InterconnectedSystem
+        As :func:`hysteresis_ftc.systems.closed_loop`; outputs include
+        ``y``, ``e``, ``xi[0]`` and ``u[j]``.
+    """
+    kwargs = dict(TRUTH, **PARAMETERS, failures=list(failures), gain=gain,
+                  name="zero_dynamics_example")
+    kwargs.update(overrides)
+    return closed_loop(_MODEL, **kwargs)
