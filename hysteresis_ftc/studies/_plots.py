@@ -91,7 +91,9 @@ def plot_sweep(result, metric=None, parameter=None, *, ax=None, logy=None, label
 
 
 def _indices(result, metric):
-    metric = metric or result.outputs[0]
+    if metric is None:  # the first output that has indices
+        usable = [m for m in result.outputs if "error" not in result.analysis.get(m, {"error": 1})]
+        metric = usable[0] if usable else result.outputs[0]
     entry = result.analysis.get(metric)
     if entry is None:
         raise ValueError(f"The 'metric' parameter must be one of {sorted(result.analysis)}. "
