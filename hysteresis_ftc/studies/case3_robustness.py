@@ -95,7 +95,14 @@ def plot(result, ax=None):
 
     if ax is None:
         _, ax = plt.subplots(1, 2, figsize=(12.0, 4.5))
-    plot_morris(result.morris, ax=ax[0])
-    if result.sobol is not None:
-        plot_sobol(result.sobol, ax=ax[1])
+    for stage, draw, axis in ((result.morris, plot_morris, ax[0]),
+                              (result.sobol, plot_sobol, ax[1])):
+        if stage is None:
+            axis.set_axis_off()
+            continue
+        try:
+            draw(stage, ax=axis)
+        except ValueError as exc:  # e.g. a metric that did not vary
+            axis.text(0.5, 0.5, str(exc), ha="center", va="center", wrap=True,
+                      transform=axis.transAxes, fontsize=8)
     return ax
