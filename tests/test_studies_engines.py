@@ -37,7 +37,7 @@ def test_batches_cover_every_run_once():
     items = list(range(23))
     parts = batches(items, workers=2)
     assert [i for p in parts for i in p] == items
-    assert len(parts) == 8  # about four per worker
+    assert len(parts) == 12  # about ten per worker
     assert batches(items, 2, batch_size=10)[-1] == [20, 21, 22]
 
 

@@ -31,11 +31,13 @@ def _cpu_count():
         return os.cpu_count() or 1
 
 
-def batches(items, workers, batch_size=None, *, per_worker=4, largest=64):
+def batches(items, workers, batch_size=None, *, per_worker=10, largest=32):
     """Split ``items`` into batches.
 
     With ``batch_size`` omitted, aim at ``per_worker`` batches per worker,
-    each of at most ``largest`` runs.
+    each of at most ``largest`` runs: runs of a few hundred milliseconds
+    then make tasks of seconds (scheduling costs milliseconds per task),
+    and the last task leaves a worker idle for at most a tenth of its share.
     """
     items = list(items)
     if not items:

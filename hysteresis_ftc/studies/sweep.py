@@ -312,7 +312,7 @@ class Study:
         scheduler : str or distributed object, optional
             Dask scheduler address, ``Client`` or cluster (``engine="dask"``).
         batch_size : int, optional
-            Runs per task; by default about four tasks per worker, at most 64
+            Runs per task; by default about ten tasks per worker, at most 32
             runs each.
         progress : bool, default=True
             Show a progress bar (runs done, failures, time left) on stderr.

@@ -1,0 +1,76 @@
+"""Parallel speedup of a 200-run study: serial against joblib, in one run.
+
+The study is a 20 x 10 grid over the adaptation gain and the first design
+gain of the paper's Case 3 (``u2`` stuck at 40 from 3 s, ``u1`` at 40 % from
+6 s; ``--t-final`` seconds per run). It is run three times in this one
+process, with the same batches:
+
+1. serially;
+2. with joblib on ``--workers`` processes, cold: the time includes starting
+   the workers, importing the package in them and their first-run set-up;
+3. with joblib again, warm: the worker processes (loky reuses them) are
+   already up, which is what every study after the first one in a session
+   sees.
+
+The speedups are serial time / parallel time; the tables of the three runs
+must agree (except wall times), which is checked. Run::
+
+    .venv/bin/python benchmarks/bench_parallel.py [--runs 200] [--workers 2] [--t-final 4]
+
+On a shared machine the ratio depends on what else runs: note the load
+average it prints before and after.
+"""
+
+from __future__ import annotations
+
+import argparse
+import math
+import os
+import time
+
+import numpy as np
+
+
+def study(runs, t_final):
+    from hysteresis_ftc.studies.sweep import Grid, Loop, Study
+
+    n_c = 10
+    n_g = math.ceil(runs / n_c)
+    design = Grid({"adaptation.Gamma": list(np.geomspace(5e-4, 5e-1, n_g)),
+                   "controller.c[0]": list(np.linspace(30.0, 75.0, n_c))})
+    s = Study(Loop.paper(3), design, t_final=t_final, n_points=int(100 * t_final) + 1,
+              name="bench_parallel")
+    assert len(s.runs()) >= runs
+    return s
+
+
+def main(argv=None):
+    parser = argparse.ArgumentParser(description=__doc__.splitlines()[0])
+    parser.add_argument("--runs", type=int, default=200)
+    parser.add_argument("--workers", type=int, default=2)
+    parser.add_argument("--t-final", type=float, default=4.0)
+    parser.add_argument("--progress", action="store_true")
+    args = parser.parse_args(argv)
+
+    s = study(args.runs, args.t_final)
+    print(f"{len(s.runs())} runs of Case 3, {args.t_final:g} s each; "
+          f"load average before: {os.getloadavg()}")
+    times, tables = {}, {}
+    for label, engine, workers in (("serial", "serial", None),
+                                   ("joblib cold", "joblib", args.workers),
+                                   ("joblib warm", "joblib", args.workers)):
+        start = time.perf_counter()
+        result = s.run(engine=engine, workers=workers, progress=args.progress)
+        times[label] = time.perf_counter() - start
+        tables[label] = result.table.drop(columns=["wall_s"])
+        print(f"{label:12s}: {times[label]:7.1f} s  "
+              f"({result.n_failed} runs not ok, mean run {result.table['wall_s'].mean():.3f} s)")
+    for label in ("joblib cold", "joblib warm"):
+        same = tables[label].equals(tables["serial"])
+        print(f"speedup {label} / serial on {args.workers} workers: "
+              f"{times['serial'] / times[label]:.2f}x  (same table as serial: {same})")
+    print(f"load average after: {os.getloadavg()}")
+
+
+if __name__ == "__main__":
+    main()
