@@ -1,0 +1,188 @@
+"""check_iss, quick_check and the warning: verdicts, guarantees, bad input."""
+
+import dataclasses
+import inspect
+import warnings
+
+import pytest
+import sympy as sp
+from numpydoc.docscrape import ClassDoc, FunctionDoc
+
+from hysteresis_ftc import StrictFeedbackModel, iss
+from hysteresis_ftc.iss import (ISSReport, ISSWarning, check_iss,
+                                check_zero_dynamics, quick_check, warn_unless_iss)
+
+xi, x, y1, y2, u, a, b = sp.symbols("xi x y1 y2 u a b")
+x1, x2 = sp.symbols("x1 x2")
+
+
+def _model(psi, phi_xi=None):
+    return StrictFeedbackModel(x=[x1, x2], phi=[[x1, 0], [0, 0]], beta=[1],
+                               b_sign=[1], xi=[xi], psi=psi, phi_xi=phi_xi)
+
+
+# --- validation ------------------------------------------------------------
+
+@pytest.mark.parametrize("args, kwargs, exc, match", [
+    (([-xi, x], [xi], [x]), {}, ValueError,
+     r"'f' parameter of check_iss must be a vector field of len\(xi\) = 1 "
+     r"entries \(got 2\)"),
+    ((sp.Matrix([[-y1, 0], [0, -y2]]), [y1, y2], [u]), {}, ValueError,
+     r"'f' parameter of check_iss must be a vector field .* not a 2x2 matrix"),
+    (("-xi", [xi], [x]), {}, TypeError, r"'f' parameter of check_iss"),
+    ((-xi + b * x, [xi], [x]), {}, ValueError,
+     r"'f' parameter of check_iss must be a field of xi, x and a only; it uses b"),
+    ((-xi + a * x, [xi], [x], [a]), {}, ValueError,
+     r"'a_box' parameter of check_iss must be a box .* \(a\)"),
+    ((-xi + a * x, [xi], [x], [a], [(1.0, 0.0)]), {}, ValueError,
+     r"'a_box' parameter of check_iss must be \(low, high\) pairs with low <= high; "
+     r"for a low = 1.0 > high = 0.0"),
+    ((-xi + a * x, [xi], [x], [a], [(0.0, float("nan"))]), {}, ValueError,
+     r"'a_box' parameter of check_iss must be \(low, high\) pairs of finite floats"),
+    ((-xi + a * x, [xi], [x], [a], [(0.0, 1.0), (0.0, 1.0)]), {}, ValueError,
+     r"'a_box' parameter of check_iss must be a sequence of len\(a\) = 1"),
+    ((-xi + x, [xi], [x]), {"equilibrium": [1.0]}, ValueError,
+     r"'equilibrium' parameter of check_iss must be a point with f\(xi\*, 0, a\) "
+     r"= 0 .* residual there is \[-1\]"),
+    ((-xi + x + a, [xi], [x], [a], [(0.0, 1.0)]), {}, ValueError,
+     r"'equilibrium' parameter of check_iss"),
+    ((-xi + x, [xi], [x]), {"equilibrium": [0.0, 0.0]}, ValueError,
+     r"'equilibrium' parameter of check_iss must be a sequence of len\(xi\) = 1"),
+    ((-xi + x, ["xi"], [x]), {}, TypeError, r"'xi' parameter of check_iss"),
+    ((-xi + x, [xi], [xi]), {}, ValueError,
+     r"'x' parameter of check_iss must be symbols distinct from xi"),
+    ((-xi + x, [xi], [x]), {"layers": ["sos", "magic"]}, ValueError,
+     r"'layers' parameter of check_iss"),
+    ((-xi + x, [xi], [x]), {"degrees": (2, 3)}, ValueError,
+     r"'degrees' parameter of check_iss"),
+])
+def test_bad_input_is_rejected_naming_the_parameter(args, kwargs, exc, match):
+    with pytest.raises(exc, match=match):
+        check_iss(*args, **kwargs)
+
+
+def test_model_without_zero_dynamics_is_rejected():
+    model = StrictFeedbackModel(x=[x1], phi=[x1], beta=[1], b_sign=[1])
+    with pytest.raises(ValueError, match="'model' parameter of check_zero_dynamics "
+                                         "must be a model with zero dynamics"):
+        check_zero_dynamics(model)
+    with pytest.raises(TypeError, match="'model' parameter of quick_check"):
+        quick_check("model")
+
+
+def test_box_as_dict_and_degenerate_pairs():
+    f = -xi - a * xi**3 + x
+    r1 = check_iss(f, [xi], [x], [a, b], {"a": (1.0, 2.0)}, layers=["linearization"])
+    r2 = check_iss(f, [xi], [x], [a], [(1.5, 1.5)], layers=["linearization"])
+    assert r1.layer("linearization").result == "locally ISS"
+    assert r2.layer("linearization").covers_box
+
+
+# --- verdicts ---------------------------------------------------------------
+
+def test_report_is_frozen_and_printable():
+    report = check_iss(-2 * xi + x, [xi], [x])
+    with pytest.raises(dataclasses.FrozenInstanceError):
+        report.verdict = "not ISS"
+    with pytest.raises(dataclasses.FrozenInstanceError):
+        report.layers[0].result = "ISS"
+    text = str(report)
+    assert text.startswith("verdict: ISS\nguarantee: ISS, proved")
+    assert report.wall_time >= sum(ev.wall_time for ev in report.layers)
+
+
+def test_explicit_layers_run_in_order_without_stopping():
+    report = check_iss(-2 * xi + x, [xi], [x], layers=["falsification", "linearization"])
+    assert [ev.layer for ev in report.layers] == ["linearization", "falsification"]
+    assert report.verdict == "ISS"
+
+
+def test_two_dimensional_uncertain_field_is_iss_over_the_box():
+    f = [-y1 + a * y2, -a * y1 - y2 - y2**3 + u]
+    report = check_iss(f, [y1, y2], [u], [a], [(-2.0, 2.0)])
+    assert report.verdict == "ISS"
+    assert report.guarantee.startswith(
+        "ISS for every parameter in the box, by a verified certificate")
+    assert report.layer("linearization").kind == "evidence"
+    assert report.layer("lmi").result == "locally ISS"
+
+
+def test_only_locally_iss():
+    # atan saturates at pi/2: locally ISS, not ISS for inputs above pi/2;
+    # falsification with |x| <= 1 cannot tell.
+    report = check_iss(-sp.atan(xi) + x, [xi], [x])
+    assert report.verdict == "locally ISS"
+    assert report.guarantee.endswith("global ISS is neither established nor refuted.")
+    assert report.layer("falsification").result == "inconclusive"
+
+
+def test_inconclusive_when_nothing_decides():
+    report = check_iss(-xi**3 + x, [xi], [x], layers=["linearization"])
+    assert report.verdict == "inconclusive"
+    assert report.locally_iss is None
+    assert report.guarantee.startswith("Inconclusive: no layer established or "
+                                       "refuted ISS (linearization: inconclusive)")
+
+
+# --- the cheap check and the warning ---------------------------------------
+
+def test_quick_check_runs_the_cheap_layers():
+    model = _model([-xi + x1 * x2], [[-xi**3, 0]])
+    report = quick_check(model, a_box=[(0.0, 1.0), (0.0, 0.0)])
+    assert [ev.layer for ev in report.layers] == ["linearization", "lmi"]
+    assert report.verdict == "locally ISS"
+    assert report.wall_time < 10
+
+
+def test_warning_names_the_verdict():
+    model = _model([-xi**3 + x1])
+    report = quick_check(model)
+    assert report.verdict == "inconclusive"
+    with pytest.warns(ISSWarning, match=r"verdict: 'inconclusive'.*Assumption 4"):
+        assert warn_unless_iss(report)
+    full = check_zero_dynamics(model)
+    assert full.verdict == "ISS"
+    with warnings.catch_warnings():
+        warnings.simplefilter("error")
+        assert not warn_unless_iss(full)
+
+
+def test_unstable_zero_dynamics_are_not_iss_with_a_point_box():
+    model = _model([-xi + x1], [[xi, 0]])   # xi' = (a1 - 1) xi + x1, linear
+    assert quick_check(model, a_box=[(0.5, 0.5), (0, 0)]).verdict == "ISS"
+    report = quick_check(model, a_box=[(2.0, 2.0), (0, 0)])
+    assert report.verdict == "not ISS"
+    with pytest.warns(ISSWarning, match="verdict: 'not ISS'"):
+        warn_unless_iss(report, name="the zero dynamics of 'model'")
+
+
+# --- documentation contract (as tests/test_contract.py for the package) -----
+
+PUBLIC = {f"hysteresis_ftc.iss.{name}": getattr(iss, name) for name in iss.__all__}
+
+
+@pytest.mark.parametrize("path", sorted(PUBLIC))
+def test_public_name_has_numpydoc_docstring(path):
+    obj = PUBLIC[path]
+    if not (inspect.isclass(obj) or inspect.isfunction(obj)):
+        return
+    assert inspect.getdoc(obj), f"{path} has no docstring"
+    with warnings.catch_warnings():
+        warnings.simplefilter("error")
+        doc = ClassDoc(obj) if inspect.isclass(obj) else FunctionDoc(obj)
+    assert "".join(doc["Summary"]).strip()
+    if inspect.isfunction(obj):
+        params = [p.name for p in inspect.signature(obj).parameters.values()
+                  if p.kind not in (p.VAR_POSITIONAL, p.VAR_KEYWORD)]
+        names = set()
+        for p in doc["Parameters"]:
+            names.update(n.strip().lstrip("*") for n in p.name.split(","))
+        assert not [p for p in params if p not in names]
+        assert doc["Returns"]
+
+
+def test_report_docstring_says_what_each_kind_is_worth():
+    text = inspect.getdoc(iss._report)
+    for kind in ("proof", "verified certificate", "numerical certificate", "evidence"):
+        assert f'``"{kind}"``' in text
+    assert ISSReport.__doc__.count("evidence") >= 1
