@@ -34,13 +34,16 @@ from ._designs import (DESIGNS, FAST, Design, Grid, LocalSensitivity, Morris,
                        OneAtATime, Sobol)
 from ._engines import DaskEngine, JoblibEngine, SerialEngine, batches, get_engine
 from ._parameters import Loop, ParameterError
+from ._plots import (plot_heatmap, plot_local, plot_morris, plot_result, plot_sobol,
+                     plot_sweep)
 from ._results import ResultStore, StudyResult, rows_to_table
 from .metrics import study_metrics
 
 __all__ = ["Study", "run_study", "load_study", "evaluate_run", "RunParams", "Loop",
            "ParameterError", "StudyResult",
            "OneAtATime", "Grid", "LocalSensitivity", "Morris", "Sobol", "FAST",
-           "SerialEngine", "JoblibEngine", "DaskEngine", "SpecError"]
+           "SerialEngine", "JoblibEngine", "DaskEngine", "SpecError", "plot_sweep",
+           "plot_sobol", "plot_morris", "plot_heatmap", "plot_local", "plot_result"]
 
 SpecError = _spec.SpecError
 

@@ -1,0 +1,86 @@
+"""Study plots show what the table and the analysis hold, failed runs included."""
+
+import matplotlib.pyplot as plt
+import numpy as np
+import pandas as pd
+import pytest
+
+from hysteresis_ftc.studies.sweep import (StudyResult, plot_heatmap, plot_morris,
+                                          plot_result, plot_sobol, plot_sweep)
+
+
+def result(design, table, parameters, analysis=None, outputs=("ise",)):
+    return StudyResult(name="t", design=design, table=pd.DataFrame(table),
+                       parameters=tuple(parameters), outputs=tuple(outputs),
+                       analysis=analysis or {}, spec={}, version="0")
+
+
+@pytest.fixture(autouse=True)
+def close_figures():
+    yield
+    plt.close("all")
+
+
+def test_sweep_marks_failed_runs():
+    r = result("oat", {"run": [0, 1, 2, 3], "group": ["p"] * 4, "p": [1.0, 10.0, 100.0, 1000.0],
+                       "ise": [1.0, np.nan, 0.01, 0.001],
+                       "status": ["ok", "failed", "ok", "ok"]}, ["p"])
+    ax = plot_sweep(r)
+    curve, failed = ax.lines[0], ax.lines[1]
+    np.testing.assert_array_equal(curve.get_xdata(), [1.0, 100.0, 1000.0])
+    np.testing.assert_array_equal(failed.get_xdata(), [10.0])
+    assert "failed (1)" in [t.get_text() for t in ax.get_legend().get_texts()]
+    assert ax.get_xscale() == "log" and ax.get_yscale() == "log"
+
+
+def test_heatmap_hatches_failed_cells():
+    xs, ys = [1.0, 2.0, 3.0], [0.1, 0.2]
+    rows = [(x, y) for x in xs for y in ys]
+    status = ["ok"] * 6
+    status[4] = "failed"
+    r = result("grid", {"run": range(6), "group": ["grid"] * 6, "x": [a for a, _ in rows],
+                        "y": [b for _, b in rows], "ise": [a * b for a, b in rows],
+                        "status": status}, ["x", "y"])
+    ax = plot_heatmap(r)
+    z = ax.collections[0].get_array()
+    assert z.shape == (2, 3)
+    assert np.ma.is_masked(z[0, 2])  # (x = 3, y = 0.1) failed
+    assert z[1, 2] == pytest.approx(0.6)
+    assert sum(p.get_hatch() == "xx" for p in ax.patches) == 1
+
+
+def test_sobol_bars_carry_the_indices_and_intervals():
+    analysis = {"ise": {"names": ["a", "b"], "S1": [0.2, 0.7], "S1_conf": [0.05, 0.1],
+                        "ST": [0.25, 0.8], "ST_conf": [0.06, 0.12]}}
+    r = result("sobol", {"run": [0], "group": ["sobol"], "a": [0.0], "b": [0.0],
+                         "ise": [1.0], "status": ["ok"]}, ["a", "b"], analysis)
+    ax = plot_sobol(r)
+    heights = [p.get_height() for p in ax.patches]
+    assert heights == [0.2, 0.7, 0.25, 0.8]
+    from matplotlib.container import ErrorbarContainer
+
+    bars = [c for c in ax.containers if isinstance(c, ErrorbarContainer)]
+    assert len(bars) == 2  # S1 and ST each with their intervals
+    # the error bar of S1 of "b" spans S1 +- S1_conf
+    seg = bars[0].lines[2][0].get_segments()[1]
+    np.testing.assert_allclose([seg[0][1], seg[1][1]], [0.6, 0.8])
+    assert plot_result(r) is not None
+
+
+def test_morris_points_are_mu_star_and_sigma():
+    analysis = {"ise": {"names": ["a", "b"], "mu_star": [3.0, 0.5], "sigma": [0.1, 0.4],
+                        "mu": [3.0, -0.5], "mu_star_conf": [0.2, 0.1]}}
+    r = result("morris", {"run": [0], "group": ["morris"], "a": [0.0], "b": [0.0],
+                          "ise": [1.0], "status": ["ok"]}, ["a", "b"], analysis)
+    ax = plot_morris(r)
+    pts = ax.lines[0]
+    np.testing.assert_array_equal(pts.get_xdata(), [3.0, 0.5])
+    np.testing.assert_array_equal(pts.get_ydata(), [0.1, 0.4])
+    assert [t.get_text() for t in ax.texts] == ["a", "b"]
+
+
+def test_a_plot_of_an_analysis_that_failed_says_why():
+    r = result("sobol", {"run": [0], "group": ["sobol"], "a": [0.0], "ise": [1.0],
+                         "status": ["ok"]}, ["a"], {"ise": {"error": "3 of 8 runs failed"}})
+    with pytest.raises(ValueError, match="No indices of 'ise': 3 of 8 runs failed"):
+        plot_sobol(r)
