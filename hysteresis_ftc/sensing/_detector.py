@@ -6,7 +6,7 @@ import math
 
 import control as ct
 import numpy as np
-from filterpy.kalman import IMMEstimator
+from filterpy.kalman import IMMEstimator, unscented_transform
 
 from .._meta import attach
 from .._validation import check_real, check_vector, fail
@@ -27,7 +27,7 @@ def failure_detector(model, *, Ts, lag, measured=("y",), noise_std=0.0,
                      quantization=0.0, a=None, b=None, actuators=None, x0=None,
                      P0=None, Q=None, R=None, process_std=None, stuck_std=50.0,
                      effectiveness=(0.5, 0.3), max_effectiveness=0.9,
-                     drift=0.01, switch_probability=1e-3, return_probability=1e-2,
+                     drift=0.01, switch_probability=1e-5, return_probability=1e-5,
                      threshold=0.95, dwell=0.02, alpha=1.0, beta=2.0, kappa=0.0,
                      substeps=None, name="detector"):
     """Interacting-multiple-model detector of actuator failures (3).
@@ -110,13 +110,20 @@ def failure_detector(model, *, Ts, lag, measured=("y",), noise_std=0.0,
 
     Notes
     -----
-    filterpy's ``IMMEstimator.predict(u)`` passes ``u`` to each filter's
-    ``predict`` as its first positional argument, which for an unscented
-    filter is the time step; the held command therefore reaches the
-    filters through their process functions, and ``predict`` is called
-    without arguments. The transition matrix ``M[i, j]`` is the probability
-    of switching from hypothesis ``i`` to ``j`` (rows sum to one), which is
-    what filterpy's code computes with (its docstring says the reverse).
+    filterpy's ``IMMEstimator`` does the measurement step: each filter's
+    update, its likelihood, the mode probabilities and the mixing
+    probabilities ``omega``. The time step mixes the filters' estimates
+    with that same ``omega``, exactly as ``IMMEstimator.predict`` does, and
+    then propagates the sigma points of all filters through the model in
+    one vectorised pass, each filter's prior being filterpy's unscented
+    transform of its own points. ``IMMEstimator.predict`` itself is not
+    used: it predicts the filters one by one (five times the model
+    evaluations), and it passes its argument to each filter's ``predict``
+    as the first positional parameter, which for an unscented filter is the
+    time step, not a control input. The transition matrix ``M[i, j]`` is
+    the probability of switching from hypothesis ``i`` to ``j`` (rows sum
+    to one), which is what filterpy's code computes with (its docstring
+    says the reverse).
     """
     dm = DiscreteModel(_CALLER, model, Ts=Ts, a=a, b=b, actuators=actuators,
                        lag=lag, substeps=substeps)
@@ -203,32 +210,54 @@ def failure_detector(model, *, Ts, lag, measured=("y",), noise_std=0.0,
             Qa[i_r + j, i_r + j] = var_r_walk if mode[j] == PARTIAL else var_r_reset
         return Qa
 
-    def make_fx(mode, A, uc, box):
-        stuck = np.flatnonzero(mode == STUCK)
-        partial = np.flatnonzero(mode == PARTIAL)
+    def propagate(active, starts, status, A, uc):
+        """Predict every filter of the bank over one period in one pass.
+
+        ``starts[h] = (x, P)`` are the mixed initial conditions. The sigma
+        points of all filters are stacked and integrated together (rows of
+        each filter use its hypothesis), then each filter's prior is formed
+        with filterpy's unscented transform. Returns the new actuator state.
+        """
+        sig, rows = [], []
+        for h in active:
+            x_h, P_h = starts[h]
+            sig.append(points.sigma_points(x_h, P_h))
+            rows.append(np.tile(modes(h, status), (points.num_sigmas(), 1)))
+        X = np.vstack(sig)
+        mode = np.vstack(rows)
+        stuck, partial = mode == STUCK, mode == PARTIAL
 
         def plant_input(v, X):
-            U = np.tile(v, (X.shape[0], 1))
-            if stuck.size:
-                U[:, stuck] = X[:, i_s + stuck]
-            if partial.size:
-                U[:, partial] = np.clip(X[:, i_r + partial], 0.0, r_max) * v[partial]
-            return U
+            U = np.broadcast_to(v, (X.shape[0], m))
+            r = np.clip(X[:, i_r:i_r + m], 0.0, r_max)
+            return np.where(stuck, X[:, i_s:i_s + m], np.where(partial, r * v, U))
 
-        def fx_batch(sigmas, dt):
-            X, A1 = dm.predict(sigmas, A, uc, plant_input, dt)
-            v_end = dm.output(A1)
-            for j in range(m):
-                if mode[j] != STUCK:
-                    X[:, i_s + j] = v_end[j]
-                if mode[j] != PARTIAL:
-                    X[:, i_r + j] = eff[0]
-                else:
-                    X[:, i_r + j] = np.clip(X[:, i_r + j], 0.0, r_max)
-            box["A"] = A1
-            return X
+        X, A1 = dm.predict(X, A, uc, plant_input)
+        v_end = dm.output(A1)
+        X[:, i_s:i_s + m] = np.where(stuck, X[:, i_s:i_s + m], v_end)
+        X[:, i_r:i_r + m] = np.where(partial, np.clip(X[:, i_r:i_r + m], 0.0, r_max),
+                                     eff[0])
+        ns = points.num_sigmas()
+        for i, h in enumerate(active):
+            f = filters[h]
+            f.sigmas_f = X[i * ns:(i + 1) * ns]
+            f.Q = q_matrix(modes(h, status))
+            f.x, f.P = unscented_transform(f.sigmas_f, f.Wm, f.Wc, f.Q)
+            f.x_prior, f.P_prior = f.x.copy(), f.P.copy()
+        return A1
 
-        return fx_batch
+    def mixed_starts(active, imm):
+        """IMM mixing, as ``IMMEstimator.predict`` does, with filterpy's ``omega``."""
+        starts = {}
+        for jj, h in enumerate(active):
+            w = imm.omega[:, jj]
+            x = sum(filters[g].x * w[ii] for ii, g in enumerate(active))
+            P = np.zeros((na, na))
+            for ii, g in enumerate(active):
+                d = filters[g].x - x
+                P += w[ii] * (np.outer(d, d) + filters[g].P)
+            starts[h] = (x, P)
+        return starts
 
     nP = na * na
     per = na + nP
@@ -343,33 +372,23 @@ def failure_detector(model, *, Ts, lag, measured=("y",), noise_std=0.0,
         uc = np.asarray(u[k:k + m], dtype=float)
         status, A = post["status"], post["A"]
         new = np.zeros(n_state)
-        box = {}
         if post["confirmed"] is not None:
             # the confirmed hypothesis becomes the base; restart the bank from it
             src = filters[post["confirmed"]]
             xs, Ps = src.x.copy(), src.P.copy()
             active = allowed(status)
-            for h in active:
-                filters[h].x, filters[h].P = xs.copy(), Ps.copy()
+            starts = {h: (xs, Ps) for h in active}
             mu = np.zeros(H)
             mu[active] = p_sw
             mu[0] = 1.0 - p_sw * (len(active) - 1)
-            for h in active:
-                mode = modes(h, status)
-                filters[h].fx_batch = make_fx(mode, A, uc, box)
-                filters[h].Q = q_matrix(mode)
-                filters[h].predict()
         else:
             active = post["active"]
             mu = post["mu"]
-            for h in active:
-                mode = modes(h, status)
-                filters[h].fx_batch = make_fx(mode, A, uc, box)
-                filters[h].Q = q_matrix(mode)
             if post["imm"] is not None:
-                post["imm"].predict()
+                starts = mixed_starts(active, post["imm"])
             else:
-                filters[0].predict()
+                starts = {0: (filters[0].x.copy(), filters[0].P.copy())}
+        A1 = propagate(active, starts, status, A, uc)
         for h in range(H):
             if h in active:
                 f = filters[h]
@@ -381,7 +400,7 @@ def failure_detector(model, *, Ts, lag, measured=("y",), noise_std=0.0,
         new[o_status:o_status + m] = status
         new[o_det:o_det + m] = post["detected"]
         new[o_count:o_count + H] = post["counts"]
-        new[o_act:o_act + 2 * m] = box["A"]
+        new[o_act:o_act + 2 * m] = A1
         return new
 
     # initial state: every filter at the same prior

@@ -5,6 +5,7 @@ from __future__ import annotations
 import control as ct
 import numpy as np
 
+from .._kernel import generic_kernel
 from .._meta import attach, block_info
 from .._validation import fail
 
@@ -83,6 +84,27 @@ def actuated_plant(loop, *, name="process"):
                   params=dict(model=model))
 
 
+def _kernel_of(sys):
+    info = block_info(sys)
+    if info is not None and info.get("kernel") is not None:
+        return info["kernel"]
+    return generic_kernel(sys)
+
+
+def _all_outputs(kernel, nout):
+    """``outputs(t, xs, us) -> list``: every stage of a block, in output order."""
+    stages = [(st.outputs, st.fn) for st in kernel.stages]
+
+    def outputs(t, xs, us):
+        out = [0.0] * nout
+        for idx, fn in stages:
+            for i, value in zip(idx, fn(t, xs, us)):
+                out[i] = value
+        return out
+
+    return outputs
+
+
 def flat_process(process):
     """The same system as ``process``, evaluated block by block in order.
 
@@ -90,9 +112,10 @@ def flat_process(process):
     at a cost of about 0.1 ms per evaluation for the paper's loop; between
     two samples the solver evaluates the right-hand side tens of times. The
     chain ``lag -> actuator -> failure -> plant`` has no algebraic loop, so
-    each block's own update and output functions can be called in that
-    order instead. The result has the same states, inputs, outputs and
-    recorded events as ``process`` (a test checks the two agree).
+    each block's fast kernel (the scalar functions that
+    :func:`hysteresis_ftc.compile_loop` uses) can be called once, in that
+    order, instead. The result has the same states, inputs, outputs and
+    recorded events as ``process`` (a test checks that the two agree).
 
     Parameters
     ----------
@@ -108,39 +131,41 @@ def flat_process(process):
     m, n = model.m, model.n
     blocks = {s.name: s for s in process.syslist}
     plant = blocks["plant"]
-    chain = [(blocks[f"lag{j}"], blocks[f"actuator{j}"], blocks[f"failure{j}"])
-             for j in range(1, m + 1)]
-    # state layout of the interconnect: plant (n), then per j: lag w, zeta
-    offsets = []
+    plant_update = _kernel_of(plant).update
+    chain = []
     pos = n
-    for _ in range(m):
-        offsets.append((pos, pos + 1))
+    for j in range(1, m + 1):
+        lag, act, sw = blocks[f"lag{j}"], blocks[f"actuator{j}"], blocks[f"failure{j}"]
+        kl, ka, ks = _kernel_of(lag), _kernel_of(act), _kernel_of(sw)
+        chain.append((pos, pos + 1, _all_outputs(kl, lag.noutputs), kl.update,
+                      _all_outputs(ka, act.noutputs), ka.update,
+                      _all_outputs(ks, sw.noutputs)))
         pos += 2
     if pos != process.nstates:
         raise RuntimeError("unexpected state layout of the actuated plant")
-    none = np.zeros(0)
+    nx = process.nstates
 
     def evaluate(t, x, u):
-        dx = np.empty(process.nstates)
-        w, v, ua = np.empty(m), np.empty(m), np.empty(m)
-        for j, (lag, act, sw) in enumerate(chain):
-            il, ia = offsets[j]
-            xl, xa, uj = x[il:il + 1], x[ia:ia + 1], u[j:j + 1]
-            lag_out = lag.outfcn(t, xl, uj, None)
-            dx[il] = lag.updfcn(t, xl, uj, None)[0]
-            dx[ia] = act.updfcn(t, xa, lag_out, None)[0]
-            v_j = act.outfcn(t, xa, lag_out, None)
-            w[j], v[j] = lag_out[0], v_j[0]
-            ua[j] = sw.outfcn(t, none, v_j, None)[0]
-        dx[:n] = plant.updfcn(t, x[:n], ua, None)
+        xl, ul = x.tolist(), u.tolist()
+        dx = [0.0] * nx
+        w, v, ua = [0.0] * m, [0.0] * m, [0.0] * m
+        for j, (il, ia, lag_out, lag_upd, act_out, act_upd, sw_out) in enumerate(chain):
+            xs_l, xs_a, us_l = xl[il:il + 1], xl[ia:ia + 1], ul[j:j + 1]
+            wl = lag_out(t, xs_l, us_l)
+            dx[il] = lag_upd(t, xs_l, us_l)[0]
+            dx[ia] = act_upd(t, xs_a, wl)[0]
+            vj = act_out(t, xs_a, wl)
+            w[j], v[j] = wl[0], vj[0]
+            ua[j] = sw_out(t, (), vj)[0]
+        dx[:n] = plant_update(t, xl[:n], ua)
         return dx, w, v, ua
 
     def update(t, x, u, params):
-        return evaluate(t, x, u)[0]
+        return np.array(evaluate(t, x, u)[0])
 
     def output(t, x, u, params):
         _, w, v, ua = evaluate(t, x, u)
-        return np.concatenate([x[:n], x[:1], w, v, ua])
+        return np.array([*x[:n].tolist(), float(x[0]), *w, *v, *ua])
 
     sys = ct.nlsys(update, output, name=process.name + "_flat",
                    inputs=list(process.input_labels),
