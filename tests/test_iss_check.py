@@ -186,3 +186,14 @@ def test_report_docstring_says_what_each_kind_is_worth():
     for kind in ("proof", "verified certificate", "numerical certificate", "evidence"):
         assert f'``"{kind}"``' in text
     assert ISSReport.__doc__.count("evidence") >= 1
+
+
+@pytest.mark.parametrize("module", ["_check", "_linearization", "_robust_lmi", "_sos",
+                                    "_region", "_falsify", "_report"])
+def test_docstring_examples_run(module):
+    import doctest
+    import importlib
+
+    mod = importlib.import_module(f"hysteresis_ftc.iss.{module}")
+    result = doctest.testmod(mod, optionflags=doctest.ELLIPSIS | doctest.NORMALIZE_WHITESPACE)
+    assert result.attempted > 0 and result.failed == 0
