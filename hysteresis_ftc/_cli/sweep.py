@@ -6,6 +6,7 @@ import sys
 
 
 def add_parser(sub):
+    """Add the ``sweep`` subcommand to the subparsers ``sub``."""
     p = sub.add_parser(
         "sweep", help="run a parameter study described by a TOML study file",
         description="Run the parameter study of STUDY.toml (format: "
@@ -30,6 +31,7 @@ def add_parser(sub):
 
 
 def run(args):
+    """Run the study file of ``args``; 0 on success, 2 for a bad file or option."""
     import matplotlib
 
     matplotlib.use("Agg")

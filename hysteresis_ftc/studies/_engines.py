@@ -60,13 +60,15 @@ class SerialEngine:
         self.workers = 1
 
     def map(self, func, tasks):
+        """Yield ``func(task)`` for each task, in order."""
         for task in tasks:
             yield func(task)
 
     def close(self):
-        pass
+        """Nothing to release."""
 
     def describe(self):
+        """``{"engine": "serial", "workers": 1}``, for the saved metadata."""
         return {"engine": self.name, "workers": 1}
 
 
@@ -88,6 +90,7 @@ class JoblibEngine:
         self.workers = workers or _cpu_count()
 
     def map(self, func, tasks):
+        """Yield ``func(task)`` for each task as the workers finish them (any order)."""
         from joblib import Parallel, delayed
 
         tasks = list(tasks)
@@ -100,9 +103,10 @@ class JoblibEngine:
         yield from parallel(delayed(func)(t) for t in tasks)
 
     def close(self):
-        pass
+        """Nothing to release: loky keeps its workers for the next study."""
 
     def describe(self):
+        """Engine name and number of workers, for the saved metadata."""
         return {"engine": self.name, "workers": self.workers}
 
 
@@ -159,6 +163,7 @@ class DaskEngine:
         return self._client
 
     def map(self, func, tasks):
+        """Submit every task and yield the results as they complete (any order)."""
         from distributed import as_completed
 
         client = self.client()
@@ -172,12 +177,14 @@ class DaskEngine:
                     fut.cancel()
 
     def close(self):
+        """Close the client and the cluster this engine started (not given ones)."""
         for obj in self._owned:
             obj.close()
         self._owned = []
         self._client = None
 
     def describe(self):
+        """Engine name, workers and scheduler address, for the saved metadata."""
         addr = self._scheduler if isinstance(self._scheduler, str) else None
         return {"engine": self.name, "workers": self.workers, "scheduler": addr}
 

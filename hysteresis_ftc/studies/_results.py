@@ -88,6 +88,7 @@ class ResultStore:
         self.write_meta(spec, meta, status="running")
 
     def write_meta(self, spec, meta, *, status, analysis=None):
+        """Write ``study.json``: spec, metadata, status and (when done) the analysis."""
         data = {"spec": spec, **meta, "status": status, "updated": time.time()}
         if analysis is not None:
             data["analysis"] = analysis
