@@ -129,9 +129,19 @@ def test_inconclusive_when_nothing_decides():
 def test_quick_check_runs_the_cheap_layers():
     model = _model([-xi + x1 * x2], [[-xi**3, 0]])
     report = quick_check(model, a_box=[(0.0, 1.0), (0.0, 0.0)])
-    assert [ev.layer for ev in report.layers] == ["linearization", "lmi"]
+    assert [ev.layer for ev in report.layers] == ["linearization", "lmi", "region"]
     assert report.verdict == "locally ISS"
     assert report.wall_time < 10
+
+
+def test_quick_check_proves_a_globally_contracting_field_without_warning():
+    model = _model([-2 * xi + sp.sin(xi) + sp.tanh(x1)])
+    report = quick_check(model)
+    assert report.verdict == "ISS"
+    assert report.guarantee.startswith("ISS, proved (region)")
+    with warnings.catch_warnings():
+        warnings.simplefilter("error")
+        assert not warn_unless_iss(report)
 
 
 def test_warning_names_the_verdict():

@@ -282,11 +282,13 @@ def check_zero_dynamics(model, *, a_box=None, **options):
 def quick_check(model, *, a_box=None):
     """The cheap layers on a model's zero dynamics.
 
-    Runs the linearisation and, when ``a_box`` has a nondegenerate range,
-    the robust LMI. They can establish local ISS (a proof, or a verified
-    certificate over the box) or refute ISS (a proof), never global ISS
-    unless the field is linear: the verdict is then ``"locally ISS"`` at
-    best. Intended for :func:`hysteresis_ftc.systems.closed_loop`; use
+    Runs the linearisation, the robust LMI when ``a_box`` has a
+    nondegenerate range, and the interval contraction test (no solver, a few
+    milliseconds). They establish local ISS (a proof, or a verified
+    certificate over the box) or refute ISS (a proof); global ISS only for
+    a linear field or a globally contracting one, so the verdict is usually
+    ``"locally ISS"`` at best. No SOS program and no simulation. Intended
+    for :func:`hysteresis_ftc.systems.closed_loop`; use
     :func:`check_zero_dynamics` for the full report.
 
     Parameters
@@ -304,8 +306,11 @@ def quick_check(model, *, a_box=None):
     f, xi, x, a = _zero_dynamics("quick_check", model)
     field = make_field("quick_check", f, xi, x, a, a_box)
     evidence = [run_linearization(field)]
-    if field.active and evidence[0].result != "not ISS":
-        evidence.append(run_lmi(field))
+    if evidence[0].result not in ("not ISS", "ISS"):
+        if field.active and field.smooth:
+            evidence.append(run_lmi(field))
+        if field.smooth:
+            evidence.append(run_region(field))
     verdict, guarantee, local = _combine(field, evidence)
     return ISSReport(verdict=verdict, guarantee=guarantee, locally_iss=local,
                      layers=tuple(evidence), wall_time=time.perf_counter() - start,
