@@ -484,17 +484,23 @@ class Loop:
             out[j] = float(values.get(key, f.at))
         return out
 
-    def check(self, runs, *, max_builds=256):
+    def check(self, runs, *, max_builds=64):
         """Validate every name, and values by building the loop, before any run.
+
+        Every name and the type of every value are checked; the values
+        themselves by building the loop (the block factories' own
+        validation) for every distinct value set when there are at most
+        ``max_builds`` of them, otherwise for the runs at the ends of each
+        parameter's range (its smallest and largest value, each value of a
+        non-numeric one). A combination that only fails in the middle of
+        the ranges is then reported by its run (``status = "error"``).
 
         Parameters
         ----------
         runs : sequence of dict
             The value sets of the runs (name -> value).
-        max_builds : int, default=256
-            At most this many distinct value sets are built; beyond it, the
-            loop is built at the corners of the ranges (each parameter at its
-            minimum and maximum, and all of them at once at both).
+        max_builds : int, default=64
+            Largest number of distinct value sets built one by one.
 
         Raises
         ------
@@ -512,7 +518,7 @@ class Loop:
         if len(distinct) <= max_builds:
             candidates = list(distinct.values())
         else:
-            candidates = _corners(runs, names)
+            candidates = _extremes(runs, names)
         for r in candidates:
             self.build(r)
 
@@ -544,24 +550,22 @@ def _key(v):
     return repr(v)
 
 
-def _corners(runs, names):
-    lows, highs = {}, {}
+def _extremes(runs, names):
+    """The runs that hold each parameter's smallest and largest value (or each
+    distinct value of a non-numeric one): real runs, so no combination is
+    probed that the study would not make."""
+    picks = {}
     for n in names:
-        vals = [r[n] for r in runs if n in r]
-        nums = [v for v in vals if _is_real(v)]
-        if len(nums) == len(vals) and nums:
-            lows[n], highs[n] = min(nums), max(nums)
+        having = [(i, r[n]) for i, r in enumerate(runs) if n in r]
+        if all(_is_real(v) for _, v in having):
+            picks[min(having, key=lambda p: p[1])[0]] = None
+            picks[max(having, key=lambda p: p[1])[0]] = None
         else:
-            lows[n] = highs[n] = None
-    out = [{k: v for k, v in lows.items() if v is not None},
-           {k: v for k, v in highs.items() if v is not None}]
-    for n in names:
-        if lows[n] is None:
-            for v in dict.fromkeys(r[n] for r in runs if n in r):
-                out.append({n: v})
-        else:
-            out += [{n: lows[n]}, {n: highs[n]}]
-    return out
+            first = {}
+            for i, v in having:
+                first.setdefault(_key(v), i)
+            picks.update(dict.fromkeys(first.values()))
+    return [runs[i] for i in picks]
 
 
 def _jsonable(value):
