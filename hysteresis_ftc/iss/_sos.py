@@ -39,6 +39,7 @@ semidefinite and matches ``D_k`` exactly: ``D_k`` is SOS.
 from __future__ import annotations
 
 import itertools
+import math
 import time
 from fractions import Fraction
 
@@ -54,6 +55,9 @@ __all__ = ["sos_certificate"]
 _EPS = np.finfo(float).eps
 #: Rounds of zero-diagonal removal before giving up on a strictly feasible face.
 _MAX_REDUCTIONS = 4
+#: Clarabel's iteration cap and time limit (seconds) for one SDP.
+_MAX_ITER = 100
+_TIME_LIMIT = 20.0
 #: A Gram margin below this is the solver's noise, not a certificate.
 _MARGIN_FLOOR = 1e-7
 
@@ -310,7 +314,7 @@ def _solve(st, g_vertices, nz, nv, mode, floor=None):
     else:
         prob = cp.Problem(cp.Maximize(level), cons)
     try:
-        prob.solve(solver="CLARABEL")
+        prob.solve(solver="CLARABEL", max_iter=_MAX_ITER, time_limit=_TIME_LIMIT)
     except cp.error.SolverError as exc:
         return {"status": f"solver failure: {exc}"}
     out = {"status": prob.status, "level": level.value}
@@ -533,6 +537,29 @@ def _g_polys(field, vertex):
     return polys
 
 
+def _sigma_half_degree(support, nz, cap):
+    """Half-degree of ``sigma`` that Young's inequality asks for.
+
+    A cross term ``e^alpha x^beta`` is dominated by ``|e|^E`` (``E`` the
+    highest degree of the terms free of ``x``, which ``l`` can match) plus
+    ``|x|^s`` with ``s = q |beta|``, ``1/p + 1/q = 1``, ``p = E / |alpha|``.
+    A larger ``sigma`` only adds monomials to every Gram basis.
+    """
+    pure = [sum(m[:nz]) for m in support if not any(m[nz:])]
+    E = max(pure, default=2)
+    need = 2.0
+    for m in support:
+        da, db = sum(m[:nz]), sum(m[nz:])
+        if da == 0 or db == 0:
+            continue
+        if da < E:
+            p = E / da
+            need = max(need, db * p / (p - 1))
+        else:
+            need = max(need, 2.0 * db)
+    return max(1, min(cap, math.ceil(need / 2 - 1e-9)))
+
+
 def _attempt(field, degree, g_vertices, max_gram, tol):
     nz, nx = field.nz, field.nx
     nv = nz + nx
@@ -547,7 +574,7 @@ def _attempt(field, degree, g_vertices, max_gram, tol):
         grad_sup |= _grad_support(vmonos, g_polys, nz)
     top = max((sum(m) for m in grad_sup), default=2)
     half = max(top // 2, 1)
-    B_s = _monomials(nv, x_vars, 1, half) if nx else []
+    B_s = _monomials(nv, x_vars, 1, _sigma_half_degree(grad_sup, nz, half)) if nx else []
     ldiag = [_unit(nv, i, 2 * j) for i in range(nz) for j in range(1, half + 1)]
     support = set(grad_sup) | set(ldiag)
     support |= {tuple(a + b for a, b in zip(b1, b2)) for b1 in B_s for b2 in B_s}
