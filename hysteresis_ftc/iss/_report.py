@@ -203,7 +203,10 @@ class SOSEvidence(Evidence):
     ----------
     V, sigma, l : sympy.Expr or None
         The certificate, in the original ``xi`` and ``x`` (``None`` when
-        none was found).
+        none was found), with coefficients rounded to 12 digits for
+        display; the verified polynomials are the exact rationals behind
+        them, so the rounded ones satisfy the dissipation inequality only
+        up to that rounding.
     degree : int or None
         Degree of ``V``.
     attempts : tuple of SOSAttempt
