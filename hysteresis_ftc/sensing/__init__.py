@@ -12,15 +12,23 @@ bank (filterpy's ``IMMEstimator``) with one hypothesis per failure mode;
 actuator data.
 """
 
-from ._detector import failure_detector as failure_detector
+from ._detector import (detection_report as detection_report,
+                        failure_detector as failure_detector)
+from ._identify import (BoucWenFit as BoucWenFit,
+                        bouc_wen_response as bouc_wen_response,
+                        identify_bouc_wen as identify_bouc_wen)
 from ._estimator import ukf_estimator as ukf_estimator
 from ._process import actuated_plant as actuated_plant, flat_process as flat_process
 from ._sampled import simulate_sampled as simulate_sampled
 
 __all__ = [
+    "BoucWenFit",
     "actuated_plant",
+    "bouc_wen_response",
+    "detection_report",
     "failure_detector",
     "flat_process",
+    "identify_bouc_wen",
     "simulate_sampled",
     "ukf_estimator",
 ]

@@ -15,7 +15,7 @@ from ._estimator import default_process_covariance, default_process_std
 from ._noise import check_covariance, check_levels, measurement_covariance
 from ._ukf import BatchUKF, sigma_points
 
-__all__ = ["failure_detector", "HEALTHY", "STUCK", "PARTIAL"]
+__all__ = ["failure_detector", "detection_report", "HEALTHY", "STUCK", "PARTIAL"]
 
 _CALLER = "failure_detector"
 
@@ -444,3 +444,64 @@ def failure_detector(model, *, Ts, lag, measured=("y",), noise_std=0.0,
                               switch_probability=p_sw,
                               return_probability=p_ret, threshold=threshold,
                               dwell=dwell, n_dwell=n_dwell, hypotheses=hyp_names))
+
+
+def detection_report(response, failures):
+    """Compare a detector's diagnosis with the failures that happened.
+
+    Parameters
+    ----------
+    response : control.TimeResponseData
+        From :func:`simulate_sampled` with a :func:`failure_detector` (as
+        estimator or monitor): outputs ``status[j]`` and ``detected_at[j]``.
+    failures : sequence of m of None, PartialLoss or Stuck
+        The true failures (``systems.paper.failures(case)``).
+
+    Returns
+    -------
+    dict
+        ``actuators``: one entry per actuator with ``truth`` (``"healthy"``,
+        ``"stuck"`` or ``"partial"``), ``failed_at``, ``diagnosis`` (the
+        same words), ``detected_at``, ``delay`` (``detected_at - failed_at``
+        for a correct detection, else ``nan``) and ``outcome`` (one of
+        ``"detected"``, ``"missed"``, ``"false alarm"``, ``"wrong kind"``,
+        ``"quiet"``); and the totals ``n_detected``, ``n_missed``,
+        ``n_false_alarms`` (a confirmed failure of a healthy actuator, one
+        confirmed before the actuator failed, or of the wrong kind),
+        ``monitored_healthy_s`` (actuator-seconds observed before failure,
+        the denominator of a false-alarm rate).
+    """
+    from ..failures import PartialLoss, Stuck
+
+    out = response.outputs
+    t_end = float(response.time[-1])
+    words = {HEALTHY: "healthy", STUCK: "stuck", PARTIAL: "partial"}
+    rows, detected, missed, false_alarms, healthy_s = [], 0, 0, 0, 0.0
+    for j, failure in enumerate(failures):
+        status = int(round(float(out[f"status[{j}]"][-1])))
+        at = float(out[f"detected_at[{j}]"][-1])
+        truth = ("healthy" if failure is None or failure.at > t_end else
+                 "stuck" if isinstance(failure, Stuck) else
+                 "partial" if isinstance(failure, PartialLoss) else "unknown")
+        failed_at = math.nan if failure is None else float(failure.at)
+        healthy_s += min(t_end, failed_at) if failure is not None else t_end
+        diagnosis = words[status]
+        delay = math.nan
+        if status == HEALTHY:
+            outcome = "quiet" if truth == "healthy" else "missed"
+        elif truth == "healthy" or at < failed_at:
+            outcome = "false alarm"
+        elif diagnosis != truth:
+            outcome = "wrong kind"
+        else:
+            outcome = "detected"
+            delay = at - failed_at
+        detected += outcome == "detected"
+        missed += outcome in ("missed", "wrong kind")
+        false_alarms += outcome in ("false alarm", "wrong kind")
+        rows.append(dict(actuator=j, truth=truth, failed_at=failed_at,
+                         diagnosis=diagnosis,
+                         detected_at=at if status != HEALTHY else math.nan,
+                         delay=delay, outcome=outcome))
+    return dict(actuators=rows, n_detected=int(detected), n_missed=int(missed),
+                n_false_alarms=int(false_alarms), monitored_healthy_s=healthy_s)
