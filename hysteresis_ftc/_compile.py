@@ -131,58 +131,73 @@ class CompiledLoop:
                 d.difference_update(ready)
         return order
 
-    def _input_exprs(self, b):
-        """Source expressions of block ``b``'s inputs in terms of ``o[...]``."""
-        exprs = []
-        for i in range(self.loop.syslist[b].ninputs):
-            row = self.C[self.u_off[b] + i]
-            exprs.append(_sum([_term(f"o[{j}]", float(row[j]))
-                               for j in np.flatnonzero(row)]))
-        return exprs
-
     def _build(self):
         subs, ns = self.loop.syslist, {}
-        n_y = self.y_off[-1]
-        body = [f"o = [0.0] * {n_y}"]
+        n_y, n_x = self.y_off[-1], self.x_off[-1]
+        xname = [f"x{i}" for i in range(n_x)]
+        body = [", ".join(xname) + ("," if n_x == 1 else "") + " = x" if n_x else "pass"]
+        done = set()
+
+        def inputs_of(b, available):
+            exprs = []
+            for i in range(subs[b].ninputs):
+                row = self.C[self.u_off[b] + i]
+                src = np.flatnonzero(row)
+                if not all(j in available for j in src):
+                    exprs.append("0.0")  # not read by this stage
+                else:
+                    exprs.append(_sum([_term(f"o{j}", float(row[j])) for j in src]))
+            return "(" + ", ".join(exprs) + ("," if len(exprs) == 1 else "") + ")"
+
+        def states_of(b):
+            names = xname[self.x_off[b]:self.x_off[b + 1]]
+            return "(" + ", ".join(names) + ("," if len(names) == 1 else "") + ")"
+
         for n in self.order_nodes:
             b, si = self.nodes[n]
             st = self.kernels[b].stages[si]
             ns[f"f{b}_{si}"] = st.fn
             ns[f"v{b}_{si}"] = st.vfn
-            xs = f"x[{self.x_off[b]}:{self.x_off[b + 1]}]" if subs[b].nstates else "()"
-            us = "[" + ", ".join(self._input_exprs(b)) + "]" if subs[b].ninputs else "()"
-            body.append(f"r = F{b}_{si}(t, {xs}, {us})")
-            for k, o in enumerate(st.outputs):
-                body.append(f"o[{self.y_off[b] + o}] = r[{k}]")
+            targets = [f"o{self.y_off[b] + o}" for o in st.outputs]
+            lhs = ", ".join(targets) + ("," if len(targets) == 1 else "")
+            body.append(f"{lhs} = F{b}_{si}(t, {states_of(b)}, {inputs_of(b, done)})")
+            done |= {self.y_off[b] + o for o in st.outputs}
         out_rows = []
         Om = self.loop.output_map
         for r in range(Om.shape[0]):
             terms = []
             for j in np.flatnonzero(Om[r]):
                 if j < n_y:
-                    terms.append(_term(f"o[{j}]", float(Om[r, j])))
+                    terms.append(_term(f"o{j}", float(Om[r, j])))
                 else:  # an output taken from a block input
                     b = int(np.searchsorted(self.u_off, j - n_y, side="right") - 1)
-                    expr = self._input_exprs(b)[j - n_y - self.u_off[b]]
+                    i = j - n_y - self.u_off[b]
+                    row = self.C[self.u_off[b] + i]
+                    expr = _sum([_term(f"o{k}", float(row[k])) for k in np.flatnonzero(row)])
                     terms.append(_term(f"({expr})", float(Om[r, j])))
             out_rows.append(_sum(terms))
-        upd = []
+        derivs, calls = [], []
         for b, (s, k) in enumerate(zip(subs, self.kernels)):
-            if s.nstates:
+            if not s.nstates:
+                continue
+            if k.derivative_outputs is not None:
+                derivs += [f"o{self.y_off[b] + o}" for o in k.derivative_outputs]
+            else:
                 ns[f"u{b}"] = k.update
-                us = "[" + ", ".join(self._input_exprs(b)) + "]" if s.ninputs else "()"
-                upd.append(f"U{b}(t, x[{self.x_off[b]}:{self.x_off[b + 1]}], {us})")
+                calls.append(len(derivs))
+                derivs.append(f"*U{b}(t, {states_of(b)}, {inputs_of(b, done)})")
         glue = "\n    ".join(body)
 
         def make(kind, src):
-            code = src.replace("F", "f" if kind == "scalar" else "v").replace(
-                "U", "u")
+            code = src.replace(" F", " f" if kind == "scalar" else " v").replace(
+                "*U", "*u")
             env = dict(ns, np=np)
             exec(code, env)
             return env
 
+        signals = "[" + ", ".join(f"o{j}" for j in range(n_y)) + "]"
         rhs_src = ("def rhs(t, x):\n    x = x.tolist()\n    " + glue
-                   + "\n    return np.array(" + (" + ".join(upd) or "[]") + ")\n")
+                   + "\n    return np.array([" + ", ".join(derivs) + "])\n")
         out_src = ("def outputs(t, x):\n    x = x.tolist()\n    " + glue
                    + "\n    return np.array([" + ", ".join(out_rows) + "])\n")
         vout_src = ("def outputs_vectorized(t, x):\n    x = list(x)\n    "
@@ -198,7 +213,7 @@ class CompiledLoop:
         if all(k.jacobian is not None for k in self.kernels):
             self.jacobian = self._jacobian
             sig_src = ("def signals(t, x):\n    x = x.tolist()\n    " + glue
-                       + "\n    return o\n")
+                       + "\n    return " + signals + "\n")
             self._signals = make("scalar", sig_src)["signals"]
         else:
             self.jacobian = None
@@ -210,32 +225,50 @@ class CompiledLoop:
         """``d f / d x`` of the loop by the chain rule through the connections.
 
         With block Jacobians ``Fx, Fu, Hx, Hu`` stacked block-diagonally and
-        the connection map ``C`` (``u = C y``), the outputs satisfy
+        the connection map ``C`` (``u = C y``, restricted to the outputs that
+        feed an input), the outputs satisfy
         ``dy = Hx dx + Hu C dy``, so ``dy/dx = (I - Hu C)^-1 Hx`` (the matrix
         is invertible: the stages are ordered, so ``Hu C`` is nilpotent), and
         ``J = Fx + Fu C dy/dx``.
         """
-        o = self._signals(t, x)
-        subs = self.loop.syslist
-        nx, nu, ny = self.x_off[-1], self.u_off[-1], self.y_off[-1]
-        Fx, Fu = np.zeros((nx, nx)), np.zeros((nx, nu))
-        Hx, Hu = np.zeros((ny, nx)), np.zeros((ny, nu))
-        u_all = self.C @ np.asarray(o, dtype=float)
+        if not hasattr(self, "_jac_buffers"):
+            self._prepare_jacobian()
+        Fx, Fu, Hx, Hu, eye, C, slices = self._jac_buffers
+        o = np.asarray(self._signals(t, x), dtype=float)
+        u_all = (self.C @ o).tolist()
         xl = x.tolist()
-        for b, (s, k) in enumerate(zip(subs, self.kernels)):
-            xs = xl[self.x_off[b]:self.x_off[b + 1]]
-            us = u_all[self.u_off[b]:self.u_off[b + 1]].tolist()
-            fx, fu, hx, hu = k.jacobian(t, xs, us)
-            xsl = slice(self.x_off[b], self.x_off[b + 1])
-            usl = slice(self.u_off[b], self.u_off[b + 1])
-            ysl = slice(self.y_off[b], self.y_off[b + 1])
-            if s.nstates:
+        for k, (xsl, usl, yrows, yloc, has_state) in zip(self.kernels, slices):
+            fx, fu, hx, hu = k.jacobian(t, xl[xsl], u_all[usl])
+            if has_state:
                 Fx[xsl, xsl] = fx
                 Fu[xsl, usl] = fu
-            Hx[ysl, xsl] = hx
-            Hu[ysl, usl] = hu
-        dy_dx = np.linalg.solve(np.eye(ny) - Hu @ self.C, Hx)
-        return Fx + Fu @ (self.C @ dy_dx)
+                if yrows.size:
+                    Hx[yrows, xsl] = hx[yloc]
+            if yrows.size:
+                Hu[yrows, usl] = hu[yloc]
+        dy_dx = np.linalg.solve(eye - Hu @ C, Hx)
+        return Fx + Fu @ (C @ dy_dx)
+
+    def _prepare_jacobian(self):
+        """Buffers and index maps of :meth:`_jacobian`, made once.
+
+        Only the outputs that feed some block input enter the chain rule, so
+        the linear system is as small as the connections allow.
+        """
+        nx, nu = self.x_off[-1], self.u_off[-1]
+        used = np.flatnonzero(np.any(self.C != 0, axis=0))
+        pos = {j: k for k, j in enumerate(used)}
+        ny = used.size
+        slices = []
+        for b, s in enumerate(self.loop.syslist):
+            local = [o for o in range(s.noutputs) if self.y_off[b] + o in pos]
+            rows = np.array([pos[self.y_off[b] + o] for o in local], dtype=int)
+            slices.append((slice(self.x_off[b], self.x_off[b + 1]),
+                           slice(self.u_off[b], self.u_off[b + 1]),
+                           rows, np.array(local, dtype=int), s.nstates > 0))
+        self._jac_buffers = (np.zeros((nx, nx)), np.zeros((nx, nu)),
+                             np.zeros((ny, nx)), np.zeros((ny, nu)), np.eye(ny),
+                             np.ascontiguousarray(self.C[:, used]), slices)
 
 
 def compile_loop(loop):

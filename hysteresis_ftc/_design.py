@@ -87,12 +87,13 @@ class BacksteppingDesign:
 
     @property
     def controller_args(self):
-        """Flat argument list of :attr:`controller_function`."""
-        m = self.model
-        return (list(m.x) + list(m.xi) + list(self.a_hat) + list(self.k_hat)
-                + list(self.yr) + [m.t, self.g, self.g_dot]
-                + list(self.x_dot) + list(self.xi_dot) + list(self.a_hat_dot)
-                + list(self.k_hat_dot) + list(self.c) + list(self.Gamma))
+        """Flat argument list of the compiled functions.
+
+        :attr:`input_symbols` (in the controller block's input order), then
+        ``t, g, g_dot``, then ``c`` and ``Gamma`` (row-major).
+        """
+        return (self.input_symbols + [self.model.t, self.g, self.g_dot]
+                + list(self.c) + list(self.Gamma))
 
     @functools.cached_property
     def controller_outputs(self):

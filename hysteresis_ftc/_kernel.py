@@ -61,12 +61,17 @@ class Kernel:
         ``jacobian(t, xs, us) -> (Fx, Fu, Hx, Hu)``: derivatives of the
         update and of all outputs with respect to the states and inputs, as
         numpy arrays.
+    derivative_outputs : tuple of int or None
+        Indices of outputs that equal the state derivative (the plant's
+        ``x_dot``, the update laws' rates), so a compiled loop reuses them
+        instead of calling ``update`` again.
     """
 
     stages: tuple
     update: object = None
     jacobian: object = None
     name: str = field(default="")
+    derivative_outputs: tuple = None
 
 
 def generic_kernel(sys):

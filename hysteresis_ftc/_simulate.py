@@ -147,16 +147,14 @@ def simulate(system, t_final, *, initial=None, n_points=1001, method="LSODA",
 
     deadline = None if timeout is None else time.perf_counter() + timeout
 
-    def escaped(t, y):
+    def guard(t, y):
+        """One terminal event for both guards: a state escaping, time running out."""
+        if deadline is not None and time.perf_counter() > deadline:
+            return -1.0
         return state_bound - np.max(np.abs(y))
-    escaped.terminal = True
+    guard.terminal = True
 
-    def overtime(t, y):
-        return deadline - time.perf_counter()
-    overtime.terminal = True
-
-    kwargs = dict(rtol=rtol, atol=atol,
-                  events=[escaped] + ([overtime] if deadline is not None else []))
+    kwargs = dict(rtol=rtol, atol=atol, events=[guard])
     plan = _plan(system) if compiled else None
     if plan is not None:
         rhs = plan.rhs
@@ -191,10 +189,10 @@ def simulate(system, t_final, *, initial=None, n_points=1001, method="LSODA",
             t_reached = float(t_seg[-1]) if t_seg.size else t0
             if not resp.success:
                 why = resp.message
-            elif np.max(np.abs(resp.states[:, -1])) >= state_bound * (1 - 1e-9):
-                why = f"a state exceeded state_bound = {state_bound:g}"
-            else:
+            elif deadline is not None and time.perf_counter() > deadline:
                 why = f"the time limit of {timeout:g} s was reached"
+            else:
+                why = f"a state exceeded state_bound = {state_bound:g}"
             partial = _assemble(system, plan, ts, ys, xs, success=False, message=why)
             raise SimulationError(
                 f"Simulation of {system.name} stopped at t = {t_reached:.6g} s "

@@ -54,7 +54,8 @@ def actuator_lag(*, name="lag", tau=0.01, w0=0.0):
                 np.array([[1.0], [-1.0 / tau]]), np.array([[0.0], [1.0 / tau]]))
 
     kernel = Kernel(stages=(Stage((0,), (), state, state), Stage((1,), (0,), rate, rate)),
-                    update=rate, jacobian=jacobian, name=name)
+                    update=rate, jacobian=jacobian, name=name,
+                    derivative_outputs=(1,))
     sys = ct.nlsys(update, output, name=name, inputs=["uc"],
                    outputs=["w", "w_dot"], states=["w"])
     return attach(sys, factory="actuator_lag", x0=[w0], kernel=kernel,

@@ -53,13 +53,22 @@ def adaptive_laws(model, *, name="adaptation", Gamma=1.0, Gamma_k=1.0,
     else:
         k_hat0 = check_vector(_CALLER, "k_hat0", k_hat0, length=nk)
 
-    G = Gamma.tolist()
-    Gk = Gamma_k.tolist()
+    G, Gk = Gamma.tolist(), Gamma_k.tolist()
+    diagonal = (np.count_nonzero(Gamma - np.diag(np.diag(Gamma))) == 0
+                and np.count_nonzero(Gamma_k - np.diag(np.diag(Gamma_k))) == 0)
+    gd, gkd = np.diag(Gamma).tolist(), np.diag(Gamma_k).tolist()
 
-    def rates(t, xs, us):  # also correct on arrays over time points
-        tau, omega, z_rho = us[:q], us[q:q + nk], us[q + nk]
-        return ([sum(g * v for g, v in zip(row, tau)) for row in G]
-                + [-z_rho * sum(g * v for g, v in zip(row, omega)) for row in Gk])
+    # Both forms are also correct on arrays over time points.
+    if diagonal:
+        def rates(t, xs, us):
+            z_rho = us[q + nk]
+            return ([g * v for g, v in zip(gd, us[:q])]
+                    + [-z_rho * g * v for g, v in zip(gkd, us[q:q + nk])])
+    else:
+        def rates(t, xs, us):
+            tau, omega, z_rho = us[:q], us[q:q + nk], us[q + nk]
+            return ([sum(g * v for g, v in zip(row, tau)) for row in G]
+                    + [-z_rho * sum(g * v for g, v in zip(row, omega)) for row in Gk])
 
     def estimates(t, xs, us):
         return list(xs)
@@ -72,18 +81,22 @@ def adaptive_laws(model, *, name="adaptation", Gamma=1.0, Gamma_k=1.0,
 
     n = q + nk
 
+    Fx0, Hx0 = np.zeros((n, n)), np.vstack([np.eye(n), np.zeros((n, n))])
+    Gamma_k_neg = -Gamma_k
+
     def jacobian(t, xs, us):
-        omega, z_rho = np.asarray(us[q:q + nk]), us[q + nk]
         Fu = np.zeros((n, n + 1))
         Fu[:q, :q] = Gamma
-        Fu[q:, q:q + nk] = -z_rho * Gamma_k
-        Fu[q:, n] = -(Gamma_k @ omega)
-        return (np.zeros((n, n)), Fu, np.vstack([np.eye(n), np.zeros((n, n))]),
-                np.vstack([np.zeros((n, n + 1)), Fu]))
+        Fu[q:, q:q + nk] = us[q + nk] * Gamma_k_neg
+        Fu[q:, n] = Gamma_k_neg @ us[q:q + nk]
+        Hu = np.zeros((2 * n, n + 1))
+        Hu[n:] = Fu
+        return Fx0, Fu, Hx0, Hu
 
     kernel = Kernel(stages=(Stage(tuple(range(n)), (), estimates, estimates),
                             Stage(tuple(range(n, 2 * n)), tuple(range(n + 1)), rates, rates)),
-                    update=rates, jacobian=jacobian, name=name)
+                    update=rates, jacobian=jacobian, name=name,
+                    derivative_outputs=tuple(range(n, 2 * n)))
 
     states = [f"a_hat[{i}]" for i in range(q)] + [f"k_hat[{i}]" for i in range(nk)]
     sys = ct.nlsys(

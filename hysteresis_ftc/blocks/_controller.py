@@ -73,18 +73,14 @@ def backstepping_controller(model, *, name="controller", c=None, Gamma=1.0,
     n_first = rho + nz + q + (m + 1) + (rho + 2)
     g_value, g_rate = gain.value, gain.rate
 
-    def args(t, us):
-        return [*us[:n_first], t, g_value(t), g_rate(t), *us[n_first:], *consts]
-
     def command_stage(t, xs, us):
-        return command(*args(t, us))
+        return command(*us, t, g_value(t), g_rate(t), *consts)
 
     def rate_stage(t, xs, us):
-        return rate(*args(t, us))
+        return rate(*us, t, g_value(t), g_rate(t), *consts)
 
     def vargs(t, us):
-        return [*us[:n_first], t, gain.values(t), gain.rates(t), *us[n_first:],
-                *consts]
+        return [*us, t, gain.values(t), gain.rates(t), *consts]
 
     def v_command_stage(t, xs, us):
         return design.vectorized_functions[0](*vargs(t, us))
@@ -103,7 +99,8 @@ def backstepping_controller(model, *, name="controller", c=None, Gamma=1.0,
         return y
 
     def jacobian(t, xs, us):
-        Hu = np.array(design.jacobian_function(*args(t, us)), dtype=float).reshape(n_out, n_in)
+        Hu = np.array(design.jacobian_function(*us, t, g_value(t), g_rate(t), *consts),
+                      dtype=float).reshape(n_out, n_in)
         return (np.zeros((0, 0)), np.zeros((0, n_in)), np.zeros((n_out, 0)), Hu)
 
     kernel = Kernel(

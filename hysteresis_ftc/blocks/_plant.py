@@ -156,17 +156,21 @@ def plant(model, *, name="plant", a=None, b=None, eta=None, d=None, x0=None,
 
     def jacobian(t, xs, us):
         J = np.array(code.jacobian(t, *xs, *us, *consts), dtype=float).reshape(n, n + m)
-        Fx, Fu = J[:, :n], J[:, n:]
-        Hx = np.vstack([np.eye(n), np.eye(1, n), Fx])
-        Hu = np.vstack([np.zeros((n + 1, m)), Fu])
-        return Fx, Fu, Hx, Hu
+        Hx = np.zeros((2 * n + 1, n))
+        Hx[:n] = np.eye(n)
+        Hx[n, 0] = 1.0
+        Hx[n + 1:] = J[:, :n]
+        Hu = np.zeros((2 * n + 1, m))
+        Hu[n + 1:] = J[:, n:]
+        return J[:, :n], J[:, n:], Hx, Hu
 
     exact = eta_fun is None and d_fun is None
     kernel = Kernel(
         stages=(Stage(tuple(range(n + 1)), (), state_outputs, state_outputs),
                 Stage(tuple(range(n + 1, 2 * n + 1)), tuple(range(m)), derivative,
                       derivative_vectorized)),
-        update=derivative, jacobian=jacobian if exact else None, name=name)
+        update=derivative, jacobian=jacobian if exact else None, name=name,
+        derivative_outputs=tuple(range(n + 1, 2 * n + 1)))
 
     def update(t, x, u, params):
         return np.array(derivative(t, x.tolist(), u.tolist()))
