@@ -40,6 +40,7 @@ class TestPlant:
     delta_np: object  # delta_np(x, t) -> float
     eta_np: object  # eta_np(x, t) -> float
     d_np: object  # d_np(t) -> float
+    d_bound: float = 0.0  # sup |d(t)|, the D-bar of (22)
     x0: tuple = ()
     xi0: tuple = ()
     notes: str = field(default="", compare=False)
@@ -86,7 +87,7 @@ def rho1_zero_dynamics():
         beta_np=lambda x: np.array([2 + np.cos(x[0]), 1 + x[0]**2 / 2]),
         delta_np=lambda x, tt: 0.5 * (1 + x[0]**2),
         eta_np=lambda x, tt: 0.4 * np.sin(2 * tt) * (1 + x[0]**2),
-        d_np=lambda tt: 0.3 * np.cos(tt),
+        d_np=lambda tt: 0.3 * np.cos(tt), d_bound=0.3,
         x0=(0.4,), xi0=(-0.5,))
 
 
@@ -112,7 +113,7 @@ def rho2_three_inputs():
                                     0.8 + np.cos(x[0] + x[1]) / 10]),
         delta_np=lambda x, tt: (x[0]**2 + x[1]**2) / 5,
         eta_np=lambda x, tt: (x[0]**2 * np.sin(tt) + x[1]**2 * np.cos(3 * tt)) / 10,
-        d_np=lambda tt: np.sin(2 * tt) / 5 + 0.1,
+        d_np=lambda tt: np.sin(2 * tt) / 5 + 0.1, d_bound=0.3,
         x0=(0.3, -0.2))
 
 
@@ -140,7 +141,7 @@ def rho3_zero_dynamics():
         beta_np=lambda x: np.array([1 + np.cos(x[0])**2 / 2, 2 + np.sin(x[2])]),
         delta_np=lambda x, tt: 0.3 * (1 + x[0]**2),
         eta_np=lambda x, tt: 0.3 * np.sin(tt) * x[0]**2,
-        d_np=lambda tt: np.sin(3 * tt) / 5,
+        d_np=lambda tt: np.sin(3 * tt) / 5, d_bound=0.2,
         x0=(0.2, 0.0, 0.0), xi0=(0.3,))
 
 
@@ -163,7 +164,7 @@ def rho4_chain():
         beta_np=lambda x: np.array([1 + x[0]**2 / 4, 2 + np.cos(x[2])]),
         delta_np=lambda x, tt: (1 + x[1]**2) / 4,
         eta_np=lambda x, tt: np.cos(2 * tt) * (1 + x[1]**2) / 5,
-        d_np=lambda tt: 0.25,
+        d_np=lambda tt: 0.25, d_bound=0.25,
         x0=(0.1, 0.0, 0.0, 0.0))
 
 
