@@ -1,0 +1,499 @@
+"""Study: the paper's controller on a computer -- sampling, noise, estimation, diagnosis.
+
+The paper's controller sees the exact state in continuous time, with gains
+near 50 (the high-gain function) and ``c = 60``. This study puts it on a
+computer (:func:`hysteresis_ftc.sensing.simulate_sampled`): sample period
+``Ts`` with zero-order hold through an actuator lag, Gaussian sensor noise,
+and three ways of forming the state it feeds back:
+
+``"state"``
+    every state measured (with the noise) and fed back as read;
+``"estimator"``
+    ``y`` measured, the other states estimated by the unscented Kalman
+    filter :func:`~hysteresis_ftc.sensing.ukf_estimator`;
+``"diagnosis"``
+    ``y`` measured, the state estimated by the multiple-model failure
+    detector :func:`~hysteresis_ftc.sensing.failure_detector`, whose
+    estimate follows the failures it diagnoses.
+
+For each it records the tracking error and the chattering of the command
+(its total variation per second) against ``Ts`` and the noise level. The
+estimator and the detector model the actuators with Bouc-Wen parameters
+*identified* from a recorded run (:func:`~hysteresis_ftc.sensing.identify_bouc_wen`),
+whose errors against the truth are reported. :func:`run_detection` runs the
+seeded Monte Carlo of the detector on the paper's Cases 1-3 (detection
+delay, false alarms).
+"""
+
+from __future__ import annotations
+
+import math
+import time
+from dataclasses import dataclass, field
+
+import numpy as np
+
+from .._simulate import SimulationError
+from .._validation import check_int, check_real, fail
+from ..systems import paper as _paper
+from .metrics import total_variation
+
+__all__ = ["Result", "DetectionResult", "run", "plot", "run_detection",
+           "plot_diagnosis", "largest_workable_period", "CONFIGURATIONS"]
+
+CONFIGURATIONS = ("state", "estimator", "diagnosis")
+_CALLER = "sampled_data.run"
+
+
+@dataclass(frozen=True)
+class Result:
+    """What :func:`run` measured.
+
+    Attributes
+    ----------
+    table : pandas.DataFrame
+        One row per run: ``configuration``, ``Ts``, ``noise``, ``status``
+        (``"ok"`` or ``"failed"``), ``message``, ``max_abs_e`` and ``rms_e``
+        (after ``settle``), ``chattering`` (total variation of the commands
+        per second after ``settle``, summed over actuators), ``detections``
+        (for ``"diagnosis"``), ``wall_s``.
+    workable : pandas.DataFrame
+        Per configuration and noise level, the largest ``Ts`` whose run
+        succeeded with ``max_abs_e`` at most ``factor`` times that of the
+        smallest ``Ts`` (see :func:`largest_workable_period`).
+    identification : list of dict
+        Per actuator: the identified parameters, the truth, their errors and
+        the fit's residual.
+    params : dict
+        The settings of the study.
+    """
+
+    table: object
+    workable: object
+    identification: list
+    params: dict = field(default_factory=dict)
+
+
+@dataclass(frozen=True)
+class DetectionResult:
+    """What :func:`run_detection` measured.
+
+    Attributes
+    ----------
+    table : pandas.DataFrame
+        One row per run and actuator: ``case``, ``seed``, ``noise``,
+        ``actuator``, ``truth``, ``failed_at``, ``diagnosis``,
+        ``detected_at``, ``delay``, ``outcome``, ``status``, ``message``.
+    summary : pandas.DataFrame
+        Per case and noise level: ``runs``, ``failures``, ``detected``,
+        ``missed``, ``false_alarms``, ``false_alarms_per_run``,
+        ``false_alarms_per_s`` (per actuator-second of healthy operation),
+        ``mean_delay``, ``max_delay``.
+    params : dict
+    """
+
+    table: object
+    summary: object
+    params: dict = field(default_factory=dict)
+
+
+def _check_sequence(caller, name, values, low):
+    if isinstance(values, (int, float)) and not isinstance(values, bool):
+        values = (values,)
+    if not isinstance(values, (list, tuple)) or not values:
+        fail(caller, name, "a non-empty sequence of floats", values, TypeError)
+    return tuple(check_real(caller, f"{name}[{i}]", v, low=low,
+                            closed="neither" if low == 0.0 and name == "periods"
+                            else "both") for i, v in enumerate(values))
+
+
+def _metrics(resp, settle):
+    t = np.asarray(resp.time)
+    out = resp.outputs
+    keep = t >= settle
+    e = np.asarray(out["e"])[keep]
+    span = max(t[keep][-1] - t[keep][0], 1e-300) if keep.sum() > 1 else math.nan
+    ucs = [lab for lab in resp.output_labels if lab.startswith("uc[")]
+    tv = sum(total_variation(np.asarray(out[u])[keep]) for u in ucs)
+    return dict(max_abs_e=float(np.max(np.abs(e))) if e.size else math.nan,
+                rms_e=float(np.sqrt(np.mean(e ** 2))) if e.size else math.nan,
+                chattering=float(tv / span))
+
+
+def _actuator_models(identification):
+    return [dict(mu1=r["mu1"], mu2=r["mu2"], chi1=r["chi1"], chi2=r["chi2"], L=1.0)
+            for r in identification]
+
+
+def _observer(kind, Ts, noise, lag, actuators, x0):
+    from ..sensing import failure_detector, ukf_estimator
+
+    model = _paper.model()
+    kw = dict(Ts=Ts, lag=lag, measured=("y",), noise_std=noise,
+              a=_paper.TRUTH["a"], b=_paper.TRUTH["b"], actuators=actuators,
+              x0=x0, P0=np.diag([max(noise, 1e-4) ** 2 * 4, 1.0]))
+    if kind == "estimator":
+        return ukf_estimator(model, **kw)
+    return failure_detector(model, **kw)
+
+
+def _identify(case, t_final, Ts, lag, noise, seed):
+    """Record a run's actuator input and output, and fit each actuator."""
+    from ..sensing import identify_bouc_wen, simulate_sampled
+
+    loop = _paper.closed_loop_case(case, lag=lag)
+    resp = simulate_sampled(loop, t_final, Ts=Ts)
+    truth = _paper.PARAMETERS["actuators"]
+    rng = np.random.default_rng(seed)
+    rows = []
+    for j in range(_paper.model().m):
+        w = np.asarray(resp.outputs[f"w[{j}]"])
+        v = np.asarray(resp.outputs[f"v[{j}]"])
+        v = v + noise * rng.standard_normal(v.size)
+        fit = identify_bouc_wen(w, v)
+        errors = fit.errors(truth)
+        rows.append(dict(actuator=j, mu1=fit.mu1, mu2=fit.mu2, chi1=fit.chi1,
+                         chi2=fit.chi2, rms_residual=fit.rms_residual,
+                         success=fit.success,
+                         **{f"{k}_error": errors[k]["error"] for k in errors},
+                         **{f"{k}_truth": errors[k]["truth"] for k in errors}))
+    return rows
+
+
+def largest_workable_period(table, factor=2.0):
+    """Largest ``Ts`` per configuration and noise that still tracks.
+
+    A period is workable when its run succeeded and its ``max_abs_e`` is at
+    most ``factor`` times that of the smallest period of the same
+    configuration and noise.
+
+    Returns
+    -------
+    pandas.DataFrame
+        ``configuration``, ``noise``, ``reference_max_abs_e`` (at the
+        smallest period), ``largest_Ts`` (``nan`` if none).
+    """
+    import pandas as pd
+
+    rows = []
+    for (conf, noise), group in table.groupby(["configuration", "noise"], sort=False):
+        g = group.sort_values("Ts")
+        ok = g[g["status"] == "ok"]
+        if ok.empty:
+            rows.append(dict(configuration=conf, noise=noise,
+                             reference_max_abs_e=math.nan, largest_Ts=math.nan))
+            continue
+        ref = float(ok["max_abs_e"].iloc[0])
+        # the largest period such that it and every smaller one work
+        largest = math.nan
+        for _, row in g.iterrows():
+            if row["status"] == "ok" and row["max_abs_e"] <= factor * ref:
+                largest = float(row["Ts"])
+            else:
+                break
+        rows.append(dict(configuration=conf, noise=noise, reference_max_abs_e=ref,
+                         largest_Ts=largest))
+    return pd.DataFrame(rows)
+
+
+def run(*, case=1, t_final=2.0, periods=(5e-4, 1e-3, 2e-3, 5e-3),
+        noise_levels=(0.0, 1e-3, 1e-2), configurations=CONFIGURATIONS, lag=1e-3,
+        settle=0.5, seed=0, identification_noise=0.0, factor=2.0, log=None):
+    """Tracking and chattering of the sampled paper loop against ``Ts`` and noise.
+
+    Parameters
+    ----------
+    case : {1, 2, 3}, default=1
+        The paper's case (failures as in Section 5).
+    t_final : float, > 0, default=2.0
+        Horizon of each run in seconds.
+    periods : sequence of float, > 0
+        Sample periods ``Ts`` to sweep.
+    noise_levels : sequence of float, >= 0
+        Standard deviations of the sensor noise (the same on every measured
+        signal).
+    configurations : sequence of {"state", "estimator", "diagnosis"}
+        What the controller is fed (see the module notes).
+    lag : float, > 0, default=1e-3
+        Actuator lag time constant (the physical bandwidth behind the hold).
+    settle : float, >= 0, default=0.5
+        Metrics are taken after this time (the initial transient from
+        ``x0 = [0.3, 0]`` is left out).
+    seed : int, default=0
+        Seed of the sensor noise of every run (and of the identification
+        noise).
+    identification_noise : float, >= 0, default=0.0
+        Noise added to the recorded actuator output before the fit.
+    factor : float, > 1, default=2.0
+        Tolerance of :func:`largest_workable_period`.
+    log : callable, optional
+        Called with one line per run (``print`` for progress).
+
+    Returns
+    -------
+    Result
+        A failed run is recorded (status and message) and the sweep goes on.
+    """
+    import pandas as pd
+
+    from ..sensing import detection_report, simulate_sampled
+
+    if case not in _paper.CASES:
+        fail(_CALLER, "case", f"one of {sorted(_paper.CASES)}", case)
+    t_final = check_real(_CALLER, "t_final", t_final, low=0.0, closed="neither")
+    periods = _check_sequence(_CALLER, "periods", periods, 0.0)
+    noise_levels = _check_sequence(_CALLER, "noise_levels", noise_levels, 0.0)
+    if isinstance(configurations, str):
+        configurations = (configurations,)
+    for c in configurations:
+        if c not in CONFIGURATIONS:
+            fail(_CALLER, "configurations", f"names among {list(CONFIGURATIONS)}",
+                 configurations)
+    lag = check_real(_CALLER, "lag", lag, low=0.0, closed="neither")
+    settle = check_real(_CALLER, "settle", settle, low=0.0)
+    seed = check_int(_CALLER, "seed", seed, low=0)
+    identification_noise = check_real(_CALLER, "identification_noise",
+                                      identification_noise, low=0.0)
+    factor = check_real(_CALLER, "factor", factor, low=1.0, closed="neither")
+    if settle >= t_final:
+        fail(_CALLER, "settle", f"less than t_final = {t_final!r}", settle)
+
+    # the actuators are identified from a healthy (Case 1) recording at the
+    # smallest period, then modelled by the estimator and the detector
+    identification = _identify(1, t_final, min(periods), lag, identification_noise,
+                               seed)
+    actuators = _actuator_models(identification)
+    failures = _paper.failures(case)
+    x0 = _paper.PARAMETERS["x0"]
+    rows = []
+    for conf in configurations:
+        for noise in noise_levels:
+            for Ts in sorted(periods):
+                loop = _paper.closed_loop_case(case, lag=lag)
+                start = time.perf_counter()
+                row = dict(configuration=conf, Ts=Ts, noise=noise, status="ok",
+                           message="", detections="")
+                try:
+                    estimator = (None if conf == "state" else
+                                 _observer(conf, Ts, noise, lag, actuators, x0))
+                    resp = simulate_sampled(loop, t_final, Ts=Ts, noise_std=noise,
+                                            seed=seed, estimator=estimator)
+                    row.update(_metrics(resp, settle))
+                    if conf == "diagnosis":
+                        rep = detection_report(resp, failures)
+                        row["detections"] = "; ".join(
+                            f"u{a['actuator'] + 1} {a['diagnosis']} at "
+                            f"{a['detected_at']:.3f} s" for a in rep["actuators"]
+                            if a["diagnosis"] != "healthy")
+                except (SimulationError, np.linalg.LinAlgError, ValueError,
+                        FloatingPointError) as exc:
+                    row.update(status="failed", message=str(exc).splitlines()[0],
+                               max_abs_e=math.nan, rms_e=math.nan,
+                               chattering=math.nan)
+                row["wall_s"] = time.perf_counter() - start
+                rows.append(row)
+                if log is not None:
+                    log(f"{conf:9s} Ts={Ts:.1e} noise={noise:.0e}: {row['status']}, "
+                        f"max|e|={row['max_abs_e']:.3e}, chattering="
+                        f"{row['chattering']:.3g}/s {row['detections']}")
+    table = pd.DataFrame(rows)
+    return Result(table=table, workable=largest_workable_period(table, factor),
+                  identification=identification,
+                  params=dict(case=case, t_final=t_final, periods=list(periods),
+                              noise_levels=list(noise_levels),
+                              configurations=list(configurations), lag=lag,
+                              settle=settle, seed=seed, factor=factor,
+                              identification_noise=identification_noise,
+                              measured="y (estimator, diagnosis); x (state)"))
+
+
+def plot(result, ax=None):
+    """Tracking error and chattering against ``Ts``, one line per configuration and noise.
+
+    Parameters
+    ----------
+    result : Result
+    ax : matplotlib Axes or sequence of 2 Axes, optional
+        One Axes gets the tracking error only; two get the tracking error
+        and the chattering. New axes are made when omitted.
+
+    Returns
+    -------
+    list of matplotlib Axes
+    """
+    import matplotlib.pyplot as plt
+
+    if ax is None:
+        fig, axes = plt.subplots(1, 2, figsize=(10, 4))
+        axes = list(axes)
+    elif hasattr(ax, "plot"):
+        axes = [ax]
+    else:
+        axes = list(ax)
+        if len(axes) not in (1, 2):
+            fail("sampled_data.plot", "ax", "an Axes or a sequence of 2 Axes", ax)
+    table = result.table
+    styles = {"state": "-", "estimator": "--", "diagnosis": ":"}
+    for (conf, noise), g in table.groupby(["configuration", "noise"], sort=False):
+        g = g[g["status"] == "ok"].sort_values("Ts")
+        label = f"{conf}, noise {noise:g}"
+        axes[0].loglog(g["Ts"], g["max_abs_e"], styles.get(conf, "-"), marker="o",
+                       label=label)
+        if len(axes) > 1:
+            axes[1].loglog(g["Ts"], g["chattering"], styles.get(conf, "-"),
+                           marker="o", label=label)
+    axes[0].set_xlabel("sample period $T_s$ [s]")
+    axes[0].set_ylabel(f"max $|e|$ after {result.params.get('settle', 0):g} s")
+    axes[0].set_title(f"Case {result.params.get('case', '?')}: tracking error")
+    axes[0].grid(True, which="both", alpha=0.3)
+    axes[0].legend(fontsize="small")
+    if len(axes) > 1:
+        axes[1].set_xlabel("sample period $T_s$ [s]")
+        axes[1].set_ylabel("total variation of $u_c$ per second")
+        axes[1].set_title("chattering of the command")
+        axes[1].grid(True, which="both", alpha=0.3)
+    return axes
+
+
+_HORIZON = {1: 3.0, 2: 3.5, 3: 7.0}
+
+
+def run_detection(*, cases=(1, 2, 3), seeds=(0, 1, 2), noise_levels=(1e-3,), Ts=2e-3,
+                  lag=1e-3, horizon=None, detector_options=None, log=None):
+    """Seeded Monte Carlo of the failure detector on the paper's cases.
+
+    The detector (:func:`~hysteresis_ftc.sensing.failure_detector`, ``y``
+    measured) feeds the controller; each run is scored with
+    :func:`~hysteresis_ftc.sensing.detection_report`.
+
+    Parameters
+    ----------
+    cases : sequence of {1, 2, 3}
+    seeds : sequence of int
+        Seeds of the sensor noise, one run each.
+    noise_levels : sequence of float, >= 0
+        Standard deviations of the noise on ``y``.
+    Ts : float, > 0, default=2e-3
+    lag : float, > 0, default=1e-3
+    horizon : dict or float, optional
+        Horizon per case; by default 3 s (Case 1), 3.5 s (Case 2, failure at
+        3 s) and 7 s (Case 3, failures at 3 s and 6 s).
+    detector_options : dict, optional
+        Keywords for :func:`~hysteresis_ftc.sensing.failure_detector`.
+    log : callable, optional
+
+    Returns
+    -------
+    DetectionResult
+    """
+    import pandas as pd
+
+    from ..sensing import detection_report, failure_detector, simulate_sampled
+
+    caller = "sampled_data.run_detection"
+    Ts = check_real(caller, "Ts", Ts, low=0.0, closed="neither")
+    for c in cases:
+        if c not in _paper.CASES:
+            fail(caller, "cases", f"cases among {sorted(_paper.CASES)}", cases)
+    noise_levels = _check_sequence(caller, "noise_levels", noise_levels, 0.0)
+    options = dict(detector_options or {})
+    rows = []
+    for case in cases:
+        t_final = (horizon.get(case, _HORIZON[case]) if isinstance(horizon, dict)
+                   else horizon if horizon is not None else _HORIZON[case])
+        failures = _paper.failures(case)
+        for noise in noise_levels:
+            for seed in seeds:
+                loop = _paper.closed_loop_case(case, lag=lag)
+                det = failure_detector(
+                    _paper.model(), Ts=Ts, lag=lag, measured=("y",), noise_std=noise,
+                    a=_paper.TRUTH["a"], b=_paper.TRUTH["b"],
+                    actuators=_paper.PARAMETERS["actuators"],
+                    x0=_paper.PARAMETERS["x0"],
+                    P0=np.diag([max(noise, 1e-4) ** 2 * 4, 1.0]), **options)
+                base = dict(case=case, seed=seed, noise=noise)
+                try:
+                    resp = simulate_sampled(loop, t_final, Ts=Ts, noise_std=noise,
+                                            seed=seed, estimator=det)
+                    rep = detection_report(resp, failures)
+                    for a in rep["actuators"]:
+                        rows.append(dict(base, **a, status="ok", message="",
+                                         healthy_s=rep["monitored_healthy_s"]))
+                except (SimulationError, np.linalg.LinAlgError, ValueError) as exc:
+                    rows.append(dict(base, actuator=-1, status="failed",
+                                     message=str(exc).splitlines()[0]))
+                if log is not None:
+                    done = [r for r in rows if r["case"] == case and r["seed"] == seed
+                            and r["noise"] == noise]
+                    log(f"case {case} noise {noise:g} seed {seed}: " + ", ".join(
+                        f"u{r['actuator'] + 1} {r.get('outcome', r['status'])}"
+                        + (f" ({r['delay'] * 1e3:.0f} ms)" if
+                           r.get("outcome") == "detected" else "") for r in done))
+    table = pd.DataFrame(rows)
+    summary = []
+    for (case, noise), g in table.groupby(["case", "noise"]):
+        ok = g[g["status"] == "ok"]
+        runs = ok[["seed"]].drop_duplicates().shape[0]
+        fails = ok[ok["truth"] != "healthy"]
+        delays = ok.loc[ok["outcome"] == "detected", "delay"]
+        false_alarms = int(ok["outcome"].isin(["false alarm", "wrong kind"]).sum())
+        healthy_s = float(ok.drop_duplicates("seed")["healthy_s"].sum())
+        summary.append(dict(
+            case=case, noise=noise, runs=runs,
+            failed_runs=int((g["status"] == "failed").sum()),
+            failures=len(fails), detected=int((fails["outcome"] == "detected").sum()),
+            missed=int(fails["outcome"].isin(["missed", "wrong kind"]).sum()),
+            false_alarms=false_alarms,
+            false_alarms_per_run=false_alarms / runs if runs else math.nan,
+            false_alarms_per_s=false_alarms / healthy_s if healthy_s else math.nan,
+            mean_delay=float(delays.mean()) if len(delays) else math.nan,
+            max_delay=float(delays.max()) if len(delays) else math.nan))
+    return DetectionResult(table=table, summary=pd.DataFrame(summary),
+                           params=dict(cases=list(cases), seeds=list(seeds),
+                                       noise_levels=list(noise_levels), Ts=Ts,
+                                       lag=lag, detector_options=options))
+
+
+def plot_diagnosis(response, failures=None, ax=None):
+    """The detector's hypothesis probabilities over time, with its decisions.
+
+    Parameters
+    ----------
+    response : control.TimeResponseData
+        From :func:`~hysteresis_ftc.sensing.simulate_sampled` with a
+        :func:`~hysteresis_ftc.sensing.failure_detector`.
+    failures : sequence of m failures, optional
+        The truth, drawn as grey vertical lines at the failure instants.
+    ax : matplotlib Axes, optional
+
+    Returns
+    -------
+    matplotlib Axes
+    """
+    import matplotlib.pyplot as plt
+
+    if ax is None:
+        ax = plt.figure(figsize=(7, 3.5)).add_subplot()
+    t, out = response.time, response.outputs
+    labels = response.output_labels
+    if "p_base" not in labels:
+        fail("plot_diagnosis", "response", "a response with a failure_detector's "
+             "outputs (p_base, p_stuck[j], ...)", response.title)
+    ax.plot(t, out["p_base"], color="k", lw=1, label="no (further) failure")
+    m = sum(lab.startswith("p_stuck[") for lab in labels)
+    for j in range(m):
+        line, = ax.plot(t, out[f"p_stuck[{j}]"], label=f"$u_{j + 1}$ stuck")
+        ax.plot(t, out[f"p_partial[{j}]"], "--", color=line.get_color(),
+                label=f"$u_{j + 1}$ partial loss")
+        at = np.asarray(out[f"detected_at[{j}]"])[-1]
+        if np.isfinite(at):
+            ax.axvline(at, color=line.get_color(), lw=2, alpha=0.5)
+    for f in failures or ():
+        if f is not None:
+            ax.axvline(f.at, color="grey", ls=":", lw=1)
+    ax.set_ylim(-0.02, 1.02)
+    ax.set_xlabel("t [s]")
+    ax.set_ylabel("hypothesis probability")
+    ax.legend(loc="center left", fontsize="small")
+    ax.grid(True, alpha=0.3)
+    return ax
