@@ -112,6 +112,8 @@ def test_only_locally_iss():
     # falsification with |x| <= 1 cannot tell.
     report = check_iss(-sp.atan(xi) + x, [xi], [x])
     assert report.verdict == "locally ISS"
+    assert report.guarantee.startswith("Locally ISS, proved (region)")
+    assert "for |e(0)|_d <= 1 and sup|x| <= 0.5" in report.guarantee
     assert report.guarantee.endswith("global ISS is neither established nor refuted.")
     assert report.layer("falsification").result == "inconclusive"
 

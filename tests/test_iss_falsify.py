@@ -31,7 +31,7 @@ def test_quadratic_coupling_is_locally_but_not_globally_iss():
     assert report.verdict == "not ISS"
     assert report.locally_iss is True
     assert report.guarantee.startswith("Not ISS, by simulation (evidence, not a proof)")
-    assert "locally ISS is proved (linearization)" in report.guarantee
+    assert "locally ISS is proved (region)" in report.guarantee
     assert report.layer("sos").result == "inconclusive"
     cex = report.layer("falsification").counterexample
     assert f"t = {cex.escape_time:.4g}" in report.guarantee

@@ -51,8 +51,11 @@ def _combine(field, layers):
     escapes = [ev for ev in layers if ev.result == "not ISS" and ev.kind == "evidence"]
     globals_ = sorted((ev for ev in layers if ev.result == "ISS"
                        and ev.kind != "evidence"), key=lambda ev: _RANK[ev.kind])
+    # Among equally strong local results, the region check's explicit radii
+    # say the most.
     locals_ = sorted((ev for ev in layers if ev.result == "locally ISS"
-                      and ev.kind != "evidence"), key=lambda ev: _RANK[ev.kind])
+                      and ev.kind != "evidence"),
+                     key=lambda ev: (_RANK[ev.kind], ev.layer != "region"))
     if refuted:
         ev = min(refuted, key=lambda ev: _RANK[ev.kind])
         return ("not ISS",
