@@ -4,7 +4,7 @@ from __future__ import annotations
 
 import sympy as sp
 
-from ._validation import fail
+from ._validation import check_finite_expr, fail
 
 __all__ = ["StrictFeedbackModel"]
 
@@ -37,7 +37,7 @@ def _expr(name, value):
             f"or a number. Got {value!r} instead.") from exc
     if not isinstance(expr, sp.Expr):
         fail(_CALLER, name, "a scalar sympy expression", value, TypeError)
-    return expr
+    return check_finite_expr(_CALLER, name, expr)
 
 
 def _matrix(name, value, rows, cols=None):

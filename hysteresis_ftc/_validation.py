@@ -17,6 +17,8 @@ import math
 import numpy as np
 
 __all__ = [
+    "check_finite_expr",
+    "check_name",
     "check_real",
     "check_vector",
     "check_spd",
@@ -158,3 +160,21 @@ def check_callable(caller, name, value, expected):
     if not callable(value):
         fail(caller, name, expected, value, TypeError)
     return value
+
+
+def check_name(caller, value, name="name"):
+    """Return ``value`` if it is a non-empty string (a block or system name)."""
+    if not isinstance(value, str):
+        fail(caller, name, "a non-empty string", value, TypeError)
+    if not value:
+        fail(caller, name, "a non-empty string", value)
+    return value
+
+
+def check_finite_expr(caller, name, expr):
+    """Reject a sympy expression that contains ``nan``, ``oo`` or ``zoo``."""
+    import sympy as sp
+
+    if expr.has(sp.nan, sp.oo, -sp.oo, sp.zoo):
+        fail(caller, name, "a finite expression (no nan, oo or zoo)", expr)
+    return expr

@@ -104,6 +104,15 @@ def bounded(k=2.5):
     Bounded by ``exp(k pi / 2)`` (about 50.8 for ``k = 2.5``); meets the
     boundedness condition but not the integral condition, so the proof gives
     uniformly ultimately bounded tracking, not asymptotic tracking.
+
+    Parameters
+    ----------
+    k : float, > 0, default=2.5
+        Rate in the exponent; Section 5 uses 2.5.
+
+    Returns
+    -------
+    HighGain
     """
     k = check_real("gains.bounded", "k", k, low=0.0, closed="neither")
     return HighGain("bounded", sp.exp(k * sp.atan(_t)), True, False,
@@ -115,6 +124,15 @@ def literal(k=2.5):
 
     Bounded only by ``exp(exp(k pi / 2))`` (about 1e22); it reaches 3e8 at
     t = 2.5 s and no double-precision solver gets far with it.
+
+    Parameters
+    ----------
+    k : float, > 0, default=2.5
+        Rate in the inner exponent.
+
+    Returns
+    -------
+    HighGain
     """
     k = check_real("gains.literal", "k", k, low=0.0, closed="neither")
     return HighGain("literal", sp.exp(sp.exp(k * sp.atan(_t))), True, False,
@@ -127,6 +145,15 @@ def polynomial(p=2.0):
     ``int_0^oo (1 + t)**(-p) dt = 1 / (p - 1)``, so (24) holds and the
     tracking error tends to zero, at the price of a gain growing without
     bound.
+
+    Parameters
+    ----------
+    p : float, > 1, default=2.0
+        Exponent.
+
+    Returns
+    -------
+    HighGain
     """
     p = check_real("gains.polynomial", "p", p, low=1.0, closed="neither")
     return HighGain("polynomial", (1 + _t) ** sp.Float(p), False, True,
@@ -134,7 +161,17 @@ def polynomial(p=2.0):
 
 
 def constant(g=10.0):
-    """A constant gain ``g > 0``: bounded, integral condition not met."""
+    """A constant gain ``g > 0``: bounded, integral condition not met.
+
+    Parameters
+    ----------
+    g : float, > 0, default=10.0
+        The gain.
+
+    Returns
+    -------
+    HighGain
+    """
     g = check_real("gains.constant", "g", g, low=0.0, closed="neither")
     return HighGain("constant", sp.Float(g), True, False, f"constant {g:g}")
 
@@ -143,17 +180,34 @@ _FACTORIES = {"bounded": bounded, "literal": literal, "polynomial": polynomial,
               "constant": constant}
 
 
-def by_name(gain):
+def by_name(gain, caller="gains.by_name"):
     """Return ``gain`` if it is a :class:`HighGain`, else build it by name.
 
     Parameters
     ----------
     gain : HighGain or {"bounded", "literal", "polynomial", "constant"}
+        A gain, or the name of a factory called with its defaults.
+    caller : str, default="gains.by_name"
+        The function named in the error message.
+
+    Returns
+    -------
+    HighGain
+
+    Raises
+    ------
+    TypeError
+        If ``gain`` is neither a HighGain nor a string.
+    ValueError
+        If ``gain`` is an unknown name.
     """
     if isinstance(gain, HighGain):
         return gain
-    if isinstance(gain, str) and gain in _FACTORIES:
-        return _FACTORIES[gain]()
-    raise ValueError(
-        "The 'gain' parameter must be a HighGain or one of "
-        f"{sorted(_FACTORIES)}. Got {gain!r} instead.")
+    expected = f"a HighGain or one of {sorted(_FACTORIES)}"
+    if not isinstance(gain, str):
+        raise TypeError(f"The 'gain' parameter of {caller} must be {expected}. "
+                        f"Got {gain!r} instead.")
+    if gain not in _FACTORIES:
+        raise ValueError(f"The 'gain' parameter of {caller} must be {expected}. "
+                         f"Got {gain!r} instead.")
+    return _FACTORIES[gain]()

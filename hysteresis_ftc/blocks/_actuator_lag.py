@@ -7,7 +7,7 @@ import numpy as np
 
 from .._kernel import Kernel, Stage
 from .._meta import attach
-from .._validation import check_real
+from .._validation import check_name, check_real
 
 __all__ = ["actuator_lag"]
 
@@ -34,6 +34,7 @@ def actuator_lag(*, name="lag", tau=0.01, w0=0.0):
     control.NonlinearIOSystem
         Input ``uc``; outputs ``w`` and ``w_dot``; state ``w``.
     """
+    name = check_name(_CALLER, name)
     tau = check_real(_CALLER, "tau", tau, low=0.0, closed="neither")
     w0 = check_real(_CALLER, "w0", w0)
 

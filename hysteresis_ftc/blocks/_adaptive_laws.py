@@ -8,7 +8,7 @@ import numpy as np
 from .._kernel import Kernel, Stage
 from .._meta import attach
 from .._model import StrictFeedbackModel
-from .._validation import check_spd, check_vector, fail
+from .._validation import check_name, check_spd, check_vector, fail
 
 __all__ = ["adaptive_laws"]
 
@@ -43,6 +43,7 @@ def adaptive_laws(model, *, name="adaptation", Gamma=1.0, Gamma_k=1.0,
     """
     if not isinstance(model, StrictFeedbackModel):
         fail(_CALLER, "model", "a StrictFeedbackModel", model, TypeError)
+    name = check_name(_CALLER, name)
     q, nk = model.q, model.m + 1
     Gamma = check_spd(_CALLER, "Gamma", Gamma, size=q)
     Gamma_k = check_spd(_CALLER, "Gamma_k", Gamma_k, size=nk)

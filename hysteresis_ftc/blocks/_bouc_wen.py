@@ -7,7 +7,7 @@ import numpy as np
 
 from .._kernel import Kernel, Stage
 from .._meta import attach
-from .._validation import check_real
+from .._validation import check_name, check_real
 
 __all__ = ["bouc_wen_actuator", "bouc_wen_rate"]
 
@@ -47,7 +47,9 @@ def bouc_wen_actuator(*, name="actuator", mu1=1.0, mu2=1.0, chi1=1.0,
     chi1 : float, > 0, default=1.0
         Shape of the loop ``chi_i1``; must satisfy ``chi1 >= abs(chi2)``.
     chi2 : float, default=0.0
-        Amplitude parameter ``chi_i2``.
+        Amplitude parameter ``chi_i2``; ``abs(chi2) <= chi1`` as in (2), and
+        ``chi1 + chi2 > 0``, without which the bound on ``zeta`` is infinite
+        and ``zeta`` grows with the input.
     L : float, >= 1, default=1.0
         Smoothness of the transition ``L_i``.
     zeta0 : float, default=0.0
@@ -70,14 +72,16 @@ def bouc_wen_actuator(*, name="actuator", mu1=1.0, mu2=1.0, chi1=1.0,
     >>> act.input_labels, act.output_labels, act.state_labels
     (['uc', 'uc_dot'], ['v'], ['zeta'])
     """
+    name = check_name(_CALLER, name)
     mu1 = check_real(_CALLER, "mu1", mu1, low=0.0, closed="neither")
     mu2 = check_real(_CALLER, "mu2", mu2, low=0.0)
     chi1 = check_real(_CALLER, "chi1", chi1, low=0.0, closed="neither")
     chi2 = check_real(_CALLER, "chi2", chi2)
-    if abs(chi2) > chi1:
+    if abs(chi2) > chi1 or chi1 + chi2 <= 0.0:
         raise ValueError(
             f"The 'chi2' parameter of {_CALLER} must satisfy abs(chi2) <= chi1 "
-            f"= {chi1!r} (bounded hysteresis). Got {chi2!r} instead.")
+            f"= {chi1!r} and chi1 + chi2 > 0 (otherwise zeta is unbounded). "
+            f"Got {chi2!r} instead.")
     L = check_real(_CALLER, "L", L, low=1.0)
     zeta0 = check_real(_CALLER, "zeta0", zeta0)
 

@@ -10,7 +10,7 @@ from .._design import design_backstepping
 from .._kernel import Kernel, Stage
 from .._meta import attach
 from .._model import StrictFeedbackModel
-from .._validation import check_spd, check_vector, fail
+from .._validation import check_name, check_spd, check_vector, fail
 
 __all__ = ["backstepping_controller"]
 
@@ -54,18 +54,13 @@ def backstepping_controller(model, *, name="controller", c=None, Gamma=1.0,
     """
     if not isinstance(model, StrictFeedbackModel):
         fail(_CALLER, "model", "a StrictFeedbackModel", model, TypeError)
+    name = check_name(_CALLER, name)
     rho, q, m, nz = model.rho, model.q, model.m, model.nz
     c = (np.ones(rho) if c is None
          else check_vector(_CALLER, "c", c, length=rho, low=0.0, closed="neither",
                            scalar_ok=True))
     Gamma = check_spd(_CALLER, "Gamma", Gamma, size=q)
-    try:
-        gain = _gains.by_name(gain)
-    except ValueError as exc:
-        raise ValueError(
-            f"The 'gain' parameter of {_CALLER} must be a HighGain or one of "
-            f"'bounded', 'literal', 'polynomial', 'constant'. Got {gain!r} "
-            f"instead.") from exc
+    gain = _gains.by_name(gain, caller=_CALLER)
 
     design = design_backstepping(model)
     command, rate = design.command_function, design.rate_function

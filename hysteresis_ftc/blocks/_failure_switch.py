@@ -7,6 +7,7 @@ import numpy as np
 
 from .._kernel import Kernel, Stage
 from .._meta import attach
+from .._validation import check_name
 from ..failures import PartialLoss, Stuck
 
 __all__ = ["failure_switch"]
@@ -60,6 +61,7 @@ def failure_switch(*, name="failure", failure=None):
     >>> float(sw.output(2.9, [], [10.0])[0]), float(sw.output(3.0, [], [10.0])[0])
     (10.0, 45.0)
     """
+    name = check_name(_CALLER, name)
     failure = check_failure(_CALLER, "failure", failure)
     if failure is None:
         at, rho, uk, events = np.inf, 1.0, 0.0, ()

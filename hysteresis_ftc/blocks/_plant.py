@@ -11,7 +11,7 @@ import sympy as sp
 from .._kernel import Kernel, Stage
 from .._meta import attach
 from .._model import StrictFeedbackModel
-from .._validation import check_vector, fail
+from .._validation import check_finite_expr, check_name, check_vector, fail
 
 __all__ = ["plant"]
 
@@ -37,7 +37,7 @@ def _time_function(name, value, model, allowed, what):
     if extra:
         fail(_CALLER, name, f"an expression of {what} only (it uses "
              f"{', '.join(sorted(map(str, extra)))})", value)
-    return expr, None
+    return check_finite_expr(_CALLER, name, expr), None
 
 
 class _PlantCode:
@@ -111,6 +111,7 @@ def plant(model, *, name="plant", a=None, b=None, eta=None, d=None, x0=None,
     """
     if not isinstance(model, StrictFeedbackModel):
         fail(_CALLER, "model", "a StrictFeedbackModel", model, TypeError)
+    name = check_name(_CALLER, name)
     rho, q, m, nz = model.rho, model.q, model.m, model.nz
     a = np.zeros(q) if a is None else check_vector(_CALLER, "a", a, length=q)
     if b is None:

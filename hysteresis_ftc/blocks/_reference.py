@@ -10,7 +10,7 @@ import sympy as sp
 
 from .._kernel import Kernel, Stage
 from .._meta import attach
-from .._validation import check_int, fail
+from .._validation import check_finite_expr, check_int, check_name, fail
 
 __all__ = ["reference"]
 
@@ -48,6 +48,7 @@ def reference(expr, *, name="reference", order=3, t=None):
     control.NonlinearIOSystem
         No input, no state; outputs ``yr[0]`` (``y_r``) .. ``yr[order]``.
     """
+    name = check_name(_CALLER, name)
     order = check_int(_CALLER, "order", order, low=0)
     t = sp.Symbol("t") if t is None else t
     if not isinstance(t, sp.Symbol):
@@ -61,6 +62,7 @@ def reference(expr, *, name="reference", order=3, t=None):
                         f"expression of t. Got {expr!r} instead.") from exc
     if expr.free_symbols - {t}:
         fail(_CALLER, "expr", f"an expression of {t} only", expr)
+    check_finite_expr(_CALLER, "expr", expr)
     fun, vfun = _reference_code(expr, order, t)
 
     def yr(t, xs, us):

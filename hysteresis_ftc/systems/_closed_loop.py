@@ -9,7 +9,7 @@ import sympy as sp
 from .. import blocks
 from .._meta import attach, block_info
 from .._model import StrictFeedbackModel
-from .._validation import check_real, check_spd, fail
+from .._validation import check_name, check_real, check_spd, fail
 from ..blocks._failure_switch import check_failure
 from ..failures import Stuck
 
@@ -90,6 +90,7 @@ def closed_loop(model, *, a=None, b=None, eta=None, d=None, x0=None, xi0=None,
     """
     if not isinstance(model, StrictFeedbackModel):
         fail(_CALLER, "model", "a StrictFeedbackModel", model, TypeError)
+    name = check_name(_CALLER, name)
     m, rho, q, nz = model.m, model.rho, model.q, model.nz
 
     def check_act(value, j):
