@@ -35,7 +35,8 @@ def _logscale(values):
     return v.size > 1 and np.all(v > 0) and v.max() / v.min() >= 50
 
 
-def plot_sweep(result, metric=None, parameter=None, *, ax=None, logy=None, label=None):
+def plot_sweep(result, metric=None, parameter=None, *, ax=None, logy=None, label=None,
+               mark_failed=True):
     """Metric against a swept parameter, failed runs marked.
 
     Parameters
@@ -53,6 +54,8 @@ def plot_sweep(result, metric=None, parameter=None, *, ax=None, logy=None, label
         two decades) by default.
     label : str, optional
         Legend label of the curve.
+    mark_failed : bool, default=True
+        Mark the runs that are not ok with red crosses.
     """
     ax = _axes(ax)
     metric = _metric(result, metric)
@@ -79,7 +82,7 @@ def plot_sweep(result, metric=None, parameter=None, *, ax=None, logy=None, label
         ax.set_yscale("log")
     if not categorical and _logscale(xs):
         ax.set_xscale("log")
-    if np.any(~ok):
+    if mark_failed and np.any(~ok):
         ax.plot(xs[~ok], np.zeros(int(np.sum(~ok))), "x", color="red", ms=9, mew=2,
                 transform=ax.get_xaxis_transform(), clip_on=False,
                 label=f"failed ({int(np.sum(~ok))})")

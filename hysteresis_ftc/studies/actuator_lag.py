@@ -83,7 +83,7 @@ def plot(result, ax=None):
     ax = plot_sweep(result, "dev_y", "lag.tau", ax=ax, label=r"max $|y - y_{exact}|$",
                     logy=True)
     plot_sweep(result, "dev_u", "lag.tau", ax=ax, label=r"max $|u - u_{exact}|$",
-               logy=True)
+               logy=True, mark_failed=False)
     t = result.table[result.table["status"] == "ok"].sort_values("lag.tau")
     if len(t):
         tau = t["lag.tau"].to_numpy()

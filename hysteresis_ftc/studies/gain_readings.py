@@ -79,10 +79,13 @@ def plot(result, ax=None):
             ax.plot(times, [row[c] for c in env], style, marker="o", color=colour,
                     label=f"Case {int(row['case'])}, {row['gain']}")
         else:
-            ax.plot([row["t_reached"]], [0.0], "x", color="red", ms=9, mew=2,
-                    transform=ax.get_xaxis_transform(), clip_on=False,
-                    label=f"Case {int(row['case'])}, {row['gain']}: stopped at "
-                          f"t = {row['t_reached']:.2f} s")
+            reached = row["t_reached"]
+            known = np.isfinite(reached)
+            ax.plot([reached if known else times[0]], [0.0], "x", color="red", ms=9,
+                    mew=2, transform=ax.get_xaxis_transform(), clip_on=False,
+                    label=f"Case {int(row['case'])}, {row['gain']}: "
+                          + (f"stopped at t = {reached:.2f} s" if known
+                             else "did not finish (time limit)"))
     ax.set_yscale("log")
     ax.set_xlabel("end of the one-second window [s]")
     ax.set_ylabel("max |e| over the window")

@@ -145,9 +145,16 @@ def evaluate_run(loop, values, *, t_final, n_points, solver, window=1.0,
         row.update(status="failed", message=str(exc), t_reached=float(exc.t_reached))
     except Exception as exc:  # noqa: BLE001 - one bad run must not stop the study
         last = traceback.extract_tb(exc.__traceback__)[-1]
-        row.update(status="error",
-                   message=f"{stage}: {type(exc).__name__}: {exc} "
-                           f"({Path(last.filename).name}:{last.lineno})")
+        where = f"{type(exc).__name__}: {exc} ({Path(last.filename).name}:{last.lineno})"
+        timeout = solver.get("timeout", 120.0)
+        if (stage == "simulate" and timeout is not None
+                and time.perf_counter() - start >= timeout):
+            # simulate's wall-clock event can make scipy's event location raise
+            # instead of stopping; it is the time limit all the same
+            row.update(status="failed", message=f"simulate: the time limit of "
+                                                f"{timeout:g} s was reached ({where})")
+        else:
+            row.update(status="error", message=f"{stage}: {where}")
     row["wall_s"] = time.perf_counter() - start
     return row
 
