@@ -163,3 +163,30 @@ def test_bad_settings_name_the_parameter(loop2):
         simulate_sampled(loop2, 1.0, Ts=1e-3, estimator=loop2)
     with pytest.raises(TypeError, match="'delay' parameter"):
         simulate_sampled(loop2, 1.0, Ts=1e-3, delay=1)
+
+
+def test_resume_continues_exactly_with_other_failures():
+    # a healthy prefix continued into Case 2's failure equals the one long
+    # run of Case 2 with the same seed: the histories coincide before the
+    # failure, and every internal state (noise stream included) is carried
+    Ts, noise = 1e-3, {"x[0]": 1e-3, "x[1]": 1e-2}
+    stuck = [Stuck(at=0.0305, value=45.0), None]
+    full = simulate_sampled(paper.closed_loop_case(2, lag=LAG, failures=stuck), 0.05,
+                            Ts=Ts, noise_std=noise, seed=4)
+    head = simulate_sampled(paper.closed_loop_case(1, lag=LAG), 0.03, Ts=Ts,
+                            noise_std=noise, seed=4)
+    tail = simulate_sampled(paper.closed_loop_case(2, lag=LAG, failures=stuck), 0.05,
+                            Ts=Ts, noise_std=noise, resume=head)
+    assert tail.time[0] == pytest.approx(0.03) and tail.time[-1] == pytest.approx(0.05)
+    for lab in ("y", "u[0]", "uc[1]", "meas[1]", "a_hat[0]", "k_hat[2]"):
+        np.testing.assert_array_equal(head.outputs[lab], full.outputs[lab][:31])
+        np.testing.assert_allclose(tail.outputs[lab], full.outputs[lab][30:],
+                                   rtol=1e-12, atol=1e-14)
+    with pytest.raises(ValueError, match="'resume' parameter of simulate_sampled must "
+                       "be a run with the same Ts"):
+        simulate_sampled(paper.closed_loop_case(1, lag=LAG), 0.05, Ts=2e-3,
+                         noise_std=noise, resume=head)
+    with pytest.raises(ValueError, match="'resume' parameter of simulate_sampled must "
+                       "be given without seed"):
+        simulate_sampled(paper.closed_loop_case(1, lag=LAG), 0.05, Ts=Ts,
+                         noise_std=noise, resume=head, seed=4)

@@ -446,7 +446,7 @@ def failure_detector(model, *, Ts, lag, measured=("y",), noise_std=0.0,
                               dwell=dwell, n_dwell=n_dwell, hypotheses=hyp_names))
 
 
-def detection_report(response, failures):
+def detection_report(response, failures, *, t_start=None):
     """Compare a detector's diagnosis with the failures that happened.
 
     Parameters
@@ -456,6 +456,9 @@ def detection_report(response, failures):
         estimator or monitor): outputs ``status[j]`` and ``detected_at[j]``.
     failures : sequence of m of None, PartialLoss or Stuck
         The true failures (``systems.paper.failures(case)``).
+    t_start : float, optional
+        When the monitoring began; by default the response's first instant
+        (give ``0.0`` for a run resumed from an earlier one).
 
     Returns
     -------
@@ -475,6 +478,7 @@ def detection_report(response, failures):
 
     out = response.outputs
     t_end = float(response.time[-1])
+    t0 = float(response.time[0]) if t_start is None else float(t_start)
     words = {HEALTHY: "healthy", STUCK: "stuck", PARTIAL: "partial"}
     rows, detected, missed, false_alarms, healthy_s = [], 0, 0, 0, 0.0
     for j, failure in enumerate(failures):
@@ -484,7 +488,8 @@ def detection_report(response, failures):
                  "stuck" if isinstance(failure, Stuck) else
                  "partial" if isinstance(failure, PartialLoss) else "unknown")
         failed_at = math.nan if failure is None else float(failure.at)
-        healthy_s += min(t_end, failed_at) if failure is not None else t_end
+        healthy_s += max(0.0, (min(t_end, failed_at) if failure is not None
+                               else t_end) - t0)
         diagnosis = words[status]
         delay = math.nan
         if status == HEALTHY:

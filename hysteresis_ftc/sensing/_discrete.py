@@ -105,8 +105,10 @@ class DiscreteModel:
         Lag time constant of the model.
     substeps : int or None
         Runge-Kutta steps per period for the plant; by default enough that
-        each step is at most the lag time constant (the actuator path
-        itself is exact, see :meth:`actuator_path`).
+        each step is at most twice the lag time constant (the actuator path
+        itself is exact, see :meth:`actuator_path`; the steps only integrate
+        the plant along it, with a local error of a few 1e-5 of a command
+        jump per period at that length).
     """
 
     def __init__(self, caller, model, *, Ts, a=None, b=None, actuators=None, lag,
@@ -128,7 +130,7 @@ class DiscreteModel:
         self.tau = check_real(caller, "lag", lag, low=0.0, closed="neither")
         self.act = _check_actuators(caller, actuators, m)
         if substeps is None:
-            substeps = max(1, math.ceil(self.Ts / self.tau - 1e-9))
+            substeps = max(1, math.ceil(self.Ts / (2.0 * self.tau) - 1e-9))
         self.substeps = check_int(caller, "substeps", substeps, low=1)
 
         u = sp.symbols(f"u1:{m + 1}")

@@ -114,8 +114,8 @@ def ukf_estimator(model, *, Ts, lag, measured=("y",), noise_std=0.0,
         ``alpha = 1`` keeps every weight non-negative but the centre
         covariance weight.
     substeps : int, optional
-        Runge-Kutta steps per period (default: steps of at most half the
-        lag).
+        Runge-Kutta steps per period for the plant (default: steps of at
+        most twice the lag; the actuator path is integrated exactly).
     name : str, default="estimator"
 
     Returns

@@ -2,6 +2,7 @@
 
 from __future__ import annotations
 
+import copy
 import math
 import time
 
@@ -23,14 +24,25 @@ _METHODS = ("LSODA", "Radau", "BDF", "RK45", "RK23", "DOP853")
 _ESTIMATORS = ("ukf_estimator", "failure_detector")
 
 
+def _sensor(name):
+    """``y`` is the sensor of ``x[0]``: one signal, two names."""
+    return "x[0]" if name == "y" else name
+
+
 def _per_signal(name, value, measured):
     """A level per measured signal from a float, a sequence or a dict by name."""
     if isinstance(value, dict):
-        unknown = set(value) - set(measured)
+        by_sensor = {}
+        for key, level in value.items():
+            sensor = _sensor(key) if isinstance(key, str) else key
+            if sensor in by_sensor and by_sensor[sensor] != level:
+                fail(_CALLER, name, "one level per signal (y is x[0])", value)
+            by_sensor[sensor] = level
+        unknown = set(by_sensor) - set(measured)
         if unknown:
             fail(_CALLER, name, f"a float, or a dict over the measured signals "
-                 f"{list(measured)} (unknown: {sorted(unknown)})", value)
-        value = [value.get(s, 0.0) for s in measured]
+                 f"{list(measured)} (unknown: {sorted(map(str, unknown))})", value)
+        value = [by_sensor.get(s, 0.0) for s in measured]
     return check_levels(_CALLER, name, value, len(measured))
 
 
@@ -51,7 +63,7 @@ def _check_block(name, block, Ts, model):
 def simulate_sampled(loop, t_final, *, Ts, noise_std=0.0, quantization=0.0,
                      delay=False, seed=None, estimator=None, monitor=None,
                      initial=None, method="RK45", rtol=1e-5, atol=1e-8,
-                     state_bound=1e8, timeout=300.0, fast=True):
+                     state_bound=1e8, timeout=300.0, fast=True, resume=None):
     """Simulate ``loop`` with its controller run digitally at period ``Ts``.
 
     The continuous part -- the loop's own plant, lag, Bouc-Wen actuator and
@@ -87,7 +99,8 @@ def simulate_sampled(loop, t_final, *, Ts, noise_std=0.0, quantization=0.0,
         Sample period in seconds.
     noise_std : float, sequence or dict, >= 0, default=0.0
         Standard deviation of the sensor noise of each measured signal (a
-        dict maps signal names such as ``"y"`` to values).
+        dict maps signal names such as ``"y"`` or ``"x[1]"`` to values;
+        ``"y"`` and ``"x[0]"`` name the same sensor).
     quantization : float, sequence or dict, >= 0, default=0.0
         Quantisation step of each sensor (0: none).
     delay : bool, default=False
@@ -120,6 +133,16 @@ def simulate_sampled(loop, t_final, *, Ts, noise_std=0.0, quantization=0.0,
     fast : bool, default=True
         Integrate :func:`flat_process` (the same equations evaluated block
         by block, several times faster) instead of the interconnection.
+    resume : control.TimeResponseData, optional
+        A response of this function to continue from its last instant, with
+        every internal state (plant, actuators, estimates, held command,
+        estimator and monitor states, the noise generator) restored; the
+        continuation is then identical to one longer run. ``loop`` may have
+        other failures (after the resume instant), which lets several
+        scenarios share a common history. ``t_final`` is then the absolute
+        end time; ``seed`` and ``initial`` must be left out, and the sensor
+        settings, ``Ts``, ``delay`` and the estimator and monitor must match
+        the first run's.
 
     Returns
     -------
@@ -128,11 +151,13 @@ def simulate_sampled(loop, t_final, *, Ts, noise_std=0.0, quantization=0.0,
         ``xi[i]``, ``w[j]``, ``v[j]``, ``u[j]`` (true signals), ``uc[j]``
         (the command held on ``[t_k, t_k+1)``), ``a_hat[i]``, ``k_hat[i]``,
         ``z[i]``, ``meas[k]`` (the readings, in the order of
-        ``response.params["measured"]``), ``x_fb[i]`` (the state fed back);
+        ``response.params["measured"]``, where ``y`` appears as ``x[0]``), ``x_fb[i]`` (the state fed back);
         with an estimator also ``x_hat[i]``, ``x_std[i]``, ``nis`` and
         ``nees`` (the normalised estimation error squared of the true
         state); with a detector its diagnosis signals (see
-        :func:`failure_detector`). ``response.params`` records the settings.
+        :func:`failure_detector`). ``response.params`` records the settings
+        and ``response.final`` the internal state at the last instant (for
+        ``resume``).
 
     Raises
     ------
@@ -169,17 +194,48 @@ def simulate_sampled(loop, t_final, *, Ts, noise_std=0.0, quantization=0.0,
             and est_info["factory"] == "failure_detector"):
         fail(_CALLER, "monitor", "None when the estimator is itself a "
              "failure_detector", monitor)
+    # the sensors, by state name (y is the sensor of x[0])
     if est_info is not None:
-        measured = list(est_info["params"]["measured"])
+        measured = [_sensor(s) for s in est_info["params"]["measured"]]
     else:
         measured = signal_names(model)[1:]
     if mon_info is not None:
-        measured += [s for s in mon_info["params"]["measured"] if s not in measured]
+        measured += [_sensor(s) for s in mon_info["params"]["measured"]
+                     if _sensor(s) not in measured]
     names = signal_names(model)
-    sensor_index = np.array([0 if s == "y" else names.index(s) - 1 for s in measured])
+    sensor_index = np.array([names.index(s) - 1 for s in measured])
     std = _per_signal("noise_std", noise_std, measured)
     quantum = _per_signal("quantization", quantization, measured)
-    rng = np.random.default_rng(seed)
+    if resume is not None:
+        final = getattr(resume, "final", None)
+        if final is None:
+            fail(_CALLER, "resume", "a response of simulate_sampled", resume, TypeError)
+        if seed is not None or initial is not None:
+            fail(_CALLER, "resume", "given without seed and initial (the noise "
+                 "stream and the states continue)", "a resume with them")
+        prev = resume.params
+        mine = dict(Ts=Ts, delay=delay, measured=tuple(measured), noise_std=std.tolist(),
+                    quantization=quantum.tolist())
+        for key, value in mine.items():
+            if prev[key] != value:
+                fail(_CALLER, "resume", f"a run with the same {key} ({value!r})",
+                     prev[key])
+        if final["loop_states"] != list(loop.state_labels):
+            fail(_CALLER, "resume", "a run of a loop with the same states", loop.name)
+        if final["t"] >= t_final - 0.5 * Ts:
+            fail(_CALLER, "t_final", f"after the resume instant {final['t']!r}",
+                 t_final)
+        for name, block, key in (("estimator", estimator, "est"),
+                                 ("monitor", monitor, "mon")):
+            size = None if block is None else block.nstates
+            have = None if final[key] is None else final[key].size
+            if size != have:
+                fail(_CALLER, "resume", f"a run with the same {name}", block)
+        seed = prev["seed"]
+        rng = np.random.default_rng()
+        rng.bit_generator.state = final["rng"]
+    else:
+        rng = np.random.default_rng(seed)
 
     # -- the continuous part and the digital blocks -------------------------
     process = actuated_plant(loop)
@@ -199,10 +255,17 @@ def simulate_sampled(loop, t_final, *, Ts, noise_std=0.0, quantization=0.0,
     a_hat, k_hat = xa[:q].copy(), xa[q:].copy()
 
     def sub_index(info):
-        return [measured.index(s) for s in info["params"]["measured"]]
+        return [measured.index(_sensor(s)) for s in info["params"]["measured"]]
 
     s_est = None if est_info is None else est_info["x0"].copy()
     s_mon = None if mon_info is None else mon_info["x0"].copy()
+    k0 = 0
+    if resume is not None:
+        xp, a_hat, k_hat = (final["xp"].copy(), final["a_hat"].copy(),
+                            final["k_hat"].copy())
+        s_est = None if s_est is None else final["est"].copy()
+        s_mon = None if s_mon is None else final["mon"].copy()
+        k0 = final["k"]
     est_meas = None if est_info is None else sub_index(est_info)
     mon_meas = None if mon_info is None else sub_index(mon_info)
     detector = next((b for b, i in ((estimator, est_info), (monitor, mon_info))
@@ -212,9 +275,10 @@ def simulate_sampled(loop, t_final, *, Ts, noise_std=0.0, quantization=0.0,
                    if not lab.startswith(("x_hat[", "x_std[", "cov["))])
 
     # -- the time grid ------------------------------------------------------
-    N = max(1, int(round(t_final / Ts)))
-    times = Ts * np.arange(N + 1)
-    events = [e for e in event_times(loop) if 0.0 < e < times[-1]]
+    k_end = max(k0 + 1, int(round(t_final / Ts)))
+    N = k_end - k0
+    times = Ts * np.arange(k0, k_end + 1)
+    events = [e for e in event_times(loop) if times[0] < e < times[-1]]
     kwargs = dict(rtol=rtol, atol=atol)
     deadline = None if timeout is None else time.perf_counter() + timeout
 
@@ -230,7 +294,9 @@ def simulate_sampled(loop, t_final, *, Ts, noise_std=0.0, quantization=0.0,
                    + ["nis", "nees"])
     labels += det_labels
     rows = []
-    held = np.zeros(m)  # the last command computed (with delay: the next one held)
+    held = np.zeros(m) if resume is None else final["held"].copy()
+    # held: the last command computed (with delay: the next one to hold)
+    final_state = {}
     proc_out = {lab: i for i, lab in enumerate(proc.output_labels)}
     i_true = [proc_out[f"x[{i}]"] for i in range(rho)] + [
         proc_out[f"xi[{i}]"] for i in range(nz)]
@@ -248,10 +314,18 @@ def simulate_sampled(loop, t_final, *, Ts, noise_std=0.0, quantization=0.0,
                            estimator=None if estimator is None else estimator.name,
                            monitor=None if monitor is None else monitor.name,
                            loop=loop.name)
+        resp.final = final_state or None
         return resp
 
     for k in range(N + 1):
         t = float(times[k])
+        if k == N:  # what a continuation starts from
+            final_state.update(
+                t=t, k=k0 + k, xp=xp.copy(), a_hat=a_hat.copy(), k_hat=k_hat.copy(),
+                held=held.copy(), est=None if s_est is None else s_est.copy(),
+                mon=None if s_mon is None else s_mon.copy(),
+                rng=copy.deepcopy(rng.bit_generator.state),
+                loop_states=list(loop.state_labels))
         # 1. sensors
         y_true = proc.output(t, xp, held)
         x_true = y_true[i_true]

@@ -359,28 +359,37 @@ _HORIZON = {1: 3.0, 2: 3.5, 3: 7.0}
 
 
 def run_detection(*, cases=(1, 2, 3), seeds=(0, 1, 2), noise_levels=(1e-3,), Ts=2e-3,
-                  lag=1e-3, horizon=None, detector_options=None, log=None):
+                  lag=1e-3, horizon=None, split=None, detector_options=None,
+                  log=None):
     """Seeded Monte Carlo of the failure detector on the paper's cases.
 
     The detector (:func:`~hysteresis_ftc.sensing.failure_detector`, ``y``
     measured) feeds the controller; each run is scored with
-    :func:`~hysteresis_ftc.sensing.detection_report`.
+    :func:`~hysteresis_ftc.sensing.detection_report`. The paper's three
+    cases coincide until the first failure (3 s), so for each seed and
+    noise level the common history is simulated once, up to ``split``, and
+    each case continues from it (``simulate_sampled(..., resume=...)``):
+    every run is exactly the run of its case from ``t = 0`` with that seed.
 
     Parameters
     ----------
     cases : sequence of {1, 2, 3}
     seeds : sequence of int
-        Seeds of the sensor noise, one run each.
+        Seeds of the sensor noise, one run of each case each.
     noise_levels : sequence of float, >= 0
         Standard deviations of the noise on ``y``.
     Ts : float, > 0, default=2e-3
     lag : float, > 0, default=1e-3
     horizon : dict or float, optional
-        Horizon per case; by default 3 s (Case 1), 3.5 s (Case 2, failure at
+        End time per case; by default 3 s (Case 1), 3.5 s (Case 2, failure at
         3 s) and 7 s (Case 3, failures at 3 s and 6 s).
+    split : float, optional
+        End of the shared history; by default 0.1 s before the first failure
+        (and before the shortest horizon).
     detector_options : dict, optional
         Keywords for :func:`~hysteresis_ftc.sensing.failure_detector`.
     log : callable, optional
+        Called with one line per run.
 
     Returns
     -------
@@ -392,34 +401,57 @@ def run_detection(*, cases=(1, 2, 3), seeds=(0, 1, 2), noise_levels=(1e-3,), Ts=
 
     caller = "sampled_data.run_detection"
     Ts = check_real(caller, "Ts", Ts, low=0.0, closed="neither")
-    for c in cases:
-        if c not in _paper.CASES:
-            fail(caller, "cases", f"cases among {sorted(_paper.CASES)}", cases)
+    lag = check_real(caller, "lag", lag, low=0.0, closed="neither")
+    if isinstance(cases, int) or not cases or any(c not in _paper.CASES for c in cases):
+        fail(caller, "cases", f"a sequence of cases among {sorted(_paper.CASES)}", cases)
     noise_levels = _check_sequence(caller, "noise_levels", noise_levels, 0.0)
     options = dict(detector_options or {})
+
+    def end(case):
+        if isinstance(horizon, dict):
+            return float(horizon.get(case, _HORIZON[case]))
+        return float(horizon) if horizon is not None else _HORIZON[case]
+
+    first = min([f.at for c in cases for f in _paper.failures(c) if f is not None]
+                + [min(end(c) for c in cases)])
+    if split is None:
+        split = max(Ts, first - 0.1)
+    split = check_real(caller, "split", split, low=0.0, closed="neither")
+    if split > first:
+        fail(caller, "split", f"at most the first failure or horizon, {first!r}", split)
+
     rows = []
-    for case in cases:
-        t_final = (horizon.get(case, _HORIZON[case]) if isinstance(horizon, dict)
-                   else horizon if horizon is not None else _HORIZON[case])
-        failures = _paper.failures(case)
-        for noise in noise_levels:
-            for seed in seeds:
-                loop = _paper.closed_loop_case(case, lag=lag)
-                det = failure_detector(
-                    _paper.model(), Ts=Ts, lag=lag, measured=("y",), noise_std=noise,
-                    a=_paper.TRUTH["a"], b=_paper.TRUTH["b"],
-                    actuators=_paper.PARAMETERS["actuators"],
-                    x0=_paper.PARAMETERS["x0"],
-                    P0=np.diag([max(noise, 1e-4) ** 2 * 4, 1.0]), **options)
+    for noise in noise_levels:
+        for seed in seeds:
+            det = failure_detector(
+                _paper.model(), Ts=Ts, lag=lag, measured=("y",), noise_std=noise,
+                a=_paper.TRUTH["a"], b=_paper.TRUTH["b"],
+                actuators=_paper.PARAMETERS["actuators"], x0=_paper.PARAMETERS["x0"],
+                P0=np.diag([max(noise, 1e-4) ** 2 * 4, 1.0]), **options)
+            start = time.perf_counter()
+            try:
+                head = simulate_sampled(_paper.closed_loop_case(1, lag=lag), split,
+                                        Ts=Ts, noise_std=noise, seed=seed,
+                                        estimator=det)
+                head_error = None
+            except (SimulationError, np.linalg.LinAlgError, ValueError) as exc:
+                head, head_error = None, str(exc).splitlines()[0]
+            for case in cases:
                 base = dict(case=case, seed=seed, noise=noise)
+                failures = _paper.failures(case)
                 try:
-                    resp = simulate_sampled(loop, t_final, Ts=Ts, noise_std=noise,
-                                            seed=seed, estimator=det)
-                    rep = detection_report(resp, failures)
+                    if head is None:
+                        raise RuntimeError(head_error)
+                    resp = (head if end(case) <= split + 0.5 * Ts else
+                            simulate_sampled(_paper.closed_loop_case(case, lag=lag),
+                                             end(case), Ts=Ts, noise_std=noise,
+                                             estimator=det, resume=head))
+                    rep = detection_report(resp, failures, t_start=0.0)
                     for a in rep["actuators"]:
                         rows.append(dict(base, **a, status="ok", message="",
                                          healthy_s=rep["monitored_healthy_s"]))
-                except (SimulationError, np.linalg.LinAlgError, ValueError) as exc:
+                except (SimulationError, np.linalg.LinAlgError, ValueError,
+                        RuntimeError) as exc:
                     rows.append(dict(base, actuator=-1, status="failed",
                                      message=str(exc).splitlines()[0]))
                 if log is not None:
@@ -428,7 +460,8 @@ def run_detection(*, cases=(1, 2, 3), seeds=(0, 1, 2), noise_levels=(1e-3,), Ts=
                     log(f"case {case} noise {noise:g} seed {seed}: " + ", ".join(
                         f"u{r['actuator'] + 1} {r.get('outcome', r['status'])}"
                         + (f" ({r['delay'] * 1e3:.0f} ms)" if
-                           r.get("outcome") == "detected" else "") for r in done))
+                           r.get("outcome") == "detected" else "") for r in done)
+                        + f" [{time.perf_counter() - start:.1f} s]")
     table = pd.DataFrame(rows)
     summary = []
     for (case, noise), g in table.groupby(["case", "noise"]):
@@ -437,10 +470,10 @@ def run_detection(*, cases=(1, 2, 3), seeds=(0, 1, 2), noise_levels=(1e-3,), Ts=
         fails = ok[ok["truth"] != "healthy"]
         delays = ok.loc[ok["outcome"] == "detected", "delay"]
         false_alarms = int(ok["outcome"].isin(["false alarm", "wrong kind"]).sum())
-        healthy_s = float(ok.drop_duplicates("seed")["healthy_s"].sum())
+        healthy_s = float(ok.drop_duplicates("seed")["healthy_s"].sum()) if runs else 0.0
         summary.append(dict(
             case=case, noise=noise, runs=runs,
-            failed_runs=int((g["status"] == "failed").sum()),
+            failed_runs=int(g.loc[g["status"] == "failed", "seed"].nunique()),
             failures=len(fails), detected=int((fails["outcome"] == "detected").sum()),
             missed=int(fails["outcome"].isin(["missed", "wrong kind"]).sum()),
             false_alarms=false_alarms,
@@ -451,7 +484,9 @@ def run_detection(*, cases=(1, 2, 3), seeds=(0, 1, 2), noise_levels=(1e-3,), Ts=
     return DetectionResult(table=table, summary=pd.DataFrame(summary),
                            params=dict(cases=list(cases), seeds=list(seeds),
                                        noise_levels=list(noise_levels), Ts=Ts,
-                                       lag=lag, detector_options=options))
+                                       lag=lag, split=split, horizon={
+                                           c: end(c) for c in cases},
+                                       detector_options=options))
 
 
 def plot_diagnosis(response, failures=None, ax=None):
