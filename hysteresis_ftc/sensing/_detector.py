@@ -329,6 +329,12 @@ def failure_detector(model, *, Ts, lag, measured=("y",), noise_std=0.0,
             status[j] = kind
             detected[j] = t
             counts[:] = 0
+            # the bank restarts from the confirmed model with the failures
+            # still possible (Assumption 2 may remove some)
+            still = allowed(status)
+            mu_post = np.zeros(H)
+            mu_post[still] = p_sw
+            mu_post[0] = 1.0 - p_sw * (len(still) - 1)
         return dict(status=status, detected=detected, counts=counts, mu=mu_post,
                     active=active, imm=imm, confirmed=confirmed,
                     A=state[o_act:o_act + 2 * m].copy(), mu_prev=mu_prev)
@@ -348,17 +354,18 @@ def failure_detector(model, *, Ts, lag, measured=("y",), noise_std=0.0,
         status, mu = post["status"], post["mu"]
         p_stuck = np.where(status == STUCK, 1.0, mu[1:1 + m])
         p_partial = np.where(status == PARTIAL, 1.0, mu[1 + m:1 + 2 * m])
-        p_base = 0.0 if post["confirmed"] is not None else mu[0]
+        p_base = mu[0]
         stuck_value = np.full(m, np.nan)
         eff_value = np.full(m, np.nan)
+        bank = allowed(status) if post["confirmed"] is not None else post["active"]
         for j in range(m):
             if status[j] == STUCK:
                 stuck_value[j] = xa[i_s + j]
-            elif 1 + j in post["active"]:
+            elif 1 + j in bank:
                 stuck_value[j] = filters[1 + j].x[i_s + j]
             if status[j] == PARTIAL:
                 eff_value[j] = min(max(xa[i_r + j], 0.0), r_max)
-            elif 1 + m + j in post["active"]:
+            elif 1 + m + j in bank:
                 eff_value[j] = min(max(filters[1 + m + j].x[i_r + j], 0.0), r_max)
         detected = np.where(post["detected"] >= 0, post["detected"], np.nan)
         P = Pa[:n, :n]
@@ -378,9 +385,7 @@ def failure_detector(model, *, Ts, lag, measured=("y",), noise_std=0.0,
             xs, Ps = src.x.copy(), src.P.copy()
             active = allowed(status)
             starts = {h: (xs, Ps) for h in active}
-            mu = np.zeros(H)
-            mu[active] = p_sw
-            mu[0] = 1.0 - p_sw * (len(active) - 1)
+            mu = post["mu"]
         else:
             active = post["active"]
             mu = post["mu"]
