@@ -51,13 +51,15 @@ def test_sweep_refuses_a_bad_file_naming_the_key(tmp_path, capsys):
     assert not (tmp_path / "out").exists()
 
 
-def test_sweep_runs_as_a_command_with_joblib(tmp_path):
+def test_sweep_runs_as_a_command(tmp_path):
     spec = tmp_path / "tiny.toml"
     spec.write_text(textwrap.dedent(TINY))
     out = tmp_path / "out"
     proc = subprocess.run(
+        # one joblib worker runs in-process: the options are parsed and used, without
+        # the start-up of worker processes (test_studies_engines covers those)
         [sys.executable, "-m", "hysteresis_ftc.cli", "sweep", str(spec), "--engine",
-         "joblib", "--workers", "2", "--out", str(out)],
+         "joblib", "--workers", "1", "--out", str(out)],
         capture_output=True, text=True, timeout=300)
     assert proc.returncode == 0, proc.stderr
     assert "tiny: 2 runs, 0 not ok" in proc.stdout
