@@ -19,6 +19,7 @@ from ._simulate import SimulationError as SimulationError, simulate as simulate
 from . import blocks as blocks
 from . import failures as failures
 from . import gains as gains
+from . import iss as iss
 from . import systems as systems
 
 try:
@@ -37,6 +38,7 @@ __all__ = [
     "failures",
     "gains",
     "initial_state",
+    "iss",
     "simulate",
     "systems",
 ]

@@ -66,7 +66,7 @@ def _plan(system):
 
 def simulate(system, t_final, *, initial=None, n_points=1001, method="LSODA",
              rtol=1e-6, atol=1e-8, max_step=None, state_bound=1e8,
-             timeout=120.0, compiled=True, jacobian=True):
+             max_steps=50_000, timeout=120.0, compiled=True, jacobian=True):
     """Simulate a closed loop with ``control.input_output_response``.
 
     The horizon is cut at every failure instant recorded by the blocks, and
@@ -96,9 +96,13 @@ def simulate(system, t_final, *, initial=None, n_points=1001, method="LSODA",
     state_bound : float, > 0, default=1e8
         The run stops with :class:`SimulationError` when any state exceeds it
         in magnitude (a finite escape or a diverging gain).
+    max_steps : int, >= 1, default=50000
+        Limit on the solver's accepted steps over the whole horizon (the
+        paper's 10 s cases take about 6000 with LSODA). A run that needs more
+        has stalled, as under the literal gain (NOTES.md item 3), and stops
+        with :class:`SimulationError` instead of grinding on.
     timeout : float, > 0 or None, default=120.0
-        Wall-clock limit in seconds; a run that exceeds it stops with
-        :class:`SimulationError` instead of hanging.
+        Wall-clock limit in seconds, a second guard against hanging.
     compiled : bool, default=True
         Integrate the loop compiled by :func:`hysteresis_ftc.compile_loop`
         (same trajectories, a fraction of the cost) and compute the outputs
@@ -145,13 +149,34 @@ def simulate(system, t_final, *, initial=None, n_points=1001, method="LSODA",
             fail(_CALLER, "initial", f"a dict of state names or {system.nstates} "
                  "finite floats", initial)
 
+    max_steps = check_int(_CALLER, "max_steps", max_steps, low=1)
     deadline = None if timeout is None else time.perf_counter() + timeout
+    watch = dict(steps=0, t_max=-np.inf, stop_at=None, why=None)
 
     def guard(t, y):
-        """One terminal event for both guards: a state escaping, time running out."""
-        if deadline is not None and time.perf_counter() > deadline:
-            return -1.0
-        return state_bound - np.max(np.abs(y))
+        """One terminal event for every guard, continuous in ``t``.
+
+        scipy evaluates it once per accepted step (at a new, larger ``t``)
+        and again while locating a sign change. A state escaping gives
+        ``state_bound - max|y|``; a stall (too many steps, or the wall-clock
+        limit) fixes ``stop_at`` at the current time, and ``stop_at - t``
+        then changes sign exactly there, so the solver ends cleanly at that
+        instant with the response so far.
+        """
+        if watch["stop_at"] is None and t > watch["t_max"]:
+            watch["t_max"] = t
+            watch["steps"] += 1
+            if watch["steps"] > max_steps:
+                watch["stop_at"], watch["why"] = t, (
+                    f"more than max_steps = {max_steps} solver steps (the loop is "
+                    "too stiff for the method, or its gain too large)")
+            elif deadline is not None and time.perf_counter() > deadline:
+                watch["stop_at"], watch["why"] = t, (
+                    f"the time limit of {timeout:g} s was reached")
+        margin = state_bound - np.max(np.abs(y))
+        if watch["stop_at"] is not None:
+            margin = min(margin, watch["stop_at"] - t)
+        return margin
     guard.terminal = True
 
     kwargs = dict(rtol=rtol, atol=atol, events=[guard])
@@ -189,8 +214,8 @@ def simulate(system, t_final, *, initial=None, n_points=1001, method="LSODA",
             t_reached = float(t_seg[-1]) if t_seg.size else t0
             if not resp.success:
                 why = resp.message
-            elif deadline is not None and time.perf_counter() > deadline:
-                why = f"the time limit of {timeout:g} s was reached"
+            elif watch["why"] is not None:
+                why = watch["why"]
             else:
                 why = f"a state exceeded state_bound = {state_bound:g}"
             partial = _assemble(system, plan, ts, ys, xs, success=False, message=why)

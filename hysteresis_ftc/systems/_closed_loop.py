@@ -2,6 +2,8 @@
 
 from __future__ import annotations
 
+import functools
+
 import control as ct
 import numpy as np
 import sympy as sp
@@ -31,7 +33,7 @@ def _per_actuator(name, value, m, check_item):
 def closed_loop(model, *, a=None, b=None, eta=None, d=None, x0=None, xi0=None,
                 reference=None, c=None, gain="bounded", Gamma=1.0, Gamma_k=1.0,
                 a_hat0=None, k_hat0=None, actuators=None, failures=None,
-                lag=None, name="closed_loop"):
+                lag=None, iss="warn", name="closed_loop"):
     """Wire plant, actuators, failure switches, controller and update laws.
 
     Blocks (named as in the interconnection)::
@@ -70,6 +72,16 @@ def closed_loop(model, *, a=None, b=None, eta=None, d=None, x0=None, xi0=None,
         Time constant of a first-order lag between each command and its
         actuator. ``None`` drives the actuators with the exact command
         derivative (NOTES.md item 5).
+    iss : {"warn", "full", "off"} or hysteresis_ftc.iss.ISSReport, default="warn"
+        Check of Assumption 4 when the model has zero dynamics, at the
+        plant's true ``a``: ``"warn"`` runs :func:`hysteresis_ftc.iss.quick_check`
+        (exact linearisation and interval contraction, tens of milliseconds,
+        cached per model and ``a``), ``"full"``
+        :func:`hysteresis_ftc.iss.check_zero_dynamics` (adds the SOS
+        certificate and falsification); a report is used as given. An
+        :class:`hysteresis_ftc.iss.ISSWarning` naming the verdict is issued
+        unless it is ``"ISS"``; the report is kept in
+        ``block_info(loop)["params"]["iss"]``.
     name : str, default="closed_loop"
 
     Returns
@@ -122,11 +134,25 @@ def closed_loop(model, *, a=None, b=None, eta=None, d=None, x0=None, xi0=None,
             f"must still achieve the objective. Got {failures!r} instead.")
     if lag is not None:
         lag = check_real(_CALLER, "lag", lag, low=0.0, closed="neither")
+    from .. import iss as _iss
+
+    if not (isinstance(iss, _iss.ISSReport)
+            or (isinstance(iss, str) and iss in ("warn", "full", "off"))):
+        fail(_CALLER, "iss", "one of 'warn', 'full', 'off' or an ISSReport", iss)
     Gamma = check_spd(_CALLER, "Gamma", Gamma, size=q)
     if reference is None:
         reference = sp.sin(3 * model.t)
 
     sys_plant = blocks.plant(model, a=a, b=b, eta=eta, d=d, x0=x0, xi0=xi0)
+    iss_report = None
+    if nz and not (isinstance(iss, str) and iss == "off"):
+        if isinstance(iss, _iss.ISSReport):
+            iss_report = iss
+        else:
+            a_true = tuple(float(v) for v in block_info(sys_plant)["params"]["a"])
+            iss_report = _zero_dynamics_report(model, a_true, iss == "full")
+        _iss.warn_unless_iss(iss_report, name=f"the zero dynamics of {model.name!r}",
+                             stacklevel=2)
     sys_ref = blocks.reference(reference, order=rho + 1, t=model.t)
     sys_ctrl = blocks.backstepping_controller(model, c=c, Gamma=Gamma, gain=gain)
     sys_adapt = blocks.adaptive_laws(model, Gamma=Gamma, Gamma_k=Gamma_k,
@@ -202,4 +228,14 @@ def closed_loop(model, *, a=None, b=None, eta=None, d=None, x0=None, xi0=None,
     x0_all = np.concatenate([block_info(s)["x0"] for s in syslist])
     events = sorted({e for s in syslist for e in block_info(s)["events"]})
     return attach(loop, factory="closed_loop", x0=x0_all, events=events,
-                  params=dict(model=model, failures=failures, lag=lag))
+                  params=dict(model=model, failures=failures, lag=lag, iss=iss_report))
+
+
+@functools.lru_cache(maxsize=64)
+def _zero_dynamics_report(model, a_true, full):
+    """ISS report of ``model``'s zero dynamics at ``a = a_true`` (cached)."""
+    from .. import iss as _iss
+
+    box = [(v, v) for v in a_true]
+    check = _iss.check_zero_dynamics if full else _iss.quick_check
+    return check(model, a_box=box)

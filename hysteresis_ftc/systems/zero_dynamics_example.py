@@ -26,6 +26,8 @@ leaves the first actuator alone, Assumption 2).
 
 from __future__ import annotations
 
+import functools
+
 import sympy as sp
 
 from .._model import StrictFeedbackModel
@@ -117,4 +119,11 @@ def closed_loop_example(*, failures=FAILURES, gain="bounded", **overrides):
     kwargs = dict(TRUTH, **PARAMETERS, failures=list(failures), gain=gain,
                   name="zero_dynamics_example")
     kwargs.update(overrides)
+    # A_BOX contains the true a, so the full report covers this plant.
+    kwargs.setdefault("iss", _cached_check())
     return closed_loop(_MODEL, **kwargs)
+
+
+@functools.lru_cache(maxsize=1)
+def _cached_check():
+    return check()
