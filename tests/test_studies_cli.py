@@ -66,3 +66,16 @@ def test_sweep_runs_as_a_command(tmp_path):
     assert "run" in proc.stderr  # the progress bar: runs done, failures, time left
     assert "failed=0" in proc.stderr
     assert len(pd.read_csv(out / "results.csv")) == 2
+
+
+def test_sweep_takes_the_name_of_a_builtin_study(monkeypatch, tmp_path, capsys):
+    from hysteresis_ftc.studies import _builtin
+
+    spec = tmp_path / "mine.toml"
+    spec.write_text(TINY.replace('name = "tiny"', 'name = "mine"'))
+    monkeypatch.setattr(_builtin, "SPECS", tmp_path)
+    monkeypatch.chdir(tmp_path / "..")
+    code = main(["sweep", "mine", "--engine", "serial", "--out", str(tmp_path / "o"),
+                 "--no-progress"])
+    assert code == 0
+    assert "mine: 2 runs" in capsys.readouterr().out

@@ -13,7 +13,10 @@ def add_parser(sub):
                     "hysteresis_ftc.studies._spec) and write study.json, chunks/, "
                     "results.csv and plot.png into --out. An interrupted study "
                     "started again with the same --out resumes where it stopped.")
-    p.add_argument("study", metavar="STUDY.toml", help="the study file")
+    p.add_argument("study", metavar="STUDY.toml",
+                   help="the study file, or the name of a built-in study "
+                        "(adaptation_gain, gain_readings, case3_robustness, "
+                        "case3_robustness_sobol, actuator_lag)")
     p.add_argument("--engine", choices=("serial", "joblib", "dask"), default=None,
                    help="where the runs go (default: the file's [engine] name, else joblib)")
     p.add_argument("--workers", type=int, default=None,
@@ -45,8 +48,15 @@ def run(args):
     if args.workers is not None and args.workers < 1:
         print(f"error: --workers must be >= 1; got {args.workers}", file=sys.stderr)
         return 2
+    from pathlib import Path
+
+    from ..studies._builtin import SPECS
+
+    path = Path(args.study)
+    if not path.exists() and (SPECS / f"{args.study}.toml").exists():
+        path = SPECS / f"{args.study}.toml"
     try:
-        study = load_study(args.study)
+        study = load_study(path)
     except (SpecError, FileNotFoundError) as exc:
         print(f"error: {exc}", file=sys.stderr)
         return 2
