@@ -15,7 +15,7 @@ process, with the same batches:
 The speedups are serial time / parallel time; the tables of the three runs
 must agree (except wall times), which is checked. Run::
 
-    .venv/bin/python benchmarks/bench_parallel.py [--runs 200] [--workers 2] [--t-final 4]
+    .venv/bin/python benchmarks/bench_parallel.py [--runs 200] [--workers 2] [--t-final 2]
 
 On a shared machine the ratio depends on what else runs: note the load
 average it prints before and after.
@@ -48,7 +48,7 @@ def main(argv=None):
     parser = argparse.ArgumentParser(description=__doc__.splitlines()[0])
     parser.add_argument("--runs", type=int, default=200)
     parser.add_argument("--workers", type=int, default=2)
-    parser.add_argument("--t-final", type=float, default=4.0)
+    parser.add_argument("--t-final", type=float, default=2.0)
     parser.add_argument("--progress", action="store_true")
     args = parser.parse_args(argv)
 
