@@ -1,8 +1,9 @@
 """Parallel speedup of a 200-run study: serial against joblib, in one run.
 
 The study is a 20 x 10 grid over the adaptation gain and the first design
-gain of the paper's Case 3 (``u2`` stuck at 40 from 3 s, ``u1`` at 40 % from
-6 s; ``--t-final`` seconds per run). It is run three times in this one
+gain of the paper's Case 3 (``u2`` stuck at 40, ``u1`` at 40 %
+effectiveness), with the failure instants moved to 30 % and 60 % of the
+``--t-final`` seconds of each run so that every run crosses both. It is run three times in this one
 process, with the same batches:
 
 1. serially;
@@ -38,7 +39,8 @@ def study(runs, t_final):
     n_g = math.ceil(runs / n_c)
     design = Grid({"adaptation.Gamma": list(np.geomspace(5e-4, 5e-1, n_g)),
                    "controller.c[0]": list(np.linspace(30.0, 75.0, n_c))})
-    s = Study(Loop.paper(3), design, t_final=t_final, n_points=int(100 * t_final) + 1,
+    loop = Loop.paper(3).fix({"failure2.at": 0.3 * t_final, "failure1.at": 0.6 * t_final})
+    s = Study(loop, design, t_final=t_final, n_points=int(100 * t_final) + 1,
               name="bench_parallel")
     assert len(s.runs()) >= runs
     return s
