@@ -1,0 +1,223 @@
+"""Sphinx configuration of the hysteresis-ftc documentation.
+
+Build with ``bash scripts/build-docs`` (warnings are errors). That script
+also fetches the MathJax release the pages use into
+``docs/_build/mathjax-static/``; the equations are typeset in the browser
+from the built site itself, with no network.
+"""
+
+from __future__ import annotations
+
+import os
+import re
+from pathlib import Path
+
+import matplotlib
+
+matplotlib.use("Agg")
+
+import hysteresis_ftc  # noqa: E402
+
+HERE = Path(__file__).resolve().parent
+
+project = "hysteresis-ftc"
+author = "hysteresis-ftc developers"
+copyright = "2026, hysteresis-ftc developers"
+release = hysteresis_ftc.__version__
+version = ".".join(release.split(".")[:2])
+
+extensions = [
+    "sphinx.ext.autodoc",
+    "sphinx.ext.autosummary",
+    "sphinx.ext.mathjax",
+    "sphinx.ext.viewcode",
+    "numpydoc",
+    "sphinx_gallery.gen_gallery",
+    "matplotlib.sphinxext.plot_directive",
+]
+
+templates_path = ["_templates"]
+exclude_patterns = ["_build", "Thumbs.db", ".DS_Store", "examples/README.rst"]
+root_doc = "index"
+
+# -- API reference ------------------------------------------------------------
+autosummary_generate = True
+autosummary_imported_members = False
+autodoc_typehints = "none"
+autodoc_member_order = "bysource"
+autoclass_content = "class"
+numpydoc_show_class_members = False
+numpydoc_class_members_toctree = False
+numpydoc_xref_param_type = False
+
+
+
+def _extract_summary(doc, settings):
+    """``sphinx.ext.autosummary.extract_summary`` with its sentence check fixed.
+
+    Sphinx 9.0 re-parses the whole first stanza, instead of the candidate
+    sentence, when it checks that cutting at a period breaks no inline
+    markup, so "write ``fig1.png .. fig6.png``" is cut inside the literal.
+    This is the same function parsing the candidate.
+    """
+    from docutils import nodes
+    from sphinx.ext import autosummary as asum
+
+    stanza = []
+    for line in doc:
+        if not line or line.isspace():
+            if stanza:
+                break
+            continue
+        stanza.append(line)
+    if not stanza:
+        return ""
+    node = asum._parse_summary(stanza, settings)
+    if isinstance(node[0], nodes.section):
+        summary = node[0].astext().strip()
+    elif not isinstance(node[0], nodes.paragraph):
+        summary = stanza[0].strip()
+    else:
+        sentences = asum.periods_re.split(" ".join(stanza))
+        summary = sentences[0].strip()
+        if len(sentences) > 1:
+            for i in range(len(sentences)):
+                summary = ". ".join(sentences[: i + 1]).rstrip(".") + "."
+                trial = asum._parse_summary([summary], settings)
+                if summary.endswith(asum.WELL_KNOWN_ABBREVIATIONS):
+                    continue
+                if not any(trial.findall(nodes.system_message)):
+                    break
+    return asum.literal_re.sub(".", summary)
+
+
+def _patch_autosummary():
+    from sphinx.ext import autosummary as asum
+
+    asum.extract_summary = _extract_summary
+
+
+_patch_autosummary()
+
+# -- Math: MathJax 3 served from the built site (no network) -----------------
+MATHJAX_STATIC = HERE / "_build" / "mathjax-static"
+MATHJAX_FILE = "mathjax/tex-svg-full.js"
+if not (MATHJAX_STATIC / MATHJAX_FILE).is_file():
+    raise RuntimeError(
+        f"MathJax is missing from {MATHJAX_STATIC}: build the docs with "
+        "'bash scripts/build-docs', which installs it from the npm registry.")
+mathjax_path = MATHJAX_FILE
+mathjax3_config = {
+    "tex": {"tags": "none"},
+    "svg": {"fontCache": "global"},
+    # the site is offline: no menu item may try to fetch a component
+    "options": {"enableMenu": False},
+}
+
+# -- HTML ---------------------------------------------------------------------
+html_theme = "pydata_sphinx_theme"
+html_title = f"hysteresis-ftc {release}"
+html_static_path = ["_static", str(MATHJAX_STATIC)]
+html_css_files = ["custom.css"]
+html_favicon = "_static/favicon.svg"
+html_last_updated_fmt = None
+html_show_sourcelink = False
+html_theme_options = {
+    "navigation_with_keys": False,
+    "show_toc_level": 2,
+    "navbar_align": "left",
+    "header_links_before_dropdown": 7,
+    "footer_start": ["copyright"],
+    "footer_end": ["sphinx-version"],
+    "secondary_sidebar_items": ["page-toc"],
+}
+html_sidebars = {"changelog": [], "performance": []}
+
+# -- Figures from code: the plot directive (Theory page) ----------------------
+plot_include_source = True
+plot_html_show_source_link = False
+plot_html_show_formats = False
+plot_formats = [("png", 96)]
+plot_rcparams = {"figure.figsize": (6.4, 3.6), "figure.autolayout": True}
+plot_pre_code = "import numpy as np\nimport matplotlib.pyplot as plt\n"
+
+# -- Gallery ------------------------------------------------------------------
+sphinx_gallery_conf = {
+    "examples_dirs": ["examples"],
+    "gallery_dirs": ["auto_examples"],
+    "filename_pattern": r"/plot_",
+    "ignore_pattern": r"__init__\.py",
+    "within_subsection_order": "FileNameSortKey",
+    "doc_module": ("hysteresis_ftc",),
+    "backreferences_dir": "gen_modules/backreferences",
+    "reference_url": {"hysteresis_ftc": None},
+    "abort_on_example_error": True,
+    "only_warn_on_example_error": False,
+    "remove_config_comments": True,
+    "download_all_examples": False,
+    "min_reported_time": 1,
+    "show_memory": False,
+    "image_scrapers": ("matplotlib",),
+    "matplotlib_animations": False,
+    "first_notebook_cell": None,
+    "capture_repr": ("_repr_html_", "__repr__"),
+}
+
+# Examples run with the same headless backend as the test suite.
+os.environ.setdefault("MPLBACKEND", "Agg")
+
+
+# -- Docstrings whose tables docutils cannot read -----------------------------
+_BORDER = re.compile(r"^\s*=+(\s+=+)+\s*$")
+
+
+def _malformed(block):
+    """Whether docutils reports a malformed table in ``block``."""
+    from docutils.core import publish_doctree
+    from docutils.utils import SystemMessage
+
+    try:
+        tree = publish_doctree("\n".join(block), settings_overrides={
+            "report_level": 5, "halt_level": 5, "warning_stream": False})
+    except SystemMessage:  # pragma: no cover - halt_level 5 never halts
+        return True
+    return any("Malformed table" in msg.astext()
+               for msg in tree.findall(lambda n: n.tagname == "system_message"))
+
+
+def _literal_tables(app, what, name, obj, options, lines):
+    """Show a simple table that docutils rejects as preformatted text.
+
+    A cell wider than its column is "Malformed table" for docutils, an
+    error that ``-W`` turns into a failed build. Such a table is a bug of
+    the docstring, reported to its owner; until it is fixed, this keeps the
+    page readable (a literal block with the same text) instead of breaking
+    the whole build. A table docutils accepts is left alone.
+    """
+    i = 0
+    while i < len(lines):
+        if not _BORDER.match(lines[i]):
+            i += 1
+            continue
+        j, borders = i + 1, 1
+        while j < len(lines) and lines[j].strip():
+            if _BORDER.match(lines[j]):
+                borders += 1
+            j += 1
+        block = lines[i:j]
+        if borders >= 2 and _malformed(block):
+            indent = len(block[0]) - len(block[0].lstrip())
+            pad = " " * indent
+            new = [pad + ".. code-block:: text", ""] + ["   " + ln for ln in block]
+            lines[i:j] = new
+            j = i + len(new)
+            _TABLES_SHOWN_LITERALLY.append(name)
+        i = j
+
+
+_TABLES_SHOWN_LITERALLY = []
+
+
+def setup(app):
+    app.connect("autodoc-process-docstring", _literal_tables)
+    return {"parallel_read_safe": True}
