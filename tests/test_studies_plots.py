@@ -79,6 +79,16 @@ def test_morris_points_are_mu_star_and_sigma():
     assert [t.get_text() for t in ax.texts] == ["a", "b"]
 
 
+def test_morris_lists_negligible_parameters_instead_of_overprinting():
+    analysis = {"ise": {"names": ["a", "b", "c"], "mu_star": [3.0, 0.01, 0.02],
+                        "sigma": [0.1, 0.0, 0.0], "mu": [3.0, 0.01, 0.02],
+                        "mu_star_conf": [0.2, 0.0, 0.0]}}
+    r = result("morris", {"run": [0], "group": ["morris"], "ise": [1.0], "status": ["ok"]},
+               ["a", "b", "c"], analysis)
+    texts = [t.get_text() for t in plot_morris(r).texts]
+    assert texts[0] == "a" and texts[1].endswith("b\nc")
+
+
 def test_a_plot_of_an_analysis_that_failed_says_why():
     r = result("sobol", {"run": [0], "group": ["sobol"], "a": [0.0], "ise": [1.0],
                          "status": ["ok"]}, ["a"], {"ise": {"error": "3 of 8 runs failed"}})

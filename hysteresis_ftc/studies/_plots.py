@@ -134,8 +134,15 @@ def plot_morris(result, metric=None, *, ax=None):
     metric, e = _indices(result, metric)
     mu, sigma = np.asarray(e["mu_star"]), np.asarray(e["sigma"])
     ax.errorbar(mu, sigma, xerr=e.get("mu_star_conf"), fmt="o", capsize=3)
-    for name, a, b in zip(e["names"], mu, sigma):
-        ax.annotate(name, (a, b), textcoords="offset points", xytext=(4, 4), fontsize=8)
+    big = mu >= 0.05 * float(np.max(mu, initial=0.0))
+    for name, a, b, show in zip(e["names"], mu, sigma, big):
+        if show:
+            ax.annotate(name, (a, b), textcoords="offset points", xytext=(4, 4), fontsize=8)
+    small = [n for n, show in zip(e["names"], big) if not show]
+    if small:  # clustered at the origin: list them instead of overprinting
+        ax.text(0.98, 0.02, "mu* < 5 % of the largest:\n" + "\n".join(small),
+                transform=ax.transAxes, ha="right", va="bottom", fontsize=7,
+                bbox={"facecolor": "white", "alpha": 0.8, "edgecolor": "grey"})
     top = max(float(np.max(mu, initial=0)), float(np.max(sigma, initial=0))) * 1.1 or 1.0
     ax.plot([0, top], [0, top], ":", color="grey", lw=0.8, label=r"$\sigma = \mu^*$")
     ax.set_xlabel(r"$\mu^*$ (mean |elementary effect|)")
