@@ -6,6 +6,7 @@ import time
 
 import control as ct
 import numpy as np
+import scipy.integrate
 
 from ._compile import CompiledLoop
 from ._initial_state import initial_state
@@ -15,7 +16,9 @@ from ._validation import check_int, check_real, fail
 __all__ = ["simulate", "SimulationError", "event_times"]
 
 _CALLER = "simulate"
-_METHODS = ("LSODA", "Radau", "BDF", "RK45", "RK23", "DOP853")
+_SOLVERS = {name: getattr(scipy.integrate, name)
+            for name in ("LSODA", "Radau", "BDF", "RK45", "RK23", "DOP853")}
+_METHODS = tuple(_SOLVERS)
 
 
 class SimulationError(RuntimeError):
@@ -53,6 +56,47 @@ def _response(system, t, y, x, success=True, message=None):
         state_labels=system.state_labels, input_labels=[],
         title=f"Response of {system.name}", sysname=system.name,
         success=success, message=message, plot_inputs=False)
+
+
+def _unused_update(t, x, u, params):  # pragma: no cover - never called
+    raise RuntimeError("the guarded solver evaluates the compiled loop directly")
+
+
+def _guarded_solver(method, rhs, watch, max_steps, deadline, timeout, state_bound):
+    """A ``solve_ivp`` method class: ``method`` with the run's guards.
+
+    After every accepted step it checks the number of steps, the state's
+    magnitude and the wall clock, and ends the integration with a message
+    (status -1, the response so far kept) when one is exceeded. With ``rhs``
+    it also evaluates the compiled loop directly: the loop has no input, so
+    python-control's per-call input interpolation has nothing to do.
+    """
+    base = _SOLVERS[method]
+
+    class Guarded(base):
+        def __init__(self, fun, t0, y0, t_bound, **options):
+            super().__init__(fun if rhs is None else rhs, t0, y0, t_bound, **options)
+
+        def _step_impl(self):
+            success, message = super()._step_impl()
+            if not success:
+                return success, message
+            watch["steps"] += 1
+            watch["t"] = self.t
+            if watch["steps"] > max_steps:
+                watch["why"] = (f"more than max_steps = {max_steps} solver steps "
+                                "(the loop is too stiff for the method, or its gain "
+                                "too large)")
+            elif not np.max(np.abs(self.y)) < state_bound:
+                watch["why"] = f"a state exceeded state_bound = {state_bound:g}"
+            elif deadline is not None and time.perf_counter() > deadline:
+                watch["why"] = f"the time limit of {timeout:g} s was reached"
+            else:
+                return True, None
+            return False, watch["why"]
+
+    Guarded.__name__ = f"Guarded{base.__name__}"
+    return Guarded
 
 
 def _plan(system):
@@ -151,44 +195,19 @@ def simulate(system, t_final, *, initial=None, n_points=1001, method="LSODA",
 
     max_steps = check_int(_CALLER, "max_steps", max_steps, low=1)
     deadline = None if timeout is None else time.perf_counter() + timeout
-    watch = dict(steps=0, t_max=-np.inf, stop_at=None, why=None)
-
-    def guard(t, y):
-        """One terminal event for every guard, continuous in ``t``.
-
-        scipy evaluates it once per accepted step (at a new, larger ``t``)
-        and again while locating a sign change. A state escaping gives
-        ``state_bound - max|y|``; a stall (too many steps, or the wall-clock
-        limit) fixes ``stop_at`` at the current time, and ``stop_at - t``
-        then changes sign exactly there, so the solver ends cleanly at that
-        instant with the response so far.
-        """
-        if watch["stop_at"] is None and t > watch["t_max"]:
-            watch["t_max"] = t
-            watch["steps"] += 1
-            if watch["steps"] > max_steps:
-                watch["stop_at"], watch["why"] = t, (
-                    f"more than max_steps = {max_steps} solver steps (the loop is "
-                    "too stiff for the method, or its gain too large)")
-            elif deadline is not None and time.perf_counter() > deadline:
-                watch["stop_at"], watch["why"] = t, (
-                    f"the time limit of {timeout:g} s was reached")
-        margin = state_bound - np.max(np.abs(y))
-        if watch["stop_at"] is not None:
-            margin = min(margin, watch["stop_at"] - t)
-        return margin
-    guard.terminal = True
-
-    kwargs = dict(rtol=rtol, atol=atol, events=[guard])
     plan = _plan(system) if compiled else None
+    kwargs = dict(rtol=rtol, atol=atol)
     if plan is not None:
-        rhs = plan.rhs
-        target = ct.nlsys(lambda t, x, u, params: rhs(t, x), None, inputs=0,
+        target = ct.nlsys(_unused_update, None, inputs=0,
                           states=list(system.state_labels), name=system.name)
         if jacobian and plan.jacobian is not None and method in ("LSODA", "Radau", "BDF"):
             kwargs["jac"] = plan.jacobian
     else:
         target = system
+    watch = dict(steps=0, why=None, t=0.0)
+    kwargs["method"] = _guarded_solver(
+        method, None if plan is None else plan.rhs, watch, max_steps, deadline,
+        timeout, state_bound)
     if max_step is not None:
         kwargs["max_step"] = check_real(_CALLER, "max_step", max_step, low=0.0,
                                         closed="neither")
@@ -204,20 +223,15 @@ def simulate(system, t_final, *, initial=None, n_points=1001, method="LSODA",
         times = np.unique(np.r_[t0, grid[keep], t1])
         resp = ct.input_output_response(
             target, times, np.zeros((0, times.size)), x, ignore_errors=True,
-            solve_ivp_method=method, solve_ivp_kwargs=kwargs, squeeze=False)
+            solve_ivp_kwargs=kwargs, squeeze=False)
         t_seg = resp.time
         ok = np.isin(t_seg, grid[keep])
         ts.append(t_seg[ok])
         xs.append(np.asarray(resp.states)[:, ok])
         ys.append(np.asarray(resp.outputs)[:, ok] if plan is None else None)
         if not resp.success or t_seg.size < times.size:
-            t_reached = float(t_seg[-1]) if t_seg.size else t0
-            if not resp.success:
-                why = resp.message
-            elif watch["why"] is not None:
-                why = watch["why"]
-            else:
-                why = f"a state exceeded state_bound = {state_bound:g}"
+            t_reached = float(max(watch["t"], t_seg[-1] if t_seg.size else t0))
+            why = watch["why"] or str(resp.message).removeprefix("solve_ivp failed: ")
             partial = _assemble(system, plan, ts, ys, xs, success=False, message=why)
             raise SimulationError(
                 f"Simulation of {system.name} stopped at t = {t_reached:.6g} s "

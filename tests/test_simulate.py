@@ -123,7 +123,11 @@ def test_literal_gain_ends_in_simulation_error_within_a_minute():
     out = json.loads(child.stdout.strip().splitlines()[-1])
     assert out["kind"] == "SimulationError", out
     assert out["wall"] < 60.0, out
-    assert 1.5 <= out["t_reached"] <= 3.5, out
+    # Where it stops depends on the method and on max_steps: the gain passes
+    # 1e5 at t = 1.5 s and LSODA's steps shrink below 1e-5 s from t ~ 1.2 s
+    # (with the default max_steps = 50 000 it stops near t = 1.3 s; NOTES.md
+    # saw Radau give up between 2 and 3 s).
+    assert 1.0 <= out["t_reached"] <= 3.5, out
     assert out["solver_message"] and out["solver_message"] in out["message"], out
     assert not out["response_success"] and out["response_end"] <= out["t_reached"], out
 

@@ -3,6 +3,7 @@
 from __future__ import annotations
 
 import functools
+import warnings
 
 import control as ct
 import numpy as np
@@ -150,9 +151,16 @@ def closed_loop(model, *, a=None, b=None, eta=None, d=None, x0=None, xi0=None,
             iss_report = iss
         else:
             a_true = tuple(float(v) for v in block_info(sys_plant)["params"]["a"])
-            iss_report = _zero_dynamics_report(model, a_true, iss == "full")
-        _iss.warn_unless_iss(iss_report, name=f"the zero dynamics of {model.name!r}",
-                             stacklevel=2)
+            try:
+                iss_report = _zero_dynamics_report(model, a_true, iss == "full")
+            except ValueError as exc:  # e.g. the origin is not an equilibrium
+                warnings.warn(_iss.ISSWarning(
+                    f"ISS of the zero dynamics of {model.name!r} was not checked: "
+                    f"{exc}"), stacklevel=2)
+        if iss_report is not None:
+            _iss.warn_unless_iss(iss_report,
+                                 name=f"the zero dynamics of {model.name!r}",
+                                 stacklevel=2)
     sys_ref = blocks.reference(reference, order=rho + 1, t=model.t)
     sys_ctrl = blocks.backstepping_controller(model, c=c, Gamma=Gamma, gain=gain)
     sys_adapt = blocks.adaptive_laws(model, Gamma=Gamma, Gamma_k=Gamma_k,
