@@ -74,11 +74,41 @@ class Kernel:
     derivative_outputs: tuple = None
 
 
+def _has_feedthrough(sys, trials=5):
+    """Whether the outputs of ``sys`` change with its inputs.
+
+    A block with states whose outputs do not move when its inputs are
+    varied at several random points is taken to be strictly proper (its
+    output function ignores the inputs); any change, error or static block
+    counts as feedthrough, the safe answer.
+    """
+    if sys.ninputs == 0:
+        return False
+    if sys.nstates == 0:
+        return True
+    rng = np.random.default_rng(20260101)
+    for _ in range(trials):
+        t = float(rng.uniform(0.0, 10.0))
+        x = rng.normal(size=sys.nstates)
+        try:
+            y1 = np.asarray(sys._out(t, x, rng.normal(size=sys.ninputs)), dtype=float)
+            y2 = np.asarray(sys._out(t, x, 10.0 * rng.normal(size=sys.ninputs)),
+                            dtype=float)
+        except Exception:
+            return True
+        if not np.array_equal(y1, y2):
+            return True
+    return False
+
+
 def generic_kernel(sys):
-    """A kernel for any python-control system: one stage reading all inputs.
+    """A kernel for any python-control system: one stage for all outputs.
 
     Used for blocks from outside the package; correct, not fast, and
     without a Jacobian (the compiled loop then lets the solver estimate it).
+    The stage reads all inputs, unless probing shows the outputs do not
+    depend on them (a strictly proper block), which keeps a loop of such
+    blocks free of false algebraic loops.
     """
     nin, nout = sys.ninputs, sys.noutputs
 
@@ -92,5 +122,6 @@ def generic_kernel(sys):
             return np.asarray(sys._rhs(t, np.asarray(xs, float), np.asarray(us, float)),
                               dtype=float).reshape(-1).tolist()
 
-    return Kernel(stages=(Stage(tuple(range(nout)), tuple(range(nin)), fn),),
+    reads = tuple(range(nin)) if _has_feedthrough(sys) else ()
+    return Kernel(stages=(Stage(tuple(range(nout)), reads, fn),),
                   update=update, name=sys.name)
