@@ -11,7 +11,10 @@ in one process and one run, with the same method and tolerances:
 (c) a single-function numpy right-hand side for ``scipy.integrate.solve_ivp``,
     built here by composing the design's equations into one expression list
     for the whole loop (no blocks, no interconnection), evaluated with numpy;
-(d) the same single function, in ``math`` form, compiled with numba.
+(d) the same single function, in ``math`` form, compiled with numba;
+(e) the toolbox's compiled loop and Jacobian driven by ``solve_ivp``
+    directly, which separates the block diagram's cost (e against c) from
+    python-control's per-call driver overhead (a against e).
 
 It prints wall time (median of ``--repeat`` runs), right-hand-side calls,
 Jacobian evaluations and the ratios a/c, b/c, a/d, and checks that all four
@@ -255,6 +258,25 @@ def measure(spec, t_final, n_points, repeat, with_plain=True, with_numba=True):
     rows["a"] = dict(wall=wall, cpu=cpu, rhs=counts["rhs"], jac=counts["jac"])
     X_a = np.asarray(resp_a.states)
 
+    # (e) the same compiled loop and Jacobian driven by solve_ivp directly:
+    # (a) - (e) is what python-control's driver adds per call (input
+    # interpolation, wrappers); (e) - (c) is what the block diagram costs.
+    segs = segments_for(spec["failures"], t_final)
+
+    def run_e():
+        counts.update(rhs=0, jac=0)
+        x, out = x0, []
+        for t0, t1, _, last in segs:
+            keep = (grid >= t0) & ((grid <= t1) if last else (grid < t1))
+            sol = solve_ivp(rhs, (t0, t1), x, method=METHOD, rtol=RTOL, atol=ATOL,
+                            jac=jac, t_eval=np.unique(np.r_[t0, grid[keep], t1]))
+            out.append(sol.y[:, np.isin(sol.t, grid[keep])])
+            x = sol.y[:, -1]
+        return np.hstack(out)
+
+    (wall, cpu), X_e = timed(run_e, repeat)
+    rows["e"] = dict(wall=wall, cpu=cpu, rhs=counts["rhs"], jac=counts["jac"])
+
     resp_b = None
     if with_plain:
         def run_b():
@@ -264,7 +286,6 @@ def measure(spec, t_final, n_points, repeat, with_plain=True, with_numba=True):
         rows["b"] = dict(wall=wall, cpu=cpu, rhs=None, jac=None)
 
     one = one_function_for(spec)
-    segs = segments_for(spec["failures"], t_final)
     (wall, cpu), (t_c, X_c, calls) = timed(
         lambda: one.simulate(x0, t_final, grid, segs, "numpy"), repeat)
     rows["c"] = dict(wall=wall, cpu=cpu, rhs=calls, jac=0)
@@ -289,7 +310,7 @@ def measure(spec, t_final, n_points, repeat, with_plain=True, with_numba=True):
     def err(X):
         return float(np.max(np.abs(np.asarray(X) - X_ref) / span))
 
-    agree = {"a": err(X_a), "c": err(X_c)}
+    agree = {"a": err(X_a), "c": err(X_c), "e": err(X_e)}
     if resp_b is not None:
         agree["b"] = err(resp_b.states)
     if with_numba:
@@ -324,21 +345,23 @@ def main(argv=None):
     print(f"method {METHOD}, rtol {RTOL:g}, atol {ATOL:g}, horizon {t_final:g} s, "
           f"median of {repeat}\n")
     header = (f"{'loop':<16}{'(a) s':>8}{'(b) s':>8}{'(c) s':>8}{'(d) s':>8}"
-              f"{'a/c':>7}{'b/c':>7}{'a/d':>7}  cpu:{'a/c':>5}{'b/c':>6}{'a/d':>6}"
-              f"   rhs calls a/c/d     jac a   rel. error a, c, b, d")
+              f"{'(e) s':>8}{'a/c':>7}{'b/c':>7}{'a/d':>7}{'e/c':>7}  cpu:{'a/c':>5}"
+              f"{'b/c':>6}{'a/d':>6}{'e/c':>6}   rhs calls a/c/d     jac a"
+              f"   rel. error a, c, e, b, d")
     print(header)
     specs = [paper_spec(1), paper_spec(2), paper_spec(3),
              chain_spec(3, 2, name="rho=3, m=2")]
     report, ok = [], True
     for spec in specs:
         rows, agree = measure(spec, t_final, n_points, repeat, with_numba=with_numba)
-        w = {k: f"{rows[k]['wall']:8.3f}" if k in rows else "       -" for k in "abcd"}
+        w = {k: f"{rows[k]['wall']:8.3f}" if k in rows else "       -" for k in "abcde"}
         calls = "/".join(str(rows[k]["rhs"]) if k in rows else "-" for k in "acd")
-        print(f"{spec['name']:<16}{w['a']}{w['b']}{w['c']}{w['d']}"
+        print(f"{spec['name']:<16}{w['a']}{w['b']}{w['c']}{w['d']}{w['e']}"
               f"{fmt_ratio(rows, 'a', 'c'):>7}{fmt_ratio(rows, 'b', 'c'):>7}"
-              f"{fmt_ratio(rows, 'a', 'd'):>7}     "
+              f"{fmt_ratio(rows, 'a', 'd'):>7}{fmt_ratio(rows, 'e', 'c'):>7}     "
               f"{fmt_ratio(rows, 'a', 'c', 'cpu')}{fmt_ratio(rows, 'b', 'c', 'cpu')}"
-              f"{fmt_ratio(rows, 'a', 'd', 'cpu')}   {calls:<19} {rows['a']['jac']:>5}"
+              f"{fmt_ratio(rows, 'a', 'd', 'cpu')}{fmt_ratio(rows, 'e', 'c', 'cpu')}"
+              f"   {calls:<19} {rows['a']['jac']:>5}"
               f"   {', '.join(f'{agree[k]:.1e}' for k in agree)}")
         if agree["a"] > 10 * agree["c"] + 1e-9:
             ok = False
