@@ -18,8 +18,10 @@ must agree (except wall times), which is checked. Run::
 
     .venv/bin/python benchmarks/bench_parallel.py [--runs 200] [--workers 2] [--t-final 2]
 
-On a shared machine the ratio depends on what else runs: note the load
-average it prints before and after.
+On a shared machine the ratio depends on what else runs: it prints the load
+average before and after, and first measures the machine's own ceiling, the
+speedup of a pure-Python CPU loop on the same number of joblib workers; a
+study cannot beat that ceiling.
 """
 
 from __future__ import annotations
@@ -46,6 +48,27 @@ def study(runs, t_final):
     return s
 
 
+def _spin(n):
+    s = 0
+    for i in range(n):
+        s += i * i
+    return s
+
+
+def ceiling(workers, n=10_000_000, tasks=4):
+    """Speedup of ``tasks`` pure-Python CPU loops on ``workers`` joblib workers."""
+    from joblib import Parallel, delayed
+
+    start = time.perf_counter()
+    for _ in range(tasks):
+        _spin(n)
+    serial = time.perf_counter() - start
+    Parallel(n_jobs=workers)(delayed(_spin)(10) for _ in range(workers))  # start them
+    start = time.perf_counter()
+    Parallel(n_jobs=workers)(delayed(_spin)(n) for _ in range(tasks))
+    return serial / (time.perf_counter() - start)
+
+
 def main(argv=None):
     parser = argparse.ArgumentParser(description=__doc__.splitlines()[0])
     parser.add_argument("--runs", type=int, default=200)
@@ -57,6 +80,8 @@ def main(argv=None):
     s = study(args.runs, args.t_final)
     print(f"{len(s.runs())} runs of Case 3, {args.t_final:g} s each; "
           f"load average before: {os.getloadavg()}")
+    print(f"machine ceiling (pure-Python loop on {args.workers} workers): "
+          f"{ceiling(args.workers):.2f}x")
     times, tables = {}, {}
     for label, engine, workers in (("serial", "serial", None),
                                    ("joblib cold", "joblib", args.workers),

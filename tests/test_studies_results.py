@@ -50,6 +50,7 @@ def test_a_diverging_run_is_recorded_and_the_study_carries_on(loop):
     assert list(result.table["status"]) == ["ok", "failed", "ok"]
     bad = result.table.iloc[1]
     assert "stopped at t = " in bad["message"]  # the SimulationError's own message
+    assert "a state exceeded state_bound = 5" in bad["message"]
     assert bad["t_reached"] < SHORT["t_final"]
     assert np.isnan(bad["ise"])
     assert result.n_failed == 1

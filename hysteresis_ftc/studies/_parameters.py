@@ -350,6 +350,8 @@ class Loop:
             fixed[cname] = self._check_type(cname, value)
         new = copy.copy(self)
         new._fixed = fixed
+        # workers cache loops by token: a fixed loop is another loop
+        new.token = f"{self.token.split('|fix=')[0]}|fix={sorted(fixed.items())!r}"
         new.build({})
         return new
 

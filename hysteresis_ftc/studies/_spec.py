@@ -24,7 +24,7 @@ A study file has up to seven tables; only ``[study]``, ``[loop]`` and
     t_final = 10.0                  # horizon, s (default 10)
     n_points = 1001                 # output grid (default 1001)
     method = "LSODA"                # optional: rtol, atol, max_step, timeout,
-                                    # state_bound too
+                                    # state_bound, max_steps too
 
     [metrics]
     window = 1.0                    # final window of max_abs_e_final, s
@@ -208,7 +208,7 @@ def parse(data, source="<spec>"):
 
     sim = c.table(data.get("simulation", {}), "simulation",
                   ("t_final", "n_points", "method", "rtol", "atol", "max_step", "timeout",
-                   "state_bound"))
+                   "state_bound", "max_steps"))
     simulation = {"t_final": c.number("simulation.t_final", sim.get("t_final", 10.0), low=0),
                   "n_points": c.number("simulation.n_points", sim.get("n_points", 1001),
                                        low=2, closed=True, integer=True)}
@@ -217,6 +217,9 @@ def parse(data, source="<spec>"):
     for k in ("rtol", "atol", "max_step", "timeout", "state_bound"):
         if k in sim:
             simulation[k] = c.number(f"simulation.{k}", sim[k], low=0)
+    if "max_steps" in sim:
+        simulation["max_steps"] = c.number("simulation.max_steps", sim["max_steps"], low=1,
+                                           closed=True, integer=True)
     out["simulation"] = simulation
 
     met = c.table(data.get("metrics", {}), "metrics", ("window", "recovery_tol", "functions"))

@@ -47,7 +47,8 @@ __all__ = ["Study", "run_study", "load_study", "evaluate_run", "RunParams", "Loo
 
 SpecError = _spec.SpecError
 
-_SOLVER_KEYS = ("method", "rtol", "atol", "max_step", "timeout", "state_bound")
+_SOLVER_KEYS = ("method", "rtol", "atol", "max_step", "timeout", "state_bound",
+                "max_steps")
 _DEFAULT_OUTPUTS = ("ise", "max_abs_e_final")
 
 
@@ -219,7 +220,7 @@ class Study:
         Output grid of every run.
     solver : dict, optional
         ``method``, ``rtol``, ``atol``, ``max_step``, ``timeout``,
-        ``state_bound`` of
+        ``state_bound``, ``max_steps`` of
         :func:`hysteresis_ftc.simulate` (its defaults otherwise; a
         :class:`LocalSensitivity` design tightens ``rtol`` and ``atol``).
     window : float, > 0, default=1.0
