@@ -144,3 +144,19 @@ def test_a_loop_pickles_for_worker_processes(case3):
     assert back.model is case3.model  # the paper's model is shared, so designed once
     np.testing.assert_array_equal(
         _block(back.build({"plant.a[0]": 3.0}), "plant")["a"], [3.0])
+
+
+def failure1_value(response, params):
+    return params["failure1.value"]
+
+
+def test_a_worker_does_not_mistake_a_fixed_loop_for_its_base():
+    from hysteresis_ftc.studies.sweep import _run_batch
+
+    base = Loop.paper(2)
+    fixed = base.fix({"failure1.value": -5.0})
+    assert fixed.token != base.token
+    options = dict(t_final=0.02, n_points=3, solver={}, functions=[failure1_value])
+    rows = [_run_batch((pickle.loads(pickle.dumps(loop)), options, [(0, {}, "g")]))[0]
+            for loop in (base, fixed)]
+    assert [r["failure1_value"] for r in rows] == [45.0, -5.0]
