@@ -131,6 +131,8 @@ html_theme_options = {
     "footer_end": ["sphinx-version"],
     "secondary_sidebar_items": ["page-toc"],
 }
+# an empty default mode makes the theme log a console error on a first visit
+html_context = {"default_mode": "light"}
 html_sidebars = {"changelog": [], "performance": []}
 
 # -- Figures from code: the plot directive (Theory page) ----------------------
@@ -156,6 +158,8 @@ sphinx_gallery_conf = {
     "remove_config_comments": True,
     "download_all_examples": False,
     "min_reported_time": 1,
+    # the timing page loads DataTables from a CDN: the site must work offline
+    "write_computation_times": False,
     "show_memory": False,
     "image_scrapers": ("matplotlib",),
     "matplotlib_animations": False,

@@ -1,0 +1,476 @@
+"""The documentation builds with warnings as errors and works in a browser.
+
+* Every public name of the package is in the API reference (fast).
+* ``scripts/build-docs`` builds the site with ``sphinx-build -W`` into a
+  temporary directory (slow: the gallery runs).
+* The built site is served from ``http.server`` on 127.0.0.1 and opened in
+  Debian's headless Chromium, driven over the DevTools protocol with a small
+  standard-library websocket client: the start page and a gallery page load
+  without console errors, failed requests or requests off this machine, their
+  equations are typeset by the MathJax copy the site itself serves, and a
+  screenshot of each is taken and checked not to be blank. A deliberately
+  broken page checks that the checker sees what it should.
+"""
+
+from __future__ import annotations
+
+import base64
+import functools
+import hashlib
+import http.server
+import importlib
+import json
+import os
+import pkgutil
+import re
+import shutil
+import socket
+import struct
+import subprocess
+import sys
+import threading
+import time
+import types
+import urllib.parse
+import urllib.request
+from pathlib import Path
+
+import numpy as np
+import pytest
+
+import hysteresis_ftc
+
+ROOT = Path(__file__).resolve().parent.parent
+DOCS = ROOT / "docs"
+CHROMIUM = "/usr/bin/chromium"
+CHROMIUM_FLAGS = ["--headless", "--no-sandbox", "--disable-gpu",
+                  "--disable-background-networking", "--disable-component-update",
+                  "--no-first-run", "--disable-sync", "--hide-scrollbars"]
+# The equations of the paper the Theory page must carry, with their numbers.
+PAPER_TAGS = ["1", "2", "3", "5", "6", "8", "9", "10", "11", "12", "13", "19"]
+
+
+# -- the API reference lists every public name ---------------------------------
+
+def _public_modules():
+    names = ["hysteresis_ftc"]
+    for info in pkgutil.walk_packages(hysteresis_ftc.__path__, "hysteresis_ftc."):
+        if not any(part.startswith("_") for part in info.name.split(".")[1:]):
+            names.append(info.name)
+    return names
+
+
+def _documented():
+    """``{(module, name)}`` listed in autosummary tables of docs/api/index.rst."""
+    documented, module = set(), None
+    in_table = False
+    for line in (DOCS / "api" / "index.rst").read_text().splitlines():
+        m = re.match(r"\.\. currentmodule:: (\S+)", line)
+        if m:
+            module = m.group(1)
+        if line.startswith(".. autosummary::"):
+            in_table = True
+            continue
+        if in_table:
+            if line.strip() and not line.startswith("   "):
+                in_table = False
+            elif line.startswith("   ") and line.strip() and not line.strip().startswith(":"):
+                documented.add((module, line.strip()))
+    return documented
+
+
+def test_every_public_name_is_in_the_api_reference():
+    documented = _documented()
+    objects = {}
+    for module, name in documented:
+        obj = getattr(importlib.import_module(module), name)
+        objects.setdefault(id(obj), (module, name))
+    missing = []
+    for modname in _public_modules():
+        mod = importlib.import_module(modname)
+        for name in getattr(mod, "__all__", []):
+            obj = getattr(mod, name)
+            if isinstance(obj, types.ModuleType):
+                assert obj.__name__ in _public_modules(), obj.__name__
+                continue
+            if (modname, name) not in documented and id(obj) not in objects:
+                missing.append(f"{modname}.{name}")
+    assert not missing, f"public names missing from docs/api/index.rst: {missing}"
+
+
+def test_every_documented_name_exists():
+    for module, name in _documented():
+        assert name in importlib.import_module(module).__all__, f"{module}.{name}"
+
+
+# -- the build ---------------------------------------------------------------------
+
+@pytest.fixture(scope="module")
+def site(tmp_path_factory):
+    """The site built by scripts/build-docs (-W) into a temporary directory."""
+    out = tmp_path_factory.mktemp("docs") / "html"
+    env = dict(os.environ, PYTHON=sys.executable, MPLBACKEND="Agg")
+    start = time.perf_counter()
+    proc = subprocess.run(["bash", str(ROOT / "scripts" / "build-docs"), "--no-install",
+                           str(out)], cwd=ROOT, env=env, capture_output=True,
+                          text=True, timeout=900)
+    wall = time.perf_counter() - start
+    assert proc.returncode == 0, (
+        f"docs build failed (exit {proc.returncode}):\n{proc.stdout[-4000:]}\n"
+        f"{proc.stderr[-8000:]}")
+    print(f"docs built in {wall:.0f} s")
+    return out
+
+
+@pytest.mark.slow
+def test_docs_build_with_warnings_as_errors(site):
+    for page in ["index.html", "getting_started.html", "theory.html",
+                 "performance.html", "changelog.html", "api/index.html",
+                 "auto_examples/index.html", "user_guide/extending.html"]:
+        assert (site / page).is_file(), page
+    examples = sorted(p.stem for p in (DOCS / "examples").glob("plot_*.py"))
+    for stem in examples:
+        html = (site / "auto_examples" / f"{stem}.html").read_text()
+        assert "sphx-glr-single-img" in html or "sphx-glr-multi-img" in html, stem
+    for module, name in _documented():
+        assert (site / "api" / "generated" / f"{module}.{name}.html").is_file()
+    assert (site / "_static" / "mathjax" / "tex-svg-full.js").stat().st_size > 1e6
+
+
+@pytest.mark.slow
+def test_the_site_needs_no_network(site):
+    external = re.compile(r"""<(?:script|link|img)[^>]+(?:src|href)=["'](?:https?:)?//""")
+    for page in site.rglob("*.html"):
+        text = page.read_text(errors="replace")
+        hit = external.search(text)
+        assert hit is None, f"{page.relative_to(site)} loads {hit.group(0)!r}"
+
+
+@pytest.mark.slow
+def test_theory_carries_the_papers_equation_numbers(site):
+    text = (site / "theory.html").read_text()
+    for tag in PAPER_TAGS:
+        assert f"\\tag{{{tag}}}" in text, f"equation ({tag}) missing"
+
+
+# -- a minimal DevTools protocol client ----------------------------------------
+
+class WebSocket:
+    """A text-frame websocket client (RFC 6455), enough for the DevTools protocol."""
+
+    GUID = "258EAFA5-E914-47DA-95CA-C5AB0DC85B11"
+
+    def __init__(self, url, timeout=60.0):
+        parts = urllib.parse.urlsplit(url)
+        self.sock = socket.create_connection((parts.hostname, parts.port), timeout=timeout)
+        key = base64.b64encode(os.urandom(16)).decode()
+        self.sock.sendall((
+            f"GET {parts.path} HTTP/1.1\r\nHost: {parts.hostname}:{parts.port}\r\n"
+            "Upgrade: websocket\r\nConnection: Upgrade\r\n"
+            f"Sec-WebSocket-Key: {key}\r\nSec-WebSocket-Version: 13\r\n\r\n").encode())
+        head = b""
+        while b"\r\n\r\n" not in head:
+            chunk = self.sock.recv(4096)
+            if not chunk:
+                raise ConnectionError("websocket handshake: connection closed")
+            head += chunk
+        head, self.buf = head.split(b"\r\n\r\n", 1)
+        accept = base64.b64encode(hashlib.sha1((key + self.GUID).encode()).digest())
+        if b" 101 " not in head.split(b"\r\n")[0] or accept not in head:
+            raise ConnectionError(f"websocket handshake refused: {head[:200]!r}")
+
+    def send(self, text):
+        data = text.encode()
+        header = bytearray([0x81])
+        n = len(data)
+        if n < 126:
+            header.append(0x80 | n)
+        elif n < 1 << 16:
+            header += bytes([0x80 | 126]) + struct.pack(">H", n)
+        else:
+            header += bytes([0x80 | 127]) + struct.pack(">Q", n)
+        mask = os.urandom(4)
+        masked = (np.frombuffer(data, np.uint8)
+                  ^ np.resize(np.frombuffer(mask, np.uint8), n)).tobytes()
+        self.sock.sendall(bytes(header) + mask + masked)
+
+    def _read(self, n):
+        while len(self.buf) < n:
+            chunk = self.sock.recv(1 << 16)
+            if not chunk:
+                raise ConnectionError("websocket closed")
+            self.buf += chunk
+        out, self.buf = self.buf[:n], self.buf[n:]
+        return out
+
+    def recv(self):
+        message = b""
+        while True:
+            b1, b2 = self._read(2)
+            n = b2 & 0x7F
+            if n == 126:
+                n = struct.unpack(">H", self._read(2))[0]
+            elif n == 127:
+                n = struct.unpack(">Q", self._read(8))[0]
+            mask = self._read(4) if b2 & 0x80 else None
+            payload = self._read(n)
+            if mask:
+                payload = bytes(b ^ mask[i % 4] for i, b in enumerate(payload))
+            opcode = b1 & 0x0F
+            if opcode == 0x8:
+                raise ConnectionError("websocket closed by the browser")
+            if opcode == 0x9:  # ping
+                continue
+            message += payload
+            if b1 & 0x80:
+                return message.decode()
+
+    def close(self):
+        self.sock.close()
+
+
+class Browser:
+    """Headless Chromium with one page, driven over the DevTools protocol."""
+
+    def __init__(self, user_data_dir, width=1280, height=900):
+        self.proc = subprocess.Popen(
+            [CHROMIUM, *CHROMIUM_FLAGS, f"--user-data-dir={user_data_dir}",
+             "--remote-debugging-port=0", f"--window-size={width},{height}",
+             "about:blank"], stdout=subprocess.DEVNULL, stderr=subprocess.DEVNULL)
+        port_file = Path(user_data_dir) / "DevToolsActivePort"
+        deadline = time.monotonic() + 60
+        while not (port_file.is_file() and port_file.read_text().strip()):
+            if self.proc.poll() is not None or time.monotonic() > deadline:
+                self.close()
+                raise RuntimeError("chromium did not start its DevTools server")
+            time.sleep(0.1)
+        port = int(port_file.read_text().split()[0])
+        pages = []
+        while not pages and time.monotonic() < deadline:
+            with urllib.request.urlopen(f"http://127.0.0.1:{port}/json/list") as r:
+                pages = [p for p in json.load(r) if p.get("type") == "page"]
+            time.sleep(0.1)
+        self.ws = WebSocket(pages[0]["webSocketDebuggerUrl"])
+        self.next_id = 0
+        self.events = []
+        for domain in ("Page", "Runtime", "Log", "Network"):
+            self.call(f"{domain}.enable")
+        self.call("Emulation.setDeviceMetricsOverride", width=width, height=height,
+                  deviceScaleFactor=1, mobile=False)
+
+    def call(self, method, **params):
+        self.next_id += 1
+        me = self.next_id
+        self.ws.send(json.dumps({"id": me, "method": method, "params": params}))
+        while True:
+            msg = json.loads(self.ws.recv())
+            if msg.get("id") == me:
+                if "error" in msg:
+                    raise RuntimeError(f"{method}: {msg['error']}")
+                return msg.get("result", {})
+            if "method" in msg:
+                self.events.append(msg)
+
+    def wait_for(self, method, timeout=60.0):
+        deadline = time.monotonic() + timeout
+        while time.monotonic() < deadline:
+            for ev in self.events:
+                if ev["method"] == method:
+                    return ev
+            self.ws.sock.settimeout(max(0.1, deadline - time.monotonic()))
+            msg = json.loads(self.ws.recv())
+            if "method" in msg:
+                self.events.append(msg)
+        raise TimeoutError(method)
+
+    def open(self, url, timeout=60.0):
+        """Load ``url``; return the report of what happened on the page."""
+        self.events.clear()
+        self.call("Page.navigate", url=url)
+        self.wait_for("Page.loadEventFired", timeout)
+        result = self.call("Runtime.evaluate", awaitPromise=True, returnByValue=True,
+                           expression=_PAGE_PROBE)
+        if "exceptionDetails" in result:
+            raise RuntimeError(f"probe failed: {result['exceptionDetails']}")
+        report = result["result"]["value"]
+        report["problems"] = self.problems(url)
+        return report
+
+    def problems(self, url):
+        """Console errors, exceptions, failed and off-machine requests."""
+        origin = "{0.scheme}://{0.netloc}/".format(urllib.parse.urlsplit(url))
+        found = []
+        for ev in self.events:
+            method, p = ev["method"], ev.get("params", {})
+            if method == "Runtime.consoleAPICalled" and p.get("type") in ("error", "assert"):
+                text = " ".join(str(a.get("value", a.get("description", "")))
+                                for a in p.get("args", []))
+                found.append(f"console.{p['type']}: {text}")
+            elif method == "Runtime.exceptionThrown":
+                d = p.get("exceptionDetails", {})
+                found.append("exception: " + d.get("exception", {}).get(
+                    "description", d.get("text", "")))
+            elif method == "Log.entryAdded" and p["entry"].get("level") == "error":
+                found.append(f"log: {p['entry'].get('text')} {p['entry'].get('url', '')}")
+            elif method == "Network.loadingFailed" and not p.get("canceled"):
+                found.append(f"request failed: {p.get('errorText')}")
+            elif method == "Network.responseReceived" and p["response"]["status"] >= 400:
+                found.append(f"HTTP {p['response']['status']}: {p['response']['url']}")
+            elif method == "Network.requestWillBeSent":
+                target = p["request"]["url"]
+                if not target.startswith((origin, "data:", "blob:", "about:")):
+                    found.append(f"request off this machine: {target}")
+        return found
+
+    def screenshot(self, path):
+        data = self.call("Page.captureScreenshot", format="png")["data"]
+        Path(path).write_bytes(base64.b64decode(data))
+        return Path(path)
+
+    def close(self):
+        try:
+            if getattr(self, "ws", None) is not None:
+                try:
+                    self.call("Browser.close")
+                except (ConnectionError, OSError, RuntimeError):
+                    pass
+                self.ws.close()
+        finally:
+            try:
+                self.proc.wait(timeout=10)
+            except subprocess.TimeoutExpired:
+                self.proc.kill()
+                self.proc.wait(timeout=10)
+
+
+# Runs in the page once it has loaded: waits for MathJax, then counts.
+_PAGE_PROBE = """
+(async () => {
+  const mj = window.MathJax;
+  if (mj && mj.startup && mj.startup.promise) { await mj.startup.promise; }
+  const math = document.querySelectorAll('div.math, span.math');
+  const typeset = document.querySelectorAll('mjx-container');
+  const svgs = document.querySelectorAll('mjx-container > svg');
+  const errors = document.querySelectorAll('mjx-merror, [data-mjx-error]');
+  const labels = Array.from(document.querySelectorAll('mjx-assistive-mml mlabeledtr'))
+      .map(e => e.firstElementChild ? e.firstElementChild.textContent.trim() : '');
+  const imgs = Array.from(document.images);
+  return {
+    title: document.title,
+    mathjax_version: mj && mj.version ? mj.version : null,
+    math: math.length, typeset: typeset.length, svgs: svgs.length,
+    math_errors: errors.length, labels: labels,
+    raw_tex: Array.from(math).filter(e => !e.querySelector('mjx-container'))
+        .map(e => e.textContent.slice(0, 80)),
+    images: imgs.length,
+    broken_images: imgs.filter(i => !(i.complete && i.naturalWidth > 0)).map(i => i.src),
+  };
+})()
+"""
+
+
+class _QuietHandler(http.server.SimpleHTTPRequestHandler):
+    def log_message(self, *args):
+        pass
+
+
+@pytest.fixture(scope="module")
+def served(site):
+    """The built site on http://127.0.0.1:<free port>/."""
+    handler = functools.partial(_QuietHandler, directory=str(site))
+    server = http.server.ThreadingHTTPServer(("127.0.0.1", 0), handler)
+    thread = threading.Thread(target=server.serve_forever, daemon=True)
+    thread.start()
+    yield f"http://127.0.0.1:{server.server_address[1]}/", site
+    server.shutdown()
+    server.server_close()
+
+
+@pytest.fixture
+def browser(tmp_path):
+    assert Path(CHROMIUM).is_file(), (
+        "Debian's chromium is needed for the browser check: apt-get install chromium "
+        "(scripts/setup-and-test installs it)")
+    b = Browser(tmp_path / "profile")
+    yield b
+    b.close()
+
+
+def _not_blank(png):
+    import matplotlib.image
+
+    img = matplotlib.image.imread(str(png))
+    assert img.shape[:2] == (900, 1280)
+    grey = img[..., :3].mean(axis=2)
+    inked = np.mean(grey < 0.9)
+    assert grey.std() > 0.05 and inked > 0.01, f"{png} looks blank"
+
+
+def _keep(png):
+    """Copy a screenshot to $DOCS_SCREENSHOTS when set (to look at it)."""
+    where = os.environ.get("DOCS_SCREENSHOTS")
+    if where:
+        Path(where).mkdir(parents=True, exist_ok=True)
+        shutil.copy(png, Path(where) / png.name)
+
+
+@pytest.mark.slow
+def test_start_page_in_a_browser(served, browser, tmp_path):
+    base, _ = served
+    report = browser.open(base + "index.html")
+    assert report["problems"] == []
+    assert report["mathjax_version"].startswith("3.")
+    assert report["math"] >= 2 and report["typeset"] == report["math"], report
+    assert report["svgs"] == report["typeset"] and report["math_errors"] == 0
+    assert report["raw_tex"] == []
+    assert "(2)" in report["labels"], report["labels"]
+    png = browser.screenshot(tmp_path / "start_page.png")
+    _not_blank(png)
+    _keep(png)
+
+
+@pytest.mark.slow
+def test_gallery_page_in_a_browser(served, browser, tmp_path):
+    base, _ = served
+    report = browser.open(base + "auto_examples/plot_bouc_wen_loop.html")
+    assert report["problems"] == []
+    assert report["math"] >= 5 and report["typeset"] == report["math"], report
+    assert report["math_errors"] == 0 and report["raw_tex"] == []
+    assert report["images"] >= 2 and report["broken_images"] == []
+    png = browser.screenshot(tmp_path / "gallery_page.png")
+    _not_blank(png)
+    _keep(png)
+
+
+@pytest.mark.slow
+def test_theory_page_numbers_its_equations_as_the_paper(served, browser):
+    base, _ = served
+    report = browser.open(base + "theory.html")
+    assert report["problems"] == []
+    assert report["typeset"] == report["math"] and report["math_errors"] == 0
+    labels = [lab.strip("()") for lab in report["labels"]]
+    assert labels == PAPER_TAGS, labels
+    assert report["images"] >= 3 and report["broken_images"] == []
+
+
+@pytest.mark.slow
+def test_the_browser_check_sees_a_broken_page(served, browser):
+    base, site = served
+    (site / "_broken_check.html").write_text(
+        "<html><head><script src='_static/no-such-file.js'></script>"
+        f"<script src='{base}_static/mathjax/tex-svg-full.js' async></script></head>"
+        "<body><div class='math'>\\[ \\frac{1}{ \\]</div>"
+        "<script>console.error('deliberate error');</script>"
+        "<script>setTimeout(() => { undefinedFunction(); }, 10);</script>"
+        "</body></html>")
+    try:
+        report = browser.open(base + "_broken_check.html")
+        time.sleep(0.5)
+        problems = browser.problems(base + "_broken_check.html")
+    finally:
+        (site / "_broken_check.html").unlink()
+    text = "\n".join(problems)
+    assert "console.error: deliberate error" in text
+    assert "undefinedFunction" in text
+    assert "HTTP 404" in text and "no-such-file.js" in text
+    assert report["math_errors"] >= 1 or report["raw_tex"], report
