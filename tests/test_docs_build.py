@@ -355,6 +355,10 @@ _PAGE_PROBE = """
   const labels = Array.from(document.querySelectorAll('mjx-assistive-mml mlabeledtr'))
       .map(e => e.firstElementChild ? e.firstElementChild.textContent.trim() : '');
   const imgs = Array.from(document.images);
+  const overflowing = Array.from(document.querySelectorAll('mjx-container[display="true"]'))
+      .filter(c => c.firstElementChild &&
+              c.firstElementChild.getBoundingClientRect().width > c.getBoundingClientRect().width + 1)
+      .map(c => c.parentElement.textContent.trim().slice(0, 60));
   return {
     title: document.title,
     mathjax_version: mj && mj.version ? mj.version : null,
@@ -362,6 +366,7 @@ _PAGE_PROBE = """
     math_errors: errors.length, labels: labels,
     raw_tex: Array.from(math).filter(e => !e.querySelector('mjx-container'))
         .map(e => e.textContent.slice(0, 80)),
+    overflowing: overflowing,
     images: imgs.length,
     broken_images: imgs.filter(i => !(i.complete && i.naturalWidth > 0)).map(i => i.src),
   };
@@ -421,6 +426,7 @@ def test_start_page_in_a_browser(served, browser, tmp_path):
     assert report["problems"] == []
     assert report["mathjax_version"].startswith("3.")
     assert report["math"] >= 2 and report["typeset"] == report["math"], report
+    assert report["overflowing"] == []
     assert report["svgs"] == report["typeset"] and report["math_errors"] == 0
     assert report["raw_tex"] == []
     assert "(2)" in report["labels"], report["labels"]
@@ -448,6 +454,7 @@ def test_theory_page_numbers_its_equations_as_the_paper(served, browser):
     report = browser.open(base + "theory.html")
     assert report["problems"] == []
     assert report["typeset"] == report["math"] and report["math_errors"] == 0
+    assert report["overflowing"] == [], "equations wider than the page"
     labels = [lab.strip("()") for lab in report["labels"]]
     assert labels == PAPER_TAGS, labels
     assert report["images"] >= 3 and report["broken_images"] == []
@@ -460,6 +467,7 @@ def test_the_browser_check_sees_a_broken_page(served, browser):
         "<html><head><script src='_static/no-such-file.js'></script>"
         f"<script src='{base}_static/mathjax/tex-svg-full.js' async></script></head>"
         "<body><div class='math'>\\[ \\frac{1}{ \\]</div>"
+        "<div class='math'>\\[ " + " + ".join(f"x_{{{k}}}" for k in range(300)) + " \\]</div>"
         "<script>console.error('deliberate error');</script>"
         "<script>setTimeout(() => { undefinedFunction(); }, 10);</script>"
         "</body></html>")
@@ -474,3 +482,4 @@ def test_the_browser_check_sees_a_broken_page(served, browser):
     assert "undefinedFunction" in text
     assert "HTTP 404" in text and "no-such-file.js" in text
     assert report["math_errors"] >= 1 or report["raw_tex"], report
+    assert len(report["overflowing"]) == 1, report["overflowing"]
