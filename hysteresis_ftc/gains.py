@@ -4,14 +4,34 @@ The paper asks that ``f`` be bounded *and* that ``int_0^t exp(-f)`` converge
 as ``t -> oo``; no function does both (NOTES.md item 2). Each gain here says
 which of the two it meets, and what the proof then gives:
 
-============  =============================  =========  ==================  =========================
-name          gain ``exp(f(t))``             bounded    ``int exp(-f)`` <oo  what it gives
-============  =============================  =========  ==================  =========================
-bounded       ``exp(2.5 atan t)``  (<= 50.8)   yes        no                  practical (UUB) tracking
-literal       ``exp(exp(2.5 atan t))``         yes (1e22) no                  unusable: solver stops
-polynomial    ``(1 + t)**p``, ``p > 1``        no         yes                 asymptotic tracking
-constant      ``g``                            yes        no                  practical tracking
-============  =============================  =========  ==================  =========================
+.. list-table::
+   :header-rows: 1
+
+   * - name
+     - gain ``exp(f(t))``
+     - bounded
+     - ``int exp(-f) < oo``
+     - what it gives
+   * - bounded
+     - ``exp(2.5 atan t)``, at most 50.8
+     - yes
+     - no
+     - practical (UUB) tracking
+   * - literal
+     - ``exp(exp(2.5 atan t))``
+     - yes (by 1e22)
+     - no
+     - unusable: the solver stalls
+   * - polynomial
+     - ``(1 + t)**p``, ``p > 1``
+     - no
+     - yes
+     - asymptotic tracking
+   * - constant
+     - ``g``
+     - yes
+     - no
+     - practical tracking
 
 ``bounded`` is the likely intent of Section 5 and the default for the
 paper's figures (NOTES.md item 3).

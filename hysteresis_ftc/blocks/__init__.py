@@ -1,16 +1,32 @@
 """Block factories: each returns a ``control.NonlinearIOSystem``.
 
-=============================  ==========================  ==================
-factory                        inputs                      outputs
-=============================  ==========================  ==================
-:func:`bouc_wen_actuator`      ``uc``, ``uc_dot``          ``v``
-:func:`actuator_lag`           ``uc``                      ``w``, ``w_dot``
-:func:`failure_switch`         ``v``                       ``u``
-:func:`plant`                  ``u[j]``                    ``x[i]``, ``xi[i]``, ``y``, ``x_dot[i]``, ``xi_dot[i]``
-:func:`backstepping_controller` states, estimates, ``yr``  ``uc[j]``, ``uc_dot[j]``, ``z[i]``, ...
-:func:`adaptive_laws`          ``tau``, ``omega``, ``z_rho``  ``a_hat``, ``k_hat`` and rates
-:func:`reference`              (none)                      ``yr[k]``
-=============================  ==========================  ==================
+.. list-table::
+   :header-rows: 1
+
+   * - factory
+     - inputs
+     - outputs
+   * - :func:`bouc_wen_actuator`
+     - ``uc``, ``uc_dot``
+     - ``v``
+   * - :func:`actuator_lag`
+     - ``uc``
+     - ``w``, ``w_dot``
+   * - :func:`failure_switch`
+     - ``v``
+     - ``u``
+   * - :func:`plant`
+     - ``u[j]``
+     - ``x[i]``, ``xi[i]``, ``y``, ``x_dot[i]``, ``xi_dot[i]``
+   * - :func:`backstepping_controller`
+     - states, estimates and their rates, ``yr[k]``
+     - ``uc[j]``, ``uc_dot[j]``, ``z[i]``, ``alpha_rho``, ``tau[i]``, ``omega[i]``
+   * - :func:`adaptive_laws`
+     - ``tau[i]``, ``omega[i]``, ``z_rho``
+     - ``a_hat[i]``, ``k_hat[i]``, ``a_hat_dot[i]``, ``k_hat_dot[i]``
+   * - :func:`reference`
+     - (none)
+     - ``yr[k]``
 """
 
 from ._actuator_lag import actuator_lag as actuator_lag

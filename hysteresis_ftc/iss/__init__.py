@@ -2,34 +2,34 @@
 
 The whole design rests on the zero dynamics ``xi' = psi(x, xi) + Phi(x, xi) a``
 being input-to-state stable (ISS) with respect to the chain states ``x``.
-:func:`check_iss` answers that question for any sympy field, and
-:func:`check_zero_dynamics` for a declared :class:`StrictFeedbackModel`, in
+:func:`check_iss`          answers that question for any sympy field, and
+:func:`check_zero_dynamics`  for a declared :class:`StrictFeedbackModel`, in
 layers that are each callable alone:
 
-=====================  ====================================================
-layer                  what its result is worth
-=====================  ====================================================
-:func:`linearization`  **proof** (exact Routh-Hurwitz in rationals) of local
-                       ISS or of "not ISS"; over a box, sampled parameter
-                       values are **evidence** only
-:func:`robust_lmi`     **verified certificate** (rounded rational Lyapunov
-                       matrix, checked exactly) of local ISS on the whole box
-:func:`sos_certificate`  **verified certificate** (Gram eigenvalue margin
-                       larger than the exact residual) or **numerical
-                       certificate** of ISS; none found means "no certificate
-                       at this degree", never "not ISS"
-:func:`region_check`   **proof** (interval arithmetic) of ISS with a linear
-                       gain, or of local ISS on an explicit region
-:func:`falsify`        **evidence**: a simulated escape under a bounded
-                       input, or an estimated asymptotic gain
-=====================  ====================================================
+=========================  ====================================================
+layer                      what its result is worth
+=========================  ====================================================
+:func:`linearization`      **proof** (exact Routh-Hurwitz in rationals) of local
+                           ISS or of "not ISS"; over a box, sampled parameter
+                           values are **evidence** only
+:func:`robust_lmi`         **verified certificate** (rounded rational Lyapunov
+                           matrix, checked exactly) of local ISS on the whole box
+:func:`sos_certificate`    **verified certificate** (Gram eigenvalue margin
+                           larger than the exact residual) or **numerical
+                           certificate** of ISS; none found means "no certificate
+                           at this degree", never "not ISS"
+:func:`region_check`       **proof** (interval arithmetic) of ISS with a linear
+                           gain, or of local ISS on an explicit region
+:func:`falsify`            **evidence**: a simulated escape under a bounded
+                           input, or an estimated asymptotic gain
+=========================  ====================================================
 
 Each returns a frozen evidence object with its ``result``, ``kind``,
 one-sentence ``summary`` and ``wall_time``; :func:`check_iss` combines them
 into an :class:`ISSReport` with a ``verdict`` and a ``guarantee``.
-:func:`quick_check` runs the cheap layers only (what
-:func:`hysteresis_ftc.systems.closed_loop` can afford), and
-:func:`warn_unless_iss` raises an :class:`ISSWarning` naming the verdict.
+:func:`quick_check`        runs the cheap layers only (what
+:func:`hysteresis_ftc.systems.closed_loop`  can afford), and
+:func:`warn_unless_iss`    raises an :class:`ISSWarning` naming the verdict.
 
 cvxpy and Clarabel (the ``iss`` extra) are imported only by the LMI and SOS
 layers.
