@@ -279,8 +279,18 @@ def simulate_sampled(loop, t_final, *, Ts, noise_std=0.0, quantization=0.0,
     N = k_end - k0
     times = Ts * np.arange(k0, k_end + 1)
     events = [e for e in event_times(loop) if times[0] < e < times[-1]]
-    kwargs = dict(rtol=rtol, atol=atol)
     deadline = None if timeout is None else time.perf_counter() + timeout
+
+    def escaped(t, y):
+        return state_bound - np.max(np.abs(y))
+    escaped.terminal = True
+
+    def overtime(t, y):
+        return deadline - time.perf_counter()
+    overtime.terminal = True
+
+    kwargs = dict(rtol=rtol, atol=atol,
+                  events=[escaped] + ([overtime] if deadline is not None else []))
 
     labels = (["y", "y_r", "e"] + [f"x[{i}]" for i in range(rho)]
               + [f"xi[{i}]" for i in range(nz)] + [f"w[{j}]" for j in range(m)]
@@ -388,16 +398,26 @@ def simulate_sampled(loop, t_final, *, Ts, noise_std=0.0, quantization=0.0,
         for a_, b_ in zip(cuts[:-1], cuts[1:]):
             resp = ct.input_output_response(
                 proc, [a_, b_], np.column_stack([applied, applied]), xp,
-                solve_ivp_method=method, solve_ivp_kwargs=kwargs)
-            xp = np.asarray(resp.states)[:, -1]
-            if not resp.success or not np.all(np.isfinite(xp)) or \
-                    np.max(np.abs(xp)) > state_bound:
-                why = (resp.message if not resp.success else
-                       f"a state exceeded state_bound = {state_bound:g}")
+                solve_ivp_method=method, solve_ivp_kwargs=kwargs, ignore_errors=True)
+            stopped = (not resp.success or resp.time[-1] < b_ - 1e-12 * max(1.0, b_)
+                       or not np.all(np.isfinite(resp.states[:, -1])))
+            if not stopped:
+                xp = np.asarray(resp.states)[:, -1]
+            if stopped or np.max(np.abs(xp)) > state_bound:
+                x_last = np.asarray(resp.states)[:, -1]
+                if not resp.success:
+                    why = resp.message
+                elif deadline is not None and time.perf_counter() > deadline:
+                    why = f"the time limit of {timeout:g} s was reached"
+                elif not np.all(np.isfinite(x_last)):
+                    why = "a state became non-finite"
+                else:
+                    why = f"a state exceeded state_bound = {state_bound:g}"
                 raise SimulationError(
-                    f"Sampled-data simulation of {loop.name} stopped at t = {b_:.6g} s"
-                    f" of {times[-1]:g} s (Ts = {Ts:g}): {why}", t_reached=t,
-                    solver_message=why, response=response(k, False, why))
+                    f"Sampled-data simulation of {loop.name} stopped between t = "
+                    f"{a_:.6g} s and {b_:.6g} s of {times[-1]:g} s (Ts = {Ts:g}): "
+                    f"{why}", t_reached=a_, solver_message=why,
+                    response=response(k, False, why))
         held = command
         if deadline is not None and time.perf_counter() > deadline:
             why = f"the time limit of {timeout:g} s was reached"

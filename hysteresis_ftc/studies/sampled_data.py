@@ -198,7 +198,8 @@ def largest_workable_period(table, factor=2.0):
 
 def run(*, case=1, t_final=2.0, periods=(5e-4, 1e-3, 2e-3, 5e-3),
         noise_levels=(0.0, 1e-3, 1e-2), configurations=CONFIGURATIONS, lag=1e-3,
-        settle=0.5, seed=0, identification_noise=0.0, factor=2.0, log=None):
+        settle=0.5, seed=0, identification_noise=0.0, factor=2.0, state_bound=1e4,
+        timeout=120.0, log=None):
     """Tracking and chattering of the sampled paper loop against ``Ts`` and noise.
 
     Parameters
@@ -226,6 +227,13 @@ def run(*, case=1, t_final=2.0, periods=(5e-4, 1e-3, 2e-3, 5e-3),
         Noise added to the recorded actuator output before the fit.
     factor : float, > 1, default=2.0
         Tolerance of :func:`largest_workable_period`.
+    state_bound : float, > 0, default=1e4
+        A run whose plant or actuator state exceeds it is stopped and
+        recorded as failed (the loop has lost the reference: the paper's
+        commands stay below a few hundred).
+    timeout : float, > 0, default=120.0
+        Wall-clock limit of one run in seconds (a run that diverges slowly
+        makes the solver crawl).
     log : callable, optional
         Called with one line per run (``print`` for progress).
 
@@ -255,6 +263,9 @@ def run(*, case=1, t_final=2.0, periods=(5e-4, 1e-3, 2e-3, 5e-3),
     identification_noise = check_real(_CALLER, "identification_noise",
                                       identification_noise, low=0.0)
     factor = check_real(_CALLER, "factor", factor, low=1.0, closed="neither")
+    state_bound = check_real(_CALLER, "state_bound", state_bound, low=0.0,
+                             closed="neither")
+    timeout = check_real(_CALLER, "timeout", timeout, low=0.0, closed="neither")
     if settle >= t_final:
         fail(_CALLER, "settle", f"less than t_final = {t_final!r}", settle)
 
@@ -277,7 +288,8 @@ def run(*, case=1, t_final=2.0, periods=(5e-4, 1e-3, 2e-3, 5e-3),
                     estimator = (None if conf == "state" else
                                  _observer(conf, Ts, noise, lag, actuators, x0))
                     resp = simulate_sampled(loop, t_final, Ts=Ts, noise_std=noise,
-                                            seed=seed, estimator=estimator)
+                                            seed=seed, estimator=estimator,
+                                            state_bound=state_bound, timeout=timeout)
                     row.update(_metrics(resp, settle))
                     if conf == "diagnosis":
                         rep = detection_report(resp, failures)
@@ -286,7 +298,7 @@ def run(*, case=1, t_final=2.0, periods=(5e-4, 1e-3, 2e-3, 5e-3),
                             f"{a['detected_at']:.3f} s" for a in rep["actuators"]
                             if a["diagnosis"] != "healthy")
                 except (SimulationError, np.linalg.LinAlgError, ValueError,
-                        FloatingPointError) as exc:
+                        FloatingPointError, RuntimeError) as exc:
                     row.update(status="failed", message=str(exc).splitlines()[0],
                                max_abs_e=math.nan, rms_e=math.nan,
                                chattering=math.nan)
@@ -304,6 +316,7 @@ def run(*, case=1, t_final=2.0, periods=(5e-4, 1e-3, 2e-3, 5e-3),
                               configurations=list(configurations), lag=lag,
                               settle=settle, seed=seed, factor=factor,
                               identification_noise=identification_noise,
+                              state_bound=state_bound, timeout=timeout,
                               measured="y (estimator, diagnosis); x (state)"))
 
 
