@@ -110,6 +110,20 @@ def failure_detector(model, *, Ts, lag, measured=("y",), noise_std=0.0,
 
     Notes
     -----
+    *What can be told apart.* The control law (11) gives every actuator
+    the command ``uc_j = sign(b_j) k_hat^T omega / beta_j``, so each healthy
+    channel delivers the same ``b_j beta_j mu_j1 uc_j`` to the plant; only
+    the hysteretic parts ``beta_j mu_j2 zeta_j`` differ. A stuck actuator
+    stops following its command and is told apart quickly (Cases 2 and 3:
+    about 0.05-0.15 s at a noise of 1e-3 on ``y``). A partial loss of one
+    of several *healthy* actuators looks almost the same whichever actuator
+    it is: the probability then splits between the ``partial[j]``
+    hypotheses, each with the right effectiveness, and no single one is
+    confirmed (seen with ``rho = 0.4`` on either actuator of the paper's
+    plant: about 0.5 each for a second). Once the other actuators are
+    stuck, as in Case 3, a partial loss is the only hypothesis left for the
+    working one and is confirmed within tens of milliseconds.
+
     filterpy's ``IMMEstimator`` does the measurement step: each filter's
     update, its likelihood, the mode probabilities and the mixing
     probabilities ``omega``. The time step mixes the filters' estimates

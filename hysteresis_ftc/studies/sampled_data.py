@@ -165,7 +165,15 @@ def largest_workable_period(table, factor=2.0):
 
     A period is workable when its run succeeded and its ``max_abs_e`` is at
     most ``factor`` times that of the smallest period of the same
-    configuration and noise.
+    configuration and noise, and so is every smaller period.
+
+    Parameters
+    ----------
+    table : pandas.DataFrame
+        The ``table`` of a :class:`Result` (columns ``configuration``,
+        ``noise``, ``Ts``, ``status``, ``max_abs_e``).
+    factor : float, > 1, default=2.0
+        Allowed growth of the tracking error over the smallest period's.
 
     Returns
     -------
