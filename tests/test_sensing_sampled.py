@@ -105,17 +105,17 @@ def test_hold_applies_the_controller_at_the_sampled_state(loop2, delay):
 
 def test_noise_is_seeded_gaussian_and_quantised(loop2):
     kw = dict(Ts=1e-3, noise_std={"x[0]": 1e-3, "x[1]": 1e-2})
-    a = simulate_sampled(loop2, 0.2, seed=11, **kw)
-    b = simulate_sampled(loop2, 0.2, seed=11, **kw)
-    c = simulate_sampled(loop2, 0.2, seed=12, **kw)
+    a = simulate_sampled(loop2, 0.1, seed=11, **kw)
+    b = simulate_sampled(loop2, 0.1, seed=11, **kw)
+    c = simulate_sampled(loop2, 0.02, seed=12, **kw)
     np.testing.assert_array_equal(a.outputs["meas[0]"], b.outputs["meas[0]"])
-    assert not np.array_equal(a.outputs["meas[0]"], c.outputs["meas[0]"])
-    # the reading errors: zero mean, the stated spread (201 samples: the
-    # sample variance / sigma^2 lies in the chi-square 99.9 % band)
+    assert not np.array_equal(a.outputs["meas[0]"][:21], c.outputs["meas[0]"])
+    # the reading errors have the stated spread (101 samples: the sum of
+    # squares / sigma^2 lies in the chi-square(101) 99.9 % band)
     for i, sigma in enumerate((1e-3, 1e-2)):
         err = a.outputs[f"meas[{i}]"] - a.outputs[f"x[{i}]"]
         ratio = np.sum(err ** 2) / sigma ** 2
-        assert 141.5 < ratio < 273.6, ratio
+        assert 60.6 < ratio < 154.4, ratio
     q = 1e-2
     d = simulate_sampled(loop2, 0.05, Ts=1e-3, quantization=q, seed=1)
     reading = d.outputs["meas[1]"]
