@@ -6,14 +6,13 @@ import math
 
 import control as ct
 import numpy as np
-from filterpy.kalman import IMMEstimator, unscented_transform
 
 from .._meta import attach
 from .._validation import check_real, check_vector, fail
 from ._discrete import DiscreteModel, measurement_index
 from ._estimator import default_process_covariance, default_process_std
 from ._noise import check_covariance, check_levels, measurement_covariance
-from ._ukf import BatchUKF, sigma_points
+from ._ukf import BatchUKF, IMMEstimator, sigma_points, unscented_transform
 
 __all__ = ["failure_detector", "detection_report", "HEALTHY", "STUCK", "PARTIAL"]
 

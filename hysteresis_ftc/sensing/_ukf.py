@@ -4,9 +4,17 @@ from __future__ import annotations
 
 import numpy as np
 import scipy.linalg
-from filterpy.kalman import MerweScaledSigmaPoints, UnscentedKalmanFilter
 
-__all__ = ["BatchUKF", "robust_cholesky", "sigma_points"]
+try:
+    from filterpy.kalman import (IMMEstimator, MerweScaledSigmaPoints,
+                                 UnscentedKalmanFilter, unscented_transform)
+except ImportError as exc:  # pragma: no cover - filterpy is an optional extra
+    raise ImportError(
+        "hysteresis_ftc.sensing needs filterpy (>= 1.4.5): install it with "
+        "`pip install hysteresis-ftc[sensing]`.") from exc
+
+__all__ = ["BatchUKF", "IMMEstimator", "robust_cholesky", "sigma_points",
+           "unscented_transform"]
 
 
 def robust_cholesky(P):
@@ -60,8 +68,6 @@ class BatchUKF(UnscentedKalmanFilter):
         ``predict`` for the next ``update``; :meth:`load` draws them when the
         prior is loaded, so the redraw here would be wasted work.
         """
-        from filterpy.kalman import unscented_transform
-
         dt = self._dt if dt is None else dt
         UT = unscented_transform if UT is None else UT
         self.compute_process_sigmas(dt, fx, **fx_args)
