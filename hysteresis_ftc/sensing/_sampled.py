@@ -327,6 +327,21 @@ def simulate_sampled(loop, t_final, *, Ts, noise_std=0.0, quantization=0.0,
         resp.final = final_state or None
         return resp
 
+    def digital(block, method, t, k, *args):
+        """Run an estimator's step; a numerical breakdown stops the run."""
+        try:
+            with np.errstate(over="ignore", invalid="ignore"):
+                value = getattr(block, method)(t, *args)
+            if not np.all(np.isfinite(value[:n] if method == "output" else value)):
+                raise FloatingPointError("its estimate became non-finite")
+            return value
+        except (np.linalg.LinAlgError, ValueError, FloatingPointError) as exc:
+            why = f"the {block.name} broke down ({exc})"
+            raise SimulationError(
+                f"Sampled-data simulation of {loop.name} stopped at t = {t:.6g} s of "
+                f"{times[-1]:g} s (Ts = {Ts:g}): {why}", t_reached=t,
+                solver_message=why, response=response(k, False, why)) from exc
+
     for k in range(N + 1):
         t = float(times[k])
         if k == N:  # what a continuation starts from
@@ -344,7 +359,7 @@ def simulate_sampled(loop, t_final, *, Ts, noise_std=0.0, quantization=0.0,
         # 2. the state fed back
         if est_info is not None:
             u_est = np.concatenate([reading[est_meas], held])
-            est_y = estimator.output(t, s_est, u_est)
+            est_y = digital(estimator, "output", t, k, s_est, u_est)
             x_fb = est_y[:n]
         else:
             x_fb = reading.copy()
@@ -377,18 +392,19 @@ def simulate_sampled(loop, t_final, *, Ts, noise_std=0.0, quantization=0.0,
             d_state, d_meas = ((s_est, est_meas) if detector is estimator
                                else (s_mon, mon_meas))
             d_y = (est_y if detector is estimator else
-                   detector.output(t, d_state, np.concatenate([reading[d_meas], held])))
+                   digital(detector, "output", t, k, d_state,
+                           np.concatenate([reading[d_meas], held])))
             d_out = dict(zip(detector.output_labels, d_y))
             row += [d_out[lab] for lab in det_labels]
         rows.append(row)
         if k == N:
             break
         if est_info is not None:
-            s_est = estimator.dynamics(t, s_est, np.concatenate([reading[est_meas],
-                                                                 applied]))
+            s_est = digital(estimator, "dynamics", t, k, s_est,
+                            np.concatenate([reading[est_meas], applied]))
         if mon_info is not None:
-            s_mon = monitor.dynamics(t, s_mon, np.concatenate([reading[mon_meas],
-                                                               applied]))
+            s_mon = digital(monitor, "dynamics", t, k, s_mon,
+                            np.concatenate([reading[mon_meas], applied]))
         a_hat = a_hat + Ts * rates[:q]
         k_hat = k_hat + Ts * rates[q:]
         # the continuous part over [t_k, t_k+1], cut at failure instants
