@@ -315,7 +315,8 @@ def run(*, case=1, t_final=2.0, periods=(5e-4, 1e-3, 2e-3, 5e-3),
                 if log is not None:
                     log(f"{conf:9s} Ts={Ts:.1e} noise={noise:.0e}: {row['status']}, "
                         f"max|e|={row['max_abs_e']:.3e}, chattering="
-                        f"{row['chattering']:.3g}/s {row['detections']}")
+                        f"{row['chattering']:.3g}/s {row['detections']} "
+                        f"[{row['wall_s']:.1f} s]")
     table = pd.DataFrame(rows)
     return Result(table=table, workable=largest_workable_period(table, factor),
                   identification=identification,
