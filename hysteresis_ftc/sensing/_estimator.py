@@ -107,8 +107,11 @@ def ukf_estimator(model, *, Ts, lag, measured=("y",), noise_std=0.0,
         (floored at ``1e-12``).
     process_std : float or sequence of n floats, >= 0, optional
         Size of the unmodelled rate of each state (state units per
-        second), used for the default ``Q``; see
-        :func:`default_process_std`.
+        second), used for the default ``Q``. By default the last chain
+        state, where ``eta``, ``d`` and any actuator mismatch enter, gets
+        ``max(1, delta(0))``; every other state gets
+        ``max(noise_std / (100 Ts), 1e-3)``, the rate at which one noise
+        standard deviation is crossed in 100 periods.
     alpha, beta, kappa : float, default=1.0, 2.0, 0.0
         Parameters of the Merwe sigma points; ``kappa = 0`` with
         ``alpha = 1`` keeps every weight non-negative but the centre
