@@ -48,6 +48,7 @@ def test_a_diverging_run_is_recorded_and_the_study_carries_on(loop):
                   solver={"timeout": 30.0, "state_bound": 5.0}, **SHORT)
     result = study.run(engine="serial", progress=False)
     assert list(result.table["status"]) == ["ok", "failed", "ok"]
+    assert list(result.table["success"]) == [True, False, True]
     bad = result.table.iloc[1]
     assert "stopped at t = " in bad["message"]  # the SimulationError's own message
     assert "a state exceeded state_bound = 5" in bad["message"]
@@ -131,7 +132,7 @@ def test_the_table_is_tidy(loop):
     t = result.table
     assert list(t["run"]) == [0, 1, 2, 3]
     assert list(t.columns[:4]) == ["run", "group", "controller.c[0]", "plant.a[0]"]
-    assert list(t.columns[-4:]) == ["status", "message", "t_reached", "wall_s"]
+    assert list(t.columns[-5:]) == ["success", "status", "message", "t_reached", "wall_s"]
     for col in ("ise", "max_abs_e_final", "uc_peak[0]", "uc_tv[1]", "a_hat_final[0]",
                 "k_hat_final[2]"):
         assert col in t

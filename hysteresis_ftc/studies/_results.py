@@ -187,6 +187,6 @@ def rows_to_table(rows, parameters):
     if table.empty:
         return table
     lead = ["run", "group"] + [p for p in parameters if p in table]
-    tail = [c for c in ("status", "message", "t_reached", "wall_s") if c in table]
+    tail = [c for c in ("success", "status", "message", "t_reached", "wall_s") if c in table]
     metrics = [c for c in table.columns if c not in lead and c not in tail]
     return table[lead + metrics + tail].reset_index(drop=True)

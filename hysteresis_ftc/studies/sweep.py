@@ -116,7 +116,8 @@ def evaluate_run(loop, values, *, t_final, n_points, solver, window=1.0,
     Returns
     -------
     dict
-        The row: metrics, ``status``, ``message``, ``t_reached``, ``wall_s``.
+        The row: metrics, ``success``, ``status``, ``message``, ``t_reached``,
+        ``wall_s``.
     """
     start = time.perf_counter()
     row = {"status": "ok", "message": "", "t_reached": math.nan}
@@ -156,6 +157,7 @@ def evaluate_run(loop, values, *, t_final, n_points, solver, window=1.0,
                                                 f"{timeout:g} s was reached ({where})")
         else:
             row.update(status="error", message=f"{stage}: {where}")
+    row["success"] = row["status"] == "ok"
     row["wall_s"] = time.perf_counter() - start
     return row
 
