@@ -2,8 +2,9 @@
 
 The study is a 20 x 10 grid over the adaptation gain and the first design
 gain of the paper's Case 3 (``u2`` stuck at 40, ``u1`` at 40 %
-effectiveness), with the failure instants moved to 30 % and 60 % of the
-``--t-final`` seconds of each run so that every run crosses both. It is run three times in this one
+effectiveness), with the failure instants at 30 % and 60 % of the
+``--t-final`` seconds of each run (3 s and 6 s, the paper's, for the default
+10 s) so that every run crosses both. It is run three times in this one
 process, with the same batches:
 
 1. serially;
@@ -16,7 +17,7 @@ process, with the same batches:
 The speedups are serial time / parallel time; the tables of the three runs
 must agree (except wall times), which is checked. Run::
 
-    .venv/bin/python benchmarks/bench_parallel.py [--runs 200] [--workers 2] [--t-final 2]
+    .venv/bin/python benchmarks/bench_parallel.py [--runs 200] [--workers 2] [--t-final 10]
 
 On a shared machine the ratio depends on what else runs: it prints the load
 average before and after, and first measures the machine's own ceiling, the
@@ -73,7 +74,7 @@ def main(argv=None):
     parser = argparse.ArgumentParser(description=__doc__.splitlines()[0])
     parser.add_argument("--runs", type=int, default=200)
     parser.add_argument("--workers", type=int, default=2)
-    parser.add_argument("--t-final", type=float, default=2.0)
+    parser.add_argument("--t-final", type=float, default=10.0)
     parser.add_argument("--progress", action="store_true")
     args = parser.parse_args(argv)
 
