@@ -47,24 +47,25 @@ def test_joblib_gives_the_serial_table(serial):
     _same(study().run(engine="joblib", workers=2, progress=False), serial)
 
 
-@pytest.mark.slow
-def test_dask_local_cluster_gives_the_serial_table(serial):
+@pytest.fixture(scope="module")
+def cluster():
     from distributed import LocalCluster
 
     with LocalCluster(n_workers=2, processes=True, threads_per_worker=1,
-                      dashboard_address=None) as cluster:
-        engine = DaskEngine(scheduler=cluster)
-        result = study().run(engine=engine, batch_size=3, progress=False)
-        assert engine.workers == 2
+                      dashboard_address=None) as c:
+        yield c
+
+
+@pytest.mark.slow
+def test_dask_local_cluster_gives_the_serial_table(serial, cluster):
+    engine = DaskEngine(scheduler=cluster)
+    result = study().run(engine=engine, batch_size=3, progress=False)
+    assert engine.workers == 2
     _same(result, serial)
 
 
 @pytest.mark.slow
-def test_dask_at_a_scheduler_address_gives_the_serial_table(serial):
-    from distributed import LocalCluster
-
-    with LocalCluster(n_workers=2, processes=True, threads_per_worker=1,
-                      dashboard_address=None) as cluster:
-        result = study().run(engine="dask", scheduler=cluster.scheduler_address,
-                             progress=False)
+def test_dask_at_a_scheduler_address_gives_the_serial_table(serial, cluster):
+    result = study().run(engine="dask", scheduler=cluster.scheduler_address,
+                         progress=False)
     _same(result, serial)
