@@ -15,7 +15,9 @@ process, with the same batches:
    sees.
 
 The speedups are serial time / parallel time; the tables of the three runs
-must agree (except wall times), which is checked. Run::
+must agree (except wall times), which is checked. The engine efficiency is
+the time spent inside runs over workers x wall time: what the study's own
+machinery (batching, pickling, scheduling, start-up) leaves to the runs. Run::
 
     .venv/bin/python benchmarks/bench_parallel.py [--runs 200] [--workers 2] [--t-final 10]
 
@@ -91,8 +93,11 @@ def main(argv=None):
         result = s.run(engine=engine, workers=workers, progress=args.progress)
         times[label] = time.perf_counter() - start
         tables[label] = result.table.drop(columns=["wall_s"])
+        busy = result.table["wall_s"].sum()
+        n = 1 if workers is None else workers
         print(f"{label:12s}: {times[label]:7.1f} s  "
-              f"({result.n_failed} runs not ok, mean run {result.table['wall_s'].mean():.3f} s)")
+              f"({result.n_failed} runs not ok, mean run {result.table['wall_s'].mean():.3f} s, "
+              f"engine efficiency {busy / (n * times[label]):.1%})")
     for label in ("joblib cold", "joblib warm"):
         same = tables[label].equals(tables["serial"])
         print(f"speedup {label} / serial on {args.workers} workers: "
