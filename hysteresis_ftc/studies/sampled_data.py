@@ -160,20 +160,25 @@ def _identify(case, t_final, Ts, lag, noise, seed):
     return rows
 
 
-def largest_workable_period(table, factor=2.0):
+def largest_workable_period(table, factor=2.0, chattering_factor=10.0):
     """Largest ``Ts`` per configuration and noise that still tracks.
 
-    A period is workable when its run succeeded and its ``max_abs_e`` is at
+    A period is workable when its run succeeded, its ``max_abs_e`` is at
     most ``factor`` times that of the smallest period of the same
-    configuration and noise, and so is every smaller period.
+    configuration and noise, its ``chattering`` at most
+    ``chattering_factor`` times that one's (a command that starts to
+    oscillate between samples announces the loss of the loop before the
+    tracking error does), and every smaller period is workable too.
 
     Parameters
     ----------
     table : pandas.DataFrame
         The ``table`` of a :class:`Result` (columns ``configuration``,
-        ``noise``, ``Ts``, ``status``, ``max_abs_e``).
+        ``noise``, ``Ts``, ``status``, ``max_abs_e``, ``chattering``).
     factor : float, > 1, default=2.0
         Allowed growth of the tracking error over the smallest period's.
+    chattering_factor : float, > 1, default=10.0
+        Allowed growth of the chattering over the smallest period's.
 
     Returns
     -------
@@ -187,18 +192,16 @@ def largest_workable_period(table, factor=2.0):
     for (conf, noise), group in table.groupby(["configuration", "noise"], sort=False):
         g = group.sort_values("Ts")
         ok = g[g["status"] == "ok"]
-        if ok.empty:
-            rows.append(dict(configuration=conf, noise=noise,
-                             reference_max_abs_e=math.nan, largest_Ts=math.nan))
-            continue
-        ref = float(ok["max_abs_e"].iloc[0])
-        # the largest period such that it and every smaller one work
+        ref = float(ok["max_abs_e"].iloc[0]) if not ok.empty else math.nan
+        ref_chat = (float(ok["chattering"].iloc[0]) if not ok.empty
+                    and "chattering" in ok else math.nan)
         largest = math.nan
         for _, row in g.iterrows():
-            if row["status"] == "ok" and row["max_abs_e"] <= factor * ref:
-                largest = float(row["Ts"])
-            else:
+            good = (row["status"] == "ok" and row["max_abs_e"] <= factor * ref
+                    and not (row.get("chattering", 0.0) > chattering_factor * ref_chat))
+            if not good:
                 break
+            largest = float(row["Ts"])
         rows.append(dict(configuration=conf, noise=noise, reference_max_abs_e=ref,
                          largest_Ts=largest))
     return pd.DataFrame(rows)
