@@ -194,8 +194,10 @@ def simulate(system, t_final, *, initial=None, n_points=1001, method="LSODA",
                  "finite floats", initial)
 
     max_steps = check_int(_CALLER, "max_steps", max_steps, low=1)
-    deadline = None if timeout is None else time.perf_counter() + timeout
     plan = _plan(system) if compiled else None
+    if plan is not None:
+        plan.rhs(0.0, x)  # compiles what the blocks compile lazily, off the clock
+    deadline = None if timeout is None else time.perf_counter() + timeout
     kwargs = dict(rtol=rtol, atol=atol)
     if plan is not None:
         target = ct.nlsys(_unused_update, None, inputs=0,

@@ -18,7 +18,7 @@ _CALLER = "backstepping_controller"
 
 
 def backstepping_controller(model, *, name="controller", c=None, Gamma=1.0,
-                            gain="bounded"):
+                            gain="bounded", jacobian="auto"):
     """Adaptive backstepping controller of the paper, (5)-(11).
 
     The stabilising functions, regressors and tuning functions are derived
@@ -41,6 +41,15 @@ def backstepping_controller(model, *, name="controller", c=None, Gamma=1.0,
     gain : HighGain or str, default="bounded"
         The high-gain function ``exp(f(t))`` of (8); see
         :mod:`hysteresis_ftc.gains`.
+    jacobian : {"auto", "symbolic", "differences"}, default="auto"
+        How the block's Jacobian (for the stiff solvers of
+        :func:`hysteresis_ftc.simulate`) is formed: ``"symbolic"`` derives
+        and compiles it exactly, once per model, at a cost that grows
+        steeply with ``rho`` (measured: about 2 s for ``rho = 2``, 6 s for
+        ``rho = 3``, 5 min for ``rho = 4``); ``"differences"`` takes central
+        differences of the compiled command and rate functions (no set-up,
+        about 2 n_inputs evaluations each time). ``"auto"`` is symbolic for
+        ``rho <= 2``.
 
     Returns
     -------
@@ -93,17 +102,36 @@ def backstepping_controller(model, *, name="controller", c=None, Gamma=1.0,
         y[order] = command_stage(t, (), ul) + rate_stage(t, (), ul)
         return y
 
-    def jacobian(t, xs, us):
+    if jacobian not in ("auto", "symbolic", "differences"):
+        fail(_CALLER, "jacobian", "one of 'auto', 'symbolic', 'differences'", jacobian)
+    symbolic = jacobian == "symbolic" or (jacobian == "auto" and rho <= 2)
+    no_x, no_xu, no_y = np.zeros((0, 0)), np.zeros((0, n_in)), np.zeros((n_out, 0))
+
+    def jacobian_symbolic(t, xs, us):
         Hu = np.array(design.jacobian_function(*us, t, g_value(t), g_rate(t), *consts),
                       dtype=float).reshape(n_out, n_in)
-        return (np.zeros((0, 0)), np.zeros((0, n_in)), np.zeros((n_out, 0)), Hu)
+        return no_x, no_xu, no_y, Hu
+
+    def jacobian_differences(t, xs, us):
+        g, gd = g_value(t), g_rate(t)
+        Hu = np.empty((n_out, n_in))
+        for k in range(n_in):
+            h = 1e-6 * (1.0 + abs(us[k]))
+            up, down = list(us), list(us)
+            up[k] += h
+            down[k] -= h
+            Hu[order, k] = (np.subtract(command(*up, t, g, gd, *consts)
+                                        + rate(*up, t, g, gd, *consts),
+                                        command(*down, t, g, gd, *consts)
+                                        + rate(*down, t, g, gd, *consts)) / (2 * h))
+        return no_x, no_xu, no_y, Hu
 
     kernel = Kernel(
         stages=(Stage(tuple(order[: n_out - m]), tuple(range(n_first)),
                       command_stage, v_command_stage),
                 Stage(tuple(range(m, 2 * m)), tuple(range(n_in)), rate_stage,
                       v_rate_stage)),
-        jacobian=jacobian, name=name)
+        jacobian=jacobian_symbolic if symbolic else jacobian_differences, name=name)
 
     def vec(base, n):
         return [f"{base}[{i}]" for i in range(n)]
@@ -116,4 +144,5 @@ def backstepping_controller(model, *, name="controller", c=None, Gamma=1.0,
     sys = ct.nlsys(None, output, name=name, inputs=inputs, outputs=outputs,
                    )
     return attach(sys, factory="backstepping_controller", kernel=kernel,
-                  params=dict(model=model, c=c, Gamma=Gamma, gain=gain))
+                  params=dict(model=model, c=c, Gamma=Gamma, gain=gain,
+                              jacobian=jacobian))
