@@ -9,7 +9,6 @@ from the built site itself, with no network.
 from __future__ import annotations
 
 import os
-import re
 from pathlib import Path
 
 import matplotlib
@@ -170,58 +169,3 @@ sphinx_gallery_conf = {
 # Examples run with the same headless backend as the test suite.
 os.environ.setdefault("MPLBACKEND", "Agg")
 
-
-# -- Docstrings whose tables docutils cannot read -----------------------------
-_BORDER = re.compile(r"^\s*=+(\s+=+)+\s*$")
-
-
-def _malformed(block):
-    """Whether docutils reports a malformed table in ``block``."""
-    from docutils.core import publish_doctree
-    from docutils.utils import SystemMessage
-
-    try:
-        tree = publish_doctree("\n".join(block), settings_overrides={
-            "report_level": 5, "halt_level": 5, "warning_stream": False})
-    except SystemMessage:  # pragma: no cover - halt_level 5 never halts
-        return True
-    return any("Malformed table" in msg.astext()
-               for msg in tree.findall(lambda n: n.tagname == "system_message"))
-
-
-def _literal_tables(app, what, name, obj, options, lines):
-    """Show a simple table that docutils rejects as preformatted text.
-
-    A cell wider than its column is "Malformed table" for docutils, an
-    error that ``-W`` turns into a failed build. Such a table is a bug of
-    the docstring, reported to its owner; until it is fixed, this keeps the
-    page readable (a literal block with the same text) instead of breaking
-    the whole build. A table docutils accepts is left alone.
-    """
-    i = 0
-    while i < len(lines):
-        if not _BORDER.match(lines[i]):
-            i += 1
-            continue
-        j, borders = i + 1, 1
-        while j < len(lines) and lines[j].strip():
-            if _BORDER.match(lines[j]):
-                borders += 1
-            j += 1
-        block = lines[i:j]
-        if borders >= 2 and _malformed(block):
-            indent = len(block[0]) - len(block[0].lstrip())
-            pad = " " * indent
-            new = [pad + ".. code-block:: text", ""] + ["   " + ln for ln in block]
-            lines[i:j] = new
-            j = i + len(new)
-            _TABLES_SHOWN_LITERALLY.append(name)
-        i = j
-
-
-_TABLES_SHOWN_LITERALLY = []
-
-
-def setup(app):
-    app.connect("autodoc-process-docstring", _literal_tables)
-    return {"parallel_read_safe": True}
