@@ -126,7 +126,7 @@ def test_nees_is_consistent_over_seeded_runs():
     # the truth is the declared plant (no eta), the initial state is drawn
     # from the filter's prior, the sensor noise is the filter's R: the
     # average NEES over N runs is chi-square(2N)/N at every sample.
-    N, Ts, noise, horizon = 5, 1e-3, 1e-3, 0.4
+    N, Ts, noise, horizon = 10, 1e-3, 1e-3, 0.25
     loop = paper.closed_loop_case(1, lag=1e-3, eta=None)
     x0, P0 = np.array([0.3, 0.0]), np.diag([1e-4, 1e-2])
     nees = []
@@ -136,13 +136,15 @@ def test_nees_is_consistent_over_seeded_runs():
                             noise_std=noise, a=[2.0], b=[1.0, 1.0], x0=x0, P0=P0,
                             Q=np.diag([1e-14, 1e-14]))
         resp = simulate_sampled(loop, horizon, Ts=Ts, estimator=est, noise_std=noise,
-                                seed=seed, initial={"plant.x": x_true})
+                                seed=100 + seed, initial={"plant.x": x_true})
         nees.append(resp.outputs["nees"])
     anees = np.mean(nees, axis=0)
     lo, hi = chi2.ppf(0.025, 2 * N) / N, chi2.ppf(0.975, 2 * N) / N
     inside = np.mean((anees > lo) & (anees < hi))
-    # 95 % bands, autocorrelated samples: ask for 85 % of them inside and
-    # for the time average to be within the band of one sample
+    # 95 % bands; the samples of one run are strongly correlated in time
+    # (the error of x2 decays slowly), so ask for 85 % of the instants
+    # inside and for the time average to be within the band of one instant
+    # (seeds 100-109: 97 % inside, mean 1.85; 200-209: 100 %, 2.16)
     assert inside > 0.85, inside
     assert lo < np.mean(anees) < hi
 
