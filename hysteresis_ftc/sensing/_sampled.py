@@ -12,7 +12,7 @@ import numpy as np
 from .._initial_state import initial_state
 from .._meta import block_info
 from .._simulate import SimulationError, event_times
-from .._validation import check_int, check_real, fail
+from .._validation import check_real, fail
 from ._discrete import signal_names
 from ._noise import check_levels, measure
 from ._process import actuated_plant, flat_process, loop_blocks
@@ -151,8 +151,8 @@ def simulate_sampled(loop, t_final, *, Ts, noise_std=0.0, quantization=0.0,
         ``xi[i]``, ``w[j]``, ``v[j]``, ``u[j]`` (true signals), ``uc[j]``
         (the command held on ``[t_k, t_k+1)``), ``a_hat[i]``, ``k_hat[i]``,
         ``z[i]``, ``meas[k]`` (the readings, in the order of
-        ``response.params["measured"]``, where ``y`` appears as ``x[0]``), ``x_fb[i]`` (the state fed back);
-        with an estimator also ``x_hat[i]``, ``x_std[i]``, ``nis`` and
+        ``response.params["measured"]``, where ``y`` appears as ``x[0]``),
+        ``x_fb[i]`` (the state fed back); with an estimator also ``x_hat[i]``, ``x_std[i]``, ``nis`` and
         ``nees`` (the normalised estimation error squared of the true
         state); with a detector its diagnosis signals (see
         :func:`failure_detector`). ``response.params`` records the settings
