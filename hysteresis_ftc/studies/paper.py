@@ -4,7 +4,6 @@ from __future__ import annotations
 
 import json
 import os
-import tempfile
 import time
 from pathlib import Path
 
@@ -13,6 +12,7 @@ import numpy as np
 from .._simulate import simulate
 from .._validation import check_int, check_real, fail
 from ..systems import paper as _paper
+from ._results import write_atomic
 from .metrics import paper_metrics
 
 __all__ = ["run_case", "plot_case", "reproduce", "write_json_atomic"]
@@ -109,19 +109,7 @@ def plot_case(response, axes=None):
 
 def write_json_atomic(path, data):
     """Write ``data`` as JSON so that an interrupted write leaves no corrupt file."""
-    path = Path(path)
-    fd, tmp = tempfile.mkstemp(dir=path.parent, prefix=path.name, suffix=".tmp")
-    try:
-        with os.fdopen(fd, "w") as fh:
-            json.dump(data, fh, indent=2, sort_keys=True)
-            fh.write("\n")
-            fh.flush()
-            os.fsync(fh.fileno())
-        os.replace(tmp, path)
-    except BaseException:
-        if os.path.exists(tmp):
-            os.unlink(tmp)
-        raise
+    write_atomic(path, json.dumps(data, indent=2, sort_keys=True) + "\n")
 
 
 def _savefig_atomic(fig, path):

@@ -196,39 +196,26 @@ def closed_loop(model, *, a=None, b=None, eta=None, d=None, x0=None, xi0=None,
                             [f"{act}.uc_dot", f"{lg}.w_dot"]]
         connections += [[f"{sw}.v", f"{act}.v"], [f"plant.u[{j}]", f"{sw}.u"]]
 
-    outlist = [("plant.y", "y"), ("reference.yr[0]", "y_r")]
     outputs = ["y", "y_r", "e"]
     outlist_specs = ["plant.y", "reference.yr[0]",
                      ["plant.y", ("reference", "yr[0]", -1)]]
-
-    def add(spec, label):
-        outlist_specs.append(spec)
-        outputs.append(label)
-
-    for i in range(rho):
-        add(f"plant.x[{i}]", f"x[{i}]")
-    for i in range(nz):
-        add(f"plant.xi[{i}]", f"xi[{i}]")
-    for j in range(m):
-        add(f"failure{j + 1}.u", f"u[{j}]")
-    for j in range(m):
-        add(f"actuator{j + 1}.v", f"v[{j}]")
-    for j in range(m):
-        add(f"controller.uc[{j}]", f"uc[{j}]")
-    for j in range(m):
-        add(f"controller.uc_dot[{j}]", f"uc_dot[{j}]")
-    for i in range(q):
-        add(f"adaptation.a_hat[{i}]", f"a_hat[{i}]")
-    for i in range(m + 1):
-        add(f"adaptation.k_hat[{i}]", f"k_hat[{i}]")
-    for i in range(rho):
-        add(f"controller.z[{i}]", f"z[{i}]")
-    add("controller.alpha_rho", "alpha_rho")
-    for i in range(q):
-        add(f"controller.tau[{i}]", f"tau[{i}]")
-    for i in range(m + 1):
-        add(f"controller.omega[{i}]", f"omega[{i}]")
-    del outlist
+    # (loop output base name, source pattern with {i} and {j1} = i + 1, count)
+    vector_outputs = [
+        ("x", "plant.x[{i}]", rho), ("xi", "plant.xi[{i}]", nz),
+        ("u", "failure{j1}.u", m), ("v", "actuator{j1}.v", m),
+        ("uc", "controller.uc[{i}]", m), ("uc_dot", "controller.uc_dot[{i}]", m),
+        ("a_hat", "adaptation.a_hat[{i}]", q), ("k_hat", "adaptation.k_hat[{i}]", m + 1),
+        ("z", "controller.z[{i}]", rho), ("alpha_rho", "controller.alpha_rho", None),
+        ("tau", "controller.tau[{i}]", q), ("omega", "controller.omega[{i}]", m + 1),
+    ]
+    for base, source, count in vector_outputs:
+        if count is None:
+            outlist_specs.append(source)
+            outputs.append(base)
+            continue
+        for i in range(count):
+            outlist_specs.append(source.format(i=i, j1=i + 1))
+            outputs.append(f"{base}[{i}]")
 
     loop = ct.interconnect(syslist, connections=connections, inplist=[],
                            outlist=outlist_specs, outputs=outputs, name=name,
