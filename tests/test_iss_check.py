@@ -82,9 +82,9 @@ def test_box_as_dict_and_degenerate_pairs():
 
 def test_report_is_frozen_and_printable():
     report = check_iss(-2 * xi + x, [xi], [x])
-    with pytest.raises(dataclasses.FrozenInstanceError):
+    with pytest.raises(dataclasses.FrozenInstanceError, match="verdict"):
         report.verdict = "not ISS"
-    with pytest.raises(dataclasses.FrozenInstanceError):
+    with pytest.raises(dataclasses.FrozenInstanceError, match="result"):
         report.layers[0].result = "ISS"
     text = str(report)
     assert text.startswith("verdict: ISS\nguarantee: ISS, proved")
