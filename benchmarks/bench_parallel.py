@@ -4,27 +4,23 @@ The study is a 20 x 10 grid over the adaptation gain and the first design
 gain of the paper's Case 3 (``u2`` stuck at 40, ``u1`` at 40 %
 effectiveness), with the failure instants at 30 % and 60 % of the
 ``--t-final`` seconds of each run (3 s and 6 s, the paper's, for the default
-10 s) so that every run crosses both. It is run three times in this one
-process, with the same batches:
+10 s) so that every run crosses both.
 
-1. serially;
-2. with joblib on ``--workers`` processes, cold: the time includes starting
-   the workers, importing the package in them and their first-run set-up;
-3. with joblib again, warm: the worker processes (loky reuses them) are
-   already up, which is what every study after the first one in a session
-   sees.
+The machine is shared, and its speed changes within a minute as other jobs
+start and stop. So the 200 runs are cut into ``--blocks`` blocks that are run
+both ways, interleaved (serial then joblib, joblib then serial, ...), and the
+speedup is the sum of the serial times over the sum of the joblib times. The
+joblib workers are started once before the blocks; that start-up (importing
+the package and each worker's first-run set-up) is timed on its own and
+reported both ways: speedup with and without it.
 
-The speedups are serial time / parallel time; the tables of the three runs
-must agree (except wall times), which is checked. The engine efficiency is
-the time spent inside runs over workers x wall time: what the study's own
-machinery (batching, pickling, scheduling, start-up) leaves to the runs. Run::
+Also printed: the machine's own ceiling at the start (the speedup of a
+pure-Python CPU loop on the same number of workers, which a study cannot
+beat), the engine efficiency (time inside runs over workers x wall time: what
+batching, pickling and scheduling leave to the runs), and a check that the
+serial and parallel tables agree (except wall times). Run::
 
     .venv/bin/python benchmarks/bench_parallel.py [--runs 200] [--workers 2] [--t-final 10]
-
-On a shared machine the ratio depends on what else runs: it prints the load
-average before and after, and first measures the machine's own ceiling, the
-speedup of a pure-Python CPU loop on the same number of joblib workers; a
-study cannot beat that ceiling.
 """
 
 from __future__ import annotations
@@ -37,18 +33,20 @@ import time
 import numpy as np
 
 
-def study(runs, t_final):
+def studies(runs, t_final, blocks):
+    """``blocks`` studies that together make the ``runs``-run grid."""
     from hysteresis_ftc.studies.sweep import Grid, Loop, Study
 
     n_c = 10
-    n_g = math.ceil(runs / n_c)
-    design = Grid({"adaptation.Gamma": list(np.geomspace(5e-4, 5e-1, n_g)),
-                   "controller.c[0]": list(np.linspace(30.0, 75.0, n_c))})
+    gammas = list(np.geomspace(5e-4, 5e-1, math.ceil(runs / n_c)))
     loop = Loop.paper(3).fix({"failure2.at": 0.3 * t_final, "failure1.at": 0.6 * t_final})
-    s = Study(loop, design, t_final=t_final, n_points=int(100 * t_final) + 1,
-              name="bench_parallel")
-    assert len(s.runs()) >= runs
-    return s
+    out = []
+    for part in np.array_split(np.arange(len(gammas)), blocks):
+        design = Grid({"adaptation.Gamma": [gammas[i] for i in part],
+                       "controller.c[0]": list(np.linspace(30.0, 75.0, n_c))})
+        out.append(Study(loop, design, t_final=t_final, n_points=int(100 * t_final) + 1,
+                         name="bench_parallel"))
+    return out
 
 
 def _spin(n):
@@ -62,14 +60,14 @@ def ceiling(workers, n=10_000_000, tasks=4):
     """Speedup of ``tasks`` pure-Python CPU loops on ``workers`` joblib workers."""
     from joblib import Parallel, delayed
 
-    start = time.perf_counter()
-    for _ in range(tasks):
-        _spin(n)
-    serial = time.perf_counter() - start
     Parallel(n_jobs=workers)(delayed(_spin)(10) for _ in range(workers))  # start them
     start = time.perf_counter()
     Parallel(n_jobs=workers)(delayed(_spin)(n) for _ in range(tasks))
-    return serial / (time.perf_counter() - start)
+    parallel = time.perf_counter() - start
+    start = time.perf_counter()
+    for _ in range(tasks):
+        _spin(n)
+    return (time.perf_counter() - start) / parallel
 
 
 def main(argv=None):
@@ -77,31 +75,54 @@ def main(argv=None):
     parser.add_argument("--runs", type=int, default=200)
     parser.add_argument("--workers", type=int, default=2)
     parser.add_argument("--t-final", type=float, default=10.0)
-    parser.add_argument("--progress", action="store_true")
+    parser.add_argument("--blocks", type=int, default=4)
     args = parser.parse_args(argv)
 
-    s = study(args.runs, args.t_final)
-    print(f"{len(s.runs())} runs of Case 3, {args.t_final:g} s each; "
-          f"load average before: {os.getloadavg()}")
-    print(f"machine ceiling (pure-Python loop on {args.workers} workers): "
+    parts = studies(args.runs, args.t_final, args.blocks)
+    n_runs = sum(len(s.runs()) for s in parts)
+    print(f"{n_runs} runs of Case 3, {args.t_final:g} s each, in {len(parts)} interleaved "
+          f"blocks; load average before: {os.getloadavg()}")
+    print(f"machine ceiling now (pure-Python loop on {args.workers} workers): "
           f"{ceiling(args.workers):.2f}x")
-    times, tables = {}, {}
-    for label, engine, workers in (("serial", "serial", None),
-                                   ("joblib cold", "joblib", args.workers),
-                                   ("joblib warm", "joblib", args.workers)):
-        start = time.perf_counter()
-        result = s.run(engine=engine, workers=workers, progress=args.progress)
-        times[label] = time.perf_counter() - start
-        tables[label] = result.table.drop(columns=["wall_s"])
-        busy = result.table["wall_s"].sum()
-        n = 1 if workers is None else workers
-        print(f"{label:12s}: {times[label]:7.1f} s  "
-              f"({result.n_failed} runs not ok, mean run {result.table['wall_s'].mean():.3f} s, "
-              f"engine efficiency {busy / (n * times[label]):.1%})")
-    for label in ("joblib cold", "joblib warm"):
-        same = tables[label].equals(tables["serial"])
-        print(f"speedup {label} / serial on {args.workers} workers: "
-              f"{times['serial'] / times[label]:.2f}x  (same table as serial: {same})")
+
+    # start the workers and let each do its first-run set-up: the cold cost
+    from joblib import Parallel, delayed
+
+    from hysteresis_ftc.studies.sweep import evaluate_run
+
+    warm = parts[0]
+    start = time.perf_counter()
+    Parallel(n_jobs=args.workers)(
+        delayed(evaluate_run)(warm.loop, {}, t_final=0.01, n_points=2, solver={})
+        for _ in range(2 * args.workers))
+    startup = time.perf_counter() - start
+    print(f"worker start-up (import, first-run set-up): {startup:.1f} s")
+
+    totals = {"serial": 0.0, "joblib": 0.0}
+    busy = {"serial": 0.0, "joblib": 0.0}
+    same = True
+    for i, s in enumerate(parts):
+        order = ("serial", "joblib") if i % 2 == 0 else ("joblib", "serial")
+        tables = {}
+        for engine in order:
+            t0 = time.perf_counter()
+            result = s.run(engine=engine, workers=args.workers if engine == "joblib" else None,
+                           progress=False)
+            dt = time.perf_counter() - t0
+            totals[engine] += dt
+            busy[engine] += result.table["wall_s"].sum()
+            tables[engine] = result.table.drop(columns=["wall_s"])
+            failed = result.n_failed
+        same &= tables["serial"].equals(tables["joblib"])
+        print(f"block {i + 1}: {len(s.runs())} runs, serial then joblib times so far "
+              f"{totals['serial']:.1f} s / {totals['joblib']:.1f} s ({failed} not ok)")
+    eff = busy["joblib"] / (args.workers * totals["joblib"])
+    print(f"serial {totals['serial']:.1f} s (mean run {busy['serial'] / n_runs:.3f} s); "
+          f"joblib on {args.workers} workers {totals['joblib']:.1f} s (mean run "
+          f"{busy['joblib'] / n_runs:.3f} s, engine efficiency {eff:.1%})")
+    print(f"speedup, workers already up: {totals['serial'] / totals['joblib']:.2f}x; "
+          f"including their start-up: {totals['serial'] / (totals['joblib'] + startup):.2f}x; "
+          f"same tables: {same}")
     print(f"load average after: {os.getloadavg()}")
 
 
