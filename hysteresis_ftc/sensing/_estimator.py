@@ -104,7 +104,7 @@ def ukf_estimator(model, *, Ts, lag, measured=("y",), noise_std=0.0,
         ``diag((process_std * Ts)**2)``.
     R : covariance, optional
         Measurement noise. Default ``diag(noise_std**2 + quantization**2 / 12)``
-        (floored at ``1e-12``).
+        (floored at ``1e-10``, a standard deviation of 1e-5).
     process_std : float or sequence of n floats, >= 0, optional
         Size of the unmodelled rate of each state (state units per
         second), used for the default ``Q``. By default the last chain

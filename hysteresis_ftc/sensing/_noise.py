@@ -46,13 +46,15 @@ def measure(clean, std, quantum, rng):
     return value
 
 
-def measurement_covariance(std, quantum, floor=1e-12):
+def measurement_covariance(std, quantum, floor=1e-10):
     """``diag(std**2 + quantum**2 / 12)``, floored to stay positive definite.
 
     The quantisation error of a step ``q`` is uniform on ``[-q/2, q/2]``,
     with variance ``q**2 / 12``; it is treated as white noise independent of
-    the Gaussian part. ``floor`` keeps the matrix invertible for a noiseless
-    sensor.
+    the Gaussian part. ``floor`` (a standard deviation of 1e-5) keeps the
+    filters well conditioned for a noiseless sensor: with ``1e-12`` the
+    multiple-model detector's covariances lose positive definiteness at
+    the Case 2 failure (Ts = 1 ms).
     """
     var = np.asarray(std, dtype=float) ** 2 + np.asarray(quantum, dtype=float) ** 2 / 12
     return np.diag(np.maximum(var, floor))
