@@ -23,6 +23,26 @@ estimator and the detector model the actuators with Bouc-Wen parameters
 whose errors against the truth are reported. :func:`run_detection` runs the
 seeded Monte Carlo of the detector on the paper's Cases 1-3 (detection
 delay, false alarms).
+
+What it shows (lag 1 ms, measured with this module; ``settle`` 0.5 s):
+
+* **Sample period.** With the paper's gains the loop holds up to
+  ``Ts = 8 ms``: ``max |e|`` stays at the design's floor (0.027 in Case 1,
+  0.034 in Case 2, NOTES.md item 4) from 1 to 8 ms, the command's
+  chattering grows from about 100/s (4 ms) to 860/s (8 ms). At 10-12 ms
+  the loop diverges at about 2.4-2.5 s, *before* any failure: the gain
+  ``exp(2.5 atan t)`` is still rising towards 50.8, and with it the
+  bandwidth the hold must follow. With sensor noise 1e-2 on the fed-back
+  state the limit drops to 6 ms.
+* **Noise.** Feeding back noisy states multiplies the noise by the high
+  gain: the chattering is about 7e3/s at noise 1e-3 and 7e4/s at 1e-2
+  (Ts = 1 ms), proportional to ``1/Ts``. The estimator, measuring ``y``
+  only, brings it down to 300-900/s at the same tracking error in Case 1.
+* **Failures.** After Case 2's stuck actuator the plain estimator's model
+  is wrong (it predicts the commanded 45 units of the other sign) and the
+  tracking error grows to 0.4 (noise 1e-3) or 1.6 (noise 1e-2); the
+  detector's estimate follows the diagnosed failure (confirmed 0.03-0.2 s
+  after it) and keeps ``max |e|`` at 0.034-0.067, as with the exact state.
 """
 
 from __future__ import annotations
