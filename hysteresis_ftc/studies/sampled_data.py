@@ -37,9 +37,11 @@ What it shows (lag 1 ms, measured with this module; ``settle`` 0.5 s):
 * **Noise.** Feeding back noisy states multiplies the noise by the high
   gain: the chattering is about 7e3/s at noise 1e-3 and 7e4/s at 1e-2
   (Ts = 1 ms), proportional to ``1/Ts``. The estimator, measuring ``y``
-  only, brings it down to 300-900/s at the same tracking error in Case 1.
+  only, brings it down to 300-1300/s (Ts = 1-8 ms, both noise levels) at
+  about the same tracking error in Case 1.
 * **Failures.** After Case 2's stuck actuator the plain estimator's model
-  is wrong (it predicts the commanded 45 units of the other sign) and the
+  is wrong (it expects ``u_1`` near its command, about -44, while ``u_1``
+  delivers +45) and the
   tracking error grows to 0.4 (noise 1e-3) or 1.6 (noise 1e-2); the
   detector's estimate follows the diagnosed failure (confirmed 0.03-0.2 s
   after it) and keeps ``max |e|`` at 0.034-0.067, as with the exact state.
