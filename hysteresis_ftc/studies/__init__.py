@@ -7,4 +7,4 @@ from . import actuator_lag, adaptation_gain, case3_robustness, gain_readings
 from . import sampled_data as sampled_data
 
 __all__ = ["metrics", "paper", "sweep", "actuator_lag", "adaptation_gain",
-           "case3_robustness", "gain_readings"]
+           "case3_robustness", "gain_readings", "sampled_data"]
