@@ -94,3 +94,26 @@ def test_a_plot_of_an_analysis_that_failed_says_why():
                          "status": ["ok"]}, ["a"], {"ise": {"error": "3 of 8 runs failed"}})
     with pytest.raises(ValueError, match="No indices of 'ise': 3 of 8 runs failed"):
         plot_sobol(r)
+
+
+def test_local_sensitivities_hatch_the_unresolved_ones():
+    from hysteresis_ftc.studies.sweep import plot_local
+
+    analysis = {"ise": {"a": {"normalised": 1.5, "resolved": True},
+                        "b": {"normalised": 0.0, "resolved": False}}}
+    r = result("local", {"run": [0], "group": ["base"], "ise": [1.0], "status": ["ok"]},
+               ["a", "b"], analysis)
+    ax = plot_local(r)
+    assert [p.get_height() for p in ax.patches] == [1.5, 0.0]
+    assert [p.get_hatch() for p in ax.patches] == [None, "//"]
+
+
+def test_plot_result_picks_the_plot_of_the_design():
+    grid = result("grid", {"run": range(4), "group": ["grid"] * 4, "x": [1.0, 1.0, 2.0, 2.0],
+                           "y": [1.0, 2.0, 1.0, 2.0], "ise": [1.0, 2.0, 3.0, 4.0],
+                           "status": ["ok"] * 4}, ["x", "y"])
+    assert plot_result(grid).collections  # a heat map
+    oat = result("oat", {"run": range(2), "group": ["x"] * 2, "x": [1.0, 2.0],
+                         "ise": [1.0, 2.0], "status": ["ok"] * 2}, ["x"])
+    ax = plot_result(oat)
+    np.testing.assert_array_equal(ax.lines[0].get_ydata(), [1.0, 2.0])
