@@ -100,7 +100,8 @@ print(f"rerun escapes at t = {t_esc:.6f} s; exact escape time ln 2 = {t_exact:.6
 
 fig, ax = plt.subplots(figsize=(7, 4))
 t_plot = np.linspace(0.0, 0.999 * t_esc, 400)
-ax.semilogy(t_plot, run.sol(t_plot)[0], lw=2, label=f"adversarial input, $\\xi_0 = {xi0:g}$")
+ax.semilogy(t_plot, run.sol(t_plot)[0], lw=2,
+            label=f"adversarial input, $\\xi_0 = {xi0:g}$")
 t_ex = np.linspace(0.0, 0.999 * t_exact, 400)
 ax.semilogy(t_ex, 1.0 / (1.0 - (1.0 - 1.0 / xi0) * np.exp(t_ex)), "k--", lw=1,
             label="exact solution with $x = 1$")

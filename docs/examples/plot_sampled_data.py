@@ -88,11 +88,13 @@ axes[0].legend(loc="lower right", fontsize=8)
 def chattering(resp, signal, t0=0.5, t1=3.0):
     t = np.asarray(resp.time)
     sel = (t >= t0) & (t < t1)
-    return float(np.sum(np.abs(np.diff(np.asarray(resp.outputs[signal])[sel]))) / (t1 - t0))
+    jumps = np.abs(np.diff(np.asarray(resp.outputs[signal])[sel]))
+    return float(np.sum(jumps) / (t1 - t0))
 
 
 for label, resp in runs.items():
-    print(f"{label:24s} total variation of uc[0] = {chattering(resp, 'uc[0]'):8.1f} per s")
+    print(f"{label:24s} total variation of uc[0] = "
+          f"{chattering(resp, 'uc[0]'):8.1f} per s")
 
 axes[1].plot(continuous.time, continuous.outputs["uc[0]"], "k", lw=1.5,
              label="continuous")

@@ -43,9 +43,10 @@ print(result.table[columns].to_string(index=False, float_format="%.3g"))
 # :func:`~hysteresis_ftc.studies.sweep.plot_sweep` draws a metric against
 # the swept parameter and marks failed runs (none here). A larger
 # :math:`\Gamma` lets :math:`\hat a` move faster from :math:`\hat a(0) = 1.5`
-# towards the true value :math:`a = 2`, which shrinks the tracking error left at the end of the
-# horizon by more than an order of magnitude; the integral of the squared
-# error, dominated by the initial transient, changes much less.
+# towards the true value :math:`a = 2`, which shrinks the tracking error
+# left at the end of the horizon by more than an order of magnitude (25
+# times); the integral of the squared error, dominated by the initial
+# transient, changes by a factor of 2 only.
 fig, axes = plt.subplots(1, 3, figsize=(11, 3.6), constrained_layout=True)
 plot_sweep(result, "ise", "adaptation.Gamma", ax=axes[0])
 plot_sweep(result, "max_abs_e_final", "adaptation.Gamma", ax=axes[1])
