@@ -232,7 +232,7 @@ def measure(spec, t_final, n_points, repeat, with_plain=True, with_numba=True):
     grid = np.linspace(0.0, t_final, n_points)
     loop = build_loop(spec)
     x0 = hf.initial_state(loop)
-    hf.simulate(loop, min(0.01, t_final), n_points=2)  # compile and warm caches
+    hf.simulate(loop, min(0.01, t_final), n_points=2, timeout=None)  # warm caches
     plan = loop.compiled
     counts = {"rhs": 0, "jac": 0}
     rhs0, jac0 = plan.rhs, plan.jacobian
@@ -250,7 +250,7 @@ def measure(spec, t_final, n_points, repeat, with_plain=True, with_numba=True):
     def run_a():
         counts.update(rhs=0, jac=0)
         return hf.simulate(loop, t_final, n_points=n_points, method=METHOD,
-                           rtol=RTOL, atol=ATOL)
+                           rtol=RTOL, atol=ATOL, max_steps=10**7, timeout=None)
 
     plan.jacobian(0.0, x0)  # compile the block Jacobians outside the timing
     rows = {}
@@ -281,7 +281,8 @@ def measure(spec, t_final, n_points, repeat, with_plain=True, with_numba=True):
     if with_plain:
         def run_b():
             return hf.simulate(loop, t_final, n_points=n_points, method=METHOD,
-                               rtol=RTOL, atol=ATOL, compiled=False)
+                               rtol=RTOL, atol=ATOL, compiled=False, max_steps=10**7,
+                               timeout=None)
         (wall, cpu), resp_b = timed(run_b, max(1, repeat // 2))
         rows["b"] = dict(wall=wall, cpu=cpu, rhs=None, jac=None)
 
