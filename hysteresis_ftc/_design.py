@@ -102,11 +102,6 @@ class BacksteppingDesign:
                 + [self.alpha[-1]] + list(self.tau[-1]) + list(self.omega))
 
     @functools.cached_property
-    def controller_function(self):
-        """Compiled ``controller_outputs`` as a function of ``controller_args``."""
-        return _compile(self.controller_args, self.controller_outputs)
-
-    @functools.cached_property
     def command_outputs(self):
         """The outputs that do not depend on the rates: all but ``uc_dot``."""
         return (list(self.uc) + list(self.z) + [self.alpha[-1]]
@@ -145,17 +140,6 @@ class BacksteppingDesign:
         """
         jac = sp.Matrix(self.controller_outputs).jacobian(self.input_symbols)
         return _compile(self.controller_args, list(jac))
-
-    @functools.cached_property
-    def error_function(self):
-        """Compiled ``z`` of (5) as a function of ``x, xi, a_hat, yr, c, Gamma``.
-
-        Used to evaluate the Lyapunov function (19) at a state.
-        """
-        m = self.model
-        args = (list(m.x) + list(m.xi) + list(self.a_hat) + list(self.yr)
-                + [m.t] + list(self.c) + list(self.Gamma))
-        return _compile(args, self.z)
 
 
 def _grad(expr, symbols):
