@@ -13,7 +13,7 @@ from ._initial_state import initial_state
 from ._meta import block_info
 from ._validation import check_int, check_real, fail
 
-__all__ = ["simulate", "SimulationError", "event_times"]
+__all__ = ["simulate", "SimulationError", "event_times", "check_solver_options"]
 
 _CALLER = "simulate"
 _SOLVERS = {name: getattr(scipy.integrate, name)
@@ -56,6 +56,24 @@ def _response(system, t, y, x, success=True, message=None):
         state_labels=system.state_labels, input_labels=[],
         title=f"Response of {system.name}", sysname=system.name,
         success=success, message=message, plot_inputs=False)
+
+
+def check_solver_options(caller, method, rtol, atol, state_bound, timeout):
+    """Validate the solver options shared by the simulators.
+
+    Returns
+    -------
+    rtol, atol, state_bound, timeout : float (timeout may be None)
+    """
+    if method not in _METHODS:
+        fail(caller, "method", f"one of {list(_METHODS)}", method)
+    rtol = check_real(caller, "rtol", rtol, low=0.0, closed="neither")
+    atol = check_real(caller, "atol", atol, low=0.0, closed="neither")
+    state_bound = check_real(caller, "state_bound", state_bound, low=0.0,
+                             closed="neither")
+    if timeout is not None:
+        timeout = check_real(caller, "timeout", timeout, low=0.0, closed="neither")
+    return rtol, atol, state_bound, timeout
 
 
 def _unused_update(t, x, u, params):  # pragma: no cover - never called
@@ -177,14 +195,8 @@ def simulate(system, t_final, *, initial=None, n_points=1001, method="LSODA",
              system)
     t_final = check_real(_CALLER, "t_final", t_final, low=0.0, closed="neither")
     n_points = check_int(_CALLER, "n_points", n_points, low=2)
-    if method not in _METHODS:
-        fail(_CALLER, "method", f"one of {list(_METHODS)}", method)
-    rtol = check_real(_CALLER, "rtol", rtol, low=0.0, closed="neither")
-    atol = check_real(_CALLER, "atol", atol, low=0.0, closed="neither")
-    state_bound = check_real(_CALLER, "state_bound", state_bound, low=0.0,
-                             closed="neither")
-    if timeout is not None:
-        timeout = check_real(_CALLER, "timeout", timeout, low=0.0, closed="neither")
+    rtol, atol, state_bound, timeout = check_solver_options(
+        _CALLER, method, rtol, atol, state_bound, timeout)
     if initial is None or isinstance(initial, dict):
         x = initial_state(system, initial)
     else:

@@ -9,9 +9,7 @@ import numpy as np
 
 from .._meta import attach
 from .._validation import check_real, check_vector, fail
-from ._discrete import DiscreteModel, measurement_index
-from ._estimator import default_process_covariance, default_process_std
-from ._noise import check_covariance, check_levels, measurement_covariance
+from ._estimator import filter_setup
 from ._ukf import BatchUKF, IMMEstimator, sigma_points, unscented_transform
 
 __all__ = ["failure_detector", "detection_report", "HEALTHY", "STUCK", "PARTIAL"]
@@ -138,26 +136,11 @@ def failure_detector(model, *, Ts, lag, measured=("y",), noise_std=0.0,
     to one), which is what filterpy's code computes with (its docstring
     says the reverse).
     """
-    dm = DiscreteModel(_CALLER, model, Ts=Ts, a=a, b=b, actuators=actuators,
-                       lag=lag, substeps=substeps)
-    Ts, n, m = dm.Ts, dm.n, dm.m
-    measured, index = measurement_index(_CALLER, model, measured)
-    k = len(measured)
-    noise_std = check_levels(_CALLER, "noise_std", noise_std, k)
-    quantization = check_levels(_CALLER, "quantization", quantization, k)
-    x0 = np.zeros(n) if x0 is None else check_vector(_CALLER, "x0", x0, length=n)
-    P0 = np.eye(n) if P0 is None else check_covariance(_CALLER, "P0", P0, n)
-    if Q is None:
-        if process_std is None:
-            process_std = default_process_std(model, noise_std, Ts)
-        process_std = check_vector(_CALLER, "process_std", process_std, length=n,
-                                   low=0.0, scalar_ok=True)
-        Q = default_process_covariance(model, Ts, np.maximum(process_std, 1e-9 / Ts))
-    elif process_std is not None:
-        fail(_CALLER, "process_std", "None when Q is given", process_std)
-    Q = check_covariance(_CALLER, "Q", Q, n)
-    R = (measurement_covariance(noise_std, quantization) if R is None
-         else check_covariance(_CALLER, "R", R, k))
+    dm, measured, index, noise_std, quantization, x0, P0, Q, R = filter_setup(
+        _CALLER, model, Ts=Ts, a=a, b=b, actuators=actuators, lag=lag,
+        substeps=substeps, measured=measured, noise_std=noise_std,
+        quantization=quantization, x0=x0, P0=P0, Q=Q, process_std=process_std, R=R)
+    Ts, n, m, k = dm.Ts, dm.n, dm.m, len(measured)
     stuck_std = check_real(_CALLER, "stuck_std", stuck_std, low=0.0, closed="neither")
     eff = check_vector(_CALLER, "effectiveness", effectiveness, length=2)
     if not (0.0 < eff[0] < 1.0 and eff[1] > 0.0):

@@ -50,6 +50,42 @@ def default_process_std(model, noise_std, Ts):
     return std
 
 
+def filter_setup(caller, model, *, Ts, a, b, actuators, lag, substeps, measured,
+                 noise_std, quantization, x0, P0, Q, process_std, R):
+    """The validated settings shared by the estimator and the detector.
+
+    Returns
+    -------
+    tuple
+        ``(dm, measured, index, noise_std, quantization, x0, P0, Q, R)``:
+        the discretised model, the measured signals and their indices, the
+        noise levels, and the initial estimate, its covariance and the
+        process and measurement covariances (defaults derived from the
+        noise levels when not given).
+    """
+    dm = DiscreteModel(caller, model, Ts=Ts, a=a, b=b, actuators=actuators,
+                       lag=lag, substeps=substeps)
+    Ts, n = dm.Ts, dm.n
+    measured, index = measurement_index(caller, model, measured)
+    k = len(measured)
+    noise_std = check_levels(caller, "noise_std", noise_std, k)
+    quantization = check_levels(caller, "quantization", quantization, k)
+    x0 = np.zeros(n) if x0 is None else check_vector(caller, "x0", x0, length=n)
+    P0 = np.eye(n) if P0 is None else check_covariance(caller, "P0", P0, n)
+    if Q is None:
+        if process_std is None:
+            process_std = default_process_std(model, noise_std, Ts)
+        process_std = check_vector(caller, "process_std", process_std, length=n,
+                                   low=0.0, scalar_ok=True)
+        Q = default_process_covariance(model, Ts, np.maximum(process_std, 1e-9 / Ts))
+    elif process_std is not None:
+        fail(caller, "process_std", "None when Q is given", process_std)
+    Q = check_covariance(caller, "Q", Q, n)
+    R = (measurement_covariance(noise_std, quantization) if R is None
+         else check_covariance(caller, "R", R, k))
+    return dm, measured, index, noise_std, quantization, x0, P0, Q, R
+
+
 def ukf_estimator(model, *, Ts, lag, measured=("y",), noise_std=0.0,
                   quantization=0.0, a=None, b=None, actuators=None, x0=None,
                   P0=None, Q=None, R=None, process_std=None, alpha=1.0, beta=2.0,
@@ -137,27 +173,11 @@ def ukf_estimator(model, *, Ts, lag, measured=("y",), noise_std=0.0,
         For a non-positive ``Ts``, a signal that the plant does not have,
         or a ``Q``, ``R`` or ``P0`` that is not positive definite.
     """
-    dm = DiscreteModel(_CALLER, model, Ts=Ts, a=a, b=b, actuators=actuators,
-                       lag=lag, substeps=substeps)
-    Ts = dm.Ts
-    n, m = dm.n, dm.m
-    measured, index = measurement_index(_CALLER, model, measured)
-    k = len(measured)
-    noise_std = check_levels(_CALLER, "noise_std", noise_std, k)
-    quantization = check_levels(_CALLER, "quantization", quantization, k)
-    x0 = np.zeros(n) if x0 is None else check_vector(_CALLER, "x0", x0, length=n)
-    P0 = np.eye(n) if P0 is None else check_covariance(_CALLER, "P0", P0, n)
-    if Q is None:
-        if process_std is None:
-            process_std = default_process_std(model, noise_std, Ts)
-        process_std = check_vector(_CALLER, "process_std", process_std, length=n,
-                                   low=0.0, scalar_ok=True)
-        Q = default_process_covariance(model, Ts, np.maximum(process_std, 1e-9 / Ts))
-    elif process_std is not None:
-        fail(_CALLER, "process_std", "None when Q is given", process_std)
-    Q = check_covariance(_CALLER, "Q", Q, n)
-    R = (measurement_covariance(noise_std, quantization) if R is None
-         else check_covariance(_CALLER, "R", R, k))
+    dm, measured, index, noise_std, quantization, x0, P0, Q, R = filter_setup(
+        _CALLER, model, Ts=Ts, a=a, b=b, actuators=actuators, lag=lag,
+        substeps=substeps, measured=measured, noise_std=noise_std,
+        quantization=quantization, x0=x0, P0=P0, Q=Q, process_std=process_std, R=R)
+    Ts, n, m, k = dm.Ts, dm.n, dm.m, len(measured)
     alpha = check_real(_CALLER, "alpha", alpha, low=0.0, high=1.0, closed="right")
     beta = check_real(_CALLER, "beta", beta, low=0.0)
     kappa = check_real(_CALLER, "kappa", kappa, low=-n, closed="neither")

@@ -11,7 +11,7 @@ import numpy as np
 
 from .._initial_state import initial_state
 from .._meta import block_info
-from .._simulate import SimulationError, event_times
+from .._simulate import SimulationError, check_solver_options, event_times
 from .._validation import check_real, fail
 from ._discrete import signal_names
 from ._noise import check_levels, measure
@@ -20,7 +20,6 @@ from ._process import actuated_plant, flat_process, loop_blocks
 __all__ = ["simulate_sampled"]
 
 _CALLER = "simulate_sampled"
-_METHODS = ("LSODA", "Radau", "BDF", "RK45", "RK23", "DOP853")
 _ESTIMATORS = ("ukf_estimator", "failure_detector")
 
 
@@ -174,14 +173,8 @@ def simulate_sampled(loop, t_final, *, Ts, noise_std=0.0, quantization=0.0,
         fail(_CALLER, "delay", "True or False", delay, TypeError)
     if seed is not None and (isinstance(seed, bool) or not isinstance(seed, int)):
         fail(_CALLER, "seed", "an int or None", seed, TypeError)
-    if method not in _METHODS:
-        fail(_CALLER, "method", f"one of {list(_METHODS)}", method)
-    rtol = check_real(_CALLER, "rtol", rtol, low=0.0, closed="neither")
-    atol = check_real(_CALLER, "atol", atol, low=0.0, closed="neither")
-    state_bound = check_real(_CALLER, "state_bound", state_bound, low=0.0,
-                             closed="neither")
-    if timeout is not None:
-        timeout = check_real(_CALLER, "timeout", timeout, low=0.0, closed="neither")
+    rtol, atol, state_bound, timeout = check_solver_options(
+        _CALLER, method, rtol, atol, state_bound, timeout)
     rho, nz, q, m, n = model.rho, model.nz, model.q, model.m, model.n
 
     est_info = None if estimator is None else _check_block("estimator", estimator,
