@@ -16,7 +16,7 @@ from __future__ import annotations
 import control as ct
 import numpy as np
 
-from ._kernel import generic_kernel
+from ._kernel import kernel_of
 from ._meta import attach, block_info
 
 __all__ = ["compile_loop", "CompiledLoop", "AlgebraicLoopError"]
@@ -24,13 +24,6 @@ __all__ = ["compile_loop", "CompiledLoop", "AlgebraicLoopError"]
 
 class AlgebraicLoopError(ValueError):
     """The blocks' stages form a cycle: no evaluation order exists."""
-
-
-def _kernel(sys):
-    info = block_info(sys)
-    if info is not None and info.get("kernel") is not None:
-        return info["kernel"]
-    return generic_kernel(sys)
 
 
 def _term(src, gain):
@@ -75,7 +68,7 @@ class CompiledLoop:
                 f"inputs (a closed loop). Got {loop.ninputs} inputs instead.")
         self.loop = loop
         subs = loop.syslist
-        self.kernels = [_kernel(s) for s in subs]
+        self.kernels = [kernel_of(s) for s in subs]
         x_off, u_off, y_off = [0], [0], [0]
         for s in subs:
             x_off.append(x_off[-1] + s.nstates)

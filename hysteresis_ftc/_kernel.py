@@ -19,7 +19,7 @@ from dataclasses import dataclass, field
 
 import numpy as np
 
-__all__ = ["Kernel", "Stage", "generic_kernel"]
+__all__ = ["Kernel", "Stage", "generic_kernel", "kernel_of"]
 
 
 @dataclass(frozen=True)
@@ -125,3 +125,14 @@ def generic_kernel(sys):
     reads = tuple(range(nin)) if _has_feedthrough(sys) else ()
     return Kernel(stages=(Stage(tuple(range(nout)), reads, fn),),
                   update=update, name=sys.name)
+
+
+def kernel_of(sys):
+    """The kernel a block recorded with :func:`~hysteresis_ftc._meta.attach`,
+    or a :func:`generic_kernel` for a block from outside the package."""
+    from ._meta import block_info
+
+    info = block_info(sys)
+    if info is not None and info.get("kernel") is not None:
+        return info["kernel"]
+    return generic_kernel(sys)

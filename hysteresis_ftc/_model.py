@@ -4,7 +4,7 @@ from __future__ import annotations
 
 import sympy as sp
 
-from ._validation import check_finite_expr, fail
+from ._validation import check_expr, fail
 
 __all__ = ["StrictFeedbackModel"]
 
@@ -27,17 +27,7 @@ def _symbols(name, value, *, allow_empty=False):
 
 
 def _expr(name, value):
-    if isinstance(value, bool) or isinstance(value, str):
-        fail(_CALLER, name, "a sympy expression or a number", value, TypeError)
-    try:
-        expr = sp.sympify(value, strict=True)
-    except (sp.SympifyError, TypeError) as exc:
-        raise TypeError(
-            f"The {name!r} parameter of {_CALLER} must be a sympy expression "
-            f"or a number. Got {value!r} instead.") from exc
-    if not isinstance(expr, sp.Expr):
-        fail(_CALLER, name, "a scalar sympy expression", value, TypeError)
-    return check_finite_expr(_CALLER, name, expr)
+    return check_expr(_CALLER, name, value)
 
 
 def _matrix(name, value, rows, cols=None):

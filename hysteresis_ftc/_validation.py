@@ -17,6 +17,7 @@ import math
 import numpy as np
 
 __all__ = [
+    "check_expr",
     "check_finite_expr",
     "check_name",
     "check_real",
@@ -178,3 +179,25 @@ def check_finite_expr(caller, name, expr):
     if expr.has(sp.nan, sp.oo, -sp.oo, sp.zoo):
         fail(caller, name, "a finite expression (no nan, oo or zoo)", expr)
     return expr
+
+
+def check_expr(caller, name, value, expected="a sympy expression or a number",
+               finite=True):
+    """Return ``value`` as a scalar sympy expression.
+
+    A string, bytes or bool, anything ``sympify`` rejects, and a non-scalar
+    result are a ``TypeError``; with ``finite`` an expression containing
+    ``nan``, ``oo`` or ``zoo`` is a ``ValueError`` (:func:`check_finite_expr`).
+    """
+    import sympy as sp
+
+    if isinstance(value, (str, bytes, bool)):
+        fail(caller, name, expected, value, TypeError)
+    try:
+        expr = sp.sympify(value, strict=True)
+    except (sp.SympifyError, TypeError) as exc:
+        raise TypeError(f"The {name!r} parameter of {caller} must be {expected}. "
+                        f"Got {value!r} instead.") from exc
+    if not isinstance(expr, sp.Expr):
+        fail(caller, name, expected, value, TypeError)
+    return check_finite_expr(caller, name, expr) if finite else expr

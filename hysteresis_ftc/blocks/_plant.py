@@ -11,7 +11,7 @@ import sympy as sp
 from .._kernel import Kernel, Stage
 from .._meta import attach
 from .._model import StrictFeedbackModel
-from .._validation import check_finite_expr, check_name, check_vector, fail
+from .._validation import check_expr, check_name, check_vector, fail
 
 __all__ = ["plant"]
 
@@ -24,20 +24,13 @@ def _time_function(name, value, model, allowed, what):
         return sp.Integer(0), None
     if callable(value) and not isinstance(value, sp.Basic):
         return sp.Integer(0), value
-    if isinstance(value, (str, bytes, bool)):
-        fail(_CALLER, name, f"None, a sympy expression of {what} or a callable",
-             value, TypeError)
-    try:
-        expr = sp.sympify(value, strict=True)
-    except (sp.SympifyError, TypeError) as exc:
-        raise TypeError(
-            f"The {name!r} parameter of {_CALLER} must be None, a sympy "
-            f"expression of {what} or a callable. Got {value!r} instead.") from exc
+    expr = check_expr(_CALLER, name, value,
+                      f"None, a sympy expression of {what} or a callable")
     extra = expr.free_symbols - set(allowed)
     if extra:
         fail(_CALLER, name, f"an expression of {what} only (it uses "
              f"{', '.join(sorted(map(str, extra)))})", value)
-    return check_finite_expr(_CALLER, name, expr), None
+    return expr, None
 
 
 class _PlantCode:

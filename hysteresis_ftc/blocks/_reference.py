@@ -10,7 +10,7 @@ import sympy as sp
 
 from .._kernel import Kernel, Stage
 from .._meta import attach
-from .._validation import check_finite_expr, check_int, check_name, fail
+from .._validation import check_expr, check_int, check_name, fail
 
 __all__ = ["reference"]
 
@@ -53,16 +53,9 @@ def reference(expr, *, name="reference", order=3, t=None):
     t = sp.Symbol("t") if t is None else t
     if not isinstance(t, sp.Symbol):
         fail(_CALLER, "t", "a sympy Symbol", t, TypeError)
-    if isinstance(expr, (str, bytes, bool)):
-        fail(_CALLER, "expr", "a sympy expression of t", expr, TypeError)
-    try:
-        expr = sp.sympify(expr, strict=True)
-    except (sp.SympifyError, TypeError) as exc:
-        raise TypeError(f"The 'expr' parameter of {_CALLER} must be a sympy "
-                        f"expression of t. Got {expr!r} instead.") from exc
+    expr = check_expr(_CALLER, "expr", expr, "a sympy expression of t")
     if expr.free_symbols - {t}:
         fail(_CALLER, "expr", f"an expression of {t} only", expr)
-    check_finite_expr(_CALLER, "expr", expr)
     fun, vfun = _reference_code(expr, order, t)
 
     def yr(t, xs, us):

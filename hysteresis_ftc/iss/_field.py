@@ -16,7 +16,7 @@ from fractions import Fraction
 
 import sympy as sp
 
-from .._validation import fail
+from .._validation import check_expr, fail
 
 __all__ = ["Field", "make_field", "to_fraction"]
 
@@ -80,17 +80,7 @@ def _field_matrix(caller, f, nz):
              f"(got {len(entries)})", f)
     parsed = []
     for i, entry in enumerate(entries):
-        if isinstance(entry, (str, bytes, bool)):
-            fail(caller, f"f[{i}]", "a sympy expression or a number", entry,
-                 TypeError)
-        try:
-            expr = sp.sympify(entry, strict=True)
-        except (sp.SympifyError, TypeError) as exc:
-            raise TypeError(
-                f"The 'f[{i}]' parameter of {caller} must be a sympy expression "
-                f"or a number. Got {entry!r} instead.") from exc
-        if not isinstance(expr, sp.Expr):
-            fail(caller, f"f[{i}]", "a scalar sympy expression", entry, TypeError)
+        expr = check_expr(caller, f"f[{i}]", entry, finite=False)
         parsed.append(sp.nsimplify(expr, rational=True))
     return sp.Matrix(nz, 1, parsed)
 

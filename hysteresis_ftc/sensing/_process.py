@@ -5,7 +5,7 @@ from __future__ import annotations
 import control as ct
 import numpy as np
 
-from .._kernel import generic_kernel
+from .._kernel import kernel_of
 from .._meta import attach, block_info
 from .._validation import fail
 
@@ -84,13 +84,6 @@ def actuated_plant(loop, *, name="process"):
                   params=dict(model=model))
 
 
-def _kernel_of(sys):
-    info = block_info(sys)
-    if info is not None and info.get("kernel") is not None:
-        return info["kernel"]
-    return generic_kernel(sys)
-
-
 def _all_outputs(kernel, nout):
     """``outputs(t, xs, us) -> list``: every stage of a block, in output order."""
     stages = [(st.outputs, st.fn) for st in kernel.stages]
@@ -131,12 +124,12 @@ def flat_process(process):
     m, n = model.m, model.n
     blocks = {s.name: s for s in process.syslist}
     plant = blocks["plant"]
-    plant_update = _kernel_of(plant).update
+    plant_update = kernel_of(plant).update
     chain = []
     pos = n
     for j in range(1, m + 1):
         lag, act, sw = blocks[f"lag{j}"], blocks[f"actuator{j}"], blocks[f"failure{j}"]
-        kl, ka, ks = _kernel_of(lag), _kernel_of(act), _kernel_of(sw)
+        kl, ka, ks = kernel_of(lag), kernel_of(act), kernel_of(sw)
         chain.append((pos, pos + 1, _all_outputs(kl, lag.noutputs), kl.update,
                       _all_outputs(ka, act.noutputs), ka.update,
                       _all_outputs(ks, sw.noutputs)))
