@@ -4,8 +4,13 @@ Run ``python benchmarks/bench_simulation.py`` (``--quick`` for a smoke run).
 For the paper's Cases 1-3 (10 s each) and a relative-degree-3 loop it times,
 in one process and one run, with the same method and tolerances:
 
-(a) the toolbox's default path, ``hysteresis_ftc.simulate`` (compiled loop,
-    assembled Jacobian, vectorised outputs);
+(a) the toolbox's default path, ``hysteresis_ftc.simulate``: the loop
+    generated as one function and compiled by numba when numba is installed
+    (the ``fast`` extra), its Jacobian by forward differences in compiled
+    code, the outputs over the grid in one compiled call;
+(p) the same with ``backend="python"``, the path without a compiler: glue
+    code over the blocks' scalar functions, the Jacobian assembled from the
+    blocks' symbolic ones;
 (b) plain python-control: the same ``control.interconnect`` block diagram
     through ``control.input_output_response`` (``simulate(compiled=False)``);
 (c) a single-function numpy right-hand side for ``scipy.integrate.solve_ivp``,
@@ -17,10 +22,10 @@ in one process and one run, with the same method and tolerances:
     python-control's per-call driver overhead (a against e).
 
 It prints wall time (median of ``--repeat`` runs), right-hand-side calls,
-Jacobian evaluations and the ratios a/c, b/c, a/d, and checks that all four
+Jacobian evaluations and the ratios a/c, p/c, b/c, a/d, and checks that all
 trajectories agree (exit status 1 if the toolbox's differs from (c)). It then
-reports how the cost of (a) and (c) grows with the relative degree (1 to 4)
-and the number of actuators (1 to 8), as a table and a plot.
+reports how the cost of (a), (p), (c) and (d) grows with the relative degree
+(1 to 4) and the number of actuators (1 to 8), as a table and a plot.
 
 Timings are for reading side by side, not for pass/fail: the machine is
 shared and noisy.
@@ -232,7 +237,19 @@ def measure(spec, t_final, n_points, repeat, with_plain=True, with_numba=True):
     grid = np.linspace(0.0, t_final, n_points)
     loop = build_loop(spec)
     x0 = hf.initial_state(loop)
-    hf.simulate(loop, min(0.01, t_final), n_points=2, timeout=None)  # warm caches
+    rows = {}
+    # the path without a compiler first, then the default one (whose plan the
+    # counters below wrap); each warmed up outside the timing
+    hf.simulate(loop, min(0.01, t_final), n_points=2, timeout=None, backend="python")
+
+    def run_p():
+        return hf.simulate(loop, t_final, n_points=n_points, method=METHOD,
+                           rtol=RTOL, atol=ATOL, max_steps=10**7, timeout=None,
+                           backend="python")
+
+    (wall, cpu), resp_p = timed(run_p, repeat)
+    rows["p"] = dict(wall=wall, cpu=cpu, rhs=None, jac=None)
+    hf.simulate(loop, min(0.01, t_final), n_points=2, timeout=None)
     plan = loop.compiled
     counts = {"rhs": 0, "jac": 0}
     rhs0, jac0 = plan.rhs, plan.jacobian
@@ -253,9 +270,9 @@ def measure(spec, t_final, n_points, repeat, with_plain=True, with_numba=True):
                            rtol=RTOL, atol=ATOL, max_steps=10**7, timeout=None)
 
     plan.jacobian(0.0, x0)  # compile the block Jacobians outside the timing
-    rows = {}
     (wall, cpu), resp_a = timed(run_a, repeat)
-    rows["a"] = dict(wall=wall, cpu=cpu, rhs=counts["rhs"], jac=counts["jac"])
+    rows["a"] = dict(wall=wall, cpu=cpu, rhs=counts["rhs"], jac=counts["jac"],
+                     backend=plan.backend)
     X_a = np.asarray(resp_a.states)
 
     # (e) the same compiled loop and Jacobian driven by solve_ivp directly:
@@ -311,7 +328,7 @@ def measure(spec, t_final, n_points, repeat, with_plain=True, with_numba=True):
     def err(X):
         return float(np.max(np.abs(np.asarray(X) - X_ref) / span))
 
-    agree = {"a": err(X_a), "c": err(X_c), "e": err(X_e)}
+    agree = {"a": err(X_a), "p": err(resp_p.states), "c": err(X_c), "e": err(X_e)}
     if resp_b is not None:
         agree["b"] = err(resp_b.states)
     if with_numba:
@@ -345,25 +362,26 @@ def main(argv=None):
           f"{scipy.__version__}, control {ct.__version__}")
     print(f"method {METHOD}, rtol {RTOL:g}, atol {ATOL:g}, horizon {t_final:g} s, "
           f"median of {repeat}\n")
-    header = (f"{'loop':<16}{'(a) s':>8}{'(b) s':>8}{'(c) s':>8}{'(d) s':>8}"
-              f"{'(e) s':>8}{'a/c':>7}{'b/c':>7}{'a/d':>7}{'e/c':>7}  cpu:{'a/c':>5}"
-              f"{'b/c':>6}{'a/d':>6}{'e/c':>6}   rhs calls a/c/d     jac a"
-              f"   rel. error a, c, e, b, d")
-    print(header)
+    backend = "numba" if hf._codegen.numba_available() else "python"
+    print(f"(a) runs the {backend!r} back end\n")
+    cols = "apbcde"
+    print(f"{'loop':<14}" + "".join(f"{f'({k}) s':>8}" for k in cols)
+          + "".join(f"{r:>7}" for r in ("a/c", "p/c", "b/c", "a/d", "e/c"))
+          + "   cpu a/c  a/d    rhs calls a/c/d  jac a   rel. error "
+          + ", ".join(k for k in "apcebd"))
     specs = [paper_spec(1), paper_spec(2), paper_spec(3),
              chain_spec(3, 2, name="rho=3, m=2")]
     report, ok = [], True
     for spec in specs:
         rows, agree = measure(spec, t_final, n_points, repeat, with_numba=with_numba)
-        w = {k: f"{rows[k]['wall']:8.3f}" if k in rows else "       -" for k in "abcde"}
+        w = "".join(f"{rows[k]['wall']:8.3f}" if k in rows else "       -" for k in cols)
         calls = "/".join(str(rows[k]["rhs"]) if k in rows else "-" for k in "acd")
-        print(f"{spec['name']:<16}{w['a']}{w['b']}{w['c']}{w['d']}{w['e']}"
-              f"{fmt_ratio(rows, 'a', 'c'):>7}{fmt_ratio(rows, 'b', 'c'):>7}"
-              f"{fmt_ratio(rows, 'a', 'd'):>7}{fmt_ratio(rows, 'e', 'c'):>7}     "
-              f"{fmt_ratio(rows, 'a', 'c', 'cpu')}{fmt_ratio(rows, 'b', 'c', 'cpu')}"
-              f"{fmt_ratio(rows, 'a', 'd', 'cpu')}{fmt_ratio(rows, 'e', 'c', 'cpu')}"
-              f"   {calls:<19} {rows['a']['jac']:>5}"
-              f"   {', '.join(f'{agree[k]:.1e}' for k in agree)}")
+        ratios = "".join(f"{fmt_ratio(rows, n, d):>7}"
+                         for n, d in (("a", "c"), ("p", "c"), ("b", "c"), ("a", "d"),
+                                      ("e", "c")))
+        print(f"{spec['name']:<14}{w}{ratios}   {fmt_ratio(rows, 'a', 'c', 'cpu')}"
+              f"{fmt_ratio(rows, 'a', 'd', 'cpu')}    {calls:<16} {rows['a']['jac']:>5}"
+              f"   {', '.join(f'{agree[k]:.1e}' for k in 'apcebd' if k in agree)}")
         if agree["a"] > 10 * agree["c"] + 1e-9:
             ok = False
             print(f"  !! the toolbox's trajectory is less accurate than (c): "
@@ -372,34 +390,44 @@ def main(argv=None):
 
     if not args.quick:
         scaling = []
-        print("\nscaling of (a) and (c) (10 s, one failure at 2 s):")
-        print(f"{'rho':>4}{'m':>4}{'(a) s':>9}{'(c) s':>9}{'a/c':>7}{'rhs a':>8}")
-        cases = [(r, 2) for r in (1, 2, 3, 4)] + [(2, m) for m in (1, 2, 4, 8)]
+        print("\nscaling (10 s, one failure at 2 s), wall time in s:")
+        print(f"{'rho':>4}{'m':>4}{'states':>7}{'(a)':>9}{'(p)':>9}{'(c)':>9}{'(d)':>9}"
+              f"{'a/c':>7}{'a/d':>7}{'p/c':>7}{'rhs a':>8}")
+        cases = [(r, 2) for r in (1, 2, 3, 4)] + [(2, m) for m in (1, 4, 8)]
         for r, m in cases:
-            rows, agree = measure(chain_spec(r, m), t_final, n_points, max(1, repeat // 2),
-                                  with_plain=False, with_numba=False)
-            print(f"{r:>4}{m:>4}{rows['a']['wall']:9.3f}{rows['c']['wall']:9.3f}"
-                  f"{rows['a']['wall'] / rows['c']['wall']:7.2f}{rows['a']['rhs']:>8}")
-            scaling.append(dict(rho=r, m=m, a=rows["a"]["wall"], c=rows["c"]["wall"]))
+            spec = chain_spec(r, m)
+            rows, agree = measure(spec, t_final, n_points, max(1, repeat // 2),
+                                  with_plain=False, with_numba=with_numba)
+            n_states = r + 2 * m + 2
+            d = rows.get("d", {}).get("wall", float("nan"))
+            print(f"{r:>4}{m:>4}{n_states:>7}{rows['a']['wall']:9.3f}"
+                  f"{rows['p']['wall']:9.3f}{rows['c']['wall']:9.3f}{d:9.3f}"
+                  f"{fmt_ratio(rows, 'a', 'c'):>7}{fmt_ratio(rows, 'a', 'd'):>7}"
+                  f"{fmt_ratio(rows, 'p', 'c'):>7}{rows['a']['rhs']:>8}", flush=True)
+            scaling.append(dict(rho=r, m=m, a=rows["a"]["wall"], p=rows["p"]["wall"],
+                                c=rows["c"]["wall"], d=d, agree=agree))
             if agree["a"] > 10 * agree["c"] + 1e-9:
                 ok = False
-                print(f"  !! the toolbox's trajectory is less accurate than (c)")
+                print("  !! the toolbox's trajectory is less accurate than (c)")
         import matplotlib
 
         matplotlib.use("Agg")
         import matplotlib.pyplot as plt
 
-        fig, axes = plt.subplots(1, 2, figsize=(9, 3.5))
-        for ax, key, fixed in ((axes[0], "rho", "m"), (axes[1], "m", "rho")):
-            sel = [s for s in scaling if s[fixed] == 2 and (key == "rho" or s["rho"] == 2)]
-            sel = [s for s in sel if (key == "rho" and s["m"] == 2) or (key == "m")]
+        fig, axes = plt.subplots(1, 2, figsize=(9, 3.6))
+        labels = {"a": f"(a) toolbox, {backend}", "p": "(p) toolbox, python",
+                  "c": "(c) one numpy function", "d": "(d) one numba function"}
+        for ax, key, fixed, value in ((axes[0], "rho", "m", 2), (axes[1], "m", "rho", 2)):
+            sel = sorted((s for s in scaling if s[fixed] == value), key=lambda s: s[key])
             xs = [s[key] for s in sel]
-            ax.plot(xs, [s["a"] for s in sel], "o-", label="(a) toolbox")
-            ax.plot(xs, [s["c"] for s in sel], "s--", label="(c) one numpy function")
-            ax.set_xlabel("relative degree" if key == "rho" else "actuators")
+            for k, style in zip("apcd", ("o-", "v-", "s--", "d:")):
+                ax.semilogy(xs, [s[k] for s in sel], style, label=labels[k])
+            ax.set_xlabel("relative degree rho (m = 2)" if key == "rho"
+                          else "actuators m (rho = 2)")
             ax.set_ylabel("wall time for 10 s [s]")
+            ax.set_xticks(xs)
             ax.grid(True, alpha=0.3)
-            ax.legend()
+        axes[0].legend(fontsize=8)
         fig.tight_layout()
         fig.savefig(out / "scaling.png", dpi=120)
         report.append(dict(scaling=scaling))

@@ -7,8 +7,18 @@ blocks (the controller's command drives the actuators, whose outputs drive the
 plant, whose state derivative the controller needs for the command rate), so
 one pass in a fixed order suffices once each block's outputs are split into
 the *stages* of its :class:`~hysteresis_ftc._kernel.Kernel`. That order is
-computed once here, and the pass is generated as straight-line Python code
-with the index maps baked in.
+computed once here. Two back ends then evaluate the pass:
+
+``"numba"``
+    When every block states its equations symbolically, the whole loop is
+    printed as one straight-line function (:mod:`~hysteresis_ftc._codegen`)
+    and compiled by numba, with a Jacobian by forward differences inside the
+    compiled code.
+``"python"``
+    Generated glue code calls each stage's compiled scalar function in
+    order, with the index maps baked in; the Jacobian is assembled from the
+    blocks' own by the chain rule. It needs nothing beyond the package's
+    dependencies and serves any block, including foreign ones.
 """
 
 from __future__ import annotations
@@ -16,10 +26,14 @@ from __future__ import annotations
 import control as ct
 import numpy as np
 
+from . import _codegen
 from ._kernel import kernel_of
 from ._meta import attach, block_info
 
-__all__ = ["compile_loop", "CompiledLoop", "AlgebraicLoopError"]
+__all__ = ["compile_loop", "CompiledLoop", "AlgebraicLoopError", "BACKENDS"]
+
+#: Accepted values of the ``backend`` parameter.
+BACKENDS = ("auto", "numba", "python")
 
 
 class AlgebraicLoopError(ValueError):
@@ -41,10 +55,23 @@ def _sum(terms):
 class CompiledLoop:
     """Evaluation plan of an interconnected system (see :func:`compile_loop`).
 
+    Parameters
+    ----------
+    loop : control.InterconnectedSystem
+    backend : {"auto", "numba", "python"}, default="auto"
+        See :func:`compile_loop`.
+
     Attributes
     ----------
+    backend : str
+        The back end in use, ``"numba"`` or ``"python"``.
     order : list of (str, int)
         Block names and stage numbers in evaluation order.
+    source : str or None
+        With the ``"numba"`` back end, the generated module's source.
+    params : numpy.ndarray or None
+        With the ``"numba"`` back end, the block parameters the generated
+        functions read.
     rhs : callable
         ``rhs(t, x)`` with ``x`` a numpy array, returning the derivative.
     outputs : callable
@@ -53,11 +80,16 @@ class CompiledLoop:
         ``outputs_vectorized(t, X)`` for ``t`` of shape ``(N,)`` and ``X`` of
         shape ``(nstates, N)``, returning ``(noutputs, N)``.
     jacobian : callable or None
-        ``jacobian(t, x)`` of the loop's right-hand side, assembled from the
-        blocks' Jacobians, or ``None`` if a block has none.
+        ``jacobian(t, x)`` of the loop's right-hand side: assembled from the
+        blocks' Jacobians (``"python"``; ``None`` if a block has none), or
+        forward differences in compiled code (``"numba"``).
     """
 
-    def __init__(self, loop):
+    def __init__(self, loop, backend="auto"):
+        if backend not in BACKENDS:
+            raise ValueError(
+                f"The 'backend' parameter of compile_loop must be one of "
+                f"{list(BACKENDS)}. Got {backend!r} instead.")
         if not isinstance(loop, ct.InterconnectedSystem):
             raise TypeError(
                 "The 'loop' parameter of compile_loop must be a "
@@ -103,6 +135,38 @@ class CompiledLoop:
         self.order = [(subs[nodes[n][0]].name, nodes[n][1]) for n in self.order_nodes]
         self.nodes = nodes
         self._build()
+        self.backend, self.source, self.params = "python", None, None
+        self._resolve_backend(backend)
+
+    def _resolve_backend(self, backend):
+        if backend == "python":
+            return
+        plain = [s.name for s, k in zip(self.loop.syslist, self.kernels)
+                 if k.symbolic is None]
+        if backend == "auto" and (plain or not _codegen.numba_available()):
+            return
+        if plain:
+            raise ValueError(
+                "The 'backend' parameter of compile_loop is 'numba', which needs "
+                "every block's equations in symbolic form, but the blocks "
+                f"{plain} have only callables (a foreign block, or a plant with a "
+                "callable eta or d). Use backend='python' or 'auto'.")
+        if not _codegen.numba_available():
+            raise ImportError(
+                "The 'backend' parameter of compile_loop is 'numba', but numba "
+                "cannot be imported; install it with pip install "
+                "'hysteresis-ftc[fast]', or use backend='python' or 'auto'.")
+        source, params = _codegen.generate_source(self)
+        fns = _codegen.load(source, "numba")
+        rhs, out, grid, jac = (fns["rhs"], fns["outputs"], fns["outputs_grid"],
+                               fns["jacobian"])
+        self.python_rhs, self.python_jacobian = self.rhs, self.jacobian
+        self.rhs = lambda t, x: rhs(float(t), x, params)
+        self.outputs = lambda t, x: out(float(t), np.asarray(x, dtype=float), params)
+        self.outputs_vectorized = lambda t, X: grid(
+            np.asarray(t, dtype=float), np.ascontiguousarray(X, dtype=float), params)
+        self.jacobian = lambda t, x: jac(float(t), x, params)
+        self.backend, self.source, self.params = "numba", source, params
 
     @staticmethod
     def _toposort(nodes, deps, subs):
@@ -196,7 +260,7 @@ class CompiledLoop:
         vout_src = ("def outputs_vectorized(t, x):\n    x = list(x)\n    "
                     + glue + "\n    return np.array(np.broadcast_arrays("
                     + ", ".join(out_rows) + ", t)[:-1], dtype=float)\n")
-        self.source = rhs_src
+        self.glue_source = rhs_src
         self.rhs = make("scalar", rhs_src)["rhs"]
         self.outputs = make("scalar", out_src)["outputs"]
         if all(self.kernels[b].stages[si].vfn is not None for b, si in self.nodes):
@@ -264,7 +328,7 @@ class CompiledLoop:
                              np.ascontiguousarray(self.C[:, used]), slices)
 
 
-def compile_loop(loop):
+def compile_loop(loop, *, backend="auto"):
     """Compile an interconnected closed loop into a single fast system.
 
     The result has the same (no) inputs, outputs, states and signal names as
@@ -280,6 +344,17 @@ def compile_loop(loop):
         :func:`hysteresis_ftc.systems.closed_loop`. Blocks from outside the
         package are evaluated through their python-control functions (one
         stage reading all inputs).
+    backend : {"auto", "numba", "python"}, default="auto"
+        ``"numba"`` generates the whole loop as one function from the
+        blocks' symbolic equations and compiles it with numba (the ``fast``
+        extra). The source depends only on the loop's structure, the
+        parameters being passed at run time, and the machine code is cached
+        on disk (see :func:`hysteresis_ftc._codegen.cache_dir`), so a
+        parameter study compiles once: the first compile of the paper's loop
+        takes about 6 s, a cached load under 1 s. ``"python"`` calls the
+        blocks' compiled scalar functions from generated glue code and
+        needs no compiler. ``"auto"`` takes ``"numba"`` when numba is
+        installed and every block is symbolic, else ``"python"``.
 
     Returns
     -------
@@ -291,6 +366,8 @@ def compile_loop(loop):
     ------
     AlgebraicLoopError
         If the stages form a cycle; the message names the blocks.
+    ValueError, ImportError
+        If ``backend="numba"`` cannot be honoured; the message says why.
 
     Examples
     --------
@@ -300,7 +377,7 @@ def compile_loop(loop):
     >>> fast.state_labels == paper.closed_loop_case(1).state_labels
     True
     """
-    plan = CompiledLoop(loop)
+    plan = CompiledLoop(loop, backend)
     rhs, out = plan.rhs, plan.outputs
 
     sys = ct.nlsys(lambda t, x, u, params: rhs(t, x),

@@ -65,6 +65,10 @@ class Kernel:
         Indices of outputs that equal the state derivative (the plant's
         ``x_dot``, the update laws' rates), so a compiled loop reuses them
         instead of calling ``update`` again.
+    symbolic : Symbolic or None
+        The block's equations as sympy expressions, from which
+        :mod:`~hysteresis_ftc._codegen` generates the whole loop as one
+        function; ``None`` for a block that has only callables.
     """
 
     stages: tuple
@@ -72,6 +76,7 @@ class Kernel:
     jacobian: object = None
     name: str = field(default="")
     derivative_outputs: tuple = None
+    symbolic: object = None
 
 
 def _has_feedthrough(sys, trials=5):

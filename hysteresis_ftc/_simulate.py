@@ -8,7 +8,7 @@ import control as ct
 import numpy as np
 import scipy.integrate
 
-from ._compile import CompiledLoop
+from ._compile import BACKENDS, CompiledLoop
 from ._initial_state import initial_state
 from ._meta import block_info
 from ._validation import check_int, check_real, fail
@@ -84,8 +84,10 @@ def _guarded_solver(method, rhs, watch, max_steps, deadline, timeout, state_boun
     """A ``solve_ivp`` method class: ``method`` with the run's guards.
 
     After every accepted step it checks the number of steps, the state's
-    magnitude and the wall clock, and ends the integration with a message
-    (status -1, the response so far kept) when one is exceeded. With ``rhs``
+    magnitude and the wall clock. A step that exceeds one is still accepted,
+    so that ``solve_ivp`` records its output points (a run stopped in its
+    first step would otherwise have none, not even ``t0``), and the next
+    step ends the integration with the message (status -1). With ``rhs``
     it also evaluates the compiled loop directly: the loop has no input, so
     python-control's per-call input interpolation has nothing to do.
     """
@@ -96,6 +98,8 @@ def _guarded_solver(method, rhs, watch, max_steps, deadline, timeout, state_boun
             super().__init__(fun if rhs is None else rhs, t0, y0, t_bound, **options)
 
         def _step_impl(self):
+            if watch["why"] is not None:
+                return False, watch["why"]
             success, message = super()._step_impl()
             if not success:
                 return success, message
@@ -109,26 +113,36 @@ def _guarded_solver(method, rhs, watch, max_steps, deadline, timeout, state_boun
                 watch["why"] = f"a state exceeded state_bound = {state_bound:g}"
             elif deadline is not None and time.perf_counter() > deadline:
                 watch["why"] = f"the time limit of {timeout:g} s was reached"
-            else:
-                return True, None
-            return False, watch["why"]
+            return True, None
 
     Guarded.__name__ = f"Guarded{base.__name__}"
     return Guarded
 
 
-def _plan(system):
-    """The compiled plan of ``system``, built once and kept on the system."""
+def _plan(system, backend):
+    """The compiled plan of ``system`` for ``backend``, built once and kept.
+
+    The default plan is ``system.compiled`` (as :func:`compile_loop` sets
+    it); plans for an explicit other back end are kept beside it.
+    """
     plan = getattr(system, "compiled", None)
-    if plan is None and isinstance(system, ct.InterconnectedSystem):
-        plan = CompiledLoop(system)
-        system.compiled = plan
-    return plan
+    if plan is not None and backend in ("auto", plan.backend):
+        return plan
+    loop = system if plan is None else plan.loop
+    if not isinstance(loop, ct.InterconnectedSystem):
+        return None
+    plans = loop.__dict__.setdefault("_hysteresis_ftc_plans", {})
+    if backend not in plans:
+        plans[backend] = CompiledLoop(loop, backend)
+    if plan is None and backend == "auto":
+        system.compiled = plans[backend]
+    return plans[backend]
 
 
 def simulate(system, t_final, *, initial=None, n_points=1001, method="LSODA",
              rtol=1e-6, atol=1e-8, max_step=None, state_bound=1e8,
-             max_steps=50_000, timeout=120.0, compiled=True, jacobian=True):
+             max_steps=50_000, timeout=120.0, compiled=True, backend="auto",
+             jacobian=True):
     """Simulate a closed loop with ``control.input_output_response``.
 
     The horizon is cut at every failure instant recorded by the blocks, and
@@ -170,10 +184,16 @@ def simulate(system, t_final, *, initial=None, n_points=1001, method="LSODA",
         (same trajectories, a fraction of the cost) and compute the outputs
         in one vectorised call after the solve. ``False`` integrates
         ``system`` itself, through python-control's own evaluation.
+    backend : {"auto", "numba", "python"}, default="auto"
+        The compiled loop's back end (see :func:`hysteresis_ftc.compile_loop`):
+        ``"auto"`` is numba when it is installed and every block is
+        symbolic. Only with ``compiled``.
     jacobian : bool, default=True
-        Give the implicit methods (LSODA, Radau, BDF) the loop's Jacobian,
-        assembled from the blocks' symbolic Jacobians, instead of letting
-        them estimate it by finite differences. Only with ``compiled``.
+        Give the implicit methods (LSODA, Radau, BDF) the loop's Jacobian
+        (assembled from the blocks' symbolic Jacobians with the ``"python"``
+        back end, forward differences in compiled code with ``"numba"``)
+        instead of letting them estimate it column by column through
+        Python calls. Only with ``compiled``.
 
     Returns
     -------
@@ -206,7 +226,9 @@ def simulate(system, t_final, *, initial=None, n_points=1001, method="LSODA",
                  "finite floats", initial)
 
     max_steps = check_int(_CALLER, "max_steps", max_steps, low=1)
-    plan = _plan(system) if compiled else None
+    if backend not in BACKENDS:
+        fail(_CALLER, "backend", f"one of {list(BACKENDS)}", backend)
+    plan = _plan(system, backend) if compiled else None
     if plan is not None:
         plan.rhs(0.0, x)  # compiles what the blocks compile lazily, off the clock
     deadline = None if timeout is None else time.perf_counter() + timeout
@@ -243,7 +265,7 @@ def simulate(system, t_final, *, initial=None, n_points=1001, method="LSODA",
         ts.append(t_seg[ok])
         xs.append(np.asarray(resp.states)[:, ok])
         ys.append(np.asarray(resp.outputs)[:, ok] if plan is None else None)
-        if not resp.success or t_seg.size < times.size:
+        if not resp.success or t_seg.size < times.size or watch["why"] is not None:
             t_reached = float(max(watch["t"], t_seg[-1] if t_seg.size else t0))
             why = watch["why"] or str(resp.message).removeprefix("solve_ivp failed: ")
             partial = _assemble(system, plan, ts, ys, xs, success=False, message=why)

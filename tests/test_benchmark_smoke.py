@@ -23,6 +23,8 @@ def test_benchmark_quick_run_agrees_and_reports(tmp_path):
     report = json.loads((tmp_path / "results.json").read_text())
     rows = {entry["loop"]: entry for entry in report if "loop" in entry}
     for entry in rows.values():
-        assert set(entry["rows"]) == {"a", "b", "c", "d", "e"}
-        # the toolbox is as accurate as the one-function right-hand side
+        assert set(entry["rows"]) == {"a", "p", "b", "c", "d", "e"}
+        # both back ends are as accurate as the one-function right-hand side
         assert entry["agree"]["a"] <= 10 * entry["agree"]["c"] + 1e-9
+        assert entry["agree"]["p"] <= 10 * entry["agree"]["c"] + 1e-9
+    assert "(a) runs the 'numba' back end" in run.stdout  # the test extra has numba

@@ -162,10 +162,15 @@ def test_state_bound_turns_a_finite_escape_into_simulation_error():
     np.testing.assert_allclose(k_hat1, 0.01, rtol=1e-9)  # no rescue by adaptation
 
 
-def test_timeout_turns_a_long_run_into_simulation_error():
+@pytest.mark.parametrize("backend", ["python", "auto"])
+def test_timeout_turns_a_long_run_into_simulation_error(backend):
+    # A limit far below the cost of one step of the horizon: it must stop
+    # the run whatever the machine's speed (the compiled loop covers 100 s of
+    # this loop in a fraction of a second).
     with pytest.raises(SimulationError, match="time limit") as info:
-        simulate(_loop(), 100.0, n_points=11, timeout=0.2)
-    assert 0.0 <= info.value.t_reached < 100.0
+        simulate(_loop(), 1000.0, n_points=11, timeout=1e-6, backend=backend)
+    assert 0.0 <= info.value.t_reached < 1000.0
+    assert info.value.response is not None
 
 
 @pytest.mark.parametrize("kwargs, match", [

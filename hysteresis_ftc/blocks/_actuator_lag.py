@@ -5,6 +5,7 @@ from __future__ import annotations
 import control as ct
 import numpy as np
 
+from .. import _codegen as cg
 from .._kernel import Kernel, Stage
 from .._meta import attach
 from .._validation import check_name, check_real
@@ -12,6 +13,12 @@ from .._validation import check_name, check_real
 __all__ = ["actuator_lag"]
 
 _CALLER = "actuator_lag"
+
+
+def _symbolic_form():
+    """``tau w' = uc - w`` for code generation: parameter tau."""
+    (w,), (uc,), (tau,) = cg.state_symbols(1), cg.input_symbols(1), cg.param_symbols(1)
+    return [w, (uc - w) / tau], [(uc - w) / tau]
 
 
 def actuator_lag(*, name="lag", tau=0.01, w0=0.0):
@@ -56,7 +63,9 @@ def actuator_lag(*, name="lag", tau=0.01, w0=0.0):
 
     kernel = Kernel(stages=(Stage((0,), (), state, state), Stage((1,), (0,), rate, rate)),
                     update=rate, jacobian=jacobian, name=name,
-                    derivative_outputs=(1,))
+                    derivative_outputs=(1,),
+                    symbolic=cg.Symbolic(key=("actuator_lag",), params=(tau,),
+                                         build=_symbolic_form))
     sys = ct.nlsys(update, output, name=name, inputs=["uc"],
                    outputs=["w", "w_dot"], states=["w"])
     return attach(sys, factory="actuator_lag", x0=[w0], kernel=kernel,

@@ -2,9 +2,13 @@
 
 from __future__ import annotations
 
+import functools
+
 import control as ct
 import numpy as np
+import sympy as sp
 
+from .. import _codegen as cg
 from .._kernel import Kernel, Stage
 from .._meta import attach
 from .._model import StrictFeedbackModel
@@ -13,6 +17,25 @@ from .._validation import check_name, check_spd, check_vector, fail
 __all__ = ["adaptive_laws"]
 
 _CALLER = "adaptive_laws"
+
+
+def _symbolic_form(q, nk, pattern, pattern_k):
+    """(12)-(13) for code generation.
+
+    Parameters: the nonzero entries of ``Gamma`` and then of ``Gamma_k``,
+    row-major, at the positions ``pattern`` and ``pattern_k``.
+    """
+    X, U = cg.state_symbols(q + nk), cg.input_symbols(q + nk + 1)
+    P = iter(cg.param_symbols(len(pattern) + len(pattern_k)))
+    G = sp.zeros(q, q)
+    for i, j in pattern:
+        G[i, j] = next(P)
+    Gk = sp.zeros(nk, nk)
+    for i, j in pattern_k:
+        Gk[i, j] = next(P)
+    tau, omega, z_rho = sp.Matrix(U[:q]), sp.Matrix(U[q:q + nk]), U[q + nk]
+    rates = list(G * tau) + list(-z_rho * (Gk * omega))
+    return list(X) + rates, rates
 
 
 def adaptive_laws(model, *, name="adaptation", Gamma=1.0, Gamma_k=1.0,
@@ -94,10 +117,17 @@ def adaptive_laws(model, *, name="adaptation", Gamma=1.0, Gamma_k=1.0,
         Hu[n:] = Fu
         return Fx0, Fu, Hx0, Hu
 
+    pattern = tuple(zip(*map(np.ndarray.tolist, np.nonzero(Gamma))))
+    pattern_k = tuple(zip(*map(np.ndarray.tolist, np.nonzero(Gamma_k))))
+    symbolic = cg.Symbolic(
+        key=("adaptive_laws", q, nk, pattern, pattern_k),
+        params=tuple(Gamma[i, j] for i, j in pattern)
+        + tuple(Gamma_k[i, j] for i, j in pattern_k),
+        build=functools.partial(_symbolic_form, q, nk, pattern, pattern_k))
     kernel = Kernel(stages=(Stage(tuple(range(n)), (), estimates, estimates),
                             Stage(tuple(range(n, 2 * n)), tuple(range(n + 1)), rates, rates)),
                     update=rates, jacobian=jacobian, name=name,
-                    derivative_outputs=tuple(range(n, 2 * n)))
+                    derivative_outputs=tuple(range(n, 2 * n)), symbolic=symbolic)
 
     states = [f"a_hat[{i}]" for i in range(q)] + [f"k_hat[{i}]" for i in range(nk)]
     sys = ct.nlsys(

@@ -2,9 +2,13 @@
 
 from __future__ import annotations
 
+import functools
+
 import control as ct
 import numpy as np
+import sympy as sp
 
+from .. import _codegen as cg
 from .._kernel import Kernel, Stage
 from .._meta import attach
 from .._validation import check_name, check_real
@@ -27,6 +31,20 @@ def bouc_wen_rate(zeta, uc_dot, chi1, chi2, L):
         return uc_dot - chi1 * abs(uc_dot) * zeta - chi2 * uc_dot * az
     return (uc_dot - chi1 * abs(uc_dot) * az ** (L - 1.0) * zeta
             - chi2 * uc_dot * az ** L)
+
+
+def _symbolic_form(L):
+    """The law (2) for code generation: parameters mu1, mu2, chi1, chi2 (, L)."""
+    (zeta,), (uc, uc_dot) = cg.state_symbols(1), cg.input_symbols(2)
+    P = cg.param_symbols(4 if L == 1.0 else 5)
+    mu1, mu2, chi1, chi2 = P[:4]
+    az = sp.Abs(zeta)
+    if L == 1.0:
+        rate = uc_dot - chi1 * sp.Abs(uc_dot) * zeta - chi2 * uc_dot * az
+    else:
+        rate = (uc_dot - chi1 * sp.Abs(uc_dot) * az ** (P[4] - 1) * zeta
+                - chi2 * uc_dot * az ** P[4])
+    return [mu1 * uc + mu2 * zeta], [rate]
 
 
 def bouc_wen_actuator(*, name="actuator", mu1=1.0, mu2=1.0, chi1=1.0,
@@ -108,8 +126,13 @@ def bouc_wen_actuator(*, name="actuator", mu1=1.0, mu2=1.0, chi1=1.0,
     def output(t, x, u, params):
         return np.array(v(t, x, u))
 
+    smooth = L == 1.0
+    symbolic = cg.Symbolic(
+        key=("bouc_wen", smooth),
+        params=(mu1, mu2, chi1, chi2) if smooth else (mu1, mu2, chi1, chi2, L),
+        build=functools.partial(_symbolic_form, 1.0 if smooth else None))
     kernel = Kernel(stages=(Stage((0,), (0,), v, v),), update=rate,
-                    jacobian=jacobian, name=name)
+                    jacobian=jacobian, name=name, symbolic=symbolic)
     sys = ct.nlsys(update, output, name=name, inputs=["uc", "uc_dot"],
                    outputs=["v"], states=["zeta"])
     return attach(sys, factory="bouc_wen_actuator", x0=[zeta0], kernel=kernel,

@@ -2,11 +2,15 @@
 
 from __future__ import annotations
 
+import functools
+
 import control as ct
 import numpy as np
+import sympy as sp
 
 from .. import gains as _gains
 from .._design import design_backstepping
+from .. import _codegen as cg
 from .._kernel import Kernel, Stage
 from .._meta import attach
 from .._model import StrictFeedbackModel
@@ -15,6 +19,22 @@ from .._validation import check_name, check_spd, check_vector, fail
 __all__ = ["backstepping_controller"]
 
 _CALLER = "backstepping_controller"
+
+
+def _symbolic_form(model, gain_expr):
+    """(5)-(11) and the exact command rate for code generation.
+
+    Parameters: ``c`` then ``Gamma`` (row-major); ``g`` and ``g'`` are the
+    gain's expression in time.
+    """
+    design = design_backstepping(model)
+    U = cg.input_symbols(len(design.input_symbols))
+    P = cg.param_symbols(len(design.c) + len(design.Gamma))
+    g = gain_expr.xreplace({sp.Symbol("t"): cg.T})
+    canon = dict(zip(design.input_symbols, U))
+    canon.update(zip([*design.c, *design.Gamma], P))
+    canon.update({model.t: cg.T, design.g: g, design.g_dot: sp.diff(g, cg.T)})
+    return [sp.sympify(e).xreplace(canon) for e in design.controller_outputs], None
 
 
 def backstepping_controller(model, *, name="controller", c=None, Gamma=1.0,
@@ -131,7 +151,10 @@ def backstepping_controller(model, *, name="controller", c=None, Gamma=1.0,
                       command_stage, v_command_stage),
                 Stage(tuple(range(m, 2 * m)), tuple(range(n_in)), rate_stage,
                       v_rate_stage)),
-        jacobian=jacobian_symbolic if symbolic else jacobian_differences, name=name)
+        jacobian=jacobian_symbolic if symbolic else jacobian_differences, name=name,
+        symbolic=cg.Symbolic(key=("backstepping_controller", model, gain.expr),
+                             params=tuple(consts),
+                             build=functools.partial(_symbolic_form, model, gain.expr)))
 
     def vec(base, n):
         return [f"{base}[{i}]" for i in range(n)]

@@ -4,7 +4,9 @@ from __future__ import annotations
 
 import control as ct
 import numpy as np
+import sympy as sp
 
+from .. import _codegen as cg
 from .._kernel import Kernel, Stage
 from .._meta import attach
 from .._validation import check_name
@@ -32,6 +34,12 @@ def check_failure(caller, name, failure):
     raise TypeError(
         f"The {name!r} parameter of {caller} must be None, PartialLoss(at, rho) "
         f"or Stuck(at, value). Got {failure!r} instead.")
+
+
+def _symbolic_form():
+    """(3) for code generation: parameters ``t_F`` (inf if healthy), rho, u_k."""
+    (v,), (at, rho, uk) = cg.input_symbols(1), cg.param_symbols(3)
+    return [sp.Piecewise((v, cg.T < at), (rho * v + uk, True))], None
 
 
 def failure_switch(*, name="failure", failure=None):
@@ -83,8 +91,10 @@ def failure_switch(*, name="failure", failure=None):
         return (np.zeros((0, 0)), np.zeros((0, 1)), np.zeros((1, 0)),
                 np.array([[gain]]))
 
+    symbolic = cg.Symbolic(key=("failure_switch",), params=(at, rho, uk),
+                           build=_symbolic_form)
     kernel = Kernel(stages=(Stage((0,), (0,), u, u_vectorized),), jacobian=jacobian,
-                    name=name)
+                    name=name, symbolic=symbolic)
     sys = ct.nlsys(None, output, name=name, inputs=["v"], outputs=["u"])
     return attach(sys, factory="failure_switch", events=events, kernel=kernel,
                   params=dict(failure=failure))

@@ -8,6 +8,7 @@ import control as ct
 import numpy as np
 import sympy as sp
 
+from .. import _codegen as cg
 from .._kernel import Kernel, Stage
 from .._meta import attach
 from .._model import StrictFeedbackModel
@@ -54,7 +55,17 @@ class _PlantCode:
         self.rhs = rhs
         self.args = [t, *model.x, *model.xi, *u_sym, *model.a_symbols, *b_sym]
         self.wrt = [*model.x, *model.xi, *u_sym]
+        self.m = m
         self.scalar = sp.lambdify(self.args, rhs, modules="math", cse=True)
+
+    def symbolic_form(self):
+        """(1) for code generation: parameters ``a`` then ``b``."""
+        t, n, m = self.args[0], len(self.wrt) - self.m, self.m
+        X, U = cg.state_symbols(n), cg.input_symbols(m)
+        P = cg.param_symbols(len(self.args) - 1 - n - m)
+        canon = dict(zip(self.args, (cg.T, *X, *U, *P)))
+        rhs = [sp.sympify(e).xreplace(canon) for e in self.rhs]
+        return [*X, X[0], *rhs], rhs
 
     @functools.cached_property
     def vectorized(self):
@@ -159,12 +170,14 @@ def plant(model, *, name="plant", a=None, b=None, eta=None, d=None, x0=None,
         return J[:, :n], J[:, n:], Hx, Hu
 
     exact = eta_fun is None and d_fun is None
+    symbolic = (cg.Symbolic(key=("plant", model, eta_expr, d_expr), params=tuple(consts),
+                            build=code.symbolic_form) if exact else None)
     kernel = Kernel(
         stages=(Stage(tuple(range(n + 1)), (), state_outputs, state_outputs),
                 Stage(tuple(range(n + 1, 2 * n + 1)), tuple(range(m)), derivative,
                       derivative_vectorized)),
         update=derivative, jacobian=jacobian if exact else None, name=name,
-        derivative_outputs=tuple(range(n + 1, 2 * n + 1)))
+        derivative_outputs=tuple(range(n + 1, 2 * n + 1)), symbolic=symbolic)
 
     def update(t, x, u, params):
         return np.array(derivative(t, x.tolist(), u.tolist()))

@@ -8,6 +8,7 @@ import control as ct
 import numpy as np
 import sympy as sp
 
+from .. import _codegen as cg
 from .._kernel import Kernel, Stage
 from .._meta import attach
 from .._validation import check_expr, check_int, check_name, fail
@@ -25,6 +26,13 @@ def _reference_code(expr, order, t):
         derivs.append(sp.diff(derivs[-1], t))
     return (sp.lambdify([t], derivs, modules="math", cse=True),
             sp.lambdify([t], derivs, modules="numpy", cse=True))
+
+
+def _symbolic_form(expr, order, t):
+    derivs = [expr.subs(t, cg.T)]
+    for _ in range(order):
+        derivs.append(sp.diff(derivs[-1], cg.T))
+    return derivs, None
 
 
 def reference(expr, *, name="reference", order=3, t=None):
@@ -71,8 +79,10 @@ def reference(expr, *, name="reference", order=3, t=None):
         return (np.zeros((0, 0)), np.zeros((0, 0)), np.zeros((order + 1, 0)),
                 np.zeros((order + 1, 0)))
 
+    symbolic = cg.Symbolic(key=("reference", expr, order, t), params=(),
+                           build=functools.partial(_symbolic_form, expr, order, t))
     kernel = Kernel(stages=(Stage(tuple(range(order + 1)), (), yr, yr_vectorized),),
-                    jacobian=jacobian, name=name)
+                    jacobian=jacobian, name=name, symbolic=symbolic)
     sys = ct.nlsys(None, output, name=name, inputs=0,
                    outputs=[f"yr[{k}]" for k in range(order + 1)])
     return attach(sys, factory="reference", kernel=kernel,

@@ -1,0 +1,398 @@
+"""Generate a whole closed loop as one function, optionally compiled by numba.
+
+:func:`~hysteresis_ftc.compile_loop` orders the stages of the blocks'
+kernels once. When every block also states its equations symbolically (a
+:class:`Symbolic` on its kernel), this module prints the whole loop, in
+that order, as the straight-line source of a single module:
+
+``rhs(t, x, p)``
+    the state derivative;
+``outputs(t, x, p)`` and ``outputs_grid(T, X, p)``
+    the loop outputs at one point and over a grid;
+``jacobian(t, x, p)``
+    forward differences of ``rhs`` (what LSODA would form itself, in one
+    call instead of ``n + 1``).
+
+Block parameters (gains, true plant parameters, hysteresis constants,
+failure instants) are not printed into the source but read from the vector
+``p``. The source therefore depends on the loop's *structure* only, and
+all the runs of a parameter study share one compiled module: with numba,
+compiled once per machine, since the module is written to a cache
+directory and numba caches its machine code beside it.
+
+The same source runs as plain Python when numba is absent
+(``backend="python"``), which keeps the generator tested without it.
+"""
+
+from __future__ import annotations
+
+import functools
+import hashlib
+import importlib.util
+import os
+import re
+import sys
+import tempfile
+from dataclasses import dataclass
+from pathlib import Path
+
+import numpy as np
+import sympy as sp
+from sympy.printing.pycode import PythonCodePrinter
+
+__all__ = ["Symbolic", "T", "state_symbols", "input_symbols", "param_symbols",
+           "generate_source", "load", "numba_available", "cache_dir"]
+
+#: The time symbol of every :class:`Symbolic` block.
+T = sp.Symbol("_T", real=True)
+
+
+def state_symbols(n):
+    """Canonical symbols ``_X0 .. _X{n-1}`` of a block's states."""
+    return tuple(sp.Symbol(f"_X{i}", real=True) for i in range(n))
+
+
+def input_symbols(n):
+    """Canonical symbols ``_U0 .. _U{n-1}`` of a block's inputs."""
+    return tuple(sp.Symbol(f"_U{i}", real=True) for i in range(n))
+
+
+def param_symbols(n):
+    """Canonical symbols ``_P0 .. _P{n-1}`` of a block's parameters."""
+    return tuple(sp.Symbol(f"_P{i}", real=True) for i in range(n))
+
+
+@dataclass(frozen=True)
+class Symbolic:
+    """A block's equations in canonical symbols, for code generation.
+
+    Attributes
+    ----------
+    key : hashable
+        Identifies the expressions up to the parameter values: two blocks
+        with equal keys must build equal expressions. Generated code is
+        cached by it, so a study that rebuilds its loop for every run
+        generates and compiles once.
+    params : tuple of float
+        Values of ``_P0, _P1, ...`` for this block.
+    build : callable
+        ``build() -> (outputs, update)``: sympy expressions of the block
+        outputs (all of them, in output order) and of the state derivative
+        (``None`` without states), in :data:`T`, :func:`state_symbols`,
+        :func:`input_symbols` and :func:`param_symbols`. Called once per key.
+    """
+
+    key: object
+    params: tuple
+    build: object
+
+
+_NAME = re.compile(r"\b_([XUPCYD])(\d+)\b|\b_T\b")
+
+
+class _Printer(PythonCodePrinter):
+    """Python source with ``math`` functions, floats printed to round-trip."""
+
+    def _print_Float(self, expr):
+        return repr(float(expr))
+
+
+def _print(expr):
+    return _Printer({"fully_qualified_modules": True, "inline": True,
+                     "allow_unknown_functions": False}).doprint(expr)
+
+
+_FRAGMENTS = {}
+
+
+def _fragment(key, stage_io, n_states, n_inputs, n_params, derivative_outputs,
+              build):
+    """Lines of one block, per stage, in canonical names.
+
+    Common subexpressions are shared across the block's stages: each is
+    emitted in the first stage that needs it. Returns a tuple with one
+    entry per stage (and a last one for the update, when the state
+    derivative is not among the outputs), each a tuple of ``(target,
+    source)`` pairs whose targets are ``_Y<output>``, ``_D<state>`` or
+    ``_C<k>``.
+    """
+    cache_key = (key, stage_io, n_states, n_inputs, n_params, derivative_outputs)
+    hit = _FRAGMENTS.get(cache_key)
+    if hit is None:
+        hit = _FRAGMENTS[cache_key] = _make_fragment(
+            key, stage_io, n_states, n_inputs, n_params, derivative_outputs, build)
+    return hit
+
+
+def _make_fragment(key, stage_io, n_states, n_inputs, n_params, derivative_outputs,
+                   build):
+    outputs, update = build()
+    exprs = [sp.sympify(e) for e in outputs]
+    n_out = len(exprs)
+    need_update = n_states > 0 and derivative_outputs is None
+    if need_update:
+        exprs += [sp.sympify(e) for e in update]
+    temps, reduced = sp.cse(exprs, symbols=sp.numbered_symbols("_C"), order="none")
+    temp_expr = dict(temps)
+    temp_rank = {s: k for k, (s, _) in enumerate(temps)}
+    base = ({T} | set(state_symbols(n_states)) | set(param_symbols(n_params)))
+    groups = [(outs, ins) for outs, ins in stage_io]
+    if need_update:
+        groups.append((tuple(range(n_out, len(exprs))), tuple(range(n_inputs))))
+    emitted, result = set(), []
+    for outs, ins in groups:
+        allowed = base | {input_symbols(n_inputs)[i] for i in ins}
+        needed, stack = set(), [s for o in outs for s in reduced[o].free_symbols]
+        while stack:
+            s = stack.pop()
+            if s in temp_expr and s not in needed and s not in emitted:
+                needed.add(s)
+                stack.extend(temp_expr[s].free_symbols)
+        lines = []
+        for s in sorted(needed, key=temp_rank.__getitem__):
+            lines.append((str(s), temp_expr[s]))
+        for o in outs:
+            target = f"_Y{o}" if o < n_out else f"_D{o - n_out}"
+            lines.append((target, reduced[o]))
+        for target, e in lines:
+            bad = {s for s in e.free_symbols
+                   if s not in allowed and s not in temp_expr}
+            if bad:
+                raise ValueError(
+                    f"the symbolic form of block {key[0]!r} uses "
+                    f"{sorted(map(str, bad))} in a stage that does not read them")
+        emitted |= needed
+        result.append(tuple((target, _print(e)) for target, e in lines))
+    return tuple(result)
+
+
+def _rename(src, b, x0, p0, y0):
+    """Canonical names of block ``b`` to the loop's local names."""
+    def sub(match):
+        kind, num = match.group(1), match.group(2)
+        if kind is None:
+            return "t"
+        k = int(num)
+        if kind == "X":
+            return f"x_{x0 + k}"
+        if kind == "P":
+            return f"p_{p0 + k}"
+        if kind == "Y":
+            return f"o{y0 + k}"
+        return f"{kind.lower()}{b}_{k}"
+    return _NAME.sub(sub, src)
+
+
+_IDENT = re.compile(r"[A-Za-z_]\w*")
+
+
+def _live(lines, results):
+    """Keep only the assignments that ``results`` depend on."""
+    need = set(_IDENT.findall(" ".join(results)))
+    kept = []
+    for target, src in reversed(lines):
+        if target in need:
+            kept.append((target, src))
+            need |= set(_IDENT.findall(src))
+    return kept[::-1]
+
+
+def generate_source(plan):
+    """Source of the module for the :class:`~hysteresis_ftc._compile.CompiledLoop`
+    ``plan``, whose kernels all have a :class:`Symbolic` form.
+
+    Returns
+    -------
+    source : str
+    params : numpy.ndarray
+        The parameter vector ``p`` of the generated functions.
+    """
+    subs, kernels = plan.loop.syslist, plan.kernels
+    p_off, params = [0], []
+    for k in kernels:
+        params.extend(float(v) for v in k.symbolic.params)
+        p_off.append(len(params))
+    frags = []
+    for b, (s, k) in enumerate(zip(subs, kernels)):
+        sym = k.symbolic
+        stage_io = tuple((tuple(st.outputs), tuple(st.inputs)) for st in k.stages)
+        deriv = None if k.derivative_outputs is None else tuple(k.derivative_outputs)
+        frags.append(_fragment((s.name, sym.key), stage_io, s.nstates, s.ninputs,
+                               len(sym.params), deriv, sym.build))
+
+    n_x = plan.x_off[-1]
+    lines = [(f"x_{i}", f"x[{i}]") for i in range(n_x)]
+    lines += [(f"p_{k}", f"p[{k}]") for k in range(len(params))]
+    defined_inputs = set()
+
+    def feed(b, inputs):
+        for i in inputs:
+            if (b, i) in defined_inputs:
+                continue
+            defined_inputs.add((b, i))
+            row = plan.C[plan.u_off[b] + i]
+            terms = [_term(f"o{j}", float(row[j])) for j in np.flatnonzero(row)]
+            lines.append((f"u{b}_{i}", " + ".join(terms) if terms else "0.0"))
+
+    def emit(b, entries):
+        offsets = (b, plan.x_off[b], p_off[b], plan.y_off[b])
+        for target, src in entries:
+            lines.append((_rename(target, *offsets), _rename(src, *offsets)))
+
+    for n in plan.order_nodes:
+        b, si = plan.nodes[n]
+        feed(b, kernels[b].stages[si].inputs)
+        emit(b, frags[b][si])
+    derivs = []
+    for b, (s, k) in enumerate(zip(subs, kernels)):
+        if not s.nstates:
+            continue
+        if k.derivative_outputs is not None:
+            derivs += [f"o{plan.y_off[b] + o}" for o in k.derivative_outputs]
+        else:
+            feed(b, range(s.ninputs))
+            emit(b, frags[b][-1])
+            derivs += [f"d{b}_{i}" for i in range(s.nstates)]
+    rows = _output_rows(plan)
+
+    def function(name, results, array):
+        body = [f"    {t} = {src}" for t, src in _live(lines, results)]
+        ret = [f"    {array} = np.empty({len(results)})"]
+        ret += [f"    {array}[{i}] = {r}" for i, r in enumerate(results)]
+        return "\n".join([f"@jit({_VECTOR_SIGNATURE!r})", f"def {name}(t, x, p):",
+                          *body, *ret,
+                          f"    return {array}", ""])
+
+    source = "\n".join([
+        '"""Generated by hysteresis_ftc._codegen from a compiled closed loop."""',
+        "import math", "import numpy as np", "",
+        function("rhs", derivs, "dx"), "",
+        function("outputs", rows, "out"), "",
+        f"@jit({_GRID_SIGNATURE!r})",
+        "def outputs_grid(T, X, p):",
+        f"    Y = np.empty(({len(rows)}, T.shape[0]))",
+        "    for k in range(T.shape[0]):",
+        "        Y[:, k] = outputs(T[k], X[:, k], p)",
+        "    return Y", "",
+        f"@jit({_MATRIX_SIGNATURE!r})",
+        "def jacobian(t, x, p):",
+        "    n = x.shape[0]",
+        "    f0 = rhs(t, x, p)",
+        "    J = np.empty((n, n))",
+        "    xp = x.copy()",
+        "    for j in range(n):",
+        "        h = 1.4901161193847656e-08 * max(1.0, abs(x[j]))",
+        "        xp[j] = x[j] + h",
+        "        J[:, j] = (rhs(t, xp, p) - f0) / (xp[j] - x[j])",
+        "        xp[j] = x[j]",
+        "    return J", ""])
+    return source, np.array(params, dtype=float)
+
+
+# Explicit signatures compile when the module is loaded (off the solver's
+# clock) and never again for another argument layout.
+_VECTOR_SIGNATURE = "float64[::1](float64, float64[:], float64[:])"
+_MATRIX_SIGNATURE = "float64[:, ::1](float64, float64[:], float64[:])"
+_GRID_SIGNATURE = "float64[:, ::1](float64[:], float64[:, :], float64[:])"
+
+
+def _term(src, gain):
+    if gain == 1.0:
+        return src
+    if gain == -1.0:
+        return f"-{src}"
+    return f"{gain!r} * {src}"
+
+
+def _output_rows(plan):
+    """Source of each loop output in terms of the block outputs ``o<j>``."""
+    n_y = plan.y_off[-1]
+    Om, rows = plan.loop.output_map, []
+    for r in range(Om.shape[0]):
+        terms = []
+        for j in np.flatnonzero(Om[r]):
+            if j < n_y:
+                terms.append(_term(f"o{j}", float(Om[r, j])))
+            else:
+                row = plan.C[j - n_y]
+                inner = " + ".join(_term(f"o{k}", float(row[k]))
+                                   for k in np.flatnonzero(row)) or "0.0"
+                terms.append(_term(f"({inner})", float(Om[r, j])))
+        rows.append(" + ".join(terms) if terms else "0.0")
+    return rows
+
+
+@functools.lru_cache(maxsize=1)
+def numba_available():
+    """Whether numba can be imported (the ``fast`` extra)."""
+    try:
+        import numba  # noqa: F401
+    except Exception:
+        return False
+    return True
+
+
+def cache_dir():
+    """Directory of the generated modules (and numba's machine code).
+
+    ``$HYSTERESIS_FTC_CACHE_DIR`` if set, else ``$XDG_CACHE_HOME`` or
+    ``~/.cache``, under ``hysteresis-ftc/loops``; the system's temporary
+    directory if that cannot be written.
+    """
+    env = os.environ.get("HYSTERESIS_FTC_CACHE_DIR")
+    if env:
+        candidates = [Path(env)]
+    else:
+        root = os.environ.get("XDG_CACHE_HOME") or Path.home() / ".cache"
+        candidates = [Path(root) / "hysteresis-ftc" / "loops"]
+    candidates.append(Path(tempfile.gettempdir()) / f"hysteresis-ftc-{os.getuid()}"
+                      / "loops")
+    for path in candidates:
+        try:
+            path.mkdir(parents=True, exist_ok=True)
+            if os.access(path, os.W_OK):
+                return path
+        except OSError:
+            continue
+    raise OSError("no writable cache directory for generated loops; set "
+                  "HYSTERESIS_FTC_CACHE_DIR")
+
+
+_LOADED = {}
+
+
+def load(source, backend):
+    """The generated module's functions, as a dict, for ``backend``.
+
+    ``"python"`` executes the source; ``"numba"`` writes it to
+    :func:`cache_dir` (atomically, named by its hash) and imports it with
+    ``numba.njit(cache=True)`` applied, so a later process reuses the
+    machine code. Loaded modules are kept for the life of the process.
+    """
+    digest = hashlib.sha256(source.encode()).hexdigest()[:20]
+    hit = _LOADED.get((digest, backend))
+    if hit is not None:
+        return hit
+    if backend == "python":
+        namespace = {"jit": lambda signature: (lambda f: f)}
+        exec(compile(source, f"<hysteresis_ftc loop {digest}>", "exec"), namespace)
+    elif backend == "numba":
+        import numba
+
+        path = cache_dir() / f"loop_{digest}.py"
+        if not path.exists():
+            tmp = path.with_name(f"{path.name}.{os.getpid()}.tmp")
+            tmp.write_text(source)
+            os.replace(tmp, path)
+        name = f"hysteresis_ftc_loop_{digest}"
+        spec = importlib.util.spec_from_file_location(name, path)
+        module = importlib.util.module_from_spec(spec)
+        module.jit = functools.partial(numba.njit, cache=True, error_model="numpy")
+        sys.modules[name] = module
+        spec.loader.exec_module(module)
+        namespace = vars(module)
+    else:
+        raise ValueError(f"unknown backend {backend!r}")
+    functions = {k: namespace[k] for k in ("rhs", "outputs", "outputs_grid", "jacobian")}
+    _LOADED[(digest, backend)] = functions
+    return functions
