@@ -79,7 +79,7 @@ def single_function_rhs(model, *, a, b, eta, c, Gamma, Gamma_k, reference, gain,
     subs.update({design.g: g_expr, design.g_dot: sp.diff(g_expr, t)})
     subs.update({design.c[i]: c[i] for i in range(rho)})
     subs.update({design.Gamma[i, j]: Gamma[i][j] for i in range(q) for j in range(q)})
-    uc = [e.subs(subs) for e in design.uc]
+    uc = [e.xreplace(subs) for e in design.uc]
     v = [actuators[j]["mu1"] * uc[j] + actuators[j]["mu2"] * zeta[j] for j in range(m)]
     u = [rho_f[j] * v[j] + uk_f[j] for j in range(m)]
     a_vec = sp.Matrix(a)
@@ -87,9 +87,9 @@ def single_function_rhs(model, *, a, b, eta, c, Gamma, Gamma_k, reference, gain,
     xdot.append(model.phi0 + (model.phi[rho - 1, :] * a_vec)[0]
                 + sum(b[j] * model.beta[j] * u[j] for j in range(m)) + eta)
     xidot = list(model.psi + model.phi_xi * a_vec)
-    tau = [e.subs(subs) for e in design.tau[-1]]
-    omega = [e.subs(subs) for e in design.omega]
-    z_rho = design.z[-1].subs(subs)
+    tau = [e.xreplace(subs) for e in design.tau[-1]]
+    omega = [e.xreplace(subs) for e in design.omega]
+    z_rho = design.z[-1].xreplace(subs)
     a_hat_dot = [sum(Gamma[i][j] * tau[j] for j in range(q)) for i in range(q)]
     k_hat_dot = [-z_rho * sum(Gamma_k[i][j] * omega[j] for j in range(m + 1))
                  for i in range(m + 1)]
@@ -97,12 +97,14 @@ def single_function_rhs(model, *, a, b, eta, c, Gamma, Gamma_k, reference, gain,
     rates.update(zip(design.xi_dot, xidot))
     rates.update(zip(design.a_hat_dot, a_hat_dot))
     rates.update(zip(design.k_hat_dot, k_hat_dot))
-    uc_dot = [e.subs(subs).subs(rates) for e in design.uc_dot]
+    uc_dot = [e.xreplace(subs).xreplace(rates) for e in design.uc_dot]
     zeta_dot = []
     for j in range(m):
         p = actuators[j]
-        zeta_dot.append(uc_dot[j] - p["chi1"] * sp.Abs(uc_dot[j]) * zeta[j]
-                        - p["chi2"] * uc_dot[j] * sp.Abs(zeta[j]))
+        # Abs unevaluated: its sign simplification of the composed rate takes
+        # minutes at rho = 4
+        zeta_dot.append(uc_dot[j] - p["chi1"] * sp.Abs(uc_dot[j], evaluate=False)
+                        * zeta[j] - p["chi2"] * uc_dot[j] * sp.Abs(zeta[j]))
     # the state order of closed_loop: plant, adaptation, then each actuator
     states = [*model.x, *model.xi, *design.a_hat, *design.k_hat, *zeta]
     rhs = xdot + xidot + a_hat_dot + k_hat_dot + zeta_dot
@@ -177,8 +179,13 @@ def paper_spec(case):
                 failures=paper.failures(case), name=f"paper case {case}")
 
 
-def chain_spec(rho, m, *, name=None):
-    """A relative-degree ``rho`` chain with ``m`` actuators and one failure."""
+def chain_spec(rho, m, *, c=5.0, name=None):
+    """A relative-degree ``rho`` chain with ``m`` actuators and one failure.
+
+    The scaling table uses ``c = 1``: with ``c_i = 5`` the ``rho = 4`` chain
+    is so stiff that LSODA takes more than 1e7 steps in its first 0.6 s
+    (measured), for every right-hand side alike.
+    """
     xs = sp.symbols(f"x1:{rho + 1}")
     t = sp.Symbol("t")
     phi = [sp.sin(xs[0])] * rho
@@ -193,7 +200,7 @@ def chain_spec(rho, m, *, name=None):
         failures[0] = PartialLoss(at=2.0, rho=0.5)
     act = dict(mu1=1.0, mu2=0.5, chi1=1.0, chi2=0.0, L=1.0)
     return dict(model=model, a=[0.5], b=[1.0] * m, eta=xs[0] ** 2 * sp.sin(t) / 20,
-                c=[5.0] * rho, Gamma=0.5, Gamma_k=0.1, a_hat0=[0.0],
+                c=[c] * rho, Gamma=0.5, Gamma_k=0.1, a_hat0=[0.0],
                 k_hat0=[1.0] + [0.0] * m, x0=[0.2] + [0.0] * (rho - 1),
                 reference=sp.sin(t), gain=hf.gains.bounded(1.0),
                 actuators=[act] * m, failures=failures,
@@ -336,6 +343,14 @@ def measure(spec, t_final, n_points, repeat, with_plain=True, with_numba=True):
     return rows, agree
 
 
+def _numba_version():
+    try:
+        import numba
+    except ImportError:
+        return "not installed"
+    return numba.__version__
+
+
 def fmt_ratio(rows, num, den, key="wall"):
     if num not in rows or den not in rows:
         return "   -  "
@@ -359,7 +374,8 @@ def main(argv=None):
 
     print(f"machine: {platform.machine()}, {os.cpu_count()} cores, "
           f"Python {platform.python_version()}, numpy {np.__version__}, scipy "
-          f"{scipy.__version__}, control {ct.__version__}")
+          f"{scipy.__version__}, control {ct.__version__}, numba "
+          f"{_numba_version()}, load average {os.getloadavg()[0]:.2f}")
     print(f"method {METHOD}, rtol {RTOL:g}, atol {ATOL:g}, horizon {t_final:g} s, "
           f"median of {repeat}\n")
     backend = "numba" if hf._codegen.numba_available() else "python"
@@ -390,12 +406,12 @@ def main(argv=None):
 
     if not args.quick:
         scaling = []
-        print("\nscaling (10 s, one failure at 2 s), wall time in s:")
+        print("\nscaling (chains with c_i = 1, 10 s, one failure at 2 s), wall time in s:")
         print(f"{'rho':>4}{'m':>4}{'states':>7}{'(a)':>9}{'(p)':>9}{'(c)':>9}{'(d)':>9}"
               f"{'a/c':>7}{'a/d':>7}{'p/c':>7}{'rhs a':>8}")
         cases = [(r, 2) for r in (1, 2, 3, 4)] + [(2, m) for m in (1, 4, 8)]
         for r, m in cases:
-            spec = chain_spec(r, m)
+            spec = chain_spec(r, m, c=1.0)
             rows, agree = measure(spec, t_final, n_points, max(1, repeat // 2),
                                   with_plain=False, with_numba=with_numba)
             n_states = r + 2 * m + 2

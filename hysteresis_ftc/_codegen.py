@@ -160,7 +160,8 @@ def _make_fragment(key, stage_io, n_states, n_inputs, n_params, derivative_outpu
             if bad:
                 raise ValueError(
                     f"the symbolic form of block {key[0]!r} uses "
-                    f"{sorted(map(str, bad))} in a stage that does not read them")
+                    f"{sorted(map(str, bad))}, which are not its time, states, "
+                    "parameters or the inputs its stage reads")
         emitted |= needed
         result.append(tuple((target, _print(e)) for target, e in lines))
     return tuple(result)
@@ -186,14 +187,28 @@ def _rename(src, b, x0, p0, y0):
 _IDENT = re.compile(r"[A-Za-z_]\w*")
 
 
+def _plain(name):
+    """A block name fit for a one-line comment."""
+    return "".join(ch if ch.isprintable() else " " for ch in str(name))
+
+
 def _live(lines, results):
-    """Keep only the assignments that ``results`` depend on."""
+    """Keep only the assignments that ``results`` depend on.
+
+    A comment (target ``None``) is kept when an assignment follows it
+    before the next comment.
+    """
     need = set(_IDENT.findall(" ".join(results)))
-    kept = []
+    kept, used = [], False
     for target, src in reversed(lines):
-        if target in need:
+        if target is None:
+            if used:
+                kept.append((target, src))
+            used = False
+        elif target in need:
             kept.append((target, src))
             need |= set(_IDENT.findall(src))
+            used = True
     return kept[::-1]
 
 
@@ -241,6 +256,7 @@ def generate_source(plan):
 
     for n in plan.order_nodes:
         b, si = plan.nodes[n]
+        lines.append((None, f"# {_plain(subs[b].name)}, stage {si}"))
         feed(b, kernels[b].stages[si].inputs)
         emit(b, frags[b][si])
     derivs = []
@@ -250,13 +266,15 @@ def generate_source(plan):
         if k.derivative_outputs is not None:
             derivs += [f"o{plan.y_off[b] + o}" for o in k.derivative_outputs]
         else:
+            lines.append((None, f"# {_plain(s.name)}, state derivative"))
             feed(b, range(s.ninputs))
             emit(b, frags[b][-1])
             derivs += [f"d{b}_{i}" for i in range(s.nstates)]
     rows = _output_rows(plan)
 
     def function(name, results, array):
-        body = [f"    {t} = {src}" for t, src in _live(lines, results)]
+        body = [f"    {src}" if t is None else f"    {t} = {src}"
+                for t, src in _live(lines, results)]
         ret = [f"    {array} = np.empty({len(results)})"]
         ret += [f"    {array}[{i}] = {r}" for i, r in enumerate(results)]
         return "\n".join([f"@jit({_VECTOR_SIGNATURE!r})", f"def {name}(t, x, p):",

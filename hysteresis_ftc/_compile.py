@@ -23,6 +23,8 @@ computed once here. Two back ends then evaluate the pass:
 
 from __future__ import annotations
 
+import warnings
+
 import control as ct
 import numpy as np
 
@@ -156,8 +158,17 @@ class CompiledLoop:
                 "The 'backend' parameter of compile_loop is 'numba', but numba "
                 "cannot be imported; install it with pip install "
                 "'hysteresis-ftc[fast]', or use backend='python' or 'auto'.")
-        source, params = _codegen.generate_source(self)
-        fns = _codegen.load(source, "numba")
+        try:
+            source, params = _codegen.generate_source(self)
+            fns = _codegen.load(source, "numba")
+        except Exception as exc:
+            if backend == "numba":
+                raise
+            warnings.warn(
+                f"The numba back end could not compile {self.loop.name!r} "
+                f"({type(exc).__name__}: {exc}); the loop runs on the 'python' "
+                "back end instead.", RuntimeWarning, stacklevel=3)
+            return
         rhs, out, grid, jac = (fns["rhs"], fns["outputs"], fns["outputs_grid"],
                                fns["jacobian"])
         self.python_rhs, self.python_jacobian = self.rhs, self.jacobian

@@ -80,7 +80,35 @@ def _unused_update(t, x, u, params):  # pragma: no cover - never called
     raise RuntimeError("the guarded solver evaluates the compiled loop directly")
 
 
-def _guarded_solver(method, rhs, watch, max_steps, deadline, timeout, state_bound):
+class _Recorder:
+    """States at the output times, from each accepted step's interpolant.
+
+    This is what ``solve_ivp`` does for ``t_eval``; done here, it spares
+    python-control's loop over the output times (an input interpolation and
+    an output call per point, which the compiled loop's vectorised outputs
+    make redundant), so ``input_output_response`` is asked for the segment's
+    end points only.
+    """
+
+    def start(self, times):
+        self.grid, self.next, self.times, self.states = times, 0, [], []
+
+    def take(self, solver):
+        j = int(np.searchsorted(self.grid, solver.t, side="right"))
+        if j > self.next:
+            points = self.grid[self.next:j]
+            self.times.append(points)
+            self.states.append(solver.dense_output()(points))
+            self.next = j
+
+    def result(self, n_states):
+        if not self.times:
+            return np.zeros(0), np.zeros((n_states, 0))
+        return np.concatenate(self.times), np.hstack(self.states)
+
+
+def _guarded_solver(method, rhs, watch, max_steps, deadline, timeout, state_bound,
+                    recorder=None):
     """A ``solve_ivp`` method class: ``method`` with the run's guards.
 
     After every accepted step it checks the number of steps, the state's
@@ -89,13 +117,20 @@ def _guarded_solver(method, rhs, watch, max_steps, deadline, timeout, state_boun
     first step would otherwise have none, not even ``t0``), and the next
     step ends the integration with the message (status -1). With ``rhs``
     it also evaluates the compiled loop directly: the loop has no input, so
-    python-control's per-call input interpolation has nothing to do.
+    python-control's per-call input interpolation has nothing to do. With
+    ``recorder`` (a :class:`_Recorder`) it records the output times' states.
     """
     base = _SOLVERS[method]
 
     class Guarded(base):
         def __init__(self, fun, t0, y0, t_bound, **options):
             super().__init__(fun if rhs is None else rhs, t0, y0, t_bound, **options)
+
+        def step(self):
+            message = super().step()
+            if recorder is not None and self.status != "failed":
+                recorder.take(self)
+            return message
 
         def _step_impl(self):
             if watch["why"] is not None:
@@ -241,9 +276,10 @@ def simulate(system, t_final, *, initial=None, n_points=1001, method="LSODA",
     else:
         target = system
     watch = dict(steps=0, why=None, t=0.0)
+    recorder = None if plan is None else _Recorder()
     kwargs["method"] = _guarded_solver(
         method, None if plan is None else plan.rhs, watch, max_steps, deadline,
-        timeout, state_bound)
+        timeout, state_bound, recorder)
     if max_step is not None:
         kwargs["max_step"] = check_real(_CALLER, "max_step", max_step, low=0.0,
                                         closed="neither")
@@ -257,13 +293,21 @@ def simulate(system, t_final, *, initial=None, n_points=1001, method="LSODA",
         last = k == len(bounds) - 2
         keep = (grid >= t0) & ((grid <= t1) if last else (grid < t1))
         times = np.unique(np.r_[t0, grid[keep], t1])
-        resp = ct.input_output_response(
-            target, times, np.zeros((0, times.size)), x, ignore_errors=True,
-            solve_ivp_kwargs=kwargs, squeeze=False)
-        t_seg = resp.time
+        if recorder is None:
+            resp = ct.input_output_response(
+                target, times, np.zeros((0, times.size)), x, ignore_errors=True,
+                solve_ivp_kwargs=kwargs, squeeze=False)
+            t_seg, X_seg = resp.time, np.asarray(resp.states)
+        else:
+            recorder.start(times)
+            ends = np.array([t0, t1])
+            resp = ct.input_output_response(
+                target, ends, np.zeros((0, 2)), x, ignore_errors=True,
+                solve_ivp_kwargs=kwargs, squeeze=False)
+            t_seg, X_seg = recorder.result(system.nstates)
         ok = np.isin(t_seg, grid[keep])
         ts.append(t_seg[ok])
-        xs.append(np.asarray(resp.states)[:, ok])
+        xs.append(X_seg[:, ok])
         ys.append(np.asarray(resp.outputs)[:, ok] if plan is None else None)
         if not resp.success or t_seg.size < times.size or watch["why"] is not None:
             t_reached = float(max(watch["t"], t_seg[-1] if t_seg.size else t0))
@@ -273,7 +317,7 @@ def simulate(system, t_final, *, initial=None, n_points=1001, method="LSODA",
                 f"Simulation of {system.name} stopped at t = {t_reached:.6g} s "
                 f"of {t_final:g} s ({method}): {why}", t_reached=t_reached,
                 solver_message=why, response=partial)
-        x = np.asarray(resp.states)[:, -1]
+        x = X_seg[:, -1]
     return _assemble(system, plan, ts, ys, xs)
 
 

@@ -129,7 +129,7 @@ def test_a_stage_reading_an_undeclared_input_is_refused():
     # A kernel whose symbolic output uses an input its stage does not list
     # would read a stale value in the generated pass.
     (u,) = cg.input_symbols(1)
-    with pytest.raises(ValueError, match="block 'liar' uses .*_U0"):
+    with pytest.raises(ValueError, match=r"block 'liar' uses \['_U0'\], which"):
         cg._make_fragment(("liar",), (((0,), ()),), 0, 1, 0, None,
                           lambda: ([2 * u], None))
 
@@ -182,6 +182,16 @@ def test_backend_errors_name_the_parameter_and_the_blocks(monkeypatch):
     assert CompiledLoop(callable_eta, "auto").backend == "python"
     with pytest.raises(ValueError, match=r"blocks \['plant'\] have only callables"):
         CompiledLoop(callable_eta, "numba")
+    def broken(source, backend):
+        raise RuntimeError("no LLVM today")
+
+    if cg.numba_available():
+        monkeypatch.setattr(cg, "load", broken)
+        with pytest.warns(RuntimeWarning, match="no LLVM today.*'python' back end"):
+            assert CompiledLoop(loop, "auto").backend == "python"
+        with pytest.raises(RuntimeError, match="no LLVM today"):
+            CompiledLoop(loop, "numba")
+        monkeypatch.undo()
     monkeypatch.setattr(cg, "numba_available", lambda: False)
     assert CompiledLoop(loop, "auto").backend == "python"
     with pytest.raises(ImportError, match="numba cannot be imported"):
