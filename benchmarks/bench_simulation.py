@@ -248,6 +248,7 @@ def measure(spec, t_final, n_points, repeat, with_plain=True, with_numba=True):
     # the path without a compiler first, then the default one (whose plan the
     # counters below wrap); each warmed up outside the timing
     hf.simulate(loop, min(0.01, t_final), n_points=2, timeout=None, backend="python")
+    hf._simulate._plan(loop, "python").jacobian(0.0, x0)  # compiled lazily
 
     def run_p():
         return hf.simulate(loop, t_final, n_points=n_points, method=METHOD,

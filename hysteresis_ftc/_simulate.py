@@ -264,17 +264,20 @@ def simulate(system, t_final, *, initial=None, n_points=1001, method="LSODA",
     if backend not in BACKENDS:
         fail(_CALLER, "backend", f"one of {list(BACKENDS)}", backend)
     plan = _plan(system, backend) if compiled else None
-    if plan is not None:
-        plan.rhs(0.0, x)  # compiles what the blocks compile lazily, off the clock
-    deadline = None if timeout is None else time.perf_counter() + timeout
     kwargs = dict(rtol=rtol, atol=atol)
     if plan is not None:
         target = ct.nlsys(_unused_update, None, inputs=0,
                           states=list(system.state_labels), name=system.name)
         if jacobian and plan.jacobian is not None and method in ("LSODA", "Radau", "BDF"):
             kwargs["jac"] = plan.jacobian
+        # what the blocks compile lazily (a symbolic Jacobian takes seconds),
+        # compiled here, before the clock of ``timeout`` starts
+        plan.rhs(0.0, x)
+        if "jac" in kwargs:
+            plan.jacobian(0.0, x)
     else:
         target = system
+    deadline = None if timeout is None else time.perf_counter() + timeout
     watch = dict(steps=0, why=None, t=0.0)
     recorder = None if plan is None else _Recorder()
     kwargs["method"] = _guarded_solver(
