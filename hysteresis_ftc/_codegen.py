@@ -245,9 +245,7 @@ def generate_source(plan):
             if (b, i) in defined_inputs:
                 continue
             defined_inputs.add((b, i))
-            row = plan.C[plan.u_off[b] + i]
-            terms = [_term(f"o{j}", float(row[j])) for j in np.flatnonzero(row)]
-            lines.append((f"u{b}_{i}", " + ".join(terms) if terms else "0.0"))
+            lines.append((f"u{b}_{i}", connection(plan.C[plan.u_off[b] + i])))
 
     def emit(b, entries):
         offsets = (b, plan.x_off[b], p_off[b], plan.y_off[b])
@@ -270,7 +268,7 @@ def generate_source(plan):
             feed(b, range(s.ninputs))
             emit(b, frags[b][-1])
             derivs += [f"d{b}_{i}" for i in range(s.nstates)]
-    rows = _output_rows(plan)
+    rows = output_rows(plan)
 
     def function(name, results, array):
         body = [f"    {src}" if t is None else f"    {t} = {src}"
@@ -314,7 +312,8 @@ _MATRIX_SIGNATURE = "float64[:, ::1](float64, float64[:], float64[:])"
 _GRID_SIGNATURE = "float64[:, ::1](float64[:], float64[:, :], float64[:])"
 
 
-def _term(src, gain):
+def term(src, gain):
+    """Source of ``gain * src``, without a factor of 1."""
     if gain == 1.0:
         return src
     if gain == -1.0:
@@ -322,21 +321,31 @@ def _term(src, gain):
     return f"{gain!r} * {src}"
 
 
-def _output_rows(plan):
-    """Source of each loop output in terms of the block outputs ``o<j>``."""
+def total(terms):
+    """Source of the sum of ``terms`` (``0.0`` if none)."""
+    return " + ".join(terms) if terms else "0.0"
+
+
+def connection(row):
+    """Source of one row of a connection map applied to the outputs ``o<j>``."""
+    return total([term(f"o{j}", float(row[j])) for j in np.flatnonzero(row)])
+
+
+def output_rows(plan):
+    """Source of each loop output in terms of the block outputs ``o<j>``.
+
+    An output taken from a block input is that input's connection.
+    """
     n_y = plan.y_off[-1]
     Om, rows = plan.loop.output_map, []
     for r in range(Om.shape[0]):
         terms = []
         for j in np.flatnonzero(Om[r]):
             if j < n_y:
-                terms.append(_term(f"o{j}", float(Om[r, j])))
+                terms.append(term(f"o{j}", float(Om[r, j])))
             else:
-                row = plan.C[j - n_y]
-                inner = " + ".join(_term(f"o{k}", float(row[k]))
-                                   for k in np.flatnonzero(row)) or "0.0"
-                terms.append(_term(f"({inner})", float(Om[r, j])))
-        rows.append(" + ".join(terms) if terms else "0.0")
+                terms.append(term(f"({connection(plan.C[j - n_y])})", float(Om[r, j])))
+        rows.append(total(terms))
     return rows
 
 

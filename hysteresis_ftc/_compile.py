@@ -29,6 +29,7 @@ import control as ct
 import numpy as np
 
 from . import _codegen
+from ._codegen import connection, output_rows
 from ._kernel import kernel_of
 from ._meta import attach, block_info
 
@@ -40,18 +41,6 @@ BACKENDS = ("auto", "numba", "python")
 
 class AlgebraicLoopError(ValueError):
     """The blocks' stages form a cycle: no evaluation order exists."""
-
-
-def _term(src, gain):
-    if gain == 1.0:
-        return src
-    if gain == -1.0:
-        return f"-{src}"
-    return f"{gain!r} * {src}"
-
-
-def _sum(terms):
-    return " + ".join(terms) if terms else "0.0"
 
 
 class CompiledLoop:
@@ -111,7 +100,6 @@ class CompiledLoop:
         self.x_off, self.u_off, self.y_off = x_off, u_off, y_off
         C = loop.connect_map
         self.C = C
-        n_y = y_off[-1]
 
         producer = {}
         nodes = []
@@ -171,7 +159,6 @@ class CompiledLoop:
             return
         rhs, out, grid, jac = (fns["rhs"], fns["outputs"], fns["outputs_grid"],
                                fns["jacobian"])
-        self.python_rhs, self.python_jacobian = self.rhs, self.jacobian
         self.rhs = lambda t, x: rhs(float(t), x, params)
         self.outputs = lambda t, x: out(float(t), np.asarray(x, dtype=float), params)
         self.outputs_vectorized = lambda t, X: grid(
@@ -214,7 +201,7 @@ class CompiledLoop:
                 if not all(j in available for j in src):
                     exprs.append("0.0")  # not read by this stage
                 else:
-                    exprs.append(_sum([_term(f"o{j}", float(row[j])) for j in src]))
+                    exprs.append(connection(row))
             return "(" + ", ".join(exprs) + ("," if len(exprs) == 1 else "") + ")"
 
         def states_of(b):
@@ -230,20 +217,7 @@ class CompiledLoop:
             lhs = ", ".join(targets) + ("," if len(targets) == 1 else "")
             body.append(f"{lhs} = F{b}_{si}(t, {states_of(b)}, {inputs_of(b, done)})")
             done |= {self.y_off[b] + o for o in st.outputs}
-        out_rows = []
-        Om = self.loop.output_map
-        for r in range(Om.shape[0]):
-            terms = []
-            for j in np.flatnonzero(Om[r]):
-                if j < n_y:
-                    terms.append(_term(f"o{j}", float(Om[r, j])))
-                else:  # an output taken from a block input
-                    b = int(np.searchsorted(self.u_off, j - n_y, side="right") - 1)
-                    i = j - n_y - self.u_off[b]
-                    row = self.C[self.u_off[b] + i]
-                    expr = _sum([_term(f"o{k}", float(row[k])) for k in np.flatnonzero(row)])
-                    terms.append(_term(f"({expr})", float(Om[r, j])))
-            out_rows.append(_sum(terms))
+        out_rows = output_rows(self)
         derivs, calls = [], []
         for b, (s, k) in enumerate(zip(subs, self.kernels)):
             if not s.nstates:

@@ -60,7 +60,7 @@ class _PlantCode:
 
     def symbolic_form(self):
         """(1) for code generation: parameters ``a`` then ``b``."""
-        t, n, m = self.args[0], len(self.wrt) - self.m, self.m
+        n, m = len(self.wrt) - self.m, self.m
         X, U = cg.state_symbols(n), cg.input_symbols(m)
         P = cg.param_symbols(len(self.args) - 1 - n - m)
         canon = dict(zip(self.args, (cg.T, *X, *U, *P)))
