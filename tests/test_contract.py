@@ -66,6 +66,12 @@ FACTORIES = {
     "reference": (
         lambda expr=sp.sin(3 * sp.Symbol("t")), **kw: blocks.reference(expr, **kw),
         [], vec("yr", 4), []),
+    "equations_block": (
+        lambda **kw: blocks.equations_block(**{
+            "name": "equations", "states": [x1], "inputs": [x2],
+            "update": [-x1 + q_sym * x2], "outputs": {"y": x1},
+            "params": {q_sym: 2.0}, **kw}),
+        ["x2"], ["y"], ["x1"]),
 }
 
 

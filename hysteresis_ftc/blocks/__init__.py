@@ -27,12 +27,16 @@
    * - :func:`reference`
      - (none)
      - ``yr[k]``
+   * - :func:`equations_block`
+     - yours
+     - yours, from sympy equations
 """
 
 from ._actuator_lag import actuator_lag as actuator_lag
 from ._adaptive_laws import adaptive_laws as adaptive_laws
 from ._bouc_wen import bouc_wen_actuator as bouc_wen_actuator
 from ._controller import backstepping_controller as backstepping_controller
+from ._equations import equations_block as equations_block
 from ._failure_switch import failure_switch as failure_switch
 from ._plant import plant as plant
 from ._reference import reference as reference
@@ -43,6 +47,7 @@ __all__ = [
     "adaptive_laws",
     "backstepping_controller",
     "bouc_wen_actuator",
+    "equations_block",
     "failure_switch",
     "plant",
     "reference",
