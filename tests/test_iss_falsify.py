@@ -24,6 +24,15 @@ def test_escape_time_matches_the_exact_blow_up():
     exact = math.log((1 - 1 / R) / (1 - 1 / xi0))
     assert cex.escape_time == pytest.approx(exact, rel=1e-5)
     assert cex.input_bound == 1.0
+    # The stored trajectory is the exact solution, under the input x = 1.
+    assert cex.xi.shape == (1, cex.time.size) and cex.x.shape == (1, cex.time.size)
+    assert cex.time[0] == 0.0 and cex.xi[0, 0] == xi0
+    assert cex.time[-1] == pytest.approx(exact, rel=1e-5)
+    np.testing.assert_array_equal(cex.x, 1.0)
+    # compared as 1/xi, which stays well conditioned up to the escape
+    np.testing.assert_allclose(1.0 / cex.xi[0], 1.0 + (1.0 / xi0 - 1.0)
+                               * np.exp(cex.time), rtol=0, atol=1e-8)
+    assert abs(cex.xi[0, -1]) == pytest.approx(R, rel=1e-6)
 
 
 def test_quadratic_coupling_is_locally_but_not_globally_iss():

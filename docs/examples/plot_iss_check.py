@@ -67,46 +67,30 @@ print(f"sup |x| = {cex.input_bound}, escape past {cex.escape_radius:g} "
 # %%
 # The counterexample trajectory
 # -----------------------------
-# The report keeps the counterexample's initial state, input and escape
-# time, not the trajectory; we rerun it here. The pointwise adversary picks
-# the input vertex :math:`v \in \{-1, 1\}` that maximises
-# :math:`\xi \, f(\xi, v)`, which for :math:`\xi > 0` is :math:`x = 1`.
-# Then :math:`\dot\xi = -\xi + \xi^2` has the exact solution
+# The report keeps the counterexample's trajectory, from a rerun at
+# ``rtol = 1e-10``: ``cex.time``, the state ``cex.xi`` and the input ``cex.x``
+# the adversary played. It picks the input vertex :math:`v \in \{-1, 1\}`
+# that maximises :math:`\xi \, f(\xi, v)`, which for :math:`\xi > 0` is
+# :math:`x = 1`. Then :math:`\dot\xi = -\xi + \xi^2` has the exact solution
 # :math:`\xi(t) = 1 / (1 - (1 - 1/\xi_0) e^t)`, which escapes at
 # :math:`t^* = \ln(\xi_0 / (\xi_0 - 1)) = \ln 2` for :math:`\xi_0 = 2`.
-# Below the threshold :math:`\xi_0 < 1` the same input is harmless: the
-# field is locally ISS.
-f = sp.lambdify((xi, x), -xi + xi**2 * x)
-
-
-def adversary(t, s):
-    vertices = (-cex.input_bound, cex.input_bound)
-    v = max(vertices, key=lambda v: s[0] * f(s[0], v))
-    return [f(s[0], v)]
-
-
-def escaped(t, s):
-    return abs(s[0]) - cex.escape_radius
-
-
-escaped.terminal = True
-
+# Below the threshold :math:`\xi_0 < 1` the same input is harmless (a run of
+# our own, with :math:`x = 1`): the field is locally ISS.
 xi0 = float(cex.xi0[0])
-run = solve_ivp(adversary, (0.0, 1.0), [xi0], events=escaped, rtol=1e-10,
-                atol=1e-12, dense_output=True)
-t_esc = float(run.t_events[0][0])
 t_exact = np.log(xi0 / (xi0 - 1.0))
-print(f"rerun escapes at t = {t_esc:.6f} s; exact escape time ln 2 = {t_exact:.6f} s")
+print(f"input played: {np.unique(cex.x).tolist()}; stored run reaches "
+      f"|xi| = {abs(cex.xi[0, -1]):.3g} at t = {cex.time[-1]:.6f} s; "
+      f"exact escape time ln 2 = {t_exact:.6f} s")
 
 fig, ax = plt.subplots(figsize=(7, 4))
-t_plot = np.linspace(0.0, 0.999 * t_esc, 400)
-ax.semilogy(t_plot, run.sol(t_plot)[0], lw=2,
-            label=f"adversarial input, $\\xi_0 = {xi0:g}$")
+ax.semilogy(cex.time, cex.xi[0], lw=2,
+            label=f"counterexample, $\\xi_0 = {xi0:g}$")
 t_ex = np.linspace(0.0, 0.999 * t_exact, 400)
 ax.semilogy(t_ex, 1.0 / (1.0 - (1.0 - 1.0 / xi0) * np.exp(t_ex)), "k--", lw=1,
             label="exact solution with $x = 1$")
-small = solve_ivp(adversary, (0.0, 1.0), [0.5], rtol=1e-10, atol=1e-12,
-                  dense_output=True)
+f = sp.lambdify((xi, x), -xi + xi**2 * x)
+small = solve_ivp(lambda t, s: [f(s[0], 1.0)], (0.0, 1.0), [0.5], rtol=1e-10,
+                  atol=1e-12, dense_output=True)
 t_small = np.linspace(0.0, 1.0, 200)
 ax.semilogy(t_small, small.sol(t_small)[0], label=r"same input, $\xi_0 = 0.5$")
 ax.axvline(t_exact, color="r", lw=0.8, ls=":", label=r"$t^* = \ln 2$")

@@ -163,11 +163,16 @@ def run_falsify(field, *, input_bound=1.0, state_radius=2.0, t_final=20.0,
         again = _simulate(rhs, e0, t_final, escape_radius, 1e-10, 1e-13)
         reproduced = bool(again.status in (1, -1) and again.t[-1] > 0
                           and abs(again.t[-1] - t_esc) <= 0.01 * t_esc)
-        xi0 = np.array([float(q) for q in field.equilibrium]) + e0
+        star = np.array([float(q) for q in field.equilibrium])
+        xi0 = star + e0
         params = {s: float(v) for s, v in zip(field.active, a_val)}
+        x_path = np.array([np.asarray(inp(tk, again.y[:, k], a_val), dtype=float)
+                           .reshape(nx) for k, tk in enumerate(again.t)]).T
         cex = Counterexample(xi0=xi0, input=desc, input_bound=float(input_bound),
                              parameters=params, escape_time=t_esc,
-                             escape_radius=float(escape_radius), reproduced=reproduced)
+                             escape_radius=float(escape_radius), reproduced=reproduced,
+                             time=again.t, xi=star[:, None] + again.y,
+                             x=x_path.reshape(nx, again.t.size))
         where = ("" if not params else " at " + ", ".join(
             f"{k} = {v:g}" for k, v in params.items()))
         return FalsificationEvidence(

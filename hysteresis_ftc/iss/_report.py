@@ -277,6 +277,12 @@ class Counterexample:
     reproduced : bool
         Whether a rerun at a much tighter tolerance escaped at the same
         time (to 1 %).
+    time : numpy.ndarray or None
+        The times of that rerun (``rtol = 1e-10``), up to its escape.
+    xi : numpy.ndarray or None
+        Its zero-dynamics state, shape ``(nz, time.size)``.
+    x : numpy.ndarray or None
+        The input along it, shape ``(nx, time.size)``.
     """
 
     xi0: np.ndarray
@@ -286,6 +292,9 @@ class Counterexample:
     escape_time: float
     escape_radius: float
     reproduced: bool
+    time: np.ndarray = None
+    xi: np.ndarray = None
+    x: np.ndarray = None
 
 
 @dataclass(frozen=True, eq=False)
