@@ -168,6 +168,47 @@ def test_unstable_zero_dynamics_are_not_iss_with_a_point_box():
         warn_unless_iss(report, name="the zero dynamics of 'model'")
 
 
+def test_auto_equilibrium_of_zero_dynamics_with_an_offset():
+    # xi' = -xi + x1 + a1 / 5 with a1 = -0.7: the equilibrium is exactly
+    # -7/50, and shifted there the field is -e + x1, linear and contracting.
+    model = _model([-xi + x1], [[sp.Rational(1, 5), 0]])
+    report = quick_check(model, a_box=[(-0.7, -0.7), (0, 0)])
+    assert report.field.equilibrium == (sp.Rational(-7, 50),)
+    assert report.verdict == "ISS"
+    with pytest.raises(ValueError, match=r"'equilibrium' parameter of quick_check "
+                       r"must be a point .* residual there is \[-7/50\]"):
+        quick_check(model, a_box=[(-0.7, -0.7), (0, 0)], equilibrium=[0.0])
+    # over a box the equilibrium moves with a1: no point serves the whole box
+    with pytest.raises(ValueError, match=r"'equilibrium' parameter of quick_check"):
+        quick_check(model, a_box=[(-1.0, 1.0), (0, 0)])
+
+
+def test_auto_equilibrium_is_the_origin_when_it_is_one_else_the_nearest_root():
+    assert check_iss(-xi + x, [xi], [x], equilibrium="auto",
+                     layers=["linearization"]).field.equilibrium == (0,)
+    # -(xi - 1)(xi + 2)(xi - 3) has roots 1, -2, 3; 1 is nearest the origin,
+    # where the slope is -(1 + 2)(1 - 3) = 6 > 0: unstable, so not ISS
+    f = -(xi - 1) * (xi + 2) * (xi - 3) + x
+    report = check_iss(f, [xi], [x], equilibrium="auto", layers=["linearization"])
+    assert report.field.equilibrium == (1,)
+    assert report.verdict == "not ISS"
+
+
+def test_closed_loop_checks_zero_dynamics_around_their_own_equilibrium():
+    import _plants
+    from hysteresis_ftc.systems import closed_loop
+
+    plant = _plants.get("rho1_zero_dynamics")  # w' = -w + x1 + a2 cos(x1) / 5
+    with warnings.catch_warnings():
+        warnings.simplefilter("error", ISSWarning)
+        loop = closed_loop(plant.model, **plant.truth(), x0=plant.x0, xi0=plant.xi0)
+    from hysteresis_ftc._meta import block_info
+
+    report = block_info(loop)["params"]["iss"]
+    assert report.verdict == "ISS"
+    assert report.field.equilibrium == (sp.Rational(-7, 50),)  # a2 = -0.7
+
+
 # --- documentation contract (as tests/test_contract.py for the package) -----
 
 PUBLIC = {f"hysteresis_ftc.iss.{name}": getattr(iss, name) for name in iss.__all__}

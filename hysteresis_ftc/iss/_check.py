@@ -174,8 +174,12 @@ def check_iss(f, xi, x, a=None, a_box=None, *, equilibrium=None, layers="auto",
     a_box : sequence of len(a) (low, high) pairs, or dict, default=None
         Their box; required for every parameter ``f`` uses. A pair with
         ``low == high`` fixes the value.
-    equilibrium : sequence of len(xi) floats, default=zeros
+    equilibrium : "auto" or sequence of len(xi) floats, default=zeros
         ``xi*`` with ``f(xi*, 0, a) = 0`` for every ``a`` in the box.
+        ``"auto"`` takes the origin if it is one, else the real solution of
+        ``f(xi, 0, a) = 0`` nearest to it that sympy finds exactly and that
+        holds for every ``a`` in the box (a zero-dynamics field with an
+        offset, or whose equilibrium moves with a fixed parameter).
     layers : "auto" or sequence of str, default="auto"
         ``"auto"`` runs what applies and stops once the answer is settled
         (linearisation; the LMI with a box; SOS for polynomial fields; the
@@ -272,17 +276,19 @@ def check_zero_dynamics(model, *, a_box=None, **options):
         The box of the unknown ``a``; required for the parameters the zero
         dynamics use.
     **options
-        Keywords of :func:`check_iss` (``layers``, ``degrees``, ...).
+        Keywords of :func:`check_iss` (``layers``, ``degrees``, ...);
+        ``equilibrium`` defaults to ``"auto"`` here.
 
     Returns
     -------
     ISSReport
     """
     f, xi, x, a = _zero_dynamics("check_zero_dynamics", model)
+    options.setdefault("equilibrium", "auto")
     return check_iss(f, xi, x, a, a_box, **options)
 
 
-def quick_check(model, *, a_box=None):
+def quick_check(model, *, a_box=None, equilibrium="auto"):
     """The cheap layers on a model's zero dynamics.
 
     Runs the linearisation, the robust LMI when ``a_box`` has a
@@ -300,6 +306,8 @@ def quick_check(model, *, a_box=None):
     a_box : sequence of q (low, high) pairs, or dict, default=None
         A pair ``(v, v)`` fixes a parameter (for example the plant's true
         value).
+    equilibrium : "auto" or sequence of nz floats, default="auto"
+        As for :func:`check_iss`.
 
     Returns
     -------
@@ -307,7 +315,7 @@ def quick_check(model, *, a_box=None):
     """
     start = time.perf_counter()
     f, xi, x, a = _zero_dynamics("quick_check", model)
-    field = make_field("quick_check", f, xi, x, a, a_box)
+    field = make_field("quick_check", f, xi, x, a, a_box, equilibrium)
     evidence = [run_linearization(field)]
     if evidence[0].result not in ("not ISS", "ISS"):
         if field.active and field.smooth:

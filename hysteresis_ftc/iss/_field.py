@@ -258,20 +258,23 @@ def make_field(caller, f, xi, x, a=None, a_box=None, equilibrium=None):
     used = fm.free_symbols & set(a)
     box = _box(caller, a, a_box, used)
 
+    if isinstance(equilibrium, str) and equilibrium == "auto":
+        equilibrium = _find_equilibrium(fm, xi, x, box)
     if equilibrium is None:
         eq = (sp.Integer(0),) * nz
     else:
         if isinstance(equilibrium, (str, bytes)) or not isinstance(
                 equilibrium, (list, tuple)) or not all(
-                isinstance(v, numbers.Real) and not isinstance(v, bool)
+                (isinstance(v, numbers.Real) and not isinstance(v, bool))
+                or (isinstance(v, sp.Expr) and v.is_number and v.is_real)
                 for v in equilibrium):
-            fail(caller, "equilibrium", f"a sequence of len(xi) = {nz} floats",
-                 equilibrium, TypeError)
+            fail(caller, "equilibrium", f"'auto' or a sequence of len(xi) = {nz} "
+                 "floats", equilibrium, TypeError)
         if len(equilibrium) != nz or not all(math.isfinite(float(v))
                                              for v in equilibrium):
             fail(caller, "equilibrium", f"a sequence of len(xi) = {nz} finite "
                  "floats", equilibrium)
-        eq = tuple(_rational(v) for v in equilibrium)
+        eq = tuple(v if isinstance(v, sp.Expr) else _rational(v) for v in equilibrium)
 
     at_rest = {**dict(zip(xi, eq)), **{s: 0 for s in x},
                **{s: lo for s, (lo, hi) in box.items() if lo == hi}}
@@ -294,6 +297,32 @@ def make_field(caller, f, xi, x, a=None, a_box=None, equilibrium=None):
     return Field(f=fm, xi=xi, x=x, a=a, box=box, equilibrium=eq, e=e, g=g,
                  active=active, fixed=fixed, polynomial=polynomial,
                  multiaffine=multiaffine, linear=linear, smooth=smooth)
+
+
+def _find_equilibrium(fm, xi, x, box):
+    """``xi*`` with ``f(xi*, 0, a) = 0`` for every ``a`` in the box, or ``None``.
+
+    The origin if it is one; otherwise the real solution of ``f(xi, 0, a) = 0``
+    (parameters fixed by the box substituted, the others kept symbolic, so
+    that a solution must not depend on them) nearest to the origin, solved
+    exactly by sympy. ``None`` when sympy finds none.
+    """
+    fixed = {s: lo for s, (lo, hi) in box.items() if lo == hi}
+    rest = fm.subs({**{s: 0 for s in x}, **fixed})
+    if all(sp.simplify(r.subs({s: 0 for s in xi})) == 0 for r in rest):
+        return None
+    try:
+        solutions = sp.solve(list(rest), list(xi), dict=True)
+    except (NotImplementedError, ValueError, TypeError):
+        return None
+    candidates = []
+    for sol in solutions:
+        values = [sp.nsimplify(sol.get(s, sp.Integer(0))) for s in xi]
+        if all(v.is_number and v.is_real for v in values):
+            candidates.append(values)
+    if not candidates:
+        return None
+    return min(candidates, key=lambda vs: sum(float(v) ** 2 for v in vs))
 
 
 def _is_poly(expr, variables):

@@ -79,7 +79,9 @@ def closed_loop(model, *, a=None, b=None, eta=None, d=None, x0=None, xi0=None,
         (exact linearisation and interval contraction, tens of milliseconds,
         cached per model and ``a``), ``"full"``
         :func:`hysteresis_ftc.iss.check_zero_dynamics` (adds the SOS
-        certificate and falsification); a report is used as given. An
+        certificate and falsification), both around the zero dynamics' own
+        equilibrium at ``x = 0`` (the origin, or the exact root sympy finds
+        when the field has an offset); a report is used as given. An
         :class:`hysteresis_ftc.iss.ISSWarning` naming the verdict is issued
         unless it is ``"ISS"``; the report is kept in
         ``block_info(loop)["params"]["iss"]``.
