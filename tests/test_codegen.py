@@ -20,8 +20,11 @@ from hysteresis_ftc.systems import closed_loop, paper, zero_dynamics_example
 
 import _plants
 
-needs_numba = pytest.mark.skipif(not cg.numba_available(),
-                                 reason="numba is not installed")
+
+def test_the_test_environment_has_numba():
+    # The test extra installs numba, so the numba tests below run rather
+    # than skip; the "python" back end is tested beside them either way.
+    assert cg.numba_available(), "install the test extra: pip install -e '.[test]'"
 
 
 def _loops():
@@ -77,8 +80,7 @@ def test_generated_python_equals_the_blocks_own_functions(generated, t):
 
 def test_generated_jacobian_is_forward_differences_of_the_rhs(generated):
     loop, staged, source, params = generated
-    if staged.jacobian is None:
-        pytest.skip("no assembled Jacobian to compare with")
+    assert staged.jacobian is not None  # every loop here has block Jacobians
     fns = cg.load(source, "python")
     for x in _states(loop, 3, seed=5):
         J = fns["jacobian"](1.5, x, params)
@@ -95,7 +97,6 @@ def test_outputs_grid_equals_pointwise(generated):
     _close(fns["outputs_grid"](T, X, params), staged.outputs_vectorized(T, X), 1e-11)
 
 
-@needs_numba
 @pytest.mark.parametrize("t", [0.0, 1.0, 3.0, 6.0])
 def test_numba_equals_the_blocks_own_functions(generated, t):
     loop, staged, source, params = generated
@@ -107,11 +108,10 @@ def test_numba_equals_the_blocks_own_functions(generated, t):
     T = np.linspace(0.0, 5.0, 7)
     X = np.column_stack(_states(loop, T.size, seed=2))
     _close(fast.outputs_vectorized(T, X), staged.outputs_vectorized(T, X), 1e-11)
-    if staged.jacobian is not None:
-        x = _states(loop, 1, seed=3)[0]
-        exact = staged.jacobian(t, x)
-        scale = 1e-5 * (1.0 + np.abs(exact).max(axis=1, keepdims=True))
-        assert np.all(np.abs(fast.jacobian(t, x) - exact) <= scale)
+    x = _states(loop, 1, seed=3)[0]
+    exact = staged.jacobian(t, x)
+    scale = 1e-5 * (1.0 + np.abs(exact).max(axis=1, keepdims=True))
+    assert np.all(np.abs(fast.jacobian(t, x) - exact) <= scale)
 
 
 def test_source_depends_on_structure_not_parameters():
@@ -158,8 +158,6 @@ def _user_blocks(k, g):
 @pytest.mark.parametrize("backend", ["python", "numba"])
 def test_a_users_symbolic_blocks_are_generated_too(backend):
     # x' = -(k + g) x from x(0) = 1: exactly exp(-(k + g) t).
-    if backend == "numba" and not cg.numba_available():
-        pytest.skip("numba is not installed")
     loop = _user_blocks(0.7, 1.3)
     plan = CompiledLoop(loop, backend)
     assert plan.backend == backend
@@ -185,13 +183,12 @@ def test_backend_errors_name_the_parameter_and_the_blocks(monkeypatch):
     def broken(source, backend):
         raise RuntimeError("no LLVM today")
 
-    if cg.numba_available():
-        monkeypatch.setattr(cg, "load", broken)
-        with pytest.warns(RuntimeWarning, match="no LLVM today.*'python' back end"):
-            assert CompiledLoop(loop, "auto").backend == "python"
-        with pytest.raises(RuntimeError, match="no LLVM today"):
-            CompiledLoop(loop, "numba")
-        monkeypatch.undo()
+    monkeypatch.setattr(cg, "load", broken)
+    with pytest.warns(RuntimeWarning, match="no LLVM today.*'python' back end"):
+        assert CompiledLoop(loop, "auto").backend == "python"
+    with pytest.raises(RuntimeError, match="no LLVM today"):
+        CompiledLoop(loop, "numba")
+    monkeypatch.undo()
     monkeypatch.setattr(cg, "numba_available", lambda: False)
     assert CompiledLoop(loop, "auto").backend == "python"
     with pytest.raises(ImportError, match="numba cannot be imported"):
@@ -206,7 +203,6 @@ def test_cache_directory_is_configurable_and_writes_whole_files(tmp_path, monkey
     assert cg.cache_dir() == tmp_path / "xdg" / "hysteresis-ftc" / "loops"
 
 
-@needs_numba
 def test_numba_module_is_written_to_the_cache_and_reloaded(tmp_path, monkeypatch):
     monkeypatch.setenv("HYSTERESIS_FTC_CACHE_DIR", str(tmp_path))
     src = "\n".join([
@@ -229,7 +225,6 @@ def test_numba_module_is_written_to_the_cache_and_reloaded(tmp_path, monkeypatch
     assert list((tmp_path / "__pycache__").glob("*.nbi")), "numba wrote no cache"
 
 
-@needs_numba
 def test_numba_trajectory_is_as_accurate_as_the_interconnection():
     # LLVM rounds differently from CPython, and the paper's loop amplifies a
     # relative change of 1e-15 in its right-hand side to about 5e-3 in zeta

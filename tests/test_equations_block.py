@@ -10,8 +10,7 @@ from hysteresis_ftc import _codegen as cg
 from hysteresis_ftc._compile import CompiledLoop
 from hysteresis_ftc.blocks import equations_block
 
-BACKENDS = ["python", pytest.param("numba", marks=pytest.mark.skipif(
-    not cg.numba_available(), reason="numba is not installed"))]
+BACKENDS = ["python", "numba"]  # the test extra installs numba
 
 w, uc, tau, v_max = sp.symbols("w uc tau v_max")
 
@@ -175,8 +174,7 @@ def test_the_user_guides_loop_with_an_equations_block_compiles_as_a_whole():
                         inputs=["uc"], outputs=["v"], states=["w"])
 
     fast, plain = _docs_loop(by_equations), _docs_loop(by_functions)
-    expected = "numba" if cg.numba_available() else "python"
-    assert hf.compile_loop(fast).compiled.backend == expected
+    assert hf.compile_loop(fast).compiled.backend == "numba"
     assert hf.compile_loop(plain).compiled.backend == "python"
     rng = np.random.default_rng(4)
     for t in (0.5, 2.5):
