@@ -33,59 +33,15 @@ import os
 import re
 import sys
 import tempfile
-from dataclasses import dataclass
 from pathlib import Path
 
 import numpy as np
 import sympy as sp
 from sympy.printing.pycode import PythonCodePrinter
 
-__all__ = ["Symbolic", "T", "state_symbols", "input_symbols", "param_symbols",
-           "generate_source", "load", "numba_available", "cache_dir"]
+from ._kernel import T, input_symbols, param_symbols, state_symbols
 
-#: The time symbol of every :class:`Symbolic` block.
-T = sp.Symbol("_T", real=True)
-
-
-def state_symbols(n):
-    """Canonical symbols ``_X0 .. _X{n-1}`` of a block's states."""
-    return tuple(sp.Symbol(f"_X{i}", real=True) for i in range(n))
-
-
-def input_symbols(n):
-    """Canonical symbols ``_U0 .. _U{n-1}`` of a block's inputs."""
-    return tuple(sp.Symbol(f"_U{i}", real=True) for i in range(n))
-
-
-def param_symbols(n):
-    """Canonical symbols ``_P0 .. _P{n-1}`` of a block's parameters."""
-    return tuple(sp.Symbol(f"_P{i}", real=True) for i in range(n))
-
-
-@dataclass(frozen=True)
-class Symbolic:
-    """A block's equations in canonical symbols, for code generation.
-
-    Attributes
-    ----------
-    key : hashable
-        Identifies the expressions up to the parameter values: two blocks
-        with equal keys must build equal expressions. Generated code is
-        cached by it, so a study that rebuilds its loop for every run
-        generates and compiles once.
-    params : tuple of float
-        Values of ``_P0, _P1, ...`` for this block.
-    build : callable
-        ``build() -> (outputs, update)``: sympy expressions of the block
-        outputs (all of them, in output order) and of the state derivative
-        (``None`` without states), in :data:`T`, :func:`state_symbols`,
-        :func:`input_symbols` and :func:`param_symbols`. Called once per key.
-    """
-
-    key: object
-    params: tuple
-    build: object
-
+__all__ = ["generate_source", "load", "numba_available", "cache_dir"]
 
 _NAME = re.compile(r"\b_([XUPCYD])(\d+)\b|\b_T\b")
 

@@ -10,7 +10,11 @@ arrays. A :class:`Kernel` says more about a block of this package:
 * every function takes and returns plain Python lists of floats, with no
   per-call numpy overhead on scalars;
 * optional vectorised variants evaluate all time points at once, and an
-  optional Jacobian serves the stiff solvers.
+  optional Jacobian serves the stiff solvers;
+* a :class:`Symbolic` form gives the block's equations as sympy
+  expressions in canonical symbols (:data:`T`, :func:`state_symbols`,
+  :func:`input_symbols`, :func:`param_symbols`), from which
+  :mod:`~hysteresis_ftc._codegen` prints the whole loop as one function.
 """
 
 from __future__ import annotations
@@ -18,8 +22,54 @@ from __future__ import annotations
 from dataclasses import dataclass, field
 
 import numpy as np
+import sympy as sp
 
-__all__ = ["Kernel", "Stage", "generic_kernel", "kernel_of"]
+__all__ = ["Kernel", "Stage", "Symbolic", "T", "state_symbols", "input_symbols",
+           "param_symbols", "generic_kernel", "kernel_of"]
+
+
+#: The time symbol of every :class:`Symbolic` block.
+T = sp.Symbol("_T", real=True)
+
+
+def state_symbols(n):
+    """Canonical symbols ``_X0 .. _X{n-1}`` of a block's states."""
+    return tuple(sp.Symbol(f"_X{i}", real=True) for i in range(n))
+
+
+def input_symbols(n):
+    """Canonical symbols ``_U0 .. _U{n-1}`` of a block's inputs."""
+    return tuple(sp.Symbol(f"_U{i}", real=True) for i in range(n))
+
+
+def param_symbols(n):
+    """Canonical symbols ``_P0 .. _P{n-1}`` of a block's parameters."""
+    return tuple(sp.Symbol(f"_P{i}", real=True) for i in range(n))
+
+
+@dataclass(frozen=True)
+class Symbolic:
+    """A block's equations in canonical symbols, for code generation.
+
+    Attributes
+    ----------
+    key : hashable
+        Identifies the expressions up to the parameter values: two blocks
+        with equal keys must build equal expressions. Generated code is
+        cached by it, so a study that rebuilds its loop for every run
+        generates and compiles once.
+    params : tuple of float
+        Values of ``_P0, _P1, ...`` for this block.
+    build : callable
+        ``build() -> (outputs, update)``: sympy expressions of the block
+        outputs (all of them, in output order) and of the state derivative
+        (``None`` without states), in :data:`T`, :func:`state_symbols`,
+        :func:`input_symbols` and :func:`param_symbols`. Called once per key.
+    """
+
+    key: object
+    params: tuple
+    build: object
 
 
 @dataclass(frozen=True)

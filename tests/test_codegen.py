@@ -12,7 +12,9 @@ import sympy as sp
 
 import hysteresis_ftc as hf
 from hysteresis_ftc import _codegen as cg
+from hysteresis_ftc import _kernel as kn
 from hysteresis_ftc._compile import CompiledLoop
+from hysteresis_ftc import _kernel as kn
 from hysteresis_ftc._kernel import Kernel, Stage
 from hysteresis_ftc._meta import attach
 from hysteresis_ftc.failures import PartialLoss, Stuck
@@ -128,7 +130,7 @@ def test_source_depends_on_structure_not_parameters():
 def test_a_stage_reading_an_undeclared_input_is_refused():
     # A kernel whose symbolic output uses an input its stage does not list
     # would read a stale value in the generated pass.
-    (u,) = cg.input_symbols(1)
+    (u,) = kn.input_symbols(1)
     with pytest.raises(ValueError, match=r"block 'liar' uses \['_U0'\], which"):
         cg._make_fragment(("liar",), (((0,), ()),), 0, 1, 0, None,
                           lambda: ([2 * u], None))
@@ -138,18 +140,18 @@ def _user_blocks(k, g):
     """A user's own blocks with symbolic forms: ``x' = -k x + u`` and ``y = -g u``."""
     import control as ct
 
-    (X,), (U,), (P,) = cg.state_symbols(1), cg.input_symbols(1), cg.param_symbols(1)
+    (X,), (U,), (P,) = kn.state_symbols(1), kn.input_symbols(1), kn.param_symbols(1)
     lag = ct.nlsys(lambda t, x, u, p: -k * x + u, lambda t, x, u, p: x, name="lag",
                    inputs=["u"], outputs=["y"], states=["x"])
     attach(lag, factory="user", params={}, x0=[1.0], kernel=Kernel(
         stages=(Stage((0,), (), lambda t, xs, us: [xs[0]]),),
         update=lambda t, xs, us: [-k * xs[0] + us[0]], name="lag",
-        symbolic=cg.Symbolic(("user lag",), (k,), lambda: ([X], [-P * X + U]))))
+        symbolic=kn.Symbolic(("user lag",), (k,), lambda: ([X], [-P * X + U]))))
     gain = ct.nlsys(None, lambda t, x, u, p: -g * u, name="gain", inputs=["u"],
                     outputs=["y"])
     attach(gain, factory="user", params={}, kernel=Kernel(
         stages=(Stage((0,), (0,), lambda t, xs, us: [-g * us[0]]),), name="gain",
-        symbolic=cg.Symbolic(("user gain",), (g,), lambda: ([-P * U], None))))
+        symbolic=kn.Symbolic(("user gain",), (g,), lambda: ([-P * U], None))))
     return ct.interconnect([lag, gain], connections=[["gain.u", "lag.y"],
                                                      ["lag.u", "gain.y"]],
                            inplist=[], outlist=["lag.y"], name="user loop")

@@ -11,7 +11,7 @@ from hysteresis_ftc.studies import (actuator_lag, adaptation_gain, case3_robustn
                                     gain_readings)
 from hysteresis_ftc.studies.sweep import load_study
 
-SPECS = sorted((Path(studies.__file__).parent / "specs").glob("*.toml"))
+SPECS = sorted((Path(studies.builtin.__file__).parent / "specs").glob("*.toml"))
 TINY = dict(t_final=0.05, n_points=11, engine="serial", progress=False)
 
 

@@ -69,7 +69,7 @@ def test_sweep_runs_as_a_command(tmp_path):
 
 
 def test_sweep_takes_the_name_of_a_builtin_study(monkeypatch, tmp_path, capsys):
-    from hysteresis_ftc.studies import _builtin
+    from hysteresis_ftc.studies.builtin import _registry as _builtin
 
     spec = tmp_path / "mine.toml"
     spec.write_text(TINY.replace('name = "tiny"', 'name = "mine"'))

@@ -6,7 +6,7 @@ import sympy as sp
 
 import hysteresis_ftc as hf
 from hysteresis_ftc.failures import Stuck
-from hysteresis_ftc.studies._engines import batches
+from hysteresis_ftc.studies.sweep._engines import batches
 from hysteresis_ftc.studies.sweep import DaskEngine, Grid, Loop, Study
 
 x1, t = sp.symbols("x1 t")

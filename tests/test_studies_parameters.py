@@ -151,7 +151,7 @@ def failure1_value(response, params):
 
 
 def test_a_worker_does_not_mistake_a_fixed_loop_for_its_base():
-    from hysteresis_ftc.studies.sweep import _run_batch
+    from hysteresis_ftc.studies.sweep._study import _run_batch
 
     base = Loop.paper(2)
     fixed = base.fix({"failure1.value": -5.0})

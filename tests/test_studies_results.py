@@ -9,7 +9,7 @@ import pytest
 import sympy as sp
 
 import hysteresis_ftc as hf
-from hysteresis_ftc.studies import _results
+from hysteresis_ftc.studies.sweep import _results
 from hysteresis_ftc.studies.sweep import Grid, Loop, OneAtATime, Study
 
 x1, t = sp.symbols("x1 t")

@@ -82,7 +82,7 @@ axes[0].legend(loc="lower right", fontsize=8)
 # Feeding back noisy states multiplies the noise by the controller's high
 # gain: the held command of the first actuator chatters. Its total
 # variation per second (the ``chattering`` of
-# :mod:`hysteresis_ftc.studies.sampled_data`) before the failure:
+# :mod:`hysteresis_ftc.studies.builtin.sampled_data`) before the failure:
 
 
 def chattering(resp, signal, t0=0.5, t1=3.0):

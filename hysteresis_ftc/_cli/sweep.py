@@ -10,7 +10,7 @@ def add_parser(sub):
     p = sub.add_parser(
         "sweep", help="run a parameter study described by a TOML study file",
         description="Run the parameter study of STUDY.toml (format: "
-                    "hysteresis_ftc.studies._spec) and write study.json, chunks/, "
+                    "the docs' Study files page) and write study.json, chunks/, "
                     "results.csv and plot.png into --out. An interrupted study "
                     "started again with the same --out resumes where it stopped.")
     p.add_argument("study", metavar="STUDY.toml",
@@ -40,21 +40,17 @@ def run(args):
     matplotlib.use("Agg")
     import matplotlib.pyplot as plt
 
-    from ..studies._parameters import ParameterError
-    from ..studies._plots import plot_result
-    from ..studies._spec import SpecError
-    from ..studies.sweep import load_study, run_study
+    from ..studies import builtin
+    from ..studies.sweep import ParameterError, SpecError, load_study, plot_result, run_study
 
     if args.workers is not None and args.workers < 1:
         print(f"error: --workers must be >= 1; got {args.workers}", file=sys.stderr)
         return 2
     from pathlib import Path
 
-    from ..studies._builtin import SPECS
-
     path = Path(args.study)
-    if not path.exists() and (SPECS / f"{args.study}.toml").exists():
-        path = SPECS / f"{args.study}.toml"
+    if not path.exists() and args.study in builtin.names():
+        path = builtin.spec_path(args.study)
     try:
         study = load_study(path)
     except (SpecError, FileNotFoundError) as exc:

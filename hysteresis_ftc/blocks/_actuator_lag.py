@@ -5,7 +5,7 @@ from __future__ import annotations
 import control as ct
 import numpy as np
 
-from .. import _codegen as cg
+from .. import _kernel as cg
 from .._kernel import Kernel, Stage
 from .._meta import attach
 from .._validation import check_name, check_real

@@ -8,7 +8,7 @@ import control as ct
 import numpy as np
 import sympy as sp
 
-from .. import _codegen as cg
+from .. import _kernel as cg
 from .._kernel import Kernel, Stage
 from .._meta import attach
 from .._model import StrictFeedbackModel

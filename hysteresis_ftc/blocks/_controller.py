@@ -10,7 +10,7 @@ import sympy as sp
 
 from .. import gains as _gains
 from .._design import design_backstepping
-from .. import _codegen as cg
+from .. import _kernel as cg
 from .._kernel import Kernel, Stage
 from .._meta import attach
 from .._model import StrictFeedbackModel

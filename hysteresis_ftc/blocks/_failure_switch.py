@@ -6,34 +6,15 @@ import control as ct
 import numpy as np
 import sympy as sp
 
-from .. import _codegen as cg
+from .. import _kernel as cg
 from .._kernel import Kernel, Stage
 from .._meta import attach
 from .._validation import check_name
-from ..failures import PartialLoss, Stuck
+from ..failures import check_failure
 
 __all__ = ["failure_switch"]
 
 _CALLER = "failure_switch"
-
-
-def check_failure(caller, name, failure):
-    """Validate one failure description (``None``, PartialLoss or Stuck)."""
-    if failure is None or isinstance(failure, (PartialLoss, Stuck)):
-        return failure
-    if isinstance(failure, (list, tuple)):
-        if len(failure) > 1:
-            kinds = [type(f).__name__ if f is not None else "None" for f in failure]
-            what = ("a recovery" if any(f is None for f in failure[1:])
-                    else "a second failure")
-            raise ValueError(
-                f"The {name!r} parameter of {caller} must be one failure or "
-                f"None: an actuator fails at most once and never recovers "
-                f"(Remark 1), so {what} is not allowed. Got {kinds} instead.")
-        return check_failure(caller, name, failure[0] if failure else None)
-    raise TypeError(
-        f"The {name!r} parameter of {caller} must be None, PartialLoss(at, rho) "
-        f"or Stuck(at, value). Got {failure!r} instead.")
 
 
 def _symbolic_form():

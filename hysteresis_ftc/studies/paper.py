@@ -12,7 +12,7 @@ import numpy as np
 from .._simulate import simulate
 from .._validation import check_int, check_real, fail
 from ..systems import paper as _paper
-from ._results import write_atomic
+from .._files import write_atomic
 from .metrics import paper_metrics
 
 __all__ = ["run_case", "plot_case", "reproduce", "write_json_atomic"]

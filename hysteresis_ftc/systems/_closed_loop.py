@@ -13,7 +13,7 @@ from .. import blocks
 from .._meta import attach, block_info
 from .._model import StrictFeedbackModel
 from .._validation import check_name, check_real, check_spd, fail
-from ..blocks._failure_switch import check_failure
+from ..failures import check_failure
 from ..failures import Stuck
 
 __all__ = ["closed_loop"]

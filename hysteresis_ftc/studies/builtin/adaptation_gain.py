@@ -19,9 +19,9 @@ from __future__ import annotations
 
 import numpy as np
 
-from ..systems import paper as _paper
-from ._builtin import run_builtin
-from ._plots import plot_sweep
+from ...systems import paper as _paper
+from ..sweep import plot_sweep
+from ._registry import run_builtin
 
 __all__ = ["run", "plot", "predicted_floor"]
 

@@ -20,30 +20,15 @@ from __future__ import annotations
 import dataclasses
 import json
 import os
-import tempfile
 import time
 import uuid
 from pathlib import Path
 
 import numpy as np
 
-__all__ = ["StudyResult", "ResultStore", "write_atomic", "fingerprint"]
+from ..._files import write_atomic
 
-
-def write_atomic(path, text):
-    """Write ``text`` to ``path`` via a temporary file and ``os.replace``."""
-    path = Path(path)
-    fd, tmp = tempfile.mkstemp(dir=path.parent, prefix="." + path.name, suffix=".tmp")
-    try:
-        with os.fdopen(fd, "w") as fh:
-            fh.write(text)
-            fh.flush()
-            os.fsync(fh.fileno())
-        os.replace(tmp, path)
-    except BaseException:
-        if os.path.exists(tmp):
-            os.unlink(tmp)
-        raise
+__all__ = ["StudyResult", "ResultStore", "fingerprint"]
 
 
 def _clean(value):

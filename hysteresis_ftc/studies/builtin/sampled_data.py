@@ -55,10 +55,10 @@ from dataclasses import dataclass, field
 
 import numpy as np
 
-from .._simulate import SimulationError
-from .._validation import check_int, check_real, fail
-from ..systems import paper as _paper
-from .metrics import total_variation
+from ..._simulate import SimulationError
+from ..._validation import check_int, check_real, fail
+from ...systems import paper as _paper
+from ..metrics import total_variation
 
 __all__ = ["Result", "DetectionResult", "run", "plot", "run_detection",
            "plot_diagnosis", "largest_workable_period", "CONFIGURATIONS"]
@@ -148,7 +148,7 @@ def _actuator_models(identification):
 
 
 def _observer(kind, Ts, noise, lag, actuators, x0):
-    from ..sensing import failure_detector, ukf_estimator
+    from ...sensing import failure_detector, ukf_estimator
 
     model = _paper.model()
     kw = dict(Ts=Ts, lag=lag, measured=("y",), noise_std=noise,
@@ -161,7 +161,7 @@ def _observer(kind, Ts, noise, lag, actuators, x0):
 
 def _identify(case, t_final, Ts, lag, noise, seed):
     """Record a run's actuator input and output, and fit each actuator."""
-    from ..sensing import identify_bouc_wen, simulate_sampled
+    from ...sensing import identify_bouc_wen, simulate_sampled
 
     loop = _paper.closed_loop_case(case, lag=lag)
     resp = simulate_sampled(loop, t_final, Ts=Ts)
@@ -277,7 +277,7 @@ def run(*, case=1, t_final=2.0, periods=(5e-4, 1e-3, 2e-3, 5e-3),
     """
     import pandas as pd
 
-    from ..sensing import detection_report, simulate_sampled
+    from ...sensing import detection_report, simulate_sampled
 
     if case not in _paper.CASES:
         fail(_CALLER, "case", f"one of {sorted(_paper.CASES)}", case)
@@ -444,7 +444,7 @@ def run_detection(*, cases=(1, 2, 3), seeds=(0, 1, 2), noise_levels=(1e-3,), Ts=
     """
     import pandas as pd
 
-    from ..sensing import detection_report, failure_detector, simulate_sampled
+    from ...sensing import detection_report, failure_detector, simulate_sampled
 
     caller = "sampled_data.run_detection"
     Ts = check_real(caller, "Ts", Ts, low=0.0, closed="neither")

@@ -1,22 +1,35 @@
-"""Shared plumbing of the built-in studies: their study files and overrides."""
+"""The built-in study files: their names, their lines, and overrides."""
 
 from __future__ import annotations
 
 import copy
 from pathlib import Path
 
-from . import _spec
+from ..sweep import load_spec, load_study, parse_spec, run_study
 
-__all__ = ["spec_path", "load_builtin", "run_builtin"]
+__all__ = ["names", "describe", "spec_path", "load_builtin", "run_builtin"]
 
 SPECS = Path(__file__).with_name("specs")
 
 
+def names():
+    """The names of the built-in studies, sorted."""
+    return sorted(p.stem for p in SPECS.glob("*.toml"))
+
+
+def describe():
+    """``{name: description}`` of every built-in study, from its file."""
+    return {name: load_spec(spec_path(name))[0]["study"]["description"]
+            for name in names()}
+
+
 def spec_path(name):
     """Path of the built-in study file ``specs/<name>.toml``."""
-    path = SPECS / f"{name}.toml"
-    if not path.exists():
-        raise FileNotFoundError(f"No built-in study file {path.name!r} in {str(SPECS)!r}.")
+    path = SPECS / f"{name}.toml" if isinstance(name, str) else None
+    if path is None or "/" in name or not path.exists():
+        raise FileNotFoundError(
+            f"{name!r} is not a built-in study; the built-in studies are "
+            f"{', '.join(names())}.")
     return path
 
 
@@ -29,7 +42,7 @@ def load_builtin(name, *, t_final=None, n_points=None, parameters=None, design=N
     table, ``design`` updates ``[design]`` and ``loop_set`` updates
     ``[loop.set]``.
     """
-    spec, source = _spec.load(spec_path(name))
+    spec, source = load_spec(spec_path(name))
     spec = copy.deepcopy(spec)
     if t_final is not None:
         spec["simulation"]["t_final"] = float(t_final)
@@ -41,15 +54,13 @@ def load_builtin(name, *, t_final=None, n_points=None, parameters=None, design=N
         spec["design"].update(design)
     if loop_set is not None:
         spec["loop"]["set"].update(loop_set)
-    return _spec.parse(spec, source), source
+    return parse_spec(spec, source), source
 
 
 def run_builtin(name, out=None, *, engine="joblib", workers=None, scheduler=None,
                 progress=True, **overrides):
     """Run a built-in study file (see :func:`load_builtin` for ``overrides``)."""
-    from .sweep import run_study
-
     spec, source = load_builtin(name, **overrides)
-    study = _spec.build_study(spec, source)
+    study = load_study(spec, source=source)
     return run_study(study, out, engine=engine, workers=workers, scheduler=scheduler,
                      progress=progress)

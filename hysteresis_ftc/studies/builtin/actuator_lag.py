@@ -20,9 +20,9 @@ from __future__ import annotations
 
 import numpy as np
 
-from .._simulate import simulate
-from ._builtin import run_builtin
-from ._plots import plot_sweep
+from ..._simulate import simulate
+from ..sweep import plot_sweep
+from ._registry import run_builtin
 
 __all__ = ["run", "plot", "deviation_from_exact", "convergence_order"]
 
@@ -72,7 +72,7 @@ def convergence_order(result, metric="dev_y", smallest=3):
 def run(out=None, *, engine="joblib", workers=None, progress=True, **overrides):
     """Run the study; returns a :class:`~hysteresis_ftc.studies.sweep.StudyResult`.
 
-    Parameters as in :func:`hysteresis_ftc.studies.adaptation_gain.run`.
+    Parameters as in :func:`hysteresis_ftc.studies.builtin.adaptation_gain.run`.
     """
     return run_builtin(NAME, out, engine=engine, workers=workers, progress=progress,
                        **overrides)

@@ -22,7 +22,7 @@ from __future__ import annotations
 
 import numpy as np
 
-from ._builtin import run_builtin
+from ._registry import run_builtin
 
 __all__ = ["run", "plot", "error_envelope"]
 
@@ -49,7 +49,7 @@ def error_envelope(response, params):
 def run(out=None, *, engine="joblib", workers=None, progress=True, **overrides):
     """Run the study; returns a :class:`~hysteresis_ftc.studies.sweep.StudyResult`.
 
-    Parameters as in :func:`hysteresis_ftc.studies.adaptation_gain.run`.
+    Parameters as in :func:`hysteresis_ftc.studies.builtin.adaptation_gain.run`.
     """
     return run_builtin(NAME, out, engine=engine, workers=workers, progress=progress,
                        **overrides)

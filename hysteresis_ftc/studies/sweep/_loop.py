@@ -57,12 +57,12 @@ import uuid
 
 import numpy as np
 
-from .. import gains as _gains
-from .._meta import block_info
-from .._model import StrictFeedbackModel
-from ..failures import PartialLoss, Stuck
-from ..systems import paper as _paper
-from ..systems._closed_loop import closed_loop
+from ... import gains as _gains
+from ..._meta import block_info
+from ..._model import StrictFeedbackModel
+from ...failures import PartialLoss, Stuck
+from ...systems import closed_loop
+from ...systems import paper as _paper
 
 __all__ = ["Loop", "ParameterError"]
 

@@ -1,66 +1,10 @@
 """Study files: the TOML format of ``hysteresis-ftc sweep STUDY.toml``.
 
-A study file has up to seven tables; only ``[study]``, ``[loop]`` and
-``[parameters]`` are required. Parameter names are TOML quoted keys
-(``"actuator1.chi1"``); :meth:`Loop.names` lists those a loop accepts.
-
-.. code-block:: toml
-
-    [study]
-    name = "case3_chi1"             # required; used for the output files
-    description = "..."             # optional
-    design = "sobol"                # required: oat | grid | local | morris | sobol | fast
-    outputs = ["ise", "max_abs_e_final"]   # metrics to analyse and plot
-
-    [loop]
-    case = 3                        # the paper's Case 1, 2 or 3 ...
-    # factory = "mypkg.loops:my_loop"   # ... or a function returning a Loop
-    gain = "bounded"                # bounded | literal | polynomial | constant,
-                                    # or a table: gain = { name = "polynomial", p = 2 }
-    [loop.set]                      # values fixed for every run, by name
-    "lag.tau" = 0.001
-
-    [simulation]                    # keywords of hysteresis_ftc.simulate
-    t_final = 10.0                  # horizon, s (default 10)
-    n_points = 1001                 # output grid (default 1001)
-    method = "LSODA"                # optional: rtol, atol, max_step, timeout,
-                                    # state_bound, max_steps too
-
-    [metrics]
-    window = 1.0                    # final window of max_abs_e_final, s
-    recovery_tol = 0.05             # error band of the recovery times
-    functions = ["mypkg.metrics:overshoot"]   # user metrics f(response, params)
-
-    [design]                        # options of the design (all optional)
-    n = 64                          # sobol: base samples (power of 2); fast: samples per parameter
-    second_order = false            # sobol
-    trajectories = 10               # morris
-    levels = 4                      # morris
-    M = 4                           # fast
-    rel_step = 0.01                 # local: relative step of the central differences
-    seed = 0                        # morris, sobol, fast
-    conf_level = 0.95               # morris, sobol, fast
-    num_resamples = 100             # morris, sobol, fast
-
-    [parameters]                    # what varies, by name; the form depends on the design
-    # oat, grid: a list of values, or a range
-    "adaptation.Gamma" = { low = 1e-4, high = 1.0, num = 9, scale = "log" }
-    "gain" = ["bounded", "polynomial"]
-    # local: the point (a number), or "loop" for the loop's own value
-    # "plant.a[0]" = "loop"
-    # morris, sobol, fast: the range
-    # "actuator1.chi1" = { low = 0.5, high = 1.5 }   # or [0.5, 1.5]
-
-    [engine]                        # defaults for the command line's options
-    name = "joblib"                 # serial | joblib | dask
-    workers = 2
-    # scheduler = "tcp://scheduler:8786"   # dask only
-    # batch_size = 8
-
-A file with an unknown table or key, a value of the wrong type or outside
-its domain, or a parameter the loop does not have, is rejected with a
-:class:`SpecError` that names the offending key, for example
-``key 'simulation.t_final' must be a number > 0; got 'ten'``.
+The format is documented, with every table and key, on the docs' Study
+files page (``docs/user_guide/study_files.rst``). :func:`load` reads a file
+and :func:`parse` validates it: a file with an unknown table or key, a
+value of the wrong type or outside its domain is rejected with a
+:class:`SpecError` that names the offending key.
 """
 
 from __future__ import annotations
@@ -72,7 +16,7 @@ from pathlib import Path
 
 import numpy as np
 
-__all__ = ["SpecError", "load", "parse", "build_study"]
+__all__ = ["SpecError", "Checker", "load", "parse", "qualified_key"]
 
 _METHODS = ("LSODA", "Radau", "BDF", "RK45", "RK23", "DOP853")
 _GAINS = ("bounded", "literal", "polynomial", "constant")
@@ -94,14 +38,14 @@ class SpecError(ValueError):
         super().__init__(f"{source}: key {key!r} {message}")
 
 
-def _qkey(*parts):
+def qualified_key(*parts):
     out = []
     for p in parts:
         out.append(f'"{p}"' if any(ch in p for ch in ".[] ") else p)
     return ".".join(out)
 
 
-class _Checker:
+class Checker:
     def __init__(self, source):
         self.source = source
 
@@ -113,7 +57,7 @@ class _Checker:
             self.error(key, f"must be a table; got {data!r}")
         for k in data:
             if k not in allowed:
-                self.error(f"{key}.{_qkey(k)}" if key else _qkey(k),
+                self.error(f"{key}.{qualified_key(k)}" if key else qualified_key(k),
                            f"is not a known key{' of [' + key + ']' if key else ''}; "
                            f"known keys: {', '.join(allowed)}")
         for k in required:
@@ -146,10 +90,14 @@ class _Checker:
         return list(value)
 
 
-def load(source):
-    """``(spec, source_name)`` from a path, TOML text or a dict; validated."""
+def load(source, name=None):
+    """``(spec, source_name)`` from a path or a dict; validated.
+
+    ``name`` is a dict's name in messages (default ``"<spec>"``).
+    """
     if isinstance(source, dict):
-        return parse(source, "<spec>"), "<spec>"
+        name = name or "<spec>"
+        return parse(source, name), name
     path = Path(source)
     if not path.exists():
         raise FileNotFoundError(f"The study file {str(path)!r} does not exist.")
@@ -162,7 +110,7 @@ def load(source):
 
 def parse(data, source="<spec>"):
     """Validate a parsed study file and return it normalised (defaults filled)."""
-    c = _Checker(source)
+    c = Checker(source)
     c.table(data, "", _TABLES, required=("study", "loop", "parameters"))
     out = {}
 
@@ -202,7 +150,7 @@ def parse(data, source="<spec>"):
     loop_set = c.table(lp.get("set", {}), "loop.set", tuple(lp.get("set", {})))
     for k, v in loop_set.items():
         if not (isinstance(v, (str, numbers.Real)) and not isinstance(v, bool)):
-            c.error(_qkey("loop", "set", k), f"must be a number or a string; got {v!r}")
+            c.error(qualified_key("loop", "set", k), f"must be a number or a string; got {v!r}")
     loop["set"] = dict(loop_set)
     out["loop"] = loop
 
@@ -280,7 +228,7 @@ def parse(data, source="<spec>"):
 
 
 def _parameter(c, kind, name, value):
-    key = _qkey("parameters", name)
+    key = qualified_key("parameters", name)
     if kind in ("oat", "grid"):
         if isinstance(value, list):
             if not value:
@@ -325,73 +273,3 @@ def _parameter(c, kind, name, value):
     if not low < high:
         c.error(key, f"must have low < high; got low = {low!r}, high = {high!r}")
     return {"low": low, "high": high}
-
-
-def build_study(spec, source="<spec>"):
-    """The :class:`~hysteresis_ftc.studies.sweep.Study` of a parsed spec.
-
-    Parameter names and the ends of every range are checked against the
-    loop here; errors name the key.
-    """
-    from . import _designs
-    from ._parameters import Loop, ParameterError
-    from .sweep import Study, _resolve_function
-
-    c = _Checker(source)
-    lp = spec["loop"]
-    if "case" in lp:
-        loop = Loop.paper(lp["case"], gain=lp["gain"])
-    else:
-        try:
-            factory = _resolve_function(lp["factory"])
-            loop = factory()
-        except Exception as exc:  # noqa: BLE001 - reported with the key
-            c.error("loop.factory", f"could not make a Loop: {exc}")
-        if not isinstance(loop, Loop):
-            c.error("loop.factory", f"must return a Loop; got {loop!r}")
-    for name, value in lp["set"].items():
-        try:
-            loop = loop.fix({name: value})
-        except ParameterError as exc:
-            c.error(_qkey("loop", "set", name), f"is not usable: {exc}")
-    for i, ref in enumerate(spec["metrics"]["functions"]):
-        try:
-            _resolve_function(ref)
-        except ValueError as exc:
-            c.error(f"metrics.functions[{i}]", f"is not usable: {exc}")
-
-    kind = spec["study"]["design"]
-    params = spec["parameters"]
-    for name in params:
-        try:
-            loop.canonical(name)
-        except ParameterError as exc:
-            c.error(_qkey("parameters", name), f"is not a parameter of the loop: {exc}")
-    for name, value in params.items():
-        if value == "loop":
-            continue
-        ends = (value if isinstance(value, list) else
-                [value["low"], value["high"]] if isinstance(value, dict) else [value])
-        nums = [v for v in ends if isinstance(v, numbers.Real)]
-        probes = ([min(nums), max(nums)] if len(nums) == len(ends) else list(ends))
-        for v in dict.fromkeys(probes):
-            try:
-                loop.build({name: v})
-            except ParameterError as exc:
-                c.error(_qkey("parameters", name), f"has a value outside its domain: {exc}")
-
-    d = spec["design"]
-    if kind in ("oat", "grid"):
-        design = _designs.DESIGNS[kind](params)
-    elif kind == "local":
-        at = {n: v for n, v in params.items() if v != "loop"}
-        design = _designs.LocalSensitivity(list(params), at=at, **d)
-    else:
-        bounds = {n: (v["low"], v["high"]) for n, v in params.items()}
-        design = _designs.DESIGNS[kind](bounds, **d)
-    st, sim, met = spec["study"], spec["simulation"], spec["metrics"]
-    solver = {k: v for k, v in sim.items() if k not in ("t_final", "n_points")}
-    return Study(loop, design, name=st["name"], description=st["description"],
-                 t_final=sim["t_final"], n_points=sim["n_points"], solver=solver,
-                 window=met["window"], recovery_tol=met["recovery_tol"],
-                 functions=met["functions"], outputs=st["outputs"], spec=spec)

@@ -1,22 +1,4 @@
-"""Parameter studies: sweeps, local and global sensitivity, in parallel.
-
-A :class:`Study` is a closed loop (:class:`Loop`), a design (which runs to
-make), the simulation options and the metrics. :meth:`Study.run` checks
-every parameter name and value before anything starts, makes the runs on
-an engine (serial, joblib by default, Dask), saves each finished batch,
-and returns a :class:`StudyResult`: a tidy table with one row per run and
-the design's analysis. A study file (TOML, see :mod:`._spec`) describes
-the same thing for the command line ``hysteresis-ftc sweep``.
-
-Examples
---------
->>> from hysteresis_ftc.studies.sweep import Loop, OneAtATime, Study
->>> study = Study(Loop.paper(1), OneAtATime({"adaptation.Gamma": [5e-4, 5e-2]}),
-...               t_final=0.05, n_points=11, name="doc")
->>> result = study.run(engine="serial", progress=False)
->>> list(result.table["status"])
-['ok', 'ok']
-"""
+"""A study: its runs, made on an engine, saved as they finish, analysed."""
 
 from __future__ import annotations
 
@@ -28,24 +10,16 @@ import time
 import traceback
 from pathlib import Path
 
-from .._simulate import SimulationError, simulate
+from ..._simulate import SimulationError, simulate
 from . import _spec
-from ._designs import (DESIGNS, FAST, Design, Grid, LocalSensitivity, Morris,
-                       OneAtATime, Sobol)
-from ._engines import DaskEngine, JoblibEngine, SerialEngine, batches, get_engine
-from ._parameters import Loop, ParameterError
-from ._plots import (plot_heatmap, plot_local, plot_morris, plot_result, plot_sobol,
-                     plot_sweep)
+from ._designs import DESIGNS, Design, LocalSensitivity
+from ._engines import DaskEngine, batches, get_engine
+from ._loop import Loop, ParameterError
 from ._results import ResultStore, StudyResult, rows_to_table
-from .metrics import study_metrics
+from ..metrics import study_metrics
 
-__all__ = ["Study", "run_study", "load_study", "evaluate_run", "RunParams", "Loop",
-           "ParameterError", "StudyResult",
-           "OneAtATime", "Grid", "LocalSensitivity", "Morris", "Sobol", "FAST",
-           "SerialEngine", "JoblibEngine", "DaskEngine", "SpecError", "plot_sweep",
-           "plot_sobol", "plot_morris", "plot_heatmap", "plot_local", "plot_result"]
-
-SpecError = _spec.SpecError
+__all__ = ["Study", "run_study", "load_study", "study_from_spec", "evaluate_run",
+           "RunParams"]
 
 _SOLVER_KEYS = ("method", "rtol", "atol", "max_step", "timeout", "state_bound",
                 "max_steps")
@@ -53,7 +27,7 @@ _DEFAULT_OUTPUTS = ("ise", "max_abs_e_final")
 
 
 def _version():
-    from .. import __version__
+    from ... import __version__
     return __version__
 
 
@@ -439,8 +413,11 @@ def _progress(enabled, **kw):
     return tqdm(unit="run", smoothing=0.1, **kw)
 
 
-def load_study(path_or_spec):
+def load_study(path_or_spec, *, source=None):
     """A :class:`Study` from a study file (TOML) or an already parsed dict.
+
+    ``source`` names a dict's origin in error messages (a file's path is
+    its own name).
 
     Raises
     ------
@@ -448,8 +425,8 @@ def load_study(path_or_spec):
         Naming the offending key (also for an unknown parameter name or a
         value outside its domain).
     """
-    spec, source = _spec.load(path_or_spec)
-    return _spec.build_study(spec, source)
+    spec, source = _spec.load(path_or_spec, name=source)
+    return study_from_spec(spec, source)
 
 
 def run_study(study, out=None, **kwargs):
@@ -468,3 +445,68 @@ def run_study(study, out=None, **kwargs):
             kwargs[k] = v
     return study.run(out, **kwargs)
 
+
+def study_from_spec(spec, source="<spec>"):
+    """The :class:`~hysteresis_ftc.studies.sweep.Study` of a parsed spec.
+
+    Parameter names and the ends of every range are checked against the
+    loop here; errors name the key.
+    """
+    c = _spec.Checker(source)
+    lp = spec["loop"]
+    if "case" in lp:
+        loop = Loop.paper(lp["case"], gain=lp["gain"])
+    else:
+        try:
+            factory = _resolve_function(lp["factory"])
+            loop = factory()
+        except Exception as exc:  # noqa: BLE001 - reported with the key
+            c.error("loop.factory", f"could not make a Loop: {exc}")
+        if not isinstance(loop, Loop):
+            c.error("loop.factory", f"must return a Loop; got {loop!r}")
+    for name, value in lp["set"].items():
+        try:
+            loop = loop.fix({name: value})
+        except ParameterError as exc:
+            c.error(_spec.qualified_key("loop", "set", name), f"is not usable: {exc}")
+    for i, ref in enumerate(spec["metrics"]["functions"]):
+        try:
+            _resolve_function(ref)
+        except ValueError as exc:
+            c.error(f"metrics.functions[{i}]", f"is not usable: {exc}")
+
+    kind = spec["study"]["design"]
+    params = spec["parameters"]
+    for name in params:
+        try:
+            loop.canonical(name)
+        except ParameterError as exc:
+            c.error(_spec.qualified_key("parameters", name), f"is not a parameter of the loop: {exc}")
+    for name, value in params.items():
+        if value == "loop":
+            continue
+        ends = (value if isinstance(value, list) else
+                [value["low"], value["high"]] if isinstance(value, dict) else [value])
+        nums = [v for v in ends if isinstance(v, numbers.Real)]
+        probes = ([min(nums), max(nums)] if len(nums) == len(ends) else list(ends))
+        for v in dict.fromkeys(probes):
+            try:
+                loop.build({name: v})
+            except ParameterError as exc:
+                c.error(_spec.qualified_key("parameters", name), f"has a value outside its domain: {exc}")
+
+    d = spec["design"]
+    if kind in ("oat", "grid"):
+        design = DESIGNS[kind](params)
+    elif kind == "local":
+        at = {n: v for n, v in params.items() if v != "loop"}
+        design = LocalSensitivity(list(params), at=at, **d)
+    else:
+        bounds = {n: (v["low"], v["high"]) for n, v in params.items()}
+        design = DESIGNS[kind](bounds, **d)
+    st, sim, met = spec["study"], spec["simulation"], spec["metrics"]
+    solver = {k: v for k, v in sim.items() if k not in ("t_final", "n_points")}
+    return Study(loop, design, name=st["name"], description=st["description"],
+                 t_final=sim["t_final"], n_points=sim["n_points"], solver=solver,
+                 window=met["window"], recovery_tol=met["recovery_tol"],
+                 functions=met["functions"], outputs=st["outputs"], spec=spec)

@@ -20,8 +20,8 @@ import dataclasses
 
 import numpy as np
 
-from ._builtin import load_builtin, run_builtin
-from ._plots import plot_morris, plot_sobol
+from ..sweep import plot_morris, plot_sobol
+from ._registry import load_builtin, run_builtin
 
 __all__ = ["run", "plot", "Result"]
 
