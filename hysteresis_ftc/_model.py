@@ -216,6 +216,22 @@ class StrictFeedbackModel:
         a = sp.Matrix(self.a_symbols)
         return self.psi + self.phi_xi * a, self.xi, self.x, self.a_symbols
 
+    def describe(self):
+        """The declaration as a JSON-ready dict of strings (``sympy.srepr``).
+
+        Two models with the same description are the same model; a study's
+        fingerprint uses it.
+        """
+        def text(e):
+            return sp.srepr(e)
+
+        return {"name": self.name, "x": [text(s) for s in self.x],
+                "xi": [text(s) for s in self.xi], "t": text(self.t),
+                "phi": text(self.phi), "beta": [text(b) for b in self.beta],
+                "b_sign": list(self.b_sign), "phi0": text(self.phi0),
+                "delta": text(self.delta), "psi": text(self.psi),
+                "phi_xi": text(self.phi_xi)}
+
     def __repr__(self):
         return (f"StrictFeedbackModel(name={self.name!r}, rho={self.rho}, "
                 f"q={self.q}, m={self.m}, nz={self.nz})")

@@ -58,13 +58,24 @@ def test_a_diverging_run_is_recorded_and_the_study_carries_on(loop):
     assert np.all(np.isfinite(result.table["ise"][[0, 2]]))
 
 
-def test_an_exception_in_a_run_is_recorded_with_its_stage(loop):
-    study = Study(loop, OneAtATime({"controller.c[0]": [2.0, 3.0]}), functions=[fragile],
-                  **SHORT)
-    result = study.run(engine="serial", progress=False)
-    assert list(result.table["status"]) == ["ok", "error"]
-    assert "metric function 'fragile': ZeroDivisionError: metric blew up" in \
-        result.table["message"][1]
+def peak_e(response, params):
+    return {"peak_e": float(np.max(np.abs(response.outputs["e"])))}
+
+
+def test_a_failing_metric_function_keeps_the_run_and_its_other_metrics(loop, tmp_path):
+    study = Study(loop, OneAtATime({"controller.c[0]": [2.0, 3.0]}),
+                  functions=[fragile, peak_e], **SHORT)
+    result = study.run(tmp_path, engine="serial", progress=False)
+    table = result.table
+    assert list(table["status"]) == ["ok", "ok"]  # the run itself was fine
+    assert np.all(np.isfinite(table["ise"])) and np.all(np.isfinite(table["peak_e"]))
+    assert table["fragile"][0] == 1.0 and np.isnan(table["fragile"][1])
+    assert table["fragile_error"][0] == "" and table["peak_e_error"].tolist() == ["", ""]
+    assert table["fragile_error"][1].startswith("ZeroDivisionError: metric blew up (")
+    assert "metric function 'fragile': ZeroDivisionError" in table["message"][1]
+    saved = pd.read_csv(tmp_path / "results.csv", keep_default_na=False)
+    assert saved["fragile_error"][1].startswith("ZeroDivisionError: metric blew up")
+    assert saved["ise"].astype(float).notna().all()
 
 
 def test_an_interrupted_study_resumes_without_redoing_finished_runs(loop, tmp_path):

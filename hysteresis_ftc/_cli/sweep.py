@@ -28,7 +28,11 @@ def add_parser(sub):
     p.add_argument("--batch-size", type=int, default=None, help="runs per task")
     p.add_argument("--no-progress", action="store_true", help="no progress bar")
     p.add_argument("--fresh", action="store_true",
-                   help="discard finished runs saved in --out instead of resuming")
+                   help="start afresh instead of resuming: the results already in --out "
+                        "are moved aside into --out/previous-<UTC time>/, never deleted")
+    p.add_argument("--no-retry-timeouts", action="store_true",
+                   help="on resume, keep the runs stopped by the wall-clock timeout "
+                        "(status 'timeout') instead of making them again")
     p.set_defaults(run=run)
     return p
 
@@ -61,10 +65,14 @@ def run(args):
     try:
         result = run_study(study, out, engine=engine, workers=args.workers,
                            scheduler=args.scheduler, batch_size=args.batch_size,
-                           progress=not args.no_progress, resume=not args.fresh)
+                           progress=not args.no_progress, resume=not args.fresh,
+                           retry_timeouts=not args.no_retry_timeouts)
     except (ParameterError, ValueError) as exc:
         print(f"error: {exc}", file=sys.stderr)
         return 2
+    except OSError as exc:  # the output folder: a file, in use, full
+        print(f"error: {exc}", file=sys.stderr)
+        return 1
     try:
         ax = plot_result(result)
         ax.figure.savefig(f"{out}/plot.png", dpi=120, bbox_inches="tight")

@@ -19,6 +19,8 @@ from __future__ import annotations
 
 import math
 import os
+import threading
+import time
 
 __all__ = ["SerialEngine", "JoblibEngine", "DaskEngine", "get_engine", "batches",
            "ENGINES"]
@@ -29,6 +31,42 @@ def _cpu_count():
         return len(os.sched_getaffinity(0))
     except AttributeError:  # pragma: no cover - not Linux
         return os.cpu_count() or 1
+
+
+def _alive(pid):
+    """Whether process ``pid`` runs (a zombie, killed but not yet reaped, does not)."""
+    try:
+        with open(f"/proc/{pid}/stat", "rb") as fh:
+            return fh.read().rpartition(b")")[2].split()[0] != b"Z"
+    except FileNotFoundError:
+        return False
+    except OSError:  # pragma: no cover - no /proc: ask the kernel
+        try:
+            os.kill(pid, 0)
+        except ProcessLookupError:
+            return False
+        except PermissionError:
+            return True
+        return True
+
+
+def watch_owner(pid, interval=0.5):
+    """In a local worker process: exit as soon as the sweep's process ``pid`` ends.
+
+    The initializer of the joblib workers. A sweep killed with ``kill -9``
+    cannot stop its workers, and loky keeps idle workers for minutes; this
+    thread ends the worker within ``interval`` seconds of its owner (or its
+    parent) going. Never used for the workers of a cluster the user gives.
+    """
+    parent = os.getppid()
+
+    def watch():
+        while True:
+            time.sleep(interval)
+            if os.getppid() != parent or not _alive(pid):
+                os._exit(1)
+
+    threading.Thread(target=watch, name="hysteresis-ftc-watch-owner", daemon=True).start()
 
 
 def batches(items, workers, batch_size=None, *, per_worker=10, largest=32):
@@ -97,9 +135,11 @@ class JoblibEngine:
         if self.workers == 1 or len(tasks) <= 1:
             yield from (func(t) for t in tasks)
             return
+        # the workers end with this process, even when it is killed (watch_owner)
         parallel = Parallel(n_jobs=self.workers, backend="loky",
                             return_as="generator_unordered", batch_size=1,
-                            pre_dispatch="all")
+                            pre_dispatch="all", initializer=watch_owner,
+                            initargs=(os.getpid(),))
         yield from parallel(delayed(func)(t) for t in tasks)
 
     def close(self):

@@ -63,6 +63,7 @@ from ..._model import StrictFeedbackModel
 from ...failures import PartialLoss, Stuck
 from ...systems import closed_loop
 from ...systems import paper as _paper
+from ._provenance import describe_value
 
 __all__ = ["Loop", "ParameterError"]
 
@@ -384,6 +385,8 @@ class Loop:
         fail_kw = {}
         if "case" in canon:
             kw["failures"] = _paper.failures(canon["case"])
+            if "name" not in self._paper_case[2]:  # label the run by its case
+                kw["name"] = f"paper_case{canon['case']}"
         for name in order:
             value = canon[name]
             if name == "case":
@@ -532,7 +535,7 @@ class Loop:
             if overrides:
                 out["overrides"] = {k: _jsonable(v) for k, v in overrides.items()}
         else:
-            out = {"model": repr(self.model),
+            out = {"model": self.model.describe(),
                    "kwargs": {k: _jsonable(v) for k, v in self.kwargs.items()}}
         if self._fixed:
             out["set"] = {k: _jsonable(v) for k, v in self._fixed.items()}
@@ -581,5 +584,5 @@ def _jsonable(value):
         return value
     if isinstance(value, np.generic):
         return value.item()
-    return repr(value)
+    return describe_value(value)  # a callable by module, name and code; no address
 

@@ -2,22 +2,39 @@
 
 An output directory holds::
 
-    study.json        the specification, the package version, the engine,
-                      and (once complete) the analysis of the design
+    study.json        the specification, its fingerprint, the versions
+                      (provenance), the seed, every session that worked on
+                      the study (engine, host, runs made) and, once
+                      complete, the analysis of the design
     chunks/           one JSON file per finished batch of runs
     results.csv       the consolidated table, one row per run
+    .sweep.lock       held while a sweep works in the folder
 
 Every file is written to a temporary file in the same directory, flushed
 to disk and moved into place with ``os.replace``, so a crash leaves either
-the old file or the new one, never a torn one. The chunk files are
-append-only: an interrupted study started again with the same
-specification and directory reads them and runs only what is missing. A
-directory that holds a different study is refused.
+the old file or the new one, never a torn one.
+
+Nothing finished is lost, nothing foreign is mixed in:
+
+* every chunk carries the fingerprint of the rows' specification (see
+  :func:`~._provenance.run_fingerprint`: the loop, the simulation, the
+  metrics and the code of the user's functions, the design and its
+  parameters). A study started again in the same folder reuses the
+  chunks of its own fingerprint and runs only what is missing;
+* a folder whose ``study.json`` or chunks belong to another fingerprint is
+  refused before anything is touched, with the keys that differ -- also
+  when ``study.json`` is missing or torn;
+* starting afresh (``resume=False``, ``--fresh``) never deletes: the
+  previous results (``study.json``, ``chunks/``, ``results.csv``,
+  ``plot.png``) are moved aside into ``previous-<UTC time>/`` inside the
+  folder;
+* one sweep at a time per folder (:class:`~._lock.FolderLock`).
 """
 
 from __future__ import annotations
 
 import dataclasses
+import errno
 import json
 import os
 import time
@@ -27,8 +44,29 @@ from pathlib import Path
 import numpy as np
 
 from ..._files import write_atomic
+from ._lock import FolderLock
+from ._provenance import spec_differences
 
-__all__ = ["StudyResult", "ResultStore", "fingerprint"]
+__all__ = ["StudyResult", "ResultStore", "fingerprint", "ForeignResultsError",
+           "StudyFolderError"]
+
+#: The files of a study that starting afresh moves aside.
+STUDY_FILES = ("study.json", "chunks", "results.csv", "plot.png")
+CHUNK_FORMAT = 2
+
+
+class ForeignResultsError(ValueError):
+    """The output folder holds results of another specification."""
+
+
+class StudyFolderError(OSError):
+    """The output folder cannot be used or written (one line, naming the path)."""
+
+    def __init__(self, message):
+        super().__init__(message)
+
+    def __str__(self):
+        return self.args[0]
 
 
 def _clean(value):
@@ -49,58 +87,294 @@ def fingerprint(spec):
     return json.dumps(_clean(spec), sort_keys=True, default=repr)
 
 
+def _ranges(runs):
+    """``[[first, last], ...]`` of a set of run numbers."""
+    out = []
+    for r in sorted(runs):
+        if out and r == out[-1][1] + 1:
+            out[-1][1] = r
+        else:
+            out.append([r, r])
+    return out
+
+
+def _reason(exc):
+    return exc.strerror or str(exc) if isinstance(exc, OSError) else str(exc)
+
+
 class ResultStore:
-    """The files of one study in ``out_dir`` (see the module docstring)."""
+    """The files of one study in ``out_dir`` (see the module docstring).
+
+    Use :meth:`open` before anything else and :meth:`close` at the end; in
+    between the folder is locked for this sweep.
+    """
 
     def __init__(self, out_dir):
         self.out_dir = Path(out_dir)
         self.chunks = self.out_dir / "chunks"
+        self.session = uuid.uuid4().hex[:12]
+        self.fingerprint = None
+        self.moved_to = None
+        self._lock = None
+        self._rows = {}
+        self._sessions = {}
+        self._chunk_sessions = {}
+        self._engine = None
 
-    def open(self, spec, meta):
-        """Create the directory, or check that it holds the same study."""
-        self.chunks.mkdir(parents=True, exist_ok=True)
-        path = self.out_dir / "study.json"
-        if path.exists():
+    # ---------------------------------------------------------------- open
+    def open(self, spec, meta, *, fingerprint, code=(), fresh=False, study=None):
+        """Lock the folder, check what it holds, and mark the study running.
+
+        Parameters
+        ----------
+        spec : dict
+            The specification saved in ``study.json``.
+        meta : dict
+            Other entries of ``study.json`` (versions, engine, solver ...).
+        fingerprint : str
+            The fingerprint of the rows (:func:`~._provenance.run_fingerprint`).
+        code : sequence of str
+            The ids of the user's functions, to say which one changed.
+        fresh : bool, default=False
+            Move previous results aside instead of resuming them.
+        study : str, optional
+            The study's name, for the lock's record.
+
+        Raises
+        ------
+        StudyFolderError
+            The path is a file, or cannot be created or written.
+        FolderInUseError
+            Another sweep holds the folder.
+        ForeignResultsError
+            The folder holds results of another fingerprint (nothing is
+            touched then).
+        """
+        self.fingerprint = fingerprint
+        self._engine = meta.get("engine")
+        out = self.out_dir
+        if out.exists() and not out.is_dir():
+            raise StudyFolderError(
+                f"The output folder {str(out)!r} is a file, not a folder; give another "
+                "output folder.")
+        try:
+            out.mkdir(parents=True, exist_ok=True)
+        except OSError as exc:
+            raise StudyFolderError(f"The output folder {str(out)!r} cannot be created: "
+                                   f"{_reason(exc)}.") from exc
+        try:
+            self._lock = FolderLock(out, study=study).acquire()
+        except OSError as exc:
+            if not hasattr(exc, "owner"):  # not FolderInUseError: a plain I/O error
+                raise StudyFolderError(f"The output folder {str(out)!r} cannot be "
+                                       f"locked: {_reason(exc)}.") from exc
+            raise
+        try:
+            if fresh:
+                self.moved_to = self._move_aside()
+            old = self._read_meta()
+            if old is not None:
+                self._check_meta(old, spec, fingerprint, code)
+                for s in old.get("sessions", []):
+                    if isinstance(s, dict) and "id" in s:
+                        self._sessions[s["id"]] = s
+            self._rows = self._scan(fingerprint, have_meta=old is not None)
             try:
-                old = json.loads(path.read_text())
-            except json.JSONDecodeError:
-                old = None
-            if old is not None and fingerprint(old.get("spec")) != fingerprint(spec):
-                raise ValueError(
-                    f"The output directory {str(self.out_dir)!r} holds the results of "
-                    f"a different study ({old.get('spec', {}).get('study', {}).get('name')!r}); "
-                    "use another --out directory or delete it to start afresh.")
-        self.write_meta(spec, meta, status="running")
+                self.chunks.mkdir(exist_ok=True)
+            except OSError as exc:
+                raise StudyFolderError(f"The folder {str(self.chunks)!r} cannot be "
+                                       f"created: {_reason(exc)}.") from exc
+            self.write_meta(spec, meta, status="running")
+        except BaseException:
+            self.close()
+            raise
+        return self
+
+    def close(self):
+        """Release the folder's lock (idempotent)."""
+        if self._lock is not None:
+            self._lock.release()
+            self._lock = None
+
+    def _move_aside(self):
+        present = [n for n in STUDY_FILES if (self.out_dir / n).exists()]
+        if not present:
+            return None
+        stamp = time.strftime("%Y%m%dT%H%M%SZ", time.gmtime())
+        dest = self.out_dir / f"previous-{stamp}"
+        k = 1
+        while dest.exists():
+            k += 1
+            dest = self.out_dir / f"previous-{stamp}-{k}"
+        try:
+            dest.mkdir()
+            for n in present:
+                os.replace(self.out_dir / n, dest / n)
+        except OSError as exc:
+            raise StudyFolderError(f"The previous results in {str(self.out_dir)!r} cannot "
+                                   f"be moved aside to {str(dest)!r}: {_reason(exc)}.") from exc
+        return dest
+
+    def _read_meta(self):
+        """``study.json`` as a dict, or ``None`` if it is missing or unreadable."""
+        path = self.out_dir / "study.json"
+        try:
+            old = json.loads(path.read_text())
+        except FileNotFoundError:
+            return None
+        except (OSError, ValueError, UnicodeDecodeError):
+            return None  # torn or foreign: the chunks' fingerprints decide
+        return old if isinstance(old, dict) else None
+
+    def _check_meta(self, old, spec, fp, code):
+        stored = old.get("fingerprint")
+        if stored == fp:
+            return
+        name = (old.get("spec") or {}).get("study", {}).get("name") \
+            if isinstance(old.get("spec"), dict) else None
+        where = f"The output folder {str(self.out_dir)!r} holds the results of a different study"
+        where += f" ({name!r})" if name is not None else ""
+        diffs = (spec_differences(old["spec"], spec)
+                 if isinstance(old.get("spec"), dict) else [])
+        if stored is None:
+            why = "made before results carried fingerprints"
+        elif diffs:
+            why = "its specification differs: " + "; ".join(diffs)
+        else:
+            changed = sorted(set(code) ^ set(old.get("code", [])))
+            why = ("the same specification with other code or solver options"
+                   + (f" (functions: {', '.join(changed)})" if changed else
+                      f" (solver: {old.get('solver')!r} -> now another)"))
+        raise ForeignResultsError(
+            f"{where}: {why}. Nothing was changed; use another output folder, or "
+            "--fresh (resume=False) to move those results aside and start again.")
+
+    def _scan(self, fp, *, have_meta):
+        """The rows of the chunks of fingerprint ``fp``; refuse any other chunk."""
+        rows, foreign = {}, []
+        if not self.chunks.is_dir():
+            return rows
+        chunks = []
+        for path in sorted(self.chunks.glob("chunk-*.json")):
+            chunk = self._read_chunk(path)
+            if chunk.get("fingerprint") != fp:
+                foreign.append((path, chunk.get("fingerprint")))
+                continue
+            chunks.append((chunk.get("written", 0.0), path.name, chunk))
+        if foreign:
+            path, other = foreign[0]
+            state = ("" if have_meta else
+                     " and its study.json is missing or unreadable")
+            raise ForeignResultsError(
+                f"The output folder {str(self.out_dir)!r} holds {len(foreign)} chunk(s) "
+                f"of another specification{state} (for example {path.name!r}, "
+                f"fingerprint {other!r}; this study's is {fp!r}). Nothing was changed; "
+                "use another output folder, or --fresh (resume=False) to move those "
+                "results aside and start again.")
+        # later chunks win: a run redone after a timeout replaces the earlier row
+        for _, _, chunk in sorted(chunks, key=lambda c: (c[0], c[1])):
+            sess = chunk.get("session")
+            for row in chunk["rows"]:
+                rows[int(row["run"])] = row
+            if isinstance(sess, str):
+                self._chunk_sessions.setdefault(sess, {"engine": chunk.get("engine"),
+                                                       "runs": set()})
+                self._chunk_sessions[sess]["runs"].update(int(r["run"]) for r in chunk["rows"])
+        return rows
+
+    @staticmethod
+    def _read_chunk(path):
+        def bad(what):
+            raise StudyFolderError(
+                f"The chunk {str(path)!r} is not a chunk of results: {what}. Move it "
+                "out of the folder, or use --fresh (resume=False) to move the "
+                "folder's results aside.")
+        try:
+            chunk = json.loads(path.read_text())
+        except (ValueError, UnicodeDecodeError) as exc:
+            bad(f"it is not valid JSON ({exc})")
+        except OSError as exc:
+            bad(f"it cannot be read ({_reason(exc)})")
+        if not isinstance(chunk, dict):
+            bad(f"it holds a {type(chunk).__name__}, not a table with key 'rows'")
+        if "rows" not in chunk:
+            bad("it has no key 'rows'")
+        if not isinstance(chunk["rows"], list):
+            bad("its key 'rows' is not a list")
+        for i, row in enumerate(chunk["rows"]):
+            if not isinstance(row, dict):
+                bad(f"its row {i} is not a table")
+            if "run" not in row:
+                bad(f"its row {i} has no key 'run'")
+            if isinstance(row["run"], bool) or not isinstance(row["run"], int):
+                bad(f"its row {i} has a key 'run' that is not an integer ({row['run']!r})")
+        return chunk
+
+    # ----------------------------------------------------------- contents
+    def done(self, *, retry=()):
+        """The rows already saved for this fingerprint, by run number.
+
+        Rows whose ``status`` is in ``retry`` (``"timeout"``, say) are left
+        out, so that they are made again.
+        """
+        return {r: row for r, row in self._rows.items() if row.get("status") not in retry}
+
+    def sessions(self, runs_now=()):
+        """Every session that made rows of this study, this one last.
+
+        Each is a dict with ``id``, ``engine``, ``runs`` (ranges of run
+        numbers, ``[first, last]``) and, when ``study.json`` kept them,
+        ``started``, ``host``, ``pid`` and ``provenance``.
+        """
+        out = []
+        ids = list(self._sessions) + [s for s in self._chunk_sessions
+                                      if s not in self._sessions]
+        for sid in ids:
+            if sid == self.session:
+                continue
+            s = dict(self._sessions.get(sid, {"id": sid}))
+            made = self._chunk_sessions.get(sid)
+            if made is not None:
+                s["runs"] = _ranges(made["runs"])
+                s.setdefault("engine", made["engine"])
+            out.append(s)
+        return out
+
+    # --------------------------------------------------------------- write
+    def _write(self, path, text, what):
+        try:
+            write_atomic(path, text)
+        except OSError as exc:
+            saved = len(list(self.chunks.glob("chunk-*.json"))) if self.chunks.is_dir() else 0
+            hint = ("; free some space and run the same command again to resume"
+                    if exc.errno in (errno.ENOSPC, errno.EDQUOT) else "")
+            raise StudyFolderError(
+                f"Could not write {what} {str(path)!r}: {_reason(exc)}. The {saved} "
+                f"chunk(s) of results saved before are kept{hint}.") from exc
 
     def write_meta(self, spec, meta, *, status, analysis=None):
         """Write ``study.json``: spec, metadata, status and (when done) the analysis."""
-        data = {"spec": spec, **meta, "status": status, "updated": time.time()}
+        data = {"spec": spec, **meta, "fingerprint": self.fingerprint, "status": status,
+                "updated": time.time()}
         if analysis is not None:
             data["analysis"] = analysis
-        write_atomic(self.out_dir / "study.json",
-                     json.dumps(_clean(data), indent=2, sort_keys=True) + "\n")
-
-    def done(self):
-        """The rows already saved, by run number."""
-        rows = {}
-        for path in sorted(self.chunks.glob("chunk-*.json")):
-            try:
-                chunk = json.loads(path.read_text())
-            except (json.JSONDecodeError, OSError):
-                continue  # cannot happen with atomic writes; ignore defensively
-            for row in chunk.get("rows", []):
-                rows[int(row["run"])] = row
-        return rows
+        self._write(self.out_dir / "study.json",
+                    json.dumps(_clean(data), indent=2, sort_keys=True) + "\n", "the file")
 
     def write_chunk(self, rows):
-        """Save one finished batch as a new chunk file."""
+        """Save one finished batch as a new chunk file, with the fingerprint."""
         first = min(int(r["run"]) for r in rows)
         name = f"chunk-{first:07d}-{uuid.uuid4().hex[:8]}.json"
-        write_atomic(self.chunks / name, json.dumps({"rows": _clean(rows)}) + "\n")
+        body = {"format": CHUNK_FORMAT, "fingerprint": self.fingerprint,
+                "session": self.session, "engine": self._engine, "written": time.time(),
+                "rows": _clean(rows)}
+        runs = sorted(int(r["run"]) for r in rows)
+        self._write(self.chunks / name, json.dumps(body) + "\n",
+                    f"runs {runs[0]}..{runs[-1]} to the chunk")
 
     def write_table(self, table):
         """The consolidated ``results.csv``."""
-        write_atomic(self.out_dir / "results.csv", table.to_csv(index=False))
+        self._write(self.out_dir / "results.csv", table.to_csv(index=False), "the table")
 
 
 @dataclasses.dataclass(frozen=True)
@@ -115,9 +389,14 @@ class StudyResult:
         ``"fast"``.
     table : pandas.DataFrame
         One row per run: ``run``, ``group``, the parameters by name, the
-        metrics, ``status`` (``"ok"``, ``"failed"`` for a
-        :class:`~hysteresis_ftc.SimulationError`, ``"error"`` for any other
-        exception), ``message``, ``t_reached`` and ``wall_s``.
+        metrics, ``status`` (``"ok"``; ``"failed"`` for a
+        :class:`~hysteresis_ftc.SimulationError`; ``"timeout"`` for a run
+        stopped by the wall-clock ``timeout``, which depends on the
+        machine's load and is made again on resume; ``"error"`` for any
+        other exception while building or simulating), ``message``,
+        ``t_reached`` and ``wall_s``. A user metric function that raises
+        leaves the run ``"ok"`` with its built-in metrics, and its message
+        in the column ``<function>_error`` (empty when it worked).
     parameters : tuple of str
         The names the design varies.
     outputs : tuple of str

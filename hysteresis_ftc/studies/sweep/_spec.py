@@ -16,7 +16,7 @@ from pathlib import Path
 
 import numpy as np
 
-__all__ = ["SpecError", "Checker", "load", "parse", "qualified_key"]
+__all__ = ["SpecError", "Checker", "load", "parse", "qualified_key", "name_problem"]
 
 _METHODS = ("LSODA", "Radau", "BDF", "RK45", "RK23", "DOP853")
 _GAINS = ("bounded", "literal", "polynomial", "constant")
@@ -36,6 +36,26 @@ class SpecError(ValueError):
     def __init__(self, source, key, message):
         self.source, self.key = source, key
         super().__init__(f"{source}: key {key!r} {message}")
+
+
+def name_problem(name):
+    """Why ``name`` cannot name a study's folder (``results/<name>``), or ``""``.
+
+    A name is one path component: not empty, no ``/`` or ``\\`` (which would
+    write outside the results folder), not ``.`` or ``..``, no NUL.
+    """
+    if not isinstance(name, str):
+        return "it is not a string"
+    if not name:
+        return "it is empty"
+    for sep in ("/", "\\"):
+        if sep in name:
+            return f"it contains {sep!r}"
+    if name in (".", ".."):
+        return "it is a relative folder"
+    if "\0" in name:
+        return "it contains a NUL character"
+    return ""
 
 
 def qualified_key(*parts):
@@ -122,8 +142,10 @@ def parse(data, source="<spec>"):
                     "design": kind,
                     "outputs": c.strings("study.outputs",
                                          st.get("outputs", ["ise", "max_abs_e_final"]))}
-    if not out["study"]["name"]:
-        c.error("study.name", "must not be empty")
+    problem = name_problem(out["study"]["name"])
+    if problem:
+        c.error("study.name", f"must be a name without path separators, not a path "
+                f"({problem}); got {out['study']['name']!r}")
 
     lp = c.table(data["loop"], "loop", ("case", "factory", "gain", "set"))
     loop = {}
@@ -243,6 +265,10 @@ def _parameter(c, kind, name, value):
             low = c.number(f"{key}.low", value["low"])
             high = c.number(f"{key}.high", value["high"])
             num = c.number(f"{key}.num", value["num"], low=1, closed=True, integer=True)
+            if low > high or (low == high and num > 1):
+                c.error(f"{key}.low", f"must be below 'high' (a range runs from low up to "
+                        f"high; list the values for another order); got low = {low!r}, "
+                        f"high = {high!r}")
             scale = c.string(f"{key}.scale", value.get("scale", "linear"), ("linear", "log"))
             if scale == "log":
                 if low <= 0 or high <= 0:

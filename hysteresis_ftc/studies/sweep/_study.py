@@ -5,17 +5,21 @@ from __future__ import annotations
 import importlib
 import math
 import numbers
-import shutil
+import os
+import socket
 import time
 import traceback
 from pathlib import Path
+
+import numpy as np
 
 from ..._simulate import SimulationError, simulate
 from . import _spec
 from ._designs import DESIGNS, Design, LocalSensitivity
 from ._engines import DaskEngine, batches, get_engine
 from ._loop import Loop, ParameterError
-from ._results import ResultStore, StudyResult, rows_to_table
+from ._provenance import callable_id, provenance, run_fingerprint
+from ._results import ResultStore, StudyResult, _ranges, rows_to_table
 from ..metrics import study_metrics
 
 __all__ = ["Study", "run_study", "load_study", "study_from_spec", "evaluate_run",
@@ -57,10 +61,18 @@ def _function_name(ref):
 
 
 def _function_ref(ref):
+    """``"module:qualname"`` of a metric function (its code is in the fingerprint)."""
     if isinstance(ref, str):
         return ref
     mod, qual = getattr(ref, "__module__", None), getattr(ref, "__qualname__", None)
-    return f"{mod}:{qual}" if mod and qual else repr(ref)
+    return f"{mod}:{qual}" if mod and qual else callable_id(ref)
+
+
+def _where(exc):
+    """``"Type: message (file:line)"`` of an exception, for a row's message."""
+    tb = traceback.extract_tb(exc.__traceback__)
+    at = f" ({Path(tb[-1].filename).name}:{tb[-1].lineno})" if tb else ""
+    return f"{type(exc).__name__}: {exc}{at}"
 
 
 def evaluate_run(loop, values, *, t_final, n_points, solver, window=1.0,
@@ -68,8 +80,14 @@ def evaluate_run(loop, values, *, t_final, n_points, solver, window=1.0,
     """Build the loop with ``values``, simulate it and compute the metrics.
 
     Never raises for a bad run: a :class:`~hysteresis_ftc.SimulationError`
-    gives ``status = "failed"``, any other exception ``status = "error"``,
-    each with its message; the metrics are then absent (NaN in the table).
+    gives ``status = "failed"`` (``"timeout"`` when the wall-clock
+    ``timeout`` stopped it), any other exception while building or
+    simulating ``status = "error"``, each with its message; the metrics are
+    then absent (NaN in the table). A user metric function that raises
+    leaves the run ``"ok"`` with the built-in metrics and the other
+    functions' values: its message goes into the column
+    ``<function>_error`` (empty for a function that worked) and the row's
+    ``message``.
 
     Parameters
     ----------
@@ -109,28 +127,38 @@ def evaluate_run(loop, values, *, t_final, n_points, solver, window=1.0,
         response.params = params
         response.loop = loop
         response.solver = dict(solver, t_final=t_final, n_points=n_points)
-        for ref in functions:
-            stage = f"metric function {_function_name(ref)!r}"
-            out = _resolve_function(ref)(response, params)
-            if isinstance(out, dict):
-                metrics.update({str(k): _scalar(v) for k, v in out.items()})
-            else:
-                metrics[_function_name(ref)] = _scalar(out)
-        row.update(metrics)
     except SimulationError as exc:
-        row.update(status="failed", message=str(exc), t_reached=float(exc.t_reached))
+        status = "timeout" if getattr(exc, "reason", None) == "timeout" else "failed"
+        row.update(status=status, message=str(exc), t_reached=float(exc.t_reached))
     except Exception as exc:  # noqa: BLE001 - one bad run must not stop the study
-        last = traceback.extract_tb(exc.__traceback__)[-1]
-        where = f"{type(exc).__name__}: {exc} ({Path(last.filename).name}:{last.lineno})"
+        where = _where(exc)
         timeout = solver.get("timeout", 120.0)
         if (stage == "simulate" and timeout is not None
                 and time.perf_counter() - start >= timeout):
             # simulate's wall-clock event can make scipy's event location raise
             # instead of stopping; it is the time limit all the same
-            row.update(status="failed", message=f"simulate: the time limit of "
-                                                f"{timeout:g} s was reached ({where})")
+            row.update(status="timeout", message=f"simulate: the time limit of "
+                                                 f"{timeout:g} s was reached ({where})")
         else:
             row.update(status="error", message=f"{stage}: {where}")
+    else:
+        row.update(metrics)
+        errors = []
+        for ref in functions:
+            name = _function_name(ref)
+            try:
+                out = _resolve_function(ref)(response, params)
+                if isinstance(out, dict):
+                    cols = {str(k): _scalar(v) for k, v in out.items()}
+                else:
+                    cols = {name: _scalar(out)}
+            except Exception as exc:  # noqa: BLE001 - the run's other metrics stay
+                row[f"{name}_error"] = _where(exc)
+                errors.append(f"metric function {name!r}: {_where(exc)}")
+            else:
+                row.update(cols)
+                row[f"{name}_error"] = ""
+        row["message"] = "; ".join(errors)
     row["success"] = row["status"] == "ok"
     row["wall_s"] = time.perf_counter() - start
     return row
@@ -223,6 +251,10 @@ class Study:
             raise TypeError(f"The 'design' parameter of Study must be a Design "
                             f"({', '.join(sorted(DESIGNS))}). Got {design!r} instead.")
         self.loop, self.design = loop, design
+        problem = _spec.name_problem(name)
+        if problem:
+            raise ValueError(f"The 'name' parameter of Study must be a non-empty string "
+                             f"without path separators ({problem}). Got {name!r} instead.")
         self.name, self.description = str(name), str(description)
         if not (isinstance(t_final, numbers.Real) and t_final > 0):
             raise ValueError(f"The 't_final' parameter of Study must be a float > 0. "
@@ -283,8 +315,53 @@ class Study:
         return runs
 
     # ------------------------------------------------------------------ run
+    def code(self):
+        """The user's functions whose code decides the rows: metrics, loop factory."""
+        funcs = [_resolve_function(f) for f in self.functions]
+        factory = ((self._spec or {}).get("loop") or {}).get("factory")
+        if factory is not None:
+            funcs.append(_resolve_function(factory))
+        return funcs
+
+    def fingerprint(self):
+        """The fingerprint of this study's rows, the same in every process.
+
+        It covers the loop, the simulation and solver options, the metrics
+        with the code of the user's functions, the design and its
+        parameters (not the name, the description or the outputs); every
+        saved chunk carries it, and a folder whose results have another is
+        refused (see :class:`~hysteresis_ftc.studies.sweep.ResultStore`).
+        """
+        return run_fingerprint(self.spec(), solver=self.solver_options(),
+                               functions=self.code())
+
+    def metric_names(self):
+        """``(names, open_ended)``: the metrics every run has, and whether user
+        functions may add others (a function returning a dict names its own)."""
+        import control as ct
+
+        system = self.loop.build({})
+        fake = ct.TimeResponseData(
+            np.array([0.0, 1.0]), np.zeros((system.noutputs, 2)), None, None,
+            issiso=False, output_labels=system.output_labels)
+        names = list(study_metrics(fake, window=self.window, recovery_tol=self.recovery_tol,
+                                   failure_times={j: 0.5 for j in range(self.loop.model.m)}))
+        names += [_function_name(f) for f in self.functions]
+        return names, bool(self.functions)
+
+    def check_outputs(self):
+        """The outputs that are not metrics of the runs; raises ``ValueError``
+        for those no run can have, returns those a user function may still make."""
+        known, open_ended = self.metric_names()
+        unknown = [o for o in self.outputs if o not in known]
+        if unknown and not open_ended:
+            raise ValueError(
+                f"The 'outputs' parameter of Study must name metrics of the runs "
+                f"({', '.join(known)}). Got {unknown!r} instead.")
+        return unknown
+
     def run(self, out=None, *, engine="joblib", workers=None, scheduler=None,
-            batch_size=None, progress=True, resume=True):
+            batch_size=None, progress=True, resume=True, retry_timeouts=True):
         """Make the runs and analyse them.
 
         Parameters
@@ -292,19 +369,31 @@ class Study:
         out : path, optional
             Directory for ``study.json``, ``chunks/`` and ``results.csv``;
             nothing is written without it. A directory that holds an
-            interrupted run of the same study is resumed.
+            interrupted run of the same study (the same fingerprint, see
+            :meth:`fingerprint`) is resumed; one that holds another study's
+            results is refused before anything is touched. One sweep at a
+            time may use a directory (a lock with the owner's pid and host;
+            the lock of a killed sweep is taken over).
         engine : {"joblib", "serial", "dask"} or engine object, default="joblib"
         workers : int, optional
             Worker processes (all cores by default).
         scheduler : str or distributed object, optional
-            Dask scheduler address, ``Client`` or cluster (``engine="dask"``).
+            Dask scheduler address, ``Client`` or cluster (``engine="dask"``);
+            it is never shut down by the study.
         batch_size : int, optional
             Runs per task; by default about ten tasks per worker, at most 32
             runs each.
         progress : bool, default=True
             Show a progress bar (runs done, failures, time left) on stderr.
         resume : bool, default=True
-            Reuse the finished runs saved in ``out``; ``False`` discards them.
+            Reuse the finished runs saved in ``out``. ``False`` starts
+            afresh, without deleting anything: the previous results
+            (``study.json``, ``chunks/``, ``results.csv``, ``plot.png``)
+            are moved into ``out/previous-<UTC time>/``.
+        retry_timeouts : bool, default=True
+            On resume, make again the runs saved with ``status =
+            "timeout"`` (stopped by the wall-clock ``timeout``, which
+            depends on the machine's load); ``False`` keeps them.
 
         Returns
         -------
@@ -314,51 +403,89 @@ class Study:
         ------
         ParameterError
             Before any run, for an unknown name or a value outside its domain.
+        ValueError
+            Before any run, for an output that no run can have, or a folder
+            that holds another study's results
+            (:class:`~hysteresis_ftc.studies.sweep.ForeignResultsError`).
+        OSError
+            :class:`~hysteresis_ftc.studies.sweep.StudyFolderError` for a
+            folder that is a file or cannot be written (a full disk: the
+            runs saved so far are kept), and
+            :class:`~hysteresis_ftc.studies.sweep.FolderInUseError` for a
+            folder another sweep holds.
         """
         runs = self.check()
+        pending_outputs = self.check_outputs()
         spec = self.spec()
         solver = self.solver_options()
         options = dict(t_final=self.t_final, n_points=self.n_points, solver=solver,
                        window=self.window, recovery_tol=self.recovery_tol,
                        functions=list(self.functions))
         eng = get_engine(engine, workers=workers, scheduler=scheduler)
+        code = self.code()
+        fp = run_fingerprint(spec, solver=solver, functions=code)
         store = None
         done = {}
+        session = {"id": None, "started": time.time(), "host": socket.gethostname(),
+                   "pid": os.getpid(), "engine": eng.describe(), "provenance": provenance()}
         meta = {"version": _version(), "engine": eng.describe(), "n_runs": len(runs),
-                "solver": solver}
+                "solver": solver, "seed": getattr(self.design, "seed", None),
+                "provenance": provenance(), "code": [callable_id(f) for f in code]}
         key_spec = {k: v for k, v in spec.items() if k != "engine"}
+        made = set()
+
+        def sessions(status):
+            if store is None:
+                return []
+            now = dict(session, id=store.session, engine=eng.describe(),
+                       runs=_ranges(made), status=status)
+            return [*store.sessions(), now]
+
         if out is not None:
             store = ResultStore(out)
-            if not resume and store.chunks.exists():
-                shutil.rmtree(store.chunks)
-            store.open(key_spec, meta)
-            done = _matching(store.done(), runs)
-        todo = [r for r in runs if r[0] not in done]
-        rows = list(done.values())
-        n_failed = sum(r.get("status") != "ok" for r in rows)
-        bar = _progress(progress, total=len(runs), initial=len(rows), desc=self.name)
-        bar.set_postfix(failed=n_failed)
+            store.open(key_spec, dict(meta, sessions=[]), fingerprint=fp,
+                       code=meta["code"], fresh=not resume, study=self.name)
         try:
-            if todo:
-                if isinstance(eng, DaskEngine):
-                    eng.client()
-                tasks = [(self.loop, options, b)
-                         for b in batches(todo, eng.workers, batch_size)]
-                for chunk in eng.map(_run_batch, tasks):
-                    if store is not None:
-                        store.write_chunk(chunk)
-                    rows.extend(chunk)
-                    n_failed += sum(r["status"] != "ok" for r in chunk)
-                    bar.update(len(chunk))
-                    bar.set_postfix(failed=n_failed)
+            if store is not None:
+                store.write_meta(key_spec, dict(meta, sessions=sessions("running")),
+                                 status="running")
+                retry = ("timeout",) if retry_timeouts else ()
+                done = _matching(store.done(retry=retry), runs)
+            todo = [r for r in runs if r[0] not in done]
+            rows = list(done.values())
+            n_failed = sum(r.get("status") != "ok" for r in rows)
+            bar = _progress(progress, total=len(runs), initial=len(rows), desc=self.name)
+            bar.set_postfix(failed=n_failed)
+            try:
+                if todo:
+                    if isinstance(eng, DaskEngine):
+                        eng.client()
+                    tasks = [(self.loop, options, b)
+                             for b in batches(todo, eng.workers, batch_size)]
+                    for chunk in eng.map(_run_batch, tasks):
+                        if store is not None:
+                            store.write_chunk(chunk)
+                        made.update(int(r["run"]) for r in chunk)
+                        rows.extend(chunk)
+                        n_failed += sum(r["status"] != "ok" for r in chunk)
+                        bar.update(len(chunk))
+                        bar.set_postfix(failed=n_failed)
+                        if pending_outputs:
+                            pending_outputs = _check_pending(
+                                pending_outputs, chunk, _parameter_columns(runs))
+            finally:
+                bar.close()
+                eng.close()
+            table = rows_to_table(rows, _parameter_columns(runs))
+            analysis = self.design.analyse(table, self.loop, self.outputs, solver)
+            if store is not None:
+                store.write_table(table)
+                meta.update(engine=eng.describe(), sessions=sessions("complete"))
+                meta["sessions"][-1]["finished"] = time.time()
+                store.write_meta(key_spec, meta, status="complete", analysis=analysis)
         finally:
-            bar.close()
-            eng.close()
-        table = rows_to_table(rows, _parameter_columns(runs))
-        analysis = self.design.analyse(table, self.loop, self.outputs, solver)
-        if store is not None:
-            store.write_table(table)
-            store.write_meta(key_spec, meta, status="complete", analysis=analysis)
+            if store is not None:
+                store.close()
         return StudyResult(name=self.name, design=self.design.kind, table=table,
                            parameters=tuple(self.design.parameters()),
                            outputs=tuple(self.outputs), analysis=analysis, spec=spec,
@@ -375,6 +502,23 @@ def _parameter_columns(runs):
         for k in values:
             cols[k] = None
     return list(cols)
+
+
+def _check_pending(pending, chunk, parameters):
+    """The outputs still unseen after ``chunk``; raises once an ok row lacks one."""
+    ok = [r for r in chunk if r.get("status") == "ok"]
+    if not ok:
+        return pending
+    missing = [o for o in pending if o not in ok[0]]
+    if missing:
+        skip = {"run", "group", "status", "message", "success", "t_reached", "wall_s",
+                *parameters}
+        metrics = [k for k in ok[0] if k not in skip and not k.endswith("_error")]
+        raise ValueError(
+            f"The 'outputs' parameter of Study must name metrics of the runs "
+            f"({', '.join(metrics)}). Got {missing!r} instead (the runs saved so far "
+            "are kept and are resumed once 'outputs' is fixed).")
+    return []
 
 
 def _matching(saved, runs):
@@ -506,7 +650,13 @@ def study_from_spec(spec, source="<spec>"):
         design = DESIGNS[kind](bounds, **d)
     st, sim, met = spec["study"], spec["simulation"], spec["metrics"]
     solver = {k: v for k, v in sim.items() if k not in ("t_final", "n_points")}
-    return Study(loop, design, name=st["name"], description=st["description"],
-                 t_final=sim["t_final"], n_points=sim["n_points"], solver=solver,
-                 window=met["window"], recovery_tol=met["recovery_tol"],
-                 functions=met["functions"], outputs=st["outputs"], spec=spec)
+    study = Study(loop, design, name=st["name"], description=st["description"],
+                  t_final=sim["t_final"], n_points=sim["n_points"], solver=solver,
+                  window=met["window"], recovery_tol=met["recovery_tol"],
+                  functions=met["functions"], outputs=st["outputs"], spec=spec)
+    known, open_ended = study.metric_names()
+    unknown = [o for o in study.outputs if o not in known]
+    if unknown and not open_ended:
+        c.error("study.outputs", f"names {', '.join(map(repr, unknown))}, not a metric of "
+                f"the runs; the metrics are: {', '.join(known)}")
+    return study

@@ -1,0 +1,75 @@
+"""Loops and metrics that study files in the tests name (``_sweep_helpers:...``).
+
+Importable by the worker and command-line processes the tests start: they
+get ``tests/`` on ``PYTHONPATH`` (see :func:`env`).
+"""
+
+import os
+import sys
+import time
+from pathlib import Path
+
+import sympy as sp
+
+import hysteresis_ftc as hf
+from hysteresis_ftc.studies.sweep import Loop
+
+x1, t = sp.symbols("x1 t")
+MODEL = hf.StrictFeedbackModel(x=[x1], phi=[x1], beta=[1, 1], b_sign=[1, 1], t=t)
+TESTS = Path(__file__).resolve().parent
+
+#: seconds every call of slow_d sleeps (0: none); a test may change it
+SLOW = {"d": 0.0}
+
+
+def tiny_loop():
+    """A one-state loop that simulates in milliseconds."""
+    return Loop(MODEL, a=[0.5], c=[2.0], gain={"name": "constant", "g": 1.0}, Gamma=1.0,
+                Gamma_k=1.0, reference=sp.sin(t), x0=[0.3])
+
+
+def slow_d(t):
+    """A disturbance that is zero, and slow when ``SLOW["d"] > 0``."""
+    if SLOW["d"]:
+        time.sleep(SLOW["d"])
+    return 0.0
+
+
+def slow_loop():
+    """:func:`tiny_loop` with the disturbance :func:`slow_d`."""
+    return Loop(MODEL, a=[0.5], c=[2.0], gain={"name": "constant", "g": 1.0}, Gamma=1.0,
+                Gamma_k=1.0, reference=sp.sin(t), x0=[0.3], d=slow_d)
+
+
+def sleepy(response, params):
+    """A metric that takes ``SWEEP_SLEEP`` seconds (default 0.3): runs of known length."""
+    time.sleep(float(os.environ.get("SWEEP_SLEEP", "0.3")))
+    return float(params["controller.c[0]"])
+
+
+def env(**extra):
+    """The environment of a child process that can import this module."""
+    out = dict(os.environ, MPLBACKEND="Agg", **extra)
+    out["PYTHONPATH"] = os.pathsep.join(
+        [str(TESTS), *filter(None, [os.environ.get("PYTHONPATH")])])
+    return out
+
+
+def study_file(path, *, name="tiny", factory="_sweep_helpers:tiny_loop", t_final=0.2,
+               values=(1.0, 2.0, 3.0), functions=(), extra=""):
+    """Write a one-at-a-time study file over ``controller.c[0]``; returns its path."""
+    funcs = ", ".join(f'"{f}"' for f in functions)
+    path = Path(path)
+    path.write_text(
+        f'[study]\nname = "{name}"\ndesign = "oat"\n\n'
+        f'[loop]\nfactory = "{factory}"\n\n'
+        f"[simulation]\nt_final = {t_final}\nn_points = 21\n\n"
+        f"[metrics]\nfunctions = [{funcs}]\n\n"
+        f'[parameters]\n"controller.c[0]" = {list(values)}\n{extra}')
+    return path
+
+
+def sweep_command(spec, out, *args):
+    """The command line of ``hysteresis-ftc sweep`` in a fresh interpreter."""
+    return [sys.executable, "-m", "hysteresis_ftc.cli", "sweep", str(spec), "--out",
+            str(out), "--no-progress", *args]

@@ -1,0 +1,316 @@
+"""The output folder of a study: nothing finished is lost, nothing foreign mixed in.
+
+Each test drives the command line (``hysteresis_ftc.cli.main``) or
+:meth:`Study.run` on a real folder; the processes, kills and races are in
+``test_studies_processes.py``.
+"""
+
+import errno
+import hashlib
+import json
+import os
+import socket
+import stat
+import subprocess
+import sys
+
+import pandas as pd
+import pytest
+
+import _sweep_helpers as H
+from hysteresis_ftc.cli import main
+from hysteresis_ftc.studies.sweep import OneAtATime, Study, load_study
+from hysteresis_ftc.studies.sweep._lock import LOCK_NAME
+from hysteresis_ftc.studies.sweep._results import ForeignResultsError, StudyFolderError
+
+SHORT = dict(t_final=0.2, n_points=21)
+
+
+def _snapshot(folder):
+    """Every file under ``folder`` (the lock aside): relative path -> content hash."""
+    return {str(p.relative_to(folder)): hashlib.sha256(p.read_bytes()).hexdigest()
+            for p in sorted(folder.rglob("*")) if p.is_file() and p.name != LOCK_NAME}
+
+
+def _sweep(spec, out, *args):
+    return main(["sweep", str(spec), "--engine", "serial", "--out", str(out),
+                 "--no-progress", *args])
+
+
+def _one_line(err):
+    lines = err.strip().splitlines()
+    assert len(lines) == 1, err
+    assert lines[0].startswith("error: ")
+    return lines[0]
+
+
+# --------------------------------------------------------------- item 1
+@pytest.mark.parametrize("damage", ["missing", "truncated"])
+def test_without_study_json_the_chunks_of_another_spec_are_refused(tmp_path, capsys,
+                                                                     damage):
+    out = tmp_path / "out"
+    long = H.study_file(tmp_path / "long.toml", t_final=0.2)
+    assert _sweep(long, out) == 0
+    meta = out / "study.json"
+    if damage == "missing":
+        meta.unlink()
+    else:
+        meta.write_text(meta.read_text()[:120])
+    before = _snapshot(out)
+    capsys.readouterr()
+
+    short = H.study_file(tmp_path / "short.toml", t_final=0.1)
+    assert _sweep(short, out) == 2
+    line = _one_line(capsys.readouterr().err)
+    assert ("holds 3 chunk(s) of another specification and its study.json is missing "
+            "or unreadable") in line
+    assert "Nothing was changed" in line
+    assert _snapshot(out) == before
+
+    # its own specification resumes from the same chunks, with nothing to redo
+    assert _sweep(long, out) == 0
+    meta = json.loads((out / "study.json").read_text())
+    assert meta["status"] == "complete"
+    assert meta["spec"]["simulation"]["t_final"] == 0.2
+    assert meta["sessions"][-1]["runs"] == []
+    assert [s["runs"] for s in meta["sessions"][:-1]] == [[[0, 2]]]
+    table = pd.read_csv(out / "results.csv")
+    assert len(table) == 3 and (table["t_reached"] == 0.2).all()
+
+
+def test_a_folder_of_another_spec_is_refused_with_the_difference(tmp_path):
+    loop = H.tiny_loop()
+    Study(loop, OneAtATime({"controller.c[0]": [2.0]}), **SHORT).run(
+        tmp_path, engine="serial", progress=False)
+    before = _snapshot(tmp_path)
+    other = Study(loop, OneAtATime({"controller.c[0]": [2.0]}), t_final=0.1, n_points=21)
+    with pytest.raises(ForeignResultsError,
+                       match=r"its specification differs: simulation\.t_final: 0\.2 -> 0\.1"):
+        other.run(tmp_path, engine="serial", progress=False)
+    assert _snapshot(tmp_path) == before
+    # what only names, describes or analyses the study is not a difference
+    renamed = Study(loop, OneAtATime({"controller.c[0]": [2.0]}), name="renamed",
+                    outputs=["ise"], **SHORT)
+    assert renamed.run(tmp_path, engine="serial", progress=False).table["status"][0] == "ok"
+
+
+def test_a_chunk_without_a_fingerprint_is_refused(tmp_path):
+    loop = H.tiny_loop()
+    study = Study(loop, OneAtATime({"controller.c[0]": [2.0, 3.0]}), **SHORT)
+    study.run(tmp_path, engine="serial", progress=False)
+    chunk = sorted((tmp_path / "chunks").glob("chunk-*.json"))[0]
+    body = json.loads(chunk.read_text())
+    del body["fingerprint"]  # a chunk as the package wrote them before fingerprints
+    chunk.write_text(json.dumps(body))
+    with pytest.raises(ForeignResultsError,
+                       match=r"holds 1 chunk\(s\) of another specification \(for example "
+                             rf"'{chunk.name}', fingerprint None"):
+        study.run(tmp_path, engine="serial", progress=False)
+
+
+# --------------------------------------------------------------- item 2
+def test_fresh_moves_the_results_of_another_study_aside(tmp_path, capsys):
+    out = tmp_path / "out"
+    assert _sweep(H.study_file(tmp_path / "long.toml", t_final=0.2), out) == 0
+    before = _snapshot(out)
+    assert _sweep(H.study_file(tmp_path / "short.toml", t_final=0.1), out, "--fresh") == 0
+    aside = list(out.glob("previous-*"))
+    assert len(aside) == 1
+    assert _snapshot(aside[0]) == before  # every file of the old study, untouched
+    meta = json.loads((out / "study.json").read_text())
+    assert meta["spec"]["simulation"]["t_final"] == 0.1 and meta["status"] == "complete"
+    assert (pd.read_csv(out / "results.csv")["t_reached"] == 0.1).all()
+    assert len(list((out / "chunks").glob("chunk-*.json"))) == 3
+    # a second --fresh keeps the first one aside too
+    assert _sweep(H.study_file(tmp_path / "short.toml", t_final=0.1), out, "--fresh") == 0
+    assert len(list(out.glob("previous-*"))) == 2
+
+
+# --------------------------------------------------------------- item 3
+def _hold_lock(folder):
+    code = ("import sys, time\n"
+            "from hysteresis_ftc.studies.sweep._lock import FolderLock\n"
+            "FolderLock(sys.argv[1], study='other').acquire()\n"
+            "print('held', flush=True)\n"
+            "time.sleep(120)\n")
+    proc = subprocess.Popen([sys.executable, "-c", code, str(folder)],
+                            stdout=subprocess.PIPE, text=True, env=H.env())
+    assert proc.stdout.readline().strip() == "held"
+    return proc
+
+
+def test_a_folder_in_use_is_refused_and_a_killed_owners_lock_taken_over(tmp_path, capsys):
+    out = tmp_path / "out"
+    spec = H.study_file(tmp_path / "tiny.toml")
+    assert _sweep(spec, out) == 0
+    holder = _hold_lock(out)
+    try:
+        before = _snapshot(out)
+        capsys.readouterr()
+        for extra in ([], ["--fresh"]):
+            assert _sweep(spec, out, *extra) == 1
+            line = _one_line(capsys.readouterr().err)
+            assert (f"is in use by the sweep 'other' of pid {holder.pid} on host "
+                    f"{socket.gethostname()!r} since ") in line
+            assert _snapshot(out) == before  # --fresh moved nothing aside
+    finally:
+        holder.kill()
+        holder.wait()
+    # the owner died with kill -9: its lock is stale and taken over
+    with pytest.warns(RuntimeWarning, match=rf"pid {holder.pid} .*ended without releasing"):
+        assert _sweep(spec, out) == 0
+    assert json.loads((out / LOCK_NAME).read_text() or "null") is None  # released
+
+
+# --------------------------------------------------------------- item 6
+def test_a_run_stopped_by_its_time_limit_is_retried_on_resume(tmp_path, capsys,
+                                                                monkeypatch):
+    out = tmp_path / "out"
+    spec = H.study_file(tmp_path / "slow.toml", factory="_sweep_helpers:slow_loop",
+                        values=(1.0, 2.0))
+    spec.write_text(spec.read_text().replace("n_points = 21", "n_points = 21\ntimeout = 0.3"))
+    monkeypatch.setitem(H.SLOW, "d", 0.05)  # every right-hand side call sleeps
+    assert _sweep(spec, out) == 0
+    table = pd.read_csv(out / "results.csv", keep_default_na=False)
+    assert list(table["status"]) == ["timeout", "timeout"]
+    assert "the time limit of 0.3 s was reached" in table["message"][0]
+    assert "2 not ok" in capsys.readouterr().out
+
+    monkeypatch.setitem(H.SLOW, "d", 0.0)
+    assert _sweep(spec, out, "--no-retry-timeouts") == 0  # kept as they are
+    assert list(pd.read_csv(out / "results.csv")["status"]) == ["timeout", "timeout"]
+    assert _sweep(spec, out) == 0  # made again by default
+    assert list(pd.read_csv(out / "results.csv")["status"]) == ["ok", "ok"]
+    meta = json.loads((out / "study.json").read_text())
+    assert [s["runs"] for s in meta["sessions"]] == [[[0, 1]], [], [[0, 1]]]
+
+
+# --------------------------------------------------------------- item 8
+@pytest.mark.parametrize("umask, mode", [(0o002, 0o664), (0o022, 0o644), (0o077, 0o600)])
+def test_the_files_of_a_study_follow_the_umask(tmp_path, umask, mode):
+    old = os.umask(umask)
+    try:
+        Study(H.tiny_loop(), OneAtATime({"controller.c[0]": [2.0]}), **SHORT).run(
+            tmp_path, engine="serial", progress=False)
+    finally:
+        os.umask(old)
+    files = [tmp_path / "study.json", tmp_path / "results.csv",
+             *(tmp_path / "chunks").glob("chunk-*.json")]
+    assert len(files) == 3
+    assert {f.name: oct(stat.S_IMODE(f.stat().st_mode)) for f in files} == \
+        {f.name: oct(mode) for f in files}
+
+
+# --------------------------------------------------------------- item 9
+@pytest.mark.parametrize("name", ["../../x", "a/b", "..", "a\\b"])
+def test_a_study_name_cannot_leave_the_results_folder(tmp_path, capsys, monkeypatch, name):
+    with pytest.raises(ValueError, match=r"The 'name' parameter of Study must be a "
+                                         r"non-empty string without path separators"):
+        Study(H.tiny_loop(), OneAtATime({"controller.c[0]": [2.0]}), name=name)
+    spec = H.study_file(tmp_path / "bad.toml")
+    spec.write_text(spec.read_text().replace('name = "tiny"', f"name = {json.dumps(name)}"))
+    work = tmp_path / "deep" / "er"
+    work.mkdir(parents=True)
+    monkeypatch.chdir(work)
+    assert main(["sweep", str(spec), "--engine", "serial", "--no-progress"]) == 2
+    line = _one_line(capsys.readouterr().err)
+    assert "key 'study.name' must be a name without path separators" in line
+    assert sorted(p.name for p in tmp_path.rglob("*")) == ["bad.toml", "deep", "er"]
+
+
+# -------------------------------------------------------------- item 12
+def test_a_results_folder_that_is_a_file_is_one_line(tmp_path, capsys):
+    out = tmp_path / "results"
+    out.write_text("not a folder\n")
+    assert _sweep(H.study_file(tmp_path / "tiny.toml"), out) == 1
+    line = _one_line(capsys.readouterr().err)
+    assert f"The output folder {str(out)!r} is a file, not a folder" in line
+    assert out.read_text() == "not a folder\n"
+
+
+def test_a_full_disk_is_one_line_and_keeps_what_was_saved(tmp_path, capsys, monkeypatch):
+    out = tmp_path / "out"
+    spec = H.study_file(tmp_path / "tiny.toml")
+    real_fsync = os.fsync
+    saved = []
+
+    def full_after_one_chunk(fd):  # the disk fills up after the first chunk
+        path = os.readlink(f"/proc/self/fd/{fd}")
+        if f"{os.sep}chunks{os.sep}" in path:
+            if saved:
+                raise OSError(errno.ENOSPC, os.strerror(errno.ENOSPC))
+            saved.append(path)
+        return real_fsync(fd)
+
+    monkeypatch.setattr(os, "fsync", full_after_one_chunk)
+    assert _sweep(spec, out) == 1
+    line = _one_line(capsys.readouterr().err)
+    assert "Could not write runs 1..1 to the chunk" in line
+    assert "No space left on device. The 1 chunk(s) of results saved before are kept" in line
+    assert "run the same command again to resume" in line
+    chunks = list((out / "chunks").iterdir())
+    assert len(chunks) == 1 and chunks[0].name.startswith("chunk-0000000")  # no torn file
+    assert json.loads((out / "study.json").read_text())["status"] == "running"
+
+    monkeypatch.setattr(os, "fsync", real_fsync)
+    assert _sweep(spec, out) == 0
+    meta = json.loads((out / "study.json").read_text())
+    assert meta["status"] == "complete"
+    assert [s["runs"] for s in meta["sessions"]] == [[[0, 0]], [[1, 2]]]
+
+
+@pytest.mark.parametrize("body, what", [
+    ("{}", "it has no key 'rows'"),
+    ('{"rows": [{"status": "ok"}]}', "its row 0 has no key 'run'"),
+    ('{"rows": "many"}', "its key 'rows' is not a list"),
+    ("[1, 2]", "it holds a list, not a table with key 'rows'"),
+    ('{"rows": [{"run": "3"}]}', "its row 0 has a key 'run' that is not an integer ('3')"),
+    ('{"rows": [', "it is not valid JSON"),
+])
+def test_a_chunk_that_is_not_one_is_one_line_naming_it(tmp_path, capsys, body, what):
+    out = tmp_path / "out"
+    spec = H.study_file(tmp_path / "tiny.toml")
+    assert _sweep(spec, out) == 0
+    bad = out / "chunks" / "chunk-0000009-deadbeef.json"
+    bad.write_text(body)
+    capsys.readouterr()
+    assert _sweep(spec, out) == 1
+    line = _one_line(capsys.readouterr().err)
+    assert f"The chunk {str(bad)!r} is not a chunk of results: {what}" in line
+    with pytest.raises(StudyFolderError, match="is not a chunk of results"):
+        load_study(spec).run(out, engine="serial", progress=False)
+
+
+def test_an_unknown_output_is_refused_before_any_run(tmp_path, capsys):
+    study = Study(H.tiny_loop(), OneAtATime({"controller.c[0]": [2.0]}), outputs=["isee"],
+                  **SHORT)
+    with pytest.raises(ValueError, match=r"The 'outputs' parameter of Study must name "
+                                         r"metrics of the runs \(ise, max_abs_e_final, .*\)"
+                                         r"\. Got \['isee'\] instead"):
+        study.run(tmp_path / "out", engine="serial", progress=False)
+    assert not (tmp_path / "out").exists()
+    spec = H.study_file(tmp_path / "bad.toml")
+    spec.write_text(spec.read_text().replace('design = "oat"',
+                                             'design = "oat"\noutputs = ["ise", "isee"]'))
+    assert _sweep(spec, tmp_path / "out") == 2
+    line = _one_line(capsys.readouterr().err)
+    assert "key 'study.outputs' names 'isee', not a metric of the runs; the metrics are: " \
+        "ise, max_abs_e_final, uc_peak[0]" in line
+    assert not (tmp_path / "out").exists()
+
+
+def peak(response, params):
+    return {"peak": 1.0}
+
+
+def test_an_output_a_dict_metric_does_not_make_stops_after_the_first_chunk(tmp_path):
+    study = Study(H.tiny_loop(), OneAtATime({"controller.c[0]": [1.0, 2.0, 3.0]}),
+                  functions=[peak], outputs=["peak", "peek"], **SHORT)
+    with pytest.raises(ValueError, match=r"must name metrics of the runs \(ise, .*peak\)\. "
+                                         r"Got \['peek'\] instead \(the runs saved so far"):
+        study.run(tmp_path, engine="serial", batch_size=1, progress=False)
+    assert len(list((tmp_path / "chunks").glob("chunk-*.json"))) == 1
+    fixed = Study(H.tiny_loop(), OneAtATime({"controller.c[0]": [1.0, 2.0, 3.0]}),
+                  functions=[peak], outputs=["peak"], **SHORT)
+    result = fixed.run(tmp_path, engine="serial", batch_size=1, progress=False)
+    assert list(result.table["peak"]) == [1.0, 1.0, 1.0]
