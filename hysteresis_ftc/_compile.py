@@ -33,7 +33,8 @@ from ._codegen import connection, output_rows
 from ._kernel import kernel_of
 from ._meta import attach, block_info
 
-__all__ = ["compile_loop", "CompiledLoop", "AlgebraicLoopError", "BACKENDS"]
+__all__ = ["compile_loop", "CompiledLoop", "AlgebraicLoopError", "BACKENDS",
+           "first_nonfinite"]
 
 #: Accepted values of the ``backend`` parameter.
 BACKENDS = ("auto", "numba", "python")
@@ -375,3 +376,57 @@ def compile_loop(loop, *, backend="auto"):
         attach(sys, factory="compile_loop", params=dict(info["params"]),
                x0=info["x0"], events=info["events"])
     return sys
+
+
+def first_nonfinite(plan, t, x):
+    """Where the loop's evaluation at ``(t, x)`` first raises or turns non-finite.
+
+    Evaluates the blocks' stages one at a time in the plan's order (their
+    scalar Python functions, whatever the back end), then the state
+    derivatives of the blocks that compute them apart.
+
+    Returns
+    -------
+    tuple or None
+        ``(block, signal, exception)``: the block's name, the output (or
+        ``d/dt`` of the state) that raised (``exception`` set) or first came
+        out NaN or infinite (``exception`` is ``None``); ``None`` when every
+        signal is finite.
+    """
+    import math
+
+    subs = plan.loop.syslist
+    xl = [float(v) for v in x]
+    o = np.zeros(plan.y_off[-1])
+
+    def finite(values):
+        return all(isinstance(v, (int, float)) and math.isfinite(v) for v in values)
+
+    def ins(b):
+        return tuple((plan.C[plan.u_off[b]:plan.u_off[b + 1]] @ o).tolist())
+
+    for n in plan.order_nodes:
+        b, si = plan.nodes[n]
+        st = plan.kernels[b].stages[si]
+        xs = tuple(xl[plan.x_off[b]:plan.x_off[b + 1]])
+        labels = [subs[b].output_labels[k] for k in st.outputs]
+        try:
+            out = [float(v) for v in st.fn(t, xs, ins(b))]
+        except Exception as exc:  # noqa: BLE001 - reported, not handled
+            return subs[b].name, labels[0] if len(labels) == 1 else ", ".join(labels), exc
+        for k, label, v in zip(st.outputs, labels, out):
+            if not math.isfinite(v):
+                return subs[b].name, label, None
+            o[plan.y_off[b] + k] = v
+    for b, (s, k) in enumerate(zip(subs, plan.kernels)):
+        if not s.nstates or k.derivative_outputs is not None:
+            continue
+        xs = tuple(xl[plan.x_off[b]:plan.x_off[b + 1]])
+        try:
+            dx = [float(v) for v in k.update(t, xs, ins(b))]
+        except Exception as exc:  # noqa: BLE001
+            return s.name, f"d/dt {', '.join(s.state_labels)}", exc
+        for label, v in zip(s.state_labels, dx):
+            if not finite([v]):
+                return s.name, f"d/dt {label}", None
+    return None

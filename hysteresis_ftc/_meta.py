@@ -15,11 +15,15 @@ __all__ = ["attach", "block_info"]
 _ATTR = "_hysteresis_ftc"
 
 
-def attach(sys, *, factory, params, x0=(), events=(), kernel=None):
+def attach(sys, *, factory, params, x0=(), events=(), kernel=None, guards=()):
     """Record the factory, its parameters, initial state, event times and kernel.
 
     ``kernel`` is the block's :class:`~hysteresis_ftc._kernel.Kernel`, the fast
-    path that :func:`hysteresis_ftc.compile_loop` uses.
+    path that :func:`hysteresis_ftc.compile_loop` uses. ``guards`` are
+    functions ``guard(t, x, x_prev) -> str or None`` of the block's states
+    at an accepted solver step and at the step before, which
+    :func:`hysteresis_ftc.simulate` calls after every step: a message stops
+    the run with a :class:`~hysteresis_ftc.SimulationError`.
     """
     setattr(sys, _ATTR, {
         "factory": factory,
@@ -27,6 +31,7 @@ def attach(sys, *, factory, params, x0=(), events=(), kernel=None):
         "x0": np.asarray(x0, dtype=float).reshape(-1),
         "events": tuple(float(e) for e in events),
         "kernel": kernel,
+        "guards": tuple(guards),
     })
     return sys
 

@@ -8,7 +8,7 @@ import control as ct
 import numpy as np
 import scipy.integrate
 
-from ._compile import BACKENDS, CompiledLoop
+from ._compile import BACKENDS, CompiledLoop, first_nonfinite
 from ._initial_state import initial_state
 from ._meta import block_info
 from ._validation import check_int, check_real, fail
@@ -32,13 +32,26 @@ class SimulationError(RuntimeError):
         The solver's own message.
     response : control.TimeResponseData or None
         The response up to ``t_reached`` on the requested time grid.
+    reason : str
+        What stopped the run: ``"timeout"`` (the wall-clock ``timeout``),
+        ``"state_bound"``, ``"max_steps"``, ``"nonfinite"`` (a state or
+        derivative became NaN or infinite), ``"exception"`` (the right-hand
+        side raised), ``"guard"`` (a block's guard, such as the plant's
+        floor on ``|beta_j|``) or ``"solver"`` (the solver's own failure).
+    block, signal : str or None
+        The block and signal where the value first became non-finite, or
+        the block whose equations raised, when that can be found.
     """
 
-    def __init__(self, message, *, t_reached, solver_message, response=None):
+    def __init__(self, message, *, t_reached, solver_message, response=None,
+                 reason="solver", block=None, signal=None):
         super().__init__(message)
         self.t_reached = t_reached
         self.solver_message = solver_message
         self.response = response
+        self.reason = reason
+        self.block = block
+        self.signal = signal
 
 
 def event_times(system):
@@ -107,24 +120,54 @@ class _Recorder:
         return np.concatenate(self.times), np.hstack(self.states)
 
 
+def _capture(fun, watch):
+    """``fun`` that records its arguments in ``watch["bad"]`` when it raises."""
+    def checked(t, y, *args):
+        try:
+            return fun(t, y, *args)
+        except Exception:
+            watch["bad"] = (float(t), np.array(y, dtype=float))
+            raise
+
+    return checked
+
+
+def _guards(system, offset=0):
+    """``[(first state, number of states, guard), ...]`` recorded by the blocks."""
+    out = []
+    info = block_info(system)
+    for guard in (info or {}).get("guards", ()):
+        out.append((offset, system.nstates, guard))
+    for sub in getattr(system, "syslist", ()):
+        out += _guards(sub, offset)
+        offset += sub.nstates
+    return out
+
+
 def _guarded_solver(method, rhs, watch, max_steps, deadline, timeout, state_bound,
-                    recorder=None):
+                    recorder=None, guards=()):
     """A ``solve_ivp`` method class: ``method`` with the run's guards.
 
-    After every accepted step it checks the number of steps, the state's
-    magnitude and the wall clock. A step that exceeds one is still accepted,
-    so that ``solve_ivp`` records its output points (a run stopped in its
-    first step would otherwise have none, not even ``t0``), and the next
-    step ends the integration with the message (status -1). With ``rhs``
-    it also evaluates the compiled loop directly: the loop has no input, so
-    python-control's per-call input interpolation has nothing to do. With
-    ``recorder`` (a :class:`_Recorder`) it records the output times' states.
+    After every accepted step it checks the number of steps, that the state
+    is finite and within ``state_bound``, the wall clock, and the blocks'
+    own ``guards`` (``guard(t, x, x_prev)`` on the block's states now and at
+    the previous step, returning a message or ``None``). A step that
+    exceeds one is still accepted, so that ``solve_ivp`` records its output
+    points (a run stopped in its first step would otherwise have none, not
+    even ``t0``), and the next step ends the integration with the message
+    (status -1). With ``rhs`` it also evaluates the compiled loop directly:
+    the loop has no input, so python-control's per-call input interpolation
+    has nothing to do. With ``recorder`` (a :class:`_Recorder`) it records
+    the output times' states. The right-hand side that raises leaves its
+    arguments in ``watch["bad"]``.
     """
     base = _SOLVERS[method]
 
     class Guarded(base):
         def __init__(self, fun, t0, y0, t_bound, **options):
-            super().__init__(fun if rhs is None else rhs, t0, y0, t_bound, **options)
+            super().__init__(_capture(fun if rhs is None else rhs, watch), t0, y0,
+                             t_bound, **options)
+            watch["y"] = np.array(y0, dtype=float)
 
         def step(self):
             message = super().step()
@@ -140,18 +183,72 @@ def _guarded_solver(method, rhs, watch, max_steps, deadline, timeout, state_boun
                 return success, message
             watch["steps"] += 1
             watch["t"] = self.t
+            y_prev, watch["y"] = watch["y"], np.array(self.y)
             if watch["steps"] > max_steps:
                 watch["why"] = (f"more than max_steps = {max_steps} solver steps "
                                 "(the loop is too stiff for the method, or its gain "
                                 "too large)")
+                watch["reason"] = "max_steps"
+            elif not np.all(np.isfinite(self.y)):
+                watch["why"] = "a state became non-finite (NaN or infinite)"
+                watch["reason"], watch["y_finite"] = "nonfinite", y_prev
             elif not np.max(np.abs(self.y)) < state_bound:
                 watch["why"] = f"a state exceeded state_bound = {state_bound:g}"
+                watch["reason"] = "state_bound"
             elif deadline is not None and time.perf_counter() > deadline:
                 watch["why"] = f"the time limit of {timeout:g} s was reached"
+                watch["reason"] = "timeout"
+            else:
+                for first, n, guard in guards:
+                    why = guard(self.t, self.y[first:first + n], y_prev[first:first + n])
+                    if why:
+                        watch["why"], watch["reason"] = why, "guard"
+                        break
             return True, None
 
     Guarded.__name__ = f"Guarded{base.__name__}"
     return Guarded
+
+
+def _state_owner(system, k):
+    """``(block, state)`` names of state ``k`` of ``system``."""
+    offset = 0
+    for sub in getattr(system, "syslist", ()):
+        if k < offset + sub.nstates:
+            return sub.name, sub.state_labels[k - offset]
+        offset += sub.nstates
+    return system.name, system.state_labels[k]
+
+
+def _where(system, plan, t, x, exc=None):
+    """``(block, signal, text)`` locating a failure at ``(t, x)``, or Nones.
+
+    For a state that is already non-finite, the first such state; else the
+    first block signal that raises or turns non-finite when the loop is
+    evaluated at ``(t, x)`` one stage at a time.
+    """
+    if x is None:
+        return None, None, ""
+    x = np.asarray(x, dtype=float)
+    if not np.all(np.isfinite(x)):
+        block, state = _state_owner(system, int(np.flatnonzero(~np.isfinite(x))[0]))
+        return block, state, f" (first non-finite: the state {state!r} of block {block!r})"
+    if plan is None:
+        try:
+            plan = CompiledLoop(system, "python") if isinstance(
+                system, ct.InterconnectedSystem) else None
+        except Exception:  # noqa: BLE001 - only used to locate the failure
+            plan = None
+    try:
+        found = None if plan is None else first_nonfinite(plan, t, x)
+    except Exception:  # noqa: BLE001
+        found = None
+    if found is None:
+        return None, None, ""
+    block, signal, raised = found
+    if raised is not None:
+        return block, signal, f" in block {block!r}, computing {signal}"
+    return block, signal, f" (first non-finite: the signal {signal!r} of block {block!r})"
 
 
 def _plan(system, backend):
@@ -265,24 +362,42 @@ def simulate(system, t_final, *, initial=None, n_points=1001, method="LSODA",
         fail(_CALLER, "backend", f"one of {list(BACKENDS)}", backend)
     plan = _plan(system, backend) if compiled else None
     kwargs = dict(rtol=rtol, atol=atol)
+    watch = dict(steps=0, why=None, reason=None, t=0.0, y=None, bad=None,
+                 y_finite=None)
+
+    def stopped(t_reached, why, reason, partial, *, at=None, exc=None):
+        """The :class:`SimulationError` of a run stopped at ``t_reached``."""
+        block = signal = None
+        where = ""
+        if at is not None:
+            block, signal, where = _where(system, plan, *at, exc=exc)
+        return SimulationError(
+            f"Simulation of {system.name} stopped at t = {t_reached:.6g} s "
+            f"of {t_final:g} s ({method}): {why}{where}", t_reached=t_reached,
+            solver_message=why, response=partial, reason=reason, block=block,
+            signal=signal)
+
     if plan is not None:
         target = ct.nlsys(_unused_update, None, inputs=0,
                           states=list(system.state_labels), name=system.name)
         if jacobian and plan.jacobian is not None and method in ("LSODA", "Radau", "BDF"):
-            kwargs["jac"] = plan.jacobian
+            kwargs["jac"] = _capture(plan.jacobian, watch)
         # what the blocks compile lazily (a symbolic Jacobian takes seconds),
         # compiled here, before the clock of ``timeout`` starts
-        plan.rhs(0.0, x)
-        if "jac" in kwargs:
-            plan.jacobian(0.0, x)
+        try:
+            plan.rhs(0.0, x)
+            if "jac" in kwargs:
+                plan.jacobian(0.0, x)
+        except Exception as exc:  # noqa: BLE001 - the equations fail at t = 0
+            raise stopped(0.0, f"the right-hand side raised {type(exc).__name__}: {exc}",
+                          "exception", None, at=(0.0, x), exc=exc) from exc
     else:
         target = system
     deadline = None if timeout is None else time.perf_counter() + timeout
-    watch = dict(steps=0, why=None, t=0.0)
     recorder = None if plan is None else _Recorder()
     kwargs["method"] = _guarded_solver(
         method, None if plan is None else plan.rhs, watch, max_steps, deadline,
-        timeout, state_bound, recorder)
+        timeout, state_bound, recorder, _guards(system if plan is None else plan.loop))
     if max_step is not None:
         kwargs["max_step"] = check_real(_CALLER, "max_step", max_step, low=0.0,
                                         closed="neither")
@@ -296,18 +411,32 @@ def simulate(system, t_final, *, initial=None, n_points=1001, method="LSODA",
         last = k == len(bounds) - 2
         keep = (grid >= t0) & ((grid <= t1) if last else (grid < t1))
         times = np.unique(np.r_[t0, grid[keep], t1])
-        if recorder is None:
-            resp = ct.input_output_response(
-                target, times, np.zeros((0, times.size)), x, ignore_errors=True,
-                solve_ivp_kwargs=kwargs, squeeze=False)
-            t_seg, X_seg = resp.time, np.asarray(resp.states)
-        else:
-            recorder.start(times)
-            ends = np.array([t0, t1])
-            resp = ct.input_output_response(
-                target, ends, np.zeros((0, 2)), x, ignore_errors=True,
-                solve_ivp_kwargs=kwargs, squeeze=False)
-            t_seg, X_seg = recorder.result(system.nstates)
+        watch["t"], watch["y"] = t0, np.array(x, dtype=float)
+        try:
+            if recorder is None:
+                resp = ct.input_output_response(
+                    target, times, np.zeros((0, times.size)), x, ignore_errors=True,
+                    solve_ivp_kwargs=kwargs, squeeze=False)
+                t_seg, X_seg = resp.time, np.asarray(resp.states)
+            else:
+                recorder.start(times)
+                ends = np.array([t0, t1])
+                resp = ct.input_output_response(
+                    target, ends, np.zeros((0, 2)), x, ignore_errors=True,
+                    solve_ivp_kwargs=kwargs, squeeze=False)
+                t_seg, X_seg = recorder.result(system.nstates)
+        except Exception as exc:  # noqa: BLE001 - the equations raised: a failed run
+            if recorder is not None:
+                t_seg, X_seg = recorder.result(system.nstates)
+                ok = np.isin(t_seg, grid[keep])
+                ts.append(t_seg[ok])
+                xs.append(X_seg[:, ok])
+                ys.append(None)
+            why = f"the right-hand side raised {type(exc).__name__}: {exc}"
+            partial = _partial(system, plan, ts, ys, xs, why)
+            bad = watch["bad"] or (watch["t"], watch["y"])
+            raise stopped(float(watch["t"]), why, "exception", partial, at=bad,
+                          exc=exc) from exc
         ok = np.isin(t_seg, grid[keep])
         ts.append(t_seg[ok])
         xs.append(X_seg[:, ok])
@@ -315,13 +444,30 @@ def simulate(system, t_final, *, initial=None, n_points=1001, method="LSODA",
         if not resp.success or t_seg.size < times.size or watch["why"] is not None:
             t_reached = float(max(watch["t"], t_seg[-1] if t_seg.size else t0))
             why = watch["why"] or str(resp.message).removeprefix("solve_ivp failed: ")
-            partial = _assemble(system, plan, ts, ys, xs, success=False, message=why)
-            raise SimulationError(
-                f"Simulation of {system.name} stopped at t = {t_reached:.6g} s "
-                f"of {t_final:g} s ({method}): {why}", t_reached=t_reached,
-                solver_message=why, response=partial)
+            reason = watch["reason"] or "solver"
+            at = None
+            if reason == "nonfinite":
+                at = (t_reached, watch["y"])
+                if _where(system, plan, t_reached, watch["y_finite"])[0] is not None:
+                    at = (t_reached, watch["y_finite"])  # its derivative is not finite
+            elif reason == "solver":
+                at = (t_reached, watch["y"])
+            partial = _partial(system, plan, ts, ys, xs, why)
+            raise stopped(t_reached, why, reason, partial, at=at)
         x = X_seg[:, -1]
     return _assemble(system, plan, ts, ys, xs)
+
+
+def _partial(system, plan, ts, ys, xs, why):
+    """The response so far; its outputs are NaN where they cannot be evaluated."""
+    try:
+        with np.errstate(all="ignore"):
+            return _assemble(system, plan, ts, ys, xs, success=False, message=why)
+    except Exception:  # noqa: BLE001 - the outputs raise at a bad state
+        t = np.concatenate(ts) if ts else np.zeros(0)
+        X = np.hstack(xs) if xs else np.zeros((system.nstates, 0))
+        return _response(system, t, np.full((system.noutputs, t.size), np.nan), X,
+                         success=False, message=why)
 
 
 def _assemble(system, plan, ts, ys, xs, success=True, message=None):
