@@ -2,13 +2,22 @@
 
 from __future__ import annotations
 
+import functools
+import warnings
+
 import sympy as sp
 
 from ._validation import check_expr, fail
 
-__all__ = ["StrictFeedbackModel"]
+__all__ = ["StrictFeedbackModel", "BETA_FLOOR"]
 
 _CALLER = "StrictFeedbackModel"
+
+#: Smallest ``|beta_j(x)|`` a run accepts: below it (or when ``beta_j``
+#: changes sign between two solver steps) :func:`hysteresis_ftc.simulate`
+#: stops with a :class:`~hysteresis_ftc.SimulationError` naming ``beta_j``,
+#: since the controller divides by it.
+BETA_FLOOR = 1e-6
 
 
 def _symbols(name, value, *, allow_empty=False):
@@ -41,7 +50,8 @@ def _matrix(name, value, rows, cols=None):
         fail(_CALLER, name, f"a sequence of {rows} rows of expressions", value,
              TypeError)
     if len(value) != rows:
-        fail(_CALLER, name, f"a sequence of {rows} rows (got {len(value)})", value)
+        fail(_CALLER, name, f"a sequence of {rows} rows (got {len(value)})"
+             + (", one per state in 'x'" if name == "phi" else ""), value)
     parsed = []
     for i, row in enumerate(value):
         if isinstance(row, (list, tuple, sp.MatrixBase)):
@@ -56,6 +66,58 @@ def _matrix(name, value, rows, cols=None):
     if cols is not None and width != cols:
         fail(_CALLER, name, f"rows of length q = {cols}", value)
     return sp.Matrix(rows, width, lambda i, j: parsed[i][j])
+
+
+@functools.lru_cache(maxsize=64)
+def _beta_function(model):
+    """``beta_j(x)`` of ``model`` as one compiled function (kept per model)."""
+    return sp.lambdify(model.x, list(model.beta), modules="math")
+
+
+def _sample(points):
+    """One point of a sympy set of real solutions, or ``None`` if it has none."""
+    if points is sp.S.EmptySet:
+        return None
+    if isinstance(points, sp.FiniteSet):
+        real = [p for p in points.args if p.is_real]
+        return min(real, key=lambda p: (abs(float(p)), float(p))) if real else None
+    if isinstance(points, sp.Union):
+        found = [p for p in map(_sample, points.args) if p is not None]
+        return min(found, key=lambda p: abs(float(p))) if found else None
+    if isinstance(points, sp.ImageSet):
+        try:
+            return points.lamda(0)
+        except Exception:  # noqa: BLE001 - a set sympy cannot sample
+            return None
+    if isinstance(points, sp.Interval):
+        for end in (points.inf, points.sup):
+            if end.is_finite:
+                return end
+        return sp.Integer(0)
+    return None  # a ConditionSet: sympy cannot tell
+
+
+def _real_zero(expr, xs):
+    """``"x1 = 0"``-like text of a real zero of ``expr`` that sympy finds, or ``None``.
+
+    Along each axis through the origin (the other states at 0), with
+    ``solveset`` over the reals; a zero elsewhere is left to the run-time
+    guard (:meth:`StrictFeedbackModel.beta_guard`).
+    """
+    free = [s for s in xs if s in expr.free_symbols]
+    for s in free:
+        others = {o: 0 for o in free if o is not s}
+        axis = expr.subs(others)
+        try:
+            if axis.is_zero:
+                point = sp.Integer(0)
+            else:
+                point = _sample(sp.solveset(axis, s, domain=sp.S.Reals))
+        except Exception:  # noqa: BLE001 - sympy cannot solve it: no warning
+            continue
+        if point is not None:
+            return ", ".join(f"{v} = {val}" for v, val in [(s, point), *others.items()])
+    return None
 
 
 def _check_depends(name, expr, allowed, what):
@@ -90,13 +152,21 @@ class StrictFeedbackModel:
         Row ``i`` is ``phi_(i+1)^T``; it may depend on ``x_1 .. x_(i+1)``
         only (the strict-feedback structure, checked).
     beta : sequence of m expressions of ``x``
-        The known input gains ``beta_j(x)``, which must not vanish.
+        The known input gains ``beta_j(x)``, which must not vanish: the
+        controller divides by them. A ``beta_j`` in which sympy finds a
+        real zero (along the axes through the origin) gives a
+        ``UserWarning``, and a run stops with a
+        :class:`~hysteresis_ftc.SimulationError` naming ``beta_j`` when
+        ``|beta_j(x)|`` falls below :data:`BETA_FLOOR` (``1e-6``) or changes
+        sign between two solver steps (:meth:`beta_guard`, which the plant
+        block records).
     b_sign : sequence of m values in {-1, +1}
         The known signs of the unknown ``b_j``.
     phi0 : expression of ``x`` and ``xi``, default=0
         The known drift ``phi_0`` of the last equation.
-    delta : expression of ``x`` and ``t``, default=0
-        The known bound ``|eta(x, t)| <= delta(x, t)``.
+    delta : expression of ``x`` and ``t``, >= 0, default=0
+        The known bound ``|eta(x, t)| <= delta(x, t)`` (a negative constant
+        is refused).
     xi : sequence of sympy.Symbol, default=()
         Zero-dynamics states.
     psi : sequence of len(xi) expressions of ``x, xi``, default=()
@@ -139,6 +209,11 @@ class StrictFeedbackModel:
         if clash:
             fail(_CALLER, "xi", "symbols distinct from x and t", xi)
         self.rho = len(self.x)
+        rows = (phi.rows if isinstance(phi, sp.MatrixBase) else
+                len(phi) if isinstance(phi, (list, tuple)) else 1)
+        if isinstance(x, sp.Symbol) and rows > 1:
+            fail(_CALLER, "x", f"a sequence of {rows} sympy Symbols, one per row of "
+                 "'phi' (a single Symbol declares one state)", x)
 
         self.phi = _matrix("phi", phi, self.rho)
         self.q = self.phi.shape[1]
@@ -158,6 +233,14 @@ class StrictFeedbackModel:
             if b.is_zero:
                 fail(_CALLER, f"beta[{j}]", "a nonvanishing function of x", b)
         self.m = len(self.beta)
+        for j, b in enumerate(self.beta):
+            where = _real_zero(b, self.x)
+            if where is not None:
+                warnings.warn(
+                    f"The 'beta[{j}]' parameter of {_CALLER} can vanish: {b} is 0 at "
+                    f"{where}. The controller divides by it; a run stops with a "
+                    f"SimulationError when |beta[{j}]| falls below BETA_FLOOR = "
+                    f"{BETA_FLOOR:g} or changes sign.", UserWarning, stacklevel=2)
 
         if isinstance(b_sign, (str, bytes)) or not isinstance(b_sign, (list, tuple)):
             fail(_CALLER, "b_sign", f"a sequence of {self.m} values in {{-1, +1}}",
@@ -172,6 +255,9 @@ class StrictFeedbackModel:
         _check_depends("phi0", self.phi0, self.x + self.xi, "x and xi")
         self.delta = _expr("delta", delta)
         _check_depends("delta", self.delta, self.x + (t,), "x and t")
+        if self.delta.is_extended_negative or (
+                self.delta.is_number and self.delta.is_comparable and self.delta < 0):
+            fail(_CALLER, "delta", "a bound >= 0 (|eta(x, t)| <= delta(x, t))", delta)
 
         nz = len(self.xi)
         if isinstance(psi, (str, bytes)) or not isinstance(psi, (list, tuple, sp.MatrixBase)):
@@ -215,6 +301,34 @@ class StrictFeedbackModel:
         """
         a = sp.Matrix(self.a_symbols)
         return self.psi + self.phi_xi * a, self.xi, self.x, self.a_symbols
+
+    def beta_guard(self, floor=None):
+        """A guard for :func:`hysteresis_ftc._meta.attach`: ``beta_j`` must not vanish.
+
+        ``guard(t, x, x_prev)`` on the plant's states (``x_1 .. x_rho``
+        first) returns a message when some ``|beta_j(x)|`` is below
+        ``floor`` (:data:`BETA_FLOOR` by default) or ``beta_j`` has changed
+        sign since ``x_prev`` (it crossed zero within the step), else
+        ``None``.
+        """
+        floor = BETA_FLOOR if floor is None else float(floor)
+        rho = self.rho
+        fun = _beta_function(self)
+
+        def guard(t, x, x_prev):
+            now = fun(*x[:rho])
+            before = fun(*x_prev[:rho]) if x_prev is not None else now
+            for j, (b, b0) in enumerate(zip(now, before)):
+                if not abs(b) >= floor:
+                    return (f"|beta[{j}]| = |{self.beta[j]}| = {abs(b):.3g} fell below "
+                            f"the floor {floor:g} (the controller divides by beta[{j}])")
+                if (b > 0) != (b0 > 0):
+                    return (f"beta[{j}] = {self.beta[j]} changed sign (from {b0:.3g} to "
+                            f"{b:.3g}): it vanished within the step (the controller "
+                            f"divides by beta[{j}])")
+            return None
+
+        return guard
 
     def describe(self):
         """The declaration as a JSON-ready dict of strings (``sympy.srepr``).

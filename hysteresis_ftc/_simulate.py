@@ -246,8 +246,11 @@ def _where(system, plan, t, x, exc=None):
     if found is None:
         return None, None, ""
     block, signal, raised = found
-    if raised is not None:
+    if raised is not None and exc is not None:
         return block, signal, f" in block {block!r}, computing {signal}"
+    if raised is not None:
+        return block, signal, (f" (block {block!r} raises {type(raised).__name__}: "
+                               f"{raised} computing {signal} there)")
     return block, signal, f" (first non-finite: the signal {signal!r} of block {block!r})"
 
 
@@ -336,9 +339,15 @@ def simulate(system, t_final, *, initial=None, n_points=1001, method="LSODA",
     Raises
     ------
     SimulationError
-        When the solver fails, a state exceeds ``state_bound`` or the time
-        limit is reached; it carries the time reached, the solver's message
-        and the response so far.
+        When the solver fails, a state exceeds ``state_bound`` or turns NaN
+        or infinite, the time limit is reached, the loop's equations raise
+        (a math domain error, an overflow), or a block's guard trips (the
+        plant's: ``|beta_j(x)|`` below
+        :data:`hysteresis_ftc._model.BETA_FLOOR` ``= 1e-6``, or a change of
+        sign of ``beta_j``). It carries the time reached, the solver's
+        message, the ``reason``, the ``block`` and ``signal`` where the
+        value first went wrong when that can be found, and the response so
+        far (``response``).
     """
     if not isinstance(system, ct.NonlinearIOSystem):
         fail(_CALLER, "system", "a control.NonlinearIOSystem", system, TypeError)
@@ -389,15 +398,23 @@ def simulate(system, t_final, *, initial=None, n_points=1001, method="LSODA",
             if "jac" in kwargs:
                 plan.jacobian(0.0, x)
         except Exception as exc:  # noqa: BLE001 - the equations fail at t = 0
-            raise stopped(0.0, f"the right-hand side raised {type(exc).__name__}: {exc}",
-                          "exception", None, at=(0.0, x), exc=exc) from exc
+            why = f"the right-hand side raised {type(exc).__name__}: {exc}"
+            raise stopped(0.0, why, "exception", _at_start(system, plan, x, why),
+                          at=(0.0, x), exc=exc) from exc
     else:
         target = system
+    guards = _guards(system if plan is None else plan.loop)
+    for first, n, guard in guards:  # the initial state must pass the guards too
+        why = guard(0.0, x[first:first + n], x[first:first + n])
+        if why:
+            raise stopped(0.0, why, "guard", _at_start(system, plan, x, why))
     deadline = None if timeout is None else time.perf_counter() + timeout
-    recorder = None if plan is None else _Recorder()
+    # the output times' states, from the solver's steps: the whole result with
+    # the compiled loop, the response up to a failure otherwise
+    recorder = _Recorder()
     kwargs["method"] = _guarded_solver(
         method, None if plan is None else plan.rhs, watch, max_steps, deadline,
-        timeout, state_bound, recorder, _guards(system if plan is None else plan.loop))
+        timeout, state_bound, recorder, guards)
     if max_step is not None:
         kwargs["max_step"] = check_real(_CALLER, "max_step", max_step, low=0.0,
                                         closed="neither")
@@ -412,26 +429,25 @@ def simulate(system, t_final, *, initial=None, n_points=1001, method="LSODA",
         keep = (grid >= t0) & ((grid <= t1) if last else (grid < t1))
         times = np.unique(np.r_[t0, grid[keep], t1])
         watch["t"], watch["y"] = t0, np.array(x, dtype=float)
+        recorder.start(times)
         try:
-            if recorder is None:
+            if plan is None:
                 resp = ct.input_output_response(
                     target, times, np.zeros((0, times.size)), x, ignore_errors=True,
                     solve_ivp_kwargs=kwargs, squeeze=False)
                 t_seg, X_seg = resp.time, np.asarray(resp.states)
             else:
-                recorder.start(times)
                 ends = np.array([t0, t1])
                 resp = ct.input_output_response(
                     target, ends, np.zeros((0, 2)), x, ignore_errors=True,
                     solve_ivp_kwargs=kwargs, squeeze=False)
                 t_seg, X_seg = recorder.result(system.nstates)
         except Exception as exc:  # noqa: BLE001 - the equations raised: a failed run
-            if recorder is not None:
-                t_seg, X_seg = recorder.result(system.nstates)
-                ok = np.isin(t_seg, grid[keep])
-                ts.append(t_seg[ok])
-                xs.append(X_seg[:, ok])
-                ys.append(None)
+            t_seg, X_seg = recorder.result(system.nstates)
+            ok = np.isin(t_seg, grid[keep])
+            ts.append(t_seg[ok])
+            xs.append(X_seg[:, ok])
+            ys.append(None)
             why = f"the right-hand side raised {type(exc).__name__}: {exc}"
             partial = _partial(system, plan, ts, ys, xs, why)
             bad = watch["bad"] or (watch["t"], watch["y"])
@@ -460,6 +476,9 @@ def simulate(system, t_final, *, initial=None, n_points=1001, method="LSODA",
 
 def _partial(system, plan, ts, ys, xs, why):
     """The response so far; its outputs are NaN where they cannot be evaluated."""
+    if plan is None:  # the failed segment's outputs, point by point
+        ys = [y if y is not None else _outputs_pointwise(system, t, X)
+              for t, y, X in zip(ts, ys, xs)]
     try:
         with np.errstate(all="ignore"):
             return _assemble(system, plan, ts, ys, xs, success=False, message=why)
@@ -468,6 +487,21 @@ def _partial(system, plan, ts, ys, xs, why):
         X = np.hstack(xs) if xs else np.zeros((system.nstates, 0))
         return _response(system, t, np.full((system.noutputs, t.size), np.nan), X,
                          success=False, message=why)
+
+
+def _at_start(system, plan, x, why):
+    """The response of a run stopped before its first step: the initial point."""
+    return _partial(system, plan, [np.zeros(1)], [None], [np.reshape(x, (-1, 1))], why)
+
+
+def _outputs_pointwise(system, t, X):
+    Y = np.full((system.noutputs, t.size), np.nan)
+    for k, tk in enumerate(t):
+        try:
+            Y[:, k] = system.output(tk, X[:, k], np.zeros(0))
+        except Exception:  # noqa: BLE001 - NaN where the outputs cannot be evaluated
+            pass
+    return Y
 
 
 def _assemble(system, plan, ts, ys, xs, success=True, message=None):

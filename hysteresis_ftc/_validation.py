@@ -11,6 +11,7 @@ Types are checked before values, so a string never reaches numpy.
 
 from __future__ import annotations
 
+import functools
 import numbers
 import math
 
@@ -25,6 +26,7 @@ __all__ = [
     "check_spd",
     "check_int",
     "check_callable",
+    "check_regular_at",
     "fail",
 ]
 
@@ -201,3 +203,38 @@ def check_expr(caller, name, value, expected="a sympy expression or a number",
     if not isinstance(expr, sp.Expr):
         fail(caller, name, expected, value, TypeError)
     return check_finite_expr(caller, name, expr) if finite else expr
+
+
+def check_regular_at(caller, name, expr, t, order, at=0):
+    """Return ``expr`` if it and its first ``order`` derivatives in ``t`` evaluate
+    to finite floats at ``t = at``, as a simulation evaluates them.
+
+    ``1/t``, ``log(t)``, ``sqrt(t)`` (whose derivative is infinite at 0) and
+    0/0 forms such as ``sin(t)/t`` are refused at ``at = 0``, naming the
+    derivative that is not finite.
+    """
+    k = _first_singular_derivative(expr, t, order, at)
+    if k is not None:
+        what = "value" if k == 0 else f"derivative of order {k}"
+        fail(caller, name, f"an expression of {t} that is finite at {t} = {at} with its "
+             f"first {order} derivatives (its {what} is not)", expr)
+    return expr
+
+
+@functools.lru_cache(maxsize=256)
+def _first_singular_derivative(expr, t, order, at):
+    """The lowest ``k <= order`` whose derivative is not a finite float at ``at``."""
+    import sympy as sp
+
+    deriv = expr
+    for k in range(order + 1):
+        try:
+            value = sp.lambdify([t], deriv, modules="math")(float(at))
+            ok = isinstance(value, numbers.Real) and math.isfinite(value)
+        except (ArithmeticError, ValueError, TypeError):
+            ok = False
+        if not ok:
+            return k
+        if k < order:
+            deriv = sp.diff(deriv, t)
+    return None

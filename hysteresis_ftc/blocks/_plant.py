@@ -196,4 +196,5 @@ def plant(model, *, name="plant", a=None, b=None, eta=None, d=None, x0=None,
                    inputs=[f"u[{j}]" for j in range(m)],
                    outputs=x_names + ["y"] + dot_names, states=x_names)
     return attach(sys, factory="plant", kernel=kernel, x0=np.concatenate([x0, xi0]),
-                  params=dict(model=model, a=a, b=b, eta=eta, d=d, x0=x0, xi0=xi0))
+                  params=dict(model=model, a=a, b=b, eta=eta, d=d, x0=x0, xi0=xi0),
+                  guards=(model.beta_guard(),))

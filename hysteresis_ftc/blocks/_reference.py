@@ -11,7 +11,7 @@ import sympy as sp
 from .. import _kernel as cg
 from .._kernel import Kernel, Stage
 from .._meta import attach
-from .._validation import check_expr, check_int, check_name, fail
+from .._validation import check_expr, check_int, check_name, check_regular_at, fail
 
 __all__ = ["reference"]
 
@@ -64,6 +64,7 @@ def reference(expr, *, name="reference", order=3, t=None):
     expr = check_expr(_CALLER, "expr", expr, "a sympy expression of t")
     if expr.free_symbols - {t}:
         fail(_CALLER, "expr", f"an expression of {t} only", expr)
+    check_regular_at(_CALLER, "expr", expr, t, order)
     fun, vfun = _reference_code(expr, order, t)
 
     def yr(t, xs, us):
