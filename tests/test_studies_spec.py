@@ -132,3 +132,22 @@ def test_a_bad_file_is_refused_naming_the_key(tmp_path, text, match):
 def test_a_missing_file_is_reported(tmp_path):
     with pytest.raises(FileNotFoundError, match="does not exist"):
         load_study(tmp_path / "nope.toml")
+
+
+@pytest.mark.parametrize("rng", [
+    '{ low = 1.0, high = 1e-4, num = 5 }',                  # descending: list the values
+    '{ low = 1.0, high = 1e-4, num = 5, scale = "log" }',
+    '{ low = 0.1, high = 0.1, num = 3 }',                   # three identical runs
+])
+def test_a_range_from_high_to_low_is_refused_before_any_run(tmp_path, rng):
+    text = GOOD.replace('{ low = 1e-4, high = 1.0, num = 5, scale = "log" }', rng)
+    with pytest.raises(SpecError, match=r"key 'parameters\.\"adaptation\.Gamma\"\.low' "
+                                        r"must be below 'high' \(a range runs from low up "
+                                        r"to high; list the values for another order\)"):
+        load_study(write(tmp_path, text))
+
+
+def test_a_range_of_one_value_may_have_low_equal_to_high(tmp_path):
+    text = GOOD.replace('{ low = 1e-4, high = 1.0, num = 5, scale = "log" }',
+                        '{ low = 0.1, high = 0.1, num = 1 }')
+    assert load_study(write(tmp_path, text)).design.values["adaptation.Gamma"] == [0.1]
