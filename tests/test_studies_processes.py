@@ -1,0 +1,159 @@
+"""Sweeps as processes: kill -9, races on one folder, clusters that are not ours.
+
+Every test starts ``hysteresis-ftc sweep`` in fresh interpreters on a
+one-state loop whose runs take a known time (the ``sleepy`` metric), and
+checks the folder and the processes afterwards.
+"""
+
+import json
+import os
+import signal
+import subprocess
+import time
+
+import pandas as pd
+import psutil
+import pytest
+
+import _sweep_helpers as H
+
+pytestmark = pytest.mark.slow
+
+VALUES = [float(v) for v in range(1, 13)]
+
+
+def _start(spec, out, *args, sleep="0.4"):
+    log = open(out.parent / f"{out.name}-{time.monotonic_ns()}.log", "w+")
+    proc = subprocess.Popen(H.sweep_command(spec, out, *args), stdout=log,
+                            stderr=subprocess.STDOUT, text=True,
+                            env=H.env(SWEEP_SLEEP=sleep))
+    proc.log = log
+    return proc
+
+
+def _output(proc):
+    proc.log.seek(0)
+    return proc.log.read()
+
+
+def _wait_for(condition, timeout, what):
+    end = time.monotonic() + timeout
+    while time.monotonic() < end:
+        if condition():
+            return
+        time.sleep(0.1)
+    raise AssertionError(f"timed out waiting for {what}")
+
+
+def _saved_runs(out):
+    """Run numbers in the folder's chunks, with repetitions."""
+    runs = []
+    for path in (out / "chunks").glob("chunk-*.json"):
+        runs += [row["run"] for row in json.loads(path.read_text())["rows"]]
+    return runs
+
+
+def _gone(procs):
+    def dead(p):
+        try:
+            return p.status() == psutil.STATUS_ZOMBIE
+        except psutil.NoSuchProcess:
+            return True
+    return all(dead(p) for p in procs)
+
+
+def _spec(tmp_path):
+    return H.study_file(tmp_path / "tiny.toml", values=VALUES,
+                        functions=["_sweep_helpers:sleepy"])
+
+
+# --------------------------------------------------------------- item 7
+@pytest.mark.parametrize("engine", ["joblib", "dask"])
+def test_kill_9_loses_no_finished_run_and_leaves_no_worker_behind(tmp_path, engine):
+    out, spec = tmp_path / "out", _spec(tmp_path)
+    proc = _start(spec, out, "--engine", engine, "--workers", "2", "--batch-size", "1")
+    _wait_for(lambda: len(_saved_runs(out)) >= 3 or proc.poll() is not None, 180,
+              "three saved runs")
+    assert proc.poll() is None, _output(proc)
+    workers = psutil.Process(proc.pid).children(recursive=True)
+    assert len(workers) >= 2  # the pool (and its helpers) of this sweep
+    os.kill(proc.pid, signal.SIGKILL)
+    proc.wait()
+    try:
+        _wait_for(lambda: _gone(workers), 30, "the workers to end")
+    finally:
+        for p in workers:  # never leave them to the next test
+            try:
+                p.kill()
+            except psutil.NoSuchProcess:
+                pass
+    saved = _saved_runs(out)
+    assert len(saved) == len(set(saved)) >= 3
+
+    # the next sweep takes the killed one's lock over and makes only what is missing
+    resumed = subprocess.run(H.sweep_command(spec, out, "--engine", "serial"),
+                             capture_output=True, text=True, timeout=300,
+                             env=H.env(SWEEP_SLEEP="0"))
+    assert resumed.returncode == 0, resumed.stderr
+    assert f"pid {proc.pid}" in resumed.stderr and "ended without releasing" in resumed.stderr
+    meta = json.loads((out / "study.json").read_text())
+    made = {r for first, last in meta["sessions"][-1]["runs"] for r in range(first, last + 1)}
+    assert made == set(range(len(VALUES))) - set(saved)
+    assert meta["sessions"][0]["engine"]["engine"] == engine
+    table = pd.read_csv(out / "results.csv")
+    assert list(table["run"]) == list(range(len(VALUES)))
+    assert (table["status"] == "ok").all()
+
+
+# --------------------------------------------------------------- item 3
+def test_two_sweeps_racing_on_one_folder_make_every_run_once(tmp_path):
+    out, spec = tmp_path / "out", _spec(tmp_path)
+    a = _start(spec, out, "--engine", "serial")
+    b = _start(spec, out, "--engine", "serial")
+    assert a.wait(timeout=300) is not None and b.wait(timeout=300) is not None
+    codes = {a.pid: a.returncode, b.pid: b.returncode}
+    assert sorted(codes.values()) == [0, 1], (_output(a), _output(b))
+    winner, loser = (a, b) if a.returncode == 0 else (b, a)
+    assert (f"is in use by the sweep 'tiny' of pid {winner.pid} on host"
+            in _output(loser))
+    assert sorted(_saved_runs(out)) == list(range(len(VALUES)))  # each run once
+
+
+def test_fresh_while_a_sweep_runs_is_refused_and_deletes_nothing(tmp_path):
+    out, spec = tmp_path / "out", _spec(tmp_path)
+    running = _start(spec, out, "--engine", "serial")
+    _wait_for(lambda: len(_saved_runs(out)) >= 1 or running.poll() is not None, 120,
+              "a saved run")
+    fresh = subprocess.run(H.sweep_command(spec, out, "--engine", "serial", "--fresh"),
+                           capture_output=True, text=True, timeout=300, env=H.env())
+    assert fresh.returncode == 1
+    assert f"is in use by the sweep 'tiny' of pid {running.pid}" in fresh.stderr
+    assert len(fresh.stderr.strip().splitlines()) == 1
+    assert not list(out.glob("previous-*"))
+    assert running.wait(timeout=300) == 0, _output(running)
+    assert sorted(_saved_runs(out)) == list(range(len(VALUES)))
+    assert len(pd.read_csv(out / "results.csv")) == len(VALUES)
+
+
+# --------------------------------------------------------------- item 7
+def test_a_given_dask_cluster_is_never_shut_down(tmp_path):
+    from distributed import Client, LocalCluster
+
+    spec = _spec(tmp_path)
+    with LocalCluster(n_workers=2, processes=True, threads_per_worker=1,
+                      dashboard_address=None) as cluster, Client(cluster) as client:
+        pids = client.run(os.getpid)
+        address = cluster.scheduler_address
+        done = subprocess.run(H.sweep_command(spec, tmp_path / "a", "--scheduler", address),
+                              capture_output=True, text=True, timeout=300,
+                              env=H.env(SWEEP_SLEEP="0"))
+        assert done.returncode == 0, done.stderr
+        killed = _start(spec, tmp_path / "b", "--scheduler", address, "--batch-size", "1")
+        _wait_for(lambda: len(_saved_runs(tmp_path / "b")) >= 2 or killed.poll() is not None,
+                  120, "two saved runs")
+        os.kill(killed.pid, signal.SIGKILL)
+        killed.wait()
+        time.sleep(2.0)  # four times the workers' watch interval, were they watched
+        assert client.run(os.getpid) == pids  # the same workers, alive
+        assert all(psutil.pid_exists(p) for p in pids.values())
+        assert sum(client.nthreads().values()) == 2
