@@ -27,7 +27,9 @@ from ._loop import Loop as Loop, ParameterError as ParameterError
 from ._plots import (plot_heatmap as plot_heatmap, plot_local as plot_local,
                      plot_morris as plot_morris, plot_result as plot_result,
                      plot_sobol as plot_sobol, plot_sweep as plot_sweep)
-from ._results import StudyResult as StudyResult
+from ._lock import FolderInUseError as FolderInUseError
+from ._results import (ForeignResultsError as ForeignResultsError,
+                       StudyFolderError as StudyFolderError, StudyResult as StudyResult)
 from ._spec import SpecError as SpecError
 from ._spec import load as load_spec, parse as parse_spec
 from ._study import (RunParams as RunParams, Study as Study, evaluate_run as evaluate_run,
@@ -38,5 +40,6 @@ __all__ = ["Study", "run_study", "load_study", "study_from_spec", "load_spec",
            "parse_spec", "evaluate_run", "RunParams", "Loop", "ParameterError",
            "StudyResult", "Design", "OneAtATime", "Grid", "LocalSensitivity", "Morris",
            "Sobol", "FAST", "SerialEngine", "JoblibEngine", "DaskEngine", "SpecError",
+           "ForeignResultsError", "StudyFolderError", "FolderInUseError",
            "plot_sweep", "plot_sobol", "plot_morris", "plot_heatmap", "plot_local",
            "plot_result"]

@@ -330,7 +330,7 @@ class Study:
         with the code of the user's functions, the design and its
         parameters (not the name, the description or the outputs); every
         saved chunk carries it, and a folder whose results have another is
-        refused (see :class:`~hysteresis_ftc.studies.sweep.ResultStore`).
+        refused (:class:`~hysteresis_ftc.studies.sweep.ForeignResultsError`).
         """
         return run_fingerprint(self.spec(), solver=self.solver_options(),
                                functions=self.code())
