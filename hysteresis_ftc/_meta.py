@@ -15,11 +15,17 @@ __all__ = ["attach", "block_info"]
 _ATTR = "_hysteresis_ftc"
 
 
-def attach(sys, *, factory, params, x0=(), events=(), kernel=None):
+def attach(sys, *, factory, params, x0=(), events=(), kernel=None, declared=None,
+           call=None, rebuild=None):
     """Record the factory, its parameters, initial state, event times and kernel.
 
     ``kernel`` is the block's :class:`~hysteresis_ftc._kernel.Kernel`, the fast
-    path that :func:`hysteresis_ftc.compile_loop` uses.
+    path that :func:`hysteresis_ftc.compile_loop` uses. ``declared`` are the
+    :class:`~hysteresis_ftc._params.Param` declarations of the numeric
+    entries of ``params`` (the names a study varies), and ``call`` the
+    public factory with its arguments ``(fn, args, kwargs)``, from which the
+    block is made again with other values (``rebuild(**changes)`` does it
+    when the arguments are not the parameters themselves).
     """
     setattr(sys, _ATTR, {
         "factory": factory,
@@ -27,6 +33,9 @@ def attach(sys, *, factory, params, x0=(), events=(), kernel=None):
         "x0": np.asarray(x0, dtype=float).reshape(-1),
         "events": tuple(float(e) for e in events),
         "kernel": kernel,
+        "declared": None if declared is None else tuple(declared),
+        "call": call,
+        "rebuild": rebuild,
     })
     return sys
 

@@ -21,7 +21,6 @@ import pytest
 from scipy.integrate import simpson
 
 from hysteresis_ftc.blocks import bouc_wen_actuator
-from hysteresis_ftc.blocks._bouc_wen import bouc_wen_rate
 
 # zeta is of order one, so an absolute tolerance equal to the relative one
 # keeps the error measure meaningful where zeta crosses zero.
@@ -163,8 +162,6 @@ def test_dynamics_point_values(kw, zeta, uc, uc_dot, expected):
     dz = sys.dynamics(0.0, np.array([zeta]), np.array([uc, uc_dot]))
     assert dz.shape == (1,)
     assert dz[0] == pytest.approx(expected, rel=1e-14, abs=1e-14)
-    assert bouc_wen_rate(zeta, uc_dot, kw["chi1"], kw["chi2"], kw["L"]) \
-        == pytest.approx(expected, rel=1e-14, abs=1e-14)
 
 
 def test_dynamics_fractional_exponent():

@@ -323,8 +323,10 @@ def test_bad_actuators(actuators, exc, pattern):
     ([None, None, None], ValueError, "m = 2 entries"),
     ([None, "stuck"], TypeError, re.escape("The 'failures[1]' parameter of closed_loop")),
     ([0.4, None], TypeError, re.escape("The 'failures[0]' parameter of closed_loop")),
-    ([[Stuck(at=1.0), None], None], ValueError,
-     re.escape("The 'failures[0]' parameter of closed_loop") + ".*recovery"),
+    ([[Stuck(at=1.0), None], None], TypeError,
+     re.escape("The 'failures[0]' parameter of closed_loop") + ".*Intermittent"),
+    ([[Stuck(at=2.0), Stuck(at=1.0)], None], ValueError,
+     re.escape("The 'failures[0]' parameter of closed_loop") + ".*sorted"),
     ([Stuck(at=1.0), Stuck(at=2.0)], ValueError, "Assumption 2"),
 ])
 def test_bad_failures(failures, exc, pattern):

@@ -123,7 +123,7 @@ def test_source_depends_on_structure_not_parameters():
     (sa, pa), (sb, pb) = cg.generate_source(a), cg.generate_source(b)
     assert sa == sb
     assert not np.array_equal(pa, pb)
-    assert np.isinf(pa).sum() == 2  # two healthy switches: t_F = inf
+    assert np.isinf(pa).sum() == 4  # two healthy switches: start = end = inf
     assert cg.load(sa, "python") is cg.load(sb, "python")
 
 

@@ -20,6 +20,7 @@ from numpydoc.docscrape import ClassDoc, FunctionDoc
 import hysteresis_ftc
 from hysteresis_ftc import StrictFeedbackModel, blocks, gains, systems
 from hysteresis_ftc.blocks import PartialLoss, Stuck
+from hysteresis_ftc.failures import Intermittent
 
 x1, x2, z1 = sp.symbols("x1 x2 z1")
 q_sym = sp.Symbol("q")
@@ -140,8 +141,12 @@ BAD = [
     ("actuator_lag", dict(w0="0"), TypeError, "w0"),
     ("failure_switch", dict(failure="stuck"), TypeError, "failure"),
     ("failure_switch", dict(failure=0.5), TypeError, "failure"),
-    ("failure_switch", dict(failure=[PartialLoss(at=1.0, rho=0.5), Stuck(at=2.0)]),
-     ValueError, "failure"),
+    ("failure_switch", dict(failure=[Stuck(at=2.0), PartialLoss(at=1.0, rho=0.5)]),
+     ValueError, "failure"),                                   # not sorted by at
+    ("failure_switch", dict(failure=[Intermittent(Stuck(at=1.0), until=3.0),
+                                     PartialLoss(at=2.0, rho=0.5)]),
+     ValueError, "failure"),                                   # overlapping
+    ("failure_switch", dict(failure=[Stuck(at=1.0), None]), TypeError, "failure"),
     ("plant", dict(model="paper"), TypeError, "model"),
     ("plant", dict(a=[1.0]), ValueError, "a"),                 # q = 2
     ("plant", dict(a=[1.0, 2.0, 3.0]), ValueError, "a"),

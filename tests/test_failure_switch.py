@@ -16,6 +16,7 @@ import sympy as sp
 from hysteresis_ftc import StrictFeedbackModel
 from hysteresis_ftc._meta import block_info
 from hysteresis_ftc.blocks import PartialLoss, Stuck, failure_switch
+from hysteresis_ftc.failures import Drifting, Intermittent
 from hysteresis_ftc.systems import closed_loop, paper
 
 V_VALUES = [-7.5, -1.0, 0.0, 0.3, 12.0]
@@ -157,32 +158,82 @@ def test_switch_rejects_what_is_not_a_failure(failure):
         failure_switch(failure=failure)
 
 
-@pytest.mark.parametrize("failures", [
-    [PartialLoss(at=1.0, rho=0.5), Stuck(at=2.0, value=0.0)],
-    (Stuck(at=2.0, value=1.0), PartialLoss(at=3.0, rho=0.5)),
-    [PartialLoss(at=1.0, rho=0.5), PartialLoss(at=2.0, rho=0.2)],
+# --------------------------------------------------------------------------
+# Beyond Remark 1: sequences, intermittent and drifting failures.
+# --------------------------------------------------------------------------
+
+def _outputs(sw, times, v=10.0):
+    return [float(sw.output(t, [], [v])[0]) for t in times]
+
+
+def test_a_sequence_of_failures_acts_piece_by_piece():
+    sw = failure_switch(failure=[PartialLoss(at=1.0, rho=0.5), Stuck(at=2.0, value=7.0)])
+    assert _outputs(sw, [0.5, 1.0, 1.5, 2.0, 9.0]) == [10.0, 5.0, 5.0, 7.0, 7.0]
+    assert block_info(sw)["events"] == (1.0, 2.0)
+
+
+def test_an_intermittent_failure_ends_and_the_actuator_recovers():
+    sw = failure_switch(failure=Intermittent(Stuck(at=1.0, value=3.0), until=2.5))
+    assert _outputs(sw, [0.9, 1.0, 2.4, 2.5, 5.0]) == [10.0, 3.0, 3.0, 10.0, 10.0]
+    assert block_info(sw)["events"] == (1.0, 2.5)
+
+
+def test_a_sequence_with_a_gap_is_healthy_in_the_gap():
+    sw = failure_switch(failure=[Intermittent(PartialLoss(at=1.0, rho=0.2), until=2.0),
+                                 Stuck(at=3.0, value=-4.0)])
+    assert _outputs(sw, [1.5, 2.5, 3.5]) == [2.0, 10.0, -4.0]
+
+
+def test_a_drifting_effectiveness_follows_its_expression():
+    t = sp.Symbol("t")
+    sw = failure_switch(failure=Drifting(at=1.0, rho=1 - sp.Rational(1, 2) * (1 - sp.exp(-(t - 1)))))
+    got = _outputs(sw, [0.5, 1.0, 2.0, 8.0])
+    want = [10.0] + [10.0 * (1 - 0.5 * (1 - np.exp(-(tk - 1)))) for tk in (1.0, 2.0, 8.0)]
+    np.testing.assert_allclose(got, want, rtol=1e-14)
+
+
+@pytest.mark.parametrize("failures, pattern", [
+    ([Stuck(at=2.0, value=1.0), PartialLoss(at=1.0, rho=0.5)], r"sorted by.*at"),
+    ([PartialLoss(at=1.0, rho=0.5), PartialLoss(at=1.0, rho=0.2)], r"sorted by.*at"),
+    ([Intermittent(Stuck(at=1.0), until=3.0), PartialLoss(at=2.0, rho=0.5)],
+     r"do not overlap.*item 0 lasts until 3\.0"),
 ])
-def test_second_failure_is_rejected(failures):
+def test_unsorted_or_overlapping_sequences_are_refused(failures, pattern):
     with pytest.raises(ValueError, match=r"'failure' parameter of failure_switch.*"
-                       r"fails at most once.*Remark 1.*a second failure"):
+                       + pattern):
         failure_switch(failure=failures)
 
 
-@pytest.mark.parametrize("failures", [
-    [Stuck(at=1.0, value=3.0), None],
-    [PartialLoss(at=1.0, rho=0.5), None],
-])
-def test_recovery_is_rejected(failures):
-    with pytest.raises(ValueError, match=r"'failure' parameter of failure_switch.*"
-                       r"never recovers.*Remark 1.*a recovery"):
-        failure_switch(failure=failures)
+def test_a_recovery_is_an_intermittent_failure_not_a_none():
+    with pytest.raises(TypeError, match=r"'failure' parameter of failure_switch.*"
+                       r"item 1 is None"):
+        failure_switch(failure=[Stuck(at=1.0, value=3.0), None])
 
 
-def test_second_failure_through_closed_loop_names_the_actuator():
+@pytest.mark.parametrize("until", [1.0, 0.5])
+def test_intermittent_must_end_after_it_begins(until):
+    with pytest.raises(ValueError, match=r"'until' parameter of Intermittent must be "
+                       r"after the failure's instant at = 1\.0"):
+        Intermittent(Stuck(at=1.0), until=until)
+
+
+def test_intermittent_wraps_a_failure():
+    with pytest.raises(TypeError, match=r"'failure' parameter of Intermittent"):
+        Intermittent(None, until=2.0)
+
+
+def test_drifting_rho_is_an_expression_of_t():
+    x = sp.Symbol("x")
+    with pytest.raises(ValueError, match=r"'rho' parameter of Drifting must be an "
+                       r"expression of t only"):
+        Drifting(at=1.0, rho=x)
+
+
+def test_a_sequence_through_closed_loop_names_the_actuator():
     with pytest.raises(ValueError, match=r"'failures\[0\]' parameter of "
-                       r"closed_loop.*Remark 1"):
+                       r"closed_loop.*sorted"):
         paper.closed_loop_case(
-            1, failures=[[Stuck(at=1.0), PartialLoss(at=2.0, rho=0.5)], None])
+            1, failures=[[PartialLoss(at=2.0, rho=0.5), Stuck(at=1.0)], None])
 
 
 # --------------------------------------------------------------------------

@@ -2,27 +2,33 @@
 
 from __future__ import annotations
 
-import control as ct
-import numpy as np
+from .._law import Law, factory
+from .._params import Param
+from .._validation import check_name
 
-from .. import _kernel as cg
-from .._kernel import Kernel, Stage
-from .._meta import attach
-from .._validation import check_name, check_real
-
-__all__ = ["actuator_lag"]
-
-_CALLER = "actuator_lag"
+__all__ = ["actuator_lag", "LAW"]
 
 
-def _symbolic_form():
-    """``tau w' = uc - w`` for code generation: parameter tau."""
-    (w,), (uc,), (tau,) = cg.state_symbols(1), cg.input_symbols(1), cg.param_symbols(1)
-    return [w, (uc - w) / tau], [(uc - w) / tau]
+def _equations(t, x, u, p, structure):
+    """``tau w' = uc - w``; the outputs are ``w`` and ``w'``."""
+    (w,), (uc,) = x, u
+    rate = (uc - w) / p["tau"]
+    return [w, rate], [rate]
 
 
+#: The declaration of the first-order lag.
+LAW = Law(
+    "actuator_lag",
+    params=[Param("tau", "Time constant in seconds.", low=0.0, closed="neither"),
+            Param("w0", "Initial output.", initial=True)],
+    ports=lambda structure: (["w"], ["uc"], ["w", "w_dot"]),
+    equations=_equations,
+)
+
+
+@factory(LAW.params, before=[("name", "str", "Block name used in the interconnection.")])
 def actuator_lag(*, name="lag", tau=0.01, w0=0.0):
-    """First-order lag ``tau w' = uc - w`` (NOTES.md item 5).
+    """First-order lag ``tau w' = uc - w`` (Theory, item 5).
 
     A physical alternative to the exact command derivative: the lag's
     output ``w`` and its derivative ``w_dot`` drive the Bouc-Wen actuator,
@@ -30,43 +36,12 @@ def actuator_lag(*, name="lag", tau=0.01, w0=0.0):
 
     Parameters
     ----------
-    name : str, default="lag"
-    tau : float, > 0, default=0.01
-        Time constant in seconds.
-    w0 : float, default=0.0
-        Initial output.
+    {parameters}
 
     Returns
     -------
     control.NonlinearIOSystem
         Input ``uc``; outputs ``w`` and ``w_dot``; state ``w``.
     """
-    name = check_name(_CALLER, name)
-    tau = check_real(_CALLER, "tau", tau, low=0.0, closed="neither")
-    w0 = check_real(_CALLER, "w0", w0)
-
-    def rate(t, xs, us):
-        return [(us[0] - xs[0]) / tau]
-
-    def state(t, xs, us):
-        return [xs[0]]
-
-    def update(t, x, u, params):
-        return np.array(rate(t, x, u))
-
-    def output(t, x, u, params):
-        return np.array([x[0], (u[0] - x[0]) / tau])
-
-    def jacobian(t, xs, us):
-        return (np.array([[-1.0 / tau]]), np.array([[1.0 / tau]]),
-                np.array([[1.0], [-1.0 / tau]]), np.array([[0.0], [1.0 / tau]]))
-
-    kernel = Kernel(stages=(Stage((0,), (), state, state), Stage((1,), (0,), rate, rate)),
-                    update=rate, jacobian=jacobian, name=name,
-                    derivative_outputs=(1,),
-                    symbolic=cg.Symbolic(key=("actuator_lag",), params=(tau,),
-                                         build=_symbolic_form))
-    sys = ct.nlsys(update, output, name=name, inputs=["uc"],
-                   outputs=["w", "w_dot"], states=["w"])
-    return attach(sys, factory="actuator_lag", x0=[w0], kernel=kernel,
-                  params=dict(tau=tau, w0=w0))
+    values = LAW.check(locals())
+    return LAW.build(check_name(LAW.factory, name), values)

@@ -14,7 +14,9 @@ from .. import _kernel as cg
 from .._kernel import Kernel, Stage
 from .._meta import attach
 from .._model import StrictFeedbackModel
-from .._validation import check_name, check_spd, check_vector, fail
+from .._law import factory
+from .._params import Param, check_values
+from .._validation import check_name, fail
 
 __all__ = ["backstepping_controller"]
 
@@ -37,6 +39,31 @@ def _symbolic_form(model, gain_expr):
     return [sp.sympify(e).xreplace(canon) for e in design.controller_outputs], None
 
 
+#: The controller's numeric parameters; its derivation is its own (``_design``).
+PARAMS = (
+    Param("c", "Design gains ``c_1 .. c_rho`` of (6) and (8); one float is "
+          "broadcast to every step.", low=0.0, closed="neither", kind="vector",
+          size=lambda model: model.rho, scalar_ok=True,
+          fill=lambda model: np.ones(model.rho), default_doc="all 1.0"),
+    Param("Gamma", "The adaptation gain of (12), which the tuning functions of "
+          "(6)-(8) contain; it must equal the one of :func:`adaptive_laws`.",
+          kind="spd", size=lambda model: model.q),
+)
+
+
+@factory(PARAMS, before=[
+    ("model", "StrictFeedbackModel", "The declared plant class."),
+    ("name", "str", "Block name used in the interconnection.")], after=[
+    ("gain", "HighGain or str", "The high-gain function ``exp(f(t))`` of (8); see "
+     ":mod:`hysteresis_ftc.gains`."),
+    ("jacobian", '{"auto", "symbolic", "differences"}',
+     "How the block's Jacobian (for the stiff solvers of "
+     ":func:`hysteresis_ftc.simulate`) is formed: ``\"symbolic\"`` derives and "
+     "compiles it exactly, once per model, at a cost that grows steeply with "
+     "``rho`` (measured: about 2 s for ``rho = 2``, 6 s for ``rho = 3``, 5 min for "
+     "``rho = 4``); ``\"differences\"`` takes central differences of the compiled "
+     "command and rate functions (no set-up, about 2 n_inputs evaluations each "
+     "time). ``\"auto\"`` is symbolic for ``rho <= 2``.")])
 def backstepping_controller(model, *, name="controller", c=None, Gamma=1.0,
                             gain="bounded", jacobian="auto"):
     """Adaptive backstepping controller of the paper, (5)-(11).
@@ -51,25 +78,7 @@ def backstepping_controller(model, *, name="controller", c=None, Gamma=1.0,
 
     Parameters
     ----------
-    model : StrictFeedbackModel
-    name : str, default="controller"
-    c : sequence of rho floats, each > 0, default=all 1.0
-        Design gains ``c_1 .. c_rho`` of (6) and (8).
-    Gamma : float, q floats, or SPD (q, q) matrix, default=1.0
-        The adaptation gain of (12), which the tuning functions of (6)-(8)
-        contain; it must equal the one of :func:`adaptive_laws`.
-    gain : HighGain or str, default="bounded"
-        The high-gain function ``exp(f(t))`` of (8); see
-        :mod:`hysteresis_ftc.gains`.
-    jacobian : {"auto", "symbolic", "differences"}, default="auto"
-        How the block's Jacobian (for the stiff solvers of
-        :func:`hysteresis_ftc.simulate`) is formed: ``"symbolic"`` derives
-        and compiles it exactly, once per model, at a cost that grows
-        steeply with ``rho`` (measured: about 2 s for ``rho = 2``, 6 s for
-        ``rho = 3``, 5 min for ``rho = 4``); ``"differences"`` takes central
-        differences of the compiled command and rate functions (no set-up,
-        about 2 n_inputs evaluations each time). ``"auto"`` is symbolic for
-        ``rho <= 2``.
+    {parameters}
 
     Returns
     -------
@@ -78,17 +87,15 @@ def backstepping_controller(model, *, name="controller", c=None, Gamma=1.0,
         ``k_hat[i]``, ``yr[k]`` (``k = 0 .. rho + 1``), then the rates
         ``x_dot[i]``, ``xi_dot[i]``, ``a_hat_dot[i]``, ``k_hat_dot[i]``.
         Outputs: the commands ``uc[j]`` (11) and their exact derivatives
-        ``uc_dot[j]`` (NOTES.md item 5), and the diagnostics ``z[i]`` (5),
+        ``uc_dot[j]`` (Theory, item 5), and the diagnostics ``z[i]`` (5),
         ``alpha_rho`` (8), ``tau[i]`` (``tau_rho``, (9)) and ``omega[i]`` (10).
     """
     if not isinstance(model, StrictFeedbackModel):
         fail(_CALLER, "model", "a StrictFeedbackModel", model, TypeError)
     name = check_name(_CALLER, name)
     rho, q, m, nz = model.rho, model.q, model.m, model.nz
-    c = (np.ones(rho) if c is None
-         else check_vector(_CALLER, "c", c, length=rho, low=0.0, closed="neither",
-                           scalar_ok=True))
-    Gamma = check_spd(_CALLER, "Gamma", Gamma, size=q)
+    checked = check_values(_CALLER, PARAMS, dict(c=c, Gamma=Gamma), model)
+    c, Gamma = checked["c"], checked["Gamma"]
     gain = _gains.by_name(gain, caller=_CALLER)
 
     design = design_backstepping(model)

@@ -2,18 +2,19 @@
 
 from __future__ import annotations
 
-import control as ct
-import numpy as np
+import re
+
 import sympy as sp
 
-from .. import _kernel as cg
-from .._kernel import Kernel, Stage
-from .._meta import attach
-from .._validation import check_expr, check_name, check_real, check_vector, fail
+from .._law import Law, factory
+from .._meta import block_info
+from .._params import Param
+from .._validation import check_expr, check_name, check_vector, fail
 
 __all__ = ["equations_block"]
 
 _CALLER = "equations_block"
+_BOUND = re.compile(r"^\s*(>=|>|<=|<)\s*([-+0-9.eE]+|inf|-inf)\s*$")
 
 
 def _symbols(name, value):
@@ -28,51 +29,81 @@ def _symbols(name, value):
     return tuple(items)
 
 
-def _stages(out_exprs, inputs):
-    """Outputs grouped by the inputs they read: one stage per distinct set."""
-    groups = {}
-    for k, e in enumerate(out_exprs):
-        reads = tuple(i for i, u in enumerate(inputs) if u in e.free_symbols)
-        groups.setdefault(reads, []).append(k)
-    return [(tuple(outs), reads) for reads, outs in sorted(groups.items())]
+def _domain(symbol, text):
+    """A :class:`Param` for ``symbol`` from a domain such as ``"> 0 and <= 1"``."""
+    expected = "a domain such as '> 0', '>= 0 and < 1' or None"
+    if text is None:
+        return Param(symbol.name)
+    if not isinstance(text, str):
+        fail(_CALLER, f"domains[{symbol}]", expected, text, TypeError)
+    low = high = None
+    lo_closed = hi_closed = True
+    for part in text.split(" and "):
+        m = _BOUND.match(part)
+        if m is None:
+            fail(_CALLER, f"domains[{symbol}]", expected, text)
+        op, number = m.group(1), float(m.group(2))
+        if op.startswith(">"):
+            low, lo_closed = number, op == ">="
+        else:
+            high, hi_closed = number, op == "<="
+    closed = {(True, True): "both", (True, False): "left", (False, True): "right",
+              (False, False): "neither"}[(lo_closed, hi_closed)]
+    return Param(symbol.name, low=low, high=high, closed=closed)
 
 
+def _equations(t, x, u, p, structure):
+    t_user, states, inputs, p_syms, outputs, update, _ = structure
+    own = {t_user: t, **dict(zip(states, x)), **dict(zip(inputs, u)),
+           **{s: p[s.name] for s in p_syms}}
+    return [e.xreplace(own) for e in outputs], [e.xreplace(own) for e in update]
+
+
+def _ports(structure):
+    states, inputs, names = structure[1], structure[2], structure[6]
+    return [s.name for s in states], [s.name for s in inputs], list(names)
+
+
+@factory(None, before=[
+    ("name", "str", "Block name in the interconnection."),
+    ("outputs", "dict of str to sympy expression", "Output signals by name, in "
+     "order, as expressions of ``t``, the states, the inputs and the parameters."),
+    ("states", "sequence of sympy.Symbol", "State symbols; their names are the state "
+     "signals."),
+    ("update", "sequence of sympy expression, optional", "``x'``, one expression per "
+     "state; required with states."),
+    ("inputs", "sequence of sympy.Symbol", "Input symbols; their names are the input "
+     "signals."),
+    ("params", "dict of sympy.Symbol to float, optional", "Parameter values. They are "
+     "passed to the compiled code at run time, so loops that differ only in them "
+     "share one compiled module (a parameter study compiles once), and a study "
+     "names them ``<block>.<symbol>`` (``actuator1.tau``); a number written into an "
+     "expression is part of the structure instead."),
+    ("domains", "dict of sympy.Symbol to str, optional", "The domain of a parameter, "
+     "checked at construction and for every run of a study: ``'> 0'``, ``'>= 0 and "
+     "< 1'``. A parameter without one takes any finite float."),
+    ("t", "sympy.Symbol", "The time symbol of the expressions; ``Symbol('t')`` by "
+     "default."),
+    ("x0", "sequence of floats", "Initial state; zeros by default.")])
 def equations_block(*, name, outputs, states=(), update=None, inputs=(), params=None,
-                    t=None, x0=None):
+                    domains=None, t=None, x0=None):
     """A block given by its equations: ``x' = f(t, x, u, p)``, ``y = h(t, x, u, p)``.
 
-    The equations are compiled the way the package's own blocks are: scalar
-    code with common subexpressions for each group of outputs that reads
-    the same inputs (so a loop with feedthrough in both directions still
+    The equations are compiled the way the package's own blocks are (they
+    are declared the same way, see :mod:`hysteresis_ftc._law`): scalar code
+    with common subexpressions for each group of outputs that reads the
+    same inputs (so a loop with feedthrough in both directions still
     evaluates in one pass), numpy variants for the outputs over a grid, the
     block's Jacobian derived by sympy for the stiff solvers, and the
     symbolic form from which the ``"numba"`` back end of
     :func:`hysteresis_ftc.compile_loop` generates the whole loop as one
-    compiled function. A loop of such blocks and the package's blocks is as
-    fast as a loop of the package's blocks alone.
+    compiled function. Symbols are taken as real, so ``Abs`` and ``sign``
+    differentiate as they should. A loop of such blocks and the package's
+    blocks is as fast as a loop of the package's blocks alone.
 
     Parameters
     ----------
-    name : str
-        Block name in the interconnection.
-    outputs : dict of str to sympy expression
-        Output signals by name, in order, as expressions of ``t``, the
-        states, the inputs and the parameters.
-    states : sequence of sympy.Symbol, default=()
-        State symbols; their names are the state signals.
-    update : sequence of sympy expression, optional
-        ``x'``, one expression per state; required with states.
-    inputs : sequence of sympy.Symbol, default=()
-        Input symbols; their names are the input signals.
-    params : dict of sympy.Symbol to float, optional
-        Parameter values. They are passed to the compiled code at run time,
-        so loops that differ only in them share one compiled module (a
-        parameter study compiles once); a number written into an expression
-        is part of the structure instead.
-    t : sympy.Symbol, default=Symbol("t")
-        The time symbol of the expressions.
-    x0 : sequence of floats, default=zeros
-        Initial state.
+    {parameters}
 
     Returns
     -------
@@ -89,7 +120,7 @@ def equations_block(*, name, outputs, states=(), update=None, inputs=(), params=
     >>> act = equations_block(
     ...     name="actuator1", states=[w], inputs=[uc], update=[(uc - w) / tau],
     ...     outputs={"v": v_max * sp.tanh(w / v_max)},
-    ...     params={tau: 0.02, v_max: 20.0})
+    ...     params={tau: 0.02, v_max: 20.0}, domains={tau: "> 0"})
     >>> act.input_labels, act.output_labels, act.state_labels
     (['uc'], ['v'], ['w'])
     """
@@ -102,25 +133,27 @@ def equations_block(*, name, outputs, states=(), update=None, inputs=(), params=
     if not isinstance(params, dict) or not all(isinstance(k, sp.Symbol) for k in params):
         fail(_CALLER, "params", "a dict of sympy Symbols to floats", params, TypeError)
     p_syms = tuple(params)
-    p_vals = tuple(check_real(_CALLER, f"params[{k}]", v) for k, v in params.items())
     every = (t,) + states + inputs + p_syms
-    if len(set(every)) != len(every):
-        fail(_CALLER, "params", "symbols distinct from t, the states and the inputs",
-             params)
+    if len({s.name for s in every}) != len(every):
+        fail(_CALLER, "params", "symbols distinct from t, the states and the inputs, "
+             "with distinct names", params)
+    domains = {} if domains is None else domains
+    if not isinstance(domains, dict) or set(domains) - set(p_syms):
+        fail(_CALLER, "domains", "a dict over the symbols of params", domains, TypeError)
     if not isinstance(outputs, dict) or not outputs:
         fail(_CALLER, "outputs", "a non-empty dict of signal names to expressions",
              outputs, TypeError)
-    out_names = [check_name(_CALLER, k, "outputs") for k in outputs]
-    out_exprs = [check_expr(_CALLER, f"outputs[{k!r}]", e) for k, e in outputs.items()]
+    out_names = tuple(check_name(_CALLER, k, "outputs") for k in outputs)
+    out_exprs = tuple(check_expr(_CALLER, f"outputs[{k!r}]", e) for k, e in outputs.items())
     if states:
         if update is None or isinstance(update, (str, sp.Basic)) or len(update) != len(states):
             fail(_CALLER, "update", f"a sequence of {len(states)} expressions, one per "
                  "state", update)
-        upd_exprs = [check_expr(_CALLER, f"update[{i}]", e) for i, e in enumerate(update)]
+        upd_exprs = tuple(check_expr(_CALLER, f"update[{i}]", e) for i, e in enumerate(update))
     elif update:
         fail(_CALLER, "update", "None for a block without states", update)
     else:
-        upd_exprs = []
+        upd_exprs = ()
     known = set(every)
     for label, exprs in (("outputs", out_exprs), ("update", upd_exprs)):
         stray = set().union(*(e.free_symbols for e in exprs)) - known if exprs else set()
@@ -128,55 +161,34 @@ def equations_block(*, name, outputs, states=(), update=None, inputs=(), params=
             fail(_CALLER, label, "expressions of t, the states, the inputs and the "
                  f"params only (it uses {sorted(map(str, stray))})", dict(outputs)
                  if label == "outputs" else update)
-    x0 = (np.zeros(len(states)) if x0 is None
-          else check_vector(_CALLER, "x0", x0, length=len(states)))
+    if "x0" in {s.name for s in p_syms}:
+        fail(_CALLER, "params", "symbols not named 'x0' (the initial state's name)",
+             params)
+    declared = [_domain(s, domains.get(s)) for s in p_syms]
+    x0_param = Param("x0", kind="vector", size=len(states), min_size=0, initial=True)
+    law = Law(_CALLER, params=[*declared, x0_param], ports=_ports, equations=_equations)
+    values = {s.name: p.check(_CALLER, params[s], label=f"params[{s}]")
+              for s, p in zip(p_syms, declared)}
+    values["x0"] = check_vector(_CALLER, "x0", [0.0] * len(states) if x0 is None else x0,
+                                length=len(states))
+    structure = (t, states, inputs, p_syms, out_exprs, upd_exprs, out_names)
+    sys = law.build(name, values, structure, declared=declared,
+                    info=dict(outputs=dict(zip(out_names, out_exprs)), update=upd_exprs,
+                              states=states, inputs=inputs,
+                              params=dict(zip(p_syms, (values[s.name] for s in p_syms))),
+                              t=t))
 
-    args = [t, *states, *inputs, *p_syms]
-    n_x, n_u, n_y = len(states), len(inputs), len(out_exprs)
+    def rebuild(**changes):
+        by_name = {s.name: s for s in p_syms}
+        unknown = set(changes) - set(by_name)
+        if unknown:
+            fail(_CALLER, "params", f"changes of its parameters {sorted(by_name)}",
+                 sorted(unknown))
+        return equations_block(
+            name=name, outputs=dict(zip(out_names, out_exprs)), states=states,
+            update=upd_exprs if states else None, inputs=inputs,
+            params={s: changes.get(s.name, values[s.name]) for s in p_syms},
+            domains=domains, t=t, x0=values["x0"])
 
-    def scalar(exprs):
-        f = sp.lambdify(args, list(exprs), modules="math", cse=True)
-        return lambda tt, xs, us: f(tt, *xs, *us, *p_vals)
-
-    def vector(exprs):
-        f = sp.lambdify(args, list(exprs), modules="numpy", cse=True)
-        return lambda tt, xs, us: f(tt, *xs, *us, *p_vals)
-
-    stages = tuple(Stage(outs, reads, scalar([out_exprs[k] for k in outs]),
-                         vector([out_exprs[k] for k in outs]))
-                   for outs, reads in _stages(out_exprs, inputs))
-    rate = scalar(upd_exprs) if n_x else None
-    wrt = [*states, *inputs]
-    jac = sp.lambdify(args, list(sp.Matrix([*upd_exprs, *out_exprs]).jacobian(wrt))
-                      if wrt else [], modules="math", cse=True)
-
-    def jacobian(tt, xs, us):
-        J = np.array(jac(tt, *xs, *us, *p_vals), dtype=float).reshape(
-            n_x + n_y, n_x + n_u)
-        return J[:n_x, :n_x], J[:n_x, n_x:], J[n_x:, :n_x], J[n_x:, n_x:]
-
-    canon = dict(zip(args, (cg.T, *cg.state_symbols(n_x), *cg.input_symbols(n_u),
-                            *cg.param_symbols(len(p_syms)))))
-    c_out = tuple(e.xreplace(canon) for e in out_exprs)
-    c_upd = tuple(e.xreplace(canon) for e in upd_exprs) if n_x else None
-    symbolic = cg.Symbolic(key=("equations_block", c_out, c_upd), params=p_vals,
-                           build=lambda: (list(c_out), None if c_upd is None
-                                          else list(c_upd)))
-    kernel = Kernel(stages=stages, update=rate, jacobian=jacobian, name=name,
-                    symbolic=symbolic)
-    y_fn = scalar(out_exprs)
-
-    def output(tt, x, u, p):
-        return np.array(y_fn(tt, x.tolist(), np.asarray(u, float).tolist()), dtype=float)
-
-    def update_fn(tt, x, u, p):
-        return np.array(rate(tt, x.tolist(), np.asarray(u, float).tolist()), dtype=float)
-
-    sys = ct.nlsys(update_fn if n_x else None, output, name=name,
-                   inputs=[s.name for s in inputs], outputs=out_names,
-                   states=[s.name for s in states] if n_x else None)
-    return attach(sys, factory="equations_block", kernel=kernel, x0=x0,
-                  params=dict(outputs=dict(zip(out_names, out_exprs)),
-                              update=upd_exprs, states=states, inputs=inputs,
-                              params=dict(zip(p_syms, p_vals)), t=t))
-
+    block_info(sys)["rebuild"] = rebuild
+    return sys

@@ -1,46 +1,78 @@
-"""Actuator failure switch, the failure model (3) with Remark 1."""
+"""Actuator failure switch: the failure model (3), with any failure pattern."""
 
 from __future__ import annotations
 
-import control as ct
+import math
+
 import numpy as np
 import sympy as sp
 
-from .. import _kernel as cg
-from .._kernel import Kernel, Stage
-from .._meta import attach
+from .._law import Law, factory
+from .._params import Param
 from .._validation import check_name
-from ..failures import check_failure
+from ..failures import Drifting, Stuck, check_failure, segments
 
-__all__ = ["failure_switch"]
-
-_CALLER = "failure_switch"
+__all__ = ["failure_switch", "LAW"]
 
 
-def _symbolic_form():
-    """(3) for code generation: parameters ``t_F`` (inf if healthy), rho, u_k."""
-    (v,), (at, rho, uk) = cg.input_symbols(1), cg.param_symbols(3)
-    return [sp.Piecewise((v, cg.T < at), (rho * v + uk, True))], None
+def _equations(t, x, u, p, drifts):
+    """(3) piece by piece: ``u = rho_k v + u_k`` on ``[start_k, end_k)``, else ``v``.
+
+    ``drifts`` holds, per piece, ``None`` (a constant ``rho_k``) or the
+    drifting effectiveness as ``(expression, time symbol)``.
+    """
+    (v,) = u
+    pieces = []
+    for k, drift in enumerate(drifts):
+        rho = p["rho"][k] if drift is None else drift[0].xreplace({drift[1]: t})
+        pieces += [(v, t < p["start"][k]), (rho * v + p["u_k"][k], t < p["end"][k])]
+    return [sp.Piecewise(*pieces, (v, True))], []
 
 
+def _pieces(structure):
+    return len(structure)
+
+
+#: The declaration of the failure switch (3). Its numeric parameters are
+#: the pieces of the failure pattern; the names a study varies are the
+#: pattern's own fields (:func:`hysteresis_ftc.failures.failure_entries`).
+LAW = Law(
+    "failure_switch",
+    params=[Param(name, doc, kind="vector", size=_pieces) for name, doc in (
+        ("start", "Instants each piece of the pattern begins."),
+        ("end", "Instants each piece ends (inf: never)."),
+        ("rho", "Effectiveness of each constant piece."),
+        ("u_k", "Stuck value of each piece."))],
+    ports=lambda structure: ([], ["v"], ["u"]),
+    equations=_equations,
+    events=lambda values: sorted({float(e) for e in (*values["start"], *values["end"])
+                                  if math.isfinite(e)}),
+)
+
+
+@factory((), before=[("name", "str", "Block name used in the interconnection."),
+                     ("failure", "None, a failure, or a list of failures sorted by at",
+                      "``None`` is a healthy actuator (``u = v``). "
+                      "``PartialLoss(at, rho)`` gives ``u = rho v`` from ``at`` on; "
+                      "``Stuck(at, value)`` gives ``u = value`` (``value = 0``: "
+                      "floating); ``Drifting(at, rho)`` gives ``u = rho(t) v``; "
+                      "``Intermittent(failure, until)`` ends a failure at "
+                      "``until``. A list is a sequence of failures, each lasting "
+                      "until the next begins or its own end; see "
+                      ":mod:`hysteresis_ftc.failures`.")])
 def failure_switch(*, name="failure", failure=None):
-    """Actuator failure switch: ``u = rho v + u_k`` after ``t_F`` (3).
+    """Actuator failure switch: ``u = rho v + u_k`` while a failure lasts (3).
 
     Parameters
     ----------
-    name : str, default="failure"
-    failure : None, PartialLoss or Stuck, default=None
-        ``None`` is a healthy actuator (``u = v``). ``PartialLoss(at, rho)``
-        gives ``u = rho v`` for ``t >= at``; ``Stuck(at, value)`` gives
-        ``u = value`` for ``t >= at`` (``value = 0``: floating). One failure
-        at most, never a recovery (Remark 1).
+    {parameters}
 
     Returns
     -------
     control.NonlinearIOSystem
-        Input ``v``; output ``u``; no state. Its failure instant is a
-        discontinuity that :func:`hysteresis_ftc.simulate` integrates across
-        segment by segment.
+        Input ``v``; output ``u``; no state. The instants where a failure
+        begins or ends are discontinuities that
+        :func:`hysteresis_ftc.simulate` integrates across segment by segment.
 
     Examples
     --------
@@ -50,32 +82,15 @@ def failure_switch(*, name="failure", failure=None):
     >>> float(sw.output(2.9, [], [10.0])[0]), float(sw.output(3.0, [], [10.0])[0])
     (10.0, 45.0)
     """
-    name = check_name(_CALLER, name)
-    failure = check_failure(_CALLER, "failure", failure)
-    if failure is None:
-        at, rho, uk, events = np.inf, 1.0, 0.0, ()
-    else:
-        at, rho, uk = failure.at, failure.effectiveness, failure.stuck_value
-        events = (at,)
-
-    def u(t, xs, us):
-        return [us[0]] if t < at else [rho * us[0] + uk]
-
-    def u_vectorized(t, xs, us):
-        return [np.where(t < at, us[0], rho * us[0] + uk)]
-
-    def output(t, x, v, params):
-        return np.array(u(t, x, v))
-
-    def jacobian(t, xs, us):
-        gain = 1.0 if t < at else rho
-        return (np.zeros((0, 0)), np.zeros((0, 1)), np.zeros((1, 0)),
-                np.array([[gain]]))
-
-    symbolic = cg.Symbolic(key=("failure_switch",), params=(at, rho, uk),
-                           build=_symbolic_form)
-    kernel = Kernel(stages=(Stage((0,), (0,), u, u_vectorized),), jacobian=jacobian,
-                    name=name, symbolic=symbolic)
-    sys = ct.nlsys(None, output, name=name, inputs=["v"], outputs=["u"])
-    return attach(sys, factory="failure_switch", events=events, kernel=kernel,
-                  params=dict(failure=failure))
+    name = check_name(LAW.factory, name)
+    failure = check_failure(LAW.factory, "failure", failure)
+    pieces = segments(failure) or [(math.inf, math.inf, None)]
+    drifts = tuple((f.rho, f.t) if isinstance(f, Drifting) else None for _, _, f in pieces)
+    values = {
+        "start": np.array([s for s, _, _ in pieces]),
+        "end": np.array([e for _, e, _ in pieces]),
+        "rho": np.array([1.0 if f is None or isinstance(f, Drifting) else f.effectiveness
+                         for _, _, f in pieces]),
+        "u_k": np.array([f.value if isinstance(f, Stuck) else 0.0 for _, _, f in pieces]),
+    }
+    return LAW.build(name, values, drifts, info=dict(failure=failure))

@@ -2,108 +2,118 @@
 
 from __future__ import annotations
 
-import functools
-
-import control as ct
 import numpy as np
 import sympy as sp
+from sympy.utilities.lambdify import implemented_function
 
-from .. import _kernel as cg
-from .._kernel import Kernel, Stage
-from .._meta import attach
+from .._law import Law, factory
 from .._model import StrictFeedbackModel
-from .._validation import check_expr, check_name, check_vector, fail
+from .._params import Param
+from .._validation import check_expr, check_name, fail
 
-__all__ = ["plant"]
+__all__ = ["plant", "LAW"]
 
 _CALLER = "plant"
 
 
-def _time_function(name, value, model, allowed, what):
-    """Turn ``eta`` or ``d`` into (sympy expression or None, callable or None)."""
+def _time_function(name, value, allowed, what):
+    """``eta`` or ``d`` as a sympy expression, or a callable kept as it is."""
     if value is None:
-        return sp.Integer(0), None
+        return sp.Integer(0)
     if callable(value) and not isinstance(value, sp.Basic):
-        return sp.Integer(0), value
+        return value
     expr = check_expr(_CALLER, name, value,
                       f"None, a sympy expression of {what} or a callable")
     extra = expr.free_symbols - set(allowed)
     if extra:
         fail(_CALLER, name, f"an expression of {what} only (it uses "
              f"{', '.join(sorted(map(str, extra)))})", value)
-    return expr, None
+    return expr
 
 
-class _PlantCode:
-    """Compiled right-hand side of (1) for one model, ``eta`` and ``d``.
+def _applied(term, name, t, x):
+    """A callable ``eta(t, x)`` or ``d(t)`` as a sympy function the code calls."""
+    if isinstance(term, sp.Basic):
+        return term
+    if name == "d":
+        def call(tt):
+            if np.ndim(tt):
+                return np.array([float(term(tk)) for tk in np.ravel(tt)])
+            return float(term(tt))
+        return implemented_function(sp.Function("d_user"), call)(t)
 
-    Arguments of every function: ``t, x..., xi..., u..., a..., b...``.
-    Cached per (model, eta, d), so rebuilding a loop for each run of a
-    study does not compile again.
-    """
-
-    def __init__(self, model, eta_expr, d_expr):
-        t, rho, m = model.t, model.rho, model.m
-        u_sym = sp.symbols(f"u1:{m + 1}")
-        a_vec = sp.Matrix(model.a_symbols)
-        b_sym = sp.symbols(f"b1:{m + 1}")
-        rhs = [model.x[i + 1] + (model.phi[i, :] * a_vec)[0] for i in range(rho - 1)]
-        rhs.append(model.phi0 + (model.phi[rho - 1, :] * a_vec)[0]
-                   + sum(b_sym[j] * model.beta[j] * u_sym[j] for j in range(m))
-                   + eta_expr + d_expr)
-        rhs += list(model.psi + model.phi_xi * a_vec)
-        self.rhs = rhs
-        self.args = [t, *model.x, *model.xi, *u_sym, *model.a_symbols, *b_sym]
-        self.wrt = [*model.x, *model.xi, *u_sym]
-        self.m = m
-        self.scalar = sp.lambdify(self.args, rhs, modules="math", cse=True)
-
-    def symbolic_form(self):
-        """(1) for code generation: parameters ``a`` then ``b``."""
-        n, m = len(self.wrt) - self.m, self.m
-        X, U = cg.state_symbols(n), cg.input_symbols(m)
-        P = cg.param_symbols(len(self.args) - 1 - n - m)
-        canon = dict(zip(self.args, (cg.T, *X, *U, *P)))
-        rhs = [sp.sympify(e).xreplace(canon) for e in self.rhs]
-        return [*X, X[0], *rhs], rhs
-
-    @functools.cached_property
-    def vectorized(self):
-        return sp.lambdify(self.args, self.rhs, modules="numpy", cse=True)
-
-    @functools.cached_property
-    def jacobian(self):
-        J = sp.Matrix(self.rhs).jacobian(self.wrt)
-        return sp.lambdify(self.args, list(J), modules="math", cse=True)
+    def call_eta(tt, *xs):
+        if np.ndim(tt) or any(np.ndim(v) for v in xs):
+            T, *X = np.broadcast_arrays(tt, *xs)
+            return np.array([float(term(tk, np.array([v[k] for v in X])))
+                             for k, tk in enumerate(np.ravel(T))])
+        return float(term(tt, np.array(xs)))
+    return implemented_function(sp.Function("eta_user"), call_eta)(t, *x)
 
 
-@functools.lru_cache(maxsize=64)
-def _plant_code(model, eta_expr, d_expr):
-    return _PlantCode(model, eta_expr, d_expr)
+def _equations(t, x, u, p, structure):
+    """(1): the chain, the last equation with the inputs, the zero dynamics."""
+    model, eta, d = structure
+    rho, m = model.rho, model.m
+    X, XI = x[:rho], x[rho:]
+    own = dict(zip([*model.x, *model.xi, model.t], [*X, *XI, t]))
+    a = sp.Matrix(p["a"])
+
+    def mine(e):
+        return sp.sympify(e).xreplace(own)
+
+    rhs = [X[i + 1] + mine((model.phi[i, :] * a)[0]) for i in range(rho - 1)]
+    last = (model.phi0 + (model.phi[rho - 1, :] * a)[0]
+            + sum(p["b"][j] * model.beta[j] * u[j] for j in range(m)))
+    rhs.append(mine(last) + mine(_applied(eta, "eta", t, X)) + mine(_applied(d, "d", t, X)))
+    rhs += [mine(e) for e in (model.psi + model.phi_xi * a)]
+    return [*X, *XI, X[0], *rhs], rhs
 
 
-def plant(model, *, name="plant", a=None, b=None, eta=None, d=None, x0=None,
-          xi0=None):
+def _ports(structure):
+    model = structure[0]
+    states = [f"x[{i}]" for i in range(model.rho)] + [f"xi[{i}]" for i in range(model.nz)]
+    dots = ([f"x_dot[{i}]" for i in range(model.rho)]
+            + [f"xi_dot[{i}]" for i in range(model.nz)])
+    return states, [f"u[{j}]" for j in range(model.m)], states + ["y"] + dots
+
+
+#: The declaration of the plant (1); its structure is the model with ``eta`` and ``d``.
+LAW = Law(
+    "plant",
+    params=[
+        Param("a", "True parameter vector ``a`` (unknown to the controller).",
+              kind="vector", size=lambda s: s[0].q, fill=lambda s: np.zeros(s[0].q),
+              default_doc="zeros"),
+        Param("b", "True input gains ``b_j``; their signs must be ``model.b_sign``.",
+              kind="vector", size=lambda s: s[0].m,
+              fill=lambda s: np.array(s[0].b_sign, dtype=float),
+              default_doc="``model.b_sign``"),
+        Param("x0", "Initial chain state.", kind="vector", size=lambda s: s[0].rho,
+              initial=True, fill=lambda s: np.zeros(s[0].rho), default_doc="zeros"),
+        Param("xi0", "Initial zero-dynamics state.", kind="vector",
+              size=lambda s: s[0].nz, min_size=0, initial=True,
+              fill=lambda s: np.zeros(s[0].nz), default_doc="zeros"),
+    ],
+    ports=_ports,
+    equations=_equations,
+)
+
+
+@factory(LAW.params, before=[
+    ("model", "StrictFeedbackModel", "The declared plant class."),
+    ("name", "str", "Block name used in the interconnection.")], after=[
+    ("eta", "None, sympy expression of ``x, xi, t``, or callable ``eta(t, x)``",
+     "Modelling error in the last equation; the controller only knows the bound "
+     "``model.delta``."),
+    ("d", "None, sympy expression of ``t``, or callable ``d(t)``",
+     "Bounded disturbance in the last equation.")])
+def plant(model, *, name="plant", a=None, b=None, eta=None, d=None, x0=None, xi0=None):
     """The plant (1) of ``model`` with its true parameters.
 
     Parameters
     ----------
-    model : StrictFeedbackModel
-        The declared plant class.
-    name : str, default="plant"
-    a : sequence of q floats, default=zeros
-        True parameter vector ``a`` (unknown to the controller).
-    b : sequence of m floats, default=``model.b_sign``
-        True input gains ``b_j``; their signs must be ``model.b_sign``.
-    eta : None, sympy expression of ``x, xi, t``, or callable ``eta(t, x)``
-        Modelling error in the last equation; the controller only knows
-        the bound ``model.delta``.
-    d : None, sympy expression of ``t``, or callable ``d(t)``
-        Bounded disturbance in the last equation.
-    x0 : sequence of rho floats, default=zeros
-        Initial chain state.
-    xi0 : sequence of nz floats, default=zeros
-        Initial zero-dynamics state.
+    {parameters}
 
     Returns
     -------
@@ -111,89 +121,17 @@ def plant(model, *, name="plant", a=None, b=None, eta=None, d=None, x0=None,
         Inputs ``u[j]``; states ``x[i]``, ``xi[i]``; outputs ``x[i]``,
         ``xi[i]``, ``y`` and the state derivative ``x_dot[i]``, ``xi_dot[i]``
         (from which the exact command derivative is formed without an
-        algebraic loop: NOTES.md item 5).
+        algebraic loop: Theory, item 5). With a callable ``eta`` or ``d``
+        the block has no symbolic form and runs on the ``"python"`` back
+        end.
     """
     if not isinstance(model, StrictFeedbackModel):
         fail(_CALLER, "model", "a StrictFeedbackModel", model, TypeError)
     name = check_name(_CALLER, name)
-    rho, q, m, nz = model.rho, model.q, model.m, model.nz
-    a = np.zeros(q) if a is None else check_vector(_CALLER, "a", a, length=q)
-    if b is None:
-        b = np.array(model.b_sign, dtype=float)
-    else:
-        b = check_vector(_CALLER, "b", b, length=m)
-        if np.any(np.sign(b) != np.array(model.b_sign)):
-            fail(_CALLER, "b", f"nonzero with the model's signs {list(model.b_sign)}", b)
-    x0 = np.zeros(rho) if x0 is None else check_vector(_CALLER, "x0", x0, length=rho)
-    xi0 = np.zeros(nz) if xi0 is None else check_vector(_CALLER, "xi0", xi0, length=nz)
-
-    t = model.t
-    eta_expr, eta_fun = _time_function("eta", eta, model, model.x + model.xi + (t,),
-                                       "x, xi and t")
-    d_expr, d_fun = _time_function("d", d, model, (t,), "t")
-
-    code = _plant_code(model, eta_expr, d_expr)
-    fun = code.scalar
-    consts = [*a.tolist(), *b.tolist()]
-    n = rho + nz
-
-    def derivative(t, xs, us):
-        dx = fun(t, *xs, *us, *consts)
-        if eta_fun is not None:
-            dx[rho - 1] += float(eta_fun(t, np.asarray(xs[:rho])))
-        if d_fun is not None:
-            dx[rho - 1] += float(d_fun(t))
-        return dx
-
-    def derivative_vectorized(t, xs, us):
-        dx = [np.broadcast_to(v, t.shape).astype(float)
-              for v in code.vectorized(t, *xs, *us, *consts)]
-        if eta_fun is not None:
-            X = np.array(xs[:rho])
-            dx[rho - 1] = dx[rho - 1] + np.array(
-                [float(eta_fun(tk, X[:, k])) for k, tk in enumerate(t)])
-        if d_fun is not None:
-            dx[rho - 1] = dx[rho - 1] + np.array([float(d_fun(tk)) for tk in t])
-        return dx
-
-    def state_outputs(t, xs, us):
-        return [*xs, xs[0]]
-
-    def jacobian(t, xs, us):
-        J = np.array(code.jacobian(t, *xs, *us, *consts), dtype=float).reshape(n, n + m)
-        Hx = np.zeros((2 * n + 1, n))
-        Hx[:n] = np.eye(n)
-        Hx[n, 0] = 1.0
-        Hx[n + 1:] = J[:, :n]
-        Hu = np.zeros((2 * n + 1, m))
-        Hu[n + 1:] = J[:, n:]
-        return J[:, :n], J[:, n:], Hx, Hu
-
-    exact = eta_fun is None and d_fun is None
-    symbolic = (cg.Symbolic(key=("plant", model, eta_expr, d_expr), params=tuple(consts),
-                            build=code.symbolic_form) if exact else None)
-    kernel = Kernel(
-        stages=(Stage(tuple(range(n + 1)), (), state_outputs, state_outputs),
-                Stage(tuple(range(n + 1, 2 * n + 1)), tuple(range(m)), derivative,
-                      derivative_vectorized)),
-        update=derivative, jacobian=jacobian if exact else None, name=name,
-        derivative_outputs=tuple(range(n + 1, 2 * n + 1)), symbolic=symbolic)
-
-    def update(t, x, u, params):
-        return np.array(derivative(t, x.tolist(), u.tolist()))
-
-    def output(t, x, u, params):
-        out = np.empty(2 * n + 1)
-        out[:n] = x
-        out[n] = x[0]
-        out[n + 1:] = derivative(t, x.tolist(), u.tolist())
-        return out
-
-    x_names = [f"x[{i}]" for i in range(rho)] + [f"xi[{i}]" for i in range(nz)]
-    dot_names = ([f"x_dot[{i}]" for i in range(rho)]
-                 + [f"xi_dot[{i}]" for i in range(nz)])
-    sys = ct.nlsys(update, output, name=name,
-                   inputs=[f"u[{j}]" for j in range(m)],
-                   outputs=x_names + ["y"] + dot_names, states=x_names)
-    return attach(sys, factory="plant", kernel=kernel, x0=np.concatenate([x0, xi0]),
-                  params=dict(model=model, a=a, b=b, eta=eta, d=d, x0=x0, xi0=xi0))
+    eta_term = _time_function("eta", eta, (*model.x, *model.xi, model.t), "x, xi and t")
+    d_term = _time_function("d", d, (model.t,), "t")
+    structure = (model, eta_term, d_term)
+    values = LAW.check(dict(a=a, b=b, x0=x0, xi0=xi0), structure)
+    if np.any(np.sign(values["b"]) != np.array(model.b_sign)):
+        fail(_CALLER, "b", f"nonzero with the model's signs {list(model.b_sign)}", b)
+    return LAW.build(name, values, structure, info=dict(model=model, eta=eta, d=d))

@@ -1,4 +1,4 @@
-"""The closed loop of the paper, wired by signal name."""
+"""The closed loop of the paper, wired by signal name, with any actuators."""
 
 from __future__ import annotations
 
@@ -13,22 +13,11 @@ from .. import blocks
 from .._meta import attach, block_info
 from .._model import StrictFeedbackModel
 from .._validation import check_name, check_real, check_spd, fail
-from ..failures import check_failure
-from ..failures import Stuck
+from ..failures import check_assumption_2, check_failure
 
-__all__ = ["closed_loop"]
+__all__ = ["closed_loop", "actuator_block"]
 
 _CALLER = "closed_loop"
-_ACTUATOR_KEYS = {"mu1", "mu2", "chi1", "chi2", "L", "zeta0"}
-
-
-def _per_actuator(name, value, m, check_item):
-    """Broadcast one item, or check a sequence of ``m`` items."""
-    if value is None or isinstance(value, dict) or not isinstance(value, (list, tuple)):
-        return [check_item(value, j) for j in range(m)]
-    if len(value) != m:
-        fail(_CALLER, name, f"one entry or a sequence of m = {m} entries", value)
-    return [check_item(v, j) for j, v in enumerate(value)]
 
 
 def closed_loop(model, *, a=None, b=None, eta=None, d=None, x0=None, xi0=None,
@@ -43,10 +32,11 @@ def closed_loop(model, *, a=None, b=None, eta=None, d=None, x0=None, xi0=None,
                         ^   ^--------- adaptation <---'          |
                         '------------------------------------------'
 
-    with one Bouc-Wen ``actuator<j>`` (2) and one ``failure<j>`` switch (3)
-    per input, ``j = 1 .. m`` (and one ``lag<j>`` in front of each actuator
-    when ``lag`` is given). Connections are made by signal name with
-    ``control.interconnect`` (``check_unused`` on).
+    with one ``actuator<j>`` (Bouc-Wen (2) by default, or any actuator
+    block) and one ``failure<j>`` switch (3) per input, ``j = 1 .. m`` (and
+    one ``lag<j>`` in front of each actuator when ``lag`` is given).
+    Connections are made by signal name with ``control.interconnect``
+    (``check_unused`` on).
 
     Parameters
     ----------
@@ -57,22 +47,31 @@ def closed_loop(model, *, a=None, b=None, eta=None, d=None, x0=None, xi0=None,
         The reference ``y_r``.
     c, gain
         Controller gains and high-gain function; see
-        :func:`blocks.backstepping_controller`.
+        :func:`blocks.backstepping_controller`. One float ``c`` is used for
+        every step (``c=5`` is ``c=[5] * rho``).
     Gamma, Gamma_k, a_hat0, k_hat0
         Adaptation gains and initial estimates; see
         :func:`blocks.adaptive_laws`. ``Gamma`` goes to both the update law
         and the controller's tuning functions.
-    actuators : dict or sequence of m dicts, default=paper's (all 1, chi2 = 0)
-        Keyword arguments of :func:`blocks.bouc_wen_actuator` (``mu1``,
-        ``mu2``, ``chi1``, ``chi2``, ``L``, ``zeta0``), one dict for all or
-        one per actuator.
-    failures : sequence of m of None, PartialLoss or Stuck, default=all healthy
-        The failure of each actuator. At most ``m - 1`` may be stuck
-        (Assumption 2).
+    actuators : dict, block, or sequence of m dicts or blocks, default=paper's
+        A dict is the keyword arguments of :func:`blocks.bouc_wen_actuator`
+        (``mu1``, ``mu2``, ``chi1``, ``chi2``, ``L``, ``zeta0``; by default all
+        1 with ``chi2 = 0``), one for all actuators or one per actuator. A
+        block is any actuator: one of :mod:`hysteresis_ftc.blocks` (for
+        example :func:`blocks.prandtl_ishlinskii_actuator`), a user's
+        :func:`blocks.equations_block`, or a ``control.nlsys`` (which runs on
+        the ``"python"`` back end), named ``actuator<j>``, with input ``uc``
+        (and ``uc_dot`` when its law needs the command rate: it is
+        connected only then) and output ``v``. Dicts and blocks may be
+        mixed; see :func:`actuator_block`.
+    failures : sequence of m failure patterns, default=all healthy
+        The failure pattern of each actuator: ``None``, a failure of
+        :mod:`hysteresis_ftc.failures`, or a list of them sorted by ``at``.
+        At most ``m - 1`` may be stuck at any instant (Assumption 2).
     lag : float > 0 or None, default=None
         Time constant of a first-order lag between each command and its
         actuator. ``None`` drives the actuators with the exact command
-        derivative (NOTES.md item 5).
+        derivative (Theory, item 5).
     iss : {"warn", "full", "off"} or hysteresis_ftc.iss.ISSReport, default="warn"
         Check of Assumption 4 when the model has zero dynamics, at the
         plant's true ``a``: ``"warn"`` runs :func:`hysteresis_ftc.iss.quick_check`
@@ -100,74 +99,154 @@ def closed_loop(model, *, a=None, b=None, eta=None, d=None, x0=None, xi0=None,
     Raises
     ------
     ValueError
-        If more than ``m - 1`` actuators are stuck (Assumption 2), or for
-        any parameter outside its domain.
+        If more than ``m - 1`` actuators are stuck at once (Assumption 2),
+        or for any parameter outside its domain.
     """
     if not isinstance(model, StrictFeedbackModel):
         fail(_CALLER, "model", "a StrictFeedbackModel", model, TypeError)
     name = check_name(_CALLER, name)
-    m, rho, q, nz = model.m, model.rho, model.q, model.nz
-
-    def check_act(value, j):
-        if value is None:
-            return {}
-        if not isinstance(value, dict):
-            fail(_CALLER, "actuators", "a dict of bouc_wen_actuator keywords or "
-                 f"a sequence of {m} such dicts", value, TypeError)
-        unknown = set(value) - _ACTUATOR_KEYS
-        if unknown:
-            fail(_CALLER, "actuators", f"dicts with keys among {sorted(_ACTUATOR_KEYS)}"
-                 f" (unknown: {sorted(unknown)})", value)
-        return dict(value)
-
-    act_kw = _per_actuator("actuators", actuators, m, check_act)
-    if failures is None:
-        failures = [None] * m
-    elif not isinstance(failures, (list, tuple)) or len(failures) != m:
-        fail(_CALLER, "failures", f"a sequence of m = {m} entries (None, "
-             "PartialLoss or Stuck)", failures,
-             TypeError if not isinstance(failures, (list, tuple)) else ValueError)
-    failures = [check_failure(_CALLER, f"failures[{j}]", f) for j, f in enumerate(failures)]
-    n_stuck = sum(isinstance(f, Stuck) for f in failures)
-    if n_stuck > m - 1:
-        raise ValueError(
-            f"The 'failures' parameter of {_CALLER} makes {n_stuck} of the "
-            f"{m} actuators stuck; Assumption 2 allows at most m - 1 = {m - 1} "
-            "total losses of effectiveness, since the remaining actuators "
-            f"must still achieve the objective. Got {failures!r} instead.")
+    failures = _failure_patterns(failures, model.m)
     if lag is not None:
         lag = check_real(_CALLER, "lag", lag, low=0.0, closed="neither")
+    iss = _check_iss_option(iss)
+    Gamma = check_spd(_CALLER, "Gamma", Gamma, size=model.q)
+    actuator_blocks = _actuator_blocks(actuators, model.m)
+
+    sys_plant = blocks.plant(model, a=a, b=b, eta=eta, d=d, x0=x0, xi0=xi0)
+    iss_report = _assumption_4(model, sys_plant, iss)
+    syslist = [sys_plant,
+               blocks.reference(sp.sin(3 * model.t) if reference is None else reference,
+                                order=model.rho + 1, t=model.t),
+               blocks.backstepping_controller(model, c=c, Gamma=Gamma, gain=gain),
+               blocks.adaptive_laws(model, Gamma=Gamma, Gamma_k=Gamma_k, a_hat0=a_hat0,
+                                    k_hat0=k_hat0)]
+    connections = _core_connections(model)
+    for j, (act, failure) in enumerate(zip(actuator_blocks, failures)):
+        sw = blocks.failure_switch(name=f"failure{j + 1}", failure=failure)
+        syslist += [act, sw]
+        if lag is not None:
+            syslist.append(blocks.actuator_lag(name=f"lag{j + 1}", tau=lag))
+        connections += _actuator_connections(j, act, lag is not None)
+    outlist, outputs = _loop_outputs(model)
+    loop = ct.interconnect(syslist, connections=connections, inplist=[],
+                           outlist=outlist, outputs=outputs, name=name,
+                           check_unused=True, ignore_outputs=_extra_outputs(syslist))
+    x0_all = np.concatenate([_initial(s) for s in syslist])
+    events = sorted({e for s in syslist for e in _events(s)})
+    return attach(loop, factory="closed_loop", x0=x0_all, events=events,
+                  params=dict(model=model, failures=failures, lag=lag, iss=iss_report))
+
+
+def _initial(block):
+    info = block_info(block)
+    return info["x0"] if info is not None else np.zeros(block.nstates)
+
+
+def _events(block):
+    info = block_info(block)
+    return info["events"] if info is not None else ()
+
+
+def _failure_patterns(failures, m):
+    """The failure pattern of each actuator, checked, with Assumption 2."""
+    if failures is None:
+        return [None] * m
+    if not isinstance(failures, (list, tuple)) or len(failures) != m:
+        fail(_CALLER, "failures", f"a sequence of m = {m} entries (None, a failure or "
+             "a list of failures)", failures,
+             TypeError if not isinstance(failures, (list, tuple)) else ValueError)
+    patterns = [check_failure(_CALLER, f"failures[{j}]", f) for j, f in enumerate(failures)]
+    check_assumption_2(_CALLER, "failures", patterns)
+    return patterns
+
+
+def actuator_block(spec, j, *, caller=_CALLER, name="actuators"):
+    """The block of actuator ``j`` (0-based) from a dict or a block.
+
+    A dict is the keywords of :func:`blocks.bouc_wen_actuator`; a block
+    must be named ``actuator<j + 1>``, read ``uc`` (and optionally
+    ``uc_dot``) and give ``v``.
+
+    Raises
+    ------
+    TypeError, ValueError
+        Naming ``name`` and what is wrong.
+    """
+    label = f"actuator{j + 1}"
+    if spec is None:
+        spec = {}
+    if isinstance(spec, dict):
+        keys = [p.name for p in blocks.bouc_wen_actuator.declared_params]
+        unknown = set(spec) - set(keys)
+        if unknown:
+            fail(caller, name, f"dicts with keys among {sorted(keys)} (unknown: "
+                 f"{sorted(unknown)}), or actuator blocks", spec)
+        return blocks.bouc_wen_actuator(name=label, **spec)
+    if not isinstance(spec, ct.NonlinearIOSystem):
+        fail(caller, name, "a dict of bouc_wen_actuator keywords, an actuator block, "
+             "or a sequence of them", spec, TypeError)
+    if spec.name != label:
+        fail(caller, name, f"blocks named after their place: entry {j} must be "
+             f"named {label!r}", f"a block named {spec.name!r}")
+    inputs, outputs = list(spec.input_labels), list(spec.output_labels)
+    if "uc" not in inputs or set(inputs) - {"uc", "uc_dot"}:
+        fail(caller, name, f"an actuator block whose inputs are 'uc' and, if its law "
+             f"needs the rate, 'uc_dot' ({label} has inputs {inputs})", spec)
+    if "v" not in outputs:
+        fail(caller, name, f"an actuator block with an output 'v' ({label} has "
+             f"outputs {outputs})", spec)
+    return spec
+
+
+def _actuator_blocks(actuators, m):
+    if actuators is None or isinstance(actuators, (dict, ct.NonlinearIOSystem)):
+        if isinstance(actuators, ct.NonlinearIOSystem) and m > 1:
+            fail(_CALLER, "actuators", f"a sequence of m = {m} blocks (one block cannot "
+                 "serve every input)", actuators, TypeError)
+        return [actuator_block(actuators, j) for j in range(m)]
+    if not isinstance(actuators, (list, tuple)):
+        fail(_CALLER, "actuators", "a dict of bouc_wen_actuator keywords, an actuator "
+             f"block, or a sequence of m = {m} of them", actuators, TypeError)
+    if len(actuators) != m:
+        fail(_CALLER, "actuators", f"one entry or a sequence of m = {m} entries",
+             actuators)
+    return [actuator_block(spec, j) for j, spec in enumerate(actuators)]
+
+
+def _check_iss_option(iss):
     from .. import iss as _iss
 
     if not (isinstance(iss, _iss.ISSReport)
             or (isinstance(iss, str) and iss in ("warn", "full", "off"))):
         fail(_CALLER, "iss", "one of 'warn', 'full', 'off' or an ISSReport", iss)
-    Gamma = check_spd(_CALLER, "Gamma", Gamma, size=q)
-    if reference is None:
-        reference = sp.sin(3 * model.t)
+    return iss
 
-    sys_plant = blocks.plant(model, a=a, b=b, eta=eta, d=d, x0=x0, xi0=xi0)
-    iss_report = None
-    if nz and not (isinstance(iss, str) and iss == "off"):
-        if isinstance(iss, _iss.ISSReport):
-            iss_report = iss
-        else:
-            a_true = tuple(float(v) for v in block_info(sys_plant)["params"]["a"])
-            try:
-                iss_report = _zero_dynamics_report(model, a_true, iss == "full")
-            except ValueError as exc:  # e.g. the origin is not an equilibrium
-                warnings.warn(_iss.ISSWarning(
-                    f"ISS of the zero dynamics of {model.name!r} was not checked: "
-                    f"{exc}"), stacklevel=2)
-        if iss_report is not None:
-            _iss.warn_unless_iss(iss_report,
-                                 name=f"the zero dynamics of {model.name!r}",
-                                 stacklevel=2)
-    sys_ref = blocks.reference(reference, order=rho + 1, t=model.t)
-    sys_ctrl = blocks.backstepping_controller(model, c=c, Gamma=Gamma, gain=gain)
-    sys_adapt = blocks.adaptive_laws(model, Gamma=Gamma, Gamma_k=Gamma_k,
-                                     a_hat0=a_hat0, k_hat0=k_hat0)
-    syslist = [sys_plant, sys_ref, sys_ctrl, sys_adapt]
+
+def _assumption_4(model, sys_plant, iss):
+    """The ISS report of the zero dynamics (None without them, or when off)."""
+    from .. import iss as _iss
+
+    if not model.nz or (isinstance(iss, str) and iss == "off"):
+        return None
+    report = None
+    if isinstance(iss, _iss.ISSReport):
+        report = iss
+    else:
+        a_true = tuple(float(v) for v in block_info(sys_plant)["params"]["a"])
+        try:
+            report = _zero_dynamics_report(model, a_true, iss == "full")
+        except ValueError as exc:  # e.g. the origin is not an equilibrium
+            warnings.warn(_iss.ISSWarning(
+                f"ISS of the zero dynamics of {model.name!r} was not checked: "
+                f"{exc}"), stacklevel=3)
+    if report is not None:
+        _iss.warn_unless_iss(report, name=f"the zero dynamics of {model.name!r}",
+                             stacklevel=3)
+    return report
+
+
+def _core_connections(model):
+    rho = model.rho
     connections = [
         ["controller.x", "plant.x"],
         ["controller.x_dot", "plant.x_dot"],
@@ -180,52 +259,73 @@ def closed_loop(model, *, a=None, b=None, eta=None, d=None, x0=None, xi0=None,
         ["adaptation.omega", "controller.omega"],
         ["adaptation.z_rho", f"controller.z[{rho - 1}]"],
     ]
-    if nz:
+    if model.nz:
         connections += [["controller.xi", "plant.xi"],
                         ["controller.xi_dot", "plant.xi_dot"]]
-    for j in range(m):
-        act, sw = f"actuator{j + 1}", f"failure{j + 1}"
-        syslist.append(blocks.bouc_wen_actuator(name=act, **act_kw[j]))
-        syslist.append(blocks.failure_switch(name=sw, failure=failures[j]))
-        if lag is None:
-            connections += [[f"{act}.uc", f"controller.uc[{j}]"],
-                            [f"{act}.uc_dot", f"controller.uc_dot[{j}]"]]
-        else:
-            lg = f"lag{j + 1}"
-            syslist.append(blocks.actuator_lag(name=lg, tau=lag))
-            connections += [[f"{lg}.uc", f"controller.uc[{j}]"],
-                            [f"{act}.uc", f"{lg}.w"],
-                            [f"{act}.uc_dot", f"{lg}.w_dot"]]
-        connections += [[f"{sw}.v", f"{act}.v"], [f"plant.u[{j}]", f"{sw}.u"]]
+    return connections
 
+
+def _actuator_connections(j, act, lagged):
+    """Command (through the lag, if any) into actuator ``j``, then its switch."""
+    a, sw = act.name, f"failure{j + 1}"
+    rate = "uc_dot" in act.input_labels
+    if lagged:
+        lg = f"lag{j + 1}"
+        out = [[f"{lg}.uc", f"controller.uc[{j}]"], [f"{a}.uc", f"{lg}.w"]]
+        if rate:
+            out.append([f"{a}.uc_dot", f"{lg}.w_dot"])
+    else:
+        out = [[f"{a}.uc", f"controller.uc[{j}]"]]
+        if rate:
+            out.append([f"{a}.uc_dot", f"controller.uc_dot[{j}]"])
+    return out + [[f"{sw}.v", f"{a}.v"], [f"plant.u[{j}]", f"{sw}.u"]]
+
+
+def _extra_outputs(syslist):
+    """Outputs of the loop's blocks that nothing reads, by design.
+
+    A lag's ``w_dot`` when its actuator does not need the rate, and an
+    actuator's outputs besides ``v``.
+    """
+    names = {s.name: s for s in syslist}
+    extra = []
+    for s in syslist:
+        if s.name.startswith("lag"):
+            act = names["actuator" + s.name[3:]]
+            if "uc_dot" not in act.input_labels:
+                extra.append(f"{s.name}.w_dot")
+        elif s.name.startswith("actuator"):
+            extra += [f"{s.name}.{o}" for o in s.output_labels if o != "v"]
+    return extra
+
+
+#: The loop's outputs: (base name, source with ``{i}`` and ``{j1}`` = i + 1,
+#: count as a function of the model, or None for a scalar).
+_VECTOR_OUTPUTS = (
+    ("x", "plant.x[{i}]", lambda md: md.rho), ("xi", "plant.xi[{i}]", lambda md: md.nz),
+    ("u", "failure{j1}.u", lambda md: md.m), ("v", "actuator{j1}.v", lambda md: md.m),
+    ("uc", "controller.uc[{i}]", lambda md: md.m),
+    ("uc_dot", "controller.uc_dot[{i}]", lambda md: md.m),
+    ("a_hat", "adaptation.a_hat[{i}]", lambda md: md.q),
+    ("k_hat", "adaptation.k_hat[{i}]", lambda md: md.m + 1),
+    ("z", "controller.z[{i}]", lambda md: md.rho), ("alpha_rho", "controller.alpha_rho", None),
+    ("tau", "controller.tau[{i}]", lambda md: md.q),
+    ("omega", "controller.omega[{i}]", lambda md: md.m + 1),
+)
+
+
+def _loop_outputs(model):
     outputs = ["y", "y_r", "e"]
-    outlist_specs = ["plant.y", "reference.yr[0]",
-                     ["plant.y", ("reference", "yr[0]", -1)]]
-    # (loop output base name, source pattern with {i} and {j1} = i + 1, count)
-    vector_outputs = [
-        ("x", "plant.x[{i}]", rho), ("xi", "plant.xi[{i}]", nz),
-        ("u", "failure{j1}.u", m), ("v", "actuator{j1}.v", m),
-        ("uc", "controller.uc[{i}]", m), ("uc_dot", "controller.uc_dot[{i}]", m),
-        ("a_hat", "adaptation.a_hat[{i}]", q), ("k_hat", "adaptation.k_hat[{i}]", m + 1),
-        ("z", "controller.z[{i}]", rho), ("alpha_rho", "controller.alpha_rho", None),
-        ("tau", "controller.tau[{i}]", q), ("omega", "controller.omega[{i}]", m + 1),
-    ]
-    for base, source, count in vector_outputs:
+    outlist = ["plant.y", "reference.yr[0]", ["plant.y", ("reference", "yr[0]", -1)]]
+    for base, source, count in _VECTOR_OUTPUTS:
         if count is None:
-            outlist_specs.append(source)
+            outlist.append(source)
             outputs.append(base)
             continue
-        for i in range(count):
-            outlist_specs.append(source.format(i=i, j1=i + 1))
+        for i in range(count(model)):
+            outlist.append(source.format(i=i, j1=i + 1))
             outputs.append(f"{base}[{i}]")
-
-    loop = ct.interconnect(syslist, connections=connections, inplist=[],
-                           outlist=outlist_specs, outputs=outputs, name=name,
-                           check_unused=True)
-    x0_all = np.concatenate([block_info(s)["x0"] for s in syslist])
-    events = sorted({e for s in syslist for e in block_info(s)["events"]})
-    return attach(loop, factory="closed_loop", x0=x0_all, events=events,
-                  params=dict(model=model, failures=failures, lag=lag, iss=iss_report))
+    return outlist, outputs
 
 
 @functools.lru_cache(maxsize=64)
