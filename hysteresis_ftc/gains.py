@@ -47,7 +47,8 @@ import sympy as sp
 
 from ._validation import check_real
 
-__all__ = ["HighGain", "bounded", "literal", "polynomial", "constant", "by_name"]
+__all__ = ["HighGain", "bounded", "literal", "polynomial", "constant", "by_name",
+           "READINGS"]
 
 _t = sp.Symbol("t")
 
@@ -198,6 +199,9 @@ def constant(g=10.0):
 
 _FACTORIES = {"bounded": bounded, "literal": literal, "polynomial": polynomial,
               "constant": constant}
+
+#: The names :func:`by_name` accepts, one per reading of the high-gain function.
+READINGS = tuple(_FACTORIES)
 
 
 def by_name(gain, caller="gains.by_name"):

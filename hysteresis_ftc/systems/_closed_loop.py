@@ -163,9 +163,21 @@ def _failure_patterns(failures, m):
 def actuator_block(spec, j, *, caller=_CALLER, name="actuators"):
     """The block of actuator ``j`` (0-based) from a dict or a block.
 
-    A dict is the keywords of :func:`blocks.bouc_wen_actuator`; a block
-    must be named ``actuator<j + 1>``, read ``uc`` (and optionally
-    ``uc_dot``) and give ``v``.
+    Parameters
+    ----------
+    spec : dict, control.NonlinearIOSystem or None
+        A dict is the keywords of :func:`blocks.bouc_wen_actuator` (``None``
+        its defaults); a block must be named ``actuator<j + 1>``, read
+        ``uc`` (and, if its law needs the command rate, ``uc_dot``) and
+        give ``v``.
+    j : int
+        The actuator's index, from 0.
+    caller, name : str
+        The function and parameter named in messages.
+
+    Returns
+    -------
+    control.NonlinearIOSystem
 
     Raises
     ------

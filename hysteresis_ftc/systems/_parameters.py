@@ -1,0 +1,162 @@
+"""A closed loop's parameters by name, read from its blocks' declarations.
+
+Every block of :func:`~hysteresis_ftc.systems.closed_loop` declares its
+numeric parameters (:func:`hysteresis_ftc._law.declared`), and every failure
+pattern its fields (:func:`hysteresis_ftc.failures.failure_entries`). The
+names a study varies are those declarations with the block's name in front:
+
+* ``plant.a[0]``, ``controller.c[1]``, ``adaptation.Gamma`` (``Gamma * I``),
+  ``adaptation.Gamma_k[2]`` (a diagonal entry), ``adaptation.k_hat0[0]``:
+  the plant's, controller's and update laws' parameters, which are the
+  keywords of ``closed_loop`` of the same names (``controller.Gamma`` is
+  ``adaptation.Gamma``: one matrix serves both);
+* ``actuator<j>.<param>`` (``actuator1.chi1``, ``actuator2.thresholds[0]``):
+  whatever the actuator declares, Bouc-Wen or not; ``actuators.<param>``
+  sets a parameter of every actuator at once;
+* ``failure<j>.<field>`` (``failure1.at``, ``failure2.value``,
+  ``failure1.until``), indexed for a sequence (``failure1.at[1]``);
+* ``lag.tau``: the time constant of every lag (``None``: no lag).
+
+Nothing here lists a block's parameters: a new actuator model or failure
+class brings its names with it.
+"""
+
+from __future__ import annotations
+
+import re
+
+from .._law import declared, rebuild
+from .._meta import block_info
+from .._params import Param
+from ..failures import failure_entries, with_failure_entry
+
+__all__ = ["loop_parameters", "apply_parameters", "NAME"]
+
+#: Blocks whose parameters are the ``closed_loop`` keywords of the same name.
+_FORWARDED = ("plant", "adaptation", "controller")
+_LAG = Param("tau", "Time constant of every actuator lag in seconds (None: no lag).",
+             low=0.0, closed="neither")
+#: ``block.param[index]``: the shape of a parameter name.
+NAME = re.compile(r"^([A-Za-z_]\w*)\.([A-Za-z_]\w*)(\[\d+\])?$")
+
+
+def _actuators(loop):
+    return [s for s in loop.syslist if re.fullmatch(r"actuator\d+", s.name)]
+
+
+def loop_parameters(loop):
+    """The parameters of ``loop`` by name.
+
+    Parameters
+    ----------
+    loop : control.InterconnectedSystem
+        From :func:`~hysteresis_ftc.systems.closed_loop`.
+
+    Returns
+    -------
+    entries : list of (name, value, Param)
+        In a stable order: plant, update laws, controller, every actuator
+        at once, each actuator, each failure, the lags. ``value`` is
+        ``None`` where one value does not describe the parameter (a group
+        whose members differ, a matrix that is not a multiple of ``I``, no
+        lag).
+    aliases : dict
+        Other names of some entries (``controller.Gamma`` for
+        ``adaptation.Gamma``).
+    """
+    blocks = {s.name: s for s in loop.syslist}
+    entries, aliases, owner = [], {}, {}
+    for bname in _FORWARDED:
+        for p, value in declared(blocks[bname]):
+            for suffix, v in p.entries(value):
+                name = f"{bname}.{p.name}{suffix}"
+                if p.name in owner:
+                    aliases[name] = f"{owner[p.name]}.{p.name}{suffix}"
+                else:
+                    entries.append((name, v, p))
+        for p, _ in declared(blocks[bname]):
+            owner.setdefault(p.name, bname)
+    acts = _actuators(loop)
+    per = [{p.name: (p, value) for p, value in declared(a)} for a in acts]
+    factories = {(block_info(a) or {}).get("factory") for a in acts}
+    if per and len(factories) == 1:
+        for pname, (p, _) in per[0].items():
+            if all(pname in d for d in per):
+                values = [d[pname][1] for d in per]
+                for k, (suffix, v) in enumerate(p.entries(values[0])):
+                    same = all(p.entries(x)[k][1] == v for x in values)
+                    entries.append((f"actuators.{pname}{suffix}", v if same else None, p))
+    for a, d in zip(acts, per):
+        for p, value in d.values():
+            entries += [(f"{a.name}.{p.name}{suffix}", v, p) for suffix, v in p.entries(value)]
+    for j in range(len(acts)):
+        sw = blocks[f"failure{j + 1}"]
+        entries += [(f"{sw.name}.{name}", v, p)
+                    for name, v, p in failure_entries(block_info(sw)["params"]["failure"])]
+    entries.append(("lag.tau", block_info(loop)["params"]["lag"], _LAG))
+    return entries, aliases
+
+
+def _split(name):
+    block, attr, index = NAME.match(name).groups()
+    return block, attr, index or ""
+
+
+def apply_parameters(kwargs, loop, values, failures=None):
+    """The keywords of ``closed_loop`` that build ``loop`` with ``values`` set.
+
+    Parameters
+    ----------
+    kwargs : dict
+        The keywords ``loop`` was built with.
+    loop : control.InterconnectedSystem
+        The loop they build (its blocks give every current value).
+    values : dict
+        Canonical parameter names (:func:`loop_parameters`) to values,
+        applied group names first.
+    failures : sequence, optional
+        The failure patterns to change (default: those of ``loop``).
+
+    Returns
+    -------
+    dict
+
+    Raises
+    ------
+    KeyError
+        For a failure field the actuator's failure does not have (its
+        message names the failure).
+    """
+    kw = dict(kwargs)
+    blocks = {s.name: s for s in loop.syslist}
+    acts = _actuators(loop)
+    changes = [{} for _ in acts]
+    failures = list(block_info(loop)["params"]["failures"] if failures is None
+                    else failures)
+    current = {}
+    for name in sorted(values, key=lambda n: not n.startswith("actuators.")):
+        value = values[name]
+        block, attr, index = _split(name)
+        if block == "lag":
+            kw["lag"] = value
+        elif block in _FORWARDED:
+            p, base = next((p, v) for p, v in declared(blocks[block]) if p.name == attr)
+            base = current.get(attr, base)
+            current[attr] = kw[attr] = p.with_entry(base, index, value)
+        elif block.startswith("failure"):
+            j = int(block[7:]) - 1
+            try:
+                failures[j] = with_failure_entry(failures[j], attr + index, value)
+            except KeyError:
+                raise KeyError(f"actuator {j + 1} has the failure {failures[j]!r}, "
+                               f"without a field {attr + index!r}") from None
+        else:
+            targets = range(len(acts)) if block == "actuators" else [int(block[8:]) - 1]
+            for j in targets:
+                p, base = next((p, v) for p, v in declared(acts[j]) if p.name == attr)
+                base = changes[j].get(attr, base)
+                changes[j][attr] = p.with_entry(base, index, value)
+    kw["failures"] = failures
+    if any(changes):
+        kw["actuators"] = [rebuild(a, **c) if c else a for a, c in zip(acts, changes)]
+    return kw
