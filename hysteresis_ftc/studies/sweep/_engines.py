@@ -56,7 +56,8 @@ def watch_owner(pid, interval=0.5):
     The initializer of the joblib workers. A sweep killed with ``kill -9``
     cannot stop its workers, and loky keeps idle workers for minutes; this
     thread ends the worker within ``interval`` seconds of its owner (or its
-    parent) going. Never used for the workers of a cluster the user gives.
+    parent) going. Never used for the workers of a cluster the user gives;
+    the workers of the Dask cluster a :class:`DaskEngine` starts get it too.
     """
     parent = os.getppid()
 
@@ -190,6 +191,8 @@ class DaskEngine:
             self._owned.append(cluster)
             self._client = Client(cluster)
             self._owned.insert(0, self._client)
+            # our workers end with this process, even when it is killed
+            self._client.run(watch_owner, os.getpid())
         elif isinstance(sched, Client):
             self._client = sched
         elif isinstance(sched, str):

@@ -509,11 +509,12 @@ def _check_pending(pending, chunk, parameters):
     ok = [r for r in chunk if r.get("status") == "ok"]
     if not ok:
         return pending
-    missing = [o for o in pending if o not in ok[0]]
+    seen = dict.fromkeys(k for r in ok for k in r)
+    missing = [o for o in pending if o not in seen]
     if missing:
         skip = {"run", "group", "status", "message", "success", "t_reached", "wall_s",
                 *parameters}
-        metrics = [k for k in ok[0] if k not in skip and not k.endswith("_error")]
+        metrics = [k for k in seen if k not in skip and not k.endswith("_error")]
         raise ValueError(
             f"The 'outputs' parameter of Study must name metrics of the runs "
             f"({', '.join(metrics)}). Got {missing!r} instead (the runs saved so far "
