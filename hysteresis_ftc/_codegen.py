@@ -11,7 +11,10 @@ that order, as the straight-line source of a single module:
     the loop outputs at one point and over a grid;
 ``jacobian(t, x, p)``
     forward differences of ``rhs`` (what LSODA would form itself, in one
-    call instead of ``n + 1``).
+    call instead of ``n + 1``);
+``events(t, x, p)`` and ``memory(t, x, p)``
+    for blocks with a memory (see :class:`~hysteresis_ftc._kernel.Kernel`),
+    their event signals, and the state with every memory projected.
 
 Block parameters (gains, true plant parameters, hysteresis constants,
 failure instants) are not printed into the source but read from the vector
@@ -43,7 +46,7 @@ from ._kernel import T, input_symbols, param_symbols, state_symbols
 
 __all__ = ["generate_source", "load", "numba_available", "cache_dir"]
 
-_NAME = re.compile(r"\b_([XUPCYD])(\d+)\b|\b_T\b")
+_NAME = re.compile(r"\b_([XUPCYDEM])(\d+)\b|\b_T\b")
 
 
 class _Printer(PythonCodePrinter):
@@ -62,39 +65,48 @@ _FRAGMENTS = {}
 
 
 def _fragment(key, stage_io, n_states, n_inputs, n_params, derivative_outputs,
-              build):
+              build, memory_build=None):
     """Lines of one block, per stage, in canonical names.
 
     Common subexpressions are shared across the block's stages: each is
     emitted in the first stage that needs it. Returns a tuple with one
-    entry per stage (and a last one for the update, when the state
-    derivative is not among the outputs), each a tuple of ``(target,
-    source)`` pairs whose targets are ``_Y<output>``, ``_D<state>`` or
-    ``_C<k>``.
+    entry per stage, then one for the update when the state derivative is
+    not among the outputs, then, for a block with a memory, one for its
+    event signal and one for its projected states; each a tuple of
+    ``(target, source)`` pairs whose targets are ``_Y<output>``,
+    ``_D<state>``, ``_E0``, ``_M<state>`` or ``_C<k>``.
     """
     cache_key = (key, stage_io, n_states, n_inputs, n_params, derivative_outputs)
     hit = _FRAGMENTS.get(cache_key)
     if hit is None:
         hit = _FRAGMENTS[cache_key] = _make_fragment(
-            key, stage_io, n_states, n_inputs, n_params, derivative_outputs, build)
+            key, stage_io, n_states, n_inputs, n_params, derivative_outputs, build,
+            memory_build)
     return hit
 
 
 def _make_fragment(key, stage_io, n_states, n_inputs, n_params, derivative_outputs,
-                   build):
+                   build, memory_build=None):
     outputs, update = build()
     exprs = [sp.sympify(e) for e in outputs]
     n_out = len(exprs)
     need_update = n_states > 0 and derivative_outputs is None
     if need_update:
         exprs += [sp.sympify(e) for e in update]
+    n_upd = len(exprs)
+    if memory_build is not None:
+        event, memory = memory_build()
+        exprs += [sp.sympify(event)] + [sp.sympify(e) for e in memory]
     temps, reduced = sp.cse(exprs, symbols=sp.numbered_symbols("_C"), order="none")
     temp_expr = dict(temps)
     temp_rank = {s: k for k, (s, _) in enumerate(temps)}
     base = ({T} | set(state_symbols(n_states)) | set(param_symbols(n_params)))
     groups = [(outs, ins) for outs, ins in stage_io]
     if need_update:
-        groups.append((tuple(range(n_out, len(exprs))), tuple(range(n_inputs))))
+        groups.append((tuple(range(n_out, n_upd)), tuple(range(n_inputs))))
+    if memory_build is not None:
+        groups.append(((n_upd,), tuple(range(n_inputs))))
+        groups.append((tuple(range(n_upd + 1, len(exprs))), tuple(range(n_inputs))))
     emitted, result = set(), []
     for outs, ins in groups:
         allowed = base | {input_symbols(n_inputs)[i] for i in ins}
@@ -108,7 +120,8 @@ def _make_fragment(key, stage_io, n_states, n_inputs, n_params, derivative_outpu
         for s in sorted(needed, key=temp_rank.__getitem__):
             lines.append((str(s), temp_expr[s]))
         for o in outs:
-            target = f"_Y{o}" if o < n_out else f"_D{o - n_out}"
+            target = (f"_Y{o}" if o < n_out else f"_D{o - n_out}" if o < n_upd
+                      else "_E0" if o == n_upd else f"_M{o - n_upd - 1}")
             lines.append((target, reduced[o]))
         for target, e in lines:
             bad = {s for s in e.free_symbols
@@ -189,7 +202,7 @@ def generate_source(plan):
         stage_io = tuple((tuple(st.outputs), tuple(st.inputs)) for st in k.stages)
         deriv = None if k.derivative_outputs is None else tuple(k.derivative_outputs)
         frags.append(_fragment((s.name, sym.key), stage_io, s.nstates, s.ninputs,
-                               len(sym.params), deriv, sym.build))
+                               len(sym.params), deriv, sym.build, sym.memory_build))
 
     n_x = plan.x_off[-1]
     lines = [(f"x_{i}", f"x[{i}]") for i in range(n_x)]
@@ -213,7 +226,7 @@ def generate_source(plan):
         lines.append((None, f"# {_plain(subs[b].name)}, stage {si}"))
         feed(b, kernels[b].stages[si].inputs)
         emit(b, frags[b][si])
-    derivs = []
+    derivs, events, memory = [], [], [f"x_{i}" for i in range(n_x)]
     for b, (s, k) in enumerate(zip(subs, kernels)):
         if not s.nstates:
             continue
@@ -222,8 +235,15 @@ def generate_source(plan):
         else:
             lines.append((None, f"# {_plain(s.name)}, state derivative"))
             feed(b, range(s.ninputs))
-            emit(b, frags[b][-1])
+            emit(b, frags[b][len(k.stages)])
             derivs += [f"d{b}_{i}" for i in range(s.nstates)]
+        if k.symbolic.memory_build is not None:
+            lines.append((None, f"# {_plain(s.name)}, memory"))
+            feed(b, range(s.ninputs))
+            emit(b, frags[b][-2] + frags[b][-1])
+            events.append(f"e{b}_0")
+            memory[plan.x_off[b]:plan.x_off[b + 1]] = [f"m{b}_{i}"
+                                                      for i in range(s.nstates)]
     rows = output_rows(plan)
 
     def function(name, results, array):
@@ -240,6 +260,8 @@ def generate_source(plan):
         "import math", "import numpy as np", "",
         function("rhs", derivs, "dx"), "",
         function("outputs", rows, "out"), "",
+        *([function("events", events, "ev"), "", function("memory", memory, "xm"), ""]
+          if events else []),
         f"@jit({_GRID_SIGNATURE!r})",
         "def outputs_grid(T, X, p):",
         f"    Y = np.empty(({len(rows)}, T.shape[0]))",
@@ -376,6 +398,7 @@ def load(source, backend):
         namespace = vars(module)
     else:
         raise ValueError(f"unknown backend {backend!r}")
-    functions = {k: namespace[k] for k in ("rhs", "outputs", "outputs_grid", "jacobian")}
+    functions = {k: namespace.get(k) for k in ("rhs", "outputs", "outputs_grid",
+                                               "jacobian", "events", "memory")}
     _LOADED[(digest, backend)] = functions
     return functions

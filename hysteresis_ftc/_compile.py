@@ -74,6 +74,13 @@ class CompiledLoop:
         ``jacobian(t, x)`` of the loop's right-hand side: assembled from the
         blocks' Jacobians (``"python"``; ``None`` if a block has none), or
         forward differences in compiled code (``"numba"``).
+    events, memory : callable or None
+        For a loop with memory blocks (see
+        :class:`~hysteresis_ftc._kernel.Kernel`): ``events(t, x)``, their
+        event signals, and ``memory(t, x)``, the state with every memory
+        projected; ``None`` otherwise.
+    memory_index : numpy.ndarray
+        The indices of the memory blocks' states.
     """
 
     def __init__(self, loop, backend="auto"):
@@ -159,6 +166,10 @@ class CompiledLoop:
             return
         rhs, out, grid, jac = (fns["rhs"], fns["outputs"], fns["outputs_grid"],
                                fns["jacobian"])
+        if fns["events"] is not None:
+            ev, mem = fns["events"], fns["memory"]
+            self.events = lambda t, x: ev(float(t), np.asarray(x, dtype=float), params)
+            self.memory = lambda t, x: mem(float(t), np.asarray(x, dtype=float), params)
         self.rhs = lambda t, x: rhs(float(t), x, params)
         self.outputs = lambda t, x: out(float(t), np.asarray(x, dtype=float), params)
         self.outputs_vectorized = lambda t, X: grid(
@@ -218,7 +229,7 @@ class CompiledLoop:
             body.append(f"{lhs} = F{b}_{si}(t, {states_of(b)}, {inputs_of(b, done)})")
             done |= {self.y_off[b] + o for o in st.outputs}
         out_rows = output_rows(self)
-        derivs, calls = [], []
+        derivs, events, memory = [], [], []
         for b, (s, k) in enumerate(zip(subs, self.kernels)):
             if not s.nstates:
                 continue
@@ -226,8 +237,12 @@ class CompiledLoop:
                 derivs += [f"o{self.y_off[b] + o}" for o in k.derivative_outputs]
             else:
                 ns[f"u{b}"] = k.update
-                calls.append(len(derivs))
                 derivs.append(f"*U{b}(t, {states_of(b)}, {inputs_of(b, done)})")
+            if k.event is not None:
+                ns[f"e{b}"], ns[f"m{b}"] = k.event, k.memory
+                events.append(f"e{b}(t, {states_of(b)}, {inputs_of(b, done)})")
+                memory.append((self.x_off[b], self.x_off[b + 1],
+                               f"m{b}(t, {states_of(b)}, {inputs_of(b, done)})"))
         glue = "\n    ".join(body)
 
         def make(kind, src):
@@ -247,6 +262,18 @@ class CompiledLoop:
                     + ", ".join(out_rows) + ", t)[:-1], dtype=float)\n")
         self.glue_source = rhs_src
         self.rhs = make("scalar", rhs_src)["rhs"]
+        self.events = self.memory = None
+        self.memory_index = np.array([i for b, k in enumerate(self.kernels) if k.event is not None
+                                      for i in range(self.x_off[b], self.x_off[b + 1])],
+                                     dtype=int)
+        if events:
+            self.events = make("scalar", "def events(t, x):\n    x = x.tolist()\n    "
+                               + glue + "\n    return np.array([" + ", ".join(events)
+                               + "])\n")["events"]
+            mem_lines = "".join(f"\n    xm[{a}:{e}] = {call}" for a, e, call in memory)
+            self.memory = make("scalar", "def memory(t, x):\n    xm = np.array(x, dtype=float)"
+                               "\n    x = x.tolist()\n    " + glue + mem_lines
+                               + "\n    return xm\n")["memory"]
         self.outputs = make("scalar", out_src)["outputs"]
         if all(self.kernels[b].stages[si].vfn is not None for b, si in self.nodes):
             self.outputs_vectorized = make("vector", vout_src)["outputs_vectorized"]

@@ -65,11 +65,16 @@ class Symbolic:
         outputs (all of them, in output order) and of the state derivative
         (``None`` without states), in :data:`T`, :func:`state_symbols`,
         :func:`input_symbols` and :func:`param_symbols`. Called once per key.
+    memory_build : callable or None
+        ``memory_build() -> (event, memory)`` for a block with a memory
+        (see :class:`Kernel`): the event signal and the projected states,
+        in the same symbols.
     """
 
     key: object
     params: tuple
     build: object
+    memory_build: object = None
 
 
 @dataclass(frozen=True)
@@ -115,6 +120,16 @@ class Kernel:
         Indices of outputs that equal the state derivative (the plant's
         ``x_dot``, the update laws' rates), so a compiled loop reuses them
         instead of calling ``update`` again.
+    event, memory : callable or None
+        A block with a *memory* (the plays of a Prandtl-Ishlinskii model)
+        holds states that change only when its input reverses:
+        ``event(t, xs, us) -> float`` is the input whose local extrema are
+        the reversals, and ``memory(t, xs, us) -> list`` the states
+        projected at such an instant. The projection is exact at any
+        instant since which the input has been monotone, so
+        :func:`hysteresis_ftc.simulate` applies it at every extremum of the
+        input it finds and at every segment's start (see
+        :mod:`~hysteresis_ftc._memory`).
     symbolic : Symbolic or None
         The block's equations as sympy expressions, from which
         :mod:`~hysteresis_ftc._codegen` generates the whole loop as one
@@ -127,6 +142,8 @@ class Kernel:
     name: str = field(default="")
     derivative_outputs: tuple = None
     symbolic: object = None
+    event: object = None
+    memory: object = None
 
 
 def _has_feedthrough(sys, trials=5):

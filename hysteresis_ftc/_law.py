@@ -88,9 +88,10 @@ class BlockCode:
     n_states, n_inputs, n_params : int
     """
 
-    def __init__(self, key, outputs, update, n_states, n_inputs, n_params):
+    def __init__(self, key, outputs, update, n_states, n_inputs, n_params, memory=None):
         self.key = key
         self.outputs, self.update = tuple(outputs), tuple(update)
+        self.memory = None if memory is None else (memory[0], tuple(memory[1]))
         self.n_x, self.n_u, self.n_p = n_states, n_inputs, n_params
         X, U, P = state_symbols(n_states), input_symbols(n_inputs), param_symbols(n_params)
         self.args = [T, *X, *U, *P]
@@ -102,6 +103,10 @@ class BlockCode:
         self.stage_fns = [self._lambdify([self.outputs[k] for k in outs], "math")
                           for outs, _ in self.stage_io]
         self.update_fn = self._lambdify(self.update, "math") if n_states else None
+        self.event_fn = self.memory_fn = None
+        if self.memory is not None:
+            self.event_fn = self._lambdify([self.memory[0]], "math")
+            self.memory_fn = self._lambdify(self.memory[1], "math")
 
     def _lambdify(self, exprs, module):
         return sp.lambdify(self.args, list(exprs), modules=module, cse=True)
@@ -122,6 +127,10 @@ class BlockCode:
     def symbolic_form(self):
         """``(outputs, update)`` in canonical symbols, for code generation."""
         return list(self.outputs), list(self.update) if self.n_x else None
+
+    def memory_form(self):
+        """``(event, memory)`` in canonical symbols, for code generation."""
+        return self.memory[0], list(self.memory[1])
 
     def kernel(self, params, name):
         """The :class:`~hysteresis_ftc._kernel.Kernel` of a block with ``params``."""
@@ -146,19 +155,28 @@ class BlockCode:
         stages = tuple(Stage(outs, reads, bind(fn), vbind(k))
                        for k, ((outs, reads), fn) in enumerate(zip(self.stage_io,
                                                                    self.stage_fns)))
-        symbolic = (Symbolic(key=self.key, params=p, build=self.symbolic_form)
+        memory = self.memory is not None
+        symbolic = (Symbolic(key=self.key, params=p, build=self.symbolic_form,
+                             memory_build=self.memory_form if memory else None)
                     if self.printable else None)
+        event = None
+        if memory:
+            def event(t, xs, us, _f=self.event_fn):
+                return _f(t, *xs, *us, *p)[0]
         return Kernel(stages=stages, update=bind(self.update_fn) if n_x else None,
                       jacobian=jacobian if self.printable else None, name=name,
-                      derivative_outputs=self.derivative_outputs, symbolic=symbolic)
+                      derivative_outputs=self.derivative_outputs, symbolic=symbolic,
+                      event=event, memory=bind(self.memory_fn) if memory else None)
 
 
-def compile_equations(key, t, states, inputs, params, outputs, update):
+def compile_equations(key, t, states, inputs, params, outputs, update, memory=None):
     """A :class:`BlockCode` from equations in the block's own symbols.
 
     ``t``, ``states``, ``inputs`` and ``params`` (flat, in the order of the
     parameter vector) are sympy Symbols; ``outputs`` and ``update`` sympy
-    expressions of them. They are rewritten in canonical real symbols, so
+    expressions of them, and ``memory`` an optional ``(event, projected
+    states)`` pair (see :class:`~hysteresis_ftc._kernel.Kernel`). They are
+    rewritten in canonical real symbols, so
     two blocks of one structure compile once whatever their symbols'
     names (the result is cached by ``key``).
     """
@@ -172,8 +190,10 @@ def compile_equations(key, t, states, inputs, params, outputs, update):
     def to_canon(e):
         return _as_real(sp.sympify(e)).xreplace(canon)
 
+    if memory is not None:
+        memory = (to_canon(memory[0]), [to_canon(e) for e in memory[1]])
     code = BlockCode(key, [to_canon(e) for e in outputs], [to_canon(e) for e in update],
-                     len(states), len(inputs), len(params))
+                     len(states), len(inputs), len(params), memory)
     _CODE[key] = code
     return code
 
@@ -231,6 +251,11 @@ class Law:
         Conditions between parameters, checked after their domains.
     events : callable, optional
         ``events(values) -> sequence of float``: instants of discontinuity.
+    memory : callable, optional
+        ``memory(t, x, u, p, structure) -> (signal, states)`` for a block
+        whose states change only when its input reverses (a memory): the
+        input whose extrema are the reversals, and the states projected at
+        such an instant (see :class:`~hysteresis_ftc._kernel.Kernel`).
 
     Notes
     -----
@@ -240,8 +265,9 @@ class Law:
     """
 
     def __init__(self, factory, *, params, ports, equations, constraints=(),
-                 events=None):
+                 events=None, memory=None):
         self.factory = factory
+        self.memory = memory
         self.params = tuple(params)
         self.ports = ports
         self.equations = equations
@@ -270,8 +296,9 @@ class Law:
         u = tuple(sp.Symbol(s, real=True) for s in inputs)
         p = {q.name: _param_symbols(q, values[q.name]) for q in runtime}
         outputs, update = self.equations(t, x, u, p, structure)
+        memory = None if self.memory is None else self.memory(t, x, u, p, structure)
         flat = [s for q in runtime for s in _flat(p[q.name])]
-        return compile_equations(key, t, x, u, flat, outputs, update)
+        return compile_equations(key, t, x, u, flat, outputs, update, memory)
 
     def build(self, name, values, structure=None, *, info=None, declared=None):
         """The block ``name`` with checked ``values``.

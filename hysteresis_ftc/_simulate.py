@@ -8,6 +8,7 @@ import control as ct
 import numpy as np
 import scipy.integrate
 
+from . import _memory
 from ._compile import BACKENDS, CompiledLoop
 from ._initial_state import initial_state
 from ._meta import block_info
@@ -48,6 +49,20 @@ def event_times(system):
     for sub in getattr(system, "syslist", ()):
         times |= set(event_times(sub))
     return tuple(sorted(times))
+
+
+def check_horizon(system, t_final):
+    """Run the horizon checks the blocks of ``system`` recorded.
+
+    A block whose parameters may leave their domain in time (a drifting
+    effectiveness must stay in (0, 1]) records a check of its horizon;
+    each raises ``ValueError`` naming what fails and when.
+    """
+    info = block_info(system)
+    for check in (info or {}).get("checks", ()):
+        check(t_final)
+    for sub in getattr(system, "syslist", ()):
+        check_horizon(sub, t_final)
 
 
 def _response(system, t, y, x, success=True, message=None):
@@ -98,7 +113,7 @@ class _Recorder:
         if j > self.next:
             points = self.grid[self.next:j]
             self.times.append(points)
-            self.states.append(solver.dense_output()(points))
+            self.states.append(np.asarray(solver.dense_output()(points)))
             self.next = j
 
     def result(self, n_states):
@@ -108,7 +123,7 @@ class _Recorder:
 
 
 def _guarded_solver(method, rhs, watch, max_steps, deadline, timeout, state_bound,
-                    recorder=None):
+                    recorder=None, memory=None):
     """A ``solve_ivp`` method class: ``method`` with the run's guards.
 
     After every accepted step it checks the number of steps, the state's
@@ -119,6 +134,9 @@ def _guarded_solver(method, rhs, watch, max_steps, deadline, timeout, state_boun
     it also evaluates the compiled loop directly: the loop has no input, so
     python-control's per-call input interpolation has nothing to do. With
     ``recorder`` (a :class:`_Recorder`) it records the output times' states.
+    With ``memory`` (a :class:`~hysteresis_ftc._memory.MemoryTrack`) it
+    hands the track every accepted step, whose memories it then projects
+    at their inputs' extrema.
     """
     base = _SOLVERS[method]
 
@@ -127,8 +145,13 @@ def _guarded_solver(method, rhs, watch, max_steps, deadline, timeout, state_boun
             super().__init__(fun if rhs is None else rhs, t0, y0, t_bound, **options)
 
         def step(self):
+            t_old = self.t
             message = super().step()
-            if recorder is not None and self.status != "failed":
+            if self.status == "failed":
+                return message
+            if memory is not None:
+                memory.step(t_old, self.t, self.dense_output())
+            if recorder is not None:
                 recorder.take(self)
             return message
 
@@ -265,11 +288,19 @@ def simulate(system, t_final, *, initial=None, n_points=1001, method="LSODA",
         fail(_CALLER, "backend", f"one of {list(BACKENDS)}", backend)
     plan = _plan(system, backend) if compiled else None
     kwargs = dict(rtol=rtol, atol=atol)
+    memory = None
+    if plan is not None and plan.events is not None:
+        memory = _memory.MemoryTrack(plan, system.nstates)
+    elif _has_memory(system):
+        fail(_CALLER, "compiled", "True for a loop with memory blocks (a "
+             "Prandtl-Ishlinskii actuator): their memories are carried by the "
+             "compiled loop", compiled)
     if plan is not None:
-        target = ct.nlsys(_unused_update, None, inputs=0,
-                          states=list(system.state_labels), name=system.name)
+        labels = list(system.state_labels)
+        target = ct.nlsys(_unused_update, None, inputs=0, name=system.name,
+                          states=labels if memory is None else memory.labels(labels))
         if jacobian and plan.jacobian is not None and method in ("LSODA", "Radau", "BDF"):
-            kwargs["jac"] = plan.jacobian
+            kwargs["jac"] = plan.jacobian if memory is None else memory.jacobian
         # what the blocks compile lazily (a symbolic Jacobian takes seconds),
         # compiled here, before the clock of ``timeout`` starts
         plan.rhs(0.0, x)
@@ -280,13 +311,16 @@ def simulate(system, t_final, *, initial=None, n_points=1001, method="LSODA",
     deadline = None if timeout is None else time.perf_counter() + timeout
     watch = dict(steps=0, why=None, t=0.0)
     recorder = None if plan is None else _Recorder()
+    rhs = None if plan is None else plan.rhs if memory is None else memory.rhs
     kwargs["method"] = _guarded_solver(
-        method, None if plan is None else plan.rhs, watch, max_steps, deadline,
-        timeout, state_bound, recorder)
+        method, rhs, watch, max_steps, deadline, timeout, state_bound, recorder, memory)
     if max_step is not None:
         kwargs["max_step"] = check_real(_CALLER, "max_step", max_step, low=0.0,
                                         closed="neither")
-
+    check_horizon(system, t_final)
+    run = dict(system=system, target=target, kwargs=kwargs, watch=watch,
+               recorder=recorder, plan=plan, method=method, t_final=t_final,
+               memory=memory)
     grid = np.linspace(0.0, t_final, n_points)
     cuts = [e for e in event_times(system) if 0.0 < e < t_final]
     bounds = [0.0, *cuts, t_final]
@@ -294,34 +328,54 @@ def simulate(system, t_final, *, initial=None, n_points=1001, method="LSODA",
     for k in range(len(bounds) - 1):
         t0, t1 = bounds[k], bounds[k + 1]
         last = k == len(bounds) - 2
-        keep = (grid >= t0) & ((grid <= t1) if last else (grid < t1))
-        times = np.unique(np.r_[t0, grid[keep], t1])
-        if recorder is None:
-            resp = ct.input_output_response(
-                target, times, np.zeros((0, times.size)), x, ignore_errors=True,
-                solve_ivp_kwargs=kwargs, squeeze=False)
-            t_seg, X_seg = resp.time, np.asarray(resp.states)
-        else:
-            recorder.start(times)
-            ends = np.array([t0, t1])
-            resp = ct.input_output_response(
-                target, ends, np.zeros((0, 2)), x, ignore_errors=True,
-                solve_ivp_kwargs=kwargs, squeeze=False)
-            t_seg, X_seg = recorder.result(system.nstates)
-        ok = np.isin(t_seg, grid[keep])
-        ts.append(t_seg[ok])
-        xs.append(X_seg[:, ok])
-        ys.append(np.asarray(resp.outputs)[:, ok] if plan is None else None)
-        if not resp.success or t_seg.size < times.size or watch["why"] is not None:
-            t_reached = float(max(watch["t"], t_seg[-1] if t_seg.size else t0))
-            why = watch["why"] or str(resp.message).removeprefix("solve_ivp failed: ")
-            partial = _assemble(system, plan, ts, ys, xs, success=False, message=why)
-            raise SimulationError(
-                f"Simulation of {system.name} stopped at t = {t_reached:.6g} s "
-                f"of {t_final:g} s ({method}): {why}", t_reached=t_reached,
-                solver_message=why, response=partial)
-        x = X_seg[:, -1]
+        keep = grid[(grid >= t0) & ((grid <= t1) if last else (grid < t1))]
+        x = _segment(run, t0, t1, keep, x, ts, ys, xs)
     return _assemble(system, plan, ts, ys, xs)
+
+
+def _has_memory(system):
+    from ._kernel import kernel_of
+
+    return any(kernel_of(s).event is not None for s in getattr(system, "syslist", ()))
+
+
+def _segment(run, t0, t1, keep, x, ts, ys, xs):
+    """Integrate ``[t0, t1]`` from ``x``; the state at ``t1``.
+
+    Appends the states (and, without a compiled plan, the outputs) at the
+    grid points ``keep`` to ``ts``, ``xs``, ``ys``. Raises
+    :class:`SimulationError` when the solver or a guard stops the run.
+    """
+    system, watch, recorder, plan = run["system"], run["watch"], run["recorder"], run["plan"]
+    memory = run["memory"]
+    y = x if memory is None else memory.start(t0, x)
+    times = np.unique(np.r_[t0, keep, t1])
+    if recorder is None:
+        resp = ct.input_output_response(
+            run["target"], times, np.zeros((0, times.size)), y, ignore_errors=True,
+            solve_ivp_kwargs=run["kwargs"], squeeze=False)
+        t_seg, X_seg = resp.time, np.asarray(resp.states)
+    else:
+        recorder.start(times)
+        resp = ct.input_output_response(
+            run["target"], np.array([t0, t1]), np.zeros((0, 2)), y, ignore_errors=True,
+            solve_ivp_kwargs=run["kwargs"], squeeze=False)
+        t_seg, X_seg = recorder.result(len(y))
+        if memory is not None:
+            X_seg = memory.states(t_seg, X_seg)
+    ok = np.isin(t_seg, keep)
+    ts.append(t_seg[ok])
+    xs.append(X_seg[:, ok])
+    ys.append(np.asarray(resp.outputs)[:, ok] if plan is None else None)
+    if not resp.success or t_seg.size < times.size or watch["why"] is not None:
+        t_reached = float(max(watch["t"], t_seg[-1] if t_seg.size else t0))
+        why = watch["why"] or str(resp.message).removeprefix("solve_ivp failed: ")
+        partial = _assemble(system, plan, ts, ys, xs, success=False, message=why)
+        raise SimulationError(
+            f"Simulation of {system.name} stopped at t = {t_reached:.6g} s "
+            f"of {run['t_final']:g} s ({run['method']}): {why}", t_reached=t_reached,
+            solver_message=why, response=partial)
+    return X_seg[:, -1]
 
 
 def _assemble(system, plan, ts, ys, xs, success=True, message=None):

@@ -40,6 +40,14 @@ FACTORIES = {
     "bouc_wen_actuator": (
         lambda **kw: blocks.bouc_wen_actuator(**kw),
         ["uc", "uc_dot"], ["v"], ["zeta"]),
+    "backlash_like_actuator": (
+        lambda **kw: blocks.backlash_like_actuator(**{
+            "alpha": 1.0, "c": 3.1635, "B1": 0.345, **kw}),
+        ["uc", "uc_dot"], ["v"], ["v"]),
+    "prandtl_ishlinskii_actuator": (
+        lambda **kw: blocks.prandtl_ishlinskii_actuator(**{
+            "p0": 1.0, "thresholds": [0.0, 1.0, 2.0], "weights": [0.5, 0.3, 0.2], **kw}),
+        ["uc"], ["v"], ["w[0]", "w[1]", "w[2]"]),
     "actuator_lag": (
         lambda **kw: blocks.actuator_lag(**kw),
         ["uc"], ["w", "w_dot"], ["w"]),
@@ -192,6 +200,27 @@ BAD = [
     ("reference", dict(order=-1), ValueError, "order"),
     ("reference", dict(order=1.5), TypeError, "order"),
     ("reference", dict(t="t"), TypeError, "t"),
+    ("backlash_like_actuator", dict(alpha=0.0), ValueError, "alpha"),
+    ("backlash_like_actuator", dict(alpha="1"), TypeError, "alpha"),
+    ("backlash_like_actuator", dict(c=-1.0), ValueError, "c"),
+    ("backlash_like_actuator", dict(B1=3.1635), ValueError, "B1"),  # c <= B1
+    ("backlash_like_actuator", dict(B1=5.0), ValueError, "B1"),
+    ("backlash_like_actuator", dict(v0=math.nan), ValueError, "v0"),
+    ("prandtl_ishlinskii_actuator", dict(p0=0.0), ValueError, "p0"),
+    ("prandtl_ishlinskii_actuator", dict(thresholds=[1.0, 0.5, 2.0]), ValueError,
+     "thresholds"),                                                 # unsorted
+    ("prandtl_ishlinskii_actuator", dict(thresholds=[-1.0, 0.5, 2.0]), ValueError,
+     "thresholds"),                                                 # negative
+    ("prandtl_ishlinskii_actuator", dict(thresholds=[0.0, 1.0, 1.0]), ValueError,
+     "thresholds"),                                                 # repeated
+    ("prandtl_ishlinskii_actuator", dict(thresholds=[]), ValueError, "thresholds"),
+    ("prandtl_ishlinskii_actuator", dict(thresholds="01"), TypeError, "thresholds"),
+    ("prandtl_ishlinskii_actuator", dict(weights=[0.5, 0.0, 0.2]), ValueError,
+     "weights"),                                                    # not positive
+    ("prandtl_ishlinskii_actuator", dict(weights=[0.5, -0.3, 0.2]), ValueError,
+     "weights"),
+    ("prandtl_ishlinskii_actuator", dict(weights=[0.5, 0.3]), ValueError, "weights"),
+    ("prandtl_ishlinskii_actuator", dict(w0=[0.0, math.inf, 0.0]), ValueError, "w0"),
 ] + [(factory, dict(name=3), TypeError, "name") for factory in sorted(FACTORIES)]
 
 

@@ -9,6 +9,12 @@
    * - :func:`bouc_wen_actuator`
      - ``uc``, ``uc_dot``
      - ``v``
+   * - :func:`backlash_like_actuator`
+     - ``uc``, ``uc_dot``
+     - ``v``
+   * - :func:`prandtl_ishlinskii_actuator`
+     - ``uc``
+     - ``v``
    * - :func:`actuator_lag`
      - ``uc``
      - ``w``, ``w_dot``
@@ -34,22 +40,26 @@
 
 from ._actuator_lag import actuator_lag as actuator_lag
 from ._adaptive_laws import adaptive_laws as adaptive_laws
+from ._backlash_like import backlash_like_actuator as backlash_like_actuator
 from ._bouc_wen import bouc_wen_actuator as bouc_wen_actuator
 from ._controller import backstepping_controller as backstepping_controller
 from ._equations import equations_block as equations_block
 from ._failure_switch import failure_switch as failure_switch
 from ._plant import plant as plant
+from ._prandtl_ishlinskii import prandtl_ishlinskii_actuator as prandtl_ishlinskii_actuator
 from ._reference import reference as reference
 from ..failures import PartialLoss as PartialLoss, Stuck as Stuck
 
 __all__ = [
     "actuator_lag",
     "adaptive_laws",
+    "backlash_like_actuator",
     "backstepping_controller",
     "bouc_wen_actuator",
     "equations_block",
     "failure_switch",
     "plant",
+    "prandtl_ishlinskii_actuator",
     "reference",
     "PartialLoss",
     "Stuck",
