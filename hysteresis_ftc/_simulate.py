@@ -8,6 +8,7 @@ import control as ct
 import numpy as np
 import scipy.integrate
 
+from . import _memory
 from ._compile import BACKENDS, CompiledLoop, first_nonfinite
 from ._initial_state import initial_state
 from ._meta import block_info
@@ -63,6 +64,20 @@ def event_times(system):
     return tuple(sorted(times))
 
 
+def check_horizon(system, t_final):
+    """Run the horizon checks the blocks of ``system`` recorded.
+
+    A block whose parameters may leave their domain in time (a drifting
+    effectiveness must stay in (0, 1]) records a check of its horizon;
+    each raises ``ValueError`` naming what fails and when.
+    """
+    info = block_info(system)
+    for check in (info or {}).get("checks", ()):
+        check(t_final)
+    for sub in getattr(system, "syslist", ()):
+        check_horizon(sub, t_final)
+
+
 def _response(system, t, y, x, success=True, message=None):
     return ct.TimeResponseData(
         t, y, x, np.zeros((0, t.size)), issiso=False, output_labels=system.output_labels,
@@ -111,7 +126,7 @@ class _Recorder:
         if j > self.next:
             points = self.grid[self.next:j]
             self.times.append(points)
-            self.states.append(solver.dense_output()(points))
+            self.states.append(np.asarray(solver.dense_output()(points)))
             self.next = j
 
     def result(self, n_states):
@@ -145,7 +160,7 @@ def _guards(system, offset=0):
 
 
 def _guarded_solver(method, rhs, watch, max_steps, deadline, timeout, state_bound,
-                    recorder=None, guards=()):
+                    recorder=None, memory=None, guards=()):
     """A ``solve_ivp`` method class: ``method`` with the run's guards.
 
     After every accepted step it checks the number of steps, that the state
@@ -158,20 +173,30 @@ def _guarded_solver(method, rhs, watch, max_steps, deadline, timeout, state_boun
     (status -1). With ``rhs`` it also evaluates the compiled loop directly:
     the loop has no input, so python-control's per-call input interpolation
     has nothing to do. With ``recorder`` (a :class:`_Recorder`) it records
-    the output times' states. The right-hand side that raises leaves its
-    arguments in ``watch["bad"]``.
+    the output times' states. With ``memory`` (a
+    :class:`~hysteresis_ftc._memory.MemoryTrack`) it hands the track every
+    accepted step, whose memories it then projects at their inputs'
+    extrema. The right-hand side that raises leaves its arguments in
+    ``watch["bad"]``; ``watch["y"]`` is the last accepted (solver) state.
     """
     base = _SOLVERS[method]
+    full = (lambda y: y) if memory is None else memory.full
 
     class Guarded(base):
         def __init__(self, fun, t0, y0, t_bound, **options):
             super().__init__(_capture(fun if rhs is None else rhs, watch), t0, y0,
                              t_bound, **options)
             watch["y"] = np.array(y0, dtype=float)
+            watch["x_prev"] = full(watch["y"]) if guards else None
 
         def step(self):
+            t_old = self.t
             message = super().step()
-            if recorder is not None and self.status != "failed":
+            if self.status == "failed":
+                return message
+            if memory is not None:
+                memory.step(t_old, self.t, self.dense_output())
+            if recorder is not None:
                 recorder.take(self)
             return message
 
@@ -192,15 +217,17 @@ def _guarded_solver(method, rhs, watch, max_steps, deadline, timeout, state_boun
             elif not np.all(np.isfinite(self.y)):
                 watch["why"] = "a state became non-finite (NaN or infinite)"
                 watch["reason"], watch["y_finite"] = "nonfinite", y_prev
-            elif not np.max(np.abs(self.y)) < state_bound:
+            elif not np.max(np.abs(self.y), initial=0.0) < state_bound:
                 watch["why"] = f"a state exceeded state_bound = {state_bound:g}"
                 watch["reason"] = "state_bound"
             elif deadline is not None and time.perf_counter() > deadline:
                 watch["why"] = f"the time limit of {timeout:g} s was reached"
                 watch["reason"] = "timeout"
-            else:
+            elif guards:
+                x, x_prev = full(self.y), watch["x_prev"]
+                watch["x_prev"] = x
                 for first, n, guard in guards:
-                    why = guard(self.t, self.y[first:first + n], y_prev[first:first + n])
+                    why = guard(self.t, x[first:first + n], x_prev[first:first + n])
                     if why:
                         watch["why"], watch["reason"] = why, "guard"
                         break
@@ -372,25 +399,26 @@ def simulate(system, t_final, *, initial=None, n_points=1001, method="LSODA",
     plan = _plan(system, backend) if compiled else None
     kwargs = dict(rtol=rtol, atol=atol)
     watch = dict(steps=0, why=None, reason=None, t=0.0, y=None, bad=None,
-                 y_finite=None)
-
-    def stopped(t_reached, why, reason, partial, *, at=None, exc=None):
-        """The :class:`SimulationError` of a run stopped at ``t_reached``."""
-        block = signal = None
-        where = ""
-        if at is not None:
-            block, signal, where = _where(system, plan, *at, exc=exc)
-        return SimulationError(
-            f"Simulation of {system.name} stopped at t = {t_reached:.6g} s "
-            f"of {t_final:g} s ({method}): {why}{where}", t_reached=t_reached,
-            solver_message=why, response=partial, reason=reason, block=block,
-            signal=signal)
-
+                 y_finite=None, x_prev=None)
+    memory = None
+    if plan is not None and plan.events is not None:
+        memory = _memory.MemoryTrack(plan, system.nstates)
+    elif _has_memory(system):
+        fail(_CALLER, "compiled", "True for a loop with memory blocks (a "
+             "Prandtl-Ishlinskii actuator): their memories are carried by the "
+             "compiled loop", compiled)
     if plan is not None:
-        target = ct.nlsys(_unused_update, None, inputs=0,
-                          states=list(system.state_labels), name=system.name)
+        labels = list(system.state_labels)
+        target = ct.nlsys(_unused_update, None, inputs=0, name=system.name,
+                          states=labels if memory is None else memory.labels(labels))
         if jacobian and plan.jacobian is not None and method in ("LSODA", "Radau", "BDF"):
-            kwargs["jac"] = _capture(plan.jacobian, watch)
+            kwargs["jac"] = _capture(plan.jacobian if memory is None else memory.jacobian,
+                                     watch)
+    else:
+        target = system
+    run = dict(system=system, target=target, kwargs=kwargs, watch=watch,
+               plan=plan, method=method, t_final=t_final, memory=memory)
+    if plan is not None:
         # what the blocks compile lazily (a symbolic Jacobian takes seconds),
         # compiled here, before the clock of ``timeout`` starts
         try:
@@ -399,26 +427,25 @@ def simulate(system, t_final, *, initial=None, n_points=1001, method="LSODA",
                 plan.jacobian(0.0, x)
         except Exception as exc:  # noqa: BLE001 - the equations fail at t = 0
             why = f"the right-hand side raised {type(exc).__name__}: {exc}"
-            raise stopped(0.0, why, "exception", _at_start(system, plan, x, why),
-                          at=(0.0, x), exc=exc) from exc
-    else:
-        target = system
+            raise _stopped(run, 0.0, why, "exception", _at_start(system, plan, x, why),
+                           at=(0.0, x), exc=exc) from exc
     guards = _guards(system if plan is None else plan.loop)
     for first, n, guard in guards:  # the initial state must pass the guards too
         why = guard(0.0, x[first:first + n], x[first:first + n])
         if why:
-            raise stopped(0.0, why, "guard", _at_start(system, plan, x, why))
+            raise _stopped(run, 0.0, why, "guard", _at_start(system, plan, x, why))
     deadline = None if timeout is None else time.perf_counter() + timeout
     # the output times' states, from the solver's steps: the whole result with
     # the compiled loop, the response up to a failure otherwise
-    recorder = _Recorder()
+    recorder = run["recorder"] = _Recorder()
+    rhs = None if plan is None else plan.rhs if memory is None else memory.rhs
     kwargs["method"] = _guarded_solver(
-        method, None if plan is None else plan.rhs, watch, max_steps, deadline,
-        timeout, state_bound, recorder, guards)
+        method, rhs, watch, max_steps, deadline, timeout, state_bound, recorder, memory,
+        guards)
     if max_step is not None:
         kwargs["max_step"] = check_real(_CALLER, "max_step", max_step, low=0.0,
                                         closed="neither")
-
+    check_horizon(system, t_final)
     grid = np.linspace(0.0, t_final, n_points)
     cuts = [e for e in event_times(system) if 0.0 < e < t_final]
     bounds = [0.0, *cuts, t_final]
@@ -426,52 +453,92 @@ def simulate(system, t_final, *, initial=None, n_points=1001, method="LSODA",
     for k in range(len(bounds) - 1):
         t0, t1 = bounds[k], bounds[k + 1]
         last = k == len(bounds) - 2
-        keep = (grid >= t0) & ((grid <= t1) if last else (grid < t1))
-        times = np.unique(np.r_[t0, grid[keep], t1])
-        watch["t"], watch["y"] = t0, np.array(x, dtype=float)
-        recorder.start(times)
-        try:
-            if plan is None:
-                resp = ct.input_output_response(
-                    target, times, np.zeros((0, times.size)), x, ignore_errors=True,
-                    solve_ivp_kwargs=kwargs, squeeze=False)
-                t_seg, X_seg = resp.time, np.asarray(resp.states)
-            else:
-                ends = np.array([t0, t1])
-                resp = ct.input_output_response(
-                    target, ends, np.zeros((0, 2)), x, ignore_errors=True,
-                    solve_ivp_kwargs=kwargs, squeeze=False)
-                t_seg, X_seg = recorder.result(system.nstates)
-        except Exception as exc:  # noqa: BLE001 - the equations raised: a failed run
-            t_seg, X_seg = recorder.result(system.nstates)
-            ok = np.isin(t_seg, grid[keep])
-            ts.append(t_seg[ok])
-            xs.append(X_seg[:, ok])
-            ys.append(None)
-            why = f"the right-hand side raised {type(exc).__name__}: {exc}"
-            partial = _partial(system, plan, ts, ys, xs, why)
-            bad = watch["bad"] or (watch["t"], watch["y"])
-            raise stopped(float(watch["t"]), why, "exception", partial, at=bad,
-                          exc=exc) from exc
-        ok = np.isin(t_seg, grid[keep])
+        keep = grid[(grid >= t0) & ((grid <= t1) if last else (grid < t1))]
+        x = _segment(run, t0, t1, keep, x, ts, ys, xs)
+    return _assemble(system, plan, ts, ys, xs)
+
+
+def _has_memory(system):
+    from ._kernel import kernel_of
+
+    return any(kernel_of(s).event is not None for s in getattr(system, "syslist", ()))
+
+
+def _segment(run, t0, t1, keep, x, ts, ys, xs):
+    """Integrate ``[t0, t1]`` from ``x``; the state at ``t1``.
+
+    Appends the states (and, without a compiled plan, the outputs) at the
+    grid points ``keep`` to ``ts``, ``xs``, ``ys``. Raises
+    :class:`SimulationError` when the solver or a guard stops the run, or
+    the equations raise.
+    """
+    system, watch, recorder, plan = run["system"], run["watch"], run["recorder"], run["plan"]
+    memory = run["memory"]
+    y = x if memory is None else memory.start(t0, x)
+    full = (lambda v: v) if memory is None else memory.full
+    times = np.unique(np.r_[t0, keep, t1])
+    watch["t"], watch["y"] = t0, np.array(y, dtype=float)
+    recorder.start(times)
+
+    def recorded():
+        t_seg, X_seg = recorder.result(len(y))
+        if memory is not None:
+            X_seg = memory.states(t_seg, X_seg)
+        return t_seg, X_seg
+
+    try:
+        if plan is None:
+            resp = ct.input_output_response(
+                run["target"], times, np.zeros((0, times.size)), y, ignore_errors=True,
+                solve_ivp_kwargs=run["kwargs"], squeeze=False)
+            t_seg, X_seg = resp.time, np.asarray(resp.states)
+        else:
+            resp = ct.input_output_response(
+                run["target"], np.array([t0, t1]), np.zeros((0, 2)), y,
+                ignore_errors=True, solve_ivp_kwargs=run["kwargs"], squeeze=False)
+            t_seg, X_seg = recorded()
+    except Exception as exc:  # noqa: BLE001 - the equations raised: a failed run
+        t_seg, X_seg = recorded()
+        ok = np.isin(t_seg, keep)
         ts.append(t_seg[ok])
         xs.append(X_seg[:, ok])
-        ys.append(np.asarray(resp.outputs)[:, ok] if plan is None else None)
-        if not resp.success or t_seg.size < times.size or watch["why"] is not None:
-            t_reached = float(max(watch["t"], t_seg[-1] if t_seg.size else t0))
-            why = watch["why"] or str(resp.message).removeprefix("solve_ivp failed: ")
-            reason = watch["reason"] or "solver"
-            at = None
-            if reason == "nonfinite":
-                at = (t_reached, watch["y"])
-                if _where(system, plan, t_reached, watch["y_finite"])[0] is not None:
-                    at = (t_reached, watch["y_finite"])  # its derivative is not finite
-            elif reason == "solver":
-                at = (t_reached, watch["y"])
-            partial = _partial(system, plan, ts, ys, xs, why)
-            raise stopped(t_reached, why, reason, partial, at=at)
-        x = X_seg[:, -1]
-    return _assemble(system, plan, ts, ys, xs)
+        ys.append(None)
+        why = f"the right-hand side raised {type(exc).__name__}: {exc}"
+        partial = _partial(system, plan, ts, ys, xs, why)
+        t_bad, y_bad = watch["bad"] or (watch["t"], watch["y"])
+        raise _stopped(run, float(watch["t"]), why, "exception", partial,
+                       at=(t_bad, full(y_bad)), exc=exc) from exc
+    ok = np.isin(t_seg, keep)
+    ts.append(t_seg[ok])
+    xs.append(X_seg[:, ok])
+    ys.append(np.asarray(resp.outputs)[:, ok] if plan is None else None)
+    if not resp.success or t_seg.size < times.size or watch["why"] is not None:
+        t_reached = float(max(watch["t"], t_seg[-1] if t_seg.size else t0))
+        why = watch["why"] or str(resp.message).removeprefix("solve_ivp failed: ")
+        reason = watch["reason"] or "solver"
+        at = None
+        if reason == "nonfinite":
+            at = (t_reached, full(watch["y"]))
+            if _where(system, plan, t_reached, full(watch["y_finite"]))[0] is not None:
+                at = (t_reached, full(watch["y_finite"]))  # its derivative is not finite
+        elif reason == "solver":
+            at = (t_reached, full(watch["y"]))
+        partial = _partial(system, plan, ts, ys, xs, why)
+        raise _stopped(run, t_reached, why, reason, partial, at=at)
+    return X_seg[:, -1]
+
+
+def _stopped(run, t_reached, why, reason, partial, *, at=None, exc=None):
+    """The :class:`SimulationError` of a run stopped at ``t_reached``."""
+    system = run["system"]
+    block = signal = None
+    where = ""
+    if at is not None:
+        block, signal, where = _where(system, run["plan"], *at, exc=exc)
+    return SimulationError(
+        f"Simulation of {system.name} stopped at t = {t_reached:.6g} s "
+        f"of {run['t_final']:g} s ({run['method']}): {why}{where}", t_reached=t_reached,
+        solver_message=why, response=partial, reason=reason, block=block, signal=signal)
 
 
 def _partial(system, plan, ts, ys, xs, why):

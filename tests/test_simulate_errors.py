@@ -138,3 +138,22 @@ def test_a_beta_that_never_vanishes_is_not_guarded_away():
     resp = simulate(closed_loop(model, a=[0.5], c=[2.0], Gamma=1.0, Gamma_k=1.0,
                                 x0=[0.3]), 2.0)
     assert resp.success
+
+
+def test_the_guard_sees_the_whole_state_of_a_loop_with_memory_blocks():
+    # the plays of a Prandtl-Ishlinskii actuator live beside the solver's states;
+    # the plant's guard must still read x1 at its place in the loop's state
+    from hysteresis_ftc.blocks import prandtl_ishlinskii_actuator
+
+    x1 = sp.Symbol("x1")
+    with pytest.warns(UserWarning, match="can vanish"):
+        model = StrictFeedbackModel(x=[x1], phi=[x1], beta=[x1], b_sign=[1])
+    actuator = prandtl_ishlinskii_actuator(p0=1.0, thresholds=[0.0, 0.5, 1.0],
+                                           weights=[0.5, 0.3, 0.2], name="actuator1")
+    loop = closed_loop(model, a=[0.5], c=[2.0], Gamma=1.0, Gamma_k=1.0, x0=[0.3],
+                       actuators=[actuator])
+    with pytest.raises(SimulationError, match=r"beta\[0\] = x1 changed sign") as info:
+        simulate(loop, 3.0)
+    exc = info.value
+    assert exc.reason == "guard" and 0.5 < exc.t_reached < 2.0
+    assert np.all(np.asarray(exc.response.outputs["x[0]"])[:-1] > 0)
