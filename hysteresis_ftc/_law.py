@@ -300,7 +300,7 @@ class Law:
         flat = [s for q in runtime for s in _flat(p[q.name])]
         return compile_equations(key, t, x, u, flat, outputs, update, memory)
 
-    def build(self, name, values, structure=None, *, info=None, declared=None):
+    def build(self, name, values, structure=None, *, info=None, declared=None, checks=()):
         """The block ``name`` with checked ``values``.
 
         Parameters
@@ -315,6 +315,9 @@ class Law:
         declared : sequence of Param, optional
             The parameters a study may vary, when they are not those of the
             factory's decorator (:func:`factory`).
+        checks : sequence of callable, optional
+            Checks of the horizon, ``check(t_final)``, that
+            :func:`hysteresis_ftc.simulate` runs before the first step.
 
         Returns
         -------
@@ -345,7 +348,8 @@ class Law:
                        outputs=list(outputs), states=list(states) if n_x else None)
         events = tuple(self.events(values)) if self.events is not None else ()
         return attach(sys, factory=self.factory, params={**values, **(info or {})},
-                      x0=x0, events=events, kernel=kernel, declared=declared)
+                      x0=x0, events=events, kernel=kernel, declared=declared,
+                      checks=checks)
 
 
 def factory(params, *, before=(), after=()):

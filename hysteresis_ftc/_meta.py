@@ -16,7 +16,7 @@ _ATTR = "_hysteresis_ftc"
 
 
 def attach(sys, *, factory, params, x0=(), events=(), kernel=None, declared=None,
-           call=None, rebuild=None):
+           call=None, rebuild=None, checks=()):
     """Record the factory, its parameters, initial state, event times and kernel.
 
     ``kernel`` is the block's :class:`~hysteresis_ftc._kernel.Kernel`, the fast
@@ -25,7 +25,10 @@ def attach(sys, *, factory, params, x0=(), events=(), kernel=None, declared=None
     entries of ``params`` (the names a study varies), and ``call`` the
     public factory with its arguments ``(fn, args, kwargs)``, from which the
     block is made again with other values (``rebuild(**changes)`` does it
-    when the arguments are not the parameters themselves).
+    when the arguments are not the parameters themselves). ``checks`` are
+    callables ``check(t_final)`` that :func:`hysteresis_ftc.simulate` runs
+    before the first step (a drifting effectiveness must stay in its domain
+    over the horizon); each raises ``ValueError`` naming what fails.
     """
     setattr(sys, _ATTR, {
         "factory": factory,
@@ -36,6 +39,7 @@ def attach(sys, *, factory, params, x0=(), events=(), kernel=None, declared=None
         "declared": None if declared is None else tuple(declared),
         "call": call,
         "rebuild": rebuild,
+        "checks": tuple(checks),
     })
     return sys
 

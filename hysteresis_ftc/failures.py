@@ -171,7 +171,7 @@ class Drifting:
             k = int(np.argmax(bad))
             raise ValueError(
                 f"The 'rho' parameter of Drifting must stay in (0, 1] while the "
-                f"drift lasts; rho(t) = {self.rho} is {r[k]!r} at t = {times[k]:.6g} s.")
+                f"drift lasts; rho(t) = {self.rho} is {float(r[k])!r} at t = {times[k]:.6g} s.")
 
 
 @dataclass(frozen=True)

@@ -2,6 +2,7 @@
 
 from __future__ import annotations
 
+import functools
 import math
 
 import numpy as np
@@ -93,4 +94,11 @@ def failure_switch(*, name="failure", failure=None):
                          for _, _, f in pieces]),
         "u_k": np.array([f.value if isinstance(f, Stuck) else 0.0 for _, _, f in pieces]),
     }
-    return LAW.build(name, values, drifts, info=dict(failure=failure))
+    checks = [functools.partial(_check_drift, f, s, e) for s, e, f in pieces
+              if isinstance(f, Drifting)]
+    return LAW.build(name, values, drifts, info=dict(failure=failure), checks=checks)
+
+
+def _check_drift(failure, start, end, t_final):
+    """A drifting effectiveness stays in (0, 1] while it lasts within the horizon."""
+    failure.check_on(start, min(end, t_final))

@@ -17,7 +17,12 @@ more belong to the loop itself:
     the parameter of that reading's factory in :mod:`hysteresis_ftc.gains`
     (``gain.k``, ``gain.p``, ``gain.g``);
 ``case``
-    the paper's failure case 1, 2 or 3 (loops made with :meth:`Loop.paper`).
+    the paper's failure case 1, 2 or 3 (loops made with :meth:`Loop.paper`);
+``<keyword>`` of a choice
+    the name of one of the alternatives given for a keyword of
+    ``closed_loop`` (``Loop.paper(1, choices={"actuators": {"bouc_wen": {},
+    "backlash_like": [...]}})`` takes ``actuators = "backlash_like"``); the
+    names of the blocks then follow the alternative (``actuator1.alpha``).
 
 :meth:`Loop.names` lists the names a loop accepts and :meth:`Loop.check`
 validates a set of runs before any starts, with the blocks' own validation.
@@ -90,6 +95,8 @@ def _recipe(value):
     """Blocks in a keyword replaced by their factory call, for pickling."""
     if isinstance(value, (list, tuple)):
         return type(value)(_recipe(v) for v in value)
+    if isinstance(value, dict):
+        return {k: _recipe(v) for k, v in value.items()}
     info = block_info(value) if hasattr(value, "nstates") else None
     if info is not None and info.get("call") is not None:
         return ("__block__", info["call"])
@@ -102,6 +109,8 @@ def _unrecipe(value):
         return fn(*args, **kwargs)
     if isinstance(value, (list, tuple)):
         return type(value)(_unrecipe(v) for v in value)
+    if isinstance(value, dict):
+        return {k: _unrecipe(v) for k, v in value.items()}
     return value
 
 
@@ -112,6 +121,11 @@ class Loop:
     ----------
     model : StrictFeedbackModel
         The plant class the controller is designed for.
+    choices : dict, optional
+        Named alternatives for keywords of ``closed_loop``: ``{keyword:
+        {name: value}}``, the first alternative being the loop's own. A
+        study then varies ``keyword`` over the names, for example the
+        actuator model or the failure scenario.
     **kwargs
         Keywords of :func:`hysteresis_ftc.systems.closed_loop` (``a``,
         ``c``, ``Gamma``, ``actuators``, ``failures``, ``lag``, ``gain``,
@@ -136,25 +150,28 @@ class Loop:
     (0.4, 0.0005)
     """
 
-    def __init__(self, model, **kwargs):
+    def __init__(self, model, *, choices=None, **kwargs):
         if not isinstance(model, StrictFeedbackModel):
             raise TypeError("The 'model' parameter of Loop must be a "
                             f"StrictFeedbackModel. Got {model!r} instead.")
         self.model = model
         self._paper_case = None
         self.kwargs = dict(kwargs)
+        self.choices = _check_choices(choices)
         self._fixed = {}
         self.token = uuid.uuid4().hex
         self._init_base()
 
     @classmethod
-    def paper(cls, case, *, gain="bounded", **overrides):
+    def paper(cls, case, *, gain="bounded", choices=None, **overrides):
         """The loop of the paper's Case ``case`` with the values (26).
 
         Parameters
         ----------
         case : {1, 2, 3}
         gain : str, dict or HighGain, default="bounded"
+        choices : dict, optional
+            Named alternatives of keywords; see :class:`Loop`.
         **overrides
             Keywords of :func:`~hysteresis_ftc.systems.closed_loop` replacing
             the paper's values.
@@ -166,39 +183,68 @@ class Loop:
                       failures=_paper.failures(case), gain=gain,
                       name=f"paper_case{case}")
         kwargs.update(overrides)
-        loop = cls(_paper.model(), **kwargs)
-        loop._paper_case = (case, gain, dict(overrides))
+        loop = cls(_paper.model(), choices=choices, **kwargs)
+        loop._paper_case = (case, gain, dict(overrides), choices)
         loop.token = f"paper-{case}-{gain!r}-{overrides!r}"
+        if choices:
+            loop.token += f"-{_jsonable(choices)!r}"
         return loop
 
     def _init_base(self):
-        kw = dict(self.kwargs)
-        self._gain = _gain_spec(kw.pop("gain", "bounded"))
-        self._system = closed_loop(self.model, gain=_build_gain(*self._gain), **kw)
-        entries, self._aliases = loop_parameters(self._system)
-        self._entries = {name: (value, p) for name, value, p in entries}
-        names = list(self._entries) + ["gain"] + [f"gain.{_gain_param(k)[0]}"
+        self._gain = _gain_spec(self.kwargs.get("gain", "bounded"))
+        self._systems = {}
+        combos = [()]
+        for alternatives in self.choices.values():
+            combos = [c + (a,) for c in combos for a in alternatives]
+        names = []
+        for combo in combos:
+            _, entries, _ = self._loop_of(combo)
+            names += list(entries)
+        self._system, self._entries, self._aliases = self._loop_of(self._base_combo())
+        names += list(self.choices) + ["gain"] + [f"gain.{_gain_param(k)[0]}"
                                                   for k in _GAINS]
         self._names = tuple(dict.fromkeys(names + ["case"]))
 
+    def _base_combo(self):
+        return tuple(next(iter(alternatives)) for alternatives in self.choices.values())
+
+    def _loop_of(self, combo):
+        """``(system, entries, aliases)`` of the loop with the alternatives ``combo``."""
+        hit = self._systems.get(combo)
+        if hit is None:
+            kw = dict(self.kwargs)
+            kw.pop("gain", None)
+            for keyword, name in zip(self.choices, combo):
+                kw[keyword] = self.choices[keyword][name]
+            system = closed_loop(self.model, gain=_build_gain(*self._gain), **kw)
+            entries, aliases = loop_parameters(system)
+            hit = self._systems[combo] = (
+                system, {name: (value, p) for name, value, p in entries}, aliases)
+        return hit
+
     def __getstate__(self):
         state = dict(self.__dict__)
-        for key in ("_system", "_entries", "_aliases", "_names"):
+        for key in ("_system", "_systems", "_entries", "_aliases", "_names"):
             state.pop(key, None)
         if self._paper_case is not None:
-            state["model"] = state["kwargs"] = None
+            state["model"] = state["kwargs"] = state["choices"] = None
+            case, gain, overrides, choices = self._paper_case
+            state["_paper_case"] = (case, gain, _recipe(overrides), _recipe(choices))
         else:
-            state["kwargs"] = {k: _recipe(v) for k, v in self.kwargs.items()}
+            state["kwargs"] = _recipe(self.kwargs)
+            state["choices"] = _recipe(self.choices)
         return state
 
     def __setstate__(self, state):
         self.__dict__.update(state)
         if self._paper_case is not None:
-            case, gain, overrides = self._paper_case
-            fresh = Loop.paper(case, gain=gain, **overrides)
-            self.model, self.kwargs = fresh.model, fresh.kwargs
+            case, gain, overrides, choices = self._paper_case
+            overrides, choices = _unrecipe(overrides), _unrecipe(choices)
+            self._paper_case = (case, gain, overrides, choices)
+            fresh = Loop.paper(case, gain=gain, choices=choices, **overrides)
+            self.model, self.kwargs, self.choices = fresh.model, fresh.kwargs, fresh.choices
         else:
-            self.kwargs = {k: _unrecipe(v) for k, v in self.kwargs.items()}
+            self.kwargs, self.choices = _unrecipe(self.kwargs), _unrecipe(self.choices)
         self._init_base()
 
     # ------------------------------------------------------------------ names
@@ -237,15 +283,22 @@ class Loop:
             return self._fixed[name]
         if name == "case":
             return self._paper_case[0]
+        if name in self.choices:
+            return next(iter(self.choices[name]))
         if name == "gain" or name.startswith("gain."):
             kind, gkw, _ = self._gain
             if name == "gain":
                 return kind
             pname, default = _gain_param(kind)
             return float(gkw.get(pname, default)) if name == f"gain.{pname}" else None
-        return self._entries[name][0]
+        return self._entries[name][0] if name in self._entries else None
 
     def _check_type(self, name, value):
+        if name in self.choices:
+            if not isinstance(value, str) or value not in self.choices[name]:
+                raise ParameterError(f"Parameter {name!r} must be one of "
+                                     f"{list(self.choices[name])}. Got {value!r} instead.")
+            return value
         if name == "case":
             if value not in _paper.CASES or isinstance(value, bool):
                 raise ParameterError(f"Parameter 'case' must be one of "
@@ -303,7 +356,15 @@ class Loop:
         kw = dict(self.kwargs)
         kind, gkw, gobj = self._gain
         gkw = dict(gkw)
+        combo = tuple(canon.get(k, base) for k, base in zip(self.choices,
+                                                            self._base_combo()))
+        system, entries, _ = self._loop_of(combo)
+        for keyword, name in zip(self.choices, combo):
+            kw[keyword] = self.choices[keyword][name]
         failures = None
+        if "case" in canon and "failures" in self.choices:
+            raise ParameterError("Parameters 'case' and 'failures' both choose the "
+                                 "failures; give one of them.")
         if "case" in canon:
             failures = _paper.failures(canon["case"])
             kw["name"] = f"paper_case{canon['case']}"
@@ -317,10 +378,15 @@ class Loop:
                         f"Parameter {name!r} does not apply to the {kind!r} gain, whose "
                         f"parameter is 'gain.{pname}'.")
                 gkw[pname], gobj = value, None
-        block_values = {n: v for n, v in canon.items()
-                        if n not in ("case", "gain") and not n.startswith("gain.")}
+        block_values = {n: v for n, v in canon.items() if n not in ("case", "gain")
+                        and n not in self.choices and not n.startswith("gain.")}
+        stray = [n for n in block_values if n not in entries]
+        if stray:
+            chosen = ", ".join(f"{k} = {v!r}" for k, v in zip(self.choices, combo))
+            raise ParameterError(f"Parameter {', '.join(map(repr, stray))} does not apply "
+                                 f"to the loop with {chosen}.")
         try:
-            kw = apply_parameters(kw, self._system, block_values, failures=failures)
+            kw = apply_parameters(kw, system, block_values, failures=failures)
         except KeyError as exc:
             bad = ", ".join(f"'{n}'" for n in block_values if n.startswith("failure"))
             raise ParameterError(f"Parameter {bad} does not apply: {exc.args[0]}"
@@ -394,25 +460,52 @@ class Loop:
     def describe(self):
         """A JSON-ready description of the loop, for the saved specification."""
         if self._paper_case is not None:
-            case, gain, overrides = self._paper_case
+            case, gain, overrides, _ = self._paper_case
             out = {"case": case, "gain": _jsonable(gain)}
             if overrides:
                 out["overrides"] = {k: _jsonable(v) for k, v in overrides.items()}
         else:
             out = {"model": repr(self.model),
                    "kwargs": {k: _jsonable(v) for k, v in self.kwargs.items()}}
+        if self.choices:
+            out["choices"] = _jsonable(self.choices)
         if self._fixed:
             out["set"] = {k: _jsonable(v) for k, v in self._fixed.items()}
         return out
 
     def __repr__(self):
         if self._paper_case is not None:
-            case, gain, overrides = self._paper_case
+            case, gain, overrides, choices = self._paper_case
             extra = "".join(f", {k}={v!r}" for k, v in overrides.items())
+            if choices:
+                extra += f", choices={sorted(choices)}"
             text = f"Loop.paper({case}, gain={gain!r}{extra})"
         else:
             text = f"Loop({self.model!r}, ...)"
         return text + (f".fix({self._fixed!r})" if self._fixed else "")
+
+
+def _check_choices(choices):
+    """``{keyword: {name: value}}`` for keywords of ``closed_loop``."""
+    if choices is None:
+        return {}
+    keywords = set(inspect.signature(closed_loop).parameters) - {"model"}
+    if not isinstance(choices, dict):
+        raise TypeError(f"The 'choices' parameter of Loop must be a dict of closed_loop "
+                        f"keywords to dicts of alternatives. Got {choices!r} instead.")
+    out = {}
+    for keyword, alternatives in choices.items():
+        if keyword not in keywords:
+            raise ValueError(f"The 'choices' parameter of Loop must name keywords of "
+                             f"closed_loop ({', '.join(sorted(keywords))}). Got "
+                             f"{keyword!r} instead.")
+        if (not isinstance(alternatives, dict) or not alternatives
+                or not all(isinstance(k, str) for k in alternatives)):
+            raise TypeError(f"The alternatives of {keyword!r} in the 'choices' parameter "
+                            f"of Loop must be a non-empty dict of names to values. Got "
+                            f"{alternatives!r} instead.")
+        out[keyword] = dict(alternatives)
+    return out
 
 
 def _extremes(runs, names):

@@ -125,7 +125,8 @@ def parse(data, source="<spec>"):
     if not out["study"]["name"]:
         c.error("study.name", "must not be empty")
 
-    lp = c.table(data["loop"], "loop", ("case", "factory", "gain", "set"))
+    lp = c.table(data["loop"], "loop", ("case", "factory", "gain", "set", "actuators",
+                                        "failures", "choices"))
     loop = {}
     if ("case" in lp) == ("factory" in lp):
         c.error("loop.case", "or 'loop.factory' is required (exactly one of them)")
@@ -152,6 +153,25 @@ def parse(data, source="<spec>"):
         if not (isinstance(v, (str, numbers.Real)) and not isinstance(v, bool)):
             c.error(qualified_key("loop", "set", k), f"must be a number or a string; got {v!r}")
     loop["set"] = dict(loop_set)
+    if "actuators" in lp:
+        acts = lp["actuators"]
+        if not (isinstance(acts, dict) or (isinstance(acts, list) and acts
+                                           and all(isinstance(a, dict) for a in acts))):
+            c.error("loop.actuators", f"must be a table {{ model = ..., <keywords> }} or "
+                    f"an array of them, one per actuator; got {acts!r}")
+        loop["actuators"] = acts
+    if "failures" in lp:
+        if not isinstance(lp["failures"], list):
+            c.error("loop.failures", f"must be an array with one entry per actuator; got "
+                    f"{lp['failures']!r}")
+        loop["failures"] = lp["failures"]
+    choices = c.table(lp.get("choices", {}), "loop.choices", ("actuators", "failures"))
+    for keyword, alternatives in choices.items():
+        key = f"loop.choices.{keyword}"
+        if not isinstance(alternatives, dict) or not alternatives:
+            c.error(key, f"must be a table of named alternatives; got {alternatives!r}")
+    if choices:
+        loop["choices"] = {k: dict(v) for k, v in choices.items()}
     out["loop"] = loop
 
     sim = c.table(data.get("simulation", {}), "simulation",

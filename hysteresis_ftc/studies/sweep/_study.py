@@ -11,7 +11,7 @@ import traceback
 from pathlib import Path
 
 from ..._simulate import SimulationError, simulate
-from . import _spec
+from . import _objects, _spec
 from ._designs import DESIGNS, Design, LocalSensitivity
 from ._engines import DaskEngine, batches, get_engine
 from ._loop import Loop, ParameterError
@@ -446,6 +446,38 @@ def run_study(study, out=None, **kwargs):
     return study.run(out, **kwargs)
 
 
+def _with_objects(c, loop, lp):
+    """``loop`` with the actuators, failures and choices of the ``[loop]`` table."""
+    m = loop.model.m
+    convert = {"actuators": _objects.actuators_from_spec,
+               "failures": _objects.failures_from_spec}
+    overrides, choices = {}, {}
+    for keyword in ("actuators", "failures"):
+        if keyword in lp:
+            try:
+                overrides[keyword] = convert[keyword](lp[keyword], m)
+            except (TypeError, ValueError) as exc:
+                c.error(f"loop.{keyword}", f"is not usable: {exc}")
+    for keyword, alternatives in lp.get("choices", {}).items():
+        choices[keyword] = {}
+        for name, value in alternatives.items():
+            try:
+                choices[keyword][name] = convert[keyword](value, m)
+            except (TypeError, ValueError) as exc:
+                c.error(_spec.qualified_key("loop", "choices", keyword, name),
+                        f"is not usable: {exc}")
+    if not overrides and not choices:
+        return loop
+    try:
+        if "case" in lp:
+            return Loop.paper(lp["case"], gain=lp["gain"], choices=choices or None,
+                              **overrides)
+        return Loop(loop.model, choices=choices or None, **{**loop.kwargs, **overrides})
+    except (TypeError, ValueError) as exc:
+        c.error("loop.choices" if choices else f"loop.{next(iter(overrides))}",
+                f"does not make a loop: {exc}")
+
+
 def study_from_spec(spec, source="<spec>"):
     """The :class:`~hysteresis_ftc.studies.sweep.Study` of a parsed spec.
 
@@ -464,6 +496,7 @@ def study_from_spec(spec, source="<spec>"):
             c.error("loop.factory", f"could not make a Loop: {exc}")
         if not isinstance(loop, Loop):
             c.error("loop.factory", f"must return a Loop; got {loop!r}")
+    loop = _with_objects(c, loop, lp)
     for name, value in lp["set"].items():
         try:
             loop = loop.fix({name: value})

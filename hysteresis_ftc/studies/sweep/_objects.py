@@ -1,0 +1,98 @@
+"""Actuators and failures written in a study file, made into the toolbox's objects.
+
+A study file names an actuator by its *model*, a factory of
+:mod:`hysteresis_ftc.blocks` without the ``_actuator`` suffix (``"bouc_wen"``,
+``"backlash_like"``, ``"prandtl_ishlinskii"``) or a ``"module:function"``
+that makes a block, and gives the factory's keywords beside it::
+
+    actuators = { model = "backlash_like", alpha = 1.0, c = 3.1635, B1 = 0.345 }
+
+A failure is a table whose ``kind`` is a class of :mod:`hysteresis_ftc.failures`
+with its fields (``{ kind = "Stuck", at = 3.0, value = 40.0 }``; a drifting
+``rho`` is an expression of ``t`` in a string; an ``Intermittent`` holds its
+``failure`` as a table), ``"none"`` is a healthy actuator, and an array of
+tables is a sequence. The models and kinds are read from the packages, so a
+new actuator model or failure class is usable here without a line added.
+"""
+
+from __future__ import annotations
+
+import importlib
+import inspect
+
+import sympy as sp
+
+from ... import blocks, failures as _failures
+
+__all__ = ["MODELS", "KINDS", "actuator_from_spec", "actuators_from_spec",
+           "failures_from_spec"]
+
+#: Actuator models of the hysteresis library, by the name a study file uses.
+MODELS = {name[:-len("_actuator")]: getattr(blocks, name) for name in blocks.__all__
+          if name.endswith("_actuator")}
+#: Failure classes, by the name a study file uses.
+KINDS = {name: getattr(_failures, name) for name in _failures.__all__
+         if inspect.isclass(getattr(_failures, name))
+         and hasattr(getattr(_failures, name), "PARAMS")}
+
+
+def _factory(model):
+    if model in MODELS:
+        return MODELS[model]
+    if isinstance(model, str) and ":" in model:
+        mod, _, attr = model.partition(":")
+        try:
+            obj = importlib.import_module(mod)
+            for part in attr.split("."):
+                obj = getattr(obj, part)
+        except (ImportError, AttributeError) as exc:
+            raise ValueError(f"the actuator model {model!r} cannot be imported: "
+                             f"{exc}") from exc
+        return obj
+    raise ValueError(f"the actuator model must be one of {sorted(MODELS)} or a "
+                     f"'module:function'; got {model!r}")
+
+
+def actuator_from_spec(spec, j):
+    """Actuator ``j`` (0-based) from a table ``{model = ..., <keywords>}``."""
+    if not isinstance(spec, dict) or "model" not in spec:
+        raise ValueError(f"an actuator must be a table with a 'model' key and the "
+                         f"model's keywords; got {spec!r}")
+    kwargs = {k: v for k, v in spec.items() if k != "model"}
+    return _factory(spec["model"])(name=f"actuator{j + 1}", **kwargs)
+
+
+def actuators_from_spec(spec, m):
+    """The ``m`` actuators of one table (for all) or an array of ``m`` tables."""
+    if isinstance(spec, dict):
+        return [actuator_from_spec(spec, j) for j in range(m)]
+    if not isinstance(spec, list) or len(spec) != m:
+        raise ValueError(f"actuators must be a table or an array of m = {m} tables; "
+                         f"got {spec!r}")
+    return [actuator_from_spec(s, j) for j, s in enumerate(spec)]
+
+
+def _failure(spec):
+    if spec == "none" or spec is None:
+        return None
+    if isinstance(spec, list):
+        return [_failure(s) for s in spec]
+    if not isinstance(spec, dict) or spec.get("kind") not in KINDS:
+        raise ValueError(f"a failure must be \"none\", a table whose kind is one of "
+                         f"{sorted(KINDS)}, or an array of such tables; got {spec!r}")
+    fields = {k: v for k, v in spec.items() if k != "kind"}
+    if spec["kind"] == "Intermittent" and "failure" in fields:
+        fields["failure"] = _failure(fields["failure"])
+    if spec["kind"] == "Drifting" and isinstance(fields.get("rho"), str):
+        t = sp.Symbol("t")
+        fields["rho"] = sp.sympify(fields["rho"], locals={"t": t})
+        fields["t"] = t
+    return KINDS[spec["kind"]](**fields)
+
+
+def failures_from_spec(spec, m):
+    """The failure patterns of the ``m`` actuators from an array of ``m`` entries."""
+    if not isinstance(spec, list) or len(spec) != m:
+        raise ValueError(f"failures must be an array of m = {m} entries (\"none\", a "
+                         f"failure table, or an array of them); got {spec!r}")
+    return [_failure(s) for s in spec]
