@@ -135,21 +135,26 @@ def study_metrics(response, *, window=1.0, failure_times=None, recovery_tol=0.05
     Returns
     -------
     dict of str to float
-        ``ise`` (integral of ``e^2``), ``max_abs_e_final`` (max ``|e|`` over
-        the final window), ``uc_peak[j]`` and ``uc_tv[j]`` (peak of
-        ``|uc_j|`` and its total variation, a chattering measure),
+        ``ise`` (integral of ``e^2``), ``rms_e``, ``max_abs_e_final`` (max
+        ``|e|`` over the final window), ``uc_peak[j]`` and ``uc_tv[j]`` (peak
+        of ``|uc_j|`` and its total variation, a chattering measure), the
+        same of the actuator outputs after failure, ``u_peak[j]`` and
+        ``u_tv[j]``,
         ``recovery_failure<j+1>`` (time from the failure of actuator ``j``
         until ``|e| <= recovery_tol`` for good, up to the next failure),
         ``a_hat_final[i]``, ``k_hat_final[i]`` (final estimates).
     """
     out = response.outputs
+    e = np.asarray(out["e"], dtype=float)
     row = {"ise": integral_squared_error(response),
+           "rms_e": float(np.sqrt(np.mean(e ** 2))),
            "max_abs_e_final": max_error_final(response, window=window)}
-    for lab in _labels(response, "uc"):
-        j = lab[3:-1]
-        sig = np.asarray(out[lab])
-        row[f"uc_peak[{j}]"] = float(np.max(np.abs(sig)))
-        row[f"uc_tv[{j}]"] = total_variation(sig)
+    for base in ("uc", "u"):
+        for lab in _labels(response, base):
+            j = lab[len(base) + 1:-1]
+            sig = np.asarray(out[lab])
+            row[f"{base}_peak[{j}]"] = float(np.max(np.abs(sig)))
+            row[f"{base}_tv[{j}]"] = total_variation(sig)
     times = dict(failure_times or {})
     instants = sorted(times.values())
     for j, at in sorted(times.items()):

@@ -14,7 +14,7 @@ from ._registry import (describe as describe, load_builtin as load_builtin,
                         spec_path as spec_path)
 
 MODULES = ("actuator_lag", "adaptation_gain", "case3_robustness", "gain_readings",
-            "sampled_data")
+           "hysteresis_models", "sampled_data")
 
 __all__ = ["describe", "load_builtin", "names", "run_builtin", "spec_path", *MODULES]
 

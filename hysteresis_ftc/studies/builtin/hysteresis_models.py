@@ -1,0 +1,73 @@
+"""Built-in study: the paper's design under other hysteresis models and failures.
+
+The paper proves its design for Bouc-Wen actuators (2) that fail once and
+for good (Remark 1). The study file ``specs/hysteresis_models.toml`` runs
+the paper's controller, with the design values (26), on a grid of
+
+* three actuator models: the Section 5 Bouc-Wen actuators; the
+  backlash-like model of Su et al. (2000) with their values, a special case
+  of (2) outside its domain ``mu2 >= 0``; and a Prandtl-Ishlinskii model of
+  four plays scaled to the Section 5 actuator (same slope far from a
+  reversal, same loop height), which is rate independent and not smooth,
+  and whose loops turn the other way;
+* five failure patterns: Cases 1-3, an intermittent failure (``u1`` stuck
+  at 45 from 3 s, healthy again from 6 s) and a sequence (``u1`` at 50 %
+  from 2 s then stuck at 10 from 5 s, ``u2`` at 60 % from 7 s);
+
+and records the error floor (``max_abs_e_final``), the rms error, and the
+peak and total variation of the actuator outputs ``u`` and the commands
+``uc``. :func:`plot` draws the error floor and the peak actuator output
+as heat maps, models against failures.
+"""
+
+from __future__ import annotations
+
+from ..sweep import plot_heatmap
+from ._registry import run_builtin
+
+__all__ = ["run", "plot", "NAME"]
+
+NAME = "hysteresis_models"
+
+
+def run(out=None, *, engine="joblib", workers=None, progress=True, **overrides):
+    """Run the study; returns a :class:`~hysteresis_ftc.studies.sweep.StudyResult`.
+
+    Parameters
+    ----------
+    out : path, optional
+        Output folder (resumed if interrupted).
+    engine, workers, progress
+        See :meth:`~hysteresis_ftc.studies.sweep.Study.run`.
+    **overrides
+        ``t_final``, ``n_points``, ``parameters``, ... (see
+        :func:`~hysteresis_ftc.studies.builtin.load_builtin`).
+    """
+    return run_builtin(NAME, out, engine=engine, workers=workers, progress=progress,
+                       **overrides)
+
+
+def plot(result, ax=None):
+    """Error floor and peak actuator output, models against failure patterns.
+
+    Parameters
+    ----------
+    result : StudyResult
+        From :func:`run`.
+    ax : pair of matplotlib Axes, optional
+        Where to draw; a new figure with two panels by default.
+
+    Returns
+    -------
+    numpy.ndarray of Axes
+    """
+    import matplotlib.pyplot as plt
+
+    if ax is None:
+        _, ax = plt.subplots(1, 2, figsize=(11.0, 4.2), layout="constrained")
+    for a, metric, title in zip(ax, ("max_abs_e_final", "u_peak[0]"),
+                                ("error floor max |e| over the last second",
+                                 "peak |u_1| (actuator output)")):
+        plot_heatmap(result, metric, x="failures", y="actuators", ax=a)
+        a.set_title(title)
+    return ax
