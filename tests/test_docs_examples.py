@@ -2,7 +2,10 @@
 
 The scripts in ``docs/examples/plot_*.py`` are executed by sphinx-gallery at
 build time; running them here too means an example that breaks fails the
-test suite, not only the docs build.
+test suite, not only the docs build. Each figure they draw has a y label on
+every axis that holds data, and no text reaching outside the figure (the
+gallery saves figures as they are, so a clipped label is clipped in the
+page).
 """
 
 from __future__ import annotations
@@ -19,6 +22,8 @@ import pytest
 matplotlib.use("Agg")
 
 import matplotlib.pyplot as plt  # noqa: E402
+
+from _figures import clipped_texts, data_axes  # noqa: E402
 
 EXAMPLES = Path(__file__).resolve().parent.parent / "docs" / "examples"
 SCRIPTS = sorted(EXAMPLES.glob("plot_*.py"))
@@ -62,6 +67,11 @@ def test_example_runs_headless(script, monkeypatch):
         for num in made:
             fig = plt.figure(num)
             assert any(ax.has_data() for ax in fig.axes), f"empty figure in {script.name}"
+            # sphinx-gallery saves the figure as it is: every label inside it
+            assert clipped_texts(fig) == [], f"figure {num} of {script.name} clips"
+            for ax in data_axes(fig):
+                assert ax.get_ylabel(), (f"an axis without a y label in figure {num} "
+                                         f"of {script.name}: {ax.get_title()!r}")
     finally:
         plt.close("all")
     assert os.environ["MPLBACKEND"] == "Agg"

@@ -31,7 +31,7 @@ c1 = paper.PARAMETERS["c"][0]
 Gammas = [5e-4, 5e-3, 5e-2]
 runs = {G: run_case(1, t_final=4.0, n_points=801, Gamma=G) for G in Gammas}
 
-fig, axes = plt.subplots(2, 1, figsize=(7, 6), sharex=True)
+fig, axes = plt.subplots(2, 1, figsize=(7, 6), layout="constrained", sharex=True)
 for G, resp in runs.items():
     axes[0].semilogy(resp.time, np.abs(resp.outputs["e"]) + 1e-12, lw=0.8,
                      label=rf"$\Gamma = {G:g}$")
@@ -62,9 +62,10 @@ for G, resp in runs.items():
     print(f"Gamma = {G:<7g} max |e| on [3, 4] s = {floor:.2e}   "
           f"a_hat(4) = {a_hat:.4f}   first-step residual = {predicted[-1]:.2e}")
 
-fig, ax = plt.subplots(figsize=(6, 3.6))
+fig, ax = plt.subplots(figsize=(6, 3.6), layout="constrained")
 ax.loglog(Gammas, floors, "o-", label="max $|e|$ over the last second")
 ax.loglog(Gammas, predicted, "s--", label=r"$|\theta - \hat a(T)| \cdot 2 / c_1$")
-ax.set(xlabel=r"$\Gamma$", title="error floor against the adaptation gain")
+ax.set(xlabel=r"adaptation gain $\Gamma$", ylabel="error floor",
+       title="error floor against the adaptation gain")
 ax.legend(fontsize=8)
 ax.grid(True, which="both", alpha=0.3)

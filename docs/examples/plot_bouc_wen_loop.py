@@ -55,7 +55,7 @@ def drive(omega, periods=3, n=1500):
 # ----------------------------
 # A Bouc-Wen hysteresis depends on the path of its input, not on its speed:
 # the same loop comes out at two frequencies a decade apart.
-fig, axes = plt.subplots(1, 2, figsize=(9, 3.8))
+fig, axes = plt.subplots(1, 2, figsize=(9, 3.8), layout="constrained")
 for omega, style in [(1.0, "-"), (10.0, "--")]:
     t, uc, zeta, v = drive(omega)
     axes[0].plot(uc, zeta, style, label=rf"$\omega = {omega:g}$ rad/s")
@@ -97,11 +97,11 @@ uc_dot = sum(A * w * np.cos(w * t) for A, w in zip(amps, freqs))
 resp = ct.input_output_response(actuator, t, [uc, uc_dot], X0=[0.0],
                                 solve_ivp_kwargs=dict(rtol=1e-8, atol=1e-10,
                                                       max_step=t[1]))
-fig, ax = plt.subplots(figsize=(7, 3.2))
+fig, ax = plt.subplots(figsize=(7, 3.2), layout="constrained")
 ax.plot(t, resp.states[0], label=r"$\zeta(t)$")
 ax.axhline(1.0, color="k", lw=0.8, ls=":", label="bound $1/\\chi_1$")
 ax.axhline(-1.0, color="k", lw=0.8, ls=":")
-ax.set(xlabel="t [s]", title="hysteretic state under an irregular command")
+ax.set(xlabel="t [s]", ylabel=r"$\zeta$", title="hysteretic state under an irregular command")
 ax.legend(loc="lower right", fontsize=8)
 ax.grid(True, alpha=0.3)
 print(f"max |zeta| = {np.max(np.abs(resp.states[0])):.6f}")

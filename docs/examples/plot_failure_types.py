@@ -55,7 +55,7 @@ for label, failure in scenarios.items():
 # shows the failure itself; the second actuator takes over the load
 # (``u[1]``), which is what Assumption 2 asks for: at most :math:`m - 1`
 # actuators may be stuck at once.
-fig, axes = plt.subplots(3, 1, figsize=(7, 7.5), sharex=True)
+fig, axes = plt.subplots(3, 1, figsize=(7, 7.5), layout="constrained", sharex=True)
 for label, resp in responses.items():
     t, out = resp.time, resp.outputs
     axes[0].plot(t, out["e"], label=label)

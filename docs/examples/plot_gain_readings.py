@@ -36,7 +36,7 @@ for name, g in readings.items():
           f"{g.integral_condition!s:5s} {g.description}")
 
 t = np.linspace(0.0, 10.0, 501)
-fig, ax = plt.subplots(figsize=(7, 3.4))
+fig, ax = plt.subplots(figsize=(7, 3.4), layout="constrained")
 for name, g in readings.items():
     ax.semilogy(t, [g.value(s) for s in t], label=name)
 ax.set(xlabel="t [s]", ylabel=r"$e^{f(t)}$", title="the gain of (8)")
@@ -66,7 +66,7 @@ except hf.SimulationError as exc:
     print(f"the literal gain at t = {stop:.3f} s is {g.value(stop):.3g}; "
           f"at 2.5 s it would be {g.value(2.5):.3g}")
 
-fig, axes = plt.subplots(2, 1, figsize=(7, 6), sharex=True)
+fig, axes = plt.subplots(2, 1, figsize=(7, 6), layout="constrained", sharex=True)
 for name, resp in runs.items():
     axes[0].semilogy(resp.time, np.abs(resp.outputs["e"]) + 1e-12, lw=0.8,
                      label=name)

@@ -82,7 +82,7 @@ print(f"input played: {np.unique(cex.x).tolist()}; stored run reaches "
       f"|xi| = {abs(cex.xi[0, -1]):.3g} at t = {cex.time[-1]:.6f} s; "
       f"exact escape time ln 2 = {t_exact:.6f} s")
 
-fig, ax = plt.subplots(figsize=(7, 4))
+fig, ax = plt.subplots(figsize=(7, 4), layout="constrained")
 ax.semilogy(cex.time, cex.xi[0], lw=2,
             label=f"counterexample, $\\xi_0 = {xi0:g}$")
 t_ex = np.linspace(0.0, 0.999 * t_exact, 400)

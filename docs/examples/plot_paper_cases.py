@@ -35,11 +35,14 @@ responses = {case: run_case(case, t_final=8.0, n_points=801) for case in (1, 2, 
 # ------------------------
 # Each row is one case: output, reference and error on the left (the
 # paper's Figures 1, 3, 5), the actuator outputs on the right (Figures 2, 4,
-# 6). The failures show in :math:`u_1`, :math:`u_2`; the error stays small.
-fig, axes = plt.subplots(3, 2, figsize=(10, 9))
+# 6), zoomed after the start-up so that their steady values read at their
+# own scale (the start-up swing, to about -300, is off that scale; called
+# with three axes, :func:`~hysteresis_ftc.studies.paper.plot_case` also
+# draws the whole run). A dotted line marks each failure instant with what
+# failed. The failures show in :math:`u_1`, :math:`u_2`; the error stays small.
+fig, axes = plt.subplots(3, 2, figsize=(13, 10), layout="constrained")
 for row, case in enumerate((1, 2, 3)):
     plot_case(responses[case], axes=axes[row])
-fig.tight_layout()
 
 # %%
 # The error floor
@@ -47,7 +50,7 @@ fig.tight_layout()
 # The error does not vanish: it settles near :math:`10^{-2}`, the floor
 # that the slow adaptation of the paper's :math:`\Gamma = 0.0005` leaves
 # (:ref:`notes-error-floor`, and the example on the adaptation gain).
-fig, ax = plt.subplots(figsize=(7, 3.2))
+fig, ax = plt.subplots(figsize=(7, 3.2), layout="constrained")
 for case, resp in responses.items():
     ax.semilogy(resp.time, np.abs(resp.outputs["e"]) + 1e-12, lw=0.8,
                 label=f"Case {case}")

@@ -64,18 +64,18 @@ loop = hf.systems.closed_loop(
     failures=[None, Stuck(at=3.0, value=0.5)])
 resp = hf.simulate(loop, 6.0, n_points=601)
 
-fig, axes = plt.subplots(3, 1, figsize=(7, 7.5), sharex=True)
+fig, axes = plt.subplots(3, 1, figsize=(7, 7.5), layout="constrained", sharex=True)
 t, out = resp.time, resp.outputs
 axes[0].plot(t, out["y"], label="$y$")
 axes[0].plot(t, out["y_r"], "--", label="$y_r$")
 axes[0].plot(t, out["e"], label="$e$")
-axes[0].set(title="output, reference and error")
+axes[0].set(ylabel="$y$, $y_r$, $e$", title="output, reference and error")
 axes[1].plot(t, out["xi[0]"], label=r"$\xi$ (zero dynamics)")
 axes[1].plot(t, out["a_hat[0]"], label=r"$\hat a$")
-axes[1].set(title="zero-dynamics state and estimate")
+axes[1].set(ylabel=r"$\xi$, $\hat a$", title="zero-dynamics state and estimate")
 axes[2].plot(t, out["u[0]"], label="$u_1$")
 axes[2].plot(t, out["u[1]"], label="$u_2$ (stuck from 3 s)")
-axes[2].set(title="actuator outputs", xlabel="t [s]")
+axes[2].set(ylabel="$u_j$", title="actuator outputs", xlabel="t [s]")
 for ax in axes:
     ax.axvline(3.0, color="k", lw=0.8, ls=":")
     ax.legend(loc="upper right", fontsize=8)

@@ -67,7 +67,7 @@ for label, resp in [("continuous", continuous), *runs.items()]:
     print(f"{label:24s} {max_abs(resp, 'e', 0.5):.5f}             "
           f"{max_abs(resp, 'e', 3.0):.5f}")
 
-fig, axes = plt.subplots(2, 1, figsize=(7, 6.5), sharex=True)
+fig, axes = plt.subplots(2, 1, figsize=(7, 6.5), layout="constrained", sharex=True)
 axes[0].plot(continuous.time, continuous.outputs["e"], "k", lw=1.5,
              label="continuous")
 for label, resp in runs.items():
@@ -105,4 +105,3 @@ axes[1].set(ylabel="$u_{c1}$", xlabel="t [s]",
             title="command of actuator 1 (stuck at 45 from t = 3 s)")
 for ax in axes:
     ax.grid(True, alpha=0.3)
-fig.tight_layout()

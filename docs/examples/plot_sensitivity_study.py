@@ -47,7 +47,7 @@ print(result.table[columns].to_string(index=False, float_format="%.3g"))
 # left at the end of the horizon by more than an order of magnitude (25
 # times); the integral of the squared error, dominated by the initial
 # transient, changes by a factor of 2 only.
-fig, axes = plt.subplots(1, 3, figsize=(11, 3.6), constrained_layout=True)
+fig, axes = plt.subplots(1, 3, figsize=(11, 3.6), layout="constrained")
 plot_sweep(result, "ise", "adaptation.Gamma", ax=axes[0])
 plot_sweep(result, "max_abs_e_final", "adaptation.Gamma", ax=axes[1])
 plot_sweep(result, "a_hat_final[0]", "adaptation.Gamma", ax=axes[2])

@@ -2,6 +2,8 @@
 
 from __future__ import annotations
 
+import datetime
+import inspect
 import json
 import os
 import time
@@ -9,13 +11,28 @@ from pathlib import Path
 
 import numpy as np
 
-from .._simulate import simulate
+from .._simulate import SimulationError, simulate
 from .._validation import check_int, check_real, fail
 from ..systems import paper as _paper
 from .._files import write_atomic
 from .metrics import paper_metrics
 
-__all__ = ["run_case", "plot_case", "reproduce", "write_json_atomic"]
+__all__ = ["run_case", "plot_case", "failure_label", "solver_options", "reproduce",
+           "write_json_atomic"]
+
+
+def solver_options():
+    """The solver options :func:`run_case` simulates with: :func:`simulate`'s defaults.
+
+    Returns
+    -------
+    dict
+        ``method``, ``rtol``, ``atol``, ``max_step``, ``max_steps``, read
+        from the signature of :func:`hysteresis_ftc.simulate`.
+    """
+    defaults = inspect.signature(simulate).parameters
+    return {k: defaults[k].default for k in ("method", "rtol", "atol", "max_step",
+                                             "max_steps")}
 
 
 def run_case(case, gain="bounded", t_final=10.0, n_points=2001, **overrides):
@@ -37,8 +54,10 @@ def run_case(case, gain="bounded", t_final=10.0, n_points=2001, **overrides):
     Returns
     -------
     control.TimeResponseData
-        With ``response.params`` recording the case, the gain, the horizon
-        and the overrides, and ``response.wall_s`` the wall time.
+        With ``response.params`` recording the case, the gain, the horizon,
+        the solver options (:func:`solver_options`) and the overrides, ``response.wall_s`` the wall time and
+        ``response.system`` the loop simulated (its failures are what
+        :func:`plot_case` marks).
 
     Raises
     ------
@@ -50,25 +69,138 @@ def run_case(case, gain="bounded", t_final=10.0, n_points=2001, **overrides):
     t_final = check_real("run_case", "t_final", t_final, low=0.0, closed="neither")
     n_points = check_int("run_case", "n_points", n_points, low=2)
     loop = _paper.closed_loop_case(case, gain=gain, **overrides)
-    start = time.perf_counter()
-    response = simulate(loop, t_final, n_points=n_points)
-    response.wall_s = time.perf_counter() - start
     gain_name = gain if isinstance(gain, str) else gain.name
-    response.params = dict(case=case, gain=gain_name, t_final=t_final,
-                           n_points=n_points, **{k: repr(v) for k, v in overrides.items()})
+    params = dict(case=case, gain=gain_name, t_final=t_final, n_points=n_points,
+                  solver=solver_options(),
+                  **{k: repr(v) for k, v in overrides.items()})
+    start = time.perf_counter()
+    try:
+        response = simulate(loop, t_final, n_points=n_points)
+    except SimulationError as exc:
+        if exc.response is not None:
+            exc.response.system, exc.response.params = loop, params
+        raise
+    response.wall_s = time.perf_counter() - start
+    response.system, response.params = loop, params
     return response
 
 
-def plot_case(response, axes=None):
-    """Draw the paper's figure pair for one case.
+#: Fraction of the horizon after which the actuator plots zoom on the steady
+#: behaviour (the start-up swing of the high-gain controller is over by then).
+STEADY_AFTER = 0.05
+
+
+def failure_label(failure, actuator):
+    """A short label of what ``failure`` does to actuator ``actuator`` (1-based).
+
+    ``"u2 stuck at 40"``, ``"u1 floating"`` (stuck at 0), ``"u1 at 40 %"``
+    (partial loss of effectiveness); for a failure class it does not know,
+    ``"u1: "`` and the object's ``repr`` when it is short, else its class
+    name.
+
+    Examples
+    --------
+    >>> from hysteresis_ftc.failures import PartialLoss, Stuck
+    >>> failure_label(Stuck(at=3.0, value=40.0), 2), failure_label(PartialLoss(at=6.0, rho=0.4), 1)
+    ('u2 stuck at 40', 'u1 at 40 %')
+    """
+    from ..failures import PartialLoss, Stuck
+
+    u = f"u{actuator}"
+    if isinstance(failure, Stuck):
+        return f"{u} floating" if failure.value == 0 else f"{u} stuck at {failure.value:g}"
+    if isinstance(failure, PartialLoss):
+        return f"{u} at {100 * failure.rho:g} %"
+    text = repr(failure)
+    return f"{u}: {text if len(text) <= 40 else type(failure).__name__}"
+
+
+def _failure_instants(failure):
+    """The instants at which ``failure`` acts: its ``at``, else its ``times``."""
+    for attr in ("at", "times", "events"):
+        value = getattr(failure, attr, None)
+        if value is None:
+            continue
+        values = np.atleast_1d(np.asarray(value, dtype=float)).ravel()
+        return [float(v) for v in values if np.isfinite(v)]
+    return []
+
+
+def _failure_marks(loop):
+    """``[(t, label), ...]`` of the failures recorded on ``loop``, in time order.
+
+    The failures are read from the loop's own record
+    (``block_info(loop)["params"]["failures"]``, one entry per actuator, each
+    ``None``, one failure or a sequence of them); a loop without a record has
+    none.
+    """
+    from .._meta import block_info
+
+    info = block_info(loop) if loop is not None else None
+    entries = (info or {}).get("params", {}).get("failures") or []
+    marks = []
+    for j, entry in enumerate(entries, start=1):
+        for failure in entry if isinstance(entry, (list, tuple)) else [entry]:
+            if failure is None:
+                continue
+            label = failure_label(failure, j)
+            marks += [(t, label) for t in _failure_instants(failure)] or [(None, label)]
+    return sorted(marks, key=lambda m: (m[0] is None, m[0] or 0.0))
+
+
+def _case_title(response, marks):
+    """``"Case 3: u2 stuck at 40 from t = 3 s; u1 at 40 % from t = 6 s"``."""
+    params = getattr(response, "params", None) or {}
+    what = "; ".join(label if t is None else f"{label} from t = {t:g} s"
+                     for t, label in marks) or "no failure"
+    head = f"Case {params['case']}" if "case" in params else getattr(response, "sysname", "")
+    return f"{head}: {what}" if head else what
+
+
+def _mark_failures(ax, marks, t_end):
+    """A dotted vertical line per failure instant, its label above the axes."""
+    for t, label in marks:
+        if t is None or not 0.0 <= t <= t_end:
+            continue
+        ax.axvline(t, color="0.25", ls=":", lw=1.2, zorder=1.5, label="_failure")
+        ax.text(t, 1.01, label, transform=ax.get_xaxis_transform(), ha="center",
+                va="bottom", fontsize=8, color="0.25", gid="failure")
+
+
+def _legend_outside(ax):
+    """The legend right of the axes, where it cannot cover a curve."""
+    ax.legend(loc="upper left", bbox_to_anchor=(1.01, 1.0), borderaxespad=0.0,
+              fontsize=9)
+
+
+def plot_case(response, axes=None, *, loop=None, steady_after=None):
+    """Draw the paper's figure pair for one case, failures marked.
+
+    The first figure holds the output ``y``, the reference ``y_r`` and the
+    error ``e``; the second the actuator outputs ``u_j`` in two panels: the
+    whole run (where the start-up swing of the high-gain terms sets the
+    scale) above, and below the same signals zoomed on their values after
+    ``steady_after``, so that the steady behaviour and the failures read at
+    their own scale. Each failure instant is a dotted vertical line labelled
+    with what failed (``"u2 stuck at 40"``), and the titles say what fails
+    in the case. Legends sit right of the axes, clear of the curves.
 
     Parameters
     ----------
     response : control.TimeResponseData
-        From :func:`run_case`.
-    axes : sequence of 2 matplotlib Axes, optional
-        Where to draw: output, reference and error; actuator outputs
-        ``u_1``, ``u_2``. New figures are made when omitted.
+        From :func:`run_case` (or :func:`hysteresis_ftc.simulate` with
+        ``loop`` given).
+    axes : sequence of 2 or 3 matplotlib Axes, optional
+        Where to draw: the output axes, then either one actuator axes (drawn
+        zoomed after ``steady_after``, the start-up swing off its scale) or
+        two (the whole run, then the zoom). Two new figures are made when
+        omitted.
+    loop : control.InterconnectedSystem, optional
+        The simulated loop, whose recorded failures are marked; by default
+        ``response.system``, which :func:`run_case` sets.
+    steady_after : float, >= 0, optional
+        Start of the zoomed window in seconds; by default
+        :data:`STEADY_AFTER` (5 %) of the horizon.
 
     Returns
     -------
@@ -77,33 +209,68 @@ def plot_case(response, axes=None):
     """
     import matplotlib.pyplot as plt
 
+    t, out = np.asarray(response.time), response.outputs
+    t_end = float(t[-1]) if t.size else 0.0
+    if steady_after is None:
+        steady_after = STEADY_AFTER * t_end
+    steady_after = check_real("plot_case", "steady_after", steady_after, low=0.0)
     if axes is None:
-        figs = [plt.figure(figsize=(6.4, 4.0)) for _ in range(2)]
-        axes = [f.add_subplot() for f in figs]
+        figs = [plt.figure(figsize=(9.0, 4.2), layout="constrained"),
+                plt.figure(figsize=(9.0, 6.0), layout="constrained")]
+        ax_out = figs[0].add_subplot()
+        ax_full, ax_zoom = figs[1].subplots(
+            2, 1, sharex=True, gridspec_kw={"height_ratios": [1, 2]})
     else:
-        if len(axes) != 2:
-            fail("plot_case", "axes", "a sequence of 2 matplotlib Axes", axes)
+        axes = list(axes) if isinstance(axes, (list, tuple, np.ndarray)) else axes
+        if not isinstance(axes, list) or len(axes) not in (2, 3):
+            fail("plot_case", "axes", "a sequence of 2 or 3 matplotlib Axes", axes)
+        ax_out, *act = axes
+        ax_full, ax_zoom = (None, act[0]) if len(act) == 1 else act
         figs = list(dict.fromkeys(ax.figure for ax in axes))
-    t, out = response.time, response.outputs
-    ax = axes[0]
-    ax.plot(t, out["y"], label="$y$")
-    ax.plot(t, out["y_r"], "--", label="$y_r$")
-    ax.plot(t, out["e"], label="$e = y - y_r$")
-    ax.set_xlabel("t [s]")
-    ax.legend(loc="upper right")
-    ax.grid(True, alpha=0.3)
-    ax = axes[1]
-    for lab in response.output_labels:
-        if lab.startswith("u["):
-            j = int(lab[2:-1]) + 1
-            ax.plot(t, out[lab], label=f"$u_{j}$")
-    ax.set_xlabel("t [s]")
-    ax.legend(loc="upper right")
-    ax.grid(True, alpha=0.3)
-    case = getattr(response, "params", {}) or {}
-    if "case" in case:
-        axes[0].set_title(f"Case {case['case']}: output, reference and error")
-        axes[1].set_title(f"Case {case['case']}: actuator outputs")
+    if loop is None:
+        loop = getattr(response, "system", None)
+    marks = _failure_marks(loop)
+    title = _case_title(response, marks)
+
+    ax_out.plot(t, out["y"], label="output $y$")
+    ax_out.plot(t, out["y_r"], "--", label="reference $y_r$")
+    ax_out.plot(t, out["e"], label="error $e = y - y_r$")
+    ax_out.set_ylabel("$y$, $y_r$, $e$")
+    ax_out.set_title(f"{title}\noutput, reference and error", pad=16 if marks else 6)
+
+    labels = [lab for lab in response.output_labels if lab.startswith("u[")]
+    us = {f"$u_{int(lab[2:-1]) + 1}$": np.asarray(out[lab]) for lab in labels}
+    for ax in (a for a in (ax_full, ax_zoom) if a is not None):
+        for name, u in us.items():
+            ax.plot(t, u, label=name)
+        ax.set_ylabel("actuator output $u_j$")
+    if ax_full is not None:
+        ax_full.set_title(f"{title}\nactuator outputs over the whole run",
+                          pad=16 if marks else 6)
+        ax_zoom.set_title(f"zoomed after the start-up, t \u2265 {steady_after:.2g} s",
+                          fontsize=10, pad=16 if marks else 6)
+    else:
+        ax_zoom.set_title(f"{title}\nactuator outputs (zoomed after t = "
+                          f"{steady_after:.2g} s)", pad=16 if marks else 6)
+    steady = t >= steady_after
+    if us and np.any(steady) and steady_after > 0:
+        values = np.concatenate([u[steady] for u in us.values()])
+        low, high = float(values.min()), float(values.max())
+        span = (high - low) or max(1.0, abs(high))
+        low, high = low - 0.08 * span, high + 0.08 * span
+        whole = np.concatenate(list(us.values()))
+        if whole.min() < low or whole.max() > high:
+            ax_zoom.set_ylim(low, high)
+            ax_zoom.axvspan(0.0, steady_after, color="0.85", alpha=0.6, lw=0,
+                            label=f"start-up, off scale\n(range {whole.min():.3g} "
+                                  f"to {whole.max():.3g})")
+    for ax in (a for a in (ax_out, ax_full, ax_zoom) if a is not None):
+        _mark_failures(ax, marks, t_end)
+        ax.grid(True, alpha=0.3)
+        ax.set_xlim(0.0, t_end or None)
+        _legend_outside(ax)
+    ax_out.set_xlabel("time $t$ [s]")
+    ax_zoom.set_xlabel("time $t$ [s]")
     return figs
 
 
@@ -112,11 +279,21 @@ def write_json_atomic(path, data):
     write_atomic(path, json.dumps(data, indent=2, sort_keys=True) + "\n")
 
 
+#: Resolution of the saved figures: 9 in wide at 200 dpi is 1800 px.
+SAVE_DPI = 200
+
+
 def _savefig_atomic(fig, path):
     path = Path(path)
     tmp = path.with_name(path.stem + ".tmp" + path.suffix)
-    fig.savefig(tmp, dpi=120, bbox_inches="tight")
+    fig.savefig(tmp, dpi=SAVE_DPI, bbox_inches="tight")
     os.replace(tmp, path)
+
+
+def _package_version():
+    from .. import __version__
+
+    return __version__
 
 
 def reproduce(out_dir, cases=(1, 2, 3), gain="bounded", t_final=10.0,
@@ -124,14 +301,18 @@ def reproduce(out_dir, cases=(1, 2, 3), gain="bounded", t_final=10.0,
     """Run the paper's cases and write ``fig1.png .. fig6.png`` and ``metrics.json``.
 
     Case ``k`` gives ``fig(2k-1).png`` (output, reference, error) and
-    ``fig(2k).png`` (``u_1``, ``u_2``), numbered as in the paper. A case
-    whose simulation fails is recorded in ``metrics.json`` with its status
-    and message, and the others still run.
+    ``fig(2k).png`` (``u_1``, ``u_2``), numbered as in the paper and drawn
+    by :func:`plot_case`. A case whose simulation fails is recorded in
+    ``metrics.json`` with its status and message, and the others still run.
 
     Returns
     -------
     dict
-        The content of ``metrics.json``: one entry per case.
+        The content of ``metrics.json``: one entry per case (``"case1"``
+        ...), each with the metrics of :func:`~hysteresis_ftc.studies.metrics.paper_metrics`,
+        ``status`` and ``message``, and what produced it: ``gain``,
+        ``t_final``, ``n_points``, ``solver`` (:func:`solver_options`),
+        ``package_version``, ``date`` (UTC, ISO 8601) and ``wall_s``.
     """
     import matplotlib.pyplot as plt
 
@@ -156,14 +337,18 @@ def reproduce(out_dir, cases=(1, 2, 3), gain="bounded", t_final=10.0,
             response = exc.response
             entry = dict(status="failed", message=str(exc), t_reached=exc.t_reached)
         entry["wall_s"] = time.perf_counter() - start
-        entry["gain"] = gain if isinstance(gain, str) else gain.name
+        entry.update(gain=gain if isinstance(gain, str) else gain.name, t_final=t_final,
+                     n_points=n_points, solver=solver_options(),
+                     package_version=_package_version(),
+                     date=datetime.datetime.now(datetime.timezone.utc).isoformat(
+                         timespec="seconds"))
         metrics[key] = entry
         if response is not None and response.time.size > 1:
             figs = plot_case(response)
             if entry["status"] != "ok":
                 for f in figs:
-                    f.axes[0].set_title(f"Case {case} ({entry['gain']}): stopped at "
-                                        f"t = {entry['t_reached']:.3g} s")
+                    f.suptitle(f"the simulation ({entry['gain']} gain) stopped at "
+                               f"t = {entry['t_reached']:.3g} s", color="C3")
             for k, fig in enumerate(figs):
                 _savefig_atomic(fig, out_dir / f"fig{2 * case - 1 + k}.png")
                 plt.close(fig)
