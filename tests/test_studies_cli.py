@@ -6,6 +6,7 @@ import sys
 import textwrap
 
 import pandas as pd
+import pytest
 
 from hysteresis_ftc.cli import main
 
@@ -79,3 +80,130 @@ def test_sweep_takes_the_name_of_a_builtin_study(monkeypatch, tmp_path, capsys):
                  "--no-progress"])
     assert code == 0
     assert "mine: 2 runs" in capsys.readouterr().out
+
+
+# -- a newcomer's mistakes: one error line, exit 2, no traceback ------------------
+
+def _run_cli(*args, timeout=120):
+    return subprocess.run([sys.executable, "-m", "hysteresis_ftc.cli", *args],
+                          capture_output=True, text=True, timeout=timeout)
+
+
+@pytest.mark.parametrize("args, option", [
+    (["reproduce", "--t-final", "-1"], "argument --t-final: must be a number > 0; got '-1'"),
+    (["reproduce", "--t-final", "nan"], "argument --t-final: must be a number > 0"),
+    (["reproduce", "--t-final", "ten"], "argument --t-final: must be a number > 0"),
+    (["sweep", "tiny.toml", "--workers", "0"], "argument --workers: must be an integer >= 1"),
+    (["sweep", "tiny.toml", "--batch-size", "-2"],
+     "argument --batch-size: must be an integer >= 1"),
+], ids=["t_final_negative", "t_final_nan", "t_final_text", "workers_zero", "batch_negative"])
+def test_a_bad_option_value_is_one_error_line_and_exit_2(args, option):
+    proc = _run_cli(*args)
+    assert proc.returncode == 2
+    assert "Traceback" not in proc.stderr
+    lines = proc.stderr.strip().splitlines()
+    assert lines[-1].startswith(f"hysteresis-ftc {args[0]}: error: ")
+    assert option in lines[-1]
+
+
+def test_reproduce_into_a_file_is_an_error_not_a_traceback(tmp_path):
+    target = tmp_path / "results"
+    target.write_text("not a directory")
+    proc = _run_cli("reproduce", "--case", "1", "--t-final", "0.1", "--out", str(target))
+    assert proc.returncode == 2 and "Traceback" not in proc.stderr
+    assert proc.stderr.strip() == (f"hysteresis-ftc reproduce: error: argument --out: "
+                                   f"{str(target)!r} is a file, not a directory")
+
+
+def test_sweep_list_gives_one_line_per_builtin_study(capsys):
+    from hysteresis_ftc.studies import builtin
+
+    assert main(["sweep", "--list"]) == 0
+    lines = capsys.readouterr().out.strip().splitlines()
+    assert len(lines) == 1 + len(builtin.names())
+    for line, (name, description) in zip(lines[1:], builtin.describe().items()):
+        assert line.split()[0] == name and line.endswith(description)
+
+
+def test_sweep_on_an_unknown_name_lists_the_builtin_studies(tmp_path, monkeypatch, capsys):
+    from hysteresis_ftc.studies import builtin
+
+    monkeypatch.chdir(tmp_path)
+    assert main(["sweep", "adaptation-gain"]) == 2
+    err = capsys.readouterr().err
+    assert err.startswith("hysteresis-ftc sweep: error: 'adaptation-gain' is neither a "
+                          "study file nor a built-in study; the built-in studies are:")
+    for name in builtin.names():
+        assert f"\n  {name} " in err
+
+
+def test_sweep_without_a_study_says_what_is_missing(capsys):
+    assert main(["sweep"]) == 2
+    assert "required: STUDY.toml (or --list)" in capsys.readouterr().err
+
+
+def test_sweep_help_documents_the_format_and_points_to_the_docs_page():
+    proc = _run_cli("sweep", "--help")
+    assert proc.returncode == 0
+    text = proc.stdout
+    assert "docs/user_guide/study_files.rst" in text
+    assert "[study]" in text and "[parameters]" in text and "--list" in text
+    assert "_spec" not in text  # no private module
+    from pathlib import Path
+
+    assert (Path(__file__).parent.parent / "docs" / "user_guide" / "study_files.rst").is_file()
+
+
+def test_sweep_plot_draws_every_output(tmp_path):
+    import matplotlib.image
+
+    spec = tmp_path / "tiny.toml"
+    spec.write_text(TINY.replace('design = "oat"',
+                                 'design = "oat"\noutputs = ["ise", "max_abs_e_final", '
+                                 '"uc_peak[0]"]'))
+    out = tmp_path / "out"
+    assert main(["sweep", str(spec), "--engine", "serial", "--out", str(out),
+                 "--no-progress"]) == 0
+    height, width = matplotlib.image.imread(str(out / "plot.png")).shape[:2]
+    assert width >= 1600
+
+
+# -- expected failures: said in the file and in the summary line ----------------
+
+FAILING = TINY.replace('design = "oat"', 'design = "oat"\nexpected_failures = '
+                       '{ count = 1, reason = "the second run has a 1-step limit" }')
+FAILING = FAILING.replace("n_points = 11", "n_points = 11\nmax_steps = 1")
+
+
+def test_expected_failures_are_said_so_in_the_summary(tmp_path, capsys):
+    spec = tmp_path / "failing.toml"
+    spec.write_text(FAILING)
+    code = main(["sweep", str(spec), "--engine", "serial", "--out", str(tmp_path / "o"),
+                 "--no-progress"])
+    assert code == 0
+    out = capsys.readouterr().out
+    assert "tiny: 2 runs, 2 not ok (1 expected: the second run has a 1-step limit;" in out
+    spec.write_text(FAILING.replace("count = 1", "count = 2"))
+    main(["sweep", str(spec), "--engine", "serial", "--out", str(tmp_path / "o2"),
+          "--no-progress"])
+    assert ("tiny: 2 runs, 2 not ok, as expected (the second run has a 1-step limit)"
+            in capsys.readouterr().out)
+
+
+def test_expected_failures_must_say_why(tmp_path, capsys):
+    spec = tmp_path / "bad.toml"
+    spec.write_text(FAILING.replace('reason = "the second run has a 1-step limit"',
+                                    'reason = " "'))
+    assert main(["sweep", str(spec), "--out", str(tmp_path / "o")]) == 2
+    assert "key 'study.expected_failures.reason' must say why" in capsys.readouterr().err
+
+
+@pytest.mark.parametrize("name, count", [("actuator_lag", 2), ("gain_readings", 3)])
+def test_builtin_studies_that_fail_by_design_say_so_in_their_file(name, count):
+    from hysteresis_ftc.studies import builtin
+    from hysteresis_ftc.studies.sweep import load_spec
+
+    text = builtin.spec_path(name).read_text()
+    assert "EXPECTED TO FAIL" in text
+    spec, _ = load_spec(builtin.spec_path(name))
+    assert spec["study"]["expected_failures"]["count"] == count

@@ -117,3 +117,67 @@ def test_plot_result_picks_the_plot_of_the_design():
                          "ise": [1.0, 2.0], "status": ["ok"] * 2}, ["x"])
     ax = plot_result(oat)
     np.testing.assert_array_equal(ax.lines[0].get_ydata(), [1.0, 2.0])
+
+
+# -- readable labels, a title, every output -----------------------------------------
+
+def test_sweep_axes_carry_readable_names_with_units_and_a_title():
+    r = result("oat", {"run": [0, 1], "group": ["lag.tau"] * 2, "lag.tau": [1e-3, 1e-2],
+                       "max_abs_e_final": [0.1, 0.2], "status": ["ok", "ok"]},
+               ["lag.tau"], outputs=("max_abs_e_final",))
+    ax = plot_sweep(r)
+    assert ax.get_xlabel() == r"lag time constant $\tau$ [s]"
+    assert ax.get_ylabel() == r"max $|e|$ over the final window"
+    assert ax.get_title().startswith("t: ")
+
+
+@pytest.mark.parametrize("name, label", [
+    ("actuator1.chi1", r"actuator1 $\chi_{1}$"),
+    ("adaptation.Gamma_k", r"adaptation $\Gamma_{k}$"),
+    ("failure1.at", "failure1 instant $t_F$ [s]"),
+    ("failure2.value", "failure2 stuck value $u_k$"),
+    ("controller.c[0]", "controller $c_{1}$"),
+    ("gain", "gain reading"),
+])
+def test_parameter_labels(name, label):
+    from hysteresis_ftc.studies.sweep import parameter_label
+
+    assert parameter_label(name) == label
+
+
+def test_a_metric_function_labels_its_own_columns():
+    from hysteresis_ftc.studies.builtin.actuator_lag import deviation_from_exact
+    from hysteresis_ftc.studies.metrics import metric_label
+
+    assert metric_label("dev_y", [deviation_from_exact]) == r"max $|y - y_{exact}|$"
+    assert metric_label("uc_tv[1]") == "total variation of $u_{c2}$"
+    assert metric_label("unknown_metric") == "unknown_metric"
+
+
+def test_plot_study_draws_every_output_with_labels_and_a_title():
+    from hysteresis_ftc.studies.sweep import plot_study
+
+    outputs = ("ise", "max_abs_e_final", "uc_peak[0]")
+    r = result("oat", {"run": [0, 1, 2], "group": ["adaptation.Gamma"] * 3,
+                       "adaptation.Gamma": [1e-3, 1e-2, 1e-1], "ise": [3.0, 2.0, 1.0],
+                       "max_abs_e_final": [0.3, 0.2, 0.1], "uc_peak[0]": [10.0, 20.0, 30.0],
+                       "status": ["ok"] * 3}, ["adaptation.Gamma"], outputs=outputs)
+    fig = plot_study(r)
+    panels = [ax for ax in fig.axes if ax.has_data()]
+    assert len(panels) == 3
+    for ax, metric in zip(panels, outputs):
+        assert ax.get_ylabel() and ax.get_ylabel() != metric
+        assert ax.get_xlabel() == r"adaptation $\Gamma$"
+        assert ax.get_title()
+        np.testing.assert_array_equal(ax.lines[0].get_ydata(), r.table[metric])
+    assert fig.get_suptitle() == "t"
+    assert fig.get_figwidth() * 200 >= 1600
+
+
+def test_plot_study_says_why_a_metric_is_not_plotted():
+    from hysteresis_ftc.studies.sweep import plot_study
+
+    r = result("sobol", {"run": [0], "group": ["sobol"], "a": [0.0], "ise": [1.0],
+                         "status": ["ok"]}, ["a"], {"ise": {"error": "3 of 8 runs failed"}})
+    fig = plot_study(r)
+    assert any("3 of 8 runs failed" in t.get_text() for ax in fig.axes for t in ax.texts)

@@ -3,11 +3,12 @@
 from __future__ import annotations
 
 import math
+import re
 
 import numpy as np
 
 __all__ = ["paper_metrics", "total_variation", "integral_squared_error",
-           "max_error_final", "recovery_time", "study_metrics"]
+           "max_error_final", "recovery_time", "study_metrics", "metric_label"]
 
 
 def total_variation(signal):
@@ -161,3 +162,62 @@ def study_metrics(response, *, window=1.0, failure_times=None, recovery_tol=0.05
     for lab in _labels(response, "k_hat"):
         row[f"k_hat_final[{lab[6:-1]}]"] = float(np.asarray(out[lab])[-1])
     return row
+
+
+_INDEXED = re.compile(r"^(?P<base>[A-Za-z_]+?)\[(?P<i>\d+)\]$")
+
+
+def metric_label(name, functions=()):
+    """A readable label, with its unit where it has one, of a metric column.
+
+    Knows the columns of :func:`study_metrics` (``ise``,
+    ``max_abs_e_final``, ``uc_peak[j]``, ``uc_tv[j]``,
+    ``recovery_failure<j>``, ``a_hat_final[i]``, ``k_hat_final[i]``); a
+    metric function of a study may label its own columns with a ``labels``
+    attribute, a dict ``{column: label}`` or a function of the column name
+    returning a label or ``None``.
+
+    Parameters
+    ----------
+    name : str
+        The column.
+    functions : sequence of callables, default=()
+        The study's own metric functions, asked first.
+
+    Returns
+    -------
+    str
+        The label; ``name`` itself when nothing knows the column.
+
+    Examples
+    --------
+    >>> metric_label("uc_peak[0]")
+    'peak $|u_{c1}|$'
+    >>> metric_label("my_metric")
+    'my_metric'
+    """
+    for function in functions:
+        labels = getattr(function, "labels", None)
+        label = (labels(name) if callable(labels)
+                 else labels.get(name) if isinstance(labels, dict) else None)
+        if label:
+            return label
+    fixed = {"ise": r"ISE $\int_0^T e^2\,dt$",
+             "max_abs_e_final": r"max $|e|$ over the final window",
+             "max_abs_e_last_1s": r"max $|e|$ over the last second",
+             "rms_e": r"rms of $e$"}
+    if name in fixed:
+        return fixed[name]
+    m = _INDEXED.match(name)
+    if m:
+        base, i = m["base"], int(m["i"])
+        indexed = {"uc_peak": rf"peak $|u_{{c{i + 1}}}|$",
+                   "uc_tv": rf"total variation of $u_{{c{i + 1}}}$",
+                   "a_hat_final": rf"final estimate $\hat a_{{{i + 1}}}(T)$",
+                   "k_hat_final": rf"final estimate $\hat k[{i}](T)$"}
+        if base in indexed:
+            return indexed[base]
+    m = re.match(r"^recovery_failure(\d+)$", name)
+    if m:
+        return f"recovery time after the failure of $u_{m[1]}$ [s]"
+    return name

@@ -60,6 +60,12 @@ def deviation_from_exact(response, params):
             "dev_u": dev_u}
 
 
+deviation_from_exact.labels = {
+    "dev_y": r"max $|y - y_{exact}|$",
+    "dev_u": r"max$_j$ max $|u_j - u_{j,exact}|$ after $10\tau$",
+}
+
+
 def convergence_order(result, metric="dev_y", smallest=3):
     """Slope of ``log metric`` against ``log tau`` over the ``smallest`` values of tau."""
     t = result.table[result.table["status"] == "ok"].sort_values("lag.tau")

@@ -20,6 +20,8 @@ sequence.
 
 from __future__ import annotations
 
+import re
+
 import numpy as np
 
 from ._registry import run_builtin
@@ -44,6 +46,14 @@ def error_envelope(response, params):
         sel = (t > end - w - 1e-12) & (t <= end + 1e-12)
         out[f"max_abs_e_t{end:g}"] = float(np.max(e[sel]))
     return out
+
+
+def _envelope_label(name):
+    m = re.match(r"^max_abs_e_t(.+)$", name)
+    return rf"max $|e|$ over the window ending at t = {m[1]} s" if m else None
+
+
+error_envelope.labels = _envelope_label
 
 
 def run(out=None, *, engine="joblib", workers=None, progress=True, **overrides):

@@ -26,7 +26,8 @@ from ._engines import (DaskEngine as DaskEngine, JoblibEngine as JoblibEngine,
 from ._loop import Loop as Loop, ParameterError as ParameterError
 from ._plots import (plot_heatmap as plot_heatmap, plot_local as plot_local,
                      plot_morris as plot_morris, plot_result as plot_result,
-                     plot_sobol as plot_sobol, plot_sweep as plot_sweep)
+                     plot_sobol as plot_sobol, plot_study as plot_study,
+                     plot_sweep as plot_sweep, parameter_label as parameter_label)
 from ._results import StudyResult as StudyResult
 from ._spec import SpecError as SpecError
 from ._spec import load as load_spec, parse as parse_spec
@@ -39,4 +40,4 @@ __all__ = ["Study", "run_study", "load_study", "study_from_spec", "load_spec",
            "StudyResult", "Design", "OneAtATime", "Grid", "LocalSensitivity", "Morris",
            "Sobol", "FAST", "SerialEngine", "JoblibEngine", "DaskEngine", "SpecError",
            "plot_sweep", "plot_sobol", "plot_morris", "plot_heatmap", "plot_local",
-           "plot_result"]
+           "plot_result", "plot_study", "parameter_label"]

@@ -1,22 +1,100 @@
 """Plots of a study: sweep curves, Sobol bars, Morris mu*-sigma, heat maps.
 
 Each function draws on ``ax`` (a new figure when omitted) and returns the
-Axes. Failed runs are never silently dropped: sweep curves mark them with a
-red cross at the bottom of the axes, heat maps hatch their cells.
+Axes; :func:`plot_study` draws every output of a study, one panel each, on
+a new figure. Failed runs are never silently dropped: sweep curves mark
+them with a red cross at the bottom of the axes, heat maps hatch their
+cells. Axes carry readable labels (:func:`parameter_label`,
+:func:`~hysteresis_ftc.studies.metrics.metric_label`), not column names.
 """
 
 from __future__ import annotations
 
+import importlib
+import math
+import re
+
 import numpy as np
 
+from ..metrics import metric_label
+
 __all__ = ["plot_sweep", "plot_sobol", "plot_morris", "plot_heatmap", "plot_local",
-           "plot_result"]
+           "plot_result", "plot_study", "parameter_label"]
+
+_GREEK = {"alpha", "beta", "gamma", "delta", "epsilon", "zeta", "eta", "theta", "iota",
+          "kappa", "lambda", "mu", "nu", "xi", "pi", "rho", "sigma", "tau", "phi", "chi",
+          "psi", "omega", "Gamma", "Delta", "Theta", "Lambda", "Xi", "Pi", "Sigma", "Phi",
+          "Psi", "Omega"}
+# what a parameter is, where its symbol does not say it, and the unit of time
+_MEANING = {"at": ("instant", "t_F", "s"), "value": ("stuck value", "u_k", None),
+            "rho": ("effectiveness", r"\rho", None), "tau": ("time constant", r"\tau", "s"),
+            "Ts": ("sampling period", "T_s", "s")}
+
+
+def _symbol(name):
+    """``"Gamma_k"`` -> ``\\Gamma_k``, ``"chi1"`` -> ``\\chi_1``, ``"c[0]"`` -> ``c_1``."""
+    m = re.match(r"^([A-Za-z]+?)_?(\d+)?(?:\[(\d+)\])?$", name)
+    if m is None:
+        head, tail = (name.split("_", 1) + [""])[:2]
+        head = rf"\{head}" if head in _GREEK else head
+        return rf"{head}_{{{tail}}}" if tail else head
+    head, digits, index = m.groups()
+    if head in _GREEK:
+        head = rf"\{head}"
+    elif len(head) > 1:
+        return rf"\mathrm{{{name}}}" if not (digits or index) else \
+            rf"\mathrm{{{head}}}_{{{digits or int(index) + 1}}}"
+    sub = digits or (str(int(index) + 1) if index is not None else "")
+    return f"{head}_{{{sub}}}" if sub else head
+
+
+def parameter_label(name):
+    """A readable label of a study parameter, with its unit where it has one.
+
+    ``"lag.tau"`` -> ``"lag time constant $\\tau$ [s]"``,
+    ``"actuator1.chi1"`` -> ``"actuator1 $\\chi_1$"``,
+    ``"failure1.at"`` -> ``"failure1 instant $t_F$ [s]"``; a name without a
+    block (``"case"``, ``"gain"``) is returned as it is.
+    """
+    if not isinstance(name, str) or "." not in name:
+        return {"gain": "gain reading"}.get(name, str(name))
+    block, leaf = name.rsplit(".", 1)
+    what, symbol, unit = _MEANING.get(leaf, ("", _symbol(leaf), None))
+    words = " ".join(w for w in (block, what) if w)
+    return f"{words} ${symbol}$" + (f" [{unit}]" if unit else "")
+
+
+def _metric_functions(result):
+    """The study's own metric functions (for their ``labels``), those that import."""
+    refs = ((result.spec or {}).get("metrics") or {}).get("functions") or []
+    found = []
+    for ref in refs:
+        if callable(ref):
+            found.append(ref)
+            continue
+        mod, _, attr = str(ref).partition(":")
+        try:
+            obj = importlib.import_module(mod)
+            for part in attr.split("."):
+                obj = getattr(obj, part)
+        except (ImportError, AttributeError, ValueError):
+            continue
+        found.append(obj)
+    return found
+
+
+def _mlabel(result, metric):
+    return metric_label(metric, _metric_functions(result))
+
+
+def _title(result, what):
+    return f"{result.name}: {what}"
 
 
 def _axes(ax):
     if ax is None:
         import matplotlib.pyplot as plt
-        _, ax = plt.subplots(figsize=(6.4, 4.0))
+        _, ax = plt.subplots(figsize=(8.5, 4.6), layout="constrained")
     return ax
 
 
@@ -75,7 +153,7 @@ def plot_sweep(result, metric=None, parameter=None, *, ax=None, logy=None, label
     else:
         order = np.argsort(x.astype(float))
         xs, x, y, ok = x[order].astype(float), x[order], y[order], ok[order]
-    ax.plot(xs[ok], y[ok], "o-", label=label or metric)
+    ax.plot(xs[ok], y[ok], "o-", label=label or _mlabel(result, metric))
     if logy is None:
         logy = bool(np.any(ok)) and _logscale(y[ok])
     if logy:
@@ -86,8 +164,11 @@ def plot_sweep(result, metric=None, parameter=None, *, ax=None, logy=None, label
         ax.plot(xs[~ok], np.zeros(int(np.sum(~ok))), "x", color="red", ms=9, mew=2,
                 transform=ax.get_xaxis_transform(), clip_on=False,
                 label=f"failed ({int(np.sum(~ok))})")
-    ax.set_xlabel(parameter)
-    ax.set_ylabel(metric)
+    ax.set_xlabel(parameter_label(parameter))
+    ax.set_ylabel(_mlabel(result, metric))
+    if not ax.get_title():
+        ax.set_title(_title(result, f"{_mlabel(result, metric)} against "
+                                    f"{parameter_label(parameter)}"), fontsize=10)
     ax.grid(True, alpha=0.3)
     ax.legend(loc="best")
     return ax
@@ -118,11 +199,12 @@ def plot_sobol(result, metric=None, *, ax=None):
     w = 0.38
     ax.bar(k - w / 2, e["S1"], w, yerr=e.get("S1_conf"), capsize=3, label="first order $S_1$")
     ax.bar(k + w / 2, e["ST"], w, yerr=e.get("ST_conf"), capsize=3, label="total $S_T$")
-    ax.set_xticks(k, names, rotation=30, ha="right")
+    ax.set_xticks(k, [parameter_label(n) for n in names], rotation=30, ha="right")
     ax.axhline(0.0, color="k", lw=0.8)
-    ax.set_ylabel(f"index of {metric}")
-    ax.set_title(f"{result.design.upper() if result.design == 'fast' else 'Sobol'} "
-                 f"indices ({len(result.table)} runs)")
+    ax.set_xlabel("parameter")
+    ax.set_ylabel(f"sensitivity index of {_mlabel(result, metric)}")
+    ax.set_title(_title(result, f"{result.design.upper() if result.design == 'fast' else 'Sobol'} "
+                                f"indices ({len(result.table)} runs)"), fontsize=10)
     ax.legend(loc="best")
     ax.grid(True, axis="y", alpha=0.3)
     return ax
@@ -137,8 +219,9 @@ def plot_morris(result, metric=None, *, ax=None):
     big = mu >= 0.05 * float(np.max(mu, initial=0.0))
     for name, a, b, show in zip(e["names"], mu, sigma, big):
         if show:
-            ax.annotate(name, (a, b), textcoords="offset points", xytext=(4, 4), fontsize=8)
-    small = [n for n, show in zip(e["names"], big) if not show]
+            ax.annotate(parameter_label(name), (a, b), textcoords="offset points",
+                        xytext=(4, 4), fontsize=8)
+    small = [parameter_label(n) for n, show in zip(e["names"], big) if not show]
     if small:  # clustered at the origin: list them instead of overprinting
         ax.text(0.98, 0.02, "mu* < 5 % of the largest:\n" + "\n".join(small),
                 transform=ax.transAxes, ha="right", va="bottom", fontsize=7,
@@ -147,7 +230,8 @@ def plot_morris(result, metric=None, *, ax=None):
     ax.plot([0, top], [0, top], ":", color="grey", lw=0.8, label=r"$\sigma = \mu^*$")
     ax.set_xlabel(r"$\mu^*$ (mean |elementary effect|)")
     ax.set_ylabel(r"$\sigma$ (spread: nonlinearity, interactions)")
-    ax.set_title(f"Morris screening of {metric}")
+    ax.set_title(_title(result, f"Morris screening of {_mlabel(result, metric)}"),
+                 fontsize=10)
     ax.legend(loc="best")
     ax.grid(True, alpha=0.3)
     return ax
@@ -181,7 +265,7 @@ def plot_heatmap(result, metric=None, x=None, y=None, *, ax=None, log=None):
     norm = mcolors.LogNorm() if log else None
     mesh = ax.pcolormesh(np.arange(len(xs) + 1) - 0.5, np.arange(len(ys) + 1) - 0.5,
                          np.ma.masked_invalid(z), norm=norm, shading="flat")
-    ax.figure.colorbar(mesh, ax=ax, label=metric)
+    ax.figure.colorbar(mesh, ax=ax, label=_mlabel(result, metric))
     for i, j in zip(*np.nonzero(failed)):
         ax.add_patch(Rectangle((j - 0.5, i - 0.5), 1, 1, fill=False, hatch="xx",
                                edgecolor="red"))
@@ -189,8 +273,9 @@ def plot_heatmap(result, metric=None, x=None, y=None, *, ax=None, log=None):
     ax.set_xticks(range(len(xs)), [f"{v:.3g}" if isinstance(v, float) else str(v) for v in xs],
                   rotation=30, ha="right")
     ax.set_yticks(range(len(ys)), [f"{v:.3g}" if isinstance(v, float) else str(v) for v in ys])
-    ax.set_xlabel(x)
-    ax.set_ylabel(y)
+    ax.set_xlabel(parameter_label(x))
+    ax.set_ylabel(parameter_label(y))
+    ax.set_title(_title(result, _mlabel(result, metric)), fontsize=10)
     return ax
 
 
@@ -205,9 +290,12 @@ def plot_local(result, metric=None, *, ax=None):
         if not e[n]["resolved"]:
             bar.set_hatch("//")
             bar.set_facecolor("lightgrey")
-    ax.set_xticks(range(len(names)), names, rotation=30, ha="right")
+    ax.set_xticks(range(len(names)), [parameter_label(n) for n in names], rotation=30,
+                  ha="right")
     ax.axhline(0.0, color="k", lw=0.8)
-    ax.set_ylabel(f"normalised sensitivity of {metric}")
+    ax.set_xlabel("parameter")
+    ax.set_ylabel(f"normalised sensitivity of {_mlabel(result, metric)}")
+    ax.set_title(_title(result, "local sensitivities"), fontsize=10)
     ax.grid(True, axis="y", alpha=0.3)
     return ax
 
@@ -225,7 +313,55 @@ def plot_result(result, metric=None, *, ax=None):
         return plot_heatmap(result, metric, ax=ax)
     ax = _axes(ax)
     for p in result.parameters:
-        plot_sweep(result, metric, p, ax=ax, label=p)
+        plot_sweep(result, metric, p, ax=ax,
+                   label=parameter_label(p) if len(result.parameters) > 1 else None)
     if len(result.parameters) > 1:
         ax.set_xlabel("parameter value")
+        ax.set_title(_title(result, _mlabel(result, metric)), fontsize=10)
     return ax
+
+
+def plot_study(result, metrics=None):
+    """Every output of a study, one panel each, on a new figure.
+
+    Each panel is :func:`plot_result` of one metric; a metric whose analysis
+    failed gets a panel that says why instead. The figure's title is the
+    study's name and description.
+
+    Parameters
+    ----------
+    result : StudyResult
+    metrics : sequence of str, optional
+        The metrics to draw; ``result.outputs`` by default.
+
+    Returns
+    -------
+    matplotlib.figure.Figure
+        One panel per metric, two columns from two metrics on, at least
+        8.5 in wide (1700 px at 200 dpi).
+    """
+    import matplotlib.pyplot as plt
+
+    metrics = list(metrics if metrics is not None else result.outputs)
+    if not metrics:
+        raise ValueError("The 'metrics' parameter of plot_study must name at least one "
+                         "metric. Got [] instead.")
+    ncols = 1 if len(metrics) == 1 else 2
+    nrows = math.ceil(len(metrics) / ncols)
+    fig, axes = plt.subplots(nrows, ncols, figsize=(8.5 if ncols == 1 else 14.0,
+                                                    0.6 + 4.2 * nrows),
+                             layout="constrained", squeeze=False)
+    for ax, metric in zip(axes.flat, metrics):
+        try:
+            plot_result(result, metric, ax=ax)
+            ax.set_title(_mlabel(result, metric), fontsize=10)
+        except ValueError as exc:
+            ax.set_axis_off()
+            ax.set_title(_mlabel(result, metric), fontsize=10)
+            ax.text(0.5, 0.5, f"not plotted: {exc}", ha="center", va="center",
+                    wrap=True, transform=ax.transAxes, fontsize=9, color="C3")
+    for ax in axes.flat[len(metrics):]:
+        ax.set_axis_off()
+    description = getattr(result, "spec", {}).get("study", {}).get("description", "")
+    fig.suptitle(result.name + (f": {description}" if description else ""))
+    return fig

@@ -114,7 +114,8 @@ def parse(data, source="<spec>"):
     c.table(data, "", _TABLES, required=("study", "loop", "parameters"))
     out = {}
 
-    st = c.table(data["study"], "study", ("name", "description", "design", "outputs"),
+    st = c.table(data["study"], "study", ("name", "description", "design", "outputs",
+                                          "expected_failures"),
                  required=("name", "design"))
     kind = c.string("study.design", st["design"], tuple(_DESIGN_KEYS))
     out["study"] = {"name": c.string("study.name", st["name"]),
@@ -124,6 +125,8 @@ def parse(data, source="<spec>"):
                                          st.get("outputs", ["ise", "max_abs_e_final"]))}
     if not out["study"]["name"]:
         c.error("study.name", "must not be empty")
+    if "expected_failures" in st:
+        out["study"]["expected_failures"] = _expected_failures(c, st["expected_failures"])
 
     lp = c.table(data["loop"], "loop", ("case", "factory", "gain", "set"))
     loop = {}
@@ -225,6 +228,18 @@ def parse(data, source="<spec>"):
     if engine:
         out["engine"] = engine
     return out
+
+
+def _expected_failures(c, value):
+    """``{count, reason}``: how many runs are expected not to be ok, and why."""
+    key = "study.expected_failures"
+    c.table(value, key, ("count", "reason"), required=("count", "reason"))
+    reason = c.string(f"{key}.reason", value["reason"])
+    if not reason.strip():
+        c.error(f"{key}.reason", "must say why the runs are expected to fail")
+    return {"count": c.number(f"{key}.count", value["count"], low=0, closed=True,
+                              integer=True),
+            "reason": reason}
 
 
 def _parameter(c, kind, name, value):
