@@ -250,3 +250,101 @@ def test_docstring_examples_run(module):
     mod = importlib.import_module(f"hysteresis_ftc.iss.{module}")
     result = doctest.testmod(mod, optionflags=doctest.ELLIPSIS | doctest.NORMALIZE_WHITESPACE)
     assert result.attempted > 0 and result.failed == 0
+
+
+# --- the default check of closed_loop: quick layers, then SOS under a budget ------
+
+def _loop_plant(psi, name):
+    """A rho = 2 plant with the zero dynamics ``xi' = psi`` (no unknown a in them)."""
+    return StrictFeedbackModel(x=[x1, x2], phi=[x1**2, 0], beta=[1, 1 + x1**2],
+                               b_sign=[1, 1], xi=[xi], psi=[psi], phi_xi=[[0]],
+                               name=name)
+
+
+def _closed_loop_report(model, record):
+    from hysteresis_ftc._meta import block_info
+    from hysteresis_ftc.systems import closed_loop
+
+    loop = closed_loop(model, a=[0.5], c=[5, 5])
+    return block_info(loop)["params"]["iss"], [w for w in record
+                                               if issubclass(w.category, ISSWarning)]
+
+
+def test_closed_loop_default_proves_iss_by_sos_without_warning():
+    # the quick layers prove only local ISS of these zero dynamics; a degree-2
+    # SOS certificate proves them ISS, so closed_loop must not warn
+    model = _loop_plant(-xi - xi**3 / 3 + x1 * x2 / 2, "sos_iss")
+    assert quick_check(model, a_box=[(0.5, 0.5)]).verdict == "locally ISS"
+    with warnings.catch_warnings(record=True) as record:
+        warnings.simplefilter("always")
+        report, issued = _closed_loop_report(model, record)
+    assert issued == []
+    assert report.verdict == "ISS"
+    assert [ev.layer for ev in report.layers] == ["linearization", "region", "sos"]
+    assert report.layer("sos").kind == "verified certificate"
+    assert report.layer("sos").degree == 2
+
+
+def test_closed_loop_default_warns_on_zero_dynamics_only_locally_iss():
+    # xi' = -xi + xi^3 + x1 is locally ISS at 0 but escapes from |xi| > 1
+    model = _loop_plant(-xi + xi**3 + x1, "local_only")
+    with warnings.catch_warnings(record=True) as record:
+        warnings.simplefilter("always")
+        report, issued = _closed_loop_report(model, record)
+    assert report.verdict == "locally ISS"
+    assert report.layer("sos").result == "inconclusive"
+    assert len(issued) == 1
+    message = str(issued[0].message)
+    assert message.startswith("ISS of the zero dynamics of 'local_only' is not proved "
+                              "(verdict: 'locally ISS'; layers run: linearization, "
+                              "region, sos).")
+    assert "check_zero_dynamics(model, a_box=...) runs every layer" in message
+
+
+def test_closed_loop_default_says_when_iss_is_refuted():
+    model = _loop_plant(xi + x1, "unstable")
+    with warnings.catch_warnings(record=True) as record:
+        warnings.simplefilter("always")
+        report, issued = _closed_loop_report(model, record)
+    assert report.verdict == "not ISS"
+    assert [ev.layer for ev in report.layers] == ["linearization"]  # no SOS needed
+    assert str(issued[0].message).startswith(
+        "ISS of the zero dynamics of 'unstable' is refuted (verdict: 'not ISS').")
+
+
+def test_the_default_check_is_cached_per_model_and_box():
+    from hysteresis_ftc._meta import block_info
+    from hysteresis_ftc.systems import closed_loop
+
+    model = _loop_plant(-xi - xi**3 / 3 + x1 * x2 / 2, "cached")
+    first = block_info(closed_loop(model, a=[0.5], c=[5, 5]))["params"]["iss"]
+    again = block_info(closed_loop(model, a=[0.5], c=[5, 5]))["params"]["iss"]
+    assert again is first
+
+
+def test_without_cvxpy_the_warning_names_the_iss_extra(monkeypatch):
+    from hysteresis_ftc.iss import _check, budgeted_check
+
+    monkeypatch.setattr(_check, "_cvxpy_missing", lambda: True)
+    model = _loop_plant(-xi - xi**3 / 3 + x1 * x2 / 2, "no_cvxpy")
+    report = budgeted_check(model, a_box=[(0.5, 0.5)])
+    assert [ev.layer for ev in report.layers] == ["linearization", "region"]
+    with pytest.warns(ISSWarning, match=r"is not proved \(verdict: 'locally ISS'.*"
+                      r"the SOS layer, which can prove global ISS, needs cvxpy and "
+                      r"Clarabel: pip install 'hysteresis-ftc\[iss\]'"):
+        warn_unless_iss(report)
+
+
+def test_the_sos_search_keeps_to_its_time_budget():
+    from hysteresis_ftc.iss import sos_certificate
+
+    ev = sos_certificate(-xi**3 + x, [xi], [x], time_budget=1e-9)
+    assert ev.result == "inconclusive"
+    assert [a.outcome for a in ev.attempts] == ["skipped: the time budget was spent"] * 2
+    assert "within the time budget of 1e-09 s (degree 2, 4 not completed)" in ev.summary
+    with pytest.raises(ValueError, match="'time_budget' parameter of sos_certificate"):
+        sos_certificate(-xi**3 + x, [xi], [x], time_budget=0.0)
+    with pytest.raises(ValueError, match="'sos_budget' parameter of budgeted_check"):
+        from hysteresis_ftc.iss import budgeted_check
+
+        budgeted_check(_loop_plant(-xi + x1, "bad"), sos_budget=-1)

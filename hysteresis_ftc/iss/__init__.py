@@ -27,16 +27,18 @@ layer                      what its result is worth
 Each returns a frozen evidence object with its ``result``, ``kind``,
 one-sentence ``summary`` and ``wall_time``; :func:`check_iss` combines them
 into an :class:`ISSReport` with a ``verdict`` and a ``guarantee``.
-:func:`quick_check`        runs the cheap layers only (what
-:func:`hysteresis_ftc.systems.closed_loop`  can afford), and
-:func:`warn_unless_iss`    raises an :class:`ISSWarning` naming the verdict.
+:func:`quick_check`        runs the cheap layers only,
+:func:`budgeted_check`     adds the SOS layer under a time budget when they prove
+only local ISS (what :func:`hysteresis_ftc.systems.closed_loop` runs by default),
+and :func:`warn_unless_iss` raises an :class:`ISSWarning` saying whether ISS is
+refuted or unproved.
 
 cvxpy and Clarabel (the ``iss`` extra) are imported only by the LMI and SOS
 layers.
 """
 
 from ._check import (LAYERS as LAYERS, ISSWarning as ISSWarning,
-                     check_iss as check_iss,
+                     budgeted_check as budgeted_check, check_iss as check_iss,
                      check_zero_dynamics as check_zero_dynamics,
                      quick_check as quick_check,
                      warn_unless_iss as warn_unless_iss)
@@ -65,6 +67,7 @@ __all__ = [
     "RegionEvidence",
     "SOSAttempt",
     "SOSEvidence",
+    "budgeted_check",
     "check_iss",
     "check_zero_dynamics",
     "falsify",

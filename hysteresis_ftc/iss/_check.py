@@ -15,8 +15,12 @@ from ._report import ISSReport
 from ._robust_lmi import run_lmi
 from ._sos import run_sos
 
-__all__ = ["check_iss", "check_zero_dynamics", "quick_check", "ISSWarning",
-           "warn_unless_iss", "LAYERS"]
+__all__ = ["check_iss", "check_zero_dynamics", "quick_check", "budgeted_check",
+           "ISSWarning", "warn_unless_iss", "LAYERS"]
+
+#: What the SOS layer needs, and how to install it.
+_SOS_EXTRA = ("the SOS layer, which can prove global ISS, needs cvxpy and Clarabel: "
+              "pip install 'hysteresis-ftc[iss]'")
 
 #: Layer names, cheap to expensive.
 LAYERS = ("linearization", "lmi", "sos", "region", "falsification")
@@ -328,8 +332,61 @@ def quick_check(model, *, a_box=None, equilibrium="auto"):
                      field=field)
 
 
+def _cvxpy_missing():
+    import importlib.util
+
+    return any(importlib.util.find_spec(name) is None for name in ("cvxpy", "clarabel"))
+
+
+def budgeted_check(model, *, a_box=None, equilibrium="auto", sos_budget=2.0):
+    """The quick layers, then the SOS layer within a time budget if they are not enough.
+
+    What :func:`hysteresis_ftc.systems.closed_loop` runs by default. The
+    quick layers (:func:`quick_check`) settle linear, globally contracting
+    and unstable zero dynamics in milliseconds, but prove only local ISS of
+    most nonlinear ones (``xi' = -xi - xi^3 / 3 + x1 x2 / 2``, say). When
+    that is all they find and the field is polynomial, the SOS layer
+    searches a certificate of global ISS for at most ``sos_budget`` seconds
+    of solver time (a degree-2 certificate takes tenths of a second). Without
+    cvxpy (the ``iss`` extra) the SOS layer is skipped, and
+    :func:`warn_unless_iss` then says that the full check needs it.
+
+    Parameters
+    ----------
+    model : StrictFeedbackModel
+    a_box : sequence of q (low, high) pairs, or dict, default=None
+        As for :func:`quick_check`.
+    equilibrium : "auto" or sequence of nz floats, default="auto"
+        As for :func:`check_iss`.
+    sos_budget : float, > 0, default=2.0
+        Seconds of solver time for the SOS search (degrees 2 then 4).
+
+    Returns
+    -------
+    ISSReport
+        The quick layers' evidence, and the SOS layer's when it ran.
+    """
+    sos_budget = check_real("budgeted_check", "sos_budget", sos_budget, low=0.0,
+                            closed="neither")
+    start = time.perf_counter()
+    quick = quick_check(model, a_box=a_box, equilibrium=equilibrium)
+    field = quick.field
+    if quick.verdict in ("ISS", "not ISS") or not field.polynomial or _cvxpy_missing():
+        return quick
+    evidence = [*quick.layers, run_sos(field, degrees=(2, 4), time_budget=sos_budget)]
+    verdict, guarantee, local = _combine(field, evidence)
+    return ISSReport(verdict=verdict, guarantee=guarantee, locally_iss=local,
+                     layers=tuple(evidence), wall_time=time.perf_counter() - start,
+                     field=field)
+
+
 def warn_unless_iss(report, *, name="the zero dynamics", stacklevel=2):
     """Issue an :class:`ISSWarning` naming the verdict unless it is ``"ISS"``.
+
+    The message says whether ISS is refuted (verdict ``"not ISS"``) or
+    still unproved (``"locally ISS"``, ``"inconclusive"``), with the
+    report's guarantee, and, when the SOS layer did not run for want of
+    cvxpy, that the full check needs the ``iss`` extra.
 
     Parameters
     ----------
@@ -349,9 +406,21 @@ def warn_unless_iss(report, *, name="the zero dynamics", stacklevel=2):
         fail("warn_unless_iss", "report", "an ISSReport", report, TypeError)
     if report.verdict == "ISS":
         return False
-    warnings.warn(ISSWarning(
-        f"ISS of {name} is not established (verdict: {report.verdict!r}). "
-        f"{report.guarantee} Assumption 4 of the paper needs ISS; "
-        "hysteresis_ftc.iss.check_zero_dynamics(model, a_box=...) gives the full "
-        "report."), stacklevel=stacklevel + 1)
+    if report.verdict == "not ISS":
+        head = f"ISS of {name} is refuted (verdict: 'not ISS')."
+        tail = ("Assumption 4 of the paper needs ISS, so the design's guarantees do "
+                "not apply.")
+    else:
+        ran = ", ".join(ev.layer for ev in report.layers) or "none"
+        head = (f"ISS of {name} is not proved (verdict: {report.verdict!r}; layers "
+                f"run: {ran}).")
+        tail = ("Assumption 4 of the paper needs ISS; "
+                "hysteresis_ftc.iss.check_zero_dynamics(model, a_box=...) runs every "
+                "layer.")
+        field = report.field
+        sos_ran = any(ev.layer == "sos" for ev in report.layers)
+        if not sos_ran and field is not None and field.polynomial and _cvxpy_missing():
+            tail += f" Here {_SOS_EXTRA}."
+    warnings.warn(ISSWarning(f"{head} {report.guarantee} {tail}"),
+                  stacklevel=stacklevel + 1)
     return True

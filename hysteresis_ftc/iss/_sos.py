@@ -245,7 +245,7 @@ def _grad_map(vmonos, g_polys, nz, index):
     return sps.csr_matrix((data, (rows, cols)), shape=(len(index), len(vmonos)))
 
 
-def _solve(st, g_vertices, nz, nv, mode, floor=None):
+def _solve(st, g_vertices, nz, nv, mode, floor=None, deadline=None):
     """Solve the SDP of structure ``st``.
 
     ``mode``: ``"face"`` maximises the smallest coordinate weight of ``v``
@@ -253,8 +253,16 @@ def _solve(st, g_vertices, nz, nv, mode, floor=None):
     to be ``>= floor`` (a feasibility problem, whose interior-point solution
     lies in the relative interior of the feasible set); ``"margin"``
     maximises the smallest Gram eigenvalue and weight together.
+    ``deadline`` (a ``time.perf_counter`` instant) caps the solver's time
+    limit; past it the SDP is not solved.
     """
     import cvxpy as cp
+
+    limit = _TIME_LIMIT
+    if deadline is not None:
+        limit = min(limit, deadline - time.perf_counter())
+        if limit <= 0:
+            return {"status": "time budget spent", "level": None}
 
     for i in range(nz):
         if not any(m[i] for m in st.vdiag) or not any(m[i] for m in st.ldiag):
@@ -314,7 +322,7 @@ def _solve(st, g_vertices, nz, nv, mode, floor=None):
     else:
         prob = cp.Problem(cp.Maximize(level), cons)
     try:
-        prob.solve(solver="CLARABEL", max_iter=_MAX_ITER, time_limit=_TIME_LIMIT)
+        prob.solve(solver="CLARABEL", max_iter=_MAX_ITER, time_limit=limit)
     except cp.error.SolverError as exc:
         return {"status": f"solver failure: {exc}"}
     out = {"status": prob.status, "level": level.value}
@@ -560,7 +568,7 @@ def _sigma_half_degree(support, nz, cap):
     return max(1, min(cap, math.ceil(need / 2 - 1e-9)))
 
 
-def _attempt(field, degree, g_vertices, max_gram, tol):
+def _attempt(field, degree, g_vertices, max_gram, tol, deadline=None):
     nz, nx = field.nz, field.nx
     nv = nz + nx
     d = degree // 2
@@ -585,7 +593,10 @@ def _attempt(field, degree, g_vertices, max_gram, tol):
         return SOSAttempt(degree=degree, outcome=(
             f"skipped: a Gram matrix of size {max(st.sizes())} exceeds "
             f"max_gram = {max_gram}"), gram_sizes=st.sizes()), None
-    sol = _solve(st, g_vertices, nz, nv, "face")
+    sol = _solve(st, g_vertices, nz, nv, "face", deadline=deadline)
+    if sol is not None and sol["status"] == "time budget spent":
+        return SOSAttempt(degree=degree, outcome="skipped: the time budget was spent",
+                          gram_sizes=st.sizes()), None
     if sol is None or sol["status"].startswith("solver failure"):
         status = "solver failure" if sol is None else sol["status"]
         return SOSAttempt(degree=degree, outcome=status, gram_sizes=st.sizes()), None
@@ -593,7 +604,8 @@ def _attempt(field, degree, g_vertices, max_gram, tol):
             or sol["level"] < tol:
         return SOSAttempt(degree=degree, outcome="no certificate at this degree",
                           gram_sizes=st.sizes()), None
-    center = _solve(st, g_vertices, nz, nv, "center", floor=sol["level"] / 2)
+    center = _solve(st, g_vertices, nz, nv, "center", floor=sol["level"] / 2,
+                    deadline=deadline)
     if center is not None and center.get("status") in ("optimal", "optimal_inaccurate"):
         sol = center
     # Facial reduction: drop what vanishes, re-solve for a margin, repeat
@@ -609,7 +621,7 @@ def _attempt(field, degree, g_vertices, max_gram, tol):
                 len(reduced.vdiag) == len(current.vdiag) and \
                 len(reduced.ldiag) == len(current.ldiag):
             break
-        sol2 = _solve(reduced, g_vertices, nz, nv, "margin")
+        sol2 = _solve(reduced, g_vertices, nz, nv, "margin", deadline=deadline)
         if sol2 is None or sol2.get("status") not in ("optimal", "optimal_inaccurate") \
                 or sol2["level"] is None:
             break
@@ -627,9 +639,15 @@ def _attempt(field, degree, g_vertices, max_gram, tol):
             (V, sigma, lpoly))
 
 
-def run_sos(field, degrees=(2, 4), max_gram=80, tol=1e-6):
-    """Layer 3 on a validated field."""
+def run_sos(field, degrees=(2, 4), max_gram=80, tol=1e-6, time_budget=None):
+    """Layer 3 on a validated field.
+
+    ``time_budget`` (seconds, or ``None`` for none) bounds the solver time
+    of the whole search: no degree starts, and no SDP is solved, once it is
+    spent (building a program is not interrupted).
+    """
     start = time.perf_counter()
+    deadline = None if time_budget is None else start + time_budget
     if not field.polynomial:
         return SOSEvidence(result="inconclusive", kind="proof",
                            summary="The field is not polynomial in (xi, x); the SOS "
@@ -644,7 +662,11 @@ def run_sos(field, degrees=(2, 4), max_gram=80, tol=1e-6):
     attempts, found = [], None
     for degree in degrees:
         t0 = time.perf_counter()
-        att, cert = _attempt(field, degree, g_vertices, max_gram, tol)
+        if deadline is not None and t0 >= deadline:
+            attempts.append(SOSAttempt(degree=degree,
+                                       outcome="skipped: the time budget was spent"))
+            continue
+        att, cert = _attempt(field, degree, g_vertices, max_gram, tol, deadline)
         att = SOSAttempt(degree=att.degree, outcome=att.outcome, margin=att.margin,
                          residual=att.residual, gram_sizes=att.gram_sizes,
                          wall_time=time.perf_counter() - t0)
@@ -656,10 +678,13 @@ def run_sos(field, degrees=(2, 4), max_gram=80, tol=1e-6):
     elapsed = time.perf_counter() - start
     tried = ", ".join(str(a.degree) for a in attempts)
     if found is None:
+        spent = [a.degree for a in attempts if "time budget" in a.outcome]
+        budget = (f" within the time budget of {time_budget:g} s (degree "
+                  f"{', '.join(map(str, spent))} not completed)" if spent else "")
         return SOSEvidence(
             result="inconclusive", kind="numerical certificate", wall_time=elapsed,
             attempts=tuple(attempts),
-            summary=(f"No SOS ISS-Lyapunov certificate at degree {tried} (no "
+            summary=(f"No SOS ISS-Lyapunov certificate at degree {tried}{budget} (no "
                      "certificate at this degree; this says nothing against ISS)."))
     att, (V, sigma, lpoly) = found
     syms = field.e + field.x
@@ -680,7 +705,7 @@ def run_sos(field, degrees=(2, 4), max_gram=80, tol=1e-6):
 
 
 def sos_certificate(f, xi, x, a=None, a_box=None, *, equilibrium=None,
-                    degrees=(2, 4), max_gram=80):
+                    degrees=(2, 4), max_gram=80, time_budget=None):
     """Layer 3: search a polynomial ISS-Lyapunov function, by increasing degree.
 
     Parameters
@@ -693,6 +718,10 @@ def sos_certificate(f, xi, x, a=None, a_box=None, *, equilibrium=None,
         verified certificate.
     max_gram : int, default=80
         Skip a degree whose Gram matrices would be larger than this.
+    time_budget : float, > 0, optional
+        Seconds of solver time for the whole search; no degree starts, and
+        no program is solved, once they are spent (building a program is
+        not interrupted). Unbounded by default.
 
     Returns
     -------
@@ -718,5 +747,9 @@ def sos_certificate(f, xi, x, a=None, a_box=None, *, equilibrium=None,
                  degrees, TypeError if not isinstance(d, int) else ValueError)
     if not isinstance(degrees, (list, tuple)):
         degrees = (degrees,)
+    if time_budget is not None:
+        from .._validation import check_real
+        time_budget = check_real("sos_certificate", "time_budget", time_budget, low=0.0,
+                                 closed="neither")
     return run_sos(make_field("sos_certificate", f, xi, x, a, a_box, equilibrium),
-                   degrees=tuple(degrees), max_gram=max_gram)
+                   degrees=tuple(degrees), max_gram=max_gram, time_budget=time_budget)

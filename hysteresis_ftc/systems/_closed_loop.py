@@ -75,15 +75,16 @@ def closed_loop(model, *, a=None, b=None, eta=None, d=None, x0=None, xi0=None,
         derivative (NOTES.md item 5).
     iss : {"warn", "full", "off"} or hysteresis_ftc.iss.ISSReport, default="warn"
         Check of Assumption 4 when the model has zero dynamics, at the
-        plant's true ``a``: ``"warn"`` runs :func:`hysteresis_ftc.iss.quick_check`
+        plant's true ``a``: ``"warn"`` runs :func:`hysteresis_ftc.iss.budgeted_check`
         (exact linearisation and interval contraction, tens of milliseconds,
-        cached per model and ``a``), ``"full"``
+        then, when they prove only local ISS and cvxpy is installed, the SOS
+        layer for at most 2 s; cached per model and ``a``), ``"full"``
         :func:`hysteresis_ftc.iss.check_zero_dynamics` (adds the SOS
         certificate and falsification), both around the zero dynamics' own
         equilibrium at ``x = 0`` (the origin, or the exact root sympy finds
         when the field has an offset); a report is used as given. An
-        :class:`hysteresis_ftc.iss.ISSWarning` naming the verdict is issued
-        unless it is ``"ISS"``; the report is kept in
+        :class:`hysteresis_ftc.iss.ISSWarning` saying whether ISS is refuted
+        or unproved is issued unless the verdict is ``"ISS"``; the report is kept in
         ``block_info(loop)["params"]["iss"]``.
     name : str, default="closed_loop"
 
@@ -230,9 +231,15 @@ def closed_loop(model, *, a=None, b=None, eta=None, d=None, x0=None, xi0=None,
 
 @functools.lru_cache(maxsize=64)
 def _zero_dynamics_report(model, a_true, full):
-    """ISS report of ``model``'s zero dynamics at ``a = a_true`` (cached)."""
+    """ISS report of ``model``'s zero dynamics at ``a = a_true`` (cached per model and box).
+
+    By default the quick layers, then (with cvxpy, the ``iss`` extra) the SOS
+    layer within 2 s of solver time when they prove only local ISS;
+    ``full`` runs every layer.
+    """
     from .. import iss as _iss
 
     box = [(v, v) for v in a_true]
-    check = _iss.check_zero_dynamics if full else _iss.quick_check
-    return check(model, a_box=box)
+    if full:
+        return _iss.check_zero_dynamics(model, a_box=box)
+    return _iss.budgeted_check(model, a_box=box, sos_budget=2.0)
