@@ -36,7 +36,7 @@ extensions = [
 ]
 
 templates_path = ["_templates"]
-exclude_patterns = ["_build", "Thumbs.db", ".DS_Store", "examples/README.rst"]
+exclude_patterns = ["_build", "Thumbs.db", ".DS_Store"]
 root_doc = "index"
 
 # -- API reference ------------------------------------------------------------
@@ -143,8 +143,10 @@ plot_rcparams = {"figure.figsize": (6.4, 3.6), "figure.autolayout": True}
 plot_pre_code = "import numpy as np\nimport matplotlib.pyplot as plt\n"
 
 # -- Gallery ------------------------------------------------------------------
+# The examples live in examples/ at the root of the repository (as in
+# scikit-learn), plain scripts that run from a checkout; the gallery renders them.
 sphinx_gallery_conf = {
-    "examples_dirs": ["examples"],
+    "examples_dirs": ["../examples"],
     "gallery_dirs": ["auto_examples"],
     "filename_pattern": r"/plot_",
     "ignore_pattern": r"__init__\.py",

@@ -128,7 +128,7 @@ def test_docs_build_with_warnings_as_errors(site):
                  "performance.html", "changelog.html", "api/index.html",
                  "auto_examples/index.html", "user_guide/extending.html"]:
         assert (site / page).is_file(), page
-    examples = sorted(p.stem for p in (DOCS / "examples").glob("plot_*.py"))
+    examples = sorted(p.stem for p in (ROOT / "examples").glob("plot_*.py"))
     for stem in examples:
         html = (site / "auto_examples" / f"{stem}.html").read_text()
         assert "sphx-glr-single-img" in html or "sphx-glr-multi-img" in html, stem
@@ -483,3 +483,24 @@ def test_the_browser_check_sees_a_broken_page(served, browser):
     assert "HTTP 404" in text and "no-such-file.js" in text
     assert report["math_errors"] >= 1 or report["raw_tex"], report
     assert len(report["overflowing"]) == 1, report["overflowing"]
+
+
+# -- the signal names are documented where a newcomer looks for them -------------
+
+def test_the_results_page_lists_every_output_of_closed_loop():
+    import sympy as sp
+
+    x1, x2, w = sp.symbols("x1 x2 w")
+    model = hysteresis_ftc.StrictFeedbackModel(
+        x=[x1, x2], phi=[x1**2, 0], beta=[1, 1 + x1**2], b_sign=[1, 1],
+        xi=[w], psi=[-w + x1], phi_xi=[[0]])
+    loop = hysteresis_ftc.systems.closed_loop(model, a=[0.5], c=[5, 5])
+    bases = {label.split("[")[0] for label in loop.output_labels}
+    text = (DOCS / "user_guide" / "results.rst").read_text()
+    table = text[text.index("Signal names"):text.index("Metrics and figures")]
+    missing = sorted(b for b in bases
+                     if f"``{b}``" not in table and f"``{b}[i]``" not in table
+                     and f"``{b}[j]``" not in table)
+    assert missing == [], f"outputs of closed_loop missing from results.rst: {missing}"
+    assert "response.output_labels" in table and "unknown signal name" in table
+    assert 'response.outputs["u[0]"]' in table

@@ -1,6 +1,7 @@
-"""Every gallery script of the documentation runs headless, one test each.
+"""Every example script runs headless, one test each.
 
-The scripts in ``docs/examples/plot_*.py`` are executed by sphinx-gallery at
+The scripts in ``examples/plot_*.py`` (at the root of the repository, plain
+scripts a user runs from a checkout) are executed by sphinx-gallery at
 build time; running them here too means an example that breaks fails the
 test suite, not only the docs build. Each figure they draw has a y label on
 every axis that holds data, and no text reaching outside the figure (the
@@ -25,7 +26,8 @@ import matplotlib.pyplot as plt  # noqa: E402
 
 from _figures import clipped_texts, data_axes  # noqa: E402
 
-EXAMPLES = Path(__file__).resolve().parent.parent / "docs" / "examples"
+ROOT = Path(__file__).resolve().parent.parent
+EXAMPLES = ROOT / "examples"
 SCRIPTS = sorted(EXAMPLES.glob("plot_*.py"))
 
 
@@ -75,3 +77,27 @@ def test_example_runs_headless(script, monkeypatch):
     finally:
         plt.close("all")
     assert os.environ["MPLBACKEND"] == "Agg"
+
+
+def test_the_examples_live_in_one_folder():
+    # the gallery reads examples/; a script left in docs/examples would be lost
+    stray = sorted(p.name for p in (ROOT / "docs").rglob("plot_*.py")
+                   if "_build" not in p.parts and "auto_examples" not in p.parts)
+    assert stray == [], f"gallery scripts belong in examples/, not docs/: {stray}"
+    assert (EXAMPLES / "README.rst").is_file()  # the gallery's header
+
+
+@pytest.mark.slow
+def test_an_example_runs_as_a_plain_script_from_a_checkout(tmp_path):
+    import subprocess
+
+    proc = subprocess.run([sys.executable, str(EXAMPLES / "plot_bouc_wen_loop.py")],
+                          cwd=tmp_path, capture_output=True, text=True, timeout=300,
+                          env=dict(os.environ, MPLBACKEND="Agg"))
+    assert proc.returncode == 0, proc.stderr
+    assert "peak of zeta:" in proc.stdout
+
+
+@pytest.mark.parametrize("script", SCRIPTS, ids=[p.stem for p in SCRIPTS])
+def test_example_shows_its_figures_when_run_as_a_script(script):
+    assert script.read_text().rstrip().endswith("plt.show()")

@@ -150,9 +150,33 @@ def test_two_or_three_axes_of_ones_own(case3):
         plot_case(case3, axes=axes[:1])
 
 
+@pytest.fixture(scope="module")
+def reproduced(tmp_path_factory):
+    out = tmp_path_factory.mktemp("reproduce")
+    reproduce(out, cases=(3,), t_final=7.0, n_points=701, log=None)
+    return out
+
+
 @pytest.mark.slow
-def test_reproduce_saves_figures_at_least_1600_px_wide(tmp_path):
-    reproduce(tmp_path, cases=(3,), t_final=7.0, n_points=701, log=None)
+def test_reproduce_saves_figures_at_least_1600_px_wide(reproduced):
     for name in ("fig5.png", "fig6.png"):
-        height, width = matplotlib.image.imread(str(tmp_path / name)).shape[:2]
+        height, width = matplotlib.image.imread(str(reproduced / name)).shape[:2]
         assert width >= 1600, (name, width)
+
+
+@pytest.mark.slow
+def test_metrics_json_records_what_produced_each_case(reproduced):
+    import datetime
+    import json
+
+    entry = json.loads((reproduced / "metrics.json").read_text())["case3"]
+    assert entry["status"] == "ok"
+    assert entry["package_version"] == hf.__version__
+    assert entry["t_final"] == 7.0 and entry["n_points"] == 701
+    assert entry["gain"] == "bounded"
+    assert entry["solver"] == {"method": "LSODA", "rtol": 1e-6, "atol": 1e-8,
+                               "max_step": None, "max_steps": 50_000}
+    when = datetime.datetime.fromisoformat(entry["date"])
+    assert when.tzinfo is not None
+    assert abs((datetime.datetime.now(datetime.timezone.utc) - when).total_seconds()) < 3600
+    assert entry["max_abs_e_last_1s"] > 0

@@ -105,3 +105,5 @@ axes[1].set(ylabel="$u_{c1}$", xlabel="t [s]",
             title="command of actuator 1 (stuck at 45 from t = 3 s)")
 for ax in axes:
     ax.grid(True, alpha=0.3)
+
+plt.show()

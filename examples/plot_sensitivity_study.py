@@ -58,3 +58,5 @@ for ax in axes:
     ax.set_xscale("log")
     ax.set_xlabel(r"$\Gamma$")
     ax.grid(True, which="both", alpha=0.3)
+
+plt.show()

@@ -61,3 +61,5 @@ for case, resp in responses.items():
     e = np.asarray(resp.outputs["e"])
     print(f"Case {case}: max |e| over the last second = "
           f"{np.max(np.abs(e[resp.time >= 7.0])):.4f}")
+
+plt.show()

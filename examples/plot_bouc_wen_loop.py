@@ -105,3 +105,5 @@ ax.set(xlabel="t [s]", ylabel=r"$\zeta$", title="hysteretic state under an irreg
 ax.legend(loc="lower right", fontsize=8)
 ax.grid(True, alpha=0.3)
 print(f"max |zeta| = {np.max(np.abs(resp.states[0])):.6f}")
+
+plt.show()

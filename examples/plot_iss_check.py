@@ -109,3 +109,5 @@ ax.legend(loc="upper left", fontsize=8)
 example = zero_dynamics_example.check()
 print("verdict:  ", example.verdict)
 print("guarantee:", example.guarantee)
+
+plt.show()

@@ -85,3 +85,5 @@ e = np.abs(np.asarray(out["e"]))
 print(f"max |e| over the last second: {e[t >= 5.0].max():.2e}")
 print(f"|xi| at the end: {abs(out['xi[0]'][-1]):.3f} (bounded, as the ISS zero "
       "dynamics promise)")
+
+plt.show()

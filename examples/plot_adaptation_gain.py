@@ -69,3 +69,5 @@ ax.set(xlabel=r"adaptation gain $\Gamma$", ylabel="error floor",
        title="error floor against the adaptation gain")
 ax.legend(fontsize=8)
 ax.grid(True, which="both", alpha=0.3)
+
+plt.show()

@@ -88,3 +88,5 @@ try:
     hf.systems.closed_loop(model, failures=[Stuck(at=1.0), Stuck(at=2.0)])
 except ValueError as exc:
     print(exc)
+
+plt.show()

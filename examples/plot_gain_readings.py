@@ -92,3 +92,5 @@ for name in ("bounded", "polynomial"):
     for t0, t1 in ((1.0, 2.0), (3.0, 4.0)):
         sel = (resp.time >= t0) & (resp.time <= t1)
         print(f"{name:10s} max |e| on [{t0:g}, {t1:g}] s = {e[sel].max():.2e}")
+
+plt.show()
