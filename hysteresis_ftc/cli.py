@@ -22,9 +22,18 @@ def build_parser():
 
 
 def main(argv=None):
-    """Entry point of the ``hysteresis-ftc`` script."""
+    """Entry point of the ``hysteresis-ftc`` script.
+
+    Returns the exit status: 0 on success, 1 when a run failed, 2 for a
+    user's mistake (reported in one line on stderr, argparse's shape), 130
+    when interrupted.
+    """
     args = build_parser().parse_args(argv)
-    return args.run(args)
+    try:
+        return args.run(args)
+    except KeyboardInterrupt:
+        print(f"hysteresis-ftc {args.command}: interrupted", file=sys.stderr)
+        return 130
 
 
 if __name__ == "__main__":  # pragma: no cover

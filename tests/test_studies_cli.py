@@ -207,3 +207,14 @@ def test_builtin_studies_that_fail_by_design_say_so_in_their_file(name, count):
     assert "EXPECTED TO FAIL" in text
     spec, _ = load_spec(builtin.spec_path(name))
     assert spec["study"]["expected_failures"]["count"] == count
+
+
+def test_an_interrupted_command_exits_130_without_a_traceback(monkeypatch, capsys):
+    from hysteresis_ftc._cli import reproduce as command
+
+    def interrupted(args):
+        raise KeyboardInterrupt
+
+    monkeypatch.setattr(command, "run", interrupted)
+    assert main(["reproduce"]) == 130
+    assert capsys.readouterr().err == "hysteresis-ftc reproduce: interrupted\n"
