@@ -9,6 +9,7 @@ from the built site itself, with no network.
 from __future__ import annotations
 
 import os
+import re
 from pathlib import Path
 
 import matplotlib
@@ -125,14 +126,18 @@ html_theme_options = {
     "navigation_with_keys": False,
     "show_toc_level": 2,
     "navbar_align": "left",
-    "header_links_before_dropdown": 7,
+    # one row of navbar at 1400 px however many pages there are: the first
+    # five toctree entries of index.rst (short titles), the rest under "More"
+    "header_links_before_dropdown": 5,
     "footer_start": ["copyright"],
     "footer_end": ["sphinx-version"],
     "secondary_sidebar_items": ["page-toc"],
 }
 # an empty default mode makes the theme log a console error on a first visit
 html_context = {"default_mode": "light"}
-html_sidebars = {"changelog": [], "performance": []}
+# Top-level pages have no subpages: no "Section Navigation" sidebar, which
+# would be empty (the page's own contents are in the right-hand "On this page").
+html_sidebars = {"*": []}
 
 # -- Figures from code: the plot directive (Theory page) ----------------------
 plot_include_source = True
@@ -171,3 +176,25 @@ sphinx_gallery_conf = {
 # Examples run with the same headless backend as the test suite.
 os.environ.setdefault("MPLBACKEND", "Agg")
 
+
+
+# -- Long API titles ------------------------------------------------------------
+_H1 = re.compile(r"(<h1>)([^<]+)(<a class=\"headerlink\")")
+
+
+def _breakable_titles(app, pagename, templatename, context, doctree):
+    """Let a dotted title (``hysteresis_ftc.blocks.bouc_wen_actuator``) wrap at its dots.
+
+    A word break opportunity (``<wbr>``) after each ``.`` of the
+    page's ``<h1>``: a long name then wraps between its parts instead of
+    running out of the page (or being cut in the middle of a word).
+    """
+    body = context.get("body")
+    if body:
+        context["body"] = _H1.sub(
+            lambda m: m[1] + m[2].replace(".", ".<wbr>") + m[3],
+            body, count=1)
+
+
+def setup(app):
+    app.connect("html-page-context", _breakable_titles)

@@ -1,34 +1,34 @@
-"""High-gain functions ``exp(f(t))`` for the three high-gain terms of (8).
+r"""High-gain functions :math:`e^{f(t)}` for the three high-gain terms of (8).
 
-The paper asks that ``f`` be bounded *and* that ``int_0^t exp(-f)`` converge
-as ``t -> oo``; no function does both (NOTES.md item 2). Each gain here says
+The paper asks that :math:`f` be bounded *and* that
+:math:`\int_0^t e^{-f(s)}\,ds` converge as :math:`t \to \infty`; no function does both (NOTES.md item 2). Each gain here says
 which of the two it meets, and what the proof then gives:
 
 .. list-table::
    :header-rows: 1
 
    * - name
-     - gain ``exp(f(t))``
+     - gain :math:`e^{f(t)}`
      - bounded
-     - ``int exp(-f) < oo``
+     - :math:`\int_0^\infty e^{-f} < \infty`
      - what it gives
    * - bounded
-     - ``exp(2.5 atan t)``, at most 50.8
+     - :math:`e^{2.5 \arctan t}`, at most 50.8
      - yes
      - no
      - practical (UUB) tracking
    * - literal
-     - ``exp(exp(2.5 atan t))``
+     - :math:`e^{e^{2.5 \arctan t}}`
      - yes (by 1e22)
      - no
      - unusable: the solver stalls
    * - polynomial
-     - ``(1 + t)**p``, ``p > 1``
+     - :math:`(1 + t)^p`, :math:`p > 1`
      - no
      - yes
      - asymptotic tracking
    * - constant
-     - ``g``
+     - :math:`g`
      - yes
      - no
      - practical tracking

@@ -10,6 +10,10 @@
   equations are typeset by the MathJax copy the site itself serves, and a
   screenshot of each is taken and checked not to be blank. A deliberately
   broken page checks that the checker sees what it should.
+* The layout at 1400 px: the navbar in one row with short titles (the rest
+  in the theme's "More" dropdown), no empty "Section Navigation" sidebar and
+  no second "On this page" box, API titles that wrap at their dots instead
+  of overflowing or being cut, API docstrings whose equations are typeset.
 """
 
 from __future__ import annotations
@@ -322,6 +326,18 @@ class Browser:
                     found.append(f"request off this machine: {target}")
         return found
 
+    def resize(self, width, height=900):
+        """Emulate a window of ``width`` x ``height`` CSS pixels."""
+        self.call("Emulation.setDeviceMetricsOverride", width=width, height=height,
+                  deviceScaleFactor=1, mobile=False)
+
+    def evaluate(self, expression):
+        """The value of a JavaScript expression on the current page."""
+        result = self.call("Runtime.evaluate", expression=expression, returnByValue=True)
+        if "exceptionDetails" in result:
+            raise RuntimeError(f"evaluation failed: {result['exceptionDetails']}")
+        return result["result"]["value"]
+
     def screenshot(self, path):
         data = self.call("Page.captureScreenshot", format="png")["data"]
         Path(path).write_bytes(base64.b64decode(data))
@@ -504,3 +520,152 @@ def test_the_results_page_lists_every_output_of_closed_loop():
     assert missing == [], f"outputs of closed_loop missing from results.rst: {missing}"
     assert "response.output_labels" in table and "unknown signal name" in table
     assert 'response.outputs["u[0]"]' in table
+
+
+# -- the layout at 1400 px: navbar, sidebars, titles ---------------------------------
+
+# The header's parts (brand, links, "More", search, colour switcher): their
+# boxes, and the header's height.
+_NAVBAR_PROBE = """
+(() => {
+  const header = document.querySelector('.bd-header');
+  const parts = Array.from(header.querySelectorAll(
+      '.navbar-brand, .navbar-header-items__center .navbar-nav > li.nav-item, '
+      + '.navbar-header-items__end .navbar-item'))
+    .filter(e => e.offsetParent !== null && e.getBoundingClientRect().width > 0)
+    .map(e => { const r = e.getBoundingClientRect();
+                return {text: e.innerText.trim().split('\\n')[0], top: r.top,
+                        bottom: r.bottom, right: r.right}; });
+  const links = Array.from(document.querySelectorAll(
+      '.navbar-header-items__center .navbar-nav a.nav-link'))
+    .map(a => a.textContent.trim());
+  return {height: header.getBoundingClientRect().height, parts: parts, links: links,
+          more: !!header.querySelector('#pst-nav-more-links'),
+          width: document.documentElement.clientWidth};
+})()
+"""
+
+# The primary sidebar (shown? links in it?), boxes titled "On this page",
+# and the page's title: overflowing, and the characters it wraps after.
+_LAYOUT_PROBE = """
+(() => {
+  const prim = document.querySelector('.bd-sidebar-primary');
+  const shown = !!prim && prim.offsetParent !== null && prim.getBoundingClientRect().width > 0;
+  const primLinks = prim ? prim.querySelectorAll('nav a, .bd-toc-item a').length : 0;
+  const toc = document.querySelector('.bd-sidebar-secondary .page-toc');
+  const contents = document.querySelectorAll('.bd-article .contents, .bd-article nav.contents');
+  const h1 = document.querySelector('.bd-article h1');
+  const article = document.querySelector('.bd-article');
+  const breaks = [];
+  if (h1) {
+    const walker = document.createTreeWalker(h1, NodeFilter.SHOW_TEXT);
+    let last = null, prev = '';
+    while (walker.nextNode()) {
+      const node = walker.currentNode;
+      if (node.parentElement.closest('a.headerlink')) continue;
+      for (let i = 0; i < node.length; i++) {
+        if (!node.data[i].trim()) { prev = node.data[i]; continue; }
+        const range = document.createRange();
+        range.setStart(node, i); range.setEnd(node, i + 1);
+        const top = Math.round(range.getBoundingClientRect().top);
+        if (last !== null && top > last + 2) breaks.push(prev);
+        last = top; prev = node.data[i];
+      }
+    }
+  }
+  return {primary_shown: shown, primary_links: primLinks,
+          page_toc: !!toc && toc.offsetParent !== null, contents_boxes: contents.length,
+          title: h1 ? h1.textContent.replace('#', '').trim() : null,
+          title_overflows: h1 ? h1.scrollWidth > h1.clientWidth + 1
+                               || h1.getBoundingClientRect().right
+                                  > article.getBoundingClientRect().right + 1 : null,
+          title_breaks_after: breaks};
+})()
+"""
+
+# Every top-level page, a section page, a gallery page and API pages, the
+# longest API title among them.
+_LAYOUT_PAGES = ["index.html", "getting_started.html", "theory.html", "studies.html",
+                 "performance.html", "changelog.html", "user_guide/index.html",
+                 "auto_examples/plot_bouc_wen_loop.html", "api/index.html"]
+
+
+def _api_pages(site, n=3):
+    pages = sorted((site / "api" / "generated").glob("*.html"),
+                   key=lambda p: -len(p.stem))
+    return [f"api/generated/{p.name}" for p in pages[:n]] + [
+        "api/generated/hysteresis_ftc.blocks.bouc_wen_actuator.html"]
+
+
+@pytest.mark.slow
+def test_the_navbar_is_one_row_at_1400_px(served, browser, tmp_path):
+    base, site = served
+    browser.resize(1400)
+    for page in _LAYOUT_PAGES + _api_pages(site, 1):
+        browser.open(base + page)
+        nav = browser.evaluate(_NAVBAR_PROBE)
+        assert nav["width"] == 1400
+        assert len(nav["parts"]) >= 7, nav["parts"]  # brand, 5 links, More, search, ...
+        # one row: a horizontal line crosses every part
+        assert max(p["top"] for p in nav["parts"]) < min(p["bottom"] for p in nav["parts"]), \
+            (page, nav["parts"])
+        assert nav["height"] < 80, (page, nav["height"])
+        assert max(p["right"] for p in nav["parts"]) <= 1400
+        # short titles, and the theme's dropdown for the rest: adding a page
+        # cannot push the navbar onto a second row
+        assert all(len(text) <= 16 for text in nav["links"]), nav["links"]
+        assert nav["more"], "the pages after the fifth belong in the 'More' dropdown"
+    png = browser.screenshot(tmp_path / "navbar_1400.png")
+    _keep(png)
+
+
+@pytest.mark.slow
+def test_no_empty_sidebar_and_one_on_this_page(served, browser, tmp_path):
+    base, _ = served
+    browser.resize(1400)
+    for page in _LAYOUT_PAGES:
+        browser.open(base + page)
+        layout = browser.evaluate(_LAYOUT_PROBE)
+        assert not layout["primary_shown"] or layout["primary_links"] > 0, (page, layout)
+        assert not (layout["page_toc"] and layout["contents_boxes"]), (page, layout)
+    browser.open(base + "theory.html")
+    assert browser.evaluate(_LAYOUT_PROBE)["primary_shown"] is False
+    png = browser.screenshot(tmp_path / "theory_1400.png")
+    _keep(png)
+
+
+@pytest.mark.slow
+def test_api_titles_wrap_at_their_dots_and_never_overflow(served, browser, tmp_path):
+    base, site = served
+    browser.resize(1400)
+    for page in _api_pages(site):
+        browser.open(base + page)
+        layout = browser.evaluate(_LAYOUT_PROBE)
+        assert layout["title"] == Path(page).stem, layout
+        assert not layout["title_overflows"], (page, layout)
+        assert set(layout["title_breaks_after"]) <= {"."}, (page, layout)
+    png = browser.screenshot(tmp_path / "api_title_1400.png")
+    _keep(png)
+
+
+# Module docstrings on the API page whose equations are typeset, not ASCII.
+_MATH_MODULES = ["hysteresis_ftc.gains", "hysteresis_ftc.systems.paper",
+                 "hysteresis_ftc.systems.zero_dynamics_example", "hysteresis_ftc.iss",
+                 "hysteresis_ftc.studies.builtin.actuator_lag"]
+
+
+@pytest.mark.slow
+def test_api_docstrings_typeset_their_equations(served, browser):
+    base, _ = served
+    report = browser.open(base + "api/index.html")
+    assert report["problems"] == [] and report["math_errors"] == 0
+    assert report["raw_tex"] == []
+    for module in _MATH_MODULES:
+        section = browser.evaluate(f"""(() => {{
+            const s = document.getElementById('module-{module}');
+            return s ? {{text: s.innerText, math: s.querySelectorAll('mjx-container').length}}
+                     : null; }})()""")
+        assert section is not None, module
+        assert section["math"] >= 1, module
+        # no derivative written in ASCII ("x1' = ...")
+        assert re.search(r"[A-Za-z0-9_)]' =", section["text"]) is None, (module, section)

@@ -1,7 +1,8 @@
-"""Input-to-state stability of zero dynamics (Assumption 4 of the paper).
+r"""Input-to-state stability of zero dynamics (Assumption 4 of the paper).
 
-The whole design rests on the zero dynamics ``xi' = psi(x, xi) + Phi(x, xi) a``
-being input-to-state stable (ISS) with respect to the chain states ``x``.
+The whole design rests on the zero dynamics
+:math:`\dot\xi = \psi(x, \xi) + \Phi(x, \xi)\, a` being input-to-state
+stable (ISS) with respect to the chain states :math:`x`.
 :func:`check_iss`          answers that question for any sympy field, and
 :func:`check_zero_dynamics`  for a declared :class:`StrictFeedbackModel`, in
 layers that are each callable alone:

@@ -141,7 +141,7 @@ def _run(field, layers, *, degrees, radii, falsify_options):
 def check_iss(f, xi, x, a=None, a_box=None, *, equilibrium=None, layers="auto",
               degrees=(2, 4), radii=(math.inf, 1.0, 0.1), input_bound=1.0,
               state_radius=2.0, t_final=20.0, seed=0):
-    """Is ``xi' = f(xi, x, a)`` input-to-state stable with respect to ``x``?
+    r"""Is :math:`\dot\xi = f(\xi, x, a)` input-to-state stable with respect to :math:`x`?
 
     Runs the layers cheap to expensive and combines what they find into a
     verdict and a one-sentence guarantee that says what the verdict is worth:
@@ -339,12 +339,12 @@ def _cvxpy_missing():
 
 
 def budgeted_check(model, *, a_box=None, equilibrium="auto", sos_budget=2.0):
-    """The quick layers, then the SOS layer within a time budget if they are not enough.
+    r"""The quick layers, then the SOS layer within a time budget if they are not enough.
 
     What :func:`hysteresis_ftc.systems.closed_loop` runs by default. The
     quick layers (:func:`quick_check`) settle linear, globally contracting
     and unstable zero dynamics in milliseconds, but prove only local ISS of
-    most nonlinear ones (``xi' = -xi - xi^3 / 3 + x1 x2 / 2``, say). When
+    most nonlinear ones (:math:`\dot\xi = -\xi - \xi^3 / 3 + x_1 x_2 / 2`, say). When
     that is all they find and the field is polynomial, the SOS layer
     searches a certificate of global ISS for at most ``sos_budget`` seconds
     of solver time (a degree-2 certificate takes tenths of a second). Without

@@ -66,14 +66,14 @@ def _trapezoid(y, t):
 
 
 def integral_squared_error(response):
-    """``int_0^T e(t)^2 dt`` by the trapezoidal rule on the output grid."""
+    r""":math:`\int_0^T e(t)^2\,dt` by the trapezoidal rule on the output grid."""
     t = np.asarray(response.time)
     e = np.asarray(response.outputs["e"])
     return _trapezoid(e**2, t)
 
 
 def max_error_final(response, *, window=1.0):
-    """``max |e(t)|`` over the final ``window`` seconds of the horizon."""
+    r""":math:`\max |e(t)|` over the final ``window`` seconds of the horizon."""
     t = np.asarray(response.time)
     e = np.asarray(response.outputs["e"])
     return float(np.max(np.abs(e[t >= t[-1] - window])))

@@ -1,20 +1,24 @@
-"""The simulation example of Section 5 of the paper, equations (25)-(26).
+r"""The simulation example of Section 5 of the paper, equations (25)-(26).
 
-The plant (25): ``rho = 2``, ``m = 2``, ``q = 1``,
+The plant (25), with :math:`\rho = 2`, :math:`m = 2`, :math:`q = 1`:
 
-* ``x1' = x2 + (1 + x1^2) theta``,
-* ``x2' = (1 + sin x1) theta + b1 beta1 u1 + b2 beta2 u2 + eta``,
-* ``beta1 = 1.9 + 0.1 sin x1``, ``beta2 = exp(x1)``, ``theta = 2``,
-  ``b1 = b2 = 1``, ``eta = 0.1 x1^2 (1 + sin t)(1 + sin x2)`` bounded by
-  ``delta = 0.4 x1^2``; reference ``y_r = sin 3t``;
+.. math::
 
-Bouc-Wen actuators with ``mu_j1 = mu_j2 = 1``, ``chi_j1 = 1``, ``chi_j2 = 0``,
-``L_j = 1``; the design values (26). The three failure cases:
+    \dot x_1 = x_2 + (1 + x_1^2)\,\theta, \qquad
+    \dot x_2 = (1 + \sin x_1)\,\theta + b_1 \beta_1 u_1 + b_2 \beta_2 u_2 + \eta,
+
+with :math:`\beta_1 = 1.9 + 0.1 \sin x_1`, :math:`\beta_2 = e^{x_1}`,
+:math:`\theta = 2`, :math:`b_1 = b_2 = 1` and
+:math:`\eta = 0.1\, x_1^2 (1 + \sin t)(1 + \sin x_2)`, bounded by
+:math:`\delta = 0.4\, x_1^2`; the reference is :math:`y_r = \sin 3t`.
+Bouc-Wen actuators with :math:`\mu_{j1} = \mu_{j2} = 1`,
+:math:`\chi_{j1} = 1`, :math:`\chi_{j2} = 0`, :math:`L_j = 1`; the design
+values (26). The three failure cases:
 
 1. no failure;
-2. ``u1`` stuck at 45 from t = 3 s;
-3. ``u2`` stuck at 40 from t = 3 s, and ``u1`` at 40 % effectiveness
-   (``rho_1 = 0.4``) from t = 6 s.
+2. :math:`u_1` stuck at 45 from :math:`t = 3` s;
+3. :math:`u_2` stuck at 40 from :math:`t = 3` s, and :math:`u_1` at 40 %
+   effectiveness (:math:`\rho_1 = 0.4`) from :math:`t = 6` s.
 """
 
 from __future__ import annotations

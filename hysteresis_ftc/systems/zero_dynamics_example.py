@@ -1,27 +1,37 @@
-"""A second worked system: relative degree 2 with one-dimensional zero dynamics.
+r"""A second worked system: relative degree 2 with one-dimensional zero dynamics.
 
-The plant has order ``n = 3`` and relative degree ``rho = 2``; the third
-state ``xi`` is not driven by the inputs, and its dynamics (Assumption 4)
-must be ISS with respect to the chain states for the design to apply:
+The plant has order :math:`n = 3` and relative degree :math:`\rho = 2`; the
+third state :math:`\xi` is not driven by the inputs, and its dynamics
+(Assumption 4) must be ISS with respect to the chain states for the design
+to apply:
 
-* ``x1' = x2 + a1 x1``,
-* ``x2' = xi + a2 x1 x2 + b1 beta1(x) u1 + b2 beta2(x) u2 + eta(x, t)``,
-* ``xi' = -xi - a2 xi^3 + x1 x2``, i.e. ``psi = -xi + x1 x2`` and
-  ``phi_xi = [0, -xi^3]``;
+.. math::
 
-with ``beta1 = 2 + cos x1``, ``beta2 = 1 + x2^2 / 4``, ``b = [1, 0.8]``
-(signs known, values not), the unknown ``a = [0.5, 1.0]`` in the box
-:data:`A_BOX` ``a1 in [0, 1]``, ``a2 in [0.5, 2]``, and the modelling error
-``eta = 0.1 x1 sin(t) cos(x2)``, bounded by ``delta = 0.05 (1 + x1^2)``
-(since ``|x1| <= (1 + x1^2) / 2``).
+    \dot x_1 &= x_2 + a_1 x_1, \\
+    \dot x_2 &= \xi + a_2 x_1 x_2 + b_1 \beta_1(x) u_1 + b_2 \beta_2(x) u_2
+                + \eta(x, t), \\
+    \dot \xi &= -\xi - a_2 \xi^3 + x_1 x_2,
 
-The zero dynamics are ISS for every ``a2 > 0``: with ``V = xi^2``,
-``V' = -2 xi^2 - 2 a2 xi^4 + 2 xi x1 x2 <= -xi^2 + (x1 x2)^2``. The SOS layer
-of :mod:`hysteresis_ftc.iss` finds and verifies such a certificate for the
-whole box (:func:`check`). The closed loop of :func:`closed_loop_example`
-tracks ``y_r = 0.5 sin 2t`` with two Bouc-Wen actuators, the second of
-which sticks at 0.5 from ``t = 1.5`` s (a total loss of effectiveness that
-leaves the first actuator alone, Assumption 2).
+that is :math:`\psi = -\xi + x_1 x_2` and :math:`\phi_\xi = [0, -\xi^3]`;
+with :math:`\beta_1 = 2 + \cos x_1`, :math:`\beta_2 = 1 + x_2^2 / 4`,
+:math:`b = [1, 0.8]` (signs known, values not), the unknown
+:math:`a = [0.5, 1.0]` in the box :data:`A_BOX` :math:`a_1 \in [0, 1]`,
+:math:`a_2 \in [0.5, 2]`, and the modelling error
+:math:`\eta = 0.1\, x_1 \sin t \cos x_2`, bounded by
+:math:`\delta = 0.05 (1 + x_1^2)` (since :math:`|x_1| \le (1 + x_1^2) / 2`).
+
+The zero dynamics are ISS for every :math:`a_2 > 0`: with :math:`V = \xi^2`,
+
+.. math::
+
+    \dot V = -2 \xi^2 - 2 a_2 \xi^4 + 2 \xi x_1 x_2 \le -\xi^2 + (x_1 x_2)^2.
+
+The SOS layer of :mod:`hysteresis_ftc.iss` finds and verifies such a
+certificate for the whole box (:func:`check`). The closed loop of
+:func:`closed_loop_example` tracks :math:`y_r = 0.5 \sin 2t` with two
+Bouc-Wen actuators, the second of which sticks at 0.5 from :math:`t = 1.5`
+s (a total loss of effectiveness that leaves the first actuator alone,
+Assumption 2).
 """
 
 from __future__ import annotations

@@ -1,10 +1,10 @@
-"""Built-in study: the actuator lag ``tau`` going to zero.
+r"""Built-in study: the actuator lag :math:`\tau` going to zero.
 
-NOTES.md item 5: the Bouc-Wen actuator needs ``u_c'``. The loop can give
-it exactly (the chain rule along the closed loop) or, like a physical
+NOTES.md item 5: the Bouc-Wen actuator needs :math:`\dot u_c`. The loop can
+give it exactly (the chain rule along the closed loop) or, like a physical
 actuator with finite bandwidth, through a first-order lag
-``tau w' = u_c - w`` whose ``w'`` is explicit. As ``tau -> 0`` the lagged
-loop should tend to the exact one. The study file
+:math:`\tau \dot w = u_c - w` whose :math:`\dot w` is explicit. As
+:math:`\tau \to 0` the lagged loop should tend to the exact one. The study file
 ``specs/actuator_lag.toml`` sweeps ``tau`` over three decades on Case 2;
 :func:`deviation_from_exact` measures ``max |y - y_exact|`` and
 ``max_j max |u_j - u_j,exact|`` against the same loop without lag, and
