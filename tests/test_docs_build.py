@@ -551,7 +551,12 @@ _LAYOUT_PROBE = """
 (() => {
   const prim = document.querySelector('.bd-sidebar-primary');
   const shown = !!prim && prim.offsetParent !== null && prim.getBoundingClientRect().width > 0;
-  const primLinks = prim ? prim.querySelectorAll('nav a, .bd-toc-item a').length : 0;
+  // links a reader sees there (the sidebar also holds the header's links for
+  // narrow screens, hidden at this width)
+  const primLinks = prim ? Array.from(prim.querySelectorAll('a'))
+      .filter(a => a.offsetParent !== null && a.getBoundingClientRect().width > 0
+                   && !a.closest('.sidebar-header-items')
+                   && a.textContent.trim() !== 'Collapse Sidebar').length : 0;
   const toc = document.querySelector('.bd-sidebar-secondary .page-toc');
   const contents = document.querySelectorAll('.bd-article .contents, .bd-article nav.contents');
   const h1 = document.querySelector('.bd-article h1');

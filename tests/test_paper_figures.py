@@ -180,3 +180,51 @@ def test_metrics_json_records_what_produced_each_case(reproduced):
     assert when.tzinfo is not None
     assert abs((datetime.datetime.now(datetime.timezone.utc) - when).total_seconds()) < 3600
     assert entry["max_abs_e_last_1s"] > 0
+
+
+# -- failure patterns beyond Remark 1, by their shape (as hysteresis_ftc.failures
+# declares them: an Intermittent has a failure, an until and an at; a Drifting an
+# expression rho) ----------------------------------------------------------------
+
+@dataclass(frozen=True)
+class EndingFailure:
+    """Shaped like failures.Intermittent."""
+
+    failure: object
+    until: float
+
+    @property
+    def at(self):
+        return self.failure.at
+
+
+@dataclass(frozen=True)
+class DriftingFailure:
+    """Shaped like failures.Drifting: an effectiveness rho(t), not a number."""
+
+    at: float
+    rho: object
+
+
+def test_labels_of_a_failure_that_ends_and_of_a_drift():
+    t = sp.Symbol("t")
+    ending = EndingFailure(failure=Stuck(at=2.0, value=10.0), until=4.0)
+    assert failure_label(ending, 1) == "u1 stuck at 10 until t = 4 s"
+    assert failure_label(DriftingFailure(at=1.0, rho=1 - t / 10), 2) == "u2 drifting"
+
+
+def test_a_sequence_and_a_failure_that_ends_are_marked_at_each_instant(monkeypatch):
+    from hysteresis_ftc.studies import paper as study
+
+    t = sp.Symbol("t")
+    record = {"params": {"failures": [
+        (PartialLoss(at=1.0, rho=0.5), EndingFailure(Stuck(at=2.0, value=10.0), until=4.0)),
+        DriftingFailure(at=3.0, rho=1 - t / 10)]}}
+    monkeypatch.setattr("hysteresis_ftc._meta.block_info", lambda loop: record)
+    marks = study._failure_marks(object())
+    assert [(m[0], m[1]) for m in marks] == [
+        (1.0, "u1 at 50 %"), (2.0, "u1 stuck at 10"), (3.0, "u2 drifting"),
+        (4.0, "u1 healthy again")]
+    title = study._case_title(None, marks)
+    assert title == ("u1 at 50 % from t = 1 s; u1 stuck at 10 from t = 2 to 4 s; "
+                     "u2 drifting from t = 3 s")

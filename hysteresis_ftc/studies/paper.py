@@ -5,6 +5,7 @@ from __future__ import annotations
 import datetime
 import inspect
 import json
+import numbers
 import os
 import time
 from pathlib import Path
@@ -94,9 +95,12 @@ def failure_label(failure, actuator):
     """A short label of what ``failure`` does to actuator ``actuator`` (1-based).
 
     ``"u2 stuck at 40"``, ``"u1 floating"`` (stuck at 0), ``"u1 at 40 %"``
-    (partial loss of effectiveness); for a failure class it does not know,
-    ``"u1: "`` and the object's ``repr`` when it is short, else its class
-    name.
+    (partial loss of effectiveness); a failure that ends (one with a
+    ``failure`` and an ``until``, as an intermittent one) is its failure's
+    label and ``"until t = ... s"``, and an effectiveness that is not a
+    number (a drift ``rho(t)``) ``"u1 drifting"``. For a failure class it
+    does not know, ``"u1: "`` and the object's ``repr`` when it is short,
+    else its class name.
 
     Examples
     --------
@@ -111,6 +115,12 @@ def failure_label(failure, actuator):
         return f"{u} floating" if failure.value == 0 else f"{u} stuck at {failure.value:g}"
     if isinstance(failure, PartialLoss):
         return f"{u} at {100 * failure.rho:g} %"
+    inner, until = getattr(failure, "failure", None), getattr(failure, "until", None)
+    if inner is not None and isinstance(until, numbers.Real):
+        return f"{failure_label(inner, actuator)} until t = {until:g} s"
+    rho = getattr(failure, "rho", None)
+    if rho is not None and not isinstance(rho, numbers.Real):
+        return f"{u} drifting"
     text = repr(failure)
     return f"{u}: {text if len(text) <= 40 else type(failure).__name__}"
 
@@ -121,13 +131,29 @@ def _failure_instants(failure):
         value = getattr(failure, attr, None)
         if value is None:
             continue
-        values = np.atleast_1d(np.asarray(value, dtype=float)).ravel()
+        try:
+            values = np.atleast_1d(np.asarray(value, dtype=float)).ravel()
+        except (TypeError, ValueError):
+            return []
         return [float(v) for v in values if np.isfinite(v)]
     return []
 
 
+def _marks_of(failure, actuator):
+    """``[(t, tag, phrase)]`` of one failure: the line's tag, the title's phrase."""
+    inner, until = getattr(failure, "failure", None), getattr(failure, "until", None)
+    if inner is not None and isinstance(until, numbers.Real):  # a failure that ends
+        label = failure_label(inner, actuator)
+        return ([(t, label, f"{label} from t = {t:g} to {until:g} s")
+                 for t in _failure_instants(failure)]
+                + [(float(until), f"u{actuator} healthy again", None)])
+    label = failure_label(failure, actuator)
+    return ([(t, label, f"{label} from t = {t:g} s") for t in _failure_instants(failure)]
+            or [(None, label, label)])
+
+
 def _failure_marks(loop):
-    """``[(t, label), ...]`` of the failures recorded on ``loop``, in time order.
+    """``[(t, tag, phrase), ...]`` of the failures recorded on ``loop``, in time order.
 
     The failures are read from the loop's own record
     (``block_info(loop)["params"]["failures"]``, one entry per actuator, each
@@ -141,25 +167,22 @@ def _failure_marks(loop):
     marks = []
     for j, entry in enumerate(entries, start=1):
         for failure in entry if isinstance(entry, (list, tuple)) else [entry]:
-            if failure is None:
-                continue
-            label = failure_label(failure, j)
-            marks += [(t, label) for t in _failure_instants(failure)] or [(None, label)]
+            if failure is not None:
+                marks += _marks_of(failure, j)
     return sorted(marks, key=lambda m: (m[0] is None, m[0] or 0.0))
 
 
 def _case_title(response, marks):
     """``"Case 3: u2 stuck at 40 from t = 3 s; u1 at 40 % from t = 6 s"``."""
     params = getattr(response, "params", None) or {}
-    what = "; ".join(label if t is None else f"{label} from t = {t:g} s"
-                     for t, label in marks) or "no failure"
+    what = "; ".join(phrase for _, _, phrase in marks if phrase) or "no failure"
     head = f"Case {params['case']}" if "case" in params else getattr(response, "sysname", "")
     return f"{head}: {what}" if head else what
 
 
 def _mark_failures(ax, marks, t_end):
     """A dotted vertical line per failure instant, its label above the axes."""
-    for t, label in marks:
+    for t, label, _ in marks:
         if t is None or not 0.0 <= t <= t_end:
             continue
         ax.axvline(t, color="0.25", ls=":", lw=1.2, zorder=1.5, label="_failure")
