@@ -36,7 +36,7 @@ def _failure_lines(ax):
     """``{x: label}`` of the vertical failure lines of ``ax`` and their tags."""
     xs = sorted(float(line.get_xdata()[0]) for line in ax.lines
                 if line.get_label() == "_failure")
-    tags = {round(t.get_position()[0], 9): t.get_text() for t in ax.texts
+    tags = {round(t.xy[0], 9): t.get_text() for t in ax.texts
             if t.get_gid() == "failure"}
     return xs, tags
 
@@ -228,3 +228,19 @@ def test_a_sequence_and_a_failure_that_ends_are_marked_at_each_instant(monkeypat
     title = study._case_title(None, marks)
     assert title == ("u1 at 50 % from t = 1 s; u1 stuck at 10 from t = 2 to 4 s; "
                      "u2 drifting from t = 3 s")
+
+
+def test_tags_of_close_failure_instants_do_not_overlap():
+    response = run_case(3, t_final=4.0, n_points=401,
+                        failures=[PartialLoss(at=3.2, rho=0.4), Stuck(at=3.0, value=40.0)])
+    for fig in plot_case(response):
+        fig.canvas.draw()
+        renderer = fig.canvas.get_renderer()
+        for ax in data_axes(fig):
+            boxes = [t.get_window_extent(renderer) for t in ax.texts
+                     if t.get_gid() == "failure"]
+            assert len(boxes) == 2
+            assert not boxes[0].overlaps(boxes[1]), ax.get_title()
+            title = ax.title.get_window_extent(renderer)
+            assert not any(b.overlaps(title) for b in boxes), ax.get_title()
+        assert clipped_texts(fig) == []

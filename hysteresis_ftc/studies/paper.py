@@ -180,14 +180,41 @@ def _case_title(response, marks):
     return f"{head}: {what}" if head else what
 
 
-def _mark_failures(ax, marks, t_end):
-    """A dotted vertical line per failure instant, its label above the axes."""
+def _tag_rows(ax, marks, t_end):
+    """``[(t, label, row)]``: the failure tags above ``ax``, stacked where they would overlap.
+
+    A tag goes on the lowest row where it clears the tags already there,
+    judged from the axes' width and the tags' lengths (8 pt text).
+    """
+    fig = ax.figure
+    width_pt = max(ax.get_position().width * fig.get_figwidth() * 72.0, 1.0)
+    placed, rows = [], []
     for t, label, _ in marks:
         if t is None or not 0.0 <= t <= t_end:
             continue
+        x = t / (t_end or 1.0) * width_pt
+        half = 0.3 * 8.0 * len(label) + 3.0
+        row = 0
+        while any(r == row and abs(x - x0) < half + h0 for x0, h0, r in rows):
+            row += 1
+        rows.append((x, half, row))
+        placed.append((t, label, row))
+    return placed
+
+
+def _title_pad(tags):
+    """Room between an axes and its title for ``tags`` rows of failure tags."""
+    return 6 + 11 * (1 + max((row for _, _, row in tags), default=-1))
+
+
+def _mark_failures(ax, tags):
+    """A dotted vertical line per failure instant, its tag above the axes."""
+    for t, label, row in tags:
         ax.axvline(t, color="0.25", ls=":", lw=1.2, zorder=1.5, label="_failure")
-        ax.text(t, 1.01, label, transform=ax.get_xaxis_transform(), ha="center",
-                va="bottom", fontsize=8, color="0.25", gid="failure")
+        ax.annotate(label, (t, 1.0), xycoords=ax.get_xaxis_transform(),
+                    xytext=(0, 2 + 11 * row), textcoords="offset points", ha="center",
+                    va="bottom", fontsize=8, color="0.25", gid="failure",
+                    annotation_clip=False)
 
 
 def _legend_outside(ax):
@@ -254,12 +281,14 @@ def plot_case(response, axes=None, *, loop=None, steady_after=None):
         loop = getattr(response, "system", None)
     marks = _failure_marks(loop)
     title = _case_title(response, marks)
+    tags = {ax: _tag_rows(ax, marks, t_end)
+            for ax in (ax_out, ax_full, ax_zoom) if ax is not None}
 
     ax_out.plot(t, out["y"], label="output $y$")
     ax_out.plot(t, out["y_r"], "--", label="reference $y_r$")
     ax_out.plot(t, out["e"], label="error $e = y - y_r$")
     ax_out.set_ylabel("$y$, $y_r$, $e$")
-    ax_out.set_title(f"{title}\noutput, reference and error", pad=16 if marks else 6)
+    ax_out.set_title(f"{title}\noutput, reference and error", pad=_title_pad(tags[ax_out]))
 
     labels = [lab for lab in response.output_labels if lab.startswith("u[")]
     us = {f"$u_{int(lab[2:-1]) + 1}$": np.asarray(out[lab]) for lab in labels}
@@ -269,12 +298,12 @@ def plot_case(response, axes=None, *, loop=None, steady_after=None):
         ax.set_ylabel("actuator output $u_j$")
     if ax_full is not None:
         ax_full.set_title(f"{title}\nactuator outputs over the whole run",
-                          pad=16 if marks else 6)
+                          pad=_title_pad(tags[ax_full]))
         ax_zoom.set_title(f"zoomed after the start-up, t \u2265 {steady_after:.2g} s",
-                          fontsize=10, pad=16 if marks else 6)
+                          fontsize=10, pad=_title_pad(tags[ax_zoom]))
     else:
         ax_zoom.set_title(f"{title}\nactuator outputs (zoomed after t = "
-                          f"{steady_after:.2g} s)", pad=16 if marks else 6)
+                          f"{steady_after:.2g} s)", pad=_title_pad(tags[ax_zoom]))
     steady = t >= steady_after
     if us and np.any(steady) and steady_after > 0:
         values = np.concatenate([u[steady] for u in us.values()])
@@ -288,7 +317,7 @@ def plot_case(response, axes=None, *, loop=None, steady_after=None):
                             label=f"start-up, off scale\n(range {whole.min():.3g} "
                                   f"to {whole.max():.3g})")
     for ax in (a for a in (ax_out, ax_full, ax_zoom) if a is not None):
-        _mark_failures(ax, marks, t_end)
+        _mark_failures(ax, tags[ax])
         ax.grid(True, alpha=0.3)
         ax.set_xlim(0.0, t_end or None)
         _legend_outside(ax)
