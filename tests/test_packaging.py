@@ -23,3 +23,11 @@ def test_the_default_output_folder_is_ignored_by_git():
     # the README's and reproduce's default --out, results/, at the root only
     lines = [ln.strip() for ln in (ROOT / ".gitignore").read_text().splitlines()]
     assert "/results/" in lines
+
+
+def test_setup_and_test_keeps_an_existing_venv():
+    # `python3 -m venv .venv` over a venv whose pip was upgraded reinstalls the
+    # bundled pip on top of it and breaks it: the second run must not do that
+    script = (ROOT / "scripts" / "setup-and-test").read_text()
+    lines = [ln.strip() for ln in script.splitlines() if "-m venv" in ln]
+    assert lines == ["[ -x .venv/bin/python ] || python3 -m venv .venv"]
