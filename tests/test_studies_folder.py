@@ -40,7 +40,7 @@ def _sweep(spec, out, *args):
 def _one_line(err):
     lines = err.strip().splitlines()
     assert len(lines) == 1, err
-    assert lines[0].startswith("error: ")
+    assert lines[0].startswith("hysteresis-ftc sweep: error: ")
     return lines[0]
 
 
@@ -148,7 +148,7 @@ def test_a_folder_in_use_is_refused_and_a_killed_owners_lock_taken_over(tmp_path
         before = _snapshot(out)
         capsys.readouterr()
         for extra in ([], ["--fresh"]):
-            assert _sweep(spec, out, *extra) == 1
+            assert _sweep(spec, out, *extra) == 2
             line = _one_line(capsys.readouterr().err)
             assert (f"is in use by the sweep 'other' of pid {holder.pid} on host "
                     f"{socket.gethostname()!r} since ") in line
@@ -222,7 +222,7 @@ def test_a_study_name_cannot_leave_the_results_folder(tmp_path, capsys, monkeypa
 def test_a_results_folder_that_is_a_file_is_one_line(tmp_path, capsys):
     out = tmp_path / "results"
     out.write_text("not a folder\n")
-    assert _sweep(H.study_file(tmp_path / "tiny.toml"), out) == 1
+    assert _sweep(H.study_file(tmp_path / "tiny.toml"), out) == 2
     line = _one_line(capsys.readouterr().err)
     assert f"The output folder {str(out)!r} is a file, not a folder" in line
     assert out.read_text() == "not a folder\n"
@@ -243,7 +243,7 @@ def test_a_full_disk_is_one_line_and_keeps_what_was_saved(tmp_path, capsys, monk
         return real_fsync(fd)
 
     monkeypatch.setattr(os, "fsync", full_after_one_chunk)
-    assert _sweep(spec, out) == 1
+    assert _sweep(spec, out) == 2
     line = _one_line(capsys.readouterr().err)
     assert "Could not write runs 1..1 to the chunk" in line
     assert "No space left on device. The 1 chunk(s) of results saved before are kept" in line
@@ -274,7 +274,7 @@ def test_a_chunk_that_is_not_one_is_one_line_naming_it(tmp_path, capsys, body, w
     bad = out / "chunks" / "chunk-0000009-deadbeef.json"
     bad.write_text(body)
     capsys.readouterr()
-    assert _sweep(spec, out) == 1
+    assert _sweep(spec, out) == 2
     line = _one_line(capsys.readouterr().err)
     assert f"The chunk {str(bad)!r} is not a chunk of results: {what}" in line
     with pytest.raises(StudyFolderError, match="is not a chunk of results"):
@@ -285,7 +285,7 @@ def test_an_unknown_output_is_refused_before_any_run(tmp_path, capsys):
     study = Study(H.tiny_loop(), OneAtATime({"controller.c[0]": [2.0]}), outputs=["isee"],
                   **SHORT)
     with pytest.raises(ValueError, match=r"The 'outputs' parameter of Study must name "
-                                         r"metrics of the runs \(ise, max_abs_e_final, .*\)"
+                                         r"metrics of the runs \(ise, .*max_abs_e_final, .*\)"
                                          r"\. Got \['isee'\] instead"):
         study.run(tmp_path / "out", engine="serial", progress=False)
     assert not (tmp_path / "out").exists()
@@ -295,7 +295,7 @@ def test_an_unknown_output_is_refused_before_any_run(tmp_path, capsys):
     assert _sweep(spec, tmp_path / "out") == 2
     line = _one_line(capsys.readouterr().err)
     assert "key 'study.outputs' names 'isee', not a metric of the runs; the metrics are: " \
-        "ise, max_abs_e_final, uc_peak[0]" in line
+        "ise, " in line and ", max_abs_e_final, uc_peak[0]" in line
     assert not (tmp_path / "out").exists()
 
 

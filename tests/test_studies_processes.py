@@ -112,7 +112,7 @@ def test_two_sweeps_racing_on_one_folder_make_every_run_once(tmp_path):
     b = _start(spec, out, "--engine", "serial")
     assert a.wait(timeout=300) is not None and b.wait(timeout=300) is not None
     codes = {a.pid: a.returncode, b.pid: b.returncode}
-    assert sorted(codes.values()) == [0, 1], (_output(a), _output(b))
+    assert sorted(codes.values()) == [0, 2], (_output(a), _output(b))
     winner, loser = (a, b) if a.returncode == 0 else (b, a)
     assert (f"is in use by the sweep 'tiny' of pid {winner.pid} on host"
             in _output(loser))
@@ -126,7 +126,7 @@ def test_fresh_while_a_sweep_runs_is_refused_and_deletes_nothing(tmp_path):
               "a saved run")
     fresh = subprocess.run(H.sweep_command(spec, out, "--engine", "serial", "--fresh"),
                            capture_output=True, text=True, timeout=300, env=H.env())
-    assert fresh.returncode == 1
+    assert fresh.returncode == 2
     assert f"is in use by the sweep 'tiny' of pid {running.pid}" in fresh.stderr
     assert len(fresh.stderr.strip().splitlines()) == 1
     assert not list(out.glob("previous-*"))

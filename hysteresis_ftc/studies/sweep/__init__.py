@@ -26,7 +26,8 @@ from ._engines import (DaskEngine as DaskEngine, JoblibEngine as JoblibEngine,
 from ._loop import Loop as Loop, ParameterError as ParameterError
 from ._plots import (plot_heatmap as plot_heatmap, plot_local as plot_local,
                      plot_morris as plot_morris, plot_result as plot_result,
-                     plot_sobol as plot_sobol, plot_sweep as plot_sweep)
+                     plot_sobol as plot_sobol, plot_study as plot_study,
+                     plot_sweep as plot_sweep, parameter_label as parameter_label)
 from ._lock import FolderInUseError as FolderInUseError
 from ._results import (ForeignResultsError as ForeignResultsError,
                        StudyFolderError as StudyFolderError, StudyResult as StudyResult)
@@ -42,4 +43,4 @@ __all__ = ["Study", "run_study", "load_study", "study_from_spec", "load_spec",
            "Sobol", "FAST", "SerialEngine", "JoblibEngine", "DaskEngine", "SpecError",
            "ForeignResultsError", "StudyFolderError", "FolderInUseError",
            "plot_sweep", "plot_sobol", "plot_morris", "plot_heatmap", "plot_local",
-           "plot_result"]
+           "plot_result", "plot_study", "parameter_label"]

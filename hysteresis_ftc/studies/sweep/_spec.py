@@ -134,7 +134,8 @@ def parse(data, source="<spec>"):
     c.table(data, "", _TABLES, required=("study", "loop", "parameters"))
     out = {}
 
-    st = c.table(data["study"], "study", ("name", "description", "design", "outputs"),
+    st = c.table(data["study"], "study", ("name", "description", "design", "outputs",
+                                          "expected_failures"),
                  required=("name", "design"))
     kind = c.string("study.design", st["design"], tuple(_DESIGN_KEYS))
     out["study"] = {"name": c.string("study.name", st["name"]),
@@ -146,8 +147,11 @@ def parse(data, source="<spec>"):
     if problem:
         c.error("study.name", f"must be a name without path separators, not a path "
                 f"({problem}); got {out['study']['name']!r}")
+    if "expected_failures" in st:
+        out["study"]["expected_failures"] = _expected_failures(c, st["expected_failures"])
 
-    lp = c.table(data["loop"], "loop", ("case", "factory", "gain", "set"))
+    lp = c.table(data["loop"], "loop", ("case", "factory", "gain", "set", "actuators",
+                                        "failures", "choices"))
     loop = {}
     if ("case" in lp) == ("factory" in lp):
         c.error("loop.case", "or 'loop.factory' is required (exactly one of them)")
@@ -174,6 +178,25 @@ def parse(data, source="<spec>"):
         if not (isinstance(v, (str, numbers.Real)) and not isinstance(v, bool)):
             c.error(qualified_key("loop", "set", k), f"must be a number or a string; got {v!r}")
     loop["set"] = dict(loop_set)
+    if "actuators" in lp:
+        acts = lp["actuators"]
+        if not (isinstance(acts, dict) or (isinstance(acts, list) and acts
+                                           and all(isinstance(a, dict) for a in acts))):
+            c.error("loop.actuators", f"must be a table {{ model = ..., <keywords> }} or "
+                    f"an array of them, one per actuator; got {acts!r}")
+        loop["actuators"] = acts
+    if "failures" in lp:
+        if not isinstance(lp["failures"], list):
+            c.error("loop.failures", f"must be an array with one entry per actuator; got "
+                    f"{lp['failures']!r}")
+        loop["failures"] = lp["failures"]
+    choices = c.table(lp.get("choices", {}), "loop.choices", ("actuators", "failures"))
+    for keyword, alternatives in choices.items():
+        key = f"loop.choices.{keyword}"
+        if not isinstance(alternatives, dict) or not alternatives:
+            c.error(key, f"must be a table of named alternatives; got {alternatives!r}")
+    if choices:
+        loop["choices"] = {k: dict(v) for k, v in choices.items()}
     out["loop"] = loop
 
     sim = c.table(data.get("simulation", {}), "simulation",
@@ -247,6 +270,18 @@ def parse(data, source="<spec>"):
     if engine:
         out["engine"] = engine
     return out
+
+
+def _expected_failures(c, value):
+    """``{count, reason}``: how many runs are expected not to be ok, and why."""
+    key = "study.expected_failures"
+    c.table(value, key, ("count", "reason"), required=("count", "reason"))
+    reason = c.string(f"{key}.reason", value["reason"])
+    if not reason.strip():
+        c.error(f"{key}.reason", "must say why the runs are expected to fail")
+    return {"count": c.number(f"{key}.count", value["count"], low=0, closed=True,
+                              integer=True),
+            "reason": reason}
 
 
 def _parameter(c, kind, name, value):
