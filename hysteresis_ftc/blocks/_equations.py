@@ -172,7 +172,7 @@ def equations_block(*, name, outputs, states=(), update=None, inputs=(), params=
     values["x0"] = check_vector(_CALLER, "x0", [0.0] * len(states) if x0 is None else x0,
                                 length=len(states))
     structure = (t, states, inputs, p_syms, out_exprs, upd_exprs, out_names)
-    sys = law.build(name, values, structure, declared=declared,
+    sys = law.build(name, values, structure, declared=[*declared, x0_param],
                     info=dict(outputs=dict(zip(out_names, out_exprs)), update=upd_exprs,
                               states=states, inputs=inputs,
                               params=dict(zip(p_syms, (values[s.name] for s in p_syms))),
@@ -180,15 +180,15 @@ def equations_block(*, name, outputs, states=(), update=None, inputs=(), params=
 
     def rebuild(**changes):
         by_name = {s.name: s for s in p_syms}
-        unknown = set(changes) - set(by_name)
+        unknown = set(changes) - set(by_name) - {"x0"}
         if unknown:
-            fail(_CALLER, "params", f"changes of its parameters {sorted(by_name)}",
-                 sorted(unknown))
+            fail(_CALLER, "params", f"changes of its parameters {sorted(by_name)} or "
+                 "of x0", sorted(unknown))
         return equations_block(
             name=name, outputs=dict(zip(out_names, out_exprs)), states=states,
             update=upd_exprs if states else None, inputs=inputs,
             params={s: changes.get(s.name, values[s.name]) for s in p_syms},
-            domains=domains, t=t, x0=values["x0"])
+            domains=domains, t=t, x0=changes.get("x0", values["x0"]))
 
     block_info(sys)["rebuild"] = rebuild
     return sys
