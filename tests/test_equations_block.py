@@ -130,35 +130,16 @@ def test_update_without_states_is_refused():
 
 
 def _docs_loop(actuator):
-    """The hand-wired loop of the user guide's "Extending" page."""
-    from hysteresis_ftc import blocks
+    """The loop of the user guide's "Extending" page."""
     from hysteresis_ftc.failures import PartialLoss
+    from hysteresis_ftc.systems import closed_loop
 
     x1, x2 = sp.symbols("x1 x2")
     model = hf.StrictFeedbackModel(x=[x1, x2], phi=[x1**2, 0],
                                    beta=[1, 1 + x1**2], b_sign=[1, 1])
-    syslist = [blocks.plant(model, a=[0.5], x0=[0.3, 0.0]),
-               blocks.reference(sp.sin(3 * model.t), order=model.rho + 1),
-               blocks.backstepping_controller(model, c=[5, 5], Gamma=1.0),
-               blocks.adaptive_laws(model, Gamma=1.0, Gamma_k=1.0)]
-    connections = [
-        ["controller.x", "plant.x"], ["controller.x_dot", "plant.x_dot"],
-        ["controller.a_hat", "adaptation.a_hat"],
-        ["controller.k_hat", "adaptation.k_hat"],
-        ["controller.a_hat_dot", "adaptation.a_hat_dot"],
-        ["controller.k_hat_dot", "adaptation.k_hat_dot"],
-        ["controller.yr", "reference.yr"],
-        ["adaptation.tau", "controller.tau"],
-        ["adaptation.omega", "controller.omega"],
-        ["adaptation.z_rho", "controller.z[1]"]]
-    for j, failure in enumerate([PartialLoss(at=2.0, rho=0.5), None]):
-        act, sw = f"actuator{j + 1}", f"failure{j + 1}"
-        syslist += [actuator(act), blocks.failure_switch(name=sw, failure=failure)]
-        connections += [[f"{act}.uc", f"controller.uc[{j}]"],
-                        [f"{sw}.v", f"{act}.v"], [f"plant.u[{j}]", f"{sw}.u"]]
-    return ct.interconnect(syslist, connections=connections, inplist=[],
-                           check_unused=False, outlist=["plant.y", "reference.yr[0]"],
-                           outputs=["y", "y_r"], name="my_loop")
+    return closed_loop(model, a=[0.5], x0=[0.3, 0.0], c=[5, 5],
+                       actuators=[actuator("actuator1"), actuator("actuator2")],
+                       failures=[PartialLoss(at=2.0, rho=0.5), None], name="my_loop")
 
 
 def test_the_user_guides_loop_with_an_equations_block_compiles_as_a_whole():

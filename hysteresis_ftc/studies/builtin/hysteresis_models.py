@@ -16,8 +16,8 @@ the paper's controller, with the design values (26), on a grid of
 
 and records the error floor (``max_abs_e_final``), the rms error, and the
 peak and total variation of the actuator outputs ``u`` and the commands
-``uc``. :func:`plot` draws the error floor and the peak actuator output
-as heat maps, models against failures.
+``uc``. :func:`plot` draws the error floor and the total variation of
+``u_1`` as heat maps, models against failures.
 """
 
 from __future__ import annotations
@@ -25,7 +25,7 @@ from __future__ import annotations
 from ..sweep import plot_heatmap
 from ._registry import run_builtin
 
-__all__ = ["run", "plot", "NAME"]
+__all__ = ["run", "plot"]
 
 NAME = "hysteresis_models"
 
@@ -48,7 +48,7 @@ def run(out=None, *, engine="joblib", workers=None, progress=True, **overrides):
 
 
 def plot(result, ax=None):
-    """Error floor and peak actuator output, models against failure patterns.
+    """Error floor and actuator effort, models against failure patterns.
 
     Parameters
     ----------
@@ -65,9 +65,9 @@ def plot(result, ax=None):
 
     if ax is None:
         _, ax = plt.subplots(1, 2, figsize=(11.0, 4.2), layout="constrained")
-    for a, metric, title in zip(ax, ("max_abs_e_final", "u_peak[0]"),
-                                ("error floor max |e| over the last second",
-                                 "peak |u_1| (actuator output)")):
+    for a, metric, title in zip(ax, ("max_abs_e_final", "u_tv[0]"),
+                                ("error floor: max |e| over the last second",
+                                 "effort: total variation of the actuator output u_1")):
         plot_heatmap(result, metric, x="failures", y="actuators", ax=a)
         a.set_title(title)
     return ax
