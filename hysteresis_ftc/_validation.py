@@ -12,8 +12,10 @@ Types are checked before values, so a string never reaches numpy.
 from __future__ import annotations
 
 import functools
+import contextlib
 import numbers
 import math
+import re
 
 import numpy as np
 
@@ -37,6 +39,38 @@ def fail(caller, name, expected, value, exc=ValueError):
         f"The {name!r} parameter of {caller} must be {expected}. "
         f"Got {value!r} instead."
     )
+
+
+_MESSAGE = re.compile(r"^The '([^']+)' parameter of (\S+) (.*)$", re.S)
+
+
+@contextlib.contextmanager
+def as_caller(caller, renames):
+    """Re-raise a parameter error of a function ``caller`` called as its own.
+
+    A factory that ``caller`` calls with the caller's own arguments reports
+    a bad value under its name (``The 'c' parameter of
+    backstepping_controller ...``); inside this context the message names
+    ``caller`` and the argument as the user gave it instead (``The 'c'
+    parameter of closed_loop ...``), the original chained as the cause.
+
+    Parameters
+    ----------
+    caller : str
+        The function the user called.
+    renames : dict
+        The factory's parameter names that the caller forwards, mapped to
+        the caller's names for them (``{"chi1": "actuators[0]['chi1']"}``).
+    """
+    try:
+        yield
+    except (TypeError, ValueError) as exc:
+        m = _MESSAGE.match(str(exc))
+        if m is None or m.group(1) not in renames or type(exc) not in (TypeError,
+                                                                        ValueError):
+            raise
+        raise type(exc)(f"The {renames[m.group(1)]!r} parameter of {caller} "
+                        f"{m.group(3)}") from exc
 
 
 def _domain(low, high, closed):

@@ -305,10 +305,12 @@ def test_zero_dynamics_wiring_by_hand():
     ([{}, {}, {}], ValueError, "The 'actuators' parameter of closed_loop must be "
                                "one entry or a sequence of m = 2 entries"),
     ([{}], ValueError, "m = 2 entries"),
-    (dict(chi1=-1.0), ValueError, "The 'chi1' parameter of bouc_wen_actuator"),
+    (dict(chi1=-1.0), ValueError,
+     re.escape("""The "actuators[0]['chi1']" parameter of closed_loop must be a finite""")),
     ([{}, dict(chi1=1.0, chi2=2.0)], ValueError,
-     "The 'chi2' parameter of bouc_wen_actuator"),
-    (dict(L=0.0), ValueError, "The 'L' parameter of bouc_wen_actuator"),
+     re.escape("""The "actuators[1]['chi2']" parameter of closed_loop must be abs(chi2)""")),
+    (dict(L=0.0), ValueError,
+     re.escape("""The "actuators[0]['L']" parameter of closed_loop must be a finite""")),
 ])
 def test_bad_actuators(actuators, exc, pattern):
     with pytest.raises(exc, match=pattern):
@@ -340,14 +342,25 @@ def test_bad_failures(failures, exc, pattern):
     (dict(lag=math.nan), ValueError, "The 'lag' parameter of closed_loop"),
     (dict(lag="fast"), TypeError, "The 'lag' parameter of closed_loop"),
     (dict(Gamma=-1.0), ValueError, "The 'Gamma' parameter of closed_loop"),
-    (dict(c=[60.0]), ValueError, "The 'c' parameter of backstepping_controller"),
-    (dict(x0=[0.3]), ValueError, "The 'x0' parameter of plant"),
-    (dict(k_hat0=[0.4, 0.0]), ValueError, "The 'k_hat0' parameter of adaptive_laws"),
-    (dict(gain="fast"), ValueError, "The 'gain' parameter of backstepping_controller"),
+    (dict(c=[60.0]), ValueError, "The 'c' parameter of closed_loop must be a sequence "
+                                 "of 2 finite floats"),
+    (dict(x0=[0.3]), ValueError, "The 'x0' parameter of closed_loop"),
+    (dict(k_hat0=[0.4, 0.0]), ValueError, "The 'k_hat0' parameter of closed_loop"),
+    (dict(gain="fast"), ValueError, "The 'gain' parameter of closed_loop"),
+    (dict(reference="sin(t)"), TypeError, "The 'reference' parameter of closed_loop"),
+    (dict(a_hat0=[1.0, 2.0]), ValueError, "The 'a_hat0' parameter of closed_loop"),
 ])
 def test_other_bad_arguments(kw, exc, pattern):
     with pytest.raises(exc, match=pattern):
         paper.closed_loop_case(1, **kw)
+
+
+def test_one_c_is_every_step():
+    """``c=5`` is ``c=[5] * rho``, as closed_loop's docstring says."""
+    loop = paper.closed_loop_case(1, c=5.0)
+    from hysteresis_ftc._meta import block_info
+    ctrl = {s.name: s for s in loop.syslist}["controller"]
+    np.testing.assert_array_equal(block_info(ctrl)["params"]["c"], [5.0, 5.0])
 
 
 def test_model_must_be_a_model():

@@ -3,6 +3,7 @@
 from __future__ import annotations
 
 import functools
+import inspect
 import warnings
 
 import control as ct
@@ -12,7 +13,7 @@ import sympy as sp
 from .. import blocks
 from .._meta import attach, block_info
 from .._model import StrictFeedbackModel
-from .._validation import check_name, check_real, check_spd, fail
+from .._validation import as_caller, check_name, check_real, check_spd, fail
 from ..failures import check_assumption_2, check_failure
 
 __all__ = ["closed_loop", "actuator_block"]
@@ -113,14 +114,18 @@ def closed_loop(model, *, a=None, b=None, eta=None, d=None, x0=None, xi0=None,
     Gamma = check_spd(_CALLER, "Gamma", Gamma, size=model.q)
     actuator_blocks = _actuator_blocks(actuators, model.m)
 
-    sys_plant = blocks.plant(model, a=a, b=b, eta=eta, d=d, x0=x0, xi0=xi0)
+    own = _OWN_NAMES
+    with as_caller(_CALLER, own):
+        sys_plant = blocks.plant(model, a=a, b=b, eta=eta, d=d, x0=x0, xi0=xi0)
+        syslist = [sys_plant, blocks.backstepping_controller(model, c=c, Gamma=Gamma,
+                                                             gain=gain),
+                   blocks.adaptive_laws(model, Gamma=Gamma, Gamma_k=Gamma_k,
+                                        a_hat0=a_hat0, k_hat0=k_hat0)]
+    with as_caller(_CALLER, {"expr": "reference"}):
+        syslist.insert(1, blocks.reference(
+            sp.sin(3 * model.t) if reference is None else reference,
+            order=model.rho + 1, t=model.t))
     iss_report = _assumption_4(model, sys_plant, iss)
-    syslist = [sys_plant,
-               blocks.reference(sp.sin(3 * model.t) if reference is None else reference,
-                                order=model.rho + 1, t=model.t),
-               blocks.backstepping_controller(model, c=c, Gamma=Gamma, gain=gain),
-               blocks.adaptive_laws(model, Gamma=Gamma, Gamma_k=Gamma_k, a_hat0=a_hat0,
-                                    k_hat0=k_hat0)]
     connections = _core_connections(model)
     for j, (act, failure) in enumerate(zip(actuator_blocks, failures)):
         sw = blocks.failure_switch(name=f"failure{j + 1}", failure=failure)
@@ -194,7 +199,8 @@ def actuator_block(spec, j, *, caller=_CALLER, name="actuators"):
         if unknown:
             fail(caller, name, f"dicts with keys among {sorted(keys)} (unknown: "
                  f"{sorted(unknown)}), or actuator blocks", spec)
-        return blocks.bouc_wen_actuator(name=label, **spec)
+        with as_caller(caller, {k: f"{name}[{j}][{k!r}]" for k in keys}):
+            return blocks.bouc_wen_actuator(name=label, **spec)
     if not isinstance(spec, ct.NonlinearIOSystem):
         fail(caller, name, "a dict of bouc_wen_actuator keywords, an actuator block, "
              "or a sequence of them", spec, TypeError)
@@ -355,3 +361,8 @@ def _zero_dynamics_report(model, a_true, full):
     if full:
         return _iss.check_zero_dynamics(model, a_box=box)
     return _iss.budgeted_check(model, a_box=box, sos_budget=2.0)
+
+
+#: closed_loop's keywords, which it forwards to the blocks under the same names;
+#: an error of a block about one of them names closed_loop.
+_OWN_NAMES = {k: k for k in inspect.signature(closed_loop).parameters if k != "model"}
