@@ -24,7 +24,7 @@ import sympy as sp
 
 from ... import blocks, failures as _failures
 
-__all__ = ["MODELS", "KINDS", "actuator_from_spec", "actuators_from_spec",
+__all__ = ["MODELS", "KINDS", "import_ref", "actuator_from_spec", "actuators_from_spec",
            "failures_from_spec"]
 
 #: Actuator models of the hysteresis library, by the name a study file uses.
@@ -36,19 +36,29 @@ KINDS = {name: getattr(_failures, name) for name in _failures.__all__
          and hasattr(getattr(_failures, name), "PARAMS")}
 
 
+def import_ref(ref, what):
+    """The object a ``"module:qualified.name"`` string names.
+
+    Raises
+    ------
+    ValueError
+        Saying that ``what`` (``"the metric function"``) cannot be imported.
+    """
+    mod, _, attr = ref.partition(":")
+    try:
+        obj = importlib.import_module(mod)
+        for part in attr.split("."):
+            obj = getattr(obj, part)
+    except (ImportError, AttributeError) as exc:
+        raise ValueError(f"{what} {ref!r} cannot be imported: {exc}") from exc
+    return obj
+
+
 def _factory(model):
     if model in MODELS:
         return MODELS[model]
     if isinstance(model, str) and ":" in model:
-        mod, _, attr = model.partition(":")
-        try:
-            obj = importlib.import_module(mod)
-            for part in attr.split("."):
-                obj = getattr(obj, part)
-        except (ImportError, AttributeError) as exc:
-            raise ValueError(f"the actuator model {model!r} cannot be imported: "
-                             f"{exc}") from exc
-        return obj
+        return import_ref(model, "the actuator model")
     raise ValueError(f"the actuator model must be one of {sorted(MODELS)} or a "
                      f"'module:function'; got {model!r}")
 

@@ -2,7 +2,6 @@
 
 from __future__ import annotations
 
-import importlib
 import math
 import numbers
 import os
@@ -42,13 +41,7 @@ def _resolve_function(ref):
     if not isinstance(ref, str) or ":" not in ref:
         raise ValueError(f"A metric function must be a callable or a 'module:function' "
                          f"string. Got {ref!r} instead.")
-    mod, _, attr = ref.partition(":")
-    try:
-        obj = importlib.import_module(mod)
-        for part in attr.split("."):
-            obj = getattr(obj, part)
-    except (ImportError, AttributeError) as exc:
-        raise ValueError(f"The metric function {ref!r} cannot be imported: {exc}") from exc
+    obj = _objects.import_ref(ref, "The metric function")
     if not callable(obj):
         raise ValueError(f"The metric function {ref!r} is not callable.")
     return obj
