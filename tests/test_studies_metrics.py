@@ -57,3 +57,39 @@ def test_study_metrics_names_and_values():
     assert m["a_hat_final[0]"] == 3.0 and m["k_hat_final[0]"] == -2.0
     assert m["recovery_failure2"] == 0.0
     assert m["ise"] == 0.0
+
+
+# --------------------------------------------------------------------------
+# The chattering index.
+# --------------------------------------------------------------------------
+
+from hysteresis_ftc.studies.metrics import chattering  # noqa: E402
+
+
+def test_chattering_counts_the_reversals_of_a_sine():
+    t = np.linspace(0.0, 101.0, 100001)
+    # sin 3t turns every pi/3 s: 3 / pi reversals per second (less the last one,
+    # which the window ends before it is confirmed)
+    assert chattering(np.sin(3 * t), t) == pytest.approx(3 / np.pi, rel=0.02)
+
+
+def test_chattering_of_a_square_wave_is_its_switching_rate():
+    t = np.linspace(0.0, 6.0, 60001)
+    square = np.sign(np.sin(2 * np.pi * 50 * t))  # 100 switches per second
+    assert chattering(square, t) == pytest.approx(100.0, rel=0.02)
+
+
+def test_chattering_ignores_wiggles_below_the_threshold():
+    t = np.linspace(0.0, 11.0, 11001)
+    smooth = np.sin(0.5 * t)  # two reversals in the window [1, 11], at pi and 3 pi
+    # wiggles faster than the smooth signal moves, of a swing (1e-3) below the
+    # default threshold (1e-3 of a range of 2)
+    noisy = smooth + 5e-4 * np.sin(2 * np.pi * 200 * t)
+    assert chattering(noisy, t) == chattering(smooth, t) == pytest.approx(0.2)
+    assert chattering(noisy, t, threshold=1e-5) > 300
+
+
+def test_chattering_of_a_constant_or_too_short_signal_is_zero():
+    t = np.linspace(0.0, 2.0, 201)
+    assert chattering(np.ones_like(t), t) == 0.0
+    assert chattering(np.sin(t), t, start=5.0) == 0.0

@@ -7,7 +7,7 @@ import re
 
 import numpy as np
 
-__all__ = ["paper_metrics", "total_variation", "integral_squared_error",
+__all__ = ["paper_metrics", "total_variation", "chattering", "integral_squared_error",
            "max_error_final", "recovery_time", "study_metrics", "metric_label"]
 
 
@@ -15,6 +15,52 @@ def total_variation(signal):
     """``sum |s[k+1] - s[k]|``: a chattering measure of a sampled signal."""
     s = np.asarray(signal, dtype=float)
     return float(np.sum(np.abs(np.diff(s))))
+
+
+def chattering(signal, time, *, start=1.0, threshold=1e-3):
+    """Reversals per second of a signal, counting only swings above a threshold.
+
+    A reversal is a turn of the signal (a sign change of its rate) after which
+    it moves back by more than ``threshold`` times its range over the window;
+    smaller wiggles are not counted. Applied to an actuator output, a smooth
+    command reverses about twice per period of the reference (0.95 per
+    second for the paper's ``sin 3t``), while a discontinuous robust term
+    reverses at the rate of the solver's steps, limited here by the
+    response's grid (at most one reversal per two samples).
+
+    Parameters
+    ----------
+    signal, time : array_like
+        The sampled signal and its instants.
+    start : float, >= 0, default=1.0
+        Instant the window begins, in seconds (the start-up is left out).
+    threshold : float, > 0, default=1e-3
+        Smallest swing counted, as a fraction of the signal's range over the
+        window.
+
+    Returns
+    -------
+    float
+        Reversals per second over ``[start, time[-1]]``; 0 for a window
+        shorter than two samples or a constant signal.
+    """
+    s, t = np.asarray(signal, dtype=float), np.asarray(time, dtype=float)
+    keep = t >= start
+    s, t = s[keep], t[keep]
+    if s.size < 2 or t[-1] <= t[0] or np.ptp(s) == 0.0:
+        return 0.0
+    delta = threshold * np.ptp(s)
+    count, direction, extreme = 0, 0.0, s[0]
+    for value in s[1:]:
+        if direction >= 0 and value > extreme or direction <= 0 and value < extreme:
+            if direction == 0 and abs(value - extreme) > delta:
+                direction = np.sign(value - extreme)
+            extreme = value if direction != 0 else extreme
+            continue
+        if direction != 0 and abs(value - extreme) > delta:
+            count += 1
+            direction, extreme = -direction, value
+    return count / float(t[-1] - t[0])
 
 
 def _labels(response, base):
@@ -140,7 +186,8 @@ def study_metrics(response, *, window=1.0, failure_times=None, recovery_tol=0.05
         ``|e|`` over the final window), ``uc_peak[j]`` and ``uc_tv[j]`` (peak
         of ``|uc_j|`` and its total variation, a chattering measure), the
         same of the actuator outputs after failure, ``u_peak[j]`` and
-        ``u_tv[j]``,
+        ``u_tv[j]``, and the chattering index ``chattering[j]`` of ``u_j``
+        (:func:`chattering`: reversals per second after the first second),
         ``recovery_failure<j+1>`` (time from the failure of actuator ``j``
         until ``|e| <= recovery_tol`` for good, up to the next failure),
         ``a_hat_final[i]``, ``k_hat_final[i]`` (final estimates).
@@ -156,6 +203,8 @@ def study_metrics(response, *, window=1.0, failure_times=None, recovery_tol=0.05
             sig = np.asarray(out[lab])
             row[f"{base}_peak[{j}]"] = float(np.max(np.abs(sig)))
             row[f"{base}_tv[{j}]"] = total_variation(sig)
+            if base == "u":
+                row[f"chattering[{j}]"] = chattering(sig, response.time)
     times = dict(failure_times or {})
     instants = sorted(times.values())
     for j, at in sorted(times.items()):
@@ -175,8 +224,9 @@ _INDEXED = re.compile(r"^(?P<base>[A-Za-z_]+?)\[(?P<i>\d+)\]$")
 def metric_label(name, functions=()):
     """A readable label, with its unit where it has one, of a metric column.
 
-    Knows the columns of :func:`study_metrics` (``ise``,
-    ``max_abs_e_final``, ``uc_peak[j]``, ``uc_tv[j]``,
+    Knows the columns of :func:`study_metrics` (``ise``, ``rms_e``,
+    ``max_abs_e_final``, ``uc_peak[j]``, ``uc_tv[j]``, ``u_peak[j]``,
+    ``u_tv[j]``, ``chattering[j]``,
     ``recovery_failure<j>``, ``a_hat_final[i]``, ``k_hat_final[i]``); a
     metric function of a study may label its own columns with a ``labels``
     attribute, a dict ``{column: label}`` or a function of the column name
@@ -218,6 +268,9 @@ def metric_label(name, functions=()):
         base, i = m["base"], int(m["i"])
         indexed = {"uc_peak": rf"peak $|u_{{c{i + 1}}}|$",
                    "uc_tv": rf"total variation of $u_{{c{i + 1}}}$",
+                   "u_peak": rf"peak $|u_{{{i + 1}}}|$",
+                   "u_tv": rf"total variation of $u_{{{i + 1}}}$",
+                   "chattering": rf"reversals of $u_{{{i + 1}}}$ per second",
                    "a_hat_final": rf"final estimate $\hat a_{{{i + 1}}}(T)$",
                    "k_hat_final": rf"final estimate $\hat k[{i}](T)$"}
         if base in indexed:
