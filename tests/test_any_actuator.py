@@ -272,3 +272,68 @@ def test_closed_loop_names_come_from_the_declarations_only():
                    if n.startswith("actuator1.")}) == sorted(declared)
     assert aliases == {"controller.Gamma": "adaptation.Gamma"}
     assert math.isclose(dict((n, v) for n, v, _ in entries)["failure2.rho"], 0.5)
+
+
+# --------------------------------------------------------------------------
+# A controller of one's own.
+# --------------------------------------------------------------------------
+
+def pd_controller(kp=40.0, kd=8.0):
+    """``uc_j = -kp (x1 - yr) - kd (x2 - yr')``, with its exact rate, for both inputs."""
+    x0, x1, r0, r1, r2, d0, d1 = sp.symbols("x[0] x[1] yr[0] yr[1] yr[2] x_dot[0] x_dot[1]")
+    k, kd_ = sp.symbols("kp kd")
+    uc = -k * (x0 - r0) - kd_ * (x1 - r1)
+    rate = -k * (d0 - r1) - kd_ * (d1 - r2)
+    return blocks.equations_block(
+        name="controller", inputs=[x0, x1, r0, r1, r2, d0, d1],
+        outputs={"uc[0]": uc, "uc[1]": uc, "uc_dot[0]": rate, "uc_dot[1]": rate},
+        params={k: kp, kd_: kd}, domains={k: "> 0", kd_: ">= 0"})
+
+
+x1_s, x2_s = sp.symbols("x1 x2")
+#: A plant a PD law can hold: x1' = x2 + a x1, x2' = u1 + u2.
+LINEAR = hf.StrictFeedbackModel(x=[x1_s, x2_s], phi=[x1_s, 0], beta=[1, 1],
+                                b_sign=[1, 1], name="linear")
+
+
+def test_a_controller_of_ones_own_is_wired_without_update_laws():
+    loop = closed_loop(LINEAR, a=[0.5], controller=pd_controller())
+    names = {s.name for s in loop.syslist}
+    assert "adaptation" not in names and "controller" in names
+    assert "a_hat[0]" not in loop.output_labels and "uc_dot[1]" in loop.output_labels
+    assert hf.compile_loop(loop).compiled.backend == "numba"
+    r = hf.simulate(loop, 4.0, n_points=2001)
+    assert np.max(np.abs(r.outputs["e"][r.time > 3.0])) < 0.3  # a PD: bounded, not exact
+    # the command rate it gives is the derivative of its command along the loop
+    uc, ucd, tt = r.outputs["uc[0]"], r.outputs["uc_dot[0]"], r.time
+    mid = slice(200, -200)
+    np.testing.assert_allclose(np.gradient(uc, tt)[mid], ucd[mid], rtol=1e-2,
+                               atol=1e-2 * np.max(np.abs(ucd[mid])))
+
+
+def test_a_controller_block_refuses_the_paper_controllers_keywords():
+    with pytest.raises(ValueError, match=r"'c' parameter of closed_loop must be None "
+                       r"with a controller block"):
+        closed_loop(LINEAR, controller=pd_controller(), c=[5.0, 5.0])
+    with pytest.raises(ValueError, match=r"'gain' parameter of closed_loop must be None"):
+        closed_loop(paper.model(), controller=pd_controller(), gain="polynomial")
+
+
+@pytest.mark.parametrize("make, pattern", [
+    (lambda: blocks.actuator_lag(name="controller"),
+     r"a block that gives \['uc\[0\]', 'uc\[1\]', 'uc_dot\[0\]', 'uc_dot\[1\]'\]"),
+    (lambda: blocks.equations_block(name="ctrl", outputs={"uc[0]": sp.Integer(0)}),
+     r"a block named 'controller'"),
+])
+def test_a_wrong_controller_block_is_refused(make, pattern):
+    with pytest.raises(ValueError, match=pattern):
+        paper.closed_loop_case(1, controller=make())
+
+
+def test_a_study_varies_the_parameters_of_ones_own_controller():
+    loop = Loop(LINEAR, a=[0.5], controller=pd_controller())
+    assert "controller.kp" in loop.names() and "adaptation.Gamma" not in loop.names()
+    built = loop.build({"controller.kp": 20.0})
+    ctrl = blocks_of(built)["controller"]
+    assert dict((s.name, v) for s, v in
+                block_info(ctrl)["params"]["params"].items())["kp"] == 20.0

@@ -22,8 +22,8 @@ _CALLER = "closed_loop"
 
 
 def closed_loop(model, *, a=None, b=None, eta=None, d=None, x0=None, xi0=None,
-                reference=None, c=None, gain="bounded", Gamma=1.0, Gamma_k=1.0,
-                a_hat0=None, k_hat0=None, actuators=None, failures=None,
+                reference=None, controller=None, c=None, gain=None, Gamma=None,
+                Gamma_k=1.0, a_hat0=None, k_hat0=None, actuators=None, failures=None,
                 lag=None, iss="warn", name="closed_loop"):
     """Wire plant, actuators, failure switches, controller and update laws.
 
@@ -46,14 +46,27 @@ def closed_loop(model, *, a=None, b=None, eta=None, d=None, x0=None, xi0=None,
         The plant's truth and initial state; see :func:`blocks.plant`.
     reference : sympy expression of ``model.t``, default=``sin(3 t)``
         The reference ``y_r``.
+    controller : control.NonlinearIOSystem or None, default=None
+        ``None`` builds the paper's controller,
+        :func:`blocks.backstepping_controller`, from ``c``, ``gain`` and
+        ``Gamma``. A block is used as it is (a baseline of
+        :mod:`hysteresis_ftc.blocks`, or a user's own): named
+        ``controller``, reading any of the signals the paper's controller
+        reads (``x[i]``, ``xi[i]``, ``yr[k]``, their rates, and the
+        estimates ``a_hat[i]``, ``k_hat[i]`` with their rates if it adapts)
+        and giving ``uc[j]`` and ``uc_dot[j]``. The update laws (12)-(13) are
+        wired only when it also gives ``tau[i]``, ``omega[i]`` and ``z[i]``;
+        their ``Gamma`` is the block's own when it records one. ``c`` and
+        ``gain`` belong to the block's factory then and are refused here.
     c, gain
-        Controller gains and high-gain function; see
-        :func:`blocks.backstepping_controller`. One float ``c`` is used for
-        every step (``c=5`` is ``c=[5] * rho``).
+        Controller gains and high-gain function of the paper's controller;
+        see :func:`blocks.backstepping_controller` (``gain`` defaults to
+        ``"bounded"``). One float ``c`` is used for every step (``c=5`` is
+        ``c=[5] * rho``).
     Gamma, Gamma_k, a_hat0, k_hat0
         Adaptation gains and initial estimates; see
-        :func:`blocks.adaptive_laws`. ``Gamma`` goes to both the update law
-        and the controller's tuning functions.
+        :func:`blocks.adaptive_laws` (``Gamma`` defaults to 1). ``Gamma``
+        goes to both the update law and the controller's tuning functions.
     actuators : dict, block, or sequence of m dicts or blocks, default=paper's
         A dict is the keyword arguments of :func:`blocks.bouc_wen_actuator`
         (``mu1``, ``mu2``, ``chi1``, ``chi2``, ``L``, ``zeta0``; by default all
@@ -94,7 +107,8 @@ def closed_loop(model, *, a=None, b=None, eta=None, d=None, x0=None, xi0=None,
         No inputs. Outputs ``y``, ``y_r``, ``e = y - y_r``, ``x[i]``,
         ``xi[i]``, ``u[j]`` (actuator outputs after failure), ``v[j]``
         (hysteresis outputs), ``uc[j]``, ``uc_dot[j]``, ``a_hat[i]``,
-        ``k_hat[i]``, ``z[i]``, ``alpha_rho``, ``tau[i]``, ``omega[i]``.
+        ``k_hat[i]``, ``z[i]``, ``alpha_rho``, ``tau[i]``, ``omega[i]`` (the
+        last six when the controller and the update laws give them).
         Signal indices start at 0; block numbers (``actuator1``) at 1.
         Initial values are recorded per block; see :func:`initial_state`.
 
@@ -111,29 +125,27 @@ def closed_loop(model, *, a=None, b=None, eta=None, d=None, x0=None, xi0=None,
     if lag is not None:
         lag = check_real(_CALLER, "lag", lag, low=0.0, closed="neither")
     iss = _check_iss_option(iss)
-    Gamma = check_spd(_CALLER, "Gamma", Gamma, size=model.q)
     actuator_blocks = _actuator_blocks(actuators, model.m)
-
-    own = _OWN_NAMES
-    with as_caller(_CALLER, own):
+    with as_caller(_CALLER, _OWN_NAMES):
         sys_plant = blocks.plant(model, a=a, b=b, eta=eta, d=d, x0=x0, xi0=xi0)
-        syslist = [sys_plant, blocks.backstepping_controller(model, c=c, Gamma=Gamma,
-                                                             gain=gain),
-                   blocks.adaptive_laws(model, Gamma=Gamma, Gamma_k=Gamma_k,
-                                        a_hat0=a_hat0, k_hat0=k_hat0)]
+        ctrl, Gamma = _controller(model, controller, c, gain, Gamma)
+        syslist = [sys_plant, ctrl]
+        if _adapts(ctrl, model):
+            syslist.append(blocks.adaptive_laws(model, Gamma=Gamma, Gamma_k=Gamma_k,
+                                                a_hat0=a_hat0, k_hat0=k_hat0))
     with as_caller(_CALLER, {"expr": "reference"}):
         syslist.insert(1, blocks.reference(
             sp.sin(3 * model.t) if reference is None else reference,
             order=model.rho + 1, t=model.t))
     iss_report = _assumption_4(model, sys_plant, iss)
-    connections = _core_connections(model)
+    connections = _core_connections(model, ctrl, _adapts(ctrl, model))
     for j, (act, failure) in enumerate(zip(actuator_blocks, failures)):
         sw = blocks.failure_switch(name=f"failure{j + 1}", failure=failure)
         syslist += [act, sw]
         if lag is not None:
             syslist.append(blocks.actuator_lag(name=f"lag{j + 1}", tau=lag))
         connections += _actuator_connections(j, act, lag is not None)
-    outlist, outputs = _loop_outputs(model)
+    outlist, outputs = _loop_outputs(model, syslist)
     loop = ct.interconnect(syslist, connections=connections, inplist=[],
                            outlist=outlist, outputs=outputs, name=name,
                            check_unused=True, ignore_outputs=_extra_outputs(syslist))
@@ -264,23 +276,69 @@ def _assumption_4(model, sys_plant, iss):
     return report
 
 
-def _core_connections(model):
-    rho = model.rho
-    connections = [
-        ["controller.x", "plant.x"],
-        ["controller.x_dot", "plant.x_dot"],
-        ["controller.a_hat", "adaptation.a_hat"],
-        ["controller.k_hat", "adaptation.k_hat"],
-        ["controller.a_hat_dot", "adaptation.a_hat_dot"],
-        ["controller.k_hat_dot", "adaptation.k_hat_dot"],
-        ["controller.yr", "reference.yr"],
-        ["adaptation.tau", "controller.tau"],
-        ["adaptation.omega", "controller.omega"],
-        ["adaptation.z_rho", f"controller.z[{rho - 1}]"],
-    ]
-    if model.nz:
-        connections += [["controller.xi", "plant.xi"],
-                        ["controller.xi_dot", "plant.xi_dot"]]
+#: What the controller may read: its input's base name and the block it comes from.
+_CONTROLLER_INPUTS = {"x": "plant", "xi": "plant", "x_dot": "plant", "xi_dot": "plant",
+                      "yr": "reference", "a_hat": "adaptation", "k_hat": "adaptation",
+                      "a_hat_dot": "adaptation", "k_hat_dot": "adaptation"}
+
+
+def _bases(labels):
+    return {lab.split("[")[0] for lab in labels}
+
+
+def _controller(model, controller, c, gain, Gamma):
+    """The controller block, and the ``Gamma`` of the update laws."""
+    if controller is None:
+        Gamma = 1.0 if Gamma is None else Gamma
+        return (blocks.backstepping_controller(
+            model, c=c, Gamma=Gamma, gain="bounded" if gain is None else gain), Gamma)
+    if not isinstance(controller, ct.NonlinearIOSystem):
+        fail(_CALLER, "controller", "None or a control.NonlinearIOSystem", controller,
+             TypeError)
+    for key, value in (("c", c), ("gain", gain)):
+        if value is not None:
+            fail(_CALLER, key, "None with a controller block (it belongs to the "
+                 "block's factory)", value)
+    if controller.name != "controller":
+        fail(_CALLER, "controller", "a block named 'controller'",
+             f"a block named {controller.name!r}")
+    want = [f"{s}[{j}]" for s in ("uc", "uc_dot") for j in range(model.m)]
+    missing = [s for s in want if s not in controller.output_labels]
+    stray = sorted(_bases(controller.input_labels) - set(_CONTROLLER_INPUTS))
+    if missing or stray:
+        fail(_CALLER, "controller", f"a block that gives {want} and reads only "
+             f"{sorted(_CONTROLLER_INPUTS)} (missing outputs {missing}, unknown "
+             f"inputs {stray})", controller)
+    reads = _bases(controller.input_labels)
+    if not _adapts(controller, model) and reads & {"a_hat", "k_hat", "a_hat_dot",
+                                                    "k_hat_dot"}:
+        fail(_CALLER, "controller", "a block that reads the estimates only if it gives "
+             "tau, omega and z for the update laws", controller)
+    recorded = (block_info(controller) or {}).get("params", {}).get("Gamma")
+    if recorded is not None:
+        if Gamma is not None and not np.allclose(check_spd(_CALLER, "Gamma", Gamma,
+                                                           size=model.q), recorded):
+            fail(_CALLER, "Gamma", "None or the controller's own Gamma (its tuning "
+                 f"functions use {np.asarray(recorded).tolist()})", Gamma)
+        Gamma = recorded
+    return controller, 1.0 if Gamma is None else Gamma
+
+
+def _adapts(controller, model):
+    """Whether the controller gives the update laws their inputs (12)-(13)."""
+    outs = set(controller.output_labels)
+    need = ([f"tau[{i}]" for i in range(model.q)]
+            + [f"omega[{i}]" for i in range(model.m + 1)] + [f"z[{model.rho - 1}]"])
+    return all(s in outs for s in need)
+
+
+def _core_connections(model, controller, adapts):
+    connections = [[f"controller.{lab}", f"{_CONTROLLER_INPUTS[lab.split('[')[0]]}.{lab}"]
+                   for lab in controller.input_labels]
+    if adapts:
+        connections += [["adaptation.tau", "controller.tau"],
+                        ["adaptation.omega", "controller.omega"],
+                        ["adaptation.z_rho", f"controller.z[{model.rho - 1}]"]]
     return connections
 
 
@@ -303,11 +361,24 @@ def _actuator_connections(j, act, lagged):
 def _extra_outputs(syslist):
     """Outputs of the loop's blocks that nothing reads, by design.
 
-    A lag's ``w_dot`` when its actuator does not need the rate, and an
-    actuator's outputs besides ``v``.
+    A lag's ``w_dot`` when its actuator does not need the rate, an
+    actuator's outputs besides ``v``, what a controller block gives beyond
+    the loop's signals, and what it does not read of the reference and the
+    plant.
     """
     names = {s.name: s for s in syslist}
     extra = []
+    ctrl = names["controller"]
+    reads = set(ctrl.input_labels)
+    for source in ("plant", "reference", "adaptation"):
+        if source in names:
+            extra += [f"{source}.{o}" for o in names[source].output_labels
+                      if o.split("[")[0] in _CONTROLLER_INPUTS and o not in reads
+                      and (source != "adaptation" or o.split("[")[0] not in
+                           ("a_hat", "k_hat"))]
+    loop_signals = {"uc", "uc_dot", "z", "alpha_rho", "tau", "omega"}
+    extra += [f"controller.{o}" for o in ctrl.output_labels
+              if o.split("[")[0] not in loop_signals]
     for s in syslist:
         if s.name.startswith("lag"):
             act = names["actuator" + s.name[3:]]
@@ -333,17 +404,21 @@ _VECTOR_OUTPUTS = (
 )
 
 
-def _loop_outputs(model):
+def _loop_outputs(model, syslist):
+    """The loop's outputs, those of the table that its blocks give."""
+    have = {f"{s.name}.{o}" for s in syslist for o in s.output_labels}
     outputs = ["y", "y_r", "e"]
     outlist = ["plant.y", "reference.yr[0]", ["plant.y", ("reference", "yr[0]", -1)]]
     for base, source, count in _VECTOR_OUTPUTS:
         if count is None:
-            outlist.append(source)
-            outputs.append(base)
+            if source in have:
+                outlist.append(source)
+                outputs.append(base)
             continue
         for i in range(count(model)):
-            outlist.append(source.format(i=i, j1=i + 1))
-            outputs.append(f"{base}[{i}]")
+            if source.format(i=i, j1=i + 1) in have:
+                outlist.append(source.format(i=i, j1=i + 1))
+                outputs.append(f"{base}[{i}]")
     return outlist, outputs
 
 

@@ -9,7 +9,9 @@ names a study varies are those declarations with the block's name in front:
   ``adaptation.Gamma_k[2]`` (a diagonal entry), ``adaptation.k_hat0[0]``:
   the plant's, controller's and update laws' parameters, which are the
   keywords of ``closed_loop`` of the same names (``controller.Gamma`` is
-  ``adaptation.Gamma``: one matrix serves both);
+  ``adaptation.Gamma``: one matrix serves both); with a controller block
+  given to ``closed_loop``, its own parameters (a baseline's ``K``) rebuild
+  the block, and ``adaptation.Gamma`` its ``Gamma`` when it has one;
 * ``actuator<j>.<param>`` (``actuator1.chi1``, ``actuator2.thresholds[0]``):
   whatever the actuator declares, Bouc-Wen or not; ``actuators.<param>``
   sets a parameter of every actuator at once;
@@ -66,7 +68,7 @@ def loop_parameters(loop):
     """
     blocks = {s.name: s for s in loop.syslist}
     entries, aliases, owner = [], {}, {}
-    for bname in _FORWARDED:
+    for bname in (b for b in _FORWARDED if b in blocks):
         for p, value in declared(blocks[bname]):
             for suffix, v in p.entries(value):
                 name = f"{bname}.{p.name}{suffix}"
@@ -133,16 +135,28 @@ def apply_parameters(kwargs, loop, values, failures=None):
     changes = [{} for _ in acts]
     failures = list(block_info(loop)["params"]["failures"] if failures is None
                     else failures)
+    own_controller = kw.get("controller") is not None
+    controller_changes = {}
     current = {}
     for name in sorted(values, key=lambda n: not n.startswith("actuators.")):
         value = values[name]
         block, attr, index = _split(name)
         if block == "lag":
             kw["lag"] = value
-        elif block in _FORWARDED:
+        elif block in _FORWARDED and not (block != "plant" and own_controller):
             p, base = next((p, v) for p, v in declared(blocks[block]) if p.name == attr)
             base = current.get(attr, base)
             current[attr] = kw[attr] = p.with_entry(base, index, value)
+        elif block in _FORWARDED:  # the user's controller block and its update laws
+            target = "controller" if any(p.name == attr for p, _ in
+                                         declared(blocks["controller"])) else block
+            p, base = next((p, v) for p, v in declared(blocks[target]) if p.name == attr)
+            if target == "controller":
+                base = controller_changes.get(attr, base)
+                controller_changes[attr] = p.with_entry(base, index, value)
+            else:
+                base = current.get(attr, base)
+                current[attr] = kw[attr] = p.with_entry(base, index, value)
         elif block.startswith("failure"):
             j = int(block[7:]) - 1
             try:
@@ -157,6 +171,8 @@ def apply_parameters(kwargs, loop, values, failures=None):
                 base = changes[j].get(attr, base)
                 changes[j][attr] = p.with_entry(base, index, value)
     kw["failures"] = failures
+    if controller_changes:
+        kw["controller"] = rebuild(blocks["controller"], **controller_changes)
     if any(changes):
         kw["actuators"] = [rebuild(a, **c) if c else a for a, c in zip(acts, changes)]
     return kw

@@ -29,7 +29,8 @@ from .._model import StrictFeedbackModel
 from ..failures import PartialLoss, Stuck
 from ._closed_loop import closed_loop
 
-__all__ = ["model", "PARAMETERS", "TRUTH", "CASES", "failures", "closed_loop_case"]
+__all__ = ["model", "PARAMETERS", "TRUTH", "CASES", "failures", "closed_loop_case",
+           "case_keywords"]
 
 t = sp.Symbol("t")
 x1, x2 = sp.symbols("x1 x2")
@@ -94,4 +95,12 @@ def closed_loop_case(case, *, gain="bounded", **overrides):
     kwargs = dict(TRUTH, **PARAMETERS, failures=failures(case), gain=gain,
                   name=f"paper_case{case}")
     kwargs.update(overrides)
-    return closed_loop(_MODEL, **kwargs)
+    return closed_loop(_MODEL, **case_keywords(kwargs))
+
+
+def case_keywords(kwargs):
+    """``kwargs`` without the paper controller's ``c`` and ``gain`` when a
+    ``controller`` block replaces it (they belong to its factory then)."""
+    if kwargs.get("controller") is not None:
+        kwargs = {k: v for k, v in kwargs.items() if k not in ("c", "gain")}
+    return kwargs

@@ -202,8 +202,9 @@ class Loop:
             _, entries, _ = self._loop_of(combo)
             names += list(entries)
         self._system, self._entries, self._aliases = self._loop_of(self._base_combo())
-        names += list(self.choices) + ["gain"] + [f"gain.{_gain_param(k)[0]}"
-                                                  for k in _GAINS]
+        names += list(self.choices)
+        if self.kwargs.get("controller") is None:
+            names += ["gain"] + [f"gain.{_gain_param(k)[0]}" for k in _GAINS]
         self._names = tuple(dict.fromkeys(names + ["case"]))
 
     def _base_combo(self):
@@ -217,7 +218,9 @@ class Loop:
             kw.pop("gain", None)
             for keyword, name in zip(self.choices, combo):
                 kw[keyword] = self.choices[keyword][name]
-            system = closed_loop(self.model, gain=_build_gain(*self._gain), **kw)
+            if kw.get("controller") is None:
+                kw["gain"] = _build_gain(*self._gain)
+            system = closed_loop(self.model, **_paper.case_keywords(kw))
             entries, aliases = loop_parameters(system)
             hit = self._systems[combo] = (
                 system, {name: (value, p) for name, value, p in entries}, aliases)
@@ -396,8 +399,11 @@ class Loop:
         except (TypeError, ValueError) as exc:
             bad = ", ".join(f"{n!r} = {v!r}" for n, v in block_values.items())
             raise ParameterError(f"Parameter {bad} is out of its domain: {exc}") from exc
-        kw["gain"] = _build_gain(kind, gkw, gobj)
-        return kw
+        if kw.get("controller") is None:
+            kw["gain"] = _build_gain(kind, gkw, gobj)
+        else:
+            kw.pop("gain", None)
+        return _paper.case_keywords(kw)
 
     def build(self, values=None):
         """A fresh closed loop with ``values`` (a dict name -> value) applied.
