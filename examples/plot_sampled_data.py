@@ -52,7 +52,7 @@ for Ts, noise in [(1e-3, 0.0), (4e-3, 0.0), (4e-3, NOISE)]:
 # Tracking error
 # --------------
 # After the initial transient every run stays at the floor the bounded
-# high gain leaves (NOTES.md item 4), through the failure at 3 s: a 4 ms
+# high gain leaves (Theory, item 4), through the failure at 3 s: a 4 ms
 # hold and noise of 1e-3 on the fed-back state change the largest error
 # by less than 1 %. The command is another matter (below).
 

@@ -1,7 +1,7 @@
 r"""High-gain functions :math:`e^{f(t)}` for the three high-gain terms of (8).
 
 The paper asks that :math:`f` be bounded *and* that
-:math:`\int_0^t e^{-f(s)}\,ds` converge as :math:`t \to \infty`; no function does both (NOTES.md item 2). Each gain here says
+:math:`\int_0^t e^{-f(s)}\,ds` converge as :math:`t \to \infty`; no function does both (Theory, item 2). Each gain here says
 which of the two it meets, and what the proof then gives:
 
 .. list-table::
@@ -34,7 +34,7 @@ which of the two it meets, and what the proof then gives:
      - practical tracking
 
 ``bounded`` is the likely intent of Section 5 and the default for the
-paper's figures (NOTES.md item 3).
+paper's figures (Theory, item 3).
 """
 
 from __future__ import annotations

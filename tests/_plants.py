@@ -124,7 +124,7 @@ def rho3_zero_dynamics():
     ``x3' = 0.3 sin(w) + a1 cos(x1) + a2 x3 / 2 + b1 (1 + cos^2 x1 / 2) u1
     + b2 (2 + sin x3) u2 + d + eta``, ``w' = -w + x1 + 0.1 a2 cos(x2)``.
     The regressor ``phi_1`` is nonzero, so the last step carries the
-    ``z_2 d(alpha_1)/d(a_hat) Gamma omega_3`` term of NOTES.md item 6.
+    ``z_2 d(alpha_1)/d(a_hat) Gamma omega_3`` term of Theory, item 6.
     """
     model = StrictFeedbackModel(
         x=[x1, x2, x3], xi=[w1], t=t,
@@ -150,8 +150,8 @@ def rho4_chain():
 
     ``x1' = x2 + a sin(x1)``, ``x2' = x3 + a x1 x2 / 4``,
     ``x3' = x4 + a cos(x2)``, ``x4' = a x4 / 3 + b1 (1 + x1^2/4) u1
-    + b2 (2 + cos x3) u2 + d + eta``. Two terms in the sum of NOTES.md
-    item 6, and the ``z_2`` term already in ``alpha_3``.
+    + b2 (2 + cos x3) u2 + d + eta``. Two terms in the sum of Theory, item 6,
+    and the ``z_2`` term already in ``alpha_3``.
     """
     model = StrictFeedbackModel(
         x=[x1, x2, x3, x4], t=t,

@@ -9,8 +9,8 @@ closed-form references are exact up to the solver's tolerance. Where errors
 are compared with the tolerance, the block is integrated node interval by
 node interval (see ``simulate_by_segments``).
 
-References are written here from the ODE (NOTES.md, "Facts about the
-Bouc-Wen model"), not taken from the package.
+References are written here from the ODE (the Theory page's facts about
+the Bouc-Wen model), not taken from the package.
 """
 
 import math
@@ -209,7 +209,7 @@ def test_ramp_matches_closed_form(chi1, chi2, zeta0, direction):
 
 
 def test_paper_case_closed_form():
-    # NOTES.md: for chi1 = 1, chi2 = 0, zeta = s - (s - zeta0) exp(-|u - u0|).
+    # Theory page's facts about Bouc-Wen: for chi1 = 1, chi2 = 0, zeta = s - (s - zeta0) exp(-|u - u0|).
     T = np.linspace(0.0, 4.0, 81)
     sys = bouc_wen_actuator()
     zeta, _ = simulate_block(sys, T, -T, -np.ones_like(T), 0.4)

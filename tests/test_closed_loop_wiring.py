@@ -4,7 +4,7 @@ The wiring is checked at points, without simulating: the loop's outputs
 and state derivative at a state are compared with the paper's equations
 (25), (2), (3), (11)-(13) written out here by hand, and the exact command
 rate ``uc_dot`` with a finite difference of ``uc`` along the loop's flow
-(NOTES.md item 5). Then the loop is built for other shapes (m = 1, m = 3,
+(Theory, item 5). Then the loop is built for other shapes (m = 1, m = 3,
 zero dynamics, a lag) and rejects bad arguments.
 """
 

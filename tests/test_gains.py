@@ -1,7 +1,7 @@
 """High-gain functions: values, rates, and the flags their docstrings claim.
 
 ``bounded`` says whether ``g = exp(f)`` is bounded on ``[0, oo)``;
-``integral_condition`` whether ``int_0^oo 1/g`` is finite (NOTES.md items 2
+``integral_condition`` whether ``int_0^oo 1/g`` is finite (Theory, items 2
 and 3). Both are checked here against numbers: the growth of ``g`` and the
 integral of ``1/g`` over dyadic intervals far out, by quadrature.
 """

@@ -7,7 +7,7 @@ For the tuning-function design the identity
 
 holds exactly at every state of the closed loop (plant (1), Bouc-Wen
 actuators (2), failures (3), controller (5)-(11), update laws (12)-(13)),
-for the Lyapunov function (19) corrected as in NOTES.md item 7:
+for the Lyapunov function (19) corrected as in Theory, item 7:
 
     V = 1/2 sum z_i^2 + 1/2 a~^T Gamma^-1 a~ + S/2 k~^T Gamma_k^-1 k~,
     S = sum over non-stuck j of |b_j| rho_j mu_j1,
@@ -18,7 +18,7 @@ V is evaluated from the loop's ``z[i]``, ``a_hat[i]``, ``k_hat[i]``
 outputs; V' by a central difference along the loop's vector field, in
 (t, X) jointly; the right-hand side from numpy expressions written here
 (``tests/_plants.py``). Any wrong sign or missing term of the design
-(including the rho >= 3 term of NOTES.md item 6) breaks the identity by
+(including the rho >= 3 term of Theory, item 6) breaks the identity by
 an O(1) relative amount.
 """
 
@@ -108,7 +108,7 @@ def _check_identity(plant_name, regime, seed, n_states=4):
     mu1 = np.array([d["mu1"] for d in acts])
     mu2 = np.array([d["mu2"] for d in acts])
     S = np.sum(np.abs(b) * rho_j * mu1)  # rho_j = 0 for the stuck ones
-    k_star = np.r_[1.0 / S, -b * u_k / S]  # (15), NOTES.md item 7
+    k_star = np.r_[1.0 / S, -b * u_k / S]  # (15), Theory, item 7
     Gi, Gki = np.linalg.inv(Gamma), np.linalg.inv(Gamma_k)
 
     def V(t, X):
@@ -163,5 +163,5 @@ def test_lyapunov_derivative_matches_design(plant_name, regime, seed):
 @pytest.mark.slow
 @pytest.mark.parametrize("regime", ["healthy", "stuck"])
 def test_lyapunov_derivative_matches_design_rho4(regime):
-    # rho = 4: two terms in the sum of NOTES.md item 6 (deriving takes ~20 s).
+    # rho = 4: two terms in the sum of Theory, item 6 (deriving takes ~20 s).
     _check_identity("rho4_chain", regime, seed=3)

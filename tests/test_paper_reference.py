@@ -180,7 +180,7 @@ def test_case3_block_diagram_equals_single_ode_reference():
 
 def test_reference_itself_tracks():
     # The reference is the paper's loop: after the transient the tracking
-    # error is at the floor of NOTES.md item 4 (about (theta - a_hat)
+    # error is at the floor of Theory, item 4 (about (theta - a_hat)
     # phi_1 / c_1 <= 0.5 * (1 + 1.3^2) / 60 ~ 2.2e-2).
     grid = np.linspace(0.0, 2.0, 201)
     states, _ = _reference(grid, [(0.0, (1.0, 1.0), (0.0, 0.0))], 1e-6, 1e-8)

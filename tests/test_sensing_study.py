@@ -32,7 +32,7 @@ def test_sweep_records_every_run_and_its_failures(result):
     assert (coarse["status"] == "failed").all()
     assert coarse["message"].str.contains("Sampled-data simulation|cholesky|finite",
                                           regex=True).all()
-    # tracking near the continuous loop's error floor (NOTES.md item 4)
+    # tracking near the continuous loop's error floor (Theory, item 4)
     assert (fine["max_abs_e"] < 0.05).all()
     assert (fine["chattering"] > 0).all()
     workable = result.workable.set_index("configuration")

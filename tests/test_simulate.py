@@ -106,7 +106,7 @@ print(json.dumps(out))
 
 @pytest.mark.slow
 def test_literal_gain_ends_in_simulation_error_within_a_minute():
-    # NOTES.md item 3: exp(exp(2.5 atan t)) reaches 3e8 near t = 2.5 s; the
+    # Theory, item 3: exp(exp(2.5 atan t)) reaches 3e8 near t = 2.5 s; the
     # run must stop with SimulationError, not hang. It runs in a child
     # process killed after HARD_LIMIT s, so that a hang costs the suite a
     # bounded time; the wall time of run_case itself must be under 60 s
@@ -125,8 +125,8 @@ def test_literal_gain_ends_in_simulation_error_within_a_minute():
     assert out["wall"] < 60.0, out
     # Where it stops depends on the method and on max_steps: the gain passes
     # 1e5 at t = 1.5 s and LSODA's steps shrink below 1e-5 s from t ~ 1.2 s
-    # (with the default max_steps = 50 000 it stops near t = 1.3 s; NOTES.md
-    # saw Radau give up between 2 and 3 s).
+    # (with the default max_steps = 50 000 it stops near t = 1.3 s; Radau was
+    # seen giving up between 2 and 3 s).
     assert 1.0 <= out["t_reached"] <= 3.5, out
     assert out["solver_message"] and out["solver_message"] in out["message"], out
     assert not out["response_success"] and out["response_end"] <= out["t_reached"], out

@@ -25,7 +25,7 @@ def test_every_builtin_study_file_loads(path):
 def test_adaptation_gain_sweeps_five_decades_of_gamma():
     result = adaptation_gain.run(parameters={"adaptation.Gamma": [5e-4, 5e-2]}, **TINY)
     assert list(result.table["adaptation.Gamma"]) == [5e-4, 5e-2]
-    # NOTES.md item 4's floor (theta - a_hat) max phi_1 / c_1, at a_hat = 1.5
+    # Theory, item 4's floor (theta - a_hat) max phi_1 / c_1, at a_hat = 1.5
     assert adaptation_gain.predicted_floor([1.5]) == pytest.approx([0.5 * 2 / 60])
     ax = adaptation_gain.plot(result)
     assert ax.get_xscale() == "log"

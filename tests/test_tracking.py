@@ -105,7 +105,7 @@ def _energy_bound(p, setup, g_np, resp):
     rho_j, u_k = _post_failure_regime(p, setup)
     b, a = np.array(p.b), np.array(p.a)
     S = np.sum(np.abs(b) * rho_j * ACTUATOR["mu1"])
-    k_star = np.r_[1.0 / S, -b * u_k / S]  # (15), NOTES.md item 7
+    k_star = np.r_[1.0 / S, -b * u_k / S]  # (15), Theory, item 7
     k = int(np.flatnonzero(np.isclose(resp.time, t_s))[0])
     out = resp.outputs
     z = np.array([out[f"z[{i}]"][k] for i in range(p.rho)])

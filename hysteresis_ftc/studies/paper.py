@@ -45,7 +45,7 @@ def run_case(case, gain="bounded", t_final=10.0, n_points=2001, **overrides):
         1: no failure; 2: ``u1`` stuck at 45 from 3 s; 3: ``u2`` stuck at 40
         from 3 s and ``u1`` at 40 % from 6 s.
     gain : HighGain or {"bounded", "literal", "polynomial", "constant"}
-        Reading of the high-gain function (NOTES.md item 3).
+        Reading of the high-gain function (Theory, item 3).
     t_final : float, > 0, default=10.0
     n_points : int, >= 2, default=2001
     **overrides

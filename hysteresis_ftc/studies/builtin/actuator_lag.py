@@ -1,6 +1,6 @@
 r"""Built-in study: the actuator lag :math:`\tau` going to zero.
 
-NOTES.md item 5: the Bouc-Wen actuator needs :math:`\dot u_c`. The loop can
+Theory, item 5: the Bouc-Wen actuator needs :math:`\dot u_c`. The loop can
 give it exactly (the chain rule along the closed loop) or, like a physical
 actuator with finite bandwidth, through a first-order lag
 :math:`\tau \dot w = u_c - w` whose :math:`\dot w` is explicit. As

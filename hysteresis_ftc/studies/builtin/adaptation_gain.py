@@ -1,6 +1,6 @@
 """Built-in study: the adaptation gain ``Gamma`` against the error floor.
 
-NOTES.md item 4: with the paper's ``Gamma = 0.0005`` the estimate
+Theory, item 4: with the paper's ``Gamma = 0.0005`` the estimate
 ``a_hat`` barely moves from 1.5 towards ``theta = 2`` in 10 s, and the first
 backstepping step leaves a tracking error of about
 ``(theta - a_hat) * phi_1 / c_1``, on the order of ``1e-2``: the error does
@@ -47,7 +47,7 @@ def run(out=None, *, engine="joblib", workers=None, progress=True, **overrides):
 
 
 def predicted_floor(a_hat_final):
-    """``(theta - a_hat) * max phi_1 / c_1`` of NOTES.md item 4 (``theta = 2``, ``c_1 = 60``)."""
+    """``(theta - a_hat) * max phi_1 / c_1`` of Theory, item 4 (``theta = 2``, ``c_1 = 60``)."""
     theta = _paper.TRUTH["a"][0]
     c1 = _paper.PARAMETERS["c"][0]
     return np.abs(theta - np.asarray(a_hat_final, dtype=float)) * 2.0 / c1

@@ -1,6 +1,6 @@
 """Built-in study: the three readings of the high-gain function on Cases 1-3.
 
-NOTES.md items 2 and 3: the paper's condition on the gain cannot hold, and
+Theory, items 2 and 3: the paper's condition on the gain cannot hold, and
 "the high-gain function" reads three ways. The study file
 ``specs/gain_readings.toml`` runs every case under
 

@@ -28,7 +28,7 @@ What it shows (lag 1 ms, measured with this module; ``settle`` 0.5 s):
 
 * **Sample period.** With the paper's gains the loop holds up to
   ``Ts = 8 ms``: ``max |e|`` stays at the design's floor (0.027 in Case 1,
-  0.034 in Case 2, NOTES.md item 4) from 1 to 8 ms, the command's
+  0.034 in Case 2, Theory, item 4) from 1 to 8 ms, the command's
   chattering grows from about 100/s (4 ms) to 860/s (8 ms). At 10-12 ms
   the loop diverges at about 2.4-2.5 s, *before* any failure: the gain
   ``exp(2.5 atan t)`` is still rising towards 50.8, and with it the
