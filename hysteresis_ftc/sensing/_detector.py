@@ -12,7 +12,8 @@ from .._validation import check_real, check_vector, fail
 from ._estimator import filter_setup
 from ._ukf import BatchUKF, IMMEstimator, sigma_points, unscented_transform
 
-__all__ = ["failure_detector", "detection_report", "HEALTHY", "STUCK", "PARTIAL"]
+__all__ = ["failure_detector", "IMMDetector", "detection_report", "HEALTHY", "STUCK",
+           "PARTIAL"]
 
 _CALLER = "failure_detector"
 
@@ -140,73 +141,205 @@ def failure_detector(model, *, Ts, lag, measured=("y",), noise_std=0.0,
         _CALLER, model, Ts=Ts, a=a, b=b, actuators=actuators, lag=lag,
         substeps=substeps, measured=measured, noise_std=noise_std,
         quantization=quantization, x0=x0, P0=P0, Q=Q, process_std=process_std, R=R)
-    Ts, n, m, k = dm.Ts, dm.n, dm.m, len(measured)
+    Ts, n, m = dm.Ts, dm.n, dm.m
+    settings = _check_settings(
+        Ts, stuck_std=stuck_std, effectiveness=effectiveness,
+        max_effectiveness=max_effectiveness, drift=drift,
+        switch_probability=switch_probability, return_probability=return_probability,
+        threshold=threshold, dwell=dwell)
+    alpha = check_real(_CALLER, "alpha", alpha, low=0.0, high=1.0, closed="right")
+    beta = check_real(_CALLER, "beta", beta, low=0.0)
+    kappa = check_real(_CALLER, "kappa", kappa, low=-(n + 2 * m), closed="neither")
+    bank = IMMDetector(dm, index, len(measured), Q=Q, R=R,
+                       points=sigma_points(n + 2 * m, alpha, beta, kappa),
+                       **{k: v for k, v in settings.items() if k != "dwell"})
+    sys = ct.nlsys(bank.update, bank.output, dt=Ts, name=name,
+                   inputs=bank.input_labels(), outputs=bank.output_labels(),
+                   states=bank.state_labels())
+    params = dict(model=model, Ts=Ts, measured=measured, index=index,
+                  noise_std=noise_std, quantization=quantization, a=dm.a, b=dm.b,
+                  lag=dm.tau, Q=Q, R=R, **settings, hypotheses=bank.names)
+    params["effectiveness"] = tuple(settings["effectiveness"])
+    return attach(sys, factory="failure_detector", x0=bank.initial_state(x0, P0),
+                  params=params)
+
+
+def _check_settings(Ts, *, stuck_std, effectiveness, max_effectiveness, drift,
+                    switch_probability, return_probability, threshold, dwell):
+    """The detector's own settings, checked; ``n_dwell`` derived from ``dwell``."""
     stuck_std = check_real(_CALLER, "stuck_std", stuck_std, low=0.0, closed="neither")
     eff = check_vector(_CALLER, "effectiveness", effectiveness, length=2)
     if not (0.0 < eff[0] < 1.0 and eff[1] > 0.0):
         fail(_CALLER, "effectiveness", "(mean, std) with 0 < mean < 1 and std > 0",
              effectiveness)
-    r_max = check_real(_CALLER, "max_effectiveness", max_effectiveness, low=0.0,
-                       high=1.0, closed="neither")
-    drift = check_real(_CALLER, "drift", drift, low=0.0)
-    p_sw = check_real(_CALLER, "switch_probability", switch_probability, low=0.0,
-                      high=1.0, closed="neither")
-    p_ret = check_real(_CALLER, "return_probability", return_probability, low=0.0,
-                       high=1.0, closed="neither")
-    threshold = check_real(_CALLER, "threshold", threshold, low=0.5, high=1.0,
-                           closed="neither")
-    dwell = check_real(_CALLER, "dwell", dwell, low=0.0)
-    n_dwell = max(1, int(math.ceil(dwell / Ts - 1e-9)))
-    alpha = check_real(_CALLER, "alpha", alpha, low=0.0, high=1.0, closed="right")
-    beta = check_real(_CALLER, "beta", beta, low=0.0)
+    settings = dict(
+        stuck_std=stuck_std, effectiveness=eff,
+        max_effectiveness=check_real(_CALLER, "max_effectiveness", max_effectiveness,
+                                     low=0.0, high=1.0, closed="neither"),
+        drift=check_real(_CALLER, "drift", drift, low=0.0),
+        switch_probability=check_real(_CALLER, "switch_probability",
+                                      switch_probability, low=0.0, high=1.0,
+                                      closed="neither"),
+        return_probability=check_real(_CALLER, "return_probability",
+                                      return_probability, low=0.0, high=1.0,
+                                      closed="neither"),
+        threshold=check_real(_CALLER, "threshold", threshold, low=0.5, high=1.0,
+                             closed="neither"),
+        dwell=check_real(_CALLER, "dwell", dwell, low=0.0))
+    settings["n_dwell"] = max(1, int(math.ceil(settings["dwell"] / Ts - 1e-9)))
+    return settings
 
-    na = n + 2 * m
-    kappa = check_real(_CALLER, "kappa", kappa, low=-na, closed="neither")
-    H = 1 + 2 * m
-    kinds = [(None, HEALTHY)] + [(j, STUCK) for j in range(m)] + [
-        (j, PARTIAL) for j in range(m)]
-    hyp_names = ["base"] + [f"stuck[{j}]" for j in range(m)] + [
-        f"partial[{j}]" for j in range(m)]
-    i_s, i_r = n, n + m
-    var_s_reset, var_r_reset = stuck_std ** 2, eff[1] ** 2
-    var_s_walk = max((drift * stuck_std * Ts) ** 2, 1e-18)
-    var_r_walk = max((drift * Ts) ** 2, 1e-18)
-    points = sigma_points(na, alpha, beta, kappa)
-    filters = [BatchUKF(dim_x=na, dim_z=k, dt=Ts, hx=lambda s: s[index],
-                        fx_batch=None, points=points) for _ in range(H)]
-    for f in filters:
-        f.R = R
 
-    def modes(h, status):
+class IMMDetector:
+    """The bank of filters of a :func:`failure_detector` block, and its functions.
+
+    Hypothesis ``h`` is ``0`` (base), ``1 + j`` (``stuck[j]``) or
+    ``1 + m + j`` (``partial[j]``); every filter estimates the augmented
+    state ``[x, xi, s_1..s_m, r_1..r_m]``. The block's state holds, in
+    order, each hypothesis's estimate and covariance, the mode
+    probabilities ``mu``, the confirmed ``status[j]``, the confirmation
+    times, the dwell counters and the actuator-model state ``A`` of
+    :class:`~hysteresis_ftc.sensing._discrete.DiscreteModel`.
+
+    Parameters
+    ----------
+    dm : DiscreteModel
+    index : ndarray
+        Indices of the measured signals in the plant state.
+    k : int
+        Number of measured signals.
+    Q, R, stuck_std, effectiveness, max_effectiveness, drift
+        As for :func:`failure_detector`, checked.
+    switch_probability, return_probability, threshold
+        Likewise.
+    n_dwell : int
+        Periods a probability must stay above ``threshold``.
+    points : filterpy.kalman.MerweScaledSigmaPoints
+        Of dimension ``n + 2 m``.
+    """
+
+    def __init__(self, dm, index, k, *, Q, R, stuck_std, effectiveness,
+                 max_effectiveness, drift, switch_probability, return_probability,
+                 threshold, n_dwell, points):
+        self.dm, self.k, self.Q = dm, k, Q
+        n, m, Ts = dm.n, dm.m, dm.Ts
+        self.n, self.m = n, m
+        self.eff, self.r_max = effectiveness, max_effectiveness
+        self.p_sw, self.p_ret = switch_probability, return_probability
+        self.threshold, self.n_dwell, self.points = threshold, n_dwell, points
+        self.na = na = n + 2 * m
+        self.H = H = 1 + 2 * m
+        self.kinds = [(None, HEALTHY)] + [(j, STUCK) for j in range(m)] + [
+            (j, PARTIAL) for j in range(m)]
+        self.names = ["base"] + [f"stuck[{j}]" for j in range(m)] + [
+            f"partial[{j}]" for j in range(m)]
+        self.i_s, self.i_r = n, n + m
+        self.var_s_reset, self.var_r_reset = stuck_std ** 2, effectiveness[1] ** 2
+        self.var_s_walk = max((drift * stuck_std * Ts) ** 2, 1e-18)
+        self.var_r_walk = max((drift * Ts) ** 2, 1e-18)
+        self.filters = [BatchUKF(dim_x=na, dim_z=k, dt=Ts, hx=lambda s: s[index],
+                                 fx_batch=None, points=points) for _ in range(H)]
+        for f in self.filters:
+            f.R = R
+        # offsets of the parts of the block's state
+        self.per = na + na * na
+        self.o_mu = H * self.per
+        self.o_status = self.o_mu + H
+        self.o_det = self.o_status + m
+        self.o_count = self.o_det + m
+        self.o_act = self.o_count + H
+        self.n_state = self.o_act + 2 * m
+        self._last = {}
+
+    # -- signals and the initial state ------------------------------------------
+    def input_labels(self):
+        return [f"meas[{i}]" for i in range(self.k)] + [f"uc[{j}]" for j in range(self.m)]
+
+    def output_labels(self):
+        n, m = self.n, self.m
+        return ([f"x_hat[{i}]" for i in range(n)] + [f"x_std[{i}]" for i in range(n)]
+                + [f"cov[{i}]" for i in range(n * n)] + ["p_base"]
+                + [f"p_stuck[{j}]" for j in range(m)]
+                + [f"p_partial[{j}]" for j in range(m)]
+                + [f"status[{j}]" for j in range(m)]
+                + [f"stuck_value[{j}]" for j in range(m)]
+                + [f"effectiveness[{j}]" for j in range(m)]
+                + [f"detected_at[{j}]" for j in range(m)])
+
+    def state_labels(self):
+        na, m, names = self.na, self.m, self.names
+        return ([f"{hn}_{c}[{i}]" for hn in names for c, size in
+                 (("x", na), ("P", na * na)) for i in range(size)]
+                + [f"mu_{hn}" for hn in names] + [f"status[{j}]" for j in range(m)]
+                + [f"detected[{j}]" for j in range(m)]
+                + [f"count_{hn}" for hn in names]
+                + [f"w[{j}]" for j in range(m)] + [f"zeta[{j}]" for j in range(m)])
+
+    def initial_state(self, x0, P0):
+        """Every filter at the same prior; the base hypothesis almost certain."""
+        n, m, na, H, per = self.n, self.m, self.na, self.H, self.per
+        i_s, i_r = self.i_s, self.i_r
+        xa0 = np.concatenate([x0, np.zeros(m), np.full(m, self.eff[0])])
+        Pa0 = np.zeros((na, na))
+        Pa0[:n, :n] = P0
+        Pa0[i_s:i_s + m, i_s:i_s + m] = np.eye(m) * self.var_s_reset
+        Pa0[i_r:i_r + m, i_r:i_r + m] = np.eye(m) * self.var_r_reset
+        s0 = np.zeros(self.n_state)
+        for h in range(H):
+            s0[h * per:h * per + na] = xa0
+            s0[h * per + na:(h + 1) * per] = Pa0.reshape(-1)
+        mu0 = np.full(H, self.p_sw)
+        mu0[0] = 1.0 - self.p_sw * (H - 1)
+        s0[self.o_mu:self.o_mu + H] = mu0
+        s0[self.o_det:self.o_det + m] = -1.0
+        return s0
+
+    # -- the hypotheses ------------------------------------------------------------
+    def modes(self, h, status):
         """Mode of each actuator under hypothesis ``h`` given the confirmed ones."""
         mode = status.astype(int).copy()
-        j, kind = kinds[h]
+        j, kind = self.kinds[h]
         if j is not None:
             mode[j] = kind
         return mode
 
-    def allowed(status):
+    def allowed(self, status):
         """Active hypotheses: base plus each failure still possible."""
         active = [0]
         n_stuck = int(np.sum(status == STUCK))
-        for h in range(1, H):
-            j, kind = kinds[h]
+        for h in range(1, self.H):
+            j, kind = self.kinds[h]
             if status[j] != HEALTHY:
                 continue
-            if kind == STUCK and n_stuck + 1 > m - 1:
+            if kind == STUCK and n_stuck + 1 > self.m - 1:
                 continue
             active.append(h)
         return active
 
-    def q_matrix(mode):
+    def q_matrix(self, mode):
+        n, m, na = self.n, self.m, self.na
         Qa = np.zeros((na, na))
-        Qa[:n, :n] = Q
+        Qa[:n, :n] = self.Q
         for j in range(m):
-            Qa[i_s + j, i_s + j] = var_s_walk if mode[j] == STUCK else var_s_reset
-            Qa[i_r + j, i_r + j] = var_r_walk if mode[j] == PARTIAL else var_r_reset
+            Qa[self.i_s + j, self.i_s + j] = (self.var_s_walk if mode[j] == STUCK
+                                              else self.var_s_reset)
+            Qa[self.i_r + j, self.i_r + j] = (self.var_r_walk if mode[j] == PARTIAL
+                                              else self.var_r_reset)
         return Qa
 
-    def propagate(active, starts, status, A, uc):
+    def transition(self, active):
+        """Markov matrix ``M[i, j]``: from hypothesis ``i`` to ``j`` (rows sum to 1)."""
+        L = len(active)
+        M = np.zeros((L, L))
+        M[0, 1:] = self.p_sw
+        M[0, 0] = 1.0 - self.p_sw * (L - 1)
+        for i in range(1, L):
+            M[i, 0] = self.p_ret
+            M[i, i] = 1.0 - self.p_ret
+        return M
+
+    # -- the time step -------------------------------------------------------------
+    def propagate(self, active, starts, status, A, uc):
         """Predict every filter of the bank over one period in one pass.
 
         ``starts[h] = (x, P)`` are the mixed initial conditions. The sigma
@@ -214,11 +347,12 @@ def failure_detector(model, *, Ts, lag, measured=("y",), noise_std=0.0,
         each filter use its hypothesis), then each filter's prior is formed
         with filterpy's unscented transform. Returns the new actuator state.
         """
+        points, m, i_s, i_r, r_max = self.points, self.m, self.i_s, self.i_r, self.r_max
         sig, rows = [], []
         for h in active:
             x_h, P_h = starts[h]
             sig.append(points.sigma_points(x_h, P_h))
-            rows.append(np.tile(modes(h, status), (points.num_sigmas(), 1)))
+            rows.append(np.tile(self.modes(h, status), (points.num_sigmas(), 1)))
         X = np.vstack(sig)
         mode = np.vstack(rows)
         stuck, partial = mode == STUCK, mode == PARTIAL
@@ -228,22 +362,23 @@ def failure_detector(model, *, Ts, lag, measured=("y",), noise_std=0.0,
             r = np.clip(X[:, i_r:i_r + m], 0.0, r_max)
             return np.where(stuck, X[:, i_s:i_s + m], np.where(partial, r * v, U))
 
-        X, A1 = dm.predict(X, A, uc, plant_input)
-        v_end = dm.output(A1)
+        X, A1 = self.dm.predict(X, A, uc, plant_input)
+        v_end = self.dm.output(A1)
         X[:, i_s:i_s + m] = np.where(stuck, X[:, i_s:i_s + m], v_end)
         X[:, i_r:i_r + m] = np.where(partial, np.clip(X[:, i_r:i_r + m], 0.0, r_max),
-                                     eff[0])
+                                     self.eff[0])
         ns = points.num_sigmas()
         for i, h in enumerate(active):
-            f = filters[h]
+            f = self.filters[h]
             f.sigmas_f = X[i * ns:(i + 1) * ns]
-            f.Q = q_matrix(modes(h, status))
+            f.Q = self.q_matrix(self.modes(h, status))
             f.x, f.P = unscented_transform(f.sigmas_f, f.Wm, f.Wc, f.Q)
             f.x_prior, f.P_prior = f.x.copy(), f.P.copy()
         return A1
 
-    def mixed_starts(active, imm):
+    def mixed_starts(self, active, imm):
         """IMM mixing, as ``IMMEstimator.predict`` does, with filterpy's ``omega``."""
+        filters, na = self.filters, self.na
         starts = {}
         for jj, h in enumerate(active):
             w = imm.omega[:, jj]
@@ -255,28 +390,8 @@ def failure_detector(model, *, Ts, lag, measured=("y",), noise_std=0.0,
             starts[h] = (x, P)
         return starts
 
-    nP = na * na
-    per = na + nP
-    o_mu = H * per
-    o_status = o_mu + H
-    o_det = o_status + m
-    o_count = o_det + m
-    o_act = o_count + H
-    n_state = o_act + 2 * m
-
-    def transition(active):
-        L = len(active)
-        M = np.zeros((L, L))
-        M[0, 1:] = p_sw
-        M[0, 0] = 1.0 - p_sw * (L - 1)
-        for i in range(1, L):
-            M[i, 0] = p_ret
-            M[i, i] = 1.0 - p_ret
-        return M
-
-    last = {}
-
-    def correct(t, state, z):
+    # -- the measurement step ------------------------------------------------------
+    def correct(self, t, state, z):
         """Update with ``z`` and confirm failures, once per sample.
 
         ``output`` and ``update`` need the same posterior; the last one is
@@ -284,76 +399,82 @@ def failure_detector(model, *, Ts, lag, measured=("y",), noise_std=0.0,
         """
         state = np.asarray(state, dtype=float)
         key = (float(t), state.tobytes(), np.asarray(z, dtype=float).tobytes())
+        last, filters = self._last, self.filters
         if last.get("key") == key:
             post, snap = last["value"]
             for h, (xs, Ps) in snap.items():
                 filters[h].x, filters[h].P = xs.copy(), Ps.copy()
             return post
-        post = _correct(t, state, z)
+        post = self._correct(t, state, z)
         snap = {h: (filters[h].x.copy(), filters[h].P.copy()) for h in post["active"]}
         last.update(key=key, value=(post, snap))
         return post
 
-    def _correct(t, state, z):
-        status = state[o_status:o_status + m].round().astype(int)
-        detected = state[o_det:o_det + m].copy()
-        counts = state[o_count:o_count + H].copy()
-        mu_prev = state[o_mu:o_mu + H].copy()
-        active = allowed(status)
+    def _correct(self, t, state, z):
+        m, H, na, per = self.m, self.H, self.na, self.per
+        status = state[self.o_status:self.o_status + m].round().astype(int)
+        detected = state[self.o_det:self.o_det + m].copy()
+        counts = state[self.o_count:self.o_count + H].copy()
+        mu_prev = state[self.o_mu:self.o_mu + H].copy()
+        active = self.allowed(status)
         for h in active:
             xh = state[h * per:h * per + na]
             Ph = state[h * per + na:(h + 1) * per].reshape(na, na)
-            filters[h].load(xh, Ph)
+            self.filters[h].load(xh, Ph)
         imm = None
         if len(active) > 1:
-            imm = IMMEstimator([filters[h] for h in active], mu_prev[active],
-                               transition(active))
+            imm = IMMEstimator([self.filters[h] for h in active], mu_prev[active],
+                               self.transition(active))
             imm.update(z)
             mu_post = np.zeros(H)
             mu_post[active] = imm.mu
         else:
-            filters[0].update(z)
+            self.filters[0].update(z)
             mu_post = np.zeros(H)
             mu_post[0] = 1.0
         for h in range(1, H):
-            counts[h] = counts[h] + 1 if (h in active and mu_post[h] > threshold) else 0
+            above = h in active and mu_post[h] > self.threshold
+            counts[h] = counts[h] + 1 if above else 0
         confirmed = None
-        ready = [h for h in active[1:] if counts[h] >= n_dwell]
+        ready = [h for h in active[1:] if counts[h] >= self.n_dwell]
         if ready:
             confirmed = max(ready, key=lambda h: mu_post[h])
-            j, kind = kinds[confirmed]
+            j, kind = self.kinds[confirmed]
             status[j] = kind
             detected[j] = t
             counts[:] = 0
             # the bank restarts from the confirmed model with the failures
             # still possible (Assumption 2 may remove some)
-            still = allowed(status)
+            still = self.allowed(status)
             mu_post = np.zeros(H)
-            mu_post[still] = p_sw
-            mu_post[0] = 1.0 - p_sw * (len(still) - 1)
+            mu_post[still] = self.p_sw
+            mu_post[0] = 1.0 - self.p_sw * (len(still) - 1)
         return dict(status=status, detected=detected, counts=counts, mu=mu_post,
                     active=active, imm=imm, confirmed=confirmed,
-                    A=state[o_act:o_act + 2 * m].copy(), mu_prev=mu_prev)
+                    A=state[self.o_act:self.n_state].copy(), mu_prev=mu_prev)
 
-    def estimate(post):
+    def estimate(self, post):
         """Combined estimate of the full augmented state and its covariance."""
         if post["confirmed"] is not None:
-            f = filters[post["confirmed"]]
+            f = self.filters[post["confirmed"]]
             return f.x.copy(), f.P.copy()
         if post["imm"] is not None:
             return post["imm"].x.copy(), post["imm"].P.copy()
-        return filters[0].x.copy(), filters[0].P.copy()
+        return self.filters[0].x.copy(), self.filters[0].P.copy()
 
-    def output(t, x, u, params):
-        post = correct(t, x, np.asarray(u[:k], dtype=float))
-        xa, Pa = estimate(post)
+    # -- the block's functions -----------------------------------------------------
+    def output(self, t, x, u, params):
+        n, m, i_s, i_r, r_max, filters = (self.n, self.m, self.i_s, self.i_r,
+                                          self.r_max, self.filters)
+        post = self.correct(t, x, np.asarray(u[:self.k], dtype=float))
+        xa, Pa = self.estimate(post)
         status, mu = post["status"], post["mu"]
         p_stuck = np.where(status == STUCK, 1.0, mu[1:1 + m])
         p_partial = np.where(status == PARTIAL, 1.0, mu[1 + m:1 + 2 * m])
         p_base = mu[0]
         stuck_value = np.full(m, np.nan)
         eff_value = np.full(m, np.nan)
-        bank = allowed(status) if post["confirmed"] is not None else post["active"]
+        bank = self.allowed(status) if post["confirmed"] is not None else post["active"]
         for j in range(m):
             if status[j] == STUCK:
                 stuck_value[j] = xa[i_s + j]
@@ -370,81 +491,39 @@ def failure_detector(model, *, Ts, lag, measured=("y",), noise_std=0.0,
             p_stuck, p_partial, status.astype(float), stuck_value, eff_value,
             detected])
 
-    def update(t, x, u, params):
-        post = correct(t, x, np.asarray(u[:k], dtype=float))
+    def update(self, t, x, u, params):
+        k, m, H, na, per = self.k, self.m, self.H, self.na, self.per
+        post = self.correct(t, x, np.asarray(u[:k], dtype=float))
         uc = np.asarray(u[k:k + m], dtype=float)
         status, A = post["status"], post["A"]
-        new = np.zeros(n_state)
+        new = np.zeros(self.n_state)
+        mu = post["mu"]
         if post["confirmed"] is not None:
             # the confirmed hypothesis becomes the base; restart the bank from it
-            src = filters[post["confirmed"]]
+            src = self.filters[post["confirmed"]]
             xs, Ps = src.x.copy(), src.P.copy()
-            active = allowed(status)
+            active = self.allowed(status)
             starts = {h: (xs, Ps) for h in active}
-            mu = post["mu"]
         else:
             active = post["active"]
-            mu = post["mu"]
             if post["imm"] is not None:
-                starts = mixed_starts(active, post["imm"])
+                starts = self.mixed_starts(active, post["imm"])
             else:
-                starts = {0: (filters[0].x.copy(), filters[0].P.copy())}
-        A1 = propagate(active, starts, status, A, uc)
+                starts = {0: (self.filters[0].x.copy(), self.filters[0].P.copy())}
+        A1 = self.propagate(active, starts, status, A, uc)
         for h in range(H):
             if h in active:
-                f = filters[h]
+                f = self.filters[h]
                 new[h * per:h * per + na] = f.x
                 new[h * per + na:(h + 1) * per] = (0.5 * (f.P + f.P.T)).reshape(-1)
             else:  # not in the bank: keep a well-formed placeholder
                 new[h * per:(h + 1) * per] = x[h * per:(h + 1) * per]
-        new[o_mu:o_mu + H] = mu
-        new[o_status:o_status + m] = status
-        new[o_det:o_det + m] = post["detected"]
-        new[o_count:o_count + H] = post["counts"]
-        new[o_act:o_act + 2 * m] = A1
+        new[self.o_mu:self.o_mu + H] = mu
+        new[self.o_status:self.o_status + m] = status
+        new[self.o_det:self.o_det + m] = post["detected"]
+        new[self.o_count:self.o_count + H] = post["counts"]
+        new[self.o_act:self.n_state] = A1
         return new
-
-    # initial state: every filter at the same prior
-    xa0 = np.concatenate([x0, np.zeros(m), np.full(m, eff[0])])
-    Pa0 = np.zeros((na, na))
-    Pa0[:n, :n] = P0
-    Pa0[i_s:i_s + m, i_s:i_s + m] = np.eye(m) * var_s_reset
-    Pa0[i_r:i_r + m, i_r:i_r + m] = np.eye(m) * var_r_reset
-    s0 = np.zeros(n_state)
-    for h in range(H):
-        s0[h * per:h * per + na] = xa0
-        s0[h * per + na:(h + 1) * per] = Pa0.reshape(-1)
-    mu0 = np.full(H, p_sw)
-    mu0[0] = 1.0 - p_sw * (H - 1)
-    s0[o_mu:o_mu + H] = mu0
-    s0[o_det:o_det + m] = -1.0
-
-    states = ([f"{hn}_{c}[{i}]" for hn in hyp_names for c, size in
-               (("x", na), ("P", nP)) for i in range(size)]
-              + [f"mu_{hn}" for hn in hyp_names] + [f"status[{j}]" for j in range(m)]
-              + [f"detected[{j}]" for j in range(m)]
-              + [f"count_{hn}" for hn in hyp_names]
-              + [f"w[{j}]" for j in range(m)] + [f"zeta[{j}]" for j in range(m)])
-    outputs = ([f"x_hat[{i}]" for i in range(n)] + [f"x_std[{i}]" for i in range(n)]
-               + [f"cov[{i}]" for i in range(n * n)] + ["p_base"]
-               + [f"p_stuck[{j}]" for j in range(m)]
-               + [f"p_partial[{j}]" for j in range(m)]
-               + [f"status[{j}]" for j in range(m)]
-               + [f"stuck_value[{j}]" for j in range(m)]
-               + [f"effectiveness[{j}]" for j in range(m)]
-               + [f"detected_at[{j}]" for j in range(m)])
-    sys = ct.nlsys(update, output, dt=Ts, name=name,
-                   inputs=[f"meas[{i}]" for i in range(k)] + [f"uc[{j}]" for j in range(m)],
-                   outputs=outputs, states=states)
-    return attach(sys, factory="failure_detector", x0=s0,
-                  params=dict(model=model, Ts=Ts, measured=measured, index=index,
-                              noise_std=noise_std, quantization=quantization,
-                              a=dm.a, b=dm.b, lag=dm.tau, Q=Q, R=R,
-                              stuck_std=stuck_std, effectiveness=tuple(eff),
-                              max_effectiveness=r_max, drift=drift,
-                              switch_probability=p_sw,
-                              return_probability=p_ret, threshold=threshold,
-                              dwell=dwell, n_dwell=n_dwell, hypotheses=hyp_names))
 
 
 def detection_report(response, failures, *, t_start=None):

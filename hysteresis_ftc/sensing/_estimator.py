@@ -11,7 +11,7 @@ from ._discrete import DiscreteModel, measurement_index
 from ._noise import check_covariance, check_levels, measurement_covariance
 from ._ukf import BatchUKF, sigma_points
 
-__all__ = ["ukf_estimator", "default_process_covariance"]
+__all__ = ["ukf_estimator", "UKFEstimator", "default_process_covariance"]
 
 _CALLER = "ukf_estimator"
 
@@ -177,50 +177,98 @@ def ukf_estimator(model, *, Ts, lag, measured=("y",), noise_std=0.0,
         _CALLER, model, Ts=Ts, a=a, b=b, actuators=actuators, lag=lag,
         substeps=substeps, measured=measured, noise_std=noise_std,
         quantization=quantization, x0=x0, P0=P0, Q=Q, process_std=process_std, R=R)
-    Ts, n, m, k = dm.Ts, dm.n, dm.m, len(measured)
+    n = dm.n
     alpha = check_real(_CALLER, "alpha", alpha, low=0.0, high=1.0, closed="right")
     beta = check_real(_CALLER, "beta", beta, low=0.0)
     kappa = check_real(_CALLER, "kappa", kappa, low=-n, closed="neither")
-
-    def healthy(v, X):
-        return np.broadcast_to(v, (X.shape[0], m))
-
-    ukf = BatchUKF(dim_x=n, dim_z=k, dt=Ts, hx=lambda s: s[index],
+    ukf = BatchUKF(dim_x=n, dim_z=len(measured), dt=dm.Ts, hx=lambda s: s[index],
                    fx_batch=None, points=sigma_points(n, alpha, beta, kappa))
     ukf.Q, ukf.R = Q, R
-    nP = n * n
+    est = UKFEstimator(dm, ukf, len(measured))
+    sys = ct.nlsys(est.update, est.output, dt=dm.Ts, name=name,
+                   inputs=est.input_labels(), outputs=est.output_labels(),
+                   states=est.state_labels())
+    return attach(sys, factory="ukf_estimator", x0=est.initial_state(x0, P0),
+                  params=dict(model=model, Ts=dm.Ts, measured=measured, index=index,
+                              noise_std=noise_std, quantization=quantization,
+                              a=dm.a, b=dm.b, lag=dm.tau, Q=Q, R=R, x0=x0, P0=P0,
+                              alpha=alpha, beta=beta, kappa=kappa,
+                              substeps=dm.substeps))
 
-    def unpack(x):
+
+class UKFEstimator:
+    """The functions of a :func:`ukf_estimator` block.
+
+    The block's state is ``[x_hat, P (row-major), A]``: the prior of the
+    plant state, its covariance, and the actuator-model state ``A`` of
+    :class:`~hysteresis_ftc.sensing._discrete.DiscreteModel`.
+
+    Parameters
+    ----------
+    dm : DiscreteModel
+    ukf : BatchUKF
+        With its ``Q``, ``R`` and measurement function set.
+    k : int
+        Number of measured signals.
+    """
+
+    def __init__(self, dm, ukf, k):
+        self.dm, self.ukf, self.k = dm, ukf, k
+        self.n, self.m = dm.n, dm.m
+        self._last = {}
+
+    def input_labels(self):
+        return [f"meas[{i}]" for i in range(self.k)] + [f"uc[{j}]" for j in range(self.m)]
+
+    def output_labels(self):
+        n = self.n
+        return ([f"x_hat[{i}]" for i in range(n)] + [f"x_std[{i}]" for i in range(n)]
+                + [f"cov[{i}]" for i in range(n * n)] + ["nis"])
+
+    def state_labels(self):
+        n, m = self.n, self.m
+        return ([f"x_hat[{i}]" for i in range(n)] + [f"P[{i}]" for i in range(n * n)]
+                + [f"w[{j}]" for j in range(m)] + [f"zeta[{j}]" for j in range(m)])
+
+    def initial_state(self, x0, P0):
+        return np.concatenate([x0, P0.reshape(-1), np.zeros(2 * self.m)])
+
+    def _unpack(self, x):
+        n, nP = self.n, self.n * self.n
         return x[:n], x[n:n + nP].reshape(n, n), x[n + nP:]
 
-    last = {}
-
-    def correct(x, u):
+    def correct(self, x, u):
         """Posterior from the prior in ``x`` and the readings in ``u``.
 
         ``output`` and ``update`` need the same posterior at each sample;
         the last one is kept so that it is computed once.
         """
         x = np.asarray(x, dtype=float)
-        z = np.asarray(u[:k], dtype=float)
+        z = np.asarray(u[:self.k], dtype=float)
         key = (x.tobytes(), z.tobytes())
+        last = self._last
         if last.get("key") != key:
-            xp, Pp, A = unpack(x)
+            xp, Pp, A = self._unpack(x)
+            ukf = self.ukf
             ukf.load(xp, Pp)
             ukf.update(z)
             nis = float(ukf.y @ ukf.SI @ ukf.y)
             last.update(key=key, value=(ukf.x.copy(), ukf.P.copy(), A.copy(), nis))
         return last["value"]
 
-    def output(t, x, u, params):
-        xh, P, _, nis = correct(x, u)
+    def output(self, t, x, u, params):
+        xh, P, _, nis = self.correct(x, u)
         return np.concatenate([xh, np.sqrt(np.maximum(np.diag(P), 0.0)),
                                P.reshape(-1), [nis]])
 
-    def update(t, x, u, params):
-        xh, P, A, _ = correct(x, u)
+    def update(self, t, x, u, params):
+        xh, P, A, _ = self.correct(x, u)
+        k, m, dm, ukf = self.k, self.m, self.dm, self.ukf
         uc = np.asarray(u[k:k + m], dtype=float)
         box = {}
+
+        def healthy(v, X):
+            return np.broadcast_to(v, (X.shape[0], m))
 
         def fx_batch(sigmas, dt):
             X, A1 = dm.predict(sigmas, A, uc, healthy, dt)
@@ -232,19 +280,3 @@ def ukf_estimator(model, *, Ts, lag, measured=("y",), noise_std=0.0,
         ukf.predict()
         P_new = 0.5 * (ukf.P + ukf.P.T)
         return np.concatenate([ukf.x, P_new.reshape(-1), box["A"]])
-
-    states = ([f"x_hat[{i}]" for i in range(n)] + [f"P[{i}]" for i in range(nP)]
-              + [f"w[{j}]" for j in range(m)] + [f"zeta[{j}]" for j in range(m)])
-    sys = ct.nlsys(update, output, dt=Ts, name=name,
-                   inputs=[f"meas[{i}]" for i in range(k)] + [f"uc[{j}]" for j in range(m)],
-                   outputs=([f"x_hat[{i}]" for i in range(n)]
-                            + [f"x_std[{i}]" for i in range(n)]
-                            + [f"cov[{i}]" for i in range(nP)] + ["nis"]),
-                   states=states)
-    x_init = np.concatenate([x0, P0.reshape(-1), np.zeros(2 * m)])
-    return attach(sys, factory="ukf_estimator", x0=x_init,
-                  params=dict(model=model, Ts=Ts, measured=measured, index=index,
-                              noise_std=noise_std, quantization=quantization,
-                              a=dm.a, b=dm.b, lag=dm.tau, Q=Q, R=R, x0=x0, P0=P0,
-                              alpha=alpha, beta=beta, kappa=kappa,
-                              substeps=dm.substeps))

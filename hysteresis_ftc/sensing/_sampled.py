@@ -165,6 +165,290 @@ def simulate_sampled(loop, t_final, *, Ts, noise_std=0.0, quantization=0.0,
         carries the response up to the last instant reached.
     """
     model, blocks = loop_blocks(_CALLER, loop)
+    t_final, Ts, solver = _check_options(t_final, Ts, delay, seed, method, rtol, atol,
+                                         state_bound, timeout)
+    est_info, mon_info = _check_observers(estimator, monitor, Ts, model)
+    measured = _measured(model, est_info, mon_info)
+    std = _per_signal("noise_std", noise_std, measured)
+    quantum = _per_signal("quantization", quantization, measured)
+    final = None
+    if resume is not None:
+        settings = dict(Ts=Ts, delay=delay, measured=tuple(measured),
+                        noise_std=std.tolist(), quantization=quantum.tolist())
+        final, seed, rng = _check_resume(
+            resume, seed, initial, settings, loop, t_final, Ts,
+            (("estimator", estimator, "est"), ("monitor", monitor, "mon")))
+    else:
+        rng = np.random.default_rng(seed)
+    observers = [None if info is None else _Observer(block, info, measured)
+                 for block, info in ((estimator, est_info), (monitor, mon_info))]
+    run = _Run(loop, model, blocks, Ts=Ts, delay=delay, seed=seed, fast=fast,
+               solver=solver, measured=measured, std=std, quantum=quantum, rng=rng,
+               estimator=observers[0], monitor=observers[1])
+    run.start(initial, final, t_final)
+    return run.simulate()
+
+
+class _Observer:
+    """An estimator or a monitor block: its record, its state, its readings."""
+
+    def __init__(self, block, info, measured):
+        self.block, self.info = block, info
+        self.state = info["x0"].copy()
+        # which of the computer's readings it takes, in its own order
+        self.meas = [measured.index(_sensor(s)) for s in info["params"]["measured"]]
+
+    @property
+    def detects(self):
+        return self.info["factory"] == "failure_detector"
+
+
+class _Run:
+    """One sampled-data run: the computer, the continuous part, the record.
+
+    :meth:`start` sets the initial state (or the resumed one) and the time
+    grid; :meth:`simulate` steps from instant to instant: :meth:`sample`
+    does what the computer does at ``t_k`` and records it, :meth:`advance`
+    integrates the continuous part over the period.
+    """
+
+    def __init__(self, loop, model, blocks, *, Ts, delay, seed, fast, solver, measured,
+                 std, quantum, rng, estimator, monitor):
+        self.loop, self.model, self.Ts, self.delay, self.seed = loop, model, Ts, delay, seed
+        self.solver, self.measured, self.std, self.quantum = solver, measured, std, quantum
+        self.rng, self.est, self.mon = rng, estimator, monitor
+        names = signal_names(model)
+        self.sensor_index = np.array([names.index(s) - 1 for s in measured])
+        rho, q, m = model.rho, model.q, model.m
+        self.process = actuated_plant(loop)
+        self.proc = flat_process(self.process) if fast else self.process
+        self.ctrl, self.adapt, self.ref = (blocks["controller"], blocks["adaptation"],
+                                           blocks["reference"])
+        ctrl_out = {lab: i for i, lab in enumerate(self.ctrl.output_labels)}
+        self.i_uc = [ctrl_out[f"uc[{j}]"] for j in range(m)]
+        self.i_z = [ctrl_out[f"z[{i}]"] for i in range(rho)]
+        self.i_tau = [ctrl_out[f"tau[{i}]"] for i in range(q)]
+        self.i_om = [ctrl_out[f"omega[{i}]"] for i in range(m + 1)]
+        self.x_rates = [0.0] * (rho + model.nz + q + m + 1)
+        self.proc_out = {lab: i for i, lab in enumerate(self.proc.output_labels)}
+        self.i_true = ([self.proc_out[f"x[{i}]"] for i in range(rho)]
+                       + [self.proc_out[f"xi[{i}]"] for i in range(model.nz)])
+        self.detector = next((o for o in (estimator, monitor)
+                              if o is not None and o.detects), None)
+        self.det_labels = ([] if self.detector is None else
+                           [lab for lab in self.detector.block.output_labels
+                            if not lab.startswith(("x_hat[", "x_std[", "cov["))])
+        self.labels = self._labels()
+        self.rows, self.final = [], {}
+
+    def _labels(self):
+        md, n, m = self.model, self.model.n, self.model.m
+        labels = (["y", "y_r", "e"] + [f"x[{i}]" for i in range(md.rho)]
+                  + [f"xi[{i}]" for i in range(md.nz)] + [f"w[{j}]" for j in range(m)]
+                  + [f"v[{j}]" for j in range(m)] + [f"u[{j}]" for j in range(m)]
+                  + [f"uc[{j}]" for j in range(m)] + [f"a_hat[{i}]" for i in range(md.q)]
+                  + [f"k_hat[{i}]" for i in range(m + 1)]
+                  + [f"z[{i}]" for i in range(md.rho)]
+                  + [f"meas[{i}]" for i in range(len(self.measured))]
+                  + [f"x_fb[{i}]" for i in range(n)])
+        if self.est is not None:
+            labels += ([f"x_hat[{i}]" for i in range(n)]
+                       + [f"x_std[{i}]" for i in range(n)] + ["nis", "nees"])
+        return labels + self.det_labels
+
+    # -- the initial state and the grid ---------------------------------------
+    def start(self, initial, final, t_final):
+        """The states at the first instant, and the instants of the run."""
+        q, m, Ts = self.model.q, self.model.m, self.Ts
+        x_loop = initial_state(self.loop, initial)
+        index = {lab: i for i, lab in enumerate(self.loop.state_labels)}
+        self.xp = x_loop[[index[lab] for lab in self.process.state_labels]]
+        xa = x_loop[[index[f"{self.adapt.name}_{lab}"] for lab in self.adapt.state_labels]]
+        self.a_hat, self.k_hat = xa[:q].copy(), xa[q:].copy()
+        # held: the last command computed (with delay: the next one to hold)
+        self.held = np.zeros(m)
+        k0 = 0
+        if final is not None:
+            self.xp, self.a_hat, self.k_hat = (final["xp"].copy(), final["a_hat"].copy(),
+                                               final["k_hat"].copy())
+            for obs, key in ((self.est, "est"), (self.mon, "mon")):
+                if obs is not None:
+                    obs.state = final[key].copy()
+            self.held = final["held"].copy()
+            k0 = final["k"]
+        k_end = max(k0 + 1, int(round(t_final / Ts)))
+        self.k0, self.N = k0, k_end - k0
+        self.times = Ts * np.arange(k0, k_end + 1)
+        self.events = [e for e in event_times(self.loop)
+                       if self.times[0] < e < self.times[-1]]
+        timeout = self.solver["timeout"]
+        self.deadline = None if timeout is None else time.perf_counter() + timeout
+
+        def escaped(t, y):
+            return self.solver["state_bound"] - np.max(np.abs(y))
+        escaped.terminal = True
+
+        def overtime(t, y):
+            return self.deadline - time.perf_counter()
+        overtime.terminal = True
+
+        self.kwargs = dict(rtol=self.solver["rtol"], atol=self.solver["atol"],
+                           events=[escaped] + ([overtime] if self.deadline is not None
+                                               else []))
+
+    # -- the run ------------------------------------------------------------------
+    def simulate(self):
+        q, Ts = self.model.q, self.Ts
+        for k in range(self.N + 1):
+            t = float(self.times[k])
+            if k == self.N:  # what a continuation starts from
+                self._keep_final(t, k)
+            reading, command, applied, rates = self.sample(t)
+            if k == self.N:
+                break
+            # the estimator and the monitor learn the command held on [t_k, t_k+1)
+            for obs in (self.est, self.mon):
+                if obs is not None:
+                    obs.state = self.digital(obs.block, "dynamics", t, obs.state,
+                                             np.concatenate([reading[obs.meas], applied]))
+            self.a_hat = self.a_hat + Ts * rates[:q]
+            self.k_hat = self.k_hat + Ts * rates[q:]
+            t_next = float(self.times[k + 1])
+            self.advance(t, t_next, applied)
+            self.held = command
+            if self.deadline is not None and time.perf_counter() > self.deadline:
+                self._stop(f"stopped at t = {t_next:.6g} s", t_next,
+                           f"the time limit of {self.solver['timeout']:g} s was reached")
+        return self.response()
+
+    def _keep_final(self, t, k):
+        self.final.update(
+            t=t, k=self.k0 + k, xp=self.xp.copy(), a_hat=self.a_hat.copy(),
+            k_hat=self.k_hat.copy(), held=self.held.copy(),
+            est=None if self.est is None else self.est.state.copy(),
+            mon=None if self.mon is None else self.mon.state.copy(),
+            rng=copy.deepcopy(self.rng.bit_generator.state),
+            loop_states=list(self.loop.state_labels))
+
+    def sample(self, t):
+        """What the computer does at ``t``, recorded; the command it computes."""
+        n, m, held, out = self.model.n, self.model.m, self.held, self.proc_out
+        # 1. sensors
+        y_true = self.proc.output(t, self.xp, held)
+        x_true = y_true[self.i_true]
+        reading = measure(x_true[self.sensor_index], self.std, self.quantum, self.rng)
+        # 2. the state fed back
+        if self.est is not None:
+            est_y = self.digital(self.est.block, "output", t, self.est.state,
+                                 np.concatenate([reading[self.est.meas], held]))
+            x_fb = est_y[:n]
+        else:
+            x_fb = reading.copy()
+        # 3. the controller
+        yr = self.ref.output(t, [], [])
+        u_ctrl = np.concatenate([x_fb, self.a_hat, self.k_hat, yr, self.x_rates])
+        c_out = self.ctrl.output(t, [], u_ctrl)
+        command = c_out[self.i_uc]
+        z = c_out[self.i_z]
+        # 4. update laws (12)-(13), forward Euler
+        rates = self.adapt.dynamics(t, np.concatenate([self.a_hat, self.k_hat]),
+                                    np.concatenate([c_out[self.i_tau], c_out[self.i_om],
+                                                    z[-1:]]))
+        # 5. hold
+        applied = held if self.delay else command
+        row = [y_true[out["y"]], yr[0], y_true[out["y"]] - yr[0], *x_true,
+               *(y_true[out[f"w[{j}]"]] for j in range(m)),
+               *(y_true[out[f"v[{j}]"]] for j in range(m)),
+               *(y_true[out[f"u[{j}]"]] for j in range(m)),
+               *applied, *self.a_hat, *self.k_hat, *z, *reading, *x_fb]
+        if self.est is not None:
+            cov = est_y[2 * n:2 * n + n * n].reshape(n, n)
+            err = x_true - x_fb
+            try:
+                nees = float(err @ np.linalg.solve(cov, err))
+            except np.linalg.LinAlgError:
+                nees = math.inf
+            row += [*x_fb, *est_y[n:2 * n], est_y[2 * n + n * n], nees]
+        det = self.detector
+        if det is not None:
+            d_y = (est_y if det is self.est else
+                   self.digital(det.block, "output", t, det.state,
+                                np.concatenate([reading[det.meas], held])))
+            d_out = dict(zip(det.block.output_labels, d_y))
+            row += [d_out[lab] for lab in self.det_labels]
+        self.rows.append(row)
+        return reading, command, applied, rates
+
+    def advance(self, t, t_next, applied):
+        """The continuous part over ``[t, t_next]`` under ``applied``, cut at failures."""
+        bound = self.solver["state_bound"]
+        cuts = [t, *(e for e in self.events if t < e < t_next and not math.isclose(
+            e, t_next, rel_tol=0.0, abs_tol=1e-12 * max(1.0, t_next))), t_next]
+        for a_, b_ in zip(cuts[:-1], cuts[1:]):
+            resp = ct.input_output_response(
+                self.proc, [a_, b_], np.column_stack([applied, applied]), self.xp,
+                solve_ivp_method=self.solver["method"], solve_ivp_kwargs=self.kwargs,
+                ignore_errors=True)
+            stopped = (not resp.success or resp.time[-1] < b_ - 1e-12 * max(1.0, b_)
+                       or not np.all(np.isfinite(resp.states[:, -1])))
+            if not stopped:
+                self.xp = np.asarray(resp.states)[:, -1]
+            if stopped or np.max(np.abs(self.xp)) > bound:
+                x_last = np.asarray(resp.states)[:, -1]
+                if not resp.success:
+                    why = resp.message
+                elif self.deadline is not None and time.perf_counter() > self.deadline:
+                    why = f"the time limit of {self.solver['timeout']:g} s was reached"
+                elif not np.all(np.isfinite(x_last)):
+                    why = "a state became non-finite"
+                else:
+                    why = f"a state exceeded state_bound = {bound:g}"
+                self._stop(f"stopped between t = {a_:.6g} s and {b_:.6g} s", a_, why)
+
+    # -- digital blocks, stops and the record --------------------------------------
+    def digital(self, block, method, t, *args):
+        """Run an estimator's step; a numerical breakdown stops the run."""
+        try:
+            with np.errstate(over="ignore", invalid="ignore"):
+                value = getattr(block, method)(t, *args)
+            if not np.all(np.isfinite(value[:self.model.n] if method == "output"
+                                      else value)):
+                raise FloatingPointError("its estimate became non-finite")
+            return value
+        except (np.linalg.LinAlgError, ValueError, FloatingPointError) as exc:
+            self._stop(f"stopped at t = {t:.6g} s", t,
+                       f"the {block.name} broke down ({exc})", exc)
+
+    def _stop(self, where, t_reached, why, cause=None):
+        err = SimulationError(
+            f"Sampled-data simulation of {self.loop.name} {where} of "
+            f"{self.times[-1]:g} s (Ts = {self.Ts:g}): {why}", t_reached=t_reached,
+            solver_message=why, response=self.response(False, why))
+        if cause is None:
+            raise err
+        raise err from cause
+
+    def response(self, success=True, message=None):
+        data = (np.array(self.rows).T if self.rows
+                else np.zeros((len(self.labels), 0)))
+        resp = ct.TimeResponseData(
+            self.times[:data.shape[1]], data, None, None, issiso=False,
+            output_labels=self.labels, title=f"Sampled-data response of {self.loop.name}",
+            sysname=self.loop.name, success=success, message=message, plot_inputs=False)
+        est, mon = self.est, self.mon
+        resp.params = dict(Ts=self.Ts, t_final=float(self.times[-1]), delay=self.delay,
+                           seed=self.seed, measured=tuple(self.measured),
+                           noise_std=self.std.tolist(), quantization=self.quantum.tolist(),
+                           method=self.solver["method"],
+                           estimator=None if est is None else est.block.name,
+                           monitor=None if mon is None else mon.block.name,
+                           loop=self.loop.name)
+        resp.final = self.final or None
+        return resp
+
+
+def _check_options(t_final, Ts, delay, seed, method, rtol, atol, state_bound, timeout):
+    """The horizon, the period and the solver's options, checked."""
     t_final = check_real(_CALLER, "t_final", t_final, low=0.0, closed="neither")
     Ts = check_real(_CALLER, "Ts", Ts, low=0.0, closed="neither")
     if Ts > t_final:
@@ -175,8 +459,12 @@ def simulate_sampled(loop, t_final, *, Ts, noise_std=0.0, quantization=0.0,
         fail(_CALLER, "seed", "an int or None", seed, TypeError)
     rtol, atol, state_bound, timeout = check_solver_options(
         _CALLER, method, rtol, atol, state_bound, timeout)
-    rho, nz, q, m, n = model.rho, model.nz, model.q, model.m, model.n
+    return t_final, Ts, dict(method=method, rtol=rtol, atol=atol,
+                             state_bound=state_bound, timeout=timeout)
 
+
+def _check_observers(estimator, monitor, Ts, model):
+    """The records of the estimator and the monitor (``None`` when absent)."""
     est_info = None if estimator is None else _check_block("estimator", estimator,
                                                            Ts, model)
     mon_info = None if monitor is None else _check_block("monitor", monitor, Ts, model)
@@ -187,7 +475,11 @@ def simulate_sampled(loop, t_final, *, Ts, noise_std=0.0, quantization=0.0,
             and est_info["factory"] == "failure_detector"):
         fail(_CALLER, "monitor", "None when the estimator is itself a "
              "failure_detector", monitor)
-    # the sensors, by state name (y is the sensor of x[0])
+    return est_info, mon_info
+
+
+def _measured(model, est_info, mon_info):
+    """The sensors, by state name (``y`` is the sensor of ``x[0]``)."""
     if est_info is not None:
         measured = [_sensor(s) for s in est_info["params"]["measured"]]
     else:
@@ -195,243 +487,34 @@ def simulate_sampled(loop, t_final, *, Ts, noise_std=0.0, quantization=0.0,
     if mon_info is not None:
         measured += [_sensor(s) for s in mon_info["params"]["measured"]
                      if _sensor(s) not in measured]
-    names = signal_names(model)
-    sensor_index = np.array([names.index(s) - 1 for s in measured])
-    std = _per_signal("noise_std", noise_std, measured)
-    quantum = _per_signal("quantization", quantization, measured)
-    if resume is not None:
-        final = getattr(resume, "final", None)
-        if final is None:
-            fail(_CALLER, "resume", "a response of simulate_sampled", resume, TypeError)
-        if seed is not None or initial is not None:
-            fail(_CALLER, "resume", "given without seed and initial (the noise "
-                 "stream and the states continue)", "a resume with them")
-        prev = resume.params
-        mine = dict(Ts=Ts, delay=delay, measured=tuple(measured), noise_std=std.tolist(),
-                    quantization=quantum.tolist())
-        for key, value in mine.items():
-            if prev[key] != value:
-                fail(_CALLER, "resume", f"a run with the same {key} ({value!r})",
-                     prev[key])
-        if final["loop_states"] != list(loop.state_labels):
-            fail(_CALLER, "resume", "a run of a loop with the same states", loop.name)
-        if final["t"] >= t_final - 0.5 * Ts:
-            fail(_CALLER, "t_final", f"after the resume instant {final['t']!r}",
-                 t_final)
-        for name, block, key in (("estimator", estimator, "est"),
-                                 ("monitor", monitor, "mon")):
-            size = None if block is None else block.nstates
-            have = None if final[key] is None else final[key].size
-            if size != have:
-                fail(_CALLER, "resume", f"a run with the same {name}", block)
-        seed = prev["seed"]
-        rng = np.random.default_rng()
-        rng.bit_generator.state = final["rng"]
-    else:
-        rng = np.random.default_rng(seed)
+    return measured
 
-    # -- the continuous part and the digital blocks -------------------------
-    process = actuated_plant(loop)
-    proc = flat_process(process) if fast else process
-    ctrl, adapt, ref = blocks["controller"], blocks["adaptation"], blocks["reference"]
-    ctrl_out = {lab: i for i, lab in enumerate(ctrl.output_labels)}
-    i_uc = [ctrl_out[f"uc[{j}]"] for j in range(m)]
-    i_z = [ctrl_out[f"z[{i}]"] for i in range(rho)]
-    i_tau = [ctrl_out[f"tau[{i}]"] for i in range(q)]
-    i_om = [ctrl_out[f"omega[{i}]"] for i in range(m + 1)]
-    n_rates = rho + nz + q + m + 1
 
-    x_loop = initial_state(loop, initial)
-    loop_index = {lab: i for i, lab in enumerate(loop.state_labels)}
-    xp = x_loop[[loop_index[lab] for lab in process.state_labels]]
-    xa = x_loop[[loop_index[f"{adapt.name}_{lab}"] for lab in adapt.state_labels]]
-    a_hat, k_hat = xa[:q].copy(), xa[q:].copy()
+def _check_resume(resume, seed, initial, settings, loop, t_final, Ts, observers):
+    """What ``resume`` carries, checked against this run's settings.
 
-    def sub_index(info):
-        return [measured.index(_sensor(s)) for s in info["params"]["measured"]]
-
-    s_est = None if est_info is None else est_info["x0"].copy()
-    s_mon = None if mon_info is None else mon_info["x0"].copy()
-    k0 = 0
-    if resume is not None:
-        xp, a_hat, k_hat = (final["xp"].copy(), final["a_hat"].copy(),
-                            final["k_hat"].copy())
-        s_est = None if s_est is None else final["est"].copy()
-        s_mon = None if s_mon is None else final["mon"].copy()
-        k0 = final["k"]
-    est_meas = None if est_info is None else sub_index(est_info)
-    mon_meas = None if mon_info is None else sub_index(mon_info)
-    detector = next((b for b, i in ((estimator, est_info), (monitor, mon_info))
-                     if i is not None and i["factory"] == "failure_detector"), None)
-    det_labels = ([] if detector is None else
-                  [lab for lab in detector.output_labels
-                   if not lab.startswith(("x_hat[", "x_std[", "cov["))])
-
-    # -- the time grid ------------------------------------------------------
-    k_end = max(k0 + 1, int(round(t_final / Ts)))
-    N = k_end - k0
-    times = Ts * np.arange(k0, k_end + 1)
-    events = [e for e in event_times(loop) if times[0] < e < times[-1]]
-    deadline = None if timeout is None else time.perf_counter() + timeout
-
-    def escaped(t, y):
-        return state_bound - np.max(np.abs(y))
-    escaped.terminal = True
-
-    def overtime(t, y):
-        return deadline - time.perf_counter()
-    overtime.terminal = True
-
-    kwargs = dict(rtol=rtol, atol=atol,
-                  events=[escaped] + ([overtime] if deadline is not None else []))
-
-    labels = (["y", "y_r", "e"] + [f"x[{i}]" for i in range(rho)]
-              + [f"xi[{i}]" for i in range(nz)] + [f"w[{j}]" for j in range(m)]
-              + [f"v[{j}]" for j in range(m)] + [f"u[{j}]" for j in range(m)]
-              + [f"uc[{j}]" for j in range(m)] + [f"a_hat[{i}]" for i in range(q)]
-              + [f"k_hat[{i}]" for i in range(m + 1)] + [f"z[{i}]" for i in range(rho)]
-              + [f"meas[{i}]" for i in range(len(measured))]
-              + [f"x_fb[{i}]" for i in range(n)])
-    if est_info is not None:
-        labels += ([f"x_hat[{i}]" for i in range(n)] + [f"x_std[{i}]" for i in range(n)]
-                   + ["nis", "nees"])
-    labels += det_labels
-    rows = []
-    held = np.zeros(m) if resume is None else final["held"].copy()
-    # held: the last command computed (with delay: the next one to hold)
-    final_state = {}
-    proc_out = {lab: i for i, lab in enumerate(proc.output_labels)}
-    i_true = [proc_out[f"x[{i}]"] for i in range(rho)] + [
-        proc_out[f"xi[{i}]"] for i in range(nz)]
-    x_rates = [0.0] * n_rates
-
-    def response(k_reached, success=True, message=None):
-        data = np.array(rows).T if rows else np.zeros((len(labels), 0))
-        resp = ct.TimeResponseData(
-            times[:data.shape[1]], data, None, None, issiso=False,
-            output_labels=labels, title=f"Sampled-data response of {loop.name}",
-            sysname=loop.name, success=success, message=message, plot_inputs=False)
-        resp.params = dict(Ts=Ts, t_final=float(times[-1]), delay=delay, seed=seed,
-                           measured=tuple(measured), noise_std=std.tolist(),
-                           quantization=quantum.tolist(), method=method,
-                           estimator=None if estimator is None else estimator.name,
-                           monitor=None if monitor is None else monitor.name,
-                           loop=loop.name)
-        resp.final = final_state or None
-        return resp
-
-    def digital(block, method, t, k, *args):
-        """Run an estimator's step; a numerical breakdown stops the run."""
-        try:
-            with np.errstate(over="ignore", invalid="ignore"):
-                value = getattr(block, method)(t, *args)
-            if not np.all(np.isfinite(value[:n] if method == "output" else value)):
-                raise FloatingPointError("its estimate became non-finite")
-            return value
-        except (np.linalg.LinAlgError, ValueError, FloatingPointError) as exc:
-            why = f"the {block.name} broke down ({exc})"
-            raise SimulationError(
-                f"Sampled-data simulation of {loop.name} stopped at t = {t:.6g} s of "
-                f"{times[-1]:g} s (Ts = {Ts:g}): {why}", t_reached=t,
-                solver_message=why, response=response(k, False, why)) from exc
-
-    for k in range(N + 1):
-        t = float(times[k])
-        if k == N:  # what a continuation starts from
-            final_state.update(
-                t=t, k=k0 + k, xp=xp.copy(), a_hat=a_hat.copy(), k_hat=k_hat.copy(),
-                held=held.copy(), est=None if s_est is None else s_est.copy(),
-                mon=None if s_mon is None else s_mon.copy(),
-                rng=copy.deepcopy(rng.bit_generator.state),
-                loop_states=list(loop.state_labels))
-        # 1. sensors
-        y_true = proc.output(t, xp, held)
-        x_true = y_true[i_true]
-        clean = x_true[sensor_index]
-        reading = measure(clean, std, quantum, rng)
-        # 2. the state fed back
-        if est_info is not None:
-            u_est = np.concatenate([reading[est_meas], held])
-            est_y = digital(estimator, "output", t, k, s_est, u_est)
-            x_fb = est_y[:n]
-        else:
-            x_fb = reading.copy()
-        # 3. the controller
-        yr = ref.output(t, [], [])
-        u_ctrl = np.concatenate([x_fb, a_hat, k_hat, yr, x_rates])
-        c_out = ctrl.output(t, [], u_ctrl)
-        command = c_out[i_uc]
-        z = c_out[i_z]
-        # 4. update laws (12)-(13), forward Euler
-        rates = adapt.dynamics(t, np.concatenate([a_hat, k_hat]),
-                               np.concatenate([c_out[i_tau], c_out[i_om], z[-1:]]))
-        # 5. hold
-        applied = held if delay else command
-        # the estimator and the monitor learn the command held on [t_k, t_k+1)
-        row = [y_true[proc_out["y"]], yr[0], y_true[proc_out["y"]] - yr[0],
-               *x_true, *(y_true[proc_out[f"w[{j}]"]] for j in range(m)),
-               *(y_true[proc_out[f"v[{j}]"]] for j in range(m)),
-               *(y_true[proc_out[f"u[{j}]"]] for j in range(m)),
-               *applied, *a_hat, *k_hat, *z, *reading, *x_fb]
-        if est_info is not None:
-            cov = est_y[2 * n:2 * n + n * n].reshape(n, n)
-            err = x_true - x_fb
-            try:
-                nees = float(err @ np.linalg.solve(cov, err))
-            except np.linalg.LinAlgError:
-                nees = math.inf
-            row += [*x_fb, *est_y[n:2 * n], est_y[2 * n + n * n], nees]
-        if detector is not None:
-            d_state, d_meas = ((s_est, est_meas) if detector is estimator
-                               else (s_mon, mon_meas))
-            d_y = (est_y if detector is estimator else
-                   digital(detector, "output", t, k, d_state,
-                           np.concatenate([reading[d_meas], held])))
-            d_out = dict(zip(detector.output_labels, d_y))
-            row += [d_out[lab] for lab in det_labels]
-        rows.append(row)
-        if k == N:
-            break
-        if est_info is not None:
-            s_est = digital(estimator, "dynamics", t, k, s_est,
-                            np.concatenate([reading[est_meas], applied]))
-        if mon_info is not None:
-            s_mon = digital(monitor, "dynamics", t, k, s_mon,
-                            np.concatenate([reading[mon_meas], applied]))
-        a_hat = a_hat + Ts * rates[:q]
-        k_hat = k_hat + Ts * rates[q:]
-        # the continuous part over [t_k, t_k+1], cut at failure instants
-        t_next = float(times[k + 1])
-        cuts = [t, *(e for e in events if t < e < t_next and not math.isclose(
-            e, t_next, rel_tol=0.0, abs_tol=1e-12 * max(1.0, t_next))), t_next]
-        for a_, b_ in zip(cuts[:-1], cuts[1:]):
-            resp = ct.input_output_response(
-                proc, [a_, b_], np.column_stack([applied, applied]), xp,
-                solve_ivp_method=method, solve_ivp_kwargs=kwargs, ignore_errors=True)
-            stopped = (not resp.success or resp.time[-1] < b_ - 1e-12 * max(1.0, b_)
-                       or not np.all(np.isfinite(resp.states[:, -1])))
-            if not stopped:
-                xp = np.asarray(resp.states)[:, -1]
-            if stopped or np.max(np.abs(xp)) > state_bound:
-                x_last = np.asarray(resp.states)[:, -1]
-                if not resp.success:
-                    why = resp.message
-                elif deadline is not None and time.perf_counter() > deadline:
-                    why = f"the time limit of {timeout:g} s was reached"
-                elif not np.all(np.isfinite(x_last)):
-                    why = "a state became non-finite"
-                else:
-                    why = f"a state exceeded state_bound = {state_bound:g}"
-                raise SimulationError(
-                    f"Sampled-data simulation of {loop.name} stopped between t = "
-                    f"{a_:.6g} s and {b_:.6g} s of {times[-1]:g} s (Ts = {Ts:g}): "
-                    f"{why}", t_reached=a_, solver_message=why,
-                    response=response(k, False, why))
-        held = command
-        if deadline is not None and time.perf_counter() > deadline:
-            why = f"the time limit of {timeout:g} s was reached"
-            raise SimulationError(
-                f"Sampled-data simulation of {loop.name} stopped at t = {t_next:.6g} s"
-                f" of {times[-1]:g} s (Ts = {Ts:g}): {why}", t_reached=t_next,
-                solver_message=why, response=response(k, False, why))
-    return response(N)
+    Returns the recorded final state, the first run's seed and its noise
+    generator, restored.
+    """
+    final = getattr(resume, "final", None)
+    if final is None:
+        fail(_CALLER, "resume", "a response of simulate_sampled", resume, TypeError)
+    if seed is not None or initial is not None:
+        fail(_CALLER, "resume", "given without seed and initial (the noise "
+             "stream and the states continue)", "a resume with them")
+    prev = resume.params
+    for key, value in settings.items():
+        if prev[key] != value:
+            fail(_CALLER, "resume", f"a run with the same {key} ({value!r})", prev[key])
+    if final["loop_states"] != list(loop.state_labels):
+        fail(_CALLER, "resume", "a run of a loop with the same states", loop.name)
+    if final["t"] >= t_final - 0.5 * Ts:
+        fail(_CALLER, "t_final", f"after the resume instant {final['t']!r}", t_final)
+    for name, block, key in observers:
+        size = None if block is None else block.nstates
+        have = None if final[key] is None else final[key].size
+        if size != have:
+            fail(_CALLER, "resume", f"a run with the same {name}", block)
+    rng = np.random.default_rng()
+    rng.bit_generator.state = final["rng"]
+    return final, prev["seed"], rng
