@@ -18,7 +18,8 @@ from ._identify import (BoucWenFit as BoucWenFit,
                         bouc_wen_response as bouc_wen_response,
                         identify_bouc_wen as identify_bouc_wen)
 from ._estimator import ukf_estimator as ukf_estimator
-from ._process import actuated_plant as actuated_plant, flat_process as flat_process
+from ._process import (actuated_plant as actuated_plant, flat_process as flat_process,
+                       memory_projection as memory_projection)
 from ._sampled import simulate_sampled as simulate_sampled
 
 __all__ = [
@@ -29,6 +30,7 @@ __all__ = [
     "failure_detector",
     "flat_process",
     "identify_bouc_wen",
+    "memory_projection",
     "simulate_sampled",
     "ukf_estimator",
 ]

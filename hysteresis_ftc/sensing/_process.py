@@ -9,7 +9,8 @@ from .._kernel import kernel_of
 from .._meta import attach, block_info
 from .._validation import fail
 
-__all__ = ["loop_blocks", "actuated_plant", "flat_process"]
+__all__ = ["loop_blocks", "actuated_plant", "channels", "flat_process",
+           "memory_projection"]
 
 
 def loop_blocks(caller, loop):
@@ -37,9 +38,13 @@ def loop_blocks(caller, loop):
 def actuated_plant(loop, *, name="process"):
     """The loop's plant with its lags, actuators and failure switches.
 
-    The package's own blocks of ``loop`` are wired again with
-    ``control.interconnect``: ``lag<j> -> actuator<j> -> failure<j> ->
-    plant``, the command ``uc[j]`` of each lag being an external input.
+    The blocks of ``loop`` are wired again with ``control.interconnect``:
+    ``lag<j> -> actuator<j> -> failure<j> -> plant``, the command ``uc[j]``
+    of each lag being an external input. The lag's ``w`` drives the
+    actuator's ``uc``, and its ``w_dot`` the actuator's ``uc_dot`` when the
+    actuator reads one (a Prandtl-Ishlinskii actuator does not), as in
+    :func:`hysteresis_ftc.systems.closed_loop`. Actuators may be of any
+    model and have any number of states.
 
     Parameters
     ----------
@@ -60,10 +65,12 @@ def actuated_plant(loop, *, name="process"):
     syslist = [blocks["plant"]]
     connections, inplist, inputs = [], [], []
     for j in range(1, m + 1):
-        syslist += [blocks[f"lag{j}"], blocks[f"actuator{j}"], blocks[f"failure{j}"]]
-        connections += [[f"actuator{j}.uc", f"lag{j}.w"],
-                        [f"actuator{j}.uc_dot", f"lag{j}.w_dot"],
-                        [f"failure{j}.v", f"actuator{j}.v"],
+        act = blocks[f"actuator{j}"]
+        syslist += [blocks[f"lag{j}"], act, blocks[f"failure{j}"]]
+        connections.append([f"actuator{j}.uc", f"lag{j}.w"])
+        if "uc_dot" in act.input_labels:
+            connections.append([f"actuator{j}.uc_dot", f"lag{j}.w_dot"])
+        connections += [[f"failure{j}.v", f"actuator{j}.v"],
                         [f"plant.u[{j - 1}]", f"failure{j}.u"]]
         inplist.append(f"lag{j}.uc")
         inputs.append(f"uc[{j - 1}]")
@@ -78,8 +85,10 @@ def actuated_plant(loop, *, name="process"):
     sys = ct.interconnect(syslist, connections=connections, inplist=inplist,
                           inputs=inputs, outlist=outlist, outputs=outputs,
                           name=name, check_unused=False)
-    x0 = np.concatenate([block_info(s)["x0"] for s in syslist])
-    events = sorted({e for s in syslist for e in block_info(s)["events"]})
+    infos = [block_info(s) for s in syslist]
+    x0 = np.concatenate([np.zeros(s.nstates) if i is None else i["x0"]
+                         for s, i in zip(syslist, infos)])
+    events = sorted({e for i in infos if i is not None for e in i["events"]})
     return attach(sys, factory="actuated_plant", x0=x0, events=events,
                   params=dict(model=model))
 
@@ -98,6 +107,92 @@ def _all_outputs(kernel, nout):
     return outputs
 
 
+class _Channel:
+    """Actuator ``j`` of an actuated plant: its lag, actuator and switch, in order.
+
+    ``lag`` and ``act`` are the slices of their states in the process's
+    state; ``feed`` the lag outputs that make the actuator's inputs, in the
+    actuator's input order (``w`` for ``uc``, ``w_dot`` for ``uc_dot``).
+    """
+
+    def __init__(self, lag, act, sw, pos):
+        kl, ka, ks = kernel_of(lag), kernel_of(act), kernel_of(sw)
+        self.lag = slice(pos, pos + lag.nstates)
+        self.act = slice(self.lag.stop, self.lag.stop + act.nstates)
+        self.lag_out, self.lag_update = _all_outputs(kl, lag.noutputs), kl.update
+        self.act_out, self.act_update = _all_outputs(ka, act.noutputs), ka.update
+        self.sw_out = _all_outputs(ks, sw.noutputs)
+        lag_index = {lab: i for i, lab in enumerate(lag.output_labels)}
+        self.i_w = lag_index["w"]
+        self.feed = [lag_index["w_dot" if lab == "uc_dot" else "w"]
+                     for lab in act.input_labels]
+        self.i_v = act.output_labels.index("v")
+        self.act_memory = ka.memory if ka.event is not None else None
+
+    def inputs(self, t, xl, uc):
+        """The lag's outputs at ``t`` and the actuator's inputs made of them."""
+        wl = self.lag_out(t, xl[self.lag], [uc])
+        return wl, [wl[i] for i in self.feed]
+
+
+def channels(process):
+    """The :class:`_Channel` of each actuator of ``process``, checked against its states."""
+    model = block_info(process)["params"]["model"]
+    blocks = {s.name: s for s in process.syslist}
+    out, pos = [], model.n
+    for j in range(1, model.m + 1):
+        ch = _Channel(blocks[f"lag{j}"], blocks[f"actuator{j}"], blocks[f"failure{j}"],
+                      pos)
+        out.append(ch)
+        pos = ch.act.stop
+    if pos != process.nstates:
+        raise RuntimeError("unexpected state layout of the actuated plant")
+    return out
+
+
+def memory_projection(process):
+    """The projection of the memories of ``process`` at an instant.
+
+    A memory block (a Prandtl-Ishlinskii actuator's plays, see
+    :class:`~hysteresis_ftc._kernel.Kernel`) holds states that do not move
+    between the reversals of its input; at a reversal each takes a new
+    value, its kernel's ``memory``. The projection is exact at any instant
+    since which the input has been monotone. In a sampled-data loop the
+    command is held over each period, so the lag output that drives the
+    actuator, ``w(s) = uc + (w0 - uc) exp(-s / tau)``, is monotone within
+    the period: :func:`simulate_sampled` projects at every sampling and
+    failure instant, and the memories are then the plays of the sampled
+    lag output.
+
+    Parameters
+    ----------
+    process : control.InterconnectedSystem
+        From :func:`actuated_plant`.
+
+    Returns
+    -------
+    callable or None
+        ``project(t, x, uc) -> x``: the state ``x`` of ``process`` with the
+        states of each memory actuator replaced by their projection at
+        ``t``, the actuator's inputs being the lag's outputs under the
+        command ``uc``; ``None`` when no actuator has a memory.
+    """
+    held = [(j, ch) for j, ch in enumerate(channels(process))
+            if ch.act_memory is not None]
+    if not held:
+        return None
+
+    def project(t, x, uc):
+        x = np.array(x, dtype=float)
+        xl = x.tolist()
+        for j, ch in held:
+            _, us = ch.inputs(t, xl, float(uc[j]))
+            x[ch.act] = ch.act_memory(t, xl[ch.act], us)
+        return x
+
+    return project
+
+
 def flat_process(process):
     """The same system as ``process``, evaluated block by block in order.
 
@@ -107,8 +202,9 @@ def flat_process(process):
     chain ``lag -> actuator -> failure -> plant`` has no algebraic loop, so
     each block's fast kernel (the scalar functions that
     :func:`hysteresis_ftc.compile_loop` uses) can be called once, in that
-    order, instead. The result has the same states, inputs, outputs and
-    recorded events as ``process`` (a test checks that the two agree).
+    order, instead, whatever the actuators' model and number of states. The
+    result has the same states, inputs, outputs and recorded events as
+    ``process`` (a test checks that the two agree).
 
     Parameters
     ----------
@@ -122,34 +218,24 @@ def flat_process(process):
     info = block_info(process)
     model = info["params"]["model"]
     m, n = model.m, model.n
-    blocks = {s.name: s for s in process.syslist}
-    plant = blocks["plant"]
-    plant_update = kernel_of(plant).update
-    chain = []
-    pos = n
-    for j in range(1, m + 1):
-        lag, act, sw = blocks[f"lag{j}"], blocks[f"actuator{j}"], blocks[f"failure{j}"]
-        kl, ka, ks = kernel_of(lag), kernel_of(act), kernel_of(sw)
-        chain.append((pos, pos + 1, _all_outputs(kl, lag.noutputs), kl.update,
-                      _all_outputs(ka, act.noutputs), ka.update,
-                      _all_outputs(ks, sw.noutputs)))
-        pos += 2
-    if pos != process.nstates:
-        raise RuntimeError("unexpected state layout of the actuated plant")
+    plant_update = kernel_of(next(s for s in process.syslist
+                                  if s.name == "plant")).update
+    chain = channels(process)
     nx = process.nstates
 
     def evaluate(t, x, u):
         xl, ul = x.tolist(), u.tolist()
         dx = [0.0] * nx
         w, v, ua = [0.0] * m, [0.0] * m, [0.0] * m
-        for j, (il, ia, lag_out, lag_upd, act_out, act_upd, sw_out) in enumerate(chain):
-            xs_l, xs_a, us_l = xl[il:il + 1], xl[ia:ia + 1], ul[j:j + 1]
-            wl = lag_out(t, xs_l, us_l)
-            dx[il] = lag_upd(t, xs_l, us_l)[0]
-            dx[ia] = act_upd(t, xs_a, wl)[0]
-            vj = act_out(t, xs_a, wl)
-            w[j], v[j] = wl[0], vj[0]
-            ua[j] = sw_out(t, (), vj)[0]
+        for j, ch in enumerate(chain):
+            xs_l, xs_a = xl[ch.lag], xl[ch.act]
+            wl, us_a = ch.inputs(t, xl, ul[j])
+            dx[ch.lag] = ch.lag_update(t, xs_l, ul[j:j + 1])
+            if ch.act_update is not None:
+                dx[ch.act] = ch.act_update(t, xs_a, us_a)
+            vj = ch.act_out(t, xs_a, us_a)[ch.i_v]
+            w[j], v[j] = wl[ch.i_w], vj
+            ua[j] = ch.sw_out(t, (), [vj])[0]
         dx[:n] = plant_update(t, xl[:n], ua)
         return dx, w, v, ua
 

@@ -11,11 +11,11 @@ import numpy as np
 
 from .._initial_state import initial_state
 from .._meta import block_info
-from .._simulate import SimulationError, check_solver_options, event_times
+from .._simulate import SimulationError, check_horizon, check_solver_options, event_times
 from .._validation import check_real, fail
 from ._discrete import signal_names
 from ._noise import check_levels, measure
-from ._process import actuated_plant, flat_process, loop_blocks
+from ._process import actuated_plant, flat_process, loop_blocks, memory_projection
 
 __all__ = ["simulate_sampled"]
 
@@ -65,8 +65,9 @@ def simulate_sampled(loop, t_final, *, Ts, noise_std=0.0, quantization=0.0,
                      state_bound=1e8, timeout=300.0, fast=True, resume=None):
     """Simulate ``loop`` with its controller run digitally at period ``Ts``.
 
-    The continuous part -- the loop's own plant, lag, Bouc-Wen actuator and
-    failure switch blocks, wired again by :func:`actuated_plant` -- is
+    The continuous part -- the loop's own plant, lag, actuator (of any
+    model) and failure switch blocks, wired again by :func:`actuated_plant`
+    -- is
     integrated with ``control.input_output_response`` from one sampling
     instant to the next (and across any failure instant in between, as a
     segment boundary), the held command being its input and the previous
@@ -151,22 +152,32 @@ def simulate_sampled(loop, t_final, *, Ts, noise_std=0.0, quantization=0.0,
         (the command held on ``[t_k, t_k+1)``), ``a_hat[i]``, ``k_hat[i]``,
         ``z[i]``, ``meas[k]`` (the readings, in the order of
         ``response.params["measured"]``, where ``y`` appears as ``x[0]``),
-        ``x_fb[i]`` (the state fed back); with an estimator also ``x_hat[i]``, ``x_std[i]``, ``nis`` and
-        ``nees`` (the normalised estimation error squared of the true
-        state); with a detector its diagnosis signals (see
-        :func:`failure_detector`). ``response.params`` records the settings
-        and ``response.final`` the internal state at the last instant (for
-        ``resume``).
+        ``x_fb[i]`` (the state fed back); with an estimator also
+        ``x_hat[i]``, ``x_std[i]``, ``nis`` and ``nees`` (the normalised
+        estimation error squared of the true state); with a detector its
+        diagnosis signals (see :func:`failure_detector`). ``response.states``
+        are the continuous part's states, named as in :func:`actuated_plant`.
+        ``response.params`` records the settings and ``response.final`` the
+        internal state at the last instant (for ``resume``).
 
     Raises
     ------
     hysteresis_ftc.SimulationError
         When the integration fails or a state exceeds ``state_bound``; it
         carries the response up to the last instant reached.
+
+    Notes
+    -----
+    The memories of a memory block (a Prandtl-Ishlinskii actuator's plays)
+    are projected at every sampling and failure instant, and at no other:
+    under a held command the lag output ``uc + (w0 - uc) exp(-s / tau)`` is
+    monotone within a period, so that is exact, and the recorded memories
+    are the plays of the sampled lag output (see :func:`memory_projection`).
     """
     model, blocks = loop_blocks(_CALLER, loop)
     t_final, Ts, solver = _check_options(t_final, Ts, delay, seed, method, rtol, atol,
                                          state_bound, timeout)
+    check_horizon(loop, t_final)
     est_info, mon_info = _check_observers(estimator, monitor, Ts, model)
     measured = _measured(model, est_info, mon_info)
     std = _per_signal("noise_std", noise_std, measured)
@@ -222,6 +233,7 @@ class _Run:
         rho, q, m = model.rho, model.q, model.m
         self.process = actuated_plant(loop)
         self.proc = flat_process(self.process) if fast else self.process
+        self.project = memory_projection(self.process)
         self.ctrl, self.adapt, self.ref = (blocks["controller"], blocks["adaptation"],
                                            blocks["reference"])
         ctrl_out = {lab: i for i, lab in enumerate(self.ctrl.output_labels)}
@@ -239,7 +251,7 @@ class _Run:
                            [lab for lab in self.detector.block.output_labels
                             if not lab.startswith(("x_hat[", "x_std[", "cov["))])
         self.labels = self._labels()
-        self.rows, self.final = [], {}
+        self.rows, self.states, self.final = [], [], {}
 
     def _labels(self):
         md, n, m = self.model, self.model.n, self.model.m
@@ -276,6 +288,8 @@ class _Run:
                     obs.state = final[key].copy()
             self.held = final["held"].copy()
             k0 = final["k"]
+        elif self.project is not None:  # the memories at the first instant
+            self.xp = self.project(0.0, self.xp, self.held)
         k_end = max(k0 + 1, int(round(t_final / Ts)))
         self.k0, self.N = k0, k_end - k0
         self.times = Ts * np.arange(k0, k_end + 1)
@@ -377,6 +391,7 @@ class _Run:
             d_out = dict(zip(det.block.output_labels, d_y))
             row += [d_out[lab] for lab in self.det_labels]
         self.rows.append(row)
+        self.states.append(self.xp)
         return reading, command, applied, rates
 
     def advance(self, t, t_next, applied):
@@ -393,6 +408,8 @@ class _Run:
                        or not np.all(np.isfinite(resp.states[:, -1])))
             if not stopped:
                 self.xp = np.asarray(resp.states)[:, -1]
+                if self.project is not None:  # exact: w was monotone on [a_, b_]
+                    self.xp = self.project(b_, self.xp, applied)
             if stopped or np.max(np.abs(self.xp)) > bound:
                 x_last = np.asarray(resp.states)[:, -1]
                 if not resp.success:
@@ -431,10 +448,13 @@ class _Run:
     def response(self, success=True, message=None):
         data = (np.array(self.rows).T if self.rows
                 else np.zeros((len(self.labels), 0)))
+        states = (np.array(self.states).T if self.states
+                  else np.zeros((self.process.nstates, 0)))
         resp = ct.TimeResponseData(
-            self.times[:data.shape[1]], data, None, None, issiso=False,
-            output_labels=self.labels, title=f"Sampled-data response of {self.loop.name}",
-            sysname=self.loop.name, success=success, message=message, plot_inputs=False)
+            self.times[:data.shape[1]], data, states, None, issiso=False,
+            output_labels=self.labels, state_labels=list(self.process.state_labels),
+            title=f"Sampled-data response of {self.loop.name}", sysname=self.loop.name,
+            success=success, message=message, plot_inputs=False)
         est, mon = self.est, self.mon
         resp.params = dict(Ts=self.Ts, t_final=float(self.times[-1]), delay=self.delay,
                            seed=self.seed, measured=tuple(self.measured),
