@@ -158,7 +158,8 @@ def failure_detector(model, *, Ts, lag, measured=("y",), noise_std=0.0,
                    states=bank.state_labels())
     params = dict(model=model, Ts=Ts, measured=measured, index=index,
                   noise_std=noise_std, quantization=quantization, a=dm.a, b=dm.b,
-                  lag=dm.tau, Q=Q, R=R, **settings, hypotheses=bank.names)
+                  lag=dm.tau, Q=Q, R=R, **settings, hypotheses=bank.names,
+                  actuators=tuple(dm.blocks))
     params["effectiveness"] = tuple(settings["effectiveness"])
     return attach(sys, factory="failure_detector", x0=bank.initial_state(x0, P0),
                   params=params)
@@ -248,7 +249,7 @@ class IMMDetector:
         self.o_det = self.o_status + m
         self.o_count = self.o_det + m
         self.o_act = self.o_count + H
-        self.n_state = self.o_act + 2 * m
+        self.n_state = self.o_act + dm.n_act
         self._last = {}
 
     # -- signals and the initial state ------------------------------------------
@@ -272,8 +273,7 @@ class IMMDetector:
                  (("x", na), ("P", na * na)) for i in range(size)]
                 + [f"mu_{hn}" for hn in names] + [f"status[{j}]" for j in range(m)]
                 + [f"detected[{j}]" for j in range(m)]
-                + [f"count_{hn}" for hn in names]
-                + [f"w[{j}]" for j in range(m)] + [f"zeta[{j}]" for j in range(m)])
+                + [f"count_{hn}" for hn in names] + self.dm.state_labels())
 
     def initial_state(self, x0, P0):
         """Every filter at the same prior; the base hypothesis almost certain."""
@@ -292,6 +292,7 @@ class IMMDetector:
         mu0[0] = 1.0 - self.p_sw * (H - 1)
         s0[self.o_mu:self.o_mu + H] = mu0
         s0[self.o_det:self.o_det + m] = -1.0
+        s0[self.o_act:] = self.dm.initial_state()
         return s0
 
     # -- the hypotheses ------------------------------------------------------------
@@ -339,7 +340,7 @@ class IMMDetector:
         return M
 
     # -- the time step -------------------------------------------------------------
-    def propagate(self, active, starts, status, A, uc):
+    def propagate(self, t, active, starts, status, A, uc):
         """Predict every filter of the bank over one period in one pass.
 
         ``starts[h] = (x, P)`` are the mixed initial conditions. The sigma
@@ -362,8 +363,8 @@ class IMMDetector:
             r = np.clip(X[:, i_r:i_r + m], 0.0, r_max)
             return np.where(stuck, X[:, i_s:i_s + m], np.where(partial, r * v, U))
 
-        X, A1 = self.dm.predict(X, A, uc, plant_input)
-        v_end = self.dm.output(A1)
+        X, A1 = self.dm.predict(X, A, uc, plant_input, t=t)
+        v_end = self.dm.output(A1, uc, t + self.dm.Ts)
         X[:, i_s:i_s + m] = np.where(stuck, X[:, i_s:i_s + m], v_end)
         X[:, i_r:i_r + m] = np.where(partial, np.clip(X[:, i_r:i_r + m], 0.0, r_max),
                                      self.eff[0])
@@ -510,7 +511,7 @@ class IMMDetector:
                 starts = self.mixed_starts(active, post["imm"])
             else:
                 starts = {0: (self.filters[0].x.copy(), self.filters[0].P.copy())}
-        A1 = self.propagate(active, starts, status, A, uc)
+        A1 = self.propagate(t, active, starts, status, A, uc)
         for h in range(H):
             if h in active:
                 f = self.filters[h]

@@ -193,7 +193,7 @@ def ukf_estimator(model, *, Ts, lag, measured=("y",), noise_std=0.0,
                               noise_std=noise_std, quantization=quantization,
                               a=dm.a, b=dm.b, lag=dm.tau, Q=Q, R=R, x0=x0, P0=P0,
                               alpha=alpha, beta=beta, kappa=kappa,
-                              substeps=dm.substeps))
+                              substeps=dm.substeps, actuators=tuple(dm.blocks)))
 
 
 class UKFEstimator:
@@ -226,12 +226,12 @@ class UKFEstimator:
                 + [f"cov[{i}]" for i in range(n * n)] + ["nis"])
 
     def state_labels(self):
-        n, m = self.n, self.m
+        n = self.n
         return ([f"x_hat[{i}]" for i in range(n)] + [f"P[{i}]" for i in range(n * n)]
-                + [f"w[{j}]" for j in range(m)] + [f"zeta[{j}]" for j in range(m)])
+                + self.dm.state_labels())
 
     def initial_state(self, x0, P0):
-        return np.concatenate([x0, P0.reshape(-1), np.zeros(2 * self.m)])
+        return np.concatenate([x0, P0.reshape(-1), self.dm.initial_state()])
 
     def _unpack(self, x):
         n, nP = self.n, self.n * self.n
@@ -271,7 +271,7 @@ class UKFEstimator:
             return np.broadcast_to(v, (X.shape[0], m))
 
         def fx_batch(sigmas, dt):
-            X, A1 = dm.predict(sigmas, A, uc, healthy, dt)
+            X, A1 = dm.predict(sigmas, A, uc, healthy, dt, t=t)
             box["A"] = A1
             return X
 

@@ -9,7 +9,7 @@ from .._kernel import kernel_of
 from .._meta import attach, block_info
 from .._validation import fail
 
-__all__ = ["loop_blocks", "actuated_plant", "channels", "flat_process",
+__all__ = ["loop_blocks", "actuated_plant", "all_outputs", "channels", "flat_process",
            "memory_projection"]
 
 
@@ -93,7 +93,7 @@ def actuated_plant(loop, *, name="process"):
                   params=dict(model=model))
 
 
-def _all_outputs(kernel, nout):
+def all_outputs(kernel, nout):
     """``outputs(t, xs, us) -> list``: every stage of a block, in output order."""
     stages = [(st.outputs, st.fn) for st in kernel.stages]
 
@@ -119,9 +119,9 @@ class _Channel:
         kl, ka, ks = kernel_of(lag), kernel_of(act), kernel_of(sw)
         self.lag = slice(pos, pos + lag.nstates)
         self.act = slice(self.lag.stop, self.lag.stop + act.nstates)
-        self.lag_out, self.lag_update = _all_outputs(kl, lag.noutputs), kl.update
-        self.act_out, self.act_update = _all_outputs(ka, act.noutputs), ka.update
-        self.sw_out = _all_outputs(ks, sw.noutputs)
+        self.lag_out, self.lag_update = all_outputs(kl, lag.noutputs), kl.update
+        self.act_out, self.act_update = all_outputs(ka, act.noutputs), ka.update
+        self.sw_out = all_outputs(ks, sw.noutputs)
         lag_index = {lab: i for i, lab in enumerate(lag.output_labels)}
         self.i_w = lag_index["w"]
         self.feed = [lag_index["w_dot" if lab == "uc_dot" else "w"]
