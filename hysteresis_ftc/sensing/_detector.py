@@ -41,17 +41,17 @@ def failure_detector(model, *, Ts, lag, measured=("y",), noise_std=0.0,
       unknown effectiveness ``0 <= r_j <= max_effectiveness``.
 
     Every filter estimates ``[x, xi, s_1..s_m, r_1..r_m]`` with the
-    declared plant driven through a model of the lags and Bouc-Wen
-    actuators (as :func:`ukf_estimator`); a parameter that a hypothesis
-    does not use is reset each period to its prior (``s_j`` to the modelled
-    actuator output with standard deviation ``stuck_std``, ``r_j`` to
-    ``effectiveness``), so that the IMM's mixing hands a newly likely
-    hypothesis a sensible starting value. A failure is *confirmed* when its
-    hypothesis holds a probability above ``threshold`` for ``dwell``
-    seconds; it is then permanent (Remark 1), becomes part of the base
-    model, and the bank is rebuilt with the hypotheses still possible:
-    other actuators may fail, but at most ``m - 1`` may be stuck
-    (Assumption 2).
+    declared plant driven through a model of the lags and actuators (any
+    actuator blocks, Bouc-Wen by default, as :func:`ukf_estimator`); a
+    parameter that a hypothesis does not use is reset each period to its
+    prior (``s_j`` to the modelled actuator output with standard deviation
+    ``stuck_std``, ``r_j`` to ``effectiveness``), so that the IMM's mixing
+    hands a newly likely hypothesis a sensible starting value. A failure
+    is *confirmed* when its hypothesis holds a probability above
+    ``threshold`` for ``dwell`` seconds; it is then permanent (Remark 1),
+    becomes part of the base model, and the bank is rebuilt with the
+    hypotheses still possible: other actuators may fail, but at most
+    ``m - 1`` may be stuck (Assumption 2).
 
     Parameters
     ----------
@@ -62,7 +62,7 @@ def failure_detector(model, *, Ts, lag, measured=("y",), noise_std=0.0,
         Actuator lag time constant of the model.
     measured, noise_std, quantization, a, b, actuators, x0, P0, R, process_std
         As for :func:`ukf_estimator` (``x0`` and ``P0`` concern the plant
-        state ``[x, xi]``).
+        state ``[x, xi]``; ``actuators`` may be the loop's own blocks).
     Q : covariance (n, n), optional
         Process noise of the plant state per period (default as for
         :func:`ukf_estimator`); the parameters get their own.

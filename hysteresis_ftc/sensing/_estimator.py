@@ -97,8 +97,9 @@ def ukf_estimator(model, *, Ts, lag, measured=("y",), noise_std=0.0,
     :class:`filterpy.kalman.MerweScaledSigmaPoints`. Its process model is
     the declared plant (1) -- the regressors, ``beta_j`` and zero dynamics
     of ``model`` with nominal ``a`` and ``b``, compiled with
-    ``sympy.lambdify`` -- driven through a model of the lags and Bouc-Wen
-    actuators (2) by the held command, and integrated over one period with
+    ``sympy.lambdify`` -- driven through a model of the lags and actuators
+    (Bouc-Wen (2) by default, or any actuator blocks, such as the loop's
+    own) by the held command, and integrated over one period with
     Runge-Kutta steps. Its measurement model picks the ``measured`` states.
 
     At sample ``k`` the block's state is the prior ``x_hat(k | k-1)``,
@@ -127,10 +128,20 @@ def ukf_estimator(model, *, Ts, lag, measured=("y",), noise_std=0.0,
     a, b : sequence of float, optional
         Nominal plant parameters of the model (defaults: zeros and
         ``model.b_sign``).
-    actuators : dict or sequence of m dicts, optional
-        Bouc-Wen parameters ``mu1, mu2, chi1, chi2, L`` of the model (for
-        example identified ones); defaults those of
-        :func:`~hysteresis_ftc.blocks.bouc_wen_actuator`.
+    actuators : dict, or sequence of m dicts or actuator blocks, optional
+        The actuators of the model. A dict holds keywords of
+        :func:`~hysteresis_ftc.blocks.bouc_wen_actuator` (``mu1``, ``mu2``,
+        ``chi1``, ``chi2``, ``L``, ``zeta0``; for example identified ones),
+        for every actuator or one per actuator, validated by that block; a
+        block is any actuator named ``actuator<j>`` (as
+        :func:`~hysteresis_ftc.systems.closed_loop` takes them; for example
+        the loop's own, ``[s for s in loop.syslist if
+        s.name.startswith("actuator")]``), and dicts and blocks may be
+        mixed. Default: Bouc-Wen with that block's defaults. A Bouc-Wen
+        actuator is predicted by its exact closed form along the lag's
+        path, a memory block (Prandtl-Ishlinskii) by projecting its memories
+        at the period's ends, any other by integrating its declared
+        equations along that path (see :doc:`/user_guide/sensing`).
     x0 : sequence of n floats, default=zeros
         Initial estimate of ``[x, xi]``.
     P0 : covariance (n, n), default=identity
@@ -160,7 +171,10 @@ def ukf_estimator(model, *, Ts, lag, measured=("y",), noise_std=0.0,
     Returns
     -------
     control.NonlinearIOSystem
-        Discrete time (``dt = Ts``). Inputs ``meas[k]`` (in the order of
+        Discrete time (``dt = Ts``). Its states are the prior, its
+        covariance, the lag outputs ``w[j]`` of the model and each
+        actuator's states (``zeta[j]`` for Bouc-Wen, the loop's names such
+        as ``actuator1_w[0]`` for others). Inputs ``meas[k]`` (in the order of
         ``measured``) and ``uc[j]``. Outputs ``x_hat[i]`` (``[x, xi]``),
         ``x_std[i]`` (posterior standard deviations), ``cov[k]`` (the
         posterior covariance, row-major) and ``nis`` (the normalised
