@@ -288,6 +288,20 @@ def test_the_estimator_on_the_loop_s_own_actuators_is_consistent(kind):
     assert errors["bouc_wen"] > 100 * errors["own"], errors
 
 
+@pytest.mark.parametrize("kind", ["user", "foreign", "mixed"])
+def test_the_estimator_runs_on_a_user_s_foreign_or_mixed_actuators(kind):
+    loop = loop_of(kind, case=1, eta=None)
+    own = [s for s in loop.syslist if s.name.startswith("actuator")]
+    est = ukf_estimator(paper.model(), Ts=2e-3, lag=LAG, measured=["y"],
+                        noise_std=1e-3, a=paper.TRUTH["a"], b=paper.TRUTH["b"],
+                        x0=paper.PARAMETERS["x0"], P0=np.diag([4e-6, 1.0]),
+                        Q=np.diag([1e-12, 1e-10]), actuators=own)
+    resp = simulate_sampled(loop, 0.3, Ts=2e-3, noise_std=1e-3, seed=0, estimator=est)
+    late = resp.time > 0.15
+    error = np.max(np.abs(resp.outputs["x_hat[1]"][late] - resp.outputs["x[1]"][late]))
+    assert error < 5e-3 and np.median(resp.outputs["nees"][late]) < 3.0
+
+
 def test_the_filters_carry_each_actuator_s_states_by_its_loop_name():
     loop = loop_of("mixed")
     own = [s for s in loop.syslist if s.name.startswith("actuator")]

@@ -162,7 +162,7 @@ class BlockPath:
     (for ``uc_dot``). A memory block (see
     :class:`~hysteresis_ftc._kernel.Kernel`) is not integrated: its
     memories are projected at the period's start and end, which is exact
-    since the lag's path is monotone.
+    since the lag's path is monotone; nor is a block without states.
     """
 
     def __init__(self, j, block):
@@ -320,6 +320,13 @@ class DiscreteModel:
             Actuator outputs at the offsets.
         A_end : ndarray (n_act,)
             ``A`` at the last offset.
+
+        Raises
+        ------
+        FloatingPointError
+            When the integration of an actuator's equations fails (a
+            sampled-data run then stops with a ``SimulationError`` saying
+            that the filter broke down).
         """
         m, tau = self.m, self.tau
         w0 = A[:m]
@@ -336,9 +343,9 @@ class DiscreteModel:
             a0 = A[sl]
             if isinstance(act, BoucWenPath):
                 v[j], A_end[sl] = act.path(a0, w0[j], uc[j], w[j], dist[j])
-            elif act.memory is not None:
-                v[j], A_end[sl] = _memory_path(act, a0, w0[j], uc[j], tau, w[j],
-                                               w_dot[j], offsets, t)
+            elif act.memory is not None or not act.n:
+                v[j], A_end[sl] = _held_path(act, a0, w0[j], uc[j], tau, w[j],
+                                             w_dot[j], offsets, t)
             else:
                 integrate.append((j, act, sl))
         if integrate:
@@ -361,15 +368,15 @@ class DiscreteModel:
                 out[ls] = act.kernel.update(t + s, y[ls].tolist(), act.inputs(*lag(j, s)))
             return out
 
-        jac = None
-        if all(act.kernel.jacobian is not None for _, act, _ in acts):
-            def jac(s, y):
-                J = np.zeros((y.size, y.size))
-                for (j, act, _), ls in zip(acts, local):
-                    J[ls, ls] = act.kernel.jacobian(t + s, y[ls].tolist(),
-                                                    act.inputs(*lag(j, s)))[0]
-                return J
+        def jac(s, y):
+            J = np.zeros((y.size, y.size))
+            for (j, act, _), ls in zip(acts, local):
+                J[ls, ls] = act.kernel.jacobian(t + s, y[ls].tolist(),
+                                                act.inputs(*lag(j, s)))[0]
+            return J
 
+        if not all(act.kernel.jacobian is not None for _, act, _ in acts):
+            jac = None  # LSODA estimates it
         if y0.size and offsets[-1] > 0.0:
             sol = scipy.integrate.solve_ivp(rhs, (0.0, offsets[-1]), y0, method="LSODA",
                                             t_eval=offsets, rtol=RTOL, atol=ATOL, jac=jac)
@@ -426,9 +433,13 @@ def _is_bouc_wen(block):
     return info is not None and info["factory"] == "bouc_wen_actuator"
 
 
-def _memory_path(act, a0, w0, uc, tau, w, w_dot, offsets, t):
-    """A memory block along a monotone path: projected at its start and its end."""
-    a = act.memory(t, list(a0), act.inputs(w0, (uc - w0) / tau))
+def _held_path(act, a0, w0, uc, tau, w, w_dot, offsets, t):
+    """A block whose states do not move along the path: a memory block, whose
+    memories are projected at the path's start and end, or a static one."""
+    a = list(a0)
+    if act.memory is not None:
+        a = act.memory(t, a, act.inputs(w0, (uc - w0) / tau))
     v = [act.output(a, w[k], w_dot[k], t + s) for k, s in enumerate(offsets)]
-    end = act.memory(t + offsets[-1], list(a), act.inputs(w[-1], w_dot[-1]))
-    return v, np.asarray(end, dtype=float)
+    if act.memory is not None:
+        a = act.memory(t + offsets[-1], list(a), act.inputs(w[-1], w_dot[-1]))
+    return v, np.asarray(a, dtype=float)
