@@ -134,6 +134,23 @@ def test_memories_are_the_plays_of_the_sampled_lag_output(fast):
                                    atol=1e-12 * np.ptp(v))
 
 
+def test_a_resumed_run_of_a_memory_loop_continues_exactly():
+    # the memories are part of the state a continuation starts from
+    noise = {"x[0]": 1e-3}
+    stuck = [Stuck(at=0.0305, value=45.0), None]
+    full = simulate_sampled(loop_of("PI", failures=stuck), 0.05, Ts=1e-3,
+                            noise_std=noise, seed=4)
+    head = simulate_sampled(loop_of("PI", case=1), 0.03, Ts=1e-3, noise_std=noise,
+                            seed=4)
+    tail = simulate_sampled(loop_of("PI", failures=stuck), 0.05, Ts=1e-3,
+                            noise_std=noise, resume=head)
+    for lab in ("y", "v[0]", "uc[1]", "meas[0]"):
+        np.testing.assert_array_equal(head.outputs[lab], full.outputs[lab][:31])
+        np.testing.assert_allclose(tail.outputs[lab], full.outputs[lab][30:],
+                                   rtol=1e-12, atol=1e-14)
+    np.testing.assert_allclose(tail.states, full.states[:, 30:], rtol=1e-12, atol=1e-14)
+
+
 @pytest.mark.parametrize("kind", ["PI", "backlash", "user", "mixed"])
 def test_sampled_loop_converges_to_the_continuous_loop(kind):
     # ZOH and forward-Euler adaptation are first order in Ts: halving Ts halves
