@@ -16,7 +16,7 @@ _ATTR = "_hysteresis_ftc"
 
 
 def attach(sys, *, factory, params, x0=(), events=(), kernel=None, declared=None,
-           call=None, rebuild=None, checks=()):
+           call=None, rebuild=None, checks=(), guards=()):
     """Record the factory, its parameters, initial state, event times and kernel.
 
     ``kernel`` is the block's :class:`~hysteresis_ftc._kernel.Kernel`, the fast
@@ -29,6 +29,10 @@ def attach(sys, *, factory, params, x0=(), events=(), kernel=None, declared=None
     callables ``check(t_final)`` that :func:`hysteresis_ftc.simulate` runs
     before the first step (a drifting effectiveness must stay in its domain
     over the horizon); each raises ``ValueError`` naming what fails.
+    ``guards`` are functions ``guard(t, x, x_prev) -> str or None`` of the
+    block's states at an accepted solver step and at the step before, which
+    :func:`hysteresis_ftc.simulate` calls after every step: a message stops
+    the run with a :class:`~hysteresis_ftc.SimulationError`.
     """
     setattr(sys, _ATTR, {
         "factory": factory,
@@ -40,6 +44,7 @@ def attach(sys, *, factory, params, x0=(), events=(), kernel=None, declared=None
         "call": call,
         "rebuild": rebuild,
         "checks": tuple(checks),
+        "guards": tuple(guards),
     })
     return sys
 

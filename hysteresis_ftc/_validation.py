@@ -11,8 +11,11 @@ Types are checked before values, so a string never reaches numpy.
 
 from __future__ import annotations
 
+import functools
+import contextlib
 import numbers
 import math
+import re
 
 import numpy as np
 
@@ -25,6 +28,7 @@ __all__ = [
     "check_spd",
     "check_int",
     "check_callable",
+    "check_regular_at",
     "fail",
 ]
 
@@ -35,6 +39,38 @@ def fail(caller, name, expected, value, exc=ValueError):
         f"The {name!r} parameter of {caller} must be {expected}. "
         f"Got {value!r} instead."
     )
+
+
+_MESSAGE = re.compile(r"^The '([^']+)' parameter of (\S+) (.*)$", re.S)
+
+
+@contextlib.contextmanager
+def as_caller(caller, renames):
+    """Re-raise a parameter error of a function ``caller`` called as its own.
+
+    A factory that ``caller`` calls with the caller's own arguments reports
+    a bad value under its name (``The 'c' parameter of
+    backstepping_controller ...``); inside this context the message names
+    ``caller`` and the argument as the user gave it instead (``The 'c'
+    parameter of closed_loop ...``), the original chained as the cause.
+
+    Parameters
+    ----------
+    caller : str
+        The function the user called.
+    renames : dict
+        The factory's parameter names that the caller forwards, mapped to
+        the caller's names for them (``{"chi1": "actuators[0]['chi1']"}``).
+    """
+    try:
+        yield
+    except (TypeError, ValueError) as exc:
+        m = _MESSAGE.match(str(exc))
+        if m is None or m.group(1) not in renames or type(exc) not in (TypeError,
+                                                                        ValueError):
+            raise
+        raise type(exc)(f"The {renames[m.group(1)]!r} parameter of {caller} "
+                        f"{m.group(3)}") from exc
 
 
 def _domain(low, high, closed):
@@ -201,3 +237,38 @@ def check_expr(caller, name, value, expected="a sympy expression or a number",
     if not isinstance(expr, sp.Expr):
         fail(caller, name, expected, value, TypeError)
     return check_finite_expr(caller, name, expr) if finite else expr
+
+
+def check_regular_at(caller, name, expr, t, order, at=0):
+    """Return ``expr`` if it and its first ``order`` derivatives in ``t`` evaluate
+    to finite floats at ``t = at``, as a simulation evaluates them.
+
+    ``1/t``, ``log(t)``, ``sqrt(t)`` (whose derivative is infinite at 0) and
+    0/0 forms such as ``sin(t)/t`` are refused at ``at = 0``, naming the
+    derivative that is not finite.
+    """
+    k = _first_singular_derivative(expr, t, order, at)
+    if k is not None:
+        what = "value" if k == 0 else f"derivative of order {k}"
+        fail(caller, name, f"an expression of {t} that is finite at {t} = {at} with its "
+             f"first {order} derivatives (its {what} is not)", expr)
+    return expr
+
+
+@functools.lru_cache(maxsize=256)
+def _first_singular_derivative(expr, t, order, at):
+    """The lowest ``k <= order`` whose derivative is not a finite float at ``at``."""
+    import sympy as sp
+
+    deriv = expr
+    for k in range(order + 1):
+        try:
+            value = sp.lambdify([t], deriv, modules="math")(float(at))
+            ok = isinstance(value, numbers.Real) and math.isfinite(value)
+        except (ArithmeticError, ValueError, TypeError):
+            ok = False
+        if not ok:
+            return k
+        if k < order:
+            deriv = sp.diff(deriv, t)
+    return None

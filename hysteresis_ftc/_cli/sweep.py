@@ -56,7 +56,11 @@ def add_parser(sub):
                    help="runs per task, >= 1")
     p.add_argument("--no-progress", action="store_true", help="no progress bar")
     p.add_argument("--fresh", action="store_true",
-                   help="discard finished runs saved in --out instead of resuming")
+                   help="start afresh instead of resuming: the results already in --out "
+                        "are moved aside into --out/previous-<UTC time>/, never deleted")
+    p.add_argument("--no-retry-timeouts", action="store_true",
+                   help="on resume, keep the runs stopped by the wall-clock timeout "
+                        "(status 'timeout') instead of making them again")
     p.set_defaults(run=run)
     return p
 
@@ -98,7 +102,8 @@ def run(args):
     import matplotlib.pyplot as plt
 
     from ..studies import builtin
-    from ..studies.sweep import ParameterError, SpecError, load_study, plot_study, run_study
+    from ..studies.sweep import (FolderInUseError, ParameterError, SpecError, StudyFolderError,
+                                 load_study, plot_study, run_study)
 
     path = Path(args.study)
     if not path.exists():
@@ -118,12 +123,15 @@ def run(args):
     try:
         result = run_study(study, out, engine=engine, workers=args.workers,
                            scheduler=args.scheduler, batch_size=args.batch_size,
-                           progress=not args.no_progress, resume=not args.fresh)
+                           progress=not args.no_progress, resume=not args.fresh,
+                           retry_timeouts=not args.no_retry_timeouts)
     except (ParameterError, ValueError) as exc:
         return error("sweep", str(exc))
     except ImportError as exc:
         return error("sweep", f"the engine needs a package that is not installed ({exc}); "
                               "pip install 'hysteresis-ftc[studies]'")
+    except (StudyFolderError, FolderInUseError) as exc:  # each names the folder
+        return error("sweep", str(exc))
     except OSError as exc:
         return error("sweep", f"argument --out: cannot write into {out!r}: "
                               f"{exc.strerror or exc}")

@@ -7,6 +7,7 @@ import sympy as sp
 from sympy.utilities.lambdify import implemented_function
 
 from .._law import Law, factory
+from .._meta import block_info
 from .._model import StrictFeedbackModel
 from .._params import Param
 from .._validation import check_expr, check_name, fail
@@ -134,4 +135,6 @@ def plant(model, *, name="plant", a=None, b=None, eta=None, d=None, x0=None, xi0
     values = LAW.check(dict(a=a, b=b, x0=x0, xi0=xi0), structure)
     if np.any(np.sign(values["b"]) != np.array(model.b_sign)):
         fail(_CALLER, "b", f"nonzero with the model's signs {list(model.b_sign)}", b)
-    return LAW.build(name, values, structure, info=dict(model=model, eta=eta, d=d))
+    sys = LAW.build(name, values, structure, info=dict(model=model, eta=eta, d=d))
+    block_info(sys)["guards"] = (model.beta_guard(),)  # simulate stops as beta_j -> 0
+    return sys

@@ -5,7 +5,7 @@ from __future__ import annotations
 import sympy as sp
 
 from .._law import Law, factory
-from .._validation import check_expr, check_int, check_name, fail
+from .._validation import check_expr, check_int, check_name, check_regular_at, fail
 
 __all__ = ["reference", "LAW"]
 
@@ -59,4 +59,5 @@ def reference(expr, *, name="reference", order=3, t=None):
     expr = check_expr(LAW.factory, "expr", expr, "a sympy expression of t")
     if expr.free_symbols - {t}:
         fail(LAW.factory, "expr", f"an expression of {t} only", expr)
+    check_regular_at(LAW.factory, "expr", expr, t, order)
     return LAW.build(name, {}, (expr, order, t), info=dict(expr=expr, order=order, t=t))
