@@ -171,6 +171,19 @@ def test_sampled_loop_converges_to_the_continuous_loop(kind):
     assert errors[1] < 1.5e-3, errors
 
 
+def test_a_loop_with_a_controller_of_one_s_own_is_refused():
+    x0, x1, r0, r1 = sp.symbols("x[0] x[1] yr[0] yr[1]")
+    pd = blocks.equations_block(name="controller", inputs=[x0, x1, r0, r1],
+                                outputs={"uc[0]": -40 * (x0 - r0) - 8 * (x1 - r1),
+                                         "uc[1]": sp.Integer(0),
+                                         "uc_dot[0]": sp.Integer(0),
+                                         "uc_dot[1]": sp.Integer(0)})
+    loop = paper.closed_loop_case(1, lag=LAG, controller=pd)
+    with pytest.raises(ValueError, match=r"'loop' parameter of simulate_sampled must "
+                       r"be a closed loop with the paper's controller and update laws"):
+        simulate_sampled(loop, 0.01, Ts=1e-3)
+
+
 def test_a_drifting_effectiveness_is_checked_on_the_sampled_horizon():
     t = sp.Symbol("t")
     leaves = Drifting(at=0.01, rho=1 - 10 * (t - 0.01))  # 0 at t = 0.11
@@ -373,10 +386,15 @@ def test_on_a_healthy_loop_the_detector_believes_its_own_model(kind):
 
 def test_the_actuators_are_checked_by_their_blocks():
     model = paper.model()
-    with pytest.raises(ValueError, match=r"'chi2' parameter of bouc_wen_actuator must "
-                       r"be abs\(chi2\) <= chi1 = 1.0 and chi1 \+ chi2 > 0"):
+    # a dict is checked by the Bouc-Wen block itself (chi1 + chi2 > 0 included),
+    # the message naming the argument as given, the block's own as the cause
+    with pytest.raises(ValueError, match=r"\"actuators\[0\]\['chi2'\]\" parameter of "
+                       r"ukf_estimator must be abs\(chi2\) <= chi1 = 1.0 and chi1 \+ "
+                       r"chi2 > 0") as info:
         ukf_estimator(model, Ts=1e-3, lag=LAG, actuators=dict(chi1=1.0, chi2=-1.0))
-    with pytest.raises(ValueError, match=r"'mu1' parameter of bouc_wen_actuator"):
+    assert "parameter of bouc_wen_actuator" in str(info.value.__cause__)
+    with pytest.raises(ValueError, match=r"\"actuators\[1\]\['mu1'\]\" parameter of "
+                       r"failure_detector must be a finite float > 0"):
         failure_detector(model, Ts=1e-3, lag=LAG, actuators=[{}, dict(mu1=-1.0)])
     with pytest.raises(ValueError, match=r"'actuators' parameter of ukf_estimator must "
                        r"be dicts with keys among .*\(unknown: \['alpha'\]\)"):

@@ -32,6 +32,12 @@ def loop_blocks(caller, loop):
         fail(caller, "loop", "a closed loop built with lag=tau > 0 (the "
              "zero-order hold needs a physical actuator bandwidth in front of "
              "the hysteresis: closed_loop(..., lag=1e-3))", loop)
+    ctrl = block_info(blocks["controller"])
+    if (ctrl is None or ctrl["factory"] != "backstepping_controller"
+            or "adaptation" not in blocks):
+        fail(caller, "loop", "a closed loop with the paper's controller and update "
+             "laws (the computer runs backstepping_controller and adaptive_laws; a "
+             "controller block of one's own is not sampled yet)", loop)
     return model, blocks
 
 
