@@ -1,5 +1,6 @@
 """Study files: good ones load, bad ones are refused naming the offending key."""
 
+import re
 import textwrap
 
 import numpy as np
@@ -151,3 +152,129 @@ def test_a_range_of_one_value_may_have_low_equal_to_high(tmp_path):
     text = GOOD.replace('{ low = 1e-4, high = 1.0, num = 5, scale = "log" }',
                         '{ low = 0.1, high = 0.1, num = 1 }')
     assert load_study(write(tmp_path, text)).design.values["adaptation.Gamma"] == [0.1]
+
+
+# --------------------------------------------------------------------------
+# Actuator models, failures and alternatives in a study file.
+# --------------------------------------------------------------------------
+
+from hysteresis_ftc._meta import block_info  # noqa: E402
+from hysteresis_ftc.failures import Drifting, Intermittent, PartialLoss, Stuck  # noqa: E402
+from hysteresis_ftc.studies.sweep import load_spec  # noqa: E402
+from hysteresis_ftc.studies.sweep._provenance import run_fingerprint  # noqa: E402
+
+MODELS = """
+[study]
+name = "models"
+design = "grid"
+outputs = ["max_abs_e_final"]
+
+[loop]
+case = 3
+{loop}
+
+[simulation]
+t_final = 0.2
+n_points = 21
+
+[parameters]
+{parameters}
+"""
+
+
+def models_study(loop, parameters='"controller.c[0]" = [60.0]'):
+    return load_study(load_spec(_toml(MODELS.format(loop=loop, parameters=parameters)))[0])
+
+
+def _toml(text):
+    import tomllib
+    return tomllib.loads(text)
+
+
+def _blocks(loop, values=None):
+    return {s.name: s for s in loop.build(values or {}).syslist}
+
+
+def test_a_study_file_chooses_the_actuator_model_for_all_or_each():
+    one = models_study('actuators = { model = "backlash_like", alpha = 2.0, c = 3.0, '
+                       'B1 = 0.3 }')
+    b = _blocks(one.loop)
+    assert all(block_info(b[f"actuator{j}"])["factory"] == "backlash_like_actuator"
+               for j in (1, 2))
+    assert block_info(b["actuator2"])["params"]["alpha"] == 2.0
+    assert "actuator1.alpha" in one.loop.names() and "actuators.c" in one.loop.names()
+    each = models_study('actuators = [ { model = "bouc_wen", chi1 = 2.0 }, '
+                        '{ model = "prandtl_ishlinskii", p0 = 0.5, thresholds = [0.5, 1.5], '
+                        'weights = [0.25, 0.25] } ]')
+    b = _blocks(each.loop)
+    assert block_info(b["actuator1"])["params"]["chi1"] == 2.0
+    assert block_info(b["actuator2"])["factory"] == "prandtl_ishlinskii_actuator"
+    assert "actuator2.thresholds[1]" in each.loop.names()
+
+
+def test_a_study_file_names_a_model_of_ones_own_by_module_and_function():
+    study = models_study('actuators = { model = "hysteresis_ftc.blocks:bouc_wen_actuator", '
+                         'chi1 = 3.0 }')
+    assert block_info(_blocks(study.loop)["actuator1"])["params"]["chi1"] == 3.0
+
+
+def test_a_study_file_writes_every_kind_of_failure():
+    study = models_study(
+        'failures = [ [ { kind = "PartialLoss", at = 1.0, rho = 0.5 }, '
+        '{ kind = "Drifting", at = 2.0, rho = "0.5 * exp(-(t - 2))" } ], '
+        '{ kind = "Intermittent", until = 4.0, failure = { kind = "Stuck", at = 3.0, '
+        'value = 7.0 } } ]')
+    b = _blocks(study.loop)
+    f1 = block_info(b["failure1"])["params"]["failure"]
+    f2 = block_info(b["failure2"])["params"]["failure"]
+    assert f1[0] == PartialLoss(at=1.0, rho=0.5) and isinstance(f1[1], Drifting)
+    assert f2 == Intermittent(Stuck(at=3.0, value=7.0), until=4.0)
+    healthy = models_study('failures = ["none", "none"]')
+    assert block_info(_blocks(healthy.loop)["failure1"])["params"]["failure"] is None
+
+
+def test_alternatives_in_a_study_file_are_varied_by_name():
+    study = models_study(
+        '[loop.choices.actuators]\nbouc_wen = { model = "bouc_wen" }\n'
+        'backlash = { model = "backlash_like", alpha = 1.0, c = 3.1635, B1 = 0.345 }\n'
+        '[loop.choices.failures]\nnone = ["none", "none"]\n'
+        'stuck = [{ kind = "Stuck", at = 0.1, value = 45.0 }, "none"]',
+        parameters='actuators = ["bouc_wen", "backlash"]\nfailures = ["none", "stuck"]')
+    result = study.run(engine="serial", progress=False)
+    assert list(result.table["status"]) == ["ok"] * 4
+    assert sorted(zip(result.table["actuators"], result.table["failures"])) == [
+        ("backlash", "none"), ("backlash", "stuck"), ("bouc_wen", "none"),
+        ("bouc_wen", "stuck")]
+
+
+@pytest.mark.parametrize("loop, key, pattern", [
+    ('actuators = { model = "preisach" }', "loop.actuators",
+     r"must be one of \['backlash_like', 'bouc_wen', 'prandtl_ishlinskii'\]"),
+    ('actuators = { chi1 = 1.0 }', "loop.actuators", r"a table with a 'model' key"),
+    ('actuators = { model = "bouc_wen", chi3 = 1.0 }', "loop.actuators",
+     r"unexpected keyword argument 'chi3'"),
+    ('actuators = { model = "backlash_like", alpha = 1.0, c = 1.0, B1 = 2.0 }',
+     "loop.actuators", r"'B1' parameter of backlash_like_actuator must be less than c"),
+    ('actuators = [ { model = "bouc_wen" } ]', "loop.actuators", r"m = 2 tables"),
+    ('failures = [ { kind = "Broken", at = 1.0 }, "none" ]', "loop.failures",
+     r"kind is one of \['Drifting', 'Intermittent', 'PartialLoss', 'Stuck'\]"),
+    ('failures = [ { kind = "Stuck", at = -1.0 }, "none" ]', "loop.failures",
+     r"'at' parameter of Stuck must be a finite float >= 0"),
+    ('failures = ["none"]', "loop.failures", r"m = 2 entries"),
+    ('[loop.choices.actuators]\nx = { model = "nope" }', "loop.choices.actuators.x",
+     r"is not usable"),
+])
+def test_a_bad_actuator_or_failure_names_its_key(loop, key, pattern):
+    with pytest.raises(SpecError, match=re.escape(f"key {key!r}") + ".*" + pattern):
+        models_study(loop)
+
+
+def test_the_fingerprint_covers_the_actuator_model_and_its_parameters():
+    def fp(loop):
+        return run_fingerprint(load_spec(_toml(MODELS.format(
+            loop=loop, parameters='"controller.c[0]" = [60.0]')))[0])
+
+    a = fp('actuators = { model = "backlash_like", alpha = 1.0, c = 3.0, B1 = 0.3 }')
+    assert a == fp('actuators = { model = "backlash_like", alpha = 1.0, c = 3.0, B1 = 0.3 }')
+    assert a != fp('actuators = { model = "backlash_like", alpha = 2.0, c = 3.0, B1 = 0.3 }')
+    assert a != fp('actuators = { model = "bouc_wen" }')

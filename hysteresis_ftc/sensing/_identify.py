@@ -20,7 +20,7 @@ def _travel(y0, p, chi1, chi2):
 
     With ``y = s zeta`` (``s`` the direction of the input),
     ``dy/dp = 1 - (chi1 + chi2) y`` for ``y >= 0`` and
-    ``1 - (chi1 - chi2) y`` for ``y < 0`` (NOTES.md, facts about the model).
+    ``1 - (chi1 - chi2) y`` for ``y < 0`` (Theory page, facts about the Bouc-Wen model).
     """
     if y0 < 0.0:
         k_neg = chi1 - chi2
