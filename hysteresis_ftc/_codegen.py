@@ -82,13 +82,21 @@ def _fragment(key, stage_io, n_states, n_inputs, n_params, derivative_outputs,
 
 def _make_fragment(key, stage_io, n_states, n_inputs, n_params, derivative_outputs,
                    build):
-    outputs, update = build()
+    # ``build()`` may add a third item: the block's own straight-line
+    # program, ``(_C<k>, expression)`` assignments in order that the
+    # outputs and update are written in; it then replaces the search for
+    # common subexpressions (the controller's design, whose trees would be
+    # far larger than its program).
+    outputs, update, *program = build()
     exprs = [sp.sympify(e) for e in outputs]
     n_out = len(exprs)
     need_update = n_states > 0 and derivative_outputs is None
     if need_update:
         exprs += [sp.sympify(e) for e in update]
-    temps, reduced = sp.cse(exprs, symbols=sp.numbered_symbols("_C"), order="none")
+    if program:
+        temps, reduced = list(program[0]), exprs
+    else:
+        temps, reduced = sp.cse(exprs, symbols=sp.numbered_symbols("_C"), order="none")
     temp_expr = dict(temps)
     temp_rank = {s: k for k, (s, _) in enumerate(temps)}
     base = ({T} | set(state_symbols(n_states)) | set(param_symbols(n_params)))

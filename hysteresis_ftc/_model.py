@@ -2,6 +2,8 @@
 
 from __future__ import annotations
 
+import hashlib
+
 import sympy as sp
 
 from ._validation import check_expr, fail
@@ -215,6 +217,37 @@ class StrictFeedbackModel:
         """
         a = sp.Matrix(self.a_symbols)
         return self.psi + self.phi_xi * a, self.xi, self.x, self.a_symbols
+
+    def structure_text(self):
+        """The model's structure as canonical text: what :meth:`structure_key` digests.
+
+        Every symbol (with its assumptions) and expression of the
+        declaration, by ``sympy.srepr``, in a fixed order; the ``name``
+        (a label) is left out.
+        """
+        parts = [("x", self.x), ("xi", self.xi), ("t", self.t),
+                 ("phi", self.phi), ("beta", self.beta), ("b_sign", self.b_sign),
+                 ("phi0", self.phi0), ("delta", self.delta), ("psi", self.psi),
+                 ("phi_xi", self.phi_xi)]
+        return "\n".join(["StrictFeedbackModel 1"]
+                         + [f"{k}: {sp.srepr(v)}" for k, v in parts])
+
+    def structure_key(self):
+        """A digest of the model's structure, the same in every process.
+
+        Two models have the same key exactly when their declarations are
+        equal (symbols, assumptions, expressions, signs; the ``name`` aside),
+        whatever the objects. The design's disk cache, the generated code
+        of the controller and the studies' fingerprints are keyed by it, so
+        a changed model never meets a design derived for another.
+
+        Returns
+        -------
+        str
+            32 hexadecimal digits (a truncated SHA-256 of
+            :meth:`structure_text`).
+        """
+        return hashlib.sha256(self.structure_text().encode()).hexdigest()[:32]
 
     def __repr__(self):
         return (f"StrictFeedbackModel(name={self.name!r}, rho={self.rho}, "

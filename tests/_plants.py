@@ -20,7 +20,7 @@ import sympy as sp
 from hysteresis_ftc import StrictFeedbackModel
 
 t = sp.Symbol("t")
-x1, x2, x3, x4 = sp.symbols("x1 x2 x3 x4")
+x1, x2, x3, x4, x5, x6 = sp.symbols("x1 x2 x3 x4 x5 x6")
 w1 = sp.Symbol("w1")  # zero-dynamics state
 
 
@@ -146,7 +146,7 @@ def rho3_zero_dynamics():
 
 
 def rho4_chain():
-    """rho = 4, q = 1, m = 2, no zero dynamics (slow to derive: about 20 s).
+    """rho = 4, q = 1, m = 2, no zero dynamics.
 
     ``x1' = x2 + a sin(x1)``, ``x2' = x3 + a x1 x2 / 4``,
     ``x3' = x4 + a cos(x2)``, ``x4' = a x4 / 3 + b1 (1 + x1^2/4) u1
@@ -168,8 +168,64 @@ def rho4_chain():
         x0=(0.1, 0.0, 0.0, 0.0))
 
 
+def rho5_chain():
+    """rho = 5, q = 1, m = 2, no zero dynamics.
+
+    ``x1' = x2 + a sin(x1)``, ``x2' = x3 + a x1 x2 / 4``,
+    ``x3' = x4 + a cos(x2)``, ``x4' = x5 + a sin(x3) x4 / 3``,
+    ``x5' = a x5 / 3 + b1 (1 + x1^2/4) u1 + b2 (2 + cos x3) u2 + d + eta``.
+    """
+    model = StrictFeedbackModel(
+        x=[x1, x2, x3, x4, x5], t=t,
+        phi=[sp.sin(x1), x1 * x2 / 4, sp.cos(x2), sp.sin(x3) * x4 / 3, x5 / 3],
+        beta=[1 + x1**2 / 4, 2 + sp.cos(x3)], b_sign=[1, 1],
+        delta=(1 + x2**2) / 4, name="rho5_chain")
+    return TestPlant(
+        name=model.name, model=model, a=(0.7,), b=(1.0, 0.5),
+        eta=sp.cos(2 * t) * (1 + x2**2) / 5, d=sp.Rational(1, 4),
+        beta_np=lambda x: np.array([1 + x[0]**2 / 4, 2 + np.cos(x[2])]),
+        delta_np=lambda x, tt: (1 + x[1]**2) / 4,
+        eta_np=lambda x, tt: np.cos(2 * tt) * (1 + x[1]**2) / 5,
+        d_np=lambda tt: 0.25, d_bound=0.25,
+        x0=(0.1, 0.0, 0.0, 0.0, 0.0))
+
+
+def rho6_zero_dynamics():
+    """rho = 6, q = 2, m = 2, one zero-dynamics state; bounded regressors.
+
+    ``x_i' = x_(i+1) + a^T phi_i`` with ``phi_1 = [sin x1, 0]``,
+    ``phi_2 = [0, sin x2 / 2]``, ``phi_3 = [cos(x1) / 2, 0]``,
+    ``phi_4 = [sin(x3) / 3, sin(x4) / 2]``, ``phi_5 = [0, cos(x4) / 3]``,
+    ``x6' = 0.3 sin(w) + a^T [sin(x6) / 3, cos(x2) / 2] + b1 (1 + cos^2 x1 / 2)
+    u1 + b2 (2 + sin x3) u2 + d + eta``, ``w' = -w + x1 + 0.1 a2 cos(x2)``.
+    The nested terms of a rho = 6 design grow fast with the states (a
+    product of regressors per step); bounded regressors keep them within
+    what a difference quotient in double precision resolves.
+    """
+    model = StrictFeedbackModel(
+        x=[x1, x2, x3, x4, x5, x6], xi=[w1], t=t,
+        phi=[[sp.sin(x1), 0], [0, sp.sin(x2) / 2], [sp.cos(x1) / 2, 0],
+             [sp.sin(x3) / 3, sp.sin(x4) / 2], [0, sp.cos(x4) / 3],
+             [sp.sin(x6) / 3, sp.cos(x2) / 2]],
+        phi0=sp.Rational(3, 10) * sp.sin(w1),
+        beta=[1 + sp.cos(x1)**2 / 2, 2 + sp.sin(x3)], b_sign=[-1, 1],
+        delta=sp.Rational(3, 10) * (1 + x1**2),
+        psi=[-w1 + x1], phi_xi=[[0, sp.Rational(1, 10) * sp.cos(x2)]],
+        name="rho6_zero_dynamics")
+    return TestPlant(
+        name=model.name, model=model, a=(0.8, -0.5), b=(-1.3, 0.9),
+        eta=sp.Rational(3, 10) * sp.sin(t) * x1**2,
+        d=sp.sin(3 * t) / 5,
+        beta_np=lambda x: np.array([1 + np.cos(x[0])**2 / 2, 2 + np.sin(x[2])]),
+        delta_np=lambda x, tt: 0.3 * (1 + x[0]**2),
+        eta_np=lambda x, tt: 0.3 * np.sin(tt) * x[0]**2,
+        d_np=lambda tt: np.sin(3 * tt) / 5, d_bound=0.2,
+        x0=(0.2, 0.0, 0.0, 0.0, 0.0, 0.0), xi0=(0.3,))
+
+
 PLANTS = {f.__name__: f for f in (rho1_zero_dynamics, rho2_three_inputs,
-                                  rho3_zero_dynamics, rho4_chain)}
+                                  rho3_zero_dynamics, rho4_chain, rho5_chain,
+                                  rho6_zero_dynamics)}
 
 
 @functools.cache

@@ -7,7 +7,7 @@ For the tuning-function design the identity
 
 holds exactly at every state of the closed loop (plant (1), Bouc-Wen
 actuators (2), failures (3), controller (5)-(11), update laws (12)-(13)),
-for the Lyapunov function (19) corrected as in NOTES.md item 7:
+for the Lyapunov function (19) corrected as on the Theory page ("Smaller slips"):
 
     V = 1/2 sum z_i^2 + 1/2 a~^T Gamma^-1 a~ + S/2 k~^T Gamma_k^-1 k~,
     S = sum over non-stuck j of |b_j| rho_j mu_j1,
@@ -18,7 +18,7 @@ V is evaluated from the loop's ``z[i]``, ``a_hat[i]``, ``k_hat[i]``
 outputs; V' by a central difference along the loop's vector field, in
 (t, X) jointly; the right-hand side from numpy expressions written here
 (``tests/_plants.py``). Any wrong sign or missing term of the design
-(including the rho >= 3 term of NOTES.md item 6) breaks the identity by
+(including the rho >= 3 term of the standard last step, Theory page) breaks the identity by
 an O(1) relative amount.
 """
 
@@ -80,13 +80,13 @@ def _spd(rng, n):
     return A @ A.T / n + 0.5 * np.eye(n)
 
 
-def _check_identity(plant_name, regime, seed, n_states=4):
+def _check_identity(plant_name, regime, seed, n_states=4, errors=False, gamma=1.0):
     p = _plants.get(plant_name)
     rng = np.random.default_rng(seed)
     m, rho, q = p.m, p.rho, p.q
     gain, g_np = GAINS[seed % len(GAINS)]
     c = rng.uniform(0.5, 3.0, rho)
-    Gamma, Gamma_k = _spd(rng, q), _spd(rng, m + 1)
+    Gamma, Gamma_k = gamma * _spd(rng, q), _spd(rng, m + 1)
     acts = [dict(mu1=rng.uniform(0.5, 1.5), mu2=rng.uniform(0.2, 1.2),
                  chi1=1.0, chi2=rng.uniform(-0.5, 0.5), L=rng.uniform(1.0, 2.0))
             for _ in range(m)]
@@ -108,7 +108,7 @@ def _check_identity(plant_name, regime, seed, n_states=4):
     mu1 = np.array([d["mu1"] for d in acts])
     mu2 = np.array([d["mu2"] for d in acts])
     S = np.sum(np.abs(b) * rho_j * mu1)  # rho_j = 0 for the stuck ones
-    k_star = np.r_[1.0 / S, -b * u_k / S]  # (15), NOTES.md item 7
+    k_star = np.r_[1.0 / S, -b * u_k / S]  # (15), corrected (Theory, "Smaller slips")
     Gi, Gki = np.linalg.inv(Gamma), np.linalg.inv(Gamma_k)
 
     def V(t, X):
@@ -117,16 +117,46 @@ def _check_identity(plant_name, regime, seed, n_states=4):
         return 0.5 * z @ z + 0.5 * a_err @ Gi @ a_err + 0.5 * S * k_err @ Gki @ k_err
 
     numeric, formula, scale, rounding = [], [], [], []
-    for _ in range(n_states):
+    draws = 0
+    while len(numeric) < n_states:
+        draws += 1
+        assert draws <= 50 * n_states, "too few well-conditioned states drawn"
         X = 0.7 * rng.normal(size=loop.nstates)
         X[izeta] = rng.uniform(-1.0, 1.0, m)
         t = rng.uniform(0.2, 3.0)
+        if errors:
+            # Draw the error coordinates z rather than x: z_i is x_i minus a
+            # function of x_1 .. x_(i-1), so x_i follows in one correction
+            # each. At random x the nested terms of a high-rho design reach
+            # 1e20, and V' cannot be resolved by differences there.
+            z_target = 0.5 * rng.normal(size=rho)
+            for i in range(rho):
+                X[ix[i]] += z_target[i] - loop.output(t, X, [])[iz[i]]
         f = loop.dynamics(t, X, [])
+        if errors:
+            # V' = sum z_i z_i' - a~ Gamma^-1 a_hat' + S k~ Gamma_k^-1 k_hat':
+            # where the two estimate terms are many orders above the
+            # identity's own terms, they cancel against sum z_i z_i' below
+            # what double precision resolves; such states are drawn again.
+            y = loop.output(t, X, [])
+            a_err, k_err = a - y[ia], y[ik] - k_star
+            fa, fk = f[[states.index(f"adaptation_a_hat[{i}]") for i in range(q)]], \
+                f[[states.index(f"adaptation_k_hat[{i}]") for i in range(m + 1)]]
+            cancel = abs(a_err @ Gi @ fa) + abs(S * k_err @ Gki @ fk)
+            if cancel > 1e3 * (1.0 + abs(y[iz]) @ abs(y[iz])):
+                continue
         # V does not depend on zeta, whose rate (carrying uc_dot) is huge at
         # random states: scale the step by the rates V sees.
         h = H / (1.0 + np.max(np.abs(np.delete(f, izeta))))
         numeric.append((V(t + h, X + h * f) - V(t - h, X - h * f)) / (2 * h))
         rounding.append(np.finfo(float).eps * abs(V(t, X)) / h)
+        if errors:
+            # At high rho, V's own terms are computed from much larger ones
+            # (z_i = x_i - y_r^(i-1) - alpha_(i-1)), so its rounding is above
+            # eps |V|: estimate the quotient's error from a second step 2 h,
+            # whose rounding is independent and whose truncation is 4x.
+            twice = (V(t + 2 * h, X + 2 * h * f) - V(t - 2 * h, X - 2 * h * f)) / (4 * h)
+            rounding[-1] += 4 * abs(twice - numeric[-1]) / ROUNDING
 
         x, zeta = X[ix], X[izeta]
         z = loop.output(t, X, [])[iz]
@@ -160,8 +190,11 @@ def test_lyapunov_derivative_matches_design(plant_name, regime, seed):
     _check_identity(plant_name, regime, seed)
 
 
-@pytest.mark.slow
 @pytest.mark.parametrize("regime", ["healthy", "stuck"])
-def test_lyapunov_derivative_matches_design_rho4(regime):
-    # rho = 4: two terms in the sum of NOTES.md item 6 (deriving takes ~20 s).
-    _check_identity("rho4_chain", regime, seed=3)
+@pytest.mark.parametrize("plant_name", ["rho4_chain", "rho5_chain",
+                                        "rho6_zero_dynamics"])
+def test_lyapunov_derivative_matches_design_high_rho(plant_name, regime):
+    # rho = 4 .. 6: two to four terms in the sum of the standard last step
+    # (Theory, "The last step for relative degree three and more"), and the
+    # partial derivatives of alpha_(i-1) nested up to five deep.
+    _check_identity(plant_name, regime, seed=3, n_states=6, errors=True, gamma=0.1)

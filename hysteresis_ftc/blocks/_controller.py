@@ -24,17 +24,27 @@ _CALLER = "backstepping_controller"
 def _symbolic_form(model, gain_expr):
     """(5)-(11) and the exact command rate for code generation.
 
-    Parameters: ``c`` then ``Gamma`` (row-major); ``g`` and ``g'`` are the
-    gain's expression in time.
+    The design's straight-line program in canonical symbols: its named
+    quantities become the temporaries ``_C<k>`` (the first two are the
+    gain ``g`` and its rate ``g'``, as expressions of time), the inputs
+    ``_U<k>``, the parameters ``c`` then ``Gamma`` (row-major) ``_P<k>``.
+    Returns ``(outputs, None, assignments)``.
     """
     design = design_backstepping(model)
     U = cg.input_symbols(len(design.input_symbols))
     P = cg.param_symbols(len(design.c) + len(design.Gamma))
+    lines = design.program.lines(design.output_names)
+    C = [sp.Symbol(f"_C{k}", real=True) for k in range(len(lines) + 2)]
     g = gain_expr.xreplace({sp.Symbol("t"): cg.T})
     canon = dict(zip(design.input_symbols, U))
     canon.update(zip([*design.c, *design.Gamma], P))
-    canon.update({model.t: cg.T, design.g: g, design.g_dot: sp.diff(g, cg.T)})
-    return [sp.sympify(e).xreplace(canon) for e in design.controller_outputs], None
+    canon.update({model.t: cg.T, design.g: C[0], design.g_dot: C[1]})
+    assignments = [(C[0], g), (C[1], sp.diff(g, cg.T))]
+    for k, (name, expr) in enumerate(lines, start=2):
+        assignments.append((C[k], expr.xreplace(canon)))
+        canon[name] = C[k]
+    outputs = [sp.sympify(e).xreplace(canon) for e in design.output_names]
+    return outputs, None, assignments
 
 
 def backstepping_controller(model, *, name="controller", c=None, Gamma=1.0,
@@ -92,7 +102,15 @@ def backstepping_controller(model, *, name="controller", c=None, Gamma=1.0,
     gain = _gains.by_name(gain, caller=_CALLER)
 
     design = design_backstepping(model)
-    command, rate = design.command_function, design.rate_function
+
+    # Python functions of the program, made on first use only (the "numba"
+    # back end generates its own code from the same program).
+    def command(*args):
+        return design.command_function(*args)
+
+    def rate(*args):
+        return design.rate_function(*args)
+
     consts = [*c.tolist(), *Gamma.reshape(-1).tolist()]
     n_first = rho + nz + q + (m + 1) + (rho + 2)
     g_value, g_rate = gain.value, gain.rate
@@ -152,7 +170,7 @@ def backstepping_controller(model, *, name="controller", c=None, Gamma=1.0,
                 Stage(tuple(range(m, 2 * m)), tuple(range(n_in)), rate_stage,
                       v_rate_stage)),
         jacobian=jacobian_symbolic if symbolic else jacobian_differences, name=name,
-        symbolic=cg.Symbolic(key=("backstepping_controller", model, gain.expr),
+        symbolic=cg.Symbolic(key=("backstepping_controller", design.key, gain.expr),
                              params=tuple(consts),
                              build=functools.partial(_symbolic_form, model, gain.expr)))
 
