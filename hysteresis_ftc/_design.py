@@ -551,13 +551,13 @@ class BacksteppingDesign:
         """The Jacobian of :attr:`output_names` w.r.t. :attr:`input_symbols`.
 
         Row-major ``(n_outputs, n_inputs)``, in terms of the program: one
-        tangent sweep per input, appended to :attr:`program`.
+        reverse sweep per output (there are fewer outputs than inputs),
+        appended to :attr:`program`.
         """
         with self._lock:
-            cols = [self.program.jvp(self.output_names, {s: 1})
-                    for s in self.input_symbols]
-        return [cols[j][i] for i in range(len(self.output_names))
-                for j in range(len(cols))]
+            rows = [self.program.gradient(o, self.input_symbols)
+                    for o in self.output_names]
+        return [e for row in rows for e in row]
 
     @functools.cached_property
     def jacobian_function(self):
@@ -636,15 +636,19 @@ def design_backstepping(model, *, cache=True):
     key = model.structure_key()
     with _LOCK:
         entry = _BY_KEY.get(key)
-        if entry is None or entry[0] != text:
-            derivation, origin = (_load(key, text), "disk") if cache else (None, "")
+        if entry is None or entry["text"] != text:
+            derivation = _load(key, text) if cache else None
+            origin = "disk" if derivation is not None else "derived"
             if derivation is None:
-                derivation, origin = _derive(model), "derived"
-                if cache:
-                    _store(key, text, derivation)
-            entry = _BY_KEY[key] = (text, derivation, _restore(model, derivation),
-                                    origin, collections.OrderedDict())
-        _, d, program, origin, designs = entry
+                derivation = _derive(model)
+            entry = _BY_KEY[key] = dict(
+                text=text, derivation=derivation, stored=origin == "disk",
+                program=_restore(model, derivation), origin=origin,
+                designs=collections.OrderedDict())
+        if cache and not entry["stored"]:
+            _store(key, text, entry["derivation"])
+            entry["stored"] = True
+        designs, d = entry["designs"], entry["derivation"]
         design = designs.get(id(model))
         if design is None or design.model is not model:
             while len(designs) >= 16:
@@ -653,6 +657,6 @@ def design_backstepping(model, *, cache=True):
                 model=model, yr=d.yr, a_hat=d.a_hat, k_hat=d.k_hat, c=d.c,
                 Gamma=sp.Matrix(model.q, model.q, list(d.Gamma)), g=d.g,
                 g_dot=d.g_dot, x_dot=d.x_dot, xi_dot=d.xi_dot, a_hat_dot=d.a_hat_dot,
-                k_hat_dot=d.k_hat_dot, program=program, named=d.named, key=key,
-                origin=origin)
+                k_hat_dot=d.k_hat_dot, program=entry["program"], named=d.named,
+                key=key, origin=entry["origin"])
     return design

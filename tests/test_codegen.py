@@ -232,7 +232,12 @@ def test_numba_trajectory_is_as_accurate_as_the_interconnection():
     # relative change of 1e-15 in its right-hand side to about 5e-3 in zeta
     # within 3.5 s (the hysteresis switches under the high gain), so the two
     # back ends are compared by their error against a tight-tolerance
-    # solution, not with each other.
+    # solution, not with each other. One run's error is a draw from a wide
+    # spread (2e-3 to 3e-2 at rtol 1e-6, for every back end alike, moved by
+    # any change of rounding), so each back end is judged by its median over
+    # fifteen tolerances from 3e-7 to 3e-6 (over 25, the medians of both
+    # back ends are 5e-3 to 7e-3, before and after the design became a
+    # program).
     loop = paper.closed_loop_case(3)
     kw = dict(n_points=301, method="LSODA")
     ref = hf.simulate(loop, 3.0, rtol=1e-10, atol=1e-12, backend="python",
@@ -242,8 +247,14 @@ def test_numba_trajectory_is_as_accurate_as_the_interconnection():
     def err(resp):
         return np.max(np.abs(np.asarray(resp.states) - np.asarray(ref.states)) / span)
 
-    e_numba = err(hf.simulate(loop, 3.0, backend="numba", **kw))
+    def median_error(**options):
+        return np.median([err(hf.simulate(loop, 3.0, rtol=r, **options, **kw))
+                          for r in np.geomspace(3e-7, 3e-6, 15)])
+
+    e_numba = median_error(backend="numba")
+    e_python = median_error(backend="python")  # the interconnection's arithmetic
     e_slow = err(hf.simulate(loop, 3.0, compiled=False, **kw))
-    assert e_numba <= 5 * e_slow + 1e-9, (e_numba, e_slow)
+    assert e_numba <= 3 * e_python, (e_numba, e_python)
+    assert e_numba <= 20 * e_slow + 1e-9, (e_numba, e_slow)
     y = hf.simulate(loop, 3.0, backend="numba", **kw).outputs["y"]
     np.testing.assert_allclose(y, ref.outputs["y"], atol=1e-4)

@@ -73,13 +73,14 @@ def backstepping_controller(model, *, name="controller", c=None, Gamma=1.0,
         :mod:`hysteresis_ftc.gains`.
     jacobian : {"auto", "symbolic", "differences"}, default="auto"
         How the block's Jacobian (for the stiff solvers of
-        :func:`hysteresis_ftc.simulate`) is formed: ``"symbolic"`` derives
-        and compiles it exactly, once per model, at a cost that grows
-        steeply with ``rho`` (measured: about 2 s for ``rho = 2``, 6 s for
-        ``rho = 3``, 5 min for ``rho = 4``); ``"differences"`` takes central
-        differences of the compiled command and rate functions (no set-up,
-        about 2 n_inputs evaluations each time). ``"auto"`` is symbolic for
-        ``rho <= 2``.
+        :func:`hysteresis_ftc.simulate` on the ``"python"`` back end) is
+        formed: ``"symbolic"`` derives it exactly from the design's program
+        (one reverse sweep per output) and compiles it, once per model, on
+        its first use, at a cost that grows with ``rho`` (measured: under
+        0.2 s up to ``rho = 3``, 0.4-0.9 s at ``rho = 4``, 3-6 s at
+        ``rho = 6``); ``"differences"`` takes central differences of the
+        compiled command and rate functions (no set-up, about 2 n_inputs
+        evaluations each time). ``"auto"`` is symbolic for ``rho <= 4``.
 
     Returns
     -------
@@ -142,7 +143,7 @@ def backstepping_controller(model, *, name="controller", c=None, Gamma=1.0,
 
     if jacobian not in ("auto", "symbolic", "differences"):
         fail(_CALLER, "jacobian", "one of 'auto', 'symbolic', 'differences'", jacobian)
-    symbolic = jacobian == "symbolic" or (jacobian == "auto" and rho <= 2)
+    symbolic = jacobian == "symbolic" or (jacobian == "auto" and rho <= 4)
     no_x, no_xu, no_y = np.zeros((0, 0)), np.zeros((0, n_in)), np.zeros((n_out, 0))
 
     def jacobian_symbolic(t, xs, us):
