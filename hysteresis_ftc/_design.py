@@ -30,7 +30,9 @@ workers of a parallel study load it instead of deriving it again.
 from __future__ import annotations
 
 import collections
+import contextlib
 import functools
+import hashlib
 import os
 import pickle
 import threading
@@ -40,9 +42,22 @@ import sympy as sp
 
 __all__ = ["BacksteppingDesign", "Program", "design_backstepping"]
 
-#: Version of the derivation and of its cache files; bump it whenever the
-#: derived program changes, so that no process loads an older one.
+#: Version of the cache files' layout.
 FORMAT = 1
+
+
+def _source_digest():
+    """A digest of this module's source: a cached design is only loaded by
+    the code that derived it (no stale design after a change of the
+    derivation, even without a new version number)."""
+    try:
+        with open(__file__, "rb") as fh:
+            return hashlib.sha256(fh.read()).hexdigest()[:16]
+    except OSError:
+        return "unknown"
+
+
+_SOURCE = _source_digest()
 
 
 class Program:
@@ -592,7 +607,8 @@ def _load(key, text):
     except Exception:  # absent, unreadable, truncated, or from another version
         return None
     if (not isinstance(stored, dict) or stored.get("format") != FORMAT
-            or stored.get("sympy") != sp.__version__ or stored.get("model") != text
+            or stored.get("code") != _SOURCE or stored.get("sympy") != sp.__version__
+            or stored.get("model") != text
             or not isinstance(stored.get("derivation"), _Derivation)):
         return None
     return stored["derivation"]
@@ -600,19 +616,20 @@ def _load(key, text):
 
 def _store(key, text, derivation):
     """Write the derivation atomically; a failure to write is not an error."""
+    tmp = None
     try:
         path = _disk_path(key)
         path.parent.mkdir(parents=True, exist_ok=True)
         tmp = path.with_name(f"{path.name}.{os.getpid()}.tmp")
         with open(tmp, "wb") as fh:
-            pickle.dump({"format": FORMAT, "sympy": sp.__version__, "model": text,
-                         "derivation": derivation}, fh, protocol=pickle.HIGHEST_PROTOCOL)
+            pickle.dump({"format": FORMAT, "code": _SOURCE, "sympy": sp.__version__,
+                         "model": text, "derivation": derivation}, fh,
+                        protocol=pickle.HIGHEST_PROTOCOL)
         os.replace(tmp, path)
-    except Exception:
-        try:
-            tmp.unlink()
-        except Exception:
-            pass
+    except Exception:  # a read-only or full disk: the design still works
+        if tmp is not None:
+            with contextlib.suppress(OSError):
+                tmp.unlink()
 
 
 def design_backstepping(model, *, cache=True):

@@ -281,19 +281,24 @@ def test_a_changed_model_never_loads_a_stale_design(cache):
     assert not np.allclose(_values(new), _values(old))
 
 
-@pytest.mark.parametrize("damage", ["truncated", "not a pickle", "other format"])
-def test_a_damaged_cache_file_is_derived_again_and_replaced(cache, monkeypatch, damage):
+@pytest.mark.parametrize("damage", ["truncated", "not a pickle", "other format",
+                                    "other code", "other sympy"])
+def test_a_damaged_or_foreign_cache_file_is_derived_again_and_replaced(
+        cache, monkeypatch, damage):
     model = _chain()
     reference = _values(design_backstepping(model, cache=False))
+    design_backstepping(model)  # writes the file
     path = _design.design_dir() / f"{model.structure_key()}.pickle"
-    path.parent.mkdir(parents=True, exist_ok=True)
     if damage == "truncated":
-        design_backstepping(model)  # writes the file
         path.write_bytes(path.read_bytes()[:200])
     elif damage == "not a pickle":
         path.write_text("hello")
     else:
-        path.write_bytes(pickle.dumps({"format": _design.FORMAT + 1}))
+        stored = pickle.loads(path.read_bytes())
+        field = {"other format": "format", "other code": "code",
+                 "other sympy": "sympy"}[damage]
+        stored[field] = "something else"  # written by another version
+        path.write_bytes(pickle.dumps(stored))
     monkeypatch.setattr(_design, "_BY_KEY", {})
     design = design_backstepping(model)
     assert design.origin == "derived"

@@ -52,7 +52,9 @@ def backstepping_controller(model, *, name="controller", c=None, Gamma=1.0,
     """Adaptive backstepping controller of the paper, (5)-(11).
 
     The stabilising functions, regressors and tuning functions are derived
-    symbolically for ``model`` (once, cached) and compiled to scalar code.
+    for ``model`` as a straight-line program (once per structure, cached on
+    disk; see :func:`~hysteresis_ftc.design_backstepping`), from which the
+    loop's generated code and, on first use, scalar Python code are made.
     The final stabilising function (8) carries the three high-gain terms
     ``-exp(f) z_rho``, ``-exp(f) delta^2 z_rho`` and
     ``-exp(f) sum beta_j^2 z_rho`` against the disturbance, the modelling
@@ -89,8 +91,9 @@ def backstepping_controller(model, *, name="controller", c=None, Gamma=1.0,
         ``k_hat[i]``, ``yr[k]`` (``k = 0 .. rho + 1``), then the rates
         ``x_dot[i]``, ``xi_dot[i]``, ``a_hat_dot[i]``, ``k_hat_dot[i]``.
         Outputs: the commands ``uc[j]`` (11) and their exact derivatives
-        ``uc_dot[j]`` (NOTES.md item 5), and the diagnostics ``z[i]`` (5),
-        ``alpha_rho`` (8), ``tau[i]`` (``tau_rho``, (9)) and ``omega[i]`` (10).
+        ``uc_dot[j]`` (Theory, "The derivative of the command"), and the
+        diagnostics ``z[i]`` (5), ``alpha_rho`` (8), ``tau[i]``
+        (``tau_rho``, (9)) and ``omega[i]`` (10).
     """
     if not isinstance(model, StrictFeedbackModel):
         fail(_CALLER, "model", "a StrictFeedbackModel", model, TypeError)
