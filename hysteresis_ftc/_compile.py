@@ -33,7 +33,8 @@ from ._codegen import connection, output_rows
 from ._kernel import kernel_of
 from ._meta import attach, block_info
 
-__all__ = ["compile_loop", "CompiledLoop", "AlgebraicLoopError", "BACKENDS"]
+__all__ = ["compile_loop", "CompiledLoop", "AlgebraicLoopError", "BACKENDS",
+           "first_nonfinite"]
 
 #: Accepted values of the ``backend`` parameter.
 BACKENDS = ("auto", "numba", "python")
@@ -74,6 +75,13 @@ class CompiledLoop:
         ``jacobian(t, x)`` of the loop's right-hand side: assembled from the
         blocks' Jacobians (``"python"``; ``None`` if a block has none), or
         forward differences in compiled code (``"numba"``).
+    events, memory : callable or None
+        For a loop with memory blocks (see
+        :class:`~hysteresis_ftc._kernel.Kernel`): ``events(t, x)``, their
+        event signals, and ``memory(t, x)``, the state with every memory
+        projected; ``None`` otherwise.
+    memory_index : numpy.ndarray
+        The indices of the memory blocks' states.
     """
 
     def __init__(self, loop, backend="auto"):
@@ -159,6 +167,10 @@ class CompiledLoop:
             return
         rhs, out, grid, jac = (fns["rhs"], fns["outputs"], fns["outputs_grid"],
                                fns["jacobian"])
+        if fns["events"] is not None:
+            ev, mem = fns["events"], fns["memory"]
+            self.events = lambda t, x: ev(float(t), np.asarray(x, dtype=float), params)
+            self.memory = lambda t, x: mem(float(t), np.asarray(x, dtype=float), params)
         self.rhs = lambda t, x: rhs(float(t), x, params)
         self.outputs = lambda t, x: out(float(t), np.asarray(x, dtype=float), params)
         self.outputs_vectorized = lambda t, X: grid(
@@ -218,7 +230,7 @@ class CompiledLoop:
             body.append(f"{lhs} = F{b}_{si}(t, {states_of(b)}, {inputs_of(b, done)})")
             done |= {self.y_off[b] + o for o in st.outputs}
         out_rows = output_rows(self)
-        derivs, calls = [], []
+        derivs, events, memory = [], [], []
         for b, (s, k) in enumerate(zip(subs, self.kernels)):
             if not s.nstates:
                 continue
@@ -226,8 +238,12 @@ class CompiledLoop:
                 derivs += [f"o{self.y_off[b] + o}" for o in k.derivative_outputs]
             else:
                 ns[f"u{b}"] = k.update
-                calls.append(len(derivs))
                 derivs.append(f"*U{b}(t, {states_of(b)}, {inputs_of(b, done)})")
+            if k.event is not None:
+                ns[f"e{b}"], ns[f"m{b}"] = k.event, k.memory
+                events.append(f"e{b}(t, {states_of(b)}, {inputs_of(b, done)})")
+                memory.append((self.x_off[b], self.x_off[b + 1],
+                               f"m{b}(t, {states_of(b)}, {inputs_of(b, done)})"))
         glue = "\n    ".join(body)
 
         def make(kind, src):
@@ -247,6 +263,18 @@ class CompiledLoop:
                     + ", ".join(out_rows) + ", t)[:-1], dtype=float)\n")
         self.glue_source = rhs_src
         self.rhs = make("scalar", rhs_src)["rhs"]
+        self.events = self.memory = None
+        self.memory_index = np.array([i for b, k in enumerate(self.kernels) if k.event is not None
+                                      for i in range(self.x_off[b], self.x_off[b + 1])],
+                                     dtype=int)
+        if events:
+            self.events = make("scalar", "def events(t, x):\n    x = x.tolist()\n    "
+                               + glue + "\n    return np.array([" + ", ".join(events)
+                               + "])\n")["events"]
+            mem_lines = "".join(f"\n    xm[{a}:{e}] = {call}" for a, e, call in memory)
+            self.memory = make("scalar", "def memory(t, x):\n    xm = np.array(x, dtype=float)"
+                               "\n    x = x.tolist()\n    " + glue + mem_lines
+                               + "\n    return xm\n")["memory"]
         self.outputs = make("scalar", out_src)["outputs"]
         if all(self.kernels[b].stages[si].vfn is not None for b, si in self.nodes):
             self.outputs_vectorized = make("vector", vout_src)["outputs_vectorized"]
@@ -375,3 +403,57 @@ def compile_loop(loop, *, backend="auto"):
         attach(sys, factory="compile_loop", params=dict(info["params"]),
                x0=info["x0"], events=info["events"])
     return sys
+
+
+def first_nonfinite(plan, t, x):
+    """Where the loop's evaluation at ``(t, x)`` first raises or turns non-finite.
+
+    Evaluates the blocks' stages one at a time in the plan's order (their
+    scalar Python functions, whatever the back end), then the state
+    derivatives of the blocks that compute them apart.
+
+    Returns
+    -------
+    tuple or None
+        ``(block, signal, exception)``: the block's name, the output (or
+        ``d/dt`` of the state) that raised (``exception`` set) or first came
+        out NaN or infinite (``exception`` is ``None``); ``None`` when every
+        signal is finite.
+    """
+    import math
+
+    subs = plan.loop.syslist
+    xl = [float(v) for v in x]
+    o = np.zeros(plan.y_off[-1])
+
+    def finite(values):
+        return all(isinstance(v, (int, float)) and math.isfinite(v) for v in values)
+
+    def ins(b):
+        return tuple((plan.C[plan.u_off[b]:plan.u_off[b + 1]] @ o).tolist())
+
+    for n in plan.order_nodes:
+        b, si = plan.nodes[n]
+        st = plan.kernels[b].stages[si]
+        xs = tuple(xl[plan.x_off[b]:plan.x_off[b + 1]])
+        labels = [subs[b].output_labels[k] for k in st.outputs]
+        try:
+            out = [float(v) for v in st.fn(t, xs, ins(b))]
+        except Exception as exc:  # noqa: BLE001 - reported, not handled
+            return subs[b].name, labels[0] if len(labels) == 1 else ", ".join(labels), exc
+        for k, label, v in zip(st.outputs, labels, out):
+            if not math.isfinite(v):
+                return subs[b].name, label, None
+            o[plan.y_off[b] + k] = v
+    for b, (s, k) in enumerate(zip(subs, plan.kernels)):
+        if not s.nstates or k.derivative_outputs is not None:
+            continue
+        xs = tuple(xl[plan.x_off[b]:plan.x_off[b + 1]])
+        try:
+            dx = [float(v) for v in k.update(t, xs, ins(b))]
+        except Exception as exc:  # noqa: BLE001
+            return s.name, f"d/dt {', '.join(s.state_labels)}", exc
+        for label, v in zip(s.state_labels, dx):
+            if not finite([v]):
+                return s.name, f"d/dt {label}", None
+    return None

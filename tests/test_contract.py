@@ -20,6 +20,7 @@ from numpydoc.docscrape import ClassDoc, FunctionDoc
 import hysteresis_ftc
 from hysteresis_ftc import StrictFeedbackModel, blocks, gains, systems
 from hysteresis_ftc.blocks import PartialLoss, Stuck
+from hysteresis_ftc.failures import Intermittent
 
 x1, x2, z1 = sp.symbols("x1 x2 z1")
 q_sym = sp.Symbol("q")
@@ -39,6 +40,14 @@ FACTORIES = {
     "bouc_wen_actuator": (
         lambda **kw: blocks.bouc_wen_actuator(**kw),
         ["uc", "uc_dot"], ["v"], ["zeta"]),
+    "backlash_like_actuator": (
+        lambda **kw: blocks.backlash_like_actuator(**{
+            "alpha": 1.0, "c": 3.1635, "B1": 0.345, **kw}),
+        ["uc", "uc_dot"], ["v"], ["v"]),
+    "prandtl_ishlinskii_actuator": (
+        lambda **kw: blocks.prandtl_ishlinskii_actuator(**{
+            "p0": 1.0, "thresholds": [0.0, 1.0, 2.0], "weights": [0.5, 0.3, 0.2], **kw}),
+        ["uc"], ["v"], ["w[0]", "w[1]", "w[2]"]),
     "actuator_lag": (
         lambda **kw: blocks.actuator_lag(**kw),
         ["uc"], ["w", "w_dot"], ["w"]),
@@ -140,8 +149,12 @@ BAD = [
     ("actuator_lag", dict(w0="0"), TypeError, "w0"),
     ("failure_switch", dict(failure="stuck"), TypeError, "failure"),
     ("failure_switch", dict(failure=0.5), TypeError, "failure"),
-    ("failure_switch", dict(failure=[PartialLoss(at=1.0, rho=0.5), Stuck(at=2.0)]),
-     ValueError, "failure"),
+    ("failure_switch", dict(failure=[Stuck(at=2.0), PartialLoss(at=1.0, rho=0.5)]),
+     ValueError, "failure"),                                   # not sorted by at
+    ("failure_switch", dict(failure=[Intermittent(Stuck(at=1.0), until=3.0),
+                                     PartialLoss(at=2.0, rho=0.5)]),
+     ValueError, "failure"),                                   # overlapping
+    ("failure_switch", dict(failure=[Stuck(at=1.0), None]), TypeError, "failure"),
     ("plant", dict(model="paper"), TypeError, "model"),
     ("plant", dict(a=[1.0]), ValueError, "a"),                 # q = 2
     ("plant", dict(a=[1.0, 2.0, 3.0]), ValueError, "a"),
@@ -187,6 +200,27 @@ BAD = [
     ("reference", dict(order=-1), ValueError, "order"),
     ("reference", dict(order=1.5), TypeError, "order"),
     ("reference", dict(t="t"), TypeError, "t"),
+    ("backlash_like_actuator", dict(alpha=0.0), ValueError, "alpha"),
+    ("backlash_like_actuator", dict(alpha="1"), TypeError, "alpha"),
+    ("backlash_like_actuator", dict(c=-1.0), ValueError, "c"),
+    ("backlash_like_actuator", dict(B1=3.1635), ValueError, "B1"),  # c <= B1
+    ("backlash_like_actuator", dict(B1=5.0), ValueError, "B1"),
+    ("backlash_like_actuator", dict(v0=math.nan), ValueError, "v0"),
+    ("prandtl_ishlinskii_actuator", dict(p0=0.0), ValueError, "p0"),
+    ("prandtl_ishlinskii_actuator", dict(thresholds=[1.0, 0.5, 2.0]), ValueError,
+     "thresholds"),                                                 # unsorted
+    ("prandtl_ishlinskii_actuator", dict(thresholds=[-1.0, 0.5, 2.0]), ValueError,
+     "thresholds"),                                                 # negative
+    ("prandtl_ishlinskii_actuator", dict(thresholds=[0.0, 1.0, 1.0]), ValueError,
+     "thresholds"),                                                 # repeated
+    ("prandtl_ishlinskii_actuator", dict(thresholds=[]), ValueError, "thresholds"),
+    ("prandtl_ishlinskii_actuator", dict(thresholds="01"), TypeError, "thresholds"),
+    ("prandtl_ishlinskii_actuator", dict(weights=[0.5, 0.0, 0.2]), ValueError,
+     "weights"),                                                    # not positive
+    ("prandtl_ishlinskii_actuator", dict(weights=[0.5, -0.3, 0.2]), ValueError,
+     "weights"),
+    ("prandtl_ishlinskii_actuator", dict(weights=[0.5, 0.3]), ValueError, "weights"),
+    ("prandtl_ishlinskii_actuator", dict(w0=[0.0, math.inf, 0.0]), ValueError, "w0"),
 ] + [(factory, dict(name=3), TypeError, "name") for factory in sorted(FACTORIES)]
 
 

@@ -16,7 +16,7 @@ from pathlib import Path
 
 import numpy as np
 
-__all__ = ["SpecError", "Checker", "load", "parse", "qualified_key"]
+__all__ = ["SpecError", "Checker", "load", "parse", "qualified_key", "name_problem"]
 
 _METHODS = ("LSODA", "Radau", "BDF", "RK45", "RK23", "DOP853")
 _GAINS = ("bounded", "literal", "polynomial", "constant")
@@ -36,6 +36,26 @@ class SpecError(ValueError):
     def __init__(self, source, key, message):
         self.source, self.key = source, key
         super().__init__(f"{source}: key {key!r} {message}")
+
+
+def name_problem(name):
+    """Why ``name`` cannot name a study's folder (``results/<name>``), or ``""``.
+
+    A name is one path component: not empty, no ``/`` or ``\\`` (which would
+    write outside the results folder), not ``.`` or ``..``, no NUL.
+    """
+    if not isinstance(name, str):
+        return "it is not a string"
+    if not name:
+        return "it is empty"
+    for sep in ("/", "\\"):
+        if sep in name:
+            return f"it contains {sep!r}"
+    if name in (".", ".."):
+        return "it is a relative folder"
+    if "\0" in name:
+        return "it contains a NUL character"
+    return ""
 
 
 def qualified_key(*parts):
@@ -114,7 +134,8 @@ def parse(data, source="<spec>"):
     c.table(data, "", _TABLES, required=("study", "loop", "parameters"))
     out = {}
 
-    st = c.table(data["study"], "study", ("name", "description", "design", "outputs"),
+    st = c.table(data["study"], "study", ("name", "description", "design", "outputs",
+                                          "expected_failures"),
                  required=("name", "design"))
     kind = c.string("study.design", st["design"], tuple(_DESIGN_KEYS))
     out["study"] = {"name": c.string("study.name", st["name"]),
@@ -122,10 +143,15 @@ def parse(data, source="<spec>"):
                     "design": kind,
                     "outputs": c.strings("study.outputs",
                                          st.get("outputs", ["ise", "max_abs_e_final"]))}
-    if not out["study"]["name"]:
-        c.error("study.name", "must not be empty")
+    problem = name_problem(out["study"]["name"])
+    if problem:
+        c.error("study.name", f"must be a name without path separators, not a path "
+                f"({problem}); got {out['study']['name']!r}")
+    if "expected_failures" in st:
+        out["study"]["expected_failures"] = _expected_failures(c, st["expected_failures"])
 
-    lp = c.table(data["loop"], "loop", ("case", "factory", "gain", "set"))
+    lp = c.table(data["loop"], "loop", ("case", "factory", "gain", "set", "actuators",
+                                        "failures", "choices"))
     loop = {}
     if ("case" in lp) == ("factory" in lp):
         c.error("loop.case", "or 'loop.factory' is required (exactly one of them)")
@@ -152,6 +178,25 @@ def parse(data, source="<spec>"):
         if not (isinstance(v, (str, numbers.Real)) and not isinstance(v, bool)):
             c.error(qualified_key("loop", "set", k), f"must be a number or a string; got {v!r}")
     loop["set"] = dict(loop_set)
+    if "actuators" in lp:
+        acts = lp["actuators"]
+        if not (isinstance(acts, dict) or (isinstance(acts, list) and acts
+                                           and all(isinstance(a, dict) for a in acts))):
+            c.error("loop.actuators", f"must be a table {{ model = ..., <keywords> }} or "
+                    f"an array of them, one per actuator; got {acts!r}")
+        loop["actuators"] = acts
+    if "failures" in lp:
+        if not isinstance(lp["failures"], list):
+            c.error("loop.failures", f"must be an array with one entry per actuator; got "
+                    f"{lp['failures']!r}")
+        loop["failures"] = lp["failures"]
+    choices = c.table(lp.get("choices", {}), "loop.choices", ("actuators", "failures"))
+    for keyword, alternatives in choices.items():
+        key = f"loop.choices.{keyword}"
+        if not isinstance(alternatives, dict) or not alternatives:
+            c.error(key, f"must be a table of named alternatives; got {alternatives!r}")
+    if choices:
+        loop["choices"] = {k: dict(v) for k, v in choices.items()}
     out["loop"] = loop
 
     sim = c.table(data.get("simulation", {}), "simulation",
@@ -227,6 +272,18 @@ def parse(data, source="<spec>"):
     return out
 
 
+def _expected_failures(c, value):
+    """``{count, reason}``: how many runs are expected not to be ok, and why."""
+    key = "study.expected_failures"
+    c.table(value, key, ("count", "reason"), required=("count", "reason"))
+    reason = c.string(f"{key}.reason", value["reason"])
+    if not reason.strip():
+        c.error(f"{key}.reason", "must say why the runs are expected to fail")
+    return {"count": c.number(f"{key}.count", value["count"], low=0, closed=True,
+                              integer=True),
+            "reason": reason}
+
+
 def _parameter(c, kind, name, value):
     key = qualified_key("parameters", name)
     if kind in ("oat", "grid"):
@@ -243,6 +300,10 @@ def _parameter(c, kind, name, value):
             low = c.number(f"{key}.low", value["low"])
             high = c.number(f"{key}.high", value["high"])
             num = c.number(f"{key}.num", value["num"], low=1, closed=True, integer=True)
+            if low > high or (low == high and num > 1):
+                c.error(f"{key}.low", f"must be below 'high' (a range runs from low up to "
+                        f"high; list the values for another order); got low = {low!r}, "
+                        f"high = {high!r}")
             scale = c.string(f"{key}.scale", value.get("scale", "linear"), ("linear", "log"))
             if scale == "log":
                 if low <= 0 or high <= 0:

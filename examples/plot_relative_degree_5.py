@@ -49,8 +49,8 @@ print("the partial derivatives of alpha_4 that step 5 uses:",
              if str(s).startswith("_dalpha4")))
 
 # %%
-# The adaptation gain :math:`\Gamma` decides whether the loop runs
-# ---------------------------------------------------------------
+# The adaptation gain decides whether the loop runs
+# -------------------------------------------------
 # The tuning functions put :math:`\frac{\partial \alpha_{i-1}}{\partial \hat a}
 # \Gamma \tau_i` and :math:`z_k \frac{\partial \alpha_{k-1}}{\partial \hat a}
 # \Gamma \omega_i` into every step: products of two quantities that each grow
