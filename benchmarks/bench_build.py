@@ -160,9 +160,17 @@ def main(argv=None):
     ap.add_argument("--out", default=str(ROOT / "benchmarks" / "results"))
     ap.add_argument("--plot", default=None,
                     help="also write the growth plot to this PNG file")
+    ap.add_argument("--replot", nargs="+", metavar="JSON", default=None,
+                    help="only draw --plot from saved results (build.json, then "
+                         "optionally one or more build_baseline.json)")
     args = ap.parse_args(argv)
     if args.child:
         child(args.child[0], int(args.child[1]), args.baseline)
+        return 0
+    if args.replot:
+        rows = json.loads(Path(args.replot[0]).read_text())
+        before = [r for f in args.replot[1:] for r in json.loads(Path(f).read_text())]
+        plot(rows, args.plot, before)
         return 0
     rhos = [r for r in args.rho if not args.quick or r <= 3]
     out = Path(args.out)
@@ -193,40 +201,54 @@ def main(argv=None):
     return 0
 
 
-def plot(rows, path):
-    """Build time (cold, warm) and code size against rho, one line per plant."""
+def plot(rows, path, before=()):
+    """Build time (cold, cached, and before) and code size against rho."""
     import matplotlib
 
     matplotlib.use("Agg")
     import matplotlib.pyplot as plt
 
-    fig, (ax1, ax2) = plt.subplots(1, 2, figsize=(9, 3.6))
-    for plant, style in zip(PLANTS, ("o-", "s--")):
+    fig, (ax1, ax2) = plt.subplots(1, 2, figsize=(10, 5.2))
+    colors = {"chain": "C0", "zero_dynamics": "C1"}
+    for plant in PLANTS:
         sel = [r for r in rows if r["cold"]["plant"] == plant and "build" in r["cold"]]
-        rho = [r["cold"]["rho"] for r in sel]
         if not sel:
             continue
-        ax1.semilogy(rho, [r["cold"]["build"]["cpu"] for r in sel], style,
-                     label=f"{plant}: build, cold")
+        col, rho = colors[plant], [r["cold"]["rho"] for r in sel]
+        ax1.semilogy(rho, [r["cold"]["build"]["cpu"] for r in sel], "o-", color=col,
+                     label=f"{plant}: closed_loop build")
         ax1.semilogy(rho, [r["cold"]["build"]["cpu"] + r["cold"]["codegen"]["cpu"]
-                           + r["cold"]["numba"]["cpu"] for r in sel], style,
-                     alpha=0.5, label=f"{plant}: + codegen + numba, cold")
+                           + r["cold"]["numba"]["cpu"] for r in sel], "s--", color=col,
+                     label=f"{plant}: + codegen + numba compile")
         if all(r["warm"] for r in sel):
-            ax1.semilogy(rho, [r["warm"]["build"]["cpu"] for r in sel], style,
-                         mfc="none", label=f"{plant}: build, cached")
-        ax2.semilogy(rho, [r["cold"]["controller_lines"] for r in sel], style,
-                     label=f"{plant}: controller")
-        ax2.semilogy(rho, [r["cold"]["source_lines"] for r in sel], style, alpha=0.5,
-                     label=f"{plant}: whole loop")
+            ax1.semilogy(rho, [r["warm"]["build"]["cpu"] + r["warm"]["codegen"]["cpu"]
+                               + r["warm"]["numba"]["cpu"] for r in sel], "^:",
+                         color=col, label=f"{plant}: all three, cached")
+        old = sorted(((r["cold"]["rho"], r["cold"]["build"]["cpu"]) for r in before
+                      if r["cold"]["plant"] == plant and "build" in r["cold"]))
+        stopped = [(r["rho"], r["timeout"]) for r in (b["cold"] for b in before)
+                   if r["plant"] == plant and "timeout" in r
+                   and not any(p["phase"] == "build" for p in r.get("phases_done", ()))]
+        if old:
+            ax1.semilogy(*zip(*old), "x-", color=col, alpha=0.5,
+                         label=f"{plant}: closed_loop build before")
+        for r, limit in stopped:  # before, stopped unfinished: an arrow at the limit
+            ax1.plot([r], [limit], "^", color=col, alpha=0.5)
+            ax1.annotate(f"before: > {limit / 60:.0f} min", (r, limit), color=col,
+                         fontsize=7, xytext=(r + 0.15, limit / 1.5))
+        ax2.semilogy(rho, [r["cold"]["controller_lines"] / 2 for r in sel], "o-",
+                     color=col, label=f"{plant}: controller")
+        ax2.semilogy(rho, [r["cold"]["source_lines"] for r in sel], "s--", color=col,
+                     label=f"{plant}: whole loop module")
     ax1.set_xlabel("relative degree rho")
-    ax1.set_ylabel("CPU time [s]")
+    ax1.set_ylabel("CPU time in a new process [s]")
     ax2.set_xlabel("relative degree rho")
     ax2.set_ylabel("generated lines")
     for ax in (ax1, ax2):
         ax.grid(True, alpha=0.3)
-        ax.legend(fontsize=7)
+        ax.legend(fontsize=7, loc="upper center", bbox_to_anchor=(0.5, -0.14), ncol=2)
     fig.tight_layout()
-    fig.savefig(path, dpi=120)
+    fig.savefig(path, dpi=110)
 
 
 if __name__ == "__main__":

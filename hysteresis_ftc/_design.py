@@ -305,12 +305,15 @@ def _derive(model, mode="reverse"):
     xi_dot = tuple(sp.symbols(f"xi_dot1:{nz + 1}")) if nz else ()
     a_hat_dot = sp.symbols(f"a_hat_dot1:{q + 1}")
     k_hat_dot = sp.symbols(f"k_hat_dot1:{mm + 2}")
-    taken = {s.name for s in (*x, *xi, t)}
-    if any(n.startswith("_") for n in taken):
-        clash = sorted(n for n in taken if n.startswith("_"))
+    own = {s.name for s in (*yr, *a_hat, *k_hat, *c, *Gamma, g, g_dot, *x_dot, *xi_dot,
+                            *a_hat_dot, *k_hat_dot)}
+    clash = sorted(s.name for s in (*x, *xi, t)
+                   if s.name in own or s.name.startswith("_"))
+    if clash:
         raise ValueError(
-            f"The symbols of model {model.name!r} must not start with '_', which "
-            f"names the design's intermediate quantities. Got {clash} instead.")
+            f"The symbols of model {model.name!r} must differ from the design's "
+            f"own ({', '.join(sorted(own)[:6])}, ...) and not start with '_', "
+            f"which names its intermediate quantities. Got {clash} instead.")
 
     P = Program([*x, *xi, t, *yr, *a_hat, *k_hat, g, *x_dot, *xi_dot, *a_hat_dot,
                  *k_hat_dot])

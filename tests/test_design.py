@@ -172,6 +172,14 @@ def test_symbolic_jacobian_equals_central_differences(plant_name):
         assert np.all(np.abs(J[:, k] - column) <= 1e-5 * scale), k
 
 
+@pytest.mark.parametrize("name", ["g", "y_r0", "a_hat1", "_v3"])
+def test_a_model_symbol_that_would_clash_with_the_design_is_refused(name, cache):
+    x1, x2 = sp.Symbol("x1"), sp.Symbol(name)
+    model = StrictFeedbackModel(x=[x1, x2], phi=[x1, x2], beta=[1], b_sign=[1])
+    with pytest.raises(ValueError, match=rf"must differ from the design's own .* Got \['{name}'\]"):
+        design_backstepping(model)
+
+
 def test_the_program_grows_gently_with_rho():
     # The tree derivation's size multiplies with every step (it did not
     # finish in 13 min at rho = 5); the program's grows by about 2x per step.
