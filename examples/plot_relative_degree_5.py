@@ -90,18 +90,19 @@ for Gamma in (1.0, 0.1):
 # ------------------
 # Tracking through the failure of the second actuator (stuck at 0.2 from
 # t = 4 s), and the five error coordinates.
-fig, axes = plt.subplots(3, 1, figsize=(7, 7.5), sharex=True)
+fig, axes = plt.subplots(3, 1, figsize=(7, 7.5), layout="constrained", sharex=True)
 tt, out = resp.time, resp.outputs
 axes[0].plot(tt, out["y"], label="$y$")
 axes[0].plot(tt, out["y_r"], "--", label="$y_r$")
 axes[0].plot(tt, out["e"], label="$e$")
-axes[0].set(title=r"$\rho = 5$, $c_i = 2$, $\Gamma = \Gamma_k = 0.1$")
+axes[0].set(ylabel="$y$, $y_r$, $e$",
+            title=r"$\rho = 5$, $c_i = 2$, $\Gamma = \Gamma_k = 0.1$")
 for i in range(5):
     axes[1].plot(tt, out[f"z[{i}]"], label=f"$z_{i + 1}$")
-axes[1].set(title="error coordinates (5)")
+axes[1].set(ylabel="$z_i$", title="error coordinates (5)")
 axes[2].plot(tt, out["u[0]"], label="$u_1$")
 axes[2].plot(tt, out["u[1]"], label="$u_2$ (stuck from 4 s)")
-axes[2].set(title="actuator outputs", xlabel="t [s]")
+axes[2].set(ylabel="$u_j$", title="actuator outputs", xlabel="t [s]")
 for ax in axes:
     ax.axvline(4.0, color="k", lw=0.8, ls=":")
     ax.legend(loc="upper right", fontsize=8, ncol=2)
@@ -109,3 +110,5 @@ for ax in axes:
 
 e = np.abs(np.asarray(out["e"]))
 print(f"max |e| over the last 2 s: {e[tt >= 6.0].max():.1e}")
+
+plt.show()
