@@ -36,7 +36,7 @@ import hashlib
 import os
 import pickle
 import threading
-from dataclasses import dataclass, field
+from dataclasses import dataclass
 
 import sympy as sp
 
@@ -461,7 +461,6 @@ class BacksteppingDesign:
     named: dict
     key: str = ""
     origin: str = "derived"
-    _lock: object = field(default_factory=threading.Lock, repr=False)
 
     def _tree(self, exprs):
         return self.program.expand(exprs)
@@ -572,7 +571,7 @@ class BacksteppingDesign:
         reverse sweep per output (there are fewer outputs than inputs),
         appended to :attr:`program`.
         """
-        with self._lock:
+        with _LOCK:  # the program is shared by the designs of one structure
             rows = [self.program.gradient(o, self.input_symbols)
                     for o in self.output_names]
         return [e for row in rows for e in row]
