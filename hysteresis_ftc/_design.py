@@ -2,10 +2,9 @@
 
 The derivation follows (5)-(13) of the Theory page for any relative degree,
 with the standard last step of Krstic, Kanellakopoulos and Kokotovic (1995)
-for ``rho >= 3`` (Theory, "The last step for relative degree three and
-more"). Design constants (``c``, ``Gamma``), the high-gain value
-``g = exp(f(t))`` and its rate are left symbolic, so one derivation serves
-every tuning.
+for ``rho >= 3`` (Theory, item 6). Design constants (``c``, ``Gamma``), the
+high-gain value ``g = exp(f(t))`` and its rate are left symbolic, so one
+derivation serves every tuning.
 
 The design is never held as expression trees. Each quantity of the design
 (``z_i``, ``alpha_i``, ``omega_i``, ``tau_i``, the partial derivatives of
@@ -14,9 +13,9 @@ symbol of a straight-line :class:`Program`, defined by a small expression
 of earlier ones. The partial derivatives are obtained by the chain rule over
 that program: one reverse sweep gives every partial derivative of
 ``alpha_(i-1)`` at once, as new named quantities, and one forward (tangent)
-sweep gives the exact command rate ``uc'`` (Theory, "The derivative of the
-command"). Differentiating the trees instead makes each step re-expand all
-earlier ones (the "explosion of complexity" of backstepping); here the
+sweep gives the exact command rate ``uc'`` (Theory, item 5). Differentiating
+the trees instead makes each step re-expand all earlier ones (the
+"explosion of complexity" of backstepping); here the
 program grows by a roughly constant factor per step (measured on the
 Performance page). The generated loop code, the Python functions and the
 Jacobian all come from this program.

@@ -7,7 +7,7 @@ For the tuning-function design the identity
 
 holds exactly at every state of the closed loop (plant (1), Bouc-Wen
 actuators (2), failures (3), controller (5)-(11), update laws (12)-(13)),
-for the Lyapunov function (19) corrected as on the Theory page ("Smaller slips"):
+for the Lyapunov function (19) corrected as in Theory, item 7:
 
     V = 1/2 sum z_i^2 + 1/2 a~^T Gamma^-1 a~ + S/2 k~^T Gamma_k^-1 k~,
     S = sum over non-stuck j of |b_j| rho_j mu_j1,
@@ -18,7 +18,7 @@ V is evaluated from the loop's ``z[i]``, ``a_hat[i]``, ``k_hat[i]``
 outputs; V' by a central difference along the loop's vector field, in
 (t, X) jointly; the right-hand side from numpy expressions written here
 (``tests/_plants.py``). Any wrong sign or missing term of the design
-(including the rho >= 3 term of the standard last step, Theory page) breaks the identity by
+(including the rho >= 3 term of Theory, item 6) breaks the identity by
 an O(1) relative amount.
 """
 
@@ -108,7 +108,7 @@ def _check_identity(plant_name, regime, seed, n_states=4, errors=False, gamma=1.
     mu1 = np.array([d["mu1"] for d in acts])
     mu2 = np.array([d["mu2"] for d in acts])
     S = np.sum(np.abs(b) * rho_j * mu1)  # rho_j = 0 for the stuck ones
-    k_star = np.r_[1.0 / S, -b * u_k / S]  # (15), corrected (Theory, "Smaller slips")
+    k_star = np.r_[1.0 / S, -b * u_k / S]  # (15), Theory, item 7
     Gi, Gki = np.linalg.inv(Gamma), np.linalg.inv(Gamma_k)
 
     def V(t, X):
@@ -194,7 +194,6 @@ def test_lyapunov_derivative_matches_design(plant_name, regime, seed):
 @pytest.mark.parametrize("plant_name", ["rho4_chain", "rho5_chain",
                                         "rho6_zero_dynamics"])
 def test_lyapunov_derivative_matches_design_high_rho(plant_name, regime):
-    # rho = 4 .. 6: two to four terms in the sum of the standard last step
-    # (Theory, "The last step for relative degree three and more"), and the
+    # rho = 4 .. 6: two to four terms in the sum of Theory, item 6, and the
     # partial derivatives of alpha_(i-1) nested up to five deep.
     _check_identity(plant_name, regime, seed=3, n_states=6, errors=True, gamma=0.1)
