@@ -3,6 +3,8 @@
 from __future__ import annotations
 
 import functools
+import hashlib
+import json
 import warnings
 
 import sympy as sp
@@ -345,6 +347,33 @@ class StrictFeedbackModel:
                 "b_sign": list(self.b_sign), "phi0": text(self.phi0),
                 "delta": text(self.delta), "psi": text(self.psi),
                 "phi_xi": text(self.phi_xi)}
+
+    def structure_text(self):
+        """The model's structure as canonical text: what :meth:`structure_key` digests.
+
+        :meth:`describe` (every symbol, with its assumptions, and every
+        expression of the declaration, by ``sympy.srepr``) without the
+        ``name``, a label, as JSON with sorted keys.
+        """
+        described = {k: v for k, v in self.describe().items() if k != "name"}
+        return json.dumps({"StrictFeedbackModel": 1, **described}, sort_keys=True)
+
+    def structure_key(self):
+        """A digest of the model's structure, the same in every process.
+
+        Two models have the same key exactly when their declarations are
+        equal (symbols, assumptions, expressions, signs; the ``name`` aside),
+        whatever the objects. The design's disk cache, the generated code
+        of the controller and the studies' fingerprints are keyed by it, so
+        a changed model never meets a design derived for another.
+
+        Returns
+        -------
+        str
+            32 hexadecimal digits (a truncated SHA-256 of
+            :meth:`structure_text`).
+        """
+        return hashlib.sha256(self.structure_text().encode()).hexdigest()[:32]
 
     def __repr__(self):
         return (f"StrictFeedbackModel(name={self.name!r}, rho={self.rho}, "

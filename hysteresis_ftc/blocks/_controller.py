@@ -26,17 +26,27 @@ _CALLER = "backstepping_controller"
 def _symbolic_form(model, gain_expr):
     """(5)-(11) and the exact command rate for code generation.
 
-    Parameters: ``c`` then ``Gamma`` (row-major); ``g`` and ``g'`` are the
-    gain's expression in time.
+    The design's straight-line program in canonical symbols: its named
+    quantities become the temporaries ``_C<k>`` (the first two are the
+    gain ``g`` and its rate ``g'``, as expressions of time), the inputs
+    ``_U<k>``, the parameters ``c`` then ``Gamma`` (row-major) ``_P<k>``.
+    Returns ``(outputs, None, assignments)``.
     """
     design = design_backstepping(model)
     U = cg.input_symbols(len(design.input_symbols))
     P = cg.param_symbols(len(design.c) + len(design.Gamma))
+    lines = design.program.lines(design.output_names)
+    C = [sp.Symbol(f"_C{k}", real=True) for k in range(len(lines) + 2)]
     g = gain_expr.xreplace({sp.Symbol("t"): cg.T})
     canon = dict(zip(design.input_symbols, U))
     canon.update(zip([*design.c, *design.Gamma], P))
-    canon.update({model.t: cg.T, design.g: g, design.g_dot: sp.diff(g, cg.T)})
-    return [sp.sympify(e).xreplace(canon) for e in design.controller_outputs], None
+    canon.update({model.t: cg.T, design.g: C[0], design.g_dot: C[1]})
+    assignments = [(C[0], g), (C[1], sp.diff(g, cg.T))]
+    for k, (name, expr) in enumerate(lines, start=2):
+        assignments.append((C[k], expr.xreplace(canon)))
+        canon[name] = C[k]
+    outputs = [sp.sympify(e).xreplace(canon) for e in design.output_names]
+    return outputs, None, assignments
 
 
 #: The controller's numeric parameters; its derivation is its own (``_design``).
@@ -58,18 +68,22 @@ PARAMS = (
      ":mod:`hysteresis_ftc.gains`."),
     ("jacobian", '{"auto", "symbolic", "differences"}',
      "How the block's Jacobian (for the stiff solvers of "
-     ":func:`hysteresis_ftc.simulate`) is formed: ``\"symbolic\"`` derives and "
-     "compiles it exactly, once per model, at a cost that grows steeply with "
-     "``rho`` (measured: about 2 s for ``rho = 2``, 6 s for ``rho = 3``, 5 min for "
-     "``rho = 4``); ``\"differences\"`` takes central differences of the compiled "
-     "command and rate functions (no set-up, about 2 n_inputs evaluations each "
-     "time). ``\"auto\"`` is symbolic for ``rho <= 2``.")])
+     ":func:`hysteresis_ftc.simulate` on the ``\"python\"`` back end) is formed: "
+     "``\"symbolic\"`` derives it exactly from the design's program (one reverse "
+     "sweep per output) and compiles it, once per model, on its first use, at a "
+     "cost that grows with ``rho`` (measured: under 0.2 s up to ``rho = 3``, "
+     "0.4-0.9 s at ``rho = 4``, 3-6 s at ``rho = 6``); ``\"differences\"`` takes "
+     "central differences of the compiled command and rate functions (no set-up, "
+     "about 2 n_inputs evaluations each time). ``\"auto\"`` is symbolic for "
+     "``rho <= 4``.")])
 def backstepping_controller(model, *, name="controller", c=None, Gamma=1.0,
                             gain="bounded", jacobian="auto"):
     """Adaptive backstepping controller of the paper, (5)-(11).
 
     The stabilising functions, regressors and tuning functions are derived
-    symbolically for ``model`` (once, cached) and compiled to scalar code.
+    for ``model`` as a straight-line program (once per structure, cached on
+    disk; see :func:`~hysteresis_ftc.design_backstepping`), from which the
+    loop's generated code and, on first use, scalar Python code are made.
     The final stabilising function (8) carries the three high-gain terms
     ``-exp(f) z_rho``, ``-exp(f) delta^2 z_rho`` and
     ``-exp(f) sum beta_j^2 z_rho`` against the disturbance, the modelling
@@ -99,7 +113,15 @@ def backstepping_controller(model, *, name="controller", c=None, Gamma=1.0,
     gain = _gains.by_name(gain, caller=_CALLER)
 
     design = design_backstepping(model)
-    command, rate = design.command_function, design.rate_function
+
+    # Python functions of the program, made on first use only (the "numba"
+    # back end generates its own code from the same program).
+    def command(*args):
+        return design.command_function(*args)
+
+    def rate(*args):
+        return design.rate_function(*args)
+
     consts = [*c.tolist(), *Gamma.reshape(-1).tolist()]
     n_first = rho + nz + q + (m + 1) + (rho + 2)
     g_value, g_rate = gain.value, gain.rate
@@ -131,7 +153,7 @@ def backstepping_controller(model, *, name="controller", c=None, Gamma=1.0,
 
     if jacobian not in ("auto", "symbolic", "differences"):
         fail(_CALLER, "jacobian", "one of 'auto', 'symbolic', 'differences'", jacobian)
-    symbolic = jacobian == "symbolic" or (jacobian == "auto" and rho <= 2)
+    symbolic = jacobian == "symbolic" or (jacobian == "auto" and rho <= 4)
     no_x, no_xu, no_y = np.zeros((0, 0)), np.zeros((0, n_in)), np.zeros((n_out, 0))
 
     def jacobian_symbolic(t, xs, us):
@@ -159,7 +181,7 @@ def backstepping_controller(model, *, name="controller", c=None, Gamma=1.0,
                 Stage(tuple(range(m, 2 * m)), tuple(range(n_in)), rate_stage,
                       v_rate_stage)),
         jacobian=jacobian_symbolic if symbolic else jacobian_differences, name=name,
-        symbolic=cg.Symbolic(key=("backstepping_controller", model, gain.expr),
+        symbolic=cg.Symbolic(key=("backstepping_controller", design.key, gain.expr),
                              params=tuple(consts),
                              build=functools.partial(_symbolic_form, model, gain.expr)))
 
