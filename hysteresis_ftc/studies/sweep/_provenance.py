@@ -157,7 +157,7 @@ def _canonical(obj):
     return json.dumps(describe_value(obj), sort_keys=True, separators=(",", ":"))
 
 
-def run_fingerprint(spec, *, solver=None, functions=()):
+def run_fingerprint(spec, *, solver=None, functions=(), model=None):
     """The fingerprint of the rows a specification makes: 16 hex digits.
 
     Parameters
@@ -170,8 +170,14 @@ def run_fingerprint(spec, *, solver=None, functions=()):
     functions : sequence of callables
         The user's metric functions and loop factory, whose code counts too:
         a function changed between two sessions changes the fingerprint.
+    model : StrictFeedbackModel, optional
+        The loop's model, counted by its
+        :meth:`~hysteresis_ftc.StrictFeedbackModel.structure_key`, the key
+        its design and its generated code are cached by.
     """
     body = {k: spec.get(k) for k in ROW_KEYS}
+    if model is not None:
+        body["model"] = model.structure_key()
     body["solver"] = solver
     body["code"] = sorted(callable_id(f) for f in functions)
     return _sha(_canonical(body))[:16]
