@@ -337,7 +337,7 @@ def simulate(system, t_final, *, initial=None, n_points=1001, method="LSODA",
     max_steps : int, >= 1, default=50000
         Limit on the solver's accepted steps over the whole horizon (the
         paper's 10 s cases take about 6000 with LSODA). A run that needs more
-        has stalled, as under the literal gain (NOTES.md item 3), and stops
+        has stalled, as under the literal gain (Theory, item 3), and stops
         with :class:`SimulationError` instead of grinding on.
     timeout : float, > 0 or None, default=120.0
         Wall-clock limit in seconds, a second guard against hanging.
