@@ -254,7 +254,9 @@ def _diff_term(term, u):
             return sp.Mul(*args[:hits[0]], *args[hits[0] + 1:])
     elif term == u:
         return sp.Integer(1)
-    return sp.diff(term, u)
+    # a discontinuous robust term (sign) differentiates to zero where it has
+    # a derivative; its impulse at the switch is no value to compute
+    return sp.diff(term, u).replace(sp.DiracDelta, lambda *args: sp.Integer(0))
 
 
 def _inline(expr):
@@ -282,16 +284,39 @@ class _Derivation:
     k_hat_dot: tuple
     assignments: tuple
     named: dict
+    extra: tuple = ()
 
 
-def _derive(model, mode="reverse"):
+#: The variants of the last step (8): what dominates the disturbance, the
+#: modelling error and the hysteresis.
+VARIANTS = ("paper", "sign", "saturation")
+
+
+def _robust_symbols():
+    """``K_0``, the hysteresis bound ``H`` and the boundary layer ``epsilon``."""
+    return sp.symbols("K_0 H_bound epsilon_layer", positive=True)
+
+
+def _derive(model, mode="reverse", variant="paper"):
     """The tuning-function design (5)-(13) of ``model`` as a program.
 
     ``mode="forward"`` obtains the partial derivatives of ``alpha_(i-1)`` by
     one tangent sweep per variable instead of one reverse sweep (kept for
     the measurement on the Performance page; the programs are equal in
     value, the reverse one is smaller).
+
+    ``variant`` is the last step's term against the disturbance, the
+    modelling error and the hysteresis: ``"paper"``, the three high-gain
+    terms ``-g (1 + delta^2 + sum beta_j^2) z_rho`` of (8); ``"sign"``, the
+    robust term ``-K sign(z_rho)`` of the designs the paper contrasts itself
+    with, ``K = K_0 + delta + H sum |beta_j|`` built from the known bounds;
+    ``"saturation"``, the same with the boundary layer ``sat(z_rho /
+    epsilon)``. The symbols ``K_0``, ``H``, ``epsilon`` are the extra
+    parameters of the robust variants.
     """
+    if variant not in VARIANTS:
+        raise ValueError(f"The 'variant' parameter of design_backstepping must be one "
+                         f"of {list(VARIANTS)}. Got {variant!r} instead.")
     rho, q, mm, nz = model.rho, model.q, model.m, model.nz
     x, xi, t = model.x, model.xi, model.t
     yr = sp.symbols(f"y_r0:{rho + 2}")
@@ -304,8 +329,9 @@ def _derive(model, mode="reverse"):
     xi_dot = tuple(sp.symbols(f"xi_dot1:{nz + 1}")) if nz else ()
     a_hat_dot = sp.symbols(f"a_hat_dot1:{q + 1}")
     k_hat_dot = sp.symbols(f"k_hat_dot1:{mm + 2}")
+    K0, H, eps = _robust_symbols()
     own = {s.name for s in (*yr, *a_hat, *k_hat, *c, *Gamma, g, g_dot, *x_dot, *xi_dot,
-                            *a_hat_dot, *k_hat_dot)}
+                            *a_hat_dot, *k_hat_dot, K0, H, eps)}
     clash = sorted(s.name for s in (*x, *xi, t)
                    if s.name in own or s.name.startswith("_"))
     if clash:
@@ -359,9 +385,17 @@ def _derive(model, mode="reverse"):
                              sp.Integer(0)))
         if i == rho - 1:
             delta = P.let(model.delta, "delta")
-            beta_sq = P.let(sum((b**2 for b in beta), sp.Integer(0)), "beta_sq")
-            alpha_i = (alpha_i - P.let(model.phi0, "phi0") + yr[rho]
-                       - g * (1 + delta**2 + beta_sq) * z_i)
+            if variant == "paper":
+                beta_sq = P.let(sum((b**2 for b in beta), sp.Integer(0)), "beta_sq")
+                robust = g * (1 + delta**2 + beta_sq) * z_i
+            else:
+                bound = P.let(K0 + delta + H * sum((sp.Abs(b, evaluate=False) for b in beta),
+                                                   sp.Integer(0)), "K_robust")
+                switch = (sp.sign(z_i) if variant == "sign" else
+                          sp.Piecewise((z_i / eps, sp.Abs(z_i) <= eps),
+                                       (sp.sign(z_i), True)))
+                robust = bound * P.let(switch, "switch")
+            alpha_i = alpha_i - P.let(model.phi0, "phi0") + yr[rho] - robust
         z.append(z_i)
         w.append(w_i)
         tau.append(tau_i)
@@ -379,10 +413,11 @@ def _derive(model, mode="reverse"):
     uc_dot = P.jvp(uc, seeds, [f"uc_dot{j + 1}" for j in range(mm)])
     named = dict(z=z, alpha=alpha, w=w, tau=tau, omega=omega, uc=uc, uc_dot=uc_dot,
                  dalpha_da=d_a)
+    extra = {"paper": (), "sign": (K0, H), "saturation": (K0, H, eps)}[variant]
     return _Derivation(yr=yr, a_hat=a_hat, k_hat=k_hat, c=c, Gamma=tuple(Gamma),
                        g=g, g_dot=g_dot, x_dot=x_dot, xi_dot=xi_dot,
                        a_hat_dot=a_hat_dot, k_hat_dot=k_hat_dot,
-                       assignments=tuple(P.assignments), named=named)
+                       assignments=tuple(P.assignments), named=named, extra=extra)
 
 
 def _restore(model, derivation):
@@ -439,9 +474,15 @@ class BacksteppingDesign:
         ``"dalpha_da"`` (the partials of ``alpha_1 .. alpha_(rho-1)`` with
         respect to ``a_hat``).
     key : str
-        :meth:`StrictFeedbackModel.structure_key` of the model.
+        :meth:`StrictFeedbackModel.structure_key` of the model (with the
+        variant, when it is not the paper's).
     origin : {"derived", "disk"}
         Whether this process derived the program or loaded it from disk.
+    variant : str
+        The last step's term (see :data:`VARIANTS`).
+    extra : tuple of sympy.Symbol
+        The robust variants' parameters (``K_0``, ``H``, ``epsilon``), after
+        ``c`` and ``Gamma`` in :attr:`controller_args`.
     """
 
     model: object
@@ -460,6 +501,8 @@ class BacksteppingDesign:
     named: dict
     key: str = ""
     origin: str = "derived"
+    variant: str = "paper"
+    extra: tuple = ()
 
     def _tree(self, exprs):
         return self.program.expand(exprs)
@@ -504,10 +547,10 @@ class BacksteppingDesign:
         """Flat argument list of the compiled functions.
 
         :attr:`input_symbols` (in the controller block's input order), then
-        ``t, g, g_dot``, then ``c`` and ``Gamma`` (row-major).
+        ``t, g, g_dot``, then ``c``, ``Gamma`` (row-major) and :attr:`extra`.
         """
         return (self.input_symbols + [self.model.t, self.g, self.g_dot]
-                + list(self.c) + list(self.Gamma))
+                + list(self.c) + list(self.Gamma) + list(self.extra))
 
     @functools.cached_property
     def output_names(self):
@@ -633,12 +676,18 @@ def _store(key, text, derivation):
                 tmp.unlink()
 
 
-def design_backstepping(model, *, cache=True):
+def design_backstepping(model, *, cache=True, variant="paper"):
     """Derive the tuning-function design (5)-(13) for ``model``.
 
     Parameters
     ----------
     model : StrictFeedbackModel
+    variant : {"paper", "sign", "saturation"}, default="paper"
+        The last step's term against the disturbance, the modelling error
+        and the hysteresis: the paper's three high-gain terms (8), or the
+        robust term ``-K sign(z_rho)`` (with a boundary layer for
+        ``"saturation"``) of the baseline
+        :func:`~hysteresis_ftc.blocks.sign_robust_controller`.
     cache : bool, default=True
         Load the design from the disk cache when a model of the same
         structure (:meth:`StrictFeedbackModel.structure_key`) was derived
@@ -650,15 +699,18 @@ def design_backstepping(model, *, cache=True):
     -------
     BacksteppingDesign
     """
+    if variant not in VARIANTS:
+        raise ValueError(f"The 'variant' parameter of design_backstepping must be one "
+                         f"of {list(VARIANTS)}. Got {variant!r} instead.")
     text = model.structure_text()
-    key = model.structure_key()
+    key = model.structure_key() + ("" if variant == "paper" else f"-{variant}")
     with _LOCK:
         entry = _BY_KEY.get(key)
         if entry is None or entry["text"] != text:
             derivation = _load(key, text) if cache else None
             origin = "disk" if derivation is not None else "derived"
             if derivation is None:
-                derivation = _derive(model)
+                derivation = _derive(model, variant=variant)
             entry = _BY_KEY[key] = dict(
                 text=text, derivation=derivation, stored=origin == "disk",
                 program=_restore(model, derivation), origin=origin,
@@ -676,5 +728,5 @@ def design_backstepping(model, *, cache=True):
                 Gamma=sp.Matrix(model.q, model.q, list(d.Gamma)), g=d.g,
                 g_dot=d.g_dot, x_dot=d.x_dot, xi_dot=d.xi_dot, a_hat_dot=d.a_hat_dot,
                 k_hat_dot=d.k_hat_dot, program=entry["program"], named=d.named,
-                key=key, origin=entry["origin"])
+                key=key, origin=entry["origin"], variant=variant, extra=d.extra)
     return design

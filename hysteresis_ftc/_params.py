@@ -70,6 +70,9 @@ class Param:
     default_doc : str or None
         The default in words, for a ``None`` default that ``fill`` replaces
         (``"zeros"``).
+    optional : bool, default=False
+        ``None`` is a value of its own (a feature switched off): it passes
+        the check, and a study has no name for it.
     """
 
     name: str
@@ -85,6 +88,7 @@ class Param:
     initial: bool = False
     increasing: bool = False
     default_doc: str | None = None
+    optional: bool = False
 
     def __post_init__(self):
         if self.kind not in _KINDS:
@@ -109,7 +113,7 @@ class Param:
         """The numpydoc type line, without the default."""
         dom = self.domain()
         if self.kind == "real":
-            return "float" + (f", {dom}" if dom else "")
+            return ("float or None" if self.optional else "float") + (f", {dom}" if dom else "")
         if self.kind == "spd":
             return "float, sequence of floats, or SPD matrix" + (
                 f", {dom}" if dom else "")
@@ -127,6 +131,8 @@ class Param:
         :attr:`name`).
         """
         label = label or self.name
+        if value is None and self.optional:
+            return None
         if value is None and self.fill is not None:
             value = self.fill(structure)
         if self.kind == "real":
@@ -160,6 +166,8 @@ class Param:
         ``value * I``, its value when the matrix is one) and, for an order
         above one, ``"[i]"`` for each diagonal entry.
         """
+        if value is None and self.optional:
+            return []
         if self.kind == "real":
             return [("", float(value))]
         arr = np.asarray(value, dtype=float)

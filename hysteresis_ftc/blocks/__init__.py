@@ -27,6 +27,11 @@
    * - :func:`backstepping_controller`
      - states, estimates and their rates, ``yr[k]``
      - ``uc[j]``, ``uc_dot[j]``, ``z[i]``, ``alpha_rho``, ``tau[i]``, ``omega[i]``
+   * - :func:`nominal_controller`, :func:`no_high_gain_controller`,
+       :func:`sign_robust_controller`
+     - as the controller (the nominal one without estimates)
+     - ``uc[j]``, ``uc_dot[j]``, ... (baselines; the nominal one gives no
+       ``tau``, ``omega``)
    * - :func:`adaptive_laws`
      - ``tau[i]``, ``omega[i]``, ``z_rho``
      - ``a_hat[i]``, ``k_hat[i]``, ``a_hat_dot[i]``, ``k_hat_dot[i]``
@@ -41,6 +46,9 @@
 from ._actuator_lag import actuator_lag as actuator_lag
 from ._adaptive_laws import adaptive_laws as adaptive_laws
 from ._backlash_like import backlash_like_actuator as backlash_like_actuator
+from ._baselines import (no_high_gain_controller as no_high_gain_controller,
+                         nominal_controller as nominal_controller,
+                         sign_robust_controller as sign_robust_controller)
 from ._bouc_wen import bouc_wen_actuator as bouc_wen_actuator
 from ._controller import backstepping_controller as backstepping_controller
 from ._equations import equations_block as equations_block
@@ -58,8 +66,11 @@ __all__ = [
     "bouc_wen_actuator",
     "equations_block",
     "failure_switch",
+    "no_high_gain_controller",
+    "nominal_controller",
     "plant",
     "prandtl_ishlinskii_actuator",
+    "sign_robust_controller",
     "reference",
     "PartialLoss",
     "Stuck",

@@ -18,35 +18,189 @@ from .._law import factory
 from .._params import Param, check_values
 from .._validation import check_name, fail
 
-__all__ = ["backstepping_controller"]
+__all__ = ["backstepping_controller", "controller_block", "PARAMS"]
 
 _CALLER = "backstepping_controller"
 
 
-def _symbolic_form(model, gain_expr):
+def _symbolic_form(model, gain_expr, variant, fixed, keep):
     """(5)-(11) and the exact command rate for code generation.
 
     The design's straight-line program in canonical symbols: its named
     quantities become the temporaries ``_C<k>`` (the first two are the
-    gain ``g`` and its rate ``g'``, as expressions of time), the inputs
-    ``_U<k>``, the parameters ``c`` then ``Gamma`` (row-major) ``_P<k>``.
-    Returns ``(outputs, None, assignments)``.
+    gain ``g`` and its rate ``g'``, as expressions of time), the block's
+    inputs ``_U<k>``, the parameters ``c``, ``Gamma`` (row-major), the
+    variant's extra ones, then the values of the fixed inputs ``_P<k>``
+    (a fixed rate is zero). Returns ``(outputs, None, assignments)``.
     """
-    design = design_backstepping(model)
-    U = cg.input_symbols(len(design.input_symbols))
-    P = cg.param_symbols(len(design.c) + len(design.Gamma))
+    design = design_backstepping(model, variant=variant)
+    free = [k for k in range(len(design.input_symbols)) if k not in fixed]
+    held = [k for k in sorted(fixed) if fixed[k] is not None]
+    U = cg.input_symbols(len(free))
+    n_p = len(design.c) + len(design.Gamma) + len(design.extra)
+    P = cg.param_symbols(n_p + len(held))
     lines = design.program.lines(design.output_names)
     C = [sp.Symbol(f"_C{k}", real=True) for k in range(len(lines) + 2)]
     g = gain_expr.xreplace({sp.Symbol("t"): cg.T})
-    canon = dict(zip(design.input_symbols, U))
-    canon.update(zip([*design.c, *design.Gamma], P))
+    inputs = design.input_symbols
+    canon = {inputs[k]: u for k, u in zip(free, U)}
+    canon.update({inputs[k]: P[n_p + i] for i, k in enumerate(held)})
+    canon.update({inputs[k]: sp.Integer(0) for k in fixed if fixed[k] is None})
+    canon.update(zip([*design.c, *design.Gamma, *design.extra], P))
     canon.update({model.t: cg.T, design.g: C[0], design.g_dot: C[1]})
     assignments = [(C[0], g), (C[1], sp.diff(g, cg.T))]
     for k, (name, expr) in enumerate(lines, start=2):
         assignments.append((C[k], expr.xreplace(canon)))
         canon[name] = C[k]
-    outputs = [sp.sympify(e).xreplace(canon) for e in design.output_names]
+    outputs = [sp.sympify(design.output_names[k]).xreplace(canon) for k in keep]
     return outputs, None, assignments
+
+
+def _vec(base, n):
+    return [f"{base}[{i}]" for i in range(n)]
+
+
+def controller_block(model, *, name, factory, consts, gain, jacobian, variant="paper",
+                     fixed=None, keep=None, info=None):
+    """A block of the design of ``model``: the paper's controller or a baseline.
+
+    Parameters
+    ----------
+    model : StrictFeedbackModel
+    name, factory : str
+        The block's name, and the public factory's for its record.
+    consts : sequence of float
+        ``c``, ``Gamma`` (row-major) and the variant's extra parameters.
+    gain : HighGain
+    jacobian : {"auto", "symbolic", "differences"}
+    variant : str, default="paper"
+        The design's last step (see :func:`~hysteresis_ftc.design_backstepping`).
+    fixed : dict, optional
+        Inputs of the paper's controller that the block does not read, by
+        name (``"a_hat[0]"``): a value (a frozen estimate, passed to the code
+        as a parameter) or ``None`` (a rate that is zero).
+    keep : sequence of int, optional
+        The design's outputs (``uc, uc_dot, z, alpha_rho, tau, omega``) the
+        block gives; all by default.
+    info : dict, optional
+        More entries of the block's record.
+
+    Returns
+    -------
+    control.NonlinearIOSystem
+    """
+    rho, q, m, nz = model.rho, model.q, model.m, model.nz
+    design = design_backstepping(model, variant=variant)
+    all_inputs = (_vec("x", rho) + _vec("xi", nz) + _vec("a_hat", q) + _vec("k_hat", m + 1)
+                  + _vec("yr", rho + 2) + _vec("x_dot", rho) + _vec("xi_dot", nz)
+                  + _vec("a_hat_dot", q) + _vec("k_hat_dot", m + 1))
+    fixed = {all_inputs.index(k): v for k, v in (fixed or {}).items()}
+    n_all = len(design.input_symbols)
+    n_out_all = 3 * m + rho + 2 + q
+    keep = list(range(n_out_all)) if keep is None else list(keep)
+    free = [k for k in range(n_all) if k not in fixed]
+    held = [k for k in sorted(fixed) if fixed[k] is not None]
+    full = [0.0] * n_all
+    for k, value in fixed.items():
+        full[k] = 0.0 if value is None else float(value)
+    consts = [float(v) for v in consts]
+    n_first_all = rho + nz + q + (m + 1) + (rho + 2)
+    first = [i for i, k in enumerate(free) if k < n_first_all]
+    g_value, g_rate = gain.value, gain.rate
+
+    def expand(us):
+        args = list(full)
+        for k, u in zip(free, us):
+            args[k] = u
+        return args
+
+    # the design's order of outputs: command outputs (all but uc_dot), then uc_dot
+    command_out = list(range(m)) + list(range(2 * m, n_out_all))
+    pick_command = [command_out.index(k) for k in keep if k in command_out]
+    rate_keep = [k for k in keep if m <= k < 2 * m]
+
+    def command_stage(t, xs, us):
+        values = design.command_function(*expand(us), t, g_value(t), g_rate(t), *consts)
+        return [values[i] for i in pick_command]
+
+    def rate_stage(t, xs, us):
+        values = design.rate_function(*expand(us), t, g_value(t), g_rate(t), *consts)
+        return [values[k - m] for k in rate_keep]
+
+    def vexpand(t, us):
+        args = [np.full(np.shape(t), v) for v in full]
+        for k, u in zip(free, us):
+            args[k] = u
+        return args
+
+    def v_command_stage(t, xs, us):
+        values = design.vectorized_functions[0](*vexpand(t, us), t, gain.values(t),
+                                                gain.rates(t), *consts)
+        return [values[i] for i in pick_command]
+
+    def v_rate_stage(t, xs, us):
+        values = design.vectorized_functions[1](*vexpand(t, us), t, gain.values(t),
+                                                gain.rates(t), *consts)
+        return [values[k - m] for k in rate_keep]
+
+    position = {k: i for i, k in enumerate(keep)}
+    command_pos = [position[k] for k in keep if k in command_out]
+    rate_pos = [position[k] for k in rate_keep]
+    n_out, n_in = len(keep), len(free)
+
+    def output(t, x, u, params):
+        ul = u.tolist()
+        y = np.empty(n_out)
+        y[command_pos] = command_stage(t, (), ul)
+        y[rate_pos] = rate_stage(t, (), ul)
+        return y
+
+    if jacobian not in ("auto", "symbolic", "differences"):
+        fail(factory, "jacobian", "one of 'auto', 'symbolic', 'differences'", jacobian)
+    symbolic = jacobian == "symbolic" or (jacobian == "auto" and rho <= 4)
+    no_x, no_xu, no_y = np.zeros((0, 0)), np.zeros((0, n_in)), np.zeros((n_out, 0))
+    design_rows = [command_out.index(k) if k in command_out else len(command_out) + k - m
+                   for k in keep]
+
+    def jacobian_symbolic(t, xs, us):
+        J = np.array(design.jacobian_function(*expand(us), t, g_value(t), g_rate(t),
+                                              *consts),
+                     dtype=float).reshape(n_out_all, n_all)
+        return no_x, no_xu, no_y, J[np.ix_(keep, free)]
+
+    def jacobian_differences(t, xs, us):
+        g, gd = g_value(t), g_rate(t)
+        Hu = np.empty((n_out, n_in))
+        for i in range(n_in):
+            h = 1e-6 * (1.0 + abs(us[i]))
+            up, down = list(us), list(us)
+            up[i] += h
+            down[i] -= h
+            hi = (design.command_function(*expand(up), t, g, gd, *consts)
+                  + design.rate_function(*expand(up), t, g, gd, *consts))
+            lo = (design.command_function(*expand(down), t, g, gd, *consts)
+                  + design.rate_function(*expand(down), t, g, gd, *consts))
+            Hu[:, i] = (np.asarray(hi)[design_rows] - np.asarray(lo)[design_rows]) / (2 * h)
+        return no_x, no_xu, no_y, Hu
+
+    fixed_key = tuple(sorted((k, v is None) for k, v in fixed.items()))
+    symbolic_form = cg.Symbolic(
+        key=("backstepping_controller", design.key, gain.expr, fixed_key, tuple(keep)),
+        params=(*consts, *(full[k] for k in held)),
+        build=functools.partial(_symbolic_form, model, gain.expr, variant, fixed,
+                                tuple(keep)))
+    stages = [Stage(tuple(command_pos), tuple(first), command_stage, v_command_stage)]
+    if rate_pos:
+        stages.append(Stage(tuple(rate_pos), tuple(range(n_in)), rate_stage, v_rate_stage))
+    kernel = Kernel(stages=tuple(stages),
+                    jacobian=jacobian_symbolic if symbolic else jacobian_differences,
+                    name=name, symbolic=symbolic_form)
+    all_outputs = (_vec("uc", m) + _vec("uc_dot", m) + _vec("z", rho) + ["alpha_rho"]
+                   + _vec("tau", q) + _vec("omega", m + 1))
+    sys = ct.nlsys(None, output, name=name, inputs=[all_inputs[k] for k in free],
+                   outputs=[all_outputs[k] for k in keep])
+    return attach(sys, factory=factory, kernel=kernel,
+                  params=dict(model=model, gain=gain, jacobian=jacobian, **(info or {})))
 
 
 #: The controller's numeric parameters; its derivation is its own (``_design``).
@@ -107,94 +261,10 @@ def backstepping_controller(model, *, name="controller", c=None, Gamma=1.0,
     if not isinstance(model, StrictFeedbackModel):
         fail(_CALLER, "model", "a StrictFeedbackModel", model, TypeError)
     name = check_name(_CALLER, name)
-    rho, q, m, nz = model.rho, model.q, model.m, model.nz
     checked = check_values(_CALLER, PARAMS, dict(c=c, Gamma=Gamma), model)
     c, Gamma = checked["c"], checked["Gamma"]
     gain = _gains.by_name(gain, caller=_CALLER)
 
-    design = design_backstepping(model)
-
-    # Python functions of the program, made on first use only (the "numba"
-    # back end generates its own code from the same program).
-    def command(*args):
-        return design.command_function(*args)
-
-    def rate(*args):
-        return design.rate_function(*args)
-
-    consts = [*c.tolist(), *Gamma.reshape(-1).tolist()]
-    n_first = rho + nz + q + (m + 1) + (rho + 2)
-    g_value, g_rate = gain.value, gain.rate
-
-    def command_stage(t, xs, us):
-        return command(*us, t, g_value(t), g_rate(t), *consts)
-
-    def rate_stage(t, xs, us):
-        return rate(*us, t, g_value(t), g_rate(t), *consts)
-
-    def vargs(t, us):
-        return [*us, t, gain.values(t), gain.rates(t), *consts]
-
-    def v_command_stage(t, xs, us):
-        return design.vectorized_functions[0](*vargs(t, us))
-
-    def v_rate_stage(t, xs, us):
-        return design.vectorized_functions[1](*vargs(t, us))
-
-    n_out = 3 * m + rho + 2 + q
-    n_in = n_first + rho + nz + q + m + 1
-    order = list(range(m)) + list(range(2 * m, n_out)) + list(range(m, 2 * m))
-
-    def output(t, x, u, params):
-        ul = u.tolist()
-        y = np.empty(n_out)
-        y[order] = command_stage(t, (), ul) + rate_stage(t, (), ul)
-        return y
-
-    if jacobian not in ("auto", "symbolic", "differences"):
-        fail(_CALLER, "jacobian", "one of 'auto', 'symbolic', 'differences'", jacobian)
-    symbolic = jacobian == "symbolic" or (jacobian == "auto" and rho <= 4)
-    no_x, no_xu, no_y = np.zeros((0, 0)), np.zeros((0, n_in)), np.zeros((n_out, 0))
-
-    def jacobian_symbolic(t, xs, us):
-        Hu = np.array(design.jacobian_function(*us, t, g_value(t), g_rate(t), *consts),
-                      dtype=float).reshape(n_out, n_in)
-        return no_x, no_xu, no_y, Hu
-
-    def jacobian_differences(t, xs, us):
-        g, gd = g_value(t), g_rate(t)
-        Hu = np.empty((n_out, n_in))
-        for k in range(n_in):
-            h = 1e-6 * (1.0 + abs(us[k]))
-            up, down = list(us), list(us)
-            up[k] += h
-            down[k] -= h
-            Hu[order, k] = (np.subtract(command(*up, t, g, gd, *consts)
-                                        + rate(*up, t, g, gd, *consts),
-                                        command(*down, t, g, gd, *consts)
-                                        + rate(*down, t, g, gd, *consts)) / (2 * h))
-        return no_x, no_xu, no_y, Hu
-
-    kernel = Kernel(
-        stages=(Stage(tuple(order[: n_out - m]), tuple(range(n_first)),
-                      command_stage, v_command_stage),
-                Stage(tuple(range(m, 2 * m)), tuple(range(n_in)), rate_stage,
-                      v_rate_stage)),
-        jacobian=jacobian_symbolic if symbolic else jacobian_differences, name=name,
-        symbolic=cg.Symbolic(key=("backstepping_controller", design.key, gain.expr),
-                             params=tuple(consts),
-                             build=functools.partial(_symbolic_form, model, gain.expr)))
-
-    def vec(base, n):
-        return [f"{base}[{i}]" for i in range(n)]
-
-    inputs = (vec("x", rho) + vec("xi", nz) + vec("a_hat", q) + vec("k_hat", m + 1)
-              + vec("yr", rho + 2) + vec("x_dot", rho) + vec("xi_dot", nz)
-              + vec("a_hat_dot", q) + vec("k_hat_dot", m + 1))
-    outputs = (vec("uc", m) + vec("uc_dot", m) + vec("z", rho) + ["alpha_rho"]
-               + vec("tau", q) + vec("omega", m + 1))
-    sys = ct.nlsys(None, output, name=name, inputs=inputs, outputs=outputs,
-                   )
-    return attach(sys, factory="backstepping_controller", kernel=kernel,
-                  params=dict(model=model, c=c, Gamma=Gamma, gain=gain,
-                              jacobian=jacobian))
+    return controller_block(model, name=name, factory=_CALLER,
+                            consts=[*c.tolist(), *Gamma.reshape(-1).tolist()], gain=gain,
+                            jacobian=jacobian, info=dict(c=c, Gamma=Gamma))

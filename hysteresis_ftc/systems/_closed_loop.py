@@ -129,6 +129,7 @@ def closed_loop(model, *, a=None, b=None, eta=None, d=None, x0=None, xi0=None,
     with as_caller(_CALLER, _OWN_NAMES):
         sys_plant = blocks.plant(model, a=a, b=b, eta=eta, d=d, x0=x0, xi0=xi0)
         ctrl, Gamma = _controller(model, controller, c, gain, Gamma)
+        _check_simulable(ctrl, actuator_blocks, lag)
         syslist = [sys_plant, ctrl]
         if _adapts(ctrl, model):
             syslist.append(blocks.adaptive_laws(model, Gamma=Gamma, Gamma_k=Gamma_k,
@@ -322,6 +323,19 @@ def _controller(model, controller, c, gain, Gamma):
                  f"functions use {np.asarray(recorded).tolist()})", Gamma)
         Gamma = recorded
     return controller, 1.0 if Gamma is None else Gamma
+
+
+def _check_simulable(controller, actuators, lag):
+    """Refuse a discontinuous command fed, without a lag, to an actuator reading its rate."""
+    if not (block_info(controller) or {}).get("params", {}).get("discontinuous"):
+        return
+    rated = [a.name for a in actuators if "uc_dot" in a.input_labels]
+    if lag is None and rated:
+        fail(_CALLER, "lag", "a time constant > 0 with a discontinuous controller: its "
+             "command jumps with sign(z_rho), so its rate is a Dirac impulse that the "
+             f"actuators reading uc_dot ({', '.join(rated)}) cannot be driven by; give "
+             "lag=tau (a physical actuator bandwidth) or the controller a boundary "
+             "layer", lag)
 
 
 def _adapts(controller, model):
