@@ -13,8 +13,8 @@ from ._registry import (describe as describe, load_builtin as load_builtin,
                         names as names, run_builtin as run_builtin,
                         spec_path as spec_path)
 
-MODULES = ("actuator_lag", "adaptation_gain", "case3_robustness", "gain_readings",
-           "hysteresis_models", "sampled_data")
+MODULES = ("actuator_lag", "adaptation_gain", "case3_robustness", "controller_comparison",
+           "gain_readings", "hysteresis_models", "sampled_data")
 
 __all__ = ["describe", "load_builtin", "names", "run_builtin", "spec_path", *MODULES]
 

@@ -24,12 +24,15 @@ import sympy as sp
 
 from ... import blocks, failures as _failures
 
-__all__ = ["MODELS", "KINDS", "import_ref", "actuator_from_spec", "actuators_from_spec",
-           "failures_from_spec"]
+__all__ = ["MODELS", "CONTROLLERS", "KINDS", "import_ref", "actuator_from_spec",
+           "actuators_from_spec", "controller_from_spec", "failures_from_spec"]
 
 #: Actuator models of the hysteresis library, by the name a study file uses.
 MODELS = {name[:-len("_actuator")]: getattr(blocks, name) for name in blocks.__all__
           if name.endswith("_actuator")}
+#: Controllers (the paper's and the baselines), by the name a study file uses.
+CONTROLLERS = {name[:-len("_controller")]: getattr(blocks, name) for name in blocks.__all__
+               if name.endswith("_controller")}
 #: Failure classes, by the name a study file uses.
 KINDS = {name: getattr(_failures, name) for name in _failures.__all__
          if inspect.isclass(getattr(_failures, name))
@@ -80,6 +83,29 @@ def actuators_from_spec(spec, m):
         raise ValueError(f"actuators must be a table or an array of m = {m} tables; "
                          f"got {spec!r}")
     return [actuator_from_spec(s, j) for j, s in enumerate(spec)]
+
+
+def controller_from_spec(spec, model):
+    """The controller block of a table ``{model = ..., <keywords>}``.
+
+    ``model`` is a controller of :mod:`hysteresis_ftc.blocks` without its
+    ``_controller`` suffix (``"backstepping"``, the paper's; ``"nominal"``,
+    ``"no_high_gain"``, ``"sign_robust"``) or a ``"module:function"`` called
+    with the plant model and ``name="controller"``.
+    """
+    if not isinstance(spec, dict) or "model" not in spec:
+        raise ValueError(f"a controller must be a table with a 'model' key and the "
+                         f"controller's keywords; got {spec!r}")
+    kind = spec["model"]
+    if kind in CONTROLLERS:
+        make = CONTROLLERS[kind]
+    elif isinstance(kind, str) and ":" in kind:
+        make = import_ref(kind, "the controller")
+    else:
+        raise ValueError(f"the controller must be one of {sorted(CONTROLLERS)} or a "
+                         f"'module:function'; got {kind!r}")
+    kwargs = {k: v for k, v in spec.items() if k != "model"}
+    return make(model, name="controller", **kwargs)
 
 
 def _failure(spec):

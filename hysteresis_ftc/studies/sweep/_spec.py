@@ -150,8 +150,8 @@ def parse(data, source="<spec>"):
     if "expected_failures" in st:
         out["study"]["expected_failures"] = _expected_failures(c, st["expected_failures"])
 
-    lp = c.table(data["loop"], "loop", ("case", "factory", "gain", "set", "actuators",
-                                        "failures", "choices"))
+    lp = c.table(data["loop"], "loop", ("case", "factory", "gain", "set", "lag",
+                                        "actuators", "failures", "controller", "choices"))
     loop = {}
     if ("case" in lp) == ("factory" in lp):
         c.error("loop.case", "or 'loop.factory' is required (exactly one of them)")
@@ -190,7 +190,15 @@ def parse(data, source="<spec>"):
             c.error("loop.failures", f"must be an array with one entry per actuator; got "
                     f"{lp['failures']!r}")
         loop["failures"] = lp["failures"]
-    choices = c.table(lp.get("choices", {}), "loop.choices", ("actuators", "failures"))
+    if "lag" in lp:
+        loop["lag"] = c.number("loop.lag", lp["lag"], low=0)
+    if "controller" in lp:
+        if not isinstance(lp["controller"], dict):
+            c.error("loop.controller", f"must be a table {{ model = ..., <keywords> }}; "
+                    f"got {lp['controller']!r}")
+        loop["controller"] = lp["controller"]
+    choices = c.table(lp.get("choices", {}), "loop.choices",
+                      ("actuators", "failures", "controller"))
     for keyword, alternatives in choices.items():
         key = f"loop.choices.{keyword}"
         if not isinstance(alternatives, dict) or not alternatives:

@@ -326,7 +326,7 @@ class Study:
         refused (:class:`~hysteresis_ftc.studies.sweep.ForeignResultsError`).
         """
         return run_fingerprint(self.spec(), solver=self.solver_options(),
-                               functions=self.code())
+                               functions=self.code(), model=self.loop.model)
 
     def metric_names(self):
         """``(names, open_ended)``: the metrics every run has, and whether user
@@ -416,7 +416,7 @@ class Study:
                        functions=list(self.functions))
         eng = get_engine(engine, workers=workers, scheduler=scheduler)
         code = self.code()
-        fp = run_fingerprint(spec, solver=solver, functions=code)
+        fp = run_fingerprint(spec, solver=solver, functions=code, model=self.loop.model)
         store = None
         done = {}
         session = {"id": None, "started": time.time(), "host": socket.gethostname(),
@@ -588,14 +588,17 @@ def _with_objects(c, loop, lp):
     """``loop`` with the actuators, failures and choices of the ``[loop]`` table."""
     m = loop.model.m
     convert = {"actuators": _objects.actuators_from_spec,
-               "failures": _objects.failures_from_spec}
+               "failures": _objects.failures_from_spec,
+               "controller": lambda spec, m: _objects.controller_from_spec(spec, loop.model)}
     overrides, choices = {}, {}
-    for keyword in ("actuators", "failures"):
+    for keyword in ("actuators", "failures", "controller"):
         if keyword in lp:
             try:
                 overrides[keyword] = convert[keyword](lp[keyword], m)
             except (TypeError, ValueError) as exc:
                 c.error(f"loop.{keyword}", f"is not usable: {exc}")
+    if "lag" in lp:
+        overrides["lag"] = lp["lag"]
     for keyword, alternatives in lp.get("choices", {}).items():
         choices[keyword] = {}
         for name, value in alternatives.items():
