@@ -10,6 +10,8 @@ import scipy.integrate
 
 from . import _memory
 from ._compile import BACKENDS, CompiledLoop, first_nonfinite
+from ._fixed_step import FixedStepRK4
+from ._solver_names import METHODS, SCIPY_METHODS
 from ._initial_state import initial_state
 from ._meta import block_info
 from ._validation import check_int, check_real, fail
@@ -17,9 +19,9 @@ from ._validation import check_int, check_real, fail
 __all__ = ["simulate", "SimulationError", "event_times", "check_solver_options"]
 
 _CALLER = "simulate"
-_SOLVERS = {name: getattr(scipy.integrate, name)
-            for name in ("LSODA", "Radau", "BDF", "RK45", "RK23", "DOP853")}
-_METHODS = tuple(_SOLVERS)
+_SOLVERS = {**{name: getattr(scipy.integrate, name) for name in SCIPY_METHODS},
+            "RK4": FixedStepRK4}
+_METHODS = METHODS
 
 
 class SimulationError(RuntimeError):
@@ -327,10 +329,15 @@ def simulate(system, t_final, *, initial=None, n_points=1001, method="LSODA",
     method : str, default="LSODA"
         A ``scipy.integrate.solve_ivp`` method. LSODA switches to a stiff
         method by itself, which the high-gain terms of (8) call for.
+        ``"RK4"`` is the classical Runge-Kutta method with the fixed step
+        ``max_step`` and no error control
+        (:class:`~hysteresis_ftc._fixed_step.FixedStepRK4`), for a
+        discontinuous controller that stalls every variable-step method.
     rtol, atol : float, > 0
         Solver tolerances.
     max_step : float, > 0, optional
-        Largest step; unbounded by default.
+        Largest step; unbounded by default. With ``method="RK4"``, the fixed
+        step, and required.
     state_bound : float, > 0, default=1e8
         The run stops with :class:`SimulationError` when any state exceeds it
         in magnitude (a finite escape or a diverging gain).
@@ -445,6 +452,9 @@ def simulate(system, t_final, *, initial=None, n_points=1001, method="LSODA",
     if max_step is not None:
         kwargs["max_step"] = check_real(_CALLER, "max_step", max_step, low=0.0,
                                         closed="neither")
+    elif method == "RK4":
+        fail(_CALLER, "max_step", "the fixed step (a float > 0) with method='RK4'",
+             max_step)
     check_horizon(system, t_final)
     grid = np.linspace(0.0, t_final, n_points)
     cuts = [e for e in event_times(system) if 0.0 < e < t_final]

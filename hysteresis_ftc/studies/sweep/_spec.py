@@ -16,9 +16,10 @@ from pathlib import Path
 
 import numpy as np
 
+from ..._solver_names import METHODS as _METHODS
+
 __all__ = ["SpecError", "Checker", "load", "parse", "qualified_key", "name_problem"]
 
-_METHODS = ("LSODA", "Radau", "BDF", "RK45", "RK23", "DOP853")
 _GAINS = ("bounded", "literal", "polynomial", "constant")
 _TABLES = ("study", "loop", "simulation", "metrics", "design", "parameters", "engine")
 _DESIGN_KEYS = {
