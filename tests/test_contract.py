@@ -67,6 +67,27 @@ FACTORIES = {
         vec("uc", 2) + vec("uc_dot", 2) + vec("z", 2) + ["alpha_rho"]
         + vec("tau", 2) + vec("omega", 3),
         []),
+    "nominal_controller": (
+        lambda model=MODEL, **kw: blocks.nominal_controller(model, **kw),
+        vec("x", 2) + vec("xi", 1) + vec("yr", 4) + vec("x_dot", 2) + vec("xi_dot", 1),
+        vec("uc", 2) + vec("uc_dot", 2) + vec("z", 2) + ["alpha_rho"],
+        []),
+    "no_high_gain_controller": (
+        lambda model=MODEL, **kw: blocks.no_high_gain_controller(model, **kw),
+        vec("x", 2) + vec("xi", 1) + vec("a_hat", 2) + vec("k_hat", 3)
+        + vec("yr", 4) + vec("x_dot", 2) + vec("xi_dot", 1) + vec("a_hat_dot", 2)
+        + vec("k_hat_dot", 3),
+        vec("uc", 2) + vec("uc_dot", 2) + vec("z", 2) + ["alpha_rho"]
+        + vec("tau", 2) + vec("omega", 3),
+        []),
+    "sign_robust_controller": (
+        lambda model=MODEL, **kw: blocks.sign_robust_controller(model, **kw),
+        vec("x", 2) + vec("xi", 1) + vec("a_hat", 2) + vec("k_hat", 3)
+        + vec("yr", 4) + vec("x_dot", 2) + vec("xi_dot", 1) + vec("a_hat_dot", 2)
+        + vec("k_hat_dot", 3),
+        vec("uc", 2) + vec("uc_dot", 2) + vec("z", 2) + ["alpha_rho"]
+        + vec("tau", 2) + vec("omega", 3),
+        []),
     "adaptive_laws": (
         lambda model=MODEL, **kw: blocks.adaptive_laws(model, **kw),
         vec("tau", 2) + vec("omega", 3) + ["z_rho"],
@@ -221,6 +242,29 @@ BAD = [
      "weights"),
     ("prandtl_ishlinskii_actuator", dict(weights=[0.5, 0.3]), ValueError, "weights"),
     ("prandtl_ishlinskii_actuator", dict(w0=[0.0, math.inf, 0.0]), ValueError, "w0"),
+    ("nominal_controller", dict(model="paper"), TypeError, "model"),
+    ("nominal_controller", dict(c=[1.0, -1.0]), ValueError, "c"),
+    ("nominal_controller", dict(a_hat0=[0.0]), ValueError, "a_hat0"),     # q = 2
+    ("nominal_controller", dict(a_hat0=[0.0, math.nan]), ValueError, "a_hat0"),
+    ("nominal_controller", dict(k_hat0=[1.0, 0.0]), ValueError, "k_hat0"),  # m + 1 = 3
+    ("nominal_controller", dict(k_hat0="abc"), TypeError, "k_hat0"),
+    ("nominal_controller", dict(gain="fast"), ValueError, "gain"),
+    ("no_high_gain_controller", dict(model=1), TypeError, "model"),
+    ("no_high_gain_controller", dict(c=[1.0]), ValueError, "c"),
+    ("no_high_gain_controller", dict(Gamma=-1.0), ValueError, "Gamma"),
+    ("no_high_gain_controller", dict(jacobian="exact"), ValueError, "jacobian"),
+    ("sign_robust_controller", dict(model=None), TypeError, "model"),
+    ("sign_robust_controller", dict(c=[0.0, 1.0]), ValueError, "c"),
+    ("sign_robust_controller", dict(Gamma=math.nan), ValueError, "Gamma"),
+    ("sign_robust_controller", dict(K0=-1.0), ValueError, "K0"),
+    ("sign_robust_controller", dict(K0="1"), TypeError, "K0"),
+    ("sign_robust_controller", dict(hysteresis_bound=-0.5), ValueError,
+     "hysteresis_bound"),
+    ("sign_robust_controller", dict(hysteresis_bound=math.inf), ValueError,
+     "hysteresis_bound"),
+    ("sign_robust_controller", dict(boundary_layer=0.0), ValueError, "boundary_layer"),
+    ("sign_robust_controller", dict(boundary_layer=-0.1), ValueError, "boundary_layer"),
+    ("sign_robust_controller", dict(boundary_layer="0.1"), TypeError, "boundary_layer"),
 ] + [(factory, dict(name=3), TypeError, "name") for factory in sorted(FACTORIES)]
 
 
