@@ -58,3 +58,25 @@ def test_case3_robustness_screens_then_ranks():
     assert set(result.sobol.parameters) == set(result.selected)
     axes = case3_robustness.plot(result)
     plt.close(axes[0].figure)
+
+
+@pytest.mark.slow
+def test_controller_comparison_separates_the_sign_from_the_smooth_controllers():
+    from hysteresis_ftc.studies import controller_comparison
+
+    controllers = ["paper", "nominal", "no_high_gain", "sign_bounds", "sign_robust",
+                   "sign_robust_layer"]
+    result = controller_comparison.run(
+        t_final=1.5, n_points=15001, engine="serial", progress=False,
+        parameters={"controller": controllers, "failures": ["case1"],
+                    "actuators": ["bouc_wen"]})
+    t = controller_comparison.table(result)
+    assert list(t.index) == controllers
+    assert (t["ok"] == 1).all()
+    # the pure sign slides and switches at the grid's limit after the first
+    # second; the smooth controllers and the boundary layer reverse a few times
+    assert t.loc["sign_robust", "chattering_u1"] > 1000
+    assert (t.drop(index="sign_robust")["chattering_u1"] < 50).all()
+    assert (t["floor_max"] < 0.1).all()
+    axes = controller_comparison.plot(result)
+    plt.close(axes[0].figure)

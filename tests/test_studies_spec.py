@@ -278,3 +278,59 @@ def test_the_fingerprint_covers_the_actuator_model_and_its_parameters():
     assert a == fp('actuators = { model = "backlash_like", alpha = 1.0, c = 3.0, B1 = 0.3 }')
     assert a != fp('actuators = { model = "backlash_like", alpha = 2.0, c = 3.0, B1 = 0.3 }')
     assert a != fp('actuators = { model = "bouc_wen" }')
+
+
+# --------------------------------------------------------------------------
+# The controller and the lag of a study file.
+# --------------------------------------------------------------------------
+
+SIGN_LAYER = ('lag = 0.001\ncontroller = { model = "sign_robust", Gamma = 0.0005, '
+              'boundary_layer = 0.01 }')
+
+
+def test_a_study_file_gives_the_controller_and_varies_its_own_parameters():
+    study = models_study(SIGN_LAYER, '"controller.K0" = [10.0, 50.0]')
+    assert {"controller.K0", "controller.boundary_layer"} <= set(study.loop.names())
+    b = _blocks(study.loop, {"controller.K0": 7.0, "adaptation.Gamma": 0.01})
+    params = block_info(b["controller"])["params"]
+    assert block_info(b["controller"])["factory"] == "sign_robust_controller"
+    assert params["K0"] == 7.0 and params["boundary_layer"] == 0.01
+    # one Gamma serves the tuning functions and the update laws
+    assert params["Gamma"][0][0] == 0.01
+    assert block_info(b["adaptation"])["params"]["Gamma"][0][0] == 0.01
+    assert block_info(b["lag1"])["params"]["tau"] == 0.001
+    result = study.run(engine="serial", progress=False)
+    assert list(result.table["status"]) == ["ok", "ok"]
+
+
+def test_a_study_file_varies_the_controller_by_name():
+    study = models_study(
+        '[loop.choices.controller]\npaper = { model = "backstepping", Gamma = 0.0005 }\n'
+        'nominal = { model = "nominal", a_hat0 = [1.5], k_hat0 = [0.4, 0.0, 0.0] }\n'
+        'no_high_gain = { model = "no_high_gain", Gamma = 0.0005 }',
+        parameters='controller = ["paper", "nominal", "no_high_gain"]')
+    built = {name: _blocks(study.loop, {"controller": name})
+             for name in ("paper", "nominal", "no_high_gain")}
+    assert "adaptation" not in built["nominal"]
+    assert block_info(built["no_high_gain"]["controller"])["factory"] == \
+        "no_high_gain_controller"
+    result = study.run(engine="serial", progress=False)
+    assert sorted(result.table["controller"]) == ["no_high_gain", "nominal", "paper"]
+    assert set(result.table["status"]) == {"ok"}
+
+
+@pytest.mark.parametrize("loop, key, pattern", [
+    ('controller = { model = "pid" }', "loop.controller", r"must be one of \['backstepping'"),
+    ('controller = 3', "loop.controller", r"must be a table"),
+    ('controller = { model = "nominal", Gamma = 1.0 }', "loop.controller",
+     r"unexpected keyword argument 'Gamma'"),
+    ('controller = { model = "sign_robust", K0 = -1.0 }', "loop.controller",
+     r"'K0' parameter of sign_robust_controller"),
+    ('controller = { model = "sign_robust", Gamma = 0.0005 }', "loop.controller",
+     r"'lag' parameter of closed_loop .*Dirac"),
+    ('lag = -1.0', "loop.lag", r"must be a number > 0"),
+    ('lag = "fast"', "loop.lag", r"must be a number"),
+])
+def test_a_bad_controller_or_lag_names_its_key(loop, key, pattern):
+    with pytest.raises(SpecError, match=re.escape(f"key {key!r}") + ".*" + pattern):
+        models_study(loop, '"plant.a[0]" = [2.0]')

@@ -154,6 +154,8 @@ def apply_parameters(kwargs, loop, values, failures=None):
             if target == "controller":
                 base = controller_changes.get(attr, base)
                 controller_changes[attr] = p.with_entry(base, index, value)
+                if attr in kw:  # Gamma: the update laws' matrix is the block's own
+                    kw[attr] = controller_changes[attr]
             else:
                 base = current.get(attr, base)
                 current[attr] = kw[attr] = p.with_entry(base, index, value)
