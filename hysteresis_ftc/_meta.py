@@ -10,7 +10,7 @@ from __future__ import annotations
 
 import numpy as np
 
-__all__ = ["attach", "block_info"]
+__all__ = ["attach", "block_info", "discontinuous_blocks"]
 
 _ATTR = "_hysteresis_ftc"
 
@@ -52,3 +52,16 @@ def attach(sys, *, factory, params, x0=(), events=(), kernel=None, declared=None
 def block_info(sys):
     """The record of :func:`attach`, or ``None`` for a foreign system."""
     return getattr(sys, _ATTR, None)
+
+
+def discontinuous_blocks(sys):
+    """The names of the blocks of ``sys`` (itself included) whose output jumps.
+
+    A block records ``discontinuous=True`` among its parameters when its
+    output is a discontinuous function of its inputs (the pure sign of
+    :func:`~hysteresis_ftc.blocks.sign_robust_controller`).
+    """
+    info = block_info(sys)
+    own = [sys.name] if (info or {}).get("params", {}).get("discontinuous") else []
+    return own + [name for sub in getattr(sys, "syslist", ())
+                  for name in discontinuous_blocks(sub)]

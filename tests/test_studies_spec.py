@@ -334,3 +334,44 @@ def test_a_study_file_varies_the_controller_by_name():
 def test_a_bad_controller_or_lag_names_its_key(loop, key, pattern):
     with pytest.raises(SpecError, match=re.escape(f"key {key!r}") + ".*" + pattern):
         models_study(loop, '"plant.a[0]" = [2.0]')
+
+
+def test_discontinuous_solver_options_apply_to_the_pure_sign_runs_only():
+    study = models_study(
+        'lag = 0.001\n[loop.choices.controller]\n'
+        'paper = { model = "backstepping", Gamma = 0.0005 }\n'
+        'sign = { model = "sign_robust", Gamma = 0.0005, K0 = 50.0 }\n'
+        '[simulation.discontinuous]\nmethod = "RK4"\nmax_step = 1e-5\nmax_steps = 100000',
+        parameters='controller = ["paper", "sign"]')
+    from hysteresis_ftc.studies.sweep._study import run_solver
+    solver = study.solver_options()
+    assert solver["discontinuous"] == {"method": "RK4", "max_step": 1e-5,
+                                       "max_steps": 100000}
+    sign = run_solver(solver, study.loop.build({"controller": "sign"}))
+    smooth = run_solver(solver, study.loop.build({"controller": "paper"}))
+    assert sign["method"] == "RK4" and sign["max_step"] == 1e-5
+    assert "method" not in smooth and "discontinuous" not in smooth
+    result = study.run(engine="serial", progress=False)
+    assert list(result.table["status"]) == ["ok", "ok"]
+
+
+@pytest.mark.parametrize("table, key, pattern", [
+    ('[simulation.discontinuous]\nmethod = "Euler"', "simulation.discontinuous.method",
+     "must be one of"),
+    ('[simulation.discontinuous]\nstep = 1e-5', "simulation.discontinuous.step",
+     "is not a known key"),
+    ('[simulation.discontinuous]\nmax_step = -1.0', "simulation.discontinuous.max_step",
+     "must be a number > 0"),
+])
+def test_bad_discontinuous_solver_options_name_their_key(table, key, pattern):
+    with pytest.raises(SpecError, match=re.escape(f"key {key!r}") + ".*" + pattern):
+        models_study(table, '"plant.a[0]" = [2.0]')
+
+
+def test_study_refuses_a_bad_discontinuous_solver_naming_it():
+    from hysteresis_ftc.studies.sweep import Grid, Loop, Study
+    for bad in ({"step": 1e-5}, "RK4", {"discontinuous": {}}):
+        with pytest.raises(ValueError, match="The 'solver' parameter of Study takes as "
+                           "'discontinuous' a dict"):
+            Study(Loop.paper(1), Grid({"plant.a[0]": [2.0]}),
+                  solver={"discontinuous": bad})

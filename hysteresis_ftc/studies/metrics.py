@@ -25,8 +25,9 @@ def chattering(signal, time, *, start=1.0, threshold=1e-3):
     smaller wiggles are not counted. Applied to an actuator output, a smooth
     command reverses about twice per period of the reference (0.95 per
     second for the paper's ``sin 3t``), while a discontinuous robust term
-    reverses at the rate of the solver's steps, limited here by the
-    response's grid (at most one reversal per two samples).
+    reverses at the rate it switches (thousands of times per second for the
+    pure sign behind a 1 ms lag), limited here by the response's grid (at
+    most one reversal per sample).
 
     Parameters
     ----------

@@ -11,7 +11,7 @@ import numpy as np
 import sympy as sp
 
 from .. import blocks
-from .._meta import attach, block_info
+from .._meta import attach, block_info, discontinuous_blocks
 from .._model import StrictFeedbackModel
 from .._validation import as_caller, check_name, check_real, check_spd, fail
 from ..failures import check_assumption_2, check_failure
@@ -327,7 +327,7 @@ def _controller(model, controller, c, gain, Gamma):
 
 def _check_simulable(controller, actuators, lag):
     """Refuse a discontinuous command fed, without a lag, to an actuator reading its rate."""
-    if not (block_info(controller) or {}).get("params", {}).get("discontinuous"):
+    if not discontinuous_blocks(controller):
         return
     rated = [a.name for a in actuators if "uc_dot" in a.input_labels]
     if lag is None and rated:

@@ -129,6 +129,23 @@ def load(source, name=None):
     return parse(data, str(path)), str(path)
 
 
+_SOLVER_KEYS = ("method", "rtol", "atol", "max_step", "timeout", "state_bound", "max_steps")
+
+
+def _solver_keys(c, table, where):
+    """The solver keywords of ``table`` (the ``[simulation]`` table or one inside it)."""
+    out = {}
+    if "method" in table:
+        out["method"] = c.string(f"{where}.method", table["method"], _METHODS)
+    for k in ("rtol", "atol", "max_step", "timeout", "state_bound"):
+        if k in table:
+            out[k] = c.number(f"{where}.{k}", table[k], low=0)
+    if "max_steps" in table:
+        out["max_steps"] = c.number(f"{where}.max_steps", table["max_steps"], low=1,
+                                    closed=True, integer=True)
+    return out
+
+
 def parse(data, source="<spec>"):
     """Validate a parsed study file and return it normalised (defaults filled)."""
     c = Checker(source)
@@ -209,19 +226,14 @@ def parse(data, source="<spec>"):
     out["loop"] = loop
 
     sim = c.table(data.get("simulation", {}), "simulation",
-                  ("t_final", "n_points", "method", "rtol", "atol", "max_step", "timeout",
-                   "state_bound", "max_steps"))
+                  ("t_final", "n_points", *_SOLVER_KEYS, "discontinuous"))
     simulation = {"t_final": c.number("simulation.t_final", sim.get("t_final", 10.0), low=0),
                   "n_points": c.number("simulation.n_points", sim.get("n_points", 1001),
                                        low=2, closed=True, integer=True)}
-    if "method" in sim:
-        simulation["method"] = c.string("simulation.method", sim["method"], _METHODS)
-    for k in ("rtol", "atol", "max_step", "timeout", "state_bound"):
-        if k in sim:
-            simulation[k] = c.number(f"simulation.{k}", sim[k], low=0)
-    if "max_steps" in sim:
-        simulation["max_steps"] = c.number("simulation.max_steps", sim["max_steps"], low=1,
-                                           closed=True, integer=True)
+    simulation.update(_solver_keys(c, sim, "simulation"))
+    if "discontinuous" in sim:
+        jumps = c.table(sim["discontinuous"], "simulation.discontinuous", _SOLVER_KEYS)
+        simulation["discontinuous"] = _solver_keys(c, jumps, "simulation.discontinuous")
     out["simulation"] = simulation
 
     met = c.table(data.get("metrics", {}), "metrics", ("window", "recovery_tol", "functions"))

@@ -12,6 +12,7 @@ from pathlib import Path
 
 import numpy as np
 
+from ..._meta import discontinuous_blocks
 from ..._simulate import SimulationError, simulate
 from . import _objects, _spec
 from ._designs import DESIGNS, Design, LocalSensitivity
@@ -25,7 +26,7 @@ __all__ = ["Study", "run_study", "load_study", "study_from_spec", "evaluate_run"
            "RunParams"]
 
 _SOLVER_KEYS = ("method", "rtol", "atol", "max_step", "timeout", "state_bound",
-                "max_steps")
+                "max_steps", "discontinuous")
 _DEFAULT_OUTPUTS = ("ise", "max_abs_e_final")
 
 
@@ -68,6 +69,16 @@ def _where(exc):
     return f"{type(exc).__name__}: {exc}{at}"
 
 
+def run_solver(solver, system):
+    """The solver keywords of one run: ``solver``, with its ``discontinuous``
+    options on top when ``system`` has a block whose output jumps."""
+    solver = dict(solver)
+    jumps = solver.pop("discontinuous", None)
+    if jumps and discontinuous_blocks(system):
+        solver.update(jumps)
+    return solver
+
+
 def evaluate_run(loop, values, *, t_final, n_points, solver, window=1.0,
                  recovery_tol=0.05, functions=()):
     """Build the loop with ``values``, simulate it and compute the metrics.
@@ -88,7 +99,9 @@ def evaluate_run(loop, values, *, t_final, n_points, solver, window=1.0,
     values : dict
         Parameter values by name.
     t_final, n_points, solver
-        Horizon, grid and the solver keywords of :func:`hysteresis_ftc.simulate`.
+        Horizon, grid and the solver keywords of :func:`hysteresis_ftc.simulate`;
+        ``solver["discontinuous"]``, if given, holds the keywords that replace
+        them for a loop with a discontinuous block (see :class:`Study`).
     window, recovery_tol
         Options of :func:`~hysteresis_ftc.studies.metrics.study_metrics`.
     functions : sequence of callables or "module:function" strings
@@ -110,6 +123,7 @@ def evaluate_run(loop, values, *, t_final, n_points, solver, window=1.0,
     try:
         system = loop.build(values)
         stage = "simulate"
+        solver = run_solver(solver, system)
         response = simulate(system, t_final, n_points=n_points, **solver)
         row["t_reached"] = float(response.time[-1])
         stage = "metrics"
@@ -220,6 +234,11 @@ class Study:
         ``state_bound``, ``max_steps`` of
         :func:`hysteresis_ftc.simulate` (its defaults otherwise; a
         :class:`LocalSensitivity` design tightens ``rtol`` and ``atol``).
+        ``discontinuous``, a dict of the same keys, replaces them in the
+        runs whose loop has a block whose output jumps (the pure sign of
+        :func:`~hysteresis_ftc.blocks.sign_robust_controller`), which stall
+        every variable-step method: ``{"method": "RK4", "max_step": 1e-5}``
+        runs those on a fixed step and leaves the others on the default.
     window : float, > 0, default=1.0
         Final window of the ``max_abs_e_final`` metric.
     recovery_tol : float, > 0, default=0.05
@@ -261,6 +280,12 @@ class Study:
         if unknown:
             raise ValueError(f"The 'solver' parameter of Study takes keys among "
                              f"{list(_SOLVER_KEYS)}. Got {sorted(unknown)} instead.")
+        jumps = solver.get("discontinuous")
+        if jumps is not None and (not isinstance(jumps, dict) or "discontinuous" in jumps
+                                  or set(jumps) - set(_SOLVER_KEYS)):
+            raise ValueError(f"The 'solver' parameter of Study takes as 'discontinuous' a "
+                             f"dict with keys among {list(_SOLVER_KEYS[:-1])}. Got "
+                             f"{jumps!r} instead.")
         self.solver = solver
         self.window, self.recovery_tol = float(window), float(recovery_tol)
         self.functions = list(functions)
