@@ -218,3 +218,15 @@ def test_boundary_layer_runs_without_a_lag():
     r = hf.simulate(_paper_loop(controller=ctrl), 1.0, n_points=201)
     assert r.success
     assert np.max(np.abs(r.outputs["e"][r.time > 0.5])) < 0.1
+
+
+def test_update_law_keywords_are_refused_for_a_controller_that_does_not_adapt():
+    p = paper.PARAMETERS
+    ctrl = blocks.nominal_controller(MODEL, c=p["c"])
+    for key, value in (("Gamma", 0.1), ("a_hat0", [1.0]), ("k_hat0", [1.0, 0.0, 0.0])):
+        with pytest.raises(ValueError, match=rf"The '{key}' parameter of closed_loop must "
+                           r"be None with a controller block that gives no tau"):
+            closed_loop(MODEL, controller=ctrl, **{key: value})
+    # the paper's case drops them itself: its Gamma is the update laws'
+    assert "adaptation" not in {s.name for s in
+                                paper.closed_loop_case(1, controller=ctrl).syslist}

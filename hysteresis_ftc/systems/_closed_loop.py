@@ -128,18 +128,21 @@ def closed_loop(model, *, a=None, b=None, eta=None, d=None, x0=None, xi0=None,
     actuator_blocks = _actuator_blocks(actuators, model.m)
     with as_caller(_CALLER, _OWN_NAMES):
         sys_plant = blocks.plant(model, a=a, b=b, eta=eta, d=d, x0=x0, xi0=xi0)
+        given = dict(Gamma=Gamma, a_hat0=a_hat0, k_hat0=k_hat0)
         ctrl, Gamma = _controller(model, controller, c, gain, Gamma)
         _check_simulable(ctrl, actuator_blocks, lag)
         syslist = [sys_plant, ctrl]
-        if _adapts(ctrl, model):
+        if adapts(ctrl, model):
             syslist.append(blocks.adaptive_laws(model, Gamma=Gamma, Gamma_k=Gamma_k,
                                                 a_hat0=a_hat0, k_hat0=k_hat0))
+        else:
+            _refuse_update_law_keywords(given)
     with as_caller(_CALLER, {"expr": "reference"}):
         syslist.insert(1, blocks.reference(
             sp.sin(3 * model.t) if reference is None else reference,
             order=model.rho + 1, t=model.t))
     iss_report = _assumption_4(model, sys_plant, iss)
-    connections = _core_connections(model, ctrl, _adapts(ctrl, model))
+    connections = _core_connections(model, ctrl, adapts(ctrl, model))
     for j, (act, failure) in enumerate(zip(actuator_blocks, failures)):
         sw = blocks.failure_switch(name=f"failure{j + 1}", failure=failure)
         syslist += [act, sw]
@@ -311,7 +314,7 @@ def _controller(model, controller, c, gain, Gamma):
              f"{sorted(_CONTROLLER_INPUTS)} (missing outputs {missing}, unknown "
              f"inputs {stray})", controller)
     reads = _bases(controller.input_labels)
-    if not _adapts(controller, model) and reads & {"a_hat", "k_hat", "a_hat_dot",
+    if not adapts(controller, model) and reads & {"a_hat", "k_hat", "a_hat_dot",
                                                     "k_hat_dot"}:
         fail(_CALLER, "controller", "a block that reads the estimates only if it gives "
              "tau, omega and z for the update laws", controller)
@@ -338,7 +341,15 @@ def _check_simulable(controller, actuators, lag):
              "layer", lag)
 
 
-def _adapts(controller, model):
+def _refuse_update_law_keywords(given):
+    """Refuse the update laws' keywords for a controller that wires none."""
+    for key, value in given.items():
+        if value is not None:
+            fail(_CALLER, key, "None with a controller block that gives no tau, omega "
+                 "and z (no update laws are wired)", value)
+
+
+def adapts(controller, model):
     """Whether the controller gives the update laws their inputs (12)-(13)."""
     outs = set(controller.output_labels)
     need = ([f"tau[{i}]" for i in range(model.q)]

@@ -27,7 +27,7 @@ import sympy as sp
 
 from .._model import StrictFeedbackModel
 from ..failures import PartialLoss, Stuck
-from ._closed_loop import closed_loop
+from ._closed_loop import adapts, closed_loop
 
 __all__ = ["model", "PARAMETERS", "TRUTH", "CASES", "failures", "closed_loop_case",
            "case_keywords"]
@@ -98,9 +98,29 @@ def closed_loop_case(case, *, gain="bounded", **overrides):
     return closed_loop(_MODEL, **case_keywords(kwargs))
 
 
-def case_keywords(kwargs):
-    """``kwargs`` without the paper controller's ``c`` and ``gain`` when a
-    ``controller`` block replaces it (they belong to its factory then)."""
-    if kwargs.get("controller") is not None:
-        kwargs = {k: v for k, v in kwargs.items() if k not in ("c", "gain")}
+def case_keywords(kwargs, model=None):
+    """The keywords of ``closed_loop`` from ``kwargs``, for a controller block.
+
+    When a ``controller`` block replaces the paper's, the paper controller's
+    ``c`` and ``gain`` are dropped (they belong to the block's factory), and
+    so are the update laws' ``Gamma``, ``Gamma_k``, ``a_hat0`` and ``k_hat0``
+    when the block does not adapt (no update laws are wired).
+
+    Parameters
+    ----------
+    kwargs : dict
+        Keywords of :func:`~hysteresis_ftc.systems.closed_loop`.
+    model : StrictFeedbackModel, optional
+        The loop's model; the paper's by default.
+
+    Returns
+    -------
+    dict
+    """
+    ctrl = kwargs.get("controller")
+    if ctrl is not None:
+        drop = {"c", "gain"}
+        if not adapts(ctrl, _MODEL if model is None else model):
+            drop |= {"Gamma", "Gamma_k", "a_hat0", "k_hat0"}
+        kwargs = {k: v for k, v in kwargs.items() if k not in drop}
     return kwargs

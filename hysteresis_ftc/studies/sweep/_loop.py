@@ -220,7 +220,7 @@ class Loop:
                 kw[keyword] = self.choices[keyword][name]
             if kw.get("controller") is None:
                 kw["gain"] = _build_gain(*self._gain)
-            system = closed_loop(self.model, **_paper.case_keywords(kw))
+            system = closed_loop(self.model, **_paper.case_keywords(kw, self.model))
             entries, aliases = loop_parameters(system)
             hit = self._systems[combo] = (
                 system, {name: (value, p) for name, value, p in entries}, aliases)
@@ -403,7 +403,7 @@ class Loop:
             kw["gain"] = _build_gain(kind, gkw, gobj)
         else:
             kw.pop("gain", None)
-        return _paper.case_keywords(kw)
+        return _paper.case_keywords(kw, self.model)
 
     def build(self, values=None):
         """A fresh closed loop with ``values`` (a dict name -> value) applied.
