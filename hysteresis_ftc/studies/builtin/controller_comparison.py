@@ -21,9 +21,8 @@ draws them.
 
 from __future__ import annotations
 
-import numpy as np
 
-from ..sweep import plot_heatmap
+from ._panels import heatmap_panels
 from ._registry import run_builtin
 
 __all__ = ["run", "table", "plot"]
@@ -95,20 +94,13 @@ def plot(result, ax=None):
     -------
     numpy.ndarray of Axes
     """
-    import matplotlib.pyplot as plt
-
     from ..sweep import StudyResult
 
-    if ax is None:
-        _, ax = plt.subplots(1, 2, figsize=(12.0, 4.4), layout="constrained")
     bw = result.table[result.table["actuators"] == "bouc_wen"]
     sub = StudyResult(name=result.name, design=result.design, table=bw,
                       parameters=("failures", "controller"), outputs=result.outputs,
                       analysis={}, spec=result.spec, version=result.version)
-    for a, metric, title in zip(ax, ("max_abs_e_final", "chattering[0]"),
-                                ("error floor: max |e| over the last second",
-                                 "chattering: reversals of u_1 per second")):
-        plot_heatmap(sub, metric, x="failures", y="controller", ax=a,
-                     log=bool(np.nanmin(bw[metric]) > 0))
-        a.set_title(title + " (Bouc-Wen actuators)")
-    return ax
+    return heatmap_panels(sub, [
+        ("max_abs_e_final", "error floor: max |e| over the last second (Bouc-Wen)"),
+        ("chattering[0]", "chattering: reversals of u_1 per second (Bouc-Wen)")],
+        x="failures", y="controller", ax=ax, figsize=(12.0, 4.4))

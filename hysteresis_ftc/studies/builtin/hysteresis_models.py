@@ -22,7 +22,7 @@ peak and total variation of the actuator outputs ``u`` and the commands
 
 from __future__ import annotations
 
-from ..sweep import plot_heatmap
+from ._panels import heatmap_panels
 from ._registry import run_builtin
 
 __all__ = ["run", "plot"]
@@ -61,13 +61,7 @@ def plot(result, ax=None):
     -------
     numpy.ndarray of Axes
     """
-    import matplotlib.pyplot as plt
-
-    if ax is None:
-        _, ax = plt.subplots(1, 2, figsize=(11.0, 4.2), layout="constrained")
-    for a, metric, title in zip(ax, ("max_abs_e_final", "u_tv[0]"),
-                                ("error floor: max |e| over the last second",
-                                 "effort: total variation of the actuator output u_1")):
-        plot_heatmap(result, metric, x="failures", y="actuators", ax=a)
-        a.set_title(title)
-    return ax
+    return heatmap_panels(result, [
+        ("max_abs_e_final", "error floor: max |e| over the last second"),
+        ("u_tv[0]", "effort: total variation of the actuator output u_1")],
+        x="failures", y="actuators", ax=ax)
