@@ -346,3 +346,23 @@ def test_the_generated_code_is_keyed_by_the_structure(cache):
     sources = [_codegen.generate_source(CompiledLoop(closed_loop(mdl, iss="off"), "python"))[0]
                for mdl in (a, b)]
     assert sources[0] == sources[1]
+
+
+def test_an_unknown_variant_of_the_last_step_is_refused_naming_it():
+    from hysteresis_ftc.systems import paper
+    with pytest.raises(ValueError, match=r"The 'variant' parameter of design_backstepping "
+                       r"must be one of \['paper', 'sign', 'saturation'\]"):
+        design_backstepping(paper.model(), variant="tanh")
+
+
+def test_the_robust_variants_are_cached_apart_and_take_their_bounds_last():
+    from hysteresis_ftc.systems import paper
+    model = paper.model()
+    plain = design_backstepping(model)
+    sign = design_backstepping(model, variant="sign")
+    sat = design_backstepping(model, variant="saturation")
+    assert plain.key != sign.key != sat.key
+    assert [s.name for s in sign.extra] == ["K_0", "H_bound"]
+    assert [s.name for s in sat.extra] == ["K_0", "H_bound", "epsilon_layer"]
+    assert sat.controller_args[-3:] == list(sat.extra)
+    assert plain.controller_args == sat.controller_args[:-3]
