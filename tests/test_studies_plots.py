@@ -47,6 +47,9 @@ def test_heatmap_hatches_failed_cells():
     assert np.ma.is_masked(z[0, 2])  # (x = 3, y = 0.1) failed
     assert z[1, 2] == pytest.approx(0.6)
     assert sum(p.get_hatch() == "xx" for p in ax.patches) == 1
+    labelled = plot_heatmap(r, annotate=True)
+    assert sorted(t.get_text() for t in labelled.texts) == [
+        "0.1", "0.2", "0.2", "0.4", "0.6", "failed"]
 
 
 def test_sobol_bars_carry_the_indices_and_intervals():
@@ -181,3 +184,28 @@ def test_plot_study_says_why_a_metric_is_not_plotted():
                          "status": ["ok"]}, ["a"], {"ise": {"error": "3 of 8 runs failed"}})
     fig = plot_study(r)
     assert any("3 of 8 runs failed" in t.get_text() for ax in fig.axes for t in ax.texts)
+
+
+def test_a_grid_of_three_parameters_maps_two_with_the_median_over_the_third():
+    """Each cell is the median over the third parameter, in the order the
+    study gave the names; a cell with a failed run says how many of its runs
+    failed."""
+    rows = [(c, f, a) for c in ("paper", "nominal") for f in ("case1", "case2")
+            for a in ("bw", "bl", "pi")]
+    ise = {("paper", "case1"): [1.0, 5.0, 2.0], ("paper", "case2"): [3.0, 4.0, 30.0],
+           ("nominal", "case1"): [7.0, 8.0, 9.0], ("nominal", "case2"): [1.0, 1.0, 1.0]}
+    values = [ise[(c, f)][("bw", "bl", "pi").index(a)] for c, f, a in rows]
+    status = ["failed" if (c, f, a) == ("nominal", "case2", "pi") else "ok"
+              for c, f, a in rows]
+    r = result("grid", {"run": range(12), "group": ["grid"] * 12,
+                        "controller": [c for c, _, _ in rows],
+                        "failures": [f for _, f, _ in rows],
+                        "actuators": [a for _, _, a in rows], "ise": values,
+                        "status": status}, ["controller", "failures", "actuators"])
+    ax = plot_result(r)
+    z = ax.collections[0].get_array()
+    # y = failures (case1, case2), x = controller (paper, nominal), as given
+    np.testing.assert_allclose(z, [[2.0, 8.0], [4.0, 1.0]])
+    assert [t.get_text() for t in ax.get_xticklabels()] == ["paper", "nominal"]
+    assert "median over actuators" in ax.get_title()
+    assert [t.get_text() for t in ax.texts] == ["1/3 failed"]

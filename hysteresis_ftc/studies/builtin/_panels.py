@@ -11,7 +11,7 @@ def heatmap_panels(result, panels, *, x, y, ax=None, figsize=(11.0, 4.2)):
     """One heat map per ``(metric, title)`` of ``panels``, ``x`` against ``y``.
 
     The colour scale is logarithmic where :func:`plot_heatmap` makes it so
-    (positive values over more than two decades).
+    (positive values over more than two decades); each cell shows its value.
 
     Parameters
     ----------
@@ -37,6 +37,6 @@ def heatmap_panels(result, panels, *, x, y, ax=None, figsize=(11.0, 4.2)):
         _, ax = plt.subplots(1, len(panels), figsize=figsize, layout="constrained")
     ax = np.atleast_1d(ax)
     for a, (metric, title) in zip(ax, panels):
-        plot_heatmap(result, metric, x=x, y=y, ax=a)
+        plot_heatmap(result, metric, x=x, y=y, ax=a, annotate=True)
         a.set_title(title)
     return ax

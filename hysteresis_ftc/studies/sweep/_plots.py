@@ -13,6 +13,7 @@ from __future__ import annotations
 import importlib
 import math
 import re
+import textwrap
 
 import numpy as np
 
@@ -237,8 +238,24 @@ def plot_morris(result, metric=None, *, ax=None):
     return ax
 
 
-def plot_heatmap(result, metric=None, x=None, y=None, *, ax=None, log=None):
-    """A two-parameter grid as a heat map; failed cells hatched and marked."""
+def _levels(column):
+    """The distinct values of a table column: sorted numbers, or names in the
+    order the study gave them."""
+    values = list(dict.fromkeys(column))
+    if all(isinstance(v, (int, float, np.integer, np.floating)) for v in values):
+        return sorted(values)
+    return values
+
+
+def plot_heatmap(result, metric=None, x=None, y=None, *, ax=None, log=None,
+                 annotate=False):
+    """A grid of two parameters as a heat map; failed runs hatched and marked.
+
+    A grid of more parameters is drawn over ``x`` and ``y`` (by default its
+    first two) with each cell the median over the other parameters' values,
+    as the title says; a cell where some of those runs failed says how many.
+    With ``annotate``, each cell that has a value shows it.
+    """
     import matplotlib.colors as mcolors
     from matplotlib.patches import Rectangle
 
@@ -250,15 +267,20 @@ def plot_heatmap(result, metric=None, x=None, y=None, *, ax=None, log=None):
                              f"varies {list(result.parameters)}.")
         x, y = x or result.parameters[0], y or result.parameters[1]
     t = result.table
-    xs, ys = list(dict.fromkeys(sorted(t[x]))), list(dict.fromkeys(sorted(t[y])))
+    xs, ys = _levels(t[x]), _levels(t[y])
     z = np.full((len(ys), len(xs)), np.nan)
-    failed = np.zeros_like(z, dtype=bool)
+    failed = np.zeros(z.shape, dtype=int)
+    runs = np.zeros(z.shape, dtype=int)
+    cells = {}
     for _, row in t.iterrows():
         i, j = ys.index(row[y]), xs.index(row[x])
+        runs[i, j] += 1
         if row["status"] == "ok":
-            z[i, j] = row[metric]
+            cells.setdefault((i, j), []).append(row[metric])
         else:
-            failed[i, j] = True
+            failed[i, j] += 1
+    for (i, j), values in cells.items():
+        z[i, j] = np.median(values)
     finite = z[np.isfinite(z)]
     if log is None:
         log = finite.size > 1 and np.all(finite > 0) and finite.max() / finite.min() > 100
@@ -266,16 +288,26 @@ def plot_heatmap(result, metric=None, x=None, y=None, *, ax=None, log=None):
     mesh = ax.pcolormesh(np.arange(len(xs) + 1) - 0.5, np.arange(len(ys) + 1) - 0.5,
                          np.ma.masked_invalid(z), norm=norm, shading="flat")
     ax.figure.colorbar(mesh, ax=ax, label=_mlabel(result, metric))
+    if annotate:
+        for i, j in zip(*np.nonzero(np.isfinite(z) & (failed == 0))):
+            ax.text(j, i, f"{z[i, j]:.2g}", ha="center", va="center", fontsize=7,
+                    color="black" if mesh.norm(z[i, j]) > 0.5 else "white")
     for i, j in zip(*np.nonzero(failed)):
-        ax.add_patch(Rectangle((j - 0.5, i - 0.5), 1, 1, fill=False, hatch="xx",
-                               edgecolor="red"))
-        ax.text(j, i, "failed", ha="center", va="center", color="red", fontsize=7)
+        every = failed[i, j] == runs[i, j]
+        ax.add_patch(Rectangle((j - 0.5, i - 0.5), 1, 1, fill=False,
+                               hatch="xx" if every else "..", edgecolor="red"))
+        ax.text(j, i, "failed" if runs[i, j] == 1 else f"{failed[i, j]}/{runs[i, j]} failed",
+                ha="center", va="center", color="red", fontsize=7)
     ax.set_xticks(range(len(xs)), [f"{v:.3g}" if isinstance(v, float) else str(v) for v in xs],
                   rotation=30, ha="right")
     ax.set_yticks(range(len(ys)), [f"{v:.3g}" if isinstance(v, float) else str(v) for v in ys])
     ax.set_xlabel(parameter_label(x))
     ax.set_ylabel(parameter_label(y))
-    ax.set_title(_title(result, _mlabel(result, metric)), fontsize=10)
+    title = _title(result, _mlabel(result, metric))
+    others = [p for p in result.parameters if p not in (x, y)]
+    if runs.max(initial=0) > 1:
+        title += f" (median over {', '.join(map(parameter_label, others)) or 'repeats'})"
+    ax.set_title(title, fontsize=10)
     return ax
 
 
@@ -309,7 +341,7 @@ def plot_result(result, metric=None, *, ax=None):
         return plot_morris(result, metric, ax=ax)
     if d == "local":
         return plot_local(result, metric, ax=ax)
-    if d == "grid" and len(result.parameters) == 2:
+    if d == "grid" and len(result.parameters) >= 2:
         return plot_heatmap(result, metric, ax=ax)
     ax = _axes(ax)
     for p in result.parameters:
@@ -354,7 +386,9 @@ def plot_study(result, metrics=None):
     for ax, metric in zip(axes.flat, metrics):
         try:
             plot_result(result, metric, ax=ax)
-            ax.set_title(_mlabel(result, metric), fontsize=10)
+            # the figure's title names the study: each panel keeps the rest of its own
+            ax.set_title(ax.get_title().removeprefix(f"{result.name}: ")
+                         or _mlabel(result, metric), fontsize=10)
         except ValueError as exc:
             ax.set_axis_off()
             ax.set_title(_mlabel(result, metric), fontsize=10)
@@ -363,5 +397,6 @@ def plot_study(result, metrics=None):
     for ax in axes.flat[len(metrics):]:
         ax.set_axis_off()
     description = getattr(result, "spec", {}).get("study", {}).get("description", "")
-    fig.suptitle(result.name + (f": {description}" if description else ""))
+    fig.suptitle(textwrap.fill(result.name + (f": {description}" if description else ""),
+                               width=int(14 * ncols + 40)))
     return fig
