@@ -108,6 +108,17 @@ class CompiledLoop:
         self.x_off, self.u_off, self.y_off = x_off, u_off, y_off
         C = loop.connect_map
         self.C = C
+        # a study rebuilds the same structure for every run: what depends on
+        # the structure only (the order, the generated source) is made once
+        self.structure = _structure_key(loop, self.kernels)
+        known = _STRUCTURES.get(self.structure) if self.structure is not None else None
+        if known is not None:
+            self.nodes, self.order_nodes = known["nodes"], known["order_nodes"]
+            self.order = [(subs[self.nodes[n][0]].name, self.nodes[n][1])
+                          for n in self.order_nodes]
+            self.backend, self.source, self.params = "python", None, None
+            self._finish(backend)
+            return
 
         producer = {}
         nodes = []
@@ -132,17 +143,39 @@ class CompiledLoop:
         self.order_nodes = self._toposort(nodes, deps, subs)
         self.order = [(subs[nodes[n][0]].name, nodes[n][1]) for n in self.order_nodes]
         self.nodes = nodes
-        self._build()
+        if self.structure is not None:
+            _STRUCTURES[self.structure] = {"nodes": nodes, "order_nodes": self.order_nodes}
         self.backend, self.source, self.params = "python", None, None
-        self._resolve_backend(backend)
+        self._finish(backend)
+
+    def _finish(self, backend):
+        """Resolve the back end; the glue of the ``"python"`` one only if it is used."""
+        self.memory_index = np.array(
+            [i for b, k in enumerate(self.kernels) if k.event is not None
+             for i in range(self.x_off[b], self.x_off[b + 1])], dtype=int)
+        if not self._resolve_backend(backend):
+            self._build()
+
+    def __getattr__(self, name):
+        # the "python" glue of a plan that runs on numba, built when first asked for
+        if name in ("glue_source", "_signals") and "backend" in self.__dict__:
+            self.__dict__["_python"] = python = CompiledLoop(self.loop, "python")
+            for key in ("glue_source", "_signals"):
+                if key in python.__dict__:
+                    self.__dict__[key] = python.__dict__[key]
+            if name in self.__dict__:
+                return self.__dict__[name]
+        raise AttributeError(f"{type(self).__name__!r} object has no attribute {name!r}")
 
     def _resolve_backend(self, backend):
+        """Set up the ``"numba"`` back end if ``backend`` asks for it and it can
+        be had; whether it was."""
         if backend == "python":
-            return
+            return False
         plain = [s.name for s, k in zip(self.loop.syslist, self.kernels)
                  if k.symbolic is None]
         if backend == "auto" and (plain or not _codegen.numba_available()):
-            return
+            return False
         if plain:
             raise ValueError(
                 "The 'backend' parameter of compile_loop is 'numba', which needs "
@@ -154,8 +187,14 @@ class CompiledLoop:
                 "The 'backend' parameter of compile_loop is 'numba', but numba "
                 "cannot be imported; install it with pip install "
                 "'hysteresis-ftc[fast]', or use backend='python' or 'auto'.")
+        known = _STRUCTURES.get(self.structure, {})
         try:
-            source, params = _codegen.generate_source(self)
+            if "source" in known:
+                source, params = known["source"], _codegen.parameters(self)
+            else:
+                source, params = _codegen.generate_source(self)
+                if self.structure is not None:
+                    known["source"] = source
             fns = _codegen.load(source, "numba")
         except Exception as exc:
             if backend == "numba":
@@ -164,9 +203,10 @@ class CompiledLoop:
                 f"The numba back end could not compile {self.loop.name!r} "
                 f"({type(exc).__name__}: {exc}); the loop runs on the 'python' "
                 "back end instead.", RuntimeWarning, stacklevel=3)
-            return
+            return False
         rhs, out, grid, jac = (fns["rhs"], fns["outputs"], fns["outputs_grid"],
                                fns["jacobian"])
+        self.events = self.memory = None
         if fns["events"] is not None:
             ev, mem = fns["events"], fns["memory"]
             self.events = lambda t, x: ev(float(t), np.asarray(x, dtype=float), params)
@@ -176,7 +216,9 @@ class CompiledLoop:
         self.outputs_vectorized = lambda t, X: grid(
             np.asarray(t, dtype=float), np.ascontiguousarray(X, dtype=float), params)
         self.jacobian = lambda t, x: jac(float(t), x, params)
+        self.functions = fns
         self.backend, self.source, self.params = "numba", source, params
+        return True
 
     @staticmethod
     def _toposort(nodes, deps, subs):
@@ -339,6 +381,38 @@ class CompiledLoop:
         self._jac_buffers = (np.zeros((nx, nx)), np.zeros((nx, nu)),
                              np.zeros((ny, nx)), np.zeros((ny, nu)), np.eye(ny),
                              np.ascontiguousarray(self.C[:, used]), slices)
+
+
+#: What depends on a loop's structure only, by :func:`_structure_key`: the
+#: evaluation order and, with numba, the generated source.
+_STRUCTURES = {}
+
+
+def _structure_key(loop, kernels):
+    """A key equal for two loops whose generated code is the same, or ``None``.
+
+    The blocks' names, symbolic keys (equal keys build equal expressions,
+    see :class:`~hysteresis_ftc._kernel.Symbolic`), stages and sizes, and
+    the connection and output maps. ``None`` when a block has no symbolic
+    form (its callables are its own, so nothing can be shared).
+    """
+    blocks = []
+    for s, k in zip(loop.syslist, kernels):
+        sym = k.symbolic
+        if sym is None:
+            return None
+        stages = tuple((tuple(st.outputs), tuple(st.inputs)) for st in k.stages)
+        deriv = None if k.derivative_outputs is None else tuple(k.derivative_outputs)
+        blocks.append((s.name, sym.key, stages, s.nstates, s.ninputs, s.noutputs,
+                       len(sym.params), deriv, sym.memory_build is not None,
+                       k.event is not None))
+    C, O = np.asarray(loop.connect_map, float), np.asarray(loop.output_map, float)
+    try:
+        key = (tuple(blocks), C.shape, C.tobytes(), O.shape, O.tobytes())
+        hash(key)
+    except TypeError:  # a key that cannot be hashed: nothing shared
+        return None
+    return key
 
 
 def compile_loop(loop, *, backend="auto"):

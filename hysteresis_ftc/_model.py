@@ -5,6 +5,7 @@ from __future__ import annotations
 import functools
 import warnings
 
+import numpy as np
 import sympy as sp
 
 from ._validation import check_expr, fail
@@ -72,6 +73,18 @@ def _matrix(name, value, rows, cols=None):
 def _beta_function(model):
     """``beta_j(x)`` of ``model`` as one compiled function (kept per model)."""
     return sp.lambdify(model.x, list(model.beta), modules="math")
+
+
+@functools.lru_cache(maxsize=64)
+def _beta_arrays(model):
+    """``beta_j`` of ``model`` over arrays of states, as rows of one array."""
+    fun = sp.lambdify(model.x, list(model.beta), modules="numpy")
+
+    def rows(X):
+        with np.errstate(all="ignore"):
+            return np.array(np.broadcast_arrays(*fun(*X), X[0])[:-1], dtype=float)
+
+    return rows
 
 
 def _sample(points):
@@ -328,6 +341,20 @@ class StrictFeedbackModel:
                             f"divides by beta[{j}])")
             return None
 
+        rows = _beta_arrays(self)
+
+        def first_trip(t, X, x_before):
+            """The first column of ``X`` (states over time, ``x_before`` the one
+            before) at which ``guard`` trips, or ``None``: the same tests at
+            once over an array."""
+            B = rows(np.asarray(X, dtype=float)[:rho])
+            B0 = np.column_stack([rows(np.asarray(x_before, dtype=float)[:rho, None]),
+                                  B[:, :-1]])
+            bad = ~(np.abs(B) >= floor) | ((B > 0) != (B0 > 0))
+            hits = np.flatnonzero(bad.any(axis=0))
+            return int(hits[0]) if hits.size else None
+
+        guard.first_trip = first_trip
         return guard
 
     def describe(self):

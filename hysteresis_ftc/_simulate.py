@@ -8,7 +8,7 @@ import control as ct
 import numpy as np
 import scipy.integrate
 
-from . import _memory
+from . import _cvode, _memory
 from ._compile import BACKENDS, CompiledLoop, first_nonfinite
 from ._initial_state import initial_state
 from ._meta import block_info
@@ -20,6 +20,8 @@ _CALLER = "simulate"
 _SOLVERS = {name: getattr(scipy.integrate, name)
             for name in ("LSODA", "Radau", "BDF", "RK45", "RK23", "DOP853")}
 _METHODS = tuple(_SOLVERS)
+#: Accepted values of the ``driver`` parameter of :func:`simulate`.
+DRIVERS = ("auto", "cvode", "input_output_response")
 
 
 class SimulationError(RuntimeError):
@@ -159,6 +161,73 @@ def _guards(system, offset=0):
     return out
 
 
+class _StepChecks:
+    """The guards of an accepted solver step, shared by both drivers.
+
+    ``checks(t, y, y_prev, steps)`` returns ``(reason, message)`` for the
+    first guard the step ``y`` (the solver's state) trips, else ``None``:
+    the number of steps, a finite state within ``state_bound``, the wall
+    clock, and the blocks' own ``guards`` on the loop's full state
+    (``full(y)``) now and at the previous step (:meth:`start` sets the
+    state a segment starts from).
+    """
+
+    def __init__(self, max_steps, state_bound, deadline, timeout, guards, full):
+        self.max_steps, self.state_bound = max_steps, state_bound
+        self.deadline, self.timeout = deadline, timeout
+        self.guards, self.full = guards, full
+        self.x_prev = None
+
+    def start(self, y):
+        self.x_prev = self.full(np.array(y, dtype=float)) if self.guards else None
+
+    def __call__(self, t, y, y_prev, steps):
+        if steps > self.max_steps:
+            return "max_steps", _cvode._max_steps_message(self.max_steps)
+        if not np.all(np.isfinite(y)):
+            return "nonfinite", "a state became non-finite (NaN or infinite)"
+        if not np.max(np.abs(y), initial=0.0) < self.state_bound:
+            return "state_bound", f"a state exceeded state_bound = {self.state_bound:g}"
+        if self.deadline is not None and time.perf_counter() > self.deadline:
+            return "timeout", f"the time limit of {self.timeout:g} s was reached"
+        if self.guards:
+            x, x_prev = self.full(y), self.x_prev
+            self.x_prev = x
+            for first, n, guard in self.guards:
+                why = guard(t, x[first:first + n], x_prev[first:first + n])
+                if why:
+                    return "guard", why
+        return None
+
+    def first_trip(self, t, X, y_before):
+        """``(k, message)`` of the first output time whose state ``X[:, k]`` (full
+        states) trips a block guard, the state before the first being
+        ``y_before``; ``None`` if none does. A guard with a ``first_trip``
+        attribute (a vectorised search, as the plant's ``beta`` guard has)
+        names its first suspect, which the guard itself then confirms;
+        others are called at every output time."""
+        if not self.guards or not t.size:
+            return None
+        x_before = self.full(np.array(y_before, dtype=float))
+        found = None
+        for first, n, guard in self.guards:
+            Xb, xb = X[first:first + n], x_before[first:first + n]
+            search = getattr(guard, "first_trip", None)
+            k = 0
+            while k < t.size and (found is None or k < found[0]):
+                if search is not None:
+                    hit = search(t[k:], Xb[:, k:], Xb[:, k - 1] if k else xb)
+                    if hit is None:
+                        break
+                    k += hit
+                why = guard(t[k], Xb[:, k], Xb[:, k - 1] if k else xb)
+                if why:
+                    found = (k, why)
+                    break
+                k += 1
+        return found
+
+
 def _guarded_solver(method, rhs, watch, max_steps, deadline, timeout, state_bound,
                     recorder=None, memory=None, guards=()):
     """A ``solve_ivp`` method class: ``method`` with the run's guards.
@@ -181,13 +250,14 @@ def _guarded_solver(method, rhs, watch, max_steps, deadline, timeout, state_boun
     """
     base = _SOLVERS[method]
     full = (lambda y: y) if memory is None else memory.full
+    checks = _StepChecks(max_steps, state_bound, deadline, timeout, guards, full)
 
     class Guarded(base):
         def __init__(self, fun, t0, y0, t_bound, **options):
             super().__init__(_capture(fun if rhs is None else rhs, watch), t0, y0,
                              t_bound, **options)
             watch["y"] = np.array(y0, dtype=float)
-            watch["x_prev"] = full(watch["y"]) if guards else None
+            checks.start(watch["y"])
 
         def step(self):
             t_old = self.t
@@ -209,28 +279,11 @@ def _guarded_solver(method, rhs, watch, max_steps, deadline, timeout, state_boun
             watch["steps"] += 1
             watch["t"] = self.t
             y_prev, watch["y"] = watch["y"], np.array(self.y)
-            if watch["steps"] > max_steps:
-                watch["why"] = (f"more than max_steps = {max_steps} solver steps "
-                                "(the loop is too stiff for the method, or its gain "
-                                "too large)")
-                watch["reason"] = "max_steps"
-            elif not np.all(np.isfinite(self.y)):
-                watch["why"] = "a state became non-finite (NaN or infinite)"
-                watch["reason"], watch["y_finite"] = "nonfinite", y_prev
-            elif not np.max(np.abs(self.y), initial=0.0) < state_bound:
-                watch["why"] = f"a state exceeded state_bound = {state_bound:g}"
-                watch["reason"] = "state_bound"
-            elif deadline is not None and time.perf_counter() > deadline:
-                watch["why"] = f"the time limit of {timeout:g} s was reached"
-                watch["reason"] = "timeout"
-            elif guards:
-                x, x_prev = full(self.y), watch["x_prev"]
-                watch["x_prev"] = x
-                for first, n, guard in guards:
-                    why = guard(self.t, x[first:first + n], x_prev[first:first + n])
-                    if why:
-                        watch["why"], watch["reason"] = why, "guard"
-                        break
+            stop = checks(self.t, self.y, y_prev, watch["steps"])
+            if stop is not None:
+                watch["reason"], watch["why"] = stop
+                if stop[0] == "nonfinite":
+                    watch["y_finite"] = y_prev
             return True, None
 
     Guarded.__name__ = f"Guarded{base.__name__}"
@@ -301,16 +354,28 @@ def _plan(system, backend):
     return plans[backend]
 
 
-def simulate(system, t_final, *, initial=None, n_points=1001, method="LSODA",
+def simulate(system, t_final, *, initial=None, n_points=1001, method=None,
              rtol=1e-6, atol=1e-8, max_step=None, state_bound=1e8,
              max_steps=50_000, timeout=120.0, compiled=True, backend="auto",
-             jacobian=True):
-    """Simulate a closed loop with ``control.input_output_response``.
+             jacobian=True, driver="auto"):
+    """Simulate a closed loop, segment by segment across its failure instants.
 
     The horizon is cut at every failure instant recorded by the blocks, and
     each segment is integrated separately from the state where the previous
     one ended: a failure is a discontinuity that no step-size control should
     have to discover.
+
+    Two drivers integrate the segments. ``"cvode"`` is SUNDIALS CVODE (BDF
+    with a dense Newton solver, through scikit-sundae, the ``fast`` extra)
+    called on the loop's generated numba right-hand side and Jacobian: it
+    steps in compiled code and returns the output times' states, several
+    times faster than ``"input_output_response"``, python-control's driver
+    over ``scipy.integrate.solve_ivp``, whose solvers step in Python (see
+    the docs' Performance page for the figures). ``"auto"`` takes
+    ``"cvode"`` when scikit-sundae is installed, the loop runs on the
+    ``"numba"`` back end and no ``method`` is given; else
+    ``"input_output_response"``, the path of an installation without the
+    ``fast`` extra.
 
     Parameters
     ----------
@@ -324,9 +389,12 @@ def simulate(system, t_final, *, initial=None, n_points=1001, method="LSODA",
         vector; by default the blocks' own initial values.
     n_points : int, >= 2, default=1001
         Number of equally spaced output points on ``[0, t_final]``.
-    method : str, default="LSODA"
-        A ``scipy.integrate.solve_ivp`` method. LSODA switches to a stiff
-        method by itself, which the high-gain terms of (8) call for.
+    method : str, optional
+        A ``scipy.integrate.solve_ivp`` method for the
+        ``"input_output_response"`` driver (``"LSODA"`` when omitted, which
+        switches to a stiff method by itself, as the high-gain terms of (8)
+        call for); giving one selects that driver under ``driver="auto"``.
+        The ``"cvode"`` driver takes none: it is CVODE's BDF.
     rtol, atol : float, > 0
         Solver tolerances.
     max_step : float, > 0, optional
@@ -335,33 +403,46 @@ def simulate(system, t_final, *, initial=None, n_points=1001, method="LSODA",
         The run stops with :class:`SimulationError` when any state exceeds it
         in magnitude (a finite escape or a diverging gain).
     max_steps : int, >= 1, default=50000
-        Limit on the solver's accepted steps over the whole horizon (the
-        paper's 10 s cases take about 6000 with LSODA). A run that needs more
-        has stalled, as under the literal gain (NOTES.md item 3), and stops
-        with :class:`SimulationError` instead of grinding on.
+        Limit on the solver's steps over the whole horizon (the paper's
+        10 s cases take about 6000 with LSODA and 3000 with CVODE, whose
+        count is of step attempts). A run that needs more has stalled, as
+        under the literal gain (see the docs' Theory page), and stops with
+        :class:`SimulationError` instead of grinding on.
     timeout : float, > 0 or None, default=120.0
         Wall-clock limit in seconds, a second guard against hanging.
     compiled : bool, default=True
         Integrate the loop compiled by :func:`hysteresis_ftc.compile_loop`
         (same trajectories, a fraction of the cost) and compute the outputs
         in one vectorised call after the solve. ``False`` integrates
-        ``system`` itself, through python-control's own evaluation.
+        ``system`` itself, through python-control's own evaluation (on the
+        ``"input_output_response"`` driver).
     backend : {"auto", "numba", "python"}, default="auto"
         The compiled loop's back end (see :func:`hysteresis_ftc.compile_loop`):
         ``"auto"`` is numba when it is installed and every block is
         symbolic. Only with ``compiled``.
     jacobian : bool, default=True
-        Give the implicit methods (LSODA, Radau, BDF) the loop's Jacobian
-        (assembled from the blocks' symbolic Jacobians with the ``"python"``
-        back end, forward differences in compiled code with ``"numba"``)
-        instead of letting them estimate it column by column through
-        Python calls. Only with ``compiled``.
+        Give the implicit methods (LSODA, Radau, BDF, CVODE) the loop's
+        Jacobian (assembled from the blocks' symbolic Jacobians with the
+        ``"python"`` back end, forward differences in compiled code with
+        ``"numba"``) instead of letting them estimate it column by column
+        through Python calls (CVODE forms it by differences in C). Only with
+        ``compiled``.
+    driver : {"auto", "cvode", "input_output_response"}, default="auto"
+        What integrates the segments (see above). On ``"cvode"`` the guards
+        ``max_steps``, ``state_bound`` and ``timeout`` are checked inside the
+        compiled right-hand side and the blocks' guards at the output times;
+        a segment that trips one, or that CVODE cannot finish, is integrated
+        again one step at a time with every guard after every step, as on
+        ``"input_output_response"``, to say where and why it stopped.
 
     Returns
     -------
     control.TimeResponseData
         Outputs and states on the grid, indexable by name
-        (``response.outputs["y"]``).
+        (``response.outputs["y"]``). ``response.solver_stats`` records the
+        ``driver`` and ``method`` used, the solver's ``steps`` (step
+        attempts on ``"cvode"``) and, on ``"cvode"``, its right-hand-side
+        and Jacobian evaluations ``nfev`` and ``njev``.
 
     Raises
     ------
@@ -375,6 +456,8 @@ def simulate(system, t_final, *, initial=None, n_points=1001, method="LSODA",
         message, the ``reason``, the ``block`` and ``signal`` where the
         value first went wrong when that can be found, and the response so
         far (``response``).
+    ImportError
+        For ``driver="cvode"`` without scikit-sundae.
     """
     if not isinstance(system, ct.NonlinearIOSystem):
         fail(_CALLER, "system", "a control.NonlinearIOSystem", system, TypeError)
@@ -383,8 +466,13 @@ def simulate(system, t_final, *, initial=None, n_points=1001, method="LSODA",
              system)
     t_final = check_real(_CALLER, "t_final", t_final, low=0.0, closed="neither")
     n_points = check_int(_CALLER, "n_points", n_points, low=2)
+    if driver not in DRIVERS:
+        fail(_CALLER, "driver", f"one of {list(DRIVERS)}", driver)
+    if method is not None and driver == "cvode":
+        fail(_CALLER, "method", "None with driver='cvode' (CVODE integrates with its "
+             "own BDF; a solve_ivp method needs driver='input_output_response')", method)
     rtol, atol, state_bound, timeout = check_solver_options(
-        _CALLER, method, rtol, atol, state_bound, timeout)
+        _CALLER, "LSODA" if method is None else method, rtol, atol, state_bound, timeout)
     if initial is None or isinstance(initial, dict):
         x = initial_state(system, initial)
     else:
@@ -396,7 +484,21 @@ def simulate(system, t_final, *, initial=None, n_points=1001, method="LSODA",
     max_steps = check_int(_CALLER, "max_steps", max_steps, low=1)
     if backend not in BACKENDS:
         fail(_CALLER, "backend", f"one of {list(BACKENDS)}", backend)
+    if max_step is not None:
+        max_step = check_real(_CALLER, "max_step", max_step, low=0.0, closed="neither")
+    if driver == "cvode" and not compiled:
+        fail(_CALLER, "compiled", "True with driver='cvode' (CVODE integrates the "
+             "compiled loop)", compiled)
+    if driver == "cvode" and not _cvode.available():
+        raise ImportError(
+            "The 'driver' parameter of simulate is 'cvode', but scikit-sundae cannot "
+            "be imported; install it with pip install 'hysteresis-ftc[fast]', or use "
+            "driver='input_output_response' or 'auto'.")
     plan = _plan(system, backend) if compiled else None
+    use_cvode = driver == "cvode" or (
+        driver == "auto" and method is None and plan is not None
+        and plan.backend == "numba" and _cvode.available())
+    method = _cvode.NAME if use_cvode else (method or "LSODA")
     kwargs = dict(rtol=rtol, atol=atol)
     watch = dict(steps=0, why=None, reason=None, t=0.0, y=None, bad=None,
                  y_finite=None, x_prev=None)
@@ -407,7 +509,7 @@ def simulate(system, t_final, *, initial=None, n_points=1001, method="LSODA",
         fail(_CALLER, "compiled", "True for a loop with memory blocks (a "
              "Prandtl-Ishlinskii actuator): their memories are carried by the "
              "compiled loop", compiled)
-    if plan is not None:
+    if plan is not None and not use_cvode:
         labels = list(system.state_labels)
         target = ct.nlsys(_unused_update, None, inputs=0, name=system.name,
                           states=labels if memory is None else memory.labels(labels))
@@ -423,7 +525,7 @@ def simulate(system, t_final, *, initial=None, n_points=1001, method="LSODA",
         # compiled here, before the clock of ``timeout`` starts
         try:
             plan.rhs(0.0, x)
-            if "jac" in kwargs:
+            if "jac" in kwargs or (use_cvode and jacobian and plan.jacobian is not None):
                 plan.jacobian(0.0, x)
         except Exception as exc:  # noqa: BLE001 - the equations fail at t = 0
             why = f"the right-hand side raised {type(exc).__name__}: {exc}"
@@ -434,18 +536,31 @@ def simulate(system, t_final, *, initial=None, n_points=1001, method="LSODA",
         why = guard(0.0, x[first:first + n], x[first:first + n])
         if why:
             raise _stopped(run, 0.0, why, "guard", _at_start(system, plan, x, why))
-    deadline = None if timeout is None else time.perf_counter() + timeout
-    # the output times' states, from the solver's steps: the whole result with
-    # the compiled loop, the response up to a failure otherwise
-    recorder = run["recorder"] = _Recorder()
-    rhs = None if plan is None else plan.rhs if memory is None else memory.rhs
-    kwargs["method"] = _guarded_solver(
-        method, rhs, watch, max_steps, deadline, timeout, state_bound, recorder, memory,
-        guards)
-    if max_step is not None:
-        kwargs["max_step"] = check_real(_CALLER, "max_step", max_step, low=0.0,
-                                        closed="neither")
     check_horizon(system, t_final)
+    deadline = None if timeout is None else time.perf_counter() + timeout
+    full = (lambda y: y) if memory is None else memory.full
+    checks = _StepChecks(max_steps, state_bound, deadline, timeout, guards, full)
+    if use_cvode:
+        n_solver = system.nstates if memory is None else len(memory.labels(
+            list(system.state_labels)))
+        run["cvode"] = _cvode.CvodeDriver(
+            plan, memory, n_solver, rtol=rtol, atol=atol, max_step=max_step,
+            max_steps=max_steps, state_bound=state_bound, timeout=timeout,
+            deadline=deadline, check_step=checks, first_trip=checks.first_trip,
+            full=full, jacobian=jacobian)
+        run["checks"] = checks
+        segment = _segment_cvode
+    else:
+        # the output times' states, from the solver's steps: the whole result
+        # with the compiled loop, the response up to a failure otherwise
+        recorder = run["recorder"] = _Recorder()
+        rhs = None if plan is None else plan.rhs if memory is None else memory.rhs
+        kwargs["method"] = _guarded_solver(
+            method, rhs, watch, max_steps, deadline, timeout, state_bound, recorder,
+            memory, guards)
+        if max_step is not None:
+            kwargs["max_step"] = max_step
+        segment = _segment
     grid = np.linspace(0.0, t_final, n_points)
     cuts = [e for e in event_times(system) if 0.0 < e < t_final]
     bounds = [0.0, *cuts, t_final]
@@ -454,8 +569,16 @@ def simulate(system, t_final, *, initial=None, n_points=1001, method="LSODA",
         t0, t1 = bounds[k], bounds[k + 1]
         last = k == len(bounds) - 2
         keep = grid[(grid >= t0) & ((grid <= t1) if last else (grid < t1))]
-        x = _segment(run, t0, t1, keep, x, ts, ys, xs)
-    return _assemble(system, plan, ts, ys, xs)
+        x = segment(run, t0, t1, keep, x, ts, ys, xs)
+    response = _assemble(system, plan, ts, ys, xs)
+    stats = dict(driver="cvode" if use_cvode else "input_output_response", method=method)
+    if use_cvode:
+        drv = run["cvode"]
+        stats.update(steps=drv.steps, nfev=drv.nfev, njev=drv.njev)
+    else:
+        stats.update(steps=watch["steps"], nfev=None, njev=None)
+    response.solver_stats = stats
+    return response
 
 
 def _has_memory(system):
@@ -526,6 +649,29 @@ def _segment(run, t0, t1, keep, x, ts, ys, xs):
         partial = _partial(system, plan, ts, ys, xs, why)
         raise _stopped(run, t_reached, why, reason, partial, at=at)
     return X_seg[:, -1]
+
+
+def _segment_cvode(run, t0, t1, keep, x, ts, ys, xs):
+    """:func:`_segment` on the CVODE driver (:class:`~hysteresis_ftc._cvode.CvodeDriver`)."""
+    system, plan, memory = run["system"], run["plan"], run["memory"]
+    y = x if memory is None else memory.start(t0, x)
+    times = np.unique(np.r_[t0, keep, t1])
+    run["checks"].start(y)
+    out = run["cvode"].segment(t0, t1, times, y, keep)
+    ts.append(out.t)
+    xs.append(out.X)
+    ys.append(None)
+    if out.reason is None:
+        return out.x_end if memory is None else memory.full(out.x_end)
+    partial = _partial(system, plan, ts, ys, xs, out.why)
+    at = out.at
+    if out.at_finite is not None and _where(system, plan, *out.at_finite)[0] is not None:
+        at = out.at_finite  # its derivative is not finite
+    error = _stopped(run, float(out.t_reached), out.why, out.reason, partial, at=at,
+                     exc=out.exc)
+    if out.exc is not None:
+        raise error from out.exc
+    raise error
 
 
 def _stopped(run, t_reached, why, reason, partial, *, at=None, exc=None):

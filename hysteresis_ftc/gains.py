@@ -51,6 +51,8 @@ __all__ = ["HighGain", "bounded", "literal", "polynomial", "constant", "by_name"
            "READINGS"]
 
 _t = sp.Symbol("t")
+#: The compiled value and rate of each gain expression, made once per expression.
+_FUNCTIONS = {}
 
 
 @dataclass(frozen=True)
@@ -83,11 +85,14 @@ class HighGain:
     _rates: object = field(init=False, repr=False, compare=False)
 
     def __post_init__(self):
-        rate = sp.diff(self.expr, _t)
-        object.__setattr__(self, "_value", sp.lambdify(_t, self.expr, "math"))
-        object.__setattr__(self, "_rate", sp.lambdify(_t, rate, "math"))
-        object.__setattr__(self, "_values", sp.lambdify(_t, self.expr, "numpy"))
-        object.__setattr__(self, "_rates", sp.lambdify(_t, rate, "numpy"))
+        functions = _FUNCTIONS.get(self.expr)
+        if functions is None:  # a loop rebuilt per run of a study makes them once
+            rate = sp.diff(self.expr, _t)
+            functions = _FUNCTIONS[self.expr] = (
+                sp.lambdify(_t, self.expr, "math"), sp.lambdify(_t, rate, "math"),
+                sp.lambdify(_t, self.expr, "numpy"), sp.lambdify(_t, rate, "numpy"))
+        for name, fn in zip(("_value", "_rate", "_values", "_rates"), functions):
+            object.__setattr__(self, name, fn)
 
     def values(self, t):
         """``g`` at every entry of the array ``t`` (``inf`` on overflow)."""

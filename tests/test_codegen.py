@@ -159,15 +159,37 @@ def _user_blocks(k, g):
 
 @pytest.mark.parametrize("backend", ["python", "numba"])
 def test_a_users_symbolic_blocks_are_generated_too(backend):
-    # x' = -(k + g) x from x(0) = 1: exactly exp(-(k + g) t).
+    # x' = -(k + g) x from x(0) = 1: exactly exp(-(k + g) t), here with LSODA
     loop = _user_blocks(0.7, 1.3)
     plan = CompiledLoop(loop, backend)
     assert plan.backend == backend
     resp = hf.simulate(loop, 2.0, n_points=21, backend=backend, rtol=1e-10,
-                       atol=1e-12)
+                       atol=1e-12, driver="input_output_response")
     np.testing.assert_allclose(resp.outputs["lag.y"] if "lag.y" in resp.output_labels
                                else resp.outputs[0], np.exp(-2.0 * resp.time),
                                rtol=1e-8)
+
+
+def test_a_users_symbolic_blocks_on_cvode_are_as_accurate_as_cvode_itself():
+    # The same loop on the default driver, CVODE. Its BDF's global error on
+    # this decaying solution is far above rtol (2e-8 at rtol 1e-10, against
+    # LSODA's 4e-10), so the bound is CVODE's own error on x' = -2 x written
+    # here, at the same tolerances.
+    import sksundae
+
+    rtol, atol, grid = 1e-10, 1e-12, np.linspace(0.0, 2.0, 21)
+    resp = hf.simulate(_user_blocks(0.7, 1.3), 2.0, n_points=21, rtol=rtol, atol=atol)
+    assert resp.solver_stats["driver"] == "cvode"
+
+    def decay(t, y, yp):
+        yp[0] = -2.0 * y[0]
+
+    ref = sksundae.cvode.CVODE(decay, rtol=rtol, atol=atol).solve(grid, np.array([1.0]))
+    exact = np.exp(-2.0 * grid)
+    err_pkg = np.max(np.abs(np.asarray(resp.outputs[0]) - exact) / exact)
+    err_ref = np.max(np.abs(ref.y[:, 0] - exact) / exact)
+    assert err_ref > 10 * rtol  # what the bound rests on: CVODE's error is real
+    assert err_pkg <= 5 * err_ref + 5 * rtol, (err_pkg, err_ref)
 
 
 def test_backend_errors_name_the_parameter_and_the_blocks(monkeypatch):

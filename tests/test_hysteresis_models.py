@@ -84,13 +84,20 @@ def test_backlash_like_is_bouc_wen_with_mu2_below_zero():
     np.testing.assert_allclose(r.outputs["v"], v_bw, atol=1e-6 * np.ptp(v_bw))
 
 
-def test_backlash_like_stays_near_the_line_c_uc():
+@pytest.mark.parametrize("driver", ["input_output_response", "cvode"])
+def test_backlash_like_stays_near_the_line_c_uc(driver):
     act = blocks.backlash_like_actuator(name="actuator1", **SU)
-    r = hf.simulate(driven(act, amplitude=6.0), 20.0, n_points=2001)
+    rtol, atol = 1e-6, 1e-8  # simulate's defaults
+    r = hf.simulate(driven(act, amplitude=6.0), 20.0, n_points=2001, driver=driver)
     late = r.time > 5.0
     band = (SU["c"] - SU["B1"]) / SU["alpha"]
     gap = np.abs(r.outputs["v"][late] - SU["c"] * r.outputs["uc"][late])
-    assert gap.max() <= band * (1 + 1e-6)
+    if driver == "input_output_response":  # LSODA's error on the gap is below 1e-6
+        assert gap.max() <= band * (1 + 1e-6)
+    else:
+        # CVODE's BDF approaches the band within one tolerance unit of v, the
+        # signal the gap is taken from (measured: 0.6 units)
+        assert gap.max() <= band * (1 + 1e-6) + atol + rtol * np.max(np.abs(r.outputs["v"]))
     assert gap.max() > 0.5 * band  # the loop is really there
 
 

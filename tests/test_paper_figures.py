@@ -174,8 +174,10 @@ def test_metrics_json_records_what_produced_each_case(reproduced):
     assert entry["package_version"] == hf.__version__
     assert entry["t_final"] == 7.0 and entry["n_points"] == 701
     assert entry["gain"] == "bounded"
-    assert entry["solver"] == {"method": "LSODA", "rtol": 1e-6, "atol": 1e-8,
-                               "max_step": None, "max_steps": 50_000}
+    # simulate's defaults, and the driver and method they chose (CVODE: the
+    # test extras install scikit-sundae)
+    assert entry["solver"] == {"method": "CVODE", "rtol": 1e-6, "atol": 1e-8,
+                               "max_step": None, "max_steps": 50_000, "driver": "cvode"}
     when = datetime.datetime.fromisoformat(entry["date"])
     assert when.tzinfo is not None
     assert abs((datetime.datetime.now(datetime.timezone.utc) - when).total_seconds()) < 3600

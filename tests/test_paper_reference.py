@@ -142,13 +142,13 @@ def _normalised(sig, truth):
                      / (ATOL + RTOL * np.max(np.abs(truth[k])))) for k in truth}
 
 
-def _compare(case, t_final, n_points, segments):
+def _compare(case, t_final, n_points, segments, driver="auto"):
     grid = np.linspace(0.0, t_final, n_points)
     truth = _signals_reference(*_reference(grid, segments, RTOL * TIGHT, ATOL * TIGHT))
     same_tol = _signals_reference(*_reference(grid, segments, RTOL, ATOL))
 
     loop = paper.closed_loop_case(case)
-    resp = simulate(loop, t_final, n_points=n_points, rtol=RTOL, atol=ATOL)
+    resp = simulate(loop, t_final, n_points=n_points, rtol=RTOL, atol=ATOL, driver=driver)
     np.testing.assert_allclose(resp.time, grid, rtol=0, atol=1e-12)
     pkg = {k: np.asarray(resp.outputs[k]) for k in truth}
 
@@ -163,15 +163,21 @@ def _compare(case, t_final, n_points, segments):
     return err_pkg, err_ref
 
 
-def test_case1_block_diagram_equals_single_ode_reference():
+# the default driver (CVODE with the test extras) and python-control's
+DRIVERS = ["auto", "input_output_response"]
+
+
+@pytest.mark.parametrize("driver", DRIVERS)
+def test_case1_block_diagram_equals_single_ode_reference(driver):
     _compare(1, t_final=3.0, n_points=301,
-             segments=[(0.0, (1.0, 1.0), (0.0, 0.0))])
+             segments=[(0.0, (1.0, 1.0), (0.0, 0.0))], driver=driver)
 
 
 @pytest.mark.slow
-def test_case3_block_diagram_equals_single_ode_reference():
+@pytest.mark.parametrize("driver", DRIVERS)
+def test_case3_block_diagram_equals_single_ode_reference(driver):
     # u2 stuck at 40 from 3 s; u1 at 40 % effectiveness from 6 s.
-    _compare(3, t_final=7.0, n_points=701, segments=[
+    _compare(3, t_final=7.0, n_points=701, driver=driver, segments=[
         (0.0, (1.0, 1.0), (0.0, 0.0)),
         (3.0, (1.0, 0.0), (0.0, 40.0)),
         (6.0, (0.4, 0.0), (0.0, 40.0)),

@@ -82,15 +82,33 @@ def _sqrt_plant_loop():
 
 
 def test_a_nan_state_is_a_simulation_error_naming_the_state():
-    # the numba back end computes sqrt(x1 < 0) as NaN, without an exception
+    # the numba back end computes sqrt(x1 < 0) as NaN, without an exception;
+    # LSODA takes the step and the state turns NaN
     with pytest.raises(SimulationError,
                        match=r"a state became non-finite \(NaN or infinite\) \(first "
                              r"non-finite: the state 'x\[0\]' of block 'plant'\)") as info:
-        simulate(_sqrt_plant_loop(), 3.0, backend="numba")
+        simulate(_sqrt_plant_loop(), 3.0, backend="numba", driver="input_output_response")
     exc = info.value
     assert (exc.reason, exc.block, exc.signal) == ("nonfinite", "plant", "x[0]")
     assert 0.5 < exc.t_reached < 3.0
     assert np.all(np.asarray(exc.response.outputs["x[0]"])[:-1] > 0)
+
+
+def test_a_nan_derivative_stops_cvode_naming_the_block_that_computes_it():
+    # CVODE rejects every step whose derivative is NaN, so no state turns NaN:
+    # it fails where x1 reaches 0, and the stage that raises there is named
+    with pytest.raises(SimulationError,
+                       match=r"\(CVODE\): the right-hand side became non-finite \(NaN or "
+                             r"infinite\) \(block 'controller' raises ValueError: math "
+                             r"domain error computing uc\[0\]") as info:
+        simulate(_sqrt_plant_loop(), 3.0, backend="numba")
+    exc = info.value
+    assert (exc.reason, exc.block) == ("nonfinite", "controller")
+    assert exc.signal.startswith("uc[0]")
+    assert 0.5 < exc.t_reached < 3.0
+    x = np.asarray(exc.response.outputs["x[0]"])
+    assert np.all(x > 0) and x[-1] < 1e-2  # up to where x1 reaches 0
+    assert exc.response.time[-1] <= exc.t_reached
 
 
 def test_the_python_back_end_names_the_block_that_raised():

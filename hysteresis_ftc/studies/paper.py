@@ -28,12 +28,14 @@ def solver_options():
     Returns
     -------
     dict
-        ``method``, ``rtol``, ``atol``, ``max_step``, ``max_steps``, read
-        from the signature of :func:`hysteresis_ftc.simulate`.
+        ``method``, ``rtol``, ``atol``, ``max_step``, ``max_steps``,
+        ``driver``, read from the signature of :func:`hysteresis_ftc.simulate`
+        (``method`` ``None`` and ``driver`` ``"auto"``: :func:`run_case`
+        records the driver and method a run used).
     """
     defaults = inspect.signature(simulate).parameters
     return {k: defaults[k].default for k in ("method", "rtol", "atol", "max_step",
-                                             "max_steps")}
+                                             "max_steps", "driver")}
 
 
 def run_case(case, gain="bounded", t_final=10.0, n_points=2001, **overrides):
@@ -82,6 +84,8 @@ def run_case(case, gain="bounded", t_final=10.0, n_points=2001, **overrides):
             exc.response.system, exc.response.params = loop, params
         raise
     response.wall_s = time.perf_counter() - start
+    used = getattr(response, "solver_stats", {})
+    params["solver"].update({k: used[k] for k in ("driver", "method") if k in used})
     response.system, response.params = loop, params
     return response
 
@@ -363,7 +367,8 @@ def reproduce(out_dir, cases=(1, 2, 3), gain="bounded", t_final=10.0,
         The content of ``metrics.json``: one entry per case (``"case1"``
         ...), each with the metrics of :func:`~hysteresis_ftc.studies.metrics.paper_metrics`,
         ``status`` and ``message``, and what produced it: ``gain``,
-        ``t_final``, ``n_points``, ``solver`` (:func:`solver_options`),
+        ``t_final``, ``n_points``, ``solver`` (:func:`solver_options`, with
+        the driver and method the run used),
         ``package_version``, ``date`` (UTC, ISO 8601) and ``wall_s``.
     """
     import matplotlib.pyplot as plt
@@ -382,15 +387,17 @@ def reproduce(out_dir, cases=(1, 2, 3), gain="bounded", t_final=10.0,
     for case in cases:
         key = f"case{case}"
         start = time.perf_counter()
+        solver = solver_options()
         try:
             response = run_case(case, gain=gain, t_final=t_final, n_points=n_points)
             entry = dict(paper_metrics(response), status="ok", message="")
+            solver = response.params["solver"]
         except SimulationError as exc:
             response = exc.response
             entry = dict(status="failed", message=str(exc), t_reached=exc.t_reached)
         entry["wall_s"] = time.perf_counter() - start
         entry.update(gain=gain if isinstance(gain, str) else gain.name, t_final=t_final,
-                     n_points=n_points, solver=solver_options(),
+                     n_points=n_points, solver=solver,
                      package_version=_package_version(),
                      date=datetime.datetime.now(datetime.timezone.utc).isoformat(
                          timespec="seconds"))
