@@ -6,36 +6,32 @@ Hysteretic Actuators": an adaptive backstepping controller with three
 high-gain terms for strict-feedback plants whose actuators have Bouc-Wen
 hysteresis and fail (partial loss of effectiveness, stuck, floating).
 
-The subpackages ``blocks``, ``failures``, ``gains``, ``iss`` and ``systems``
-load with the package; ``studies`` and ``sensing`` (whose dependencies,
-pandas, SALib, filterpy, are heavier) load the first time they are used, so
-``hysteresis_ftc.studies.paper`` works after a bare ``import hysteresis_ftc``
-without slowing it.
+Every name of the package loads the first time it is used (module
+``__getattr__``, PEP 562): ``import hysteresis_ftc`` itself imports none
+of its dependencies, so a new process (a command, a study's worker) pays
+for sympy, numba, pandas and the rest only when it needs them.
+``hysteresis_ftc.simulate``, ``hysteresis_ftc.systems`` and
+``hysteresis_ftc.studies.paper`` all work after a bare
+``import hysteresis_ftc``, as ``from hysteresis_ftc import simulate`` does.
 """
 
 import importlib as _importlib
-from importlib.metadata import PackageNotFoundError, version as _version
+import importlib.util as _importlib_util
 
-from ._model import StrictFeedbackModel as StrictFeedbackModel
-from ._design import (BacksteppingDesign as BacksteppingDesign,
-                      design_backstepping as design_backstepping)
-from ._compile import (AlgebraicLoopError as AlgebraicLoopError,
-                       compile_loop as compile_loop)
-from ._initial_state import initial_state as initial_state
-from ._simulate import SimulationError as SimulationError, simulate as simulate
-from . import blocks as blocks
-from . import failures as failures
-from . import gains as gains
-from . import iss as iss
-from . import systems as systems
+#: The package's names, by the module that defines them; loaded when first used.
+_NAMES = {
+    "StrictFeedbackModel": "._model",
+    "BacksteppingDesign": "._design",
+    "design_backstepping": "._design",
+    "AlgebraicLoopError": "._compile",
+    "compile_loop": "._compile",
+    "initial_state": "._initial_state",
+    "SimulationError": "._simulate",
+    "simulate": "._simulate",
+}
 
-try:
-    __version__ = _version("hysteresis-ftc")
-except PackageNotFoundError:  # pragma: no cover - running from a source tree
-    __version__ = "0+unknown"
-
-#: Subpackages loaded when first used (module ``__getattr__``, PEP 562).
-_LAZY = ("sensing", "studies")
+#: Subpackages and modules loaded when first used.
+_LAZY = ("blocks", "failures", "gains", "iss", "sensing", "studies", "systems")
 
 __all__ = [
     "AlgebraicLoopError",
@@ -56,14 +52,29 @@ __all__ = [
 ]
 
 
+def _package_version():
+    from importlib.metadata import PackageNotFoundError, version
+
+    try:
+        return version("hysteresis-ftc")
+    except PackageNotFoundError:  # pragma: no cover - running from a source tree
+        return "0+unknown"
+
+
 def __getattr__(name):
-    """``hysteresis_ftc.studies`` and ``hysteresis_ftc.sensing``, imported when first used."""
-    if name in _LAZY:
-        module = _importlib.import_module(f"{__name__}.{name}")
-        globals()[name] = module
-        return module
-    raise AttributeError(f"module {__name__!r} has no attribute {name!r}")
+    """The package's names and subpackages, imported when first used."""
+    if name in _NAMES:
+        value = getattr(_importlib.import_module(_NAMES[name], __name__), name)
+    elif name == "__version__":
+        value = _package_version()
+    elif name in _LAZY or (name.startswith("_") and not name.startswith("__")
+                           and _importlib_util.find_spec(f"{__name__}.{name}")):
+        value = _importlib.import_module(f"{__name__}.{name}")
+    else:
+        raise AttributeError(f"module {__name__!r} has no attribute {name!r}")
+    globals()[name] = value
+    return value
 
 
 def __dir__():
-    return sorted(set(globals()) | set(__all__))
+    return sorted(set(globals()) | set(__all__) | {"__version__"})

@@ -45,3 +45,58 @@ def test_an_unknown_attribute_is_still_an_attribute_error():
     with pytest.raises(AttributeError, match="module 'hysteresis_ftc' has no attribute "
                                              "'study'"):
         hf.study  # noqa: B018
+
+
+_BARE = """
+import sys
+before = set(sys.modules)
+import hysteresis_ftc
+print(sorted(m for m in set(sys.modules) - before))
+"""
+
+#: What a bare ``import hysteresis_ftc`` must not load (it loads nothing
+#: beyond the package itself): the package's dependencies, python-control
+#: included, load when a name that needs them is first used.
+HEAVY = ("sympy", "mpmath", "numba", "llvmlite", "scipy", "numpy", "control",
+         "matplotlib", "pandas", "pyarrow", "sksundae", "SALib", "joblib", "dask",
+         "filterpy", "cvxpy")
+
+
+def test_a_bare_import_loads_none_of_the_heavy_dependencies():
+    proc = subprocess.run([sys.executable, "-c", _BARE], capture_output=True, text=True,
+                          timeout=120)
+    assert proc.returncode == 0, proc.stderr
+    loaded = eval(proc.stdout.strip().splitlines()[-1])  # a list of module names
+    heavy = sorted(m for m in loaded if m.split(".")[0] in HEAVY)
+    assert heavy == [], heavy
+    assert [m for m in loaded if m.startswith("hysteresis_ftc")] == ["hysteresis_ftc"]
+
+
+_AFTER_CONTROL = """
+import sys
+import control
+before = set(sys.modules)
+import hysteresis_ftc as hf
+new = set(sys.modules) - before
+print(sorted(m for m in new))
+print(hf.simulate.__module__, hf.systems.__name__, hf.__version__ == hf._package_version())
+"""
+
+
+def test_after_control_the_package_adds_no_module_until_a_name_is_used():
+    proc = subprocess.run([sys.executable, "-c", _AFTER_CONTROL], capture_output=True,
+                          text=True, timeout=120)
+    assert proc.returncode == 0, proc.stderr
+    first, second = proc.stdout.strip().splitlines()[-2:]
+    assert eval(first) == ["hysteresis_ftc"]
+    assert second == "hysteresis_ftc._simulate hysteresis_ftc.systems True"
+
+
+def test_names_load_when_first_used_and_are_the_modules_own():
+    import hysteresis_ftc as hf
+    from hysteresis_ftc import _simulate, simulate
+
+    assert simulate is _simulate.simulate is hf.simulate
+    for name in hf.__all__:
+        assert getattr(hf, name) is not None
+    assert set(hf.__all__) <= set(dir(hf))
