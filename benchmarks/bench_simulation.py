@@ -1,31 +1,47 @@
 """Cost of the block diagram: the toolbox against one-function right-hand sides.
 
 Run ``python benchmarks/bench_simulation.py`` (``--quick`` for a smoke run).
-For the paper's Cases 1-3 (10 s each) and a relative-degree-3 loop it times,
-in one process and one run, with the same method and tolerances:
+For the paper's Cases 1-3 (10 s each), a relative-degree-3 loop and a
+relative-degree-4 one, it times, in one process and one run, with the same
+tolerances (rtol 1e-6, atol 1e-8, 2001 output points):
 
-(a) the toolbox's default path, ``hysteresis_ftc.simulate``: the loop
-    generated as one function and compiled by numba when numba is installed
-    (the ``fast`` extra), its Jacobian by forward differences in compiled
-    code, the outputs over the grid in one compiled call;
+(a) the toolbox's default path as a user calls it, the loop built each time
+    (``studies.paper.run_case`` for the paper's cases, ``closed_loop`` and
+    ``simulate`` for the chains), caches warm: the loop generated as one
+    function and compiled by numba, integrated by SUNDIALS CVODE (the
+    ``fast`` extra);
+(s) ``simulate`` alone on a loop built once (the same path without
+    building the loop);
+(i) ``simulate(driver="input_output_response")``: the same generated loop
+    and Jacobian, integrated by LSODA through python-control's
+    ``input_output_response`` (the default before CVODE);
 (p) the same with ``backend="python"``, the path without a compiler: glue
     code over the blocks' scalar functions, the Jacobian assembled from the
-    blocks' symbolic ones;
+    blocks' symbolic ones, LSODA;
 (b) plain python-control: the same ``control.interconnect`` block diagram
     through ``control.input_output_response`` (``simulate(compiled=False)``);
-(c) a single-function numpy right-hand side for ``scipy.integrate.solve_ivp``,
-    built here by composing the design's equations into one expression list
-    for the whole loop (no blocks, no interconnection), evaluated with numpy;
-(d) the same single function, in ``math`` form, compiled with numba;
+(c) a single-function numpy right-hand side for ``scipy.integrate.solve_ivp``
+    (LSODA), built here by composing the design's equations into one
+    expression list for the whole loop (no blocks, no interconnection);
+(d) the same single function printed as straight-line code and compiled
+    with numba, plain: ``f(t, y, c)`` takes the state as an array and returns
+    the derivative as one, handed to ``solve_ivp`` (LSODA) as it is;
+(v) the same numba function, in place (``f(t, y, yp, c)``), on SUNDIALS
+    CVODE through scikit-sundae (BDF, dense linear solver, CVODE's own
+    difference Jacobian), stepped to the output times in C: the floor;
 (e) the toolbox's compiled loop and Jacobian driven by ``solve_ivp``
-    directly, which separates the block diagram's cost (e against c) from
-    python-control's per-call driver overhead (a against e).
+    directly, which separates python-control's per-call driver overhead
+    (i against e) from the block diagram's cost (e against d).
 
-It prints wall time (median of ``--repeat`` runs), right-hand-side calls,
-Jacobian evaluations and the ratios a/c, p/c, b/c, a/d, and checks that all
-trajectories agree (exit status 1 if the toolbox's differs from (c)). It then
-reports how the cost of (a), (p), (c) and (d) grows with the relative degree
-(1 to 4) and the number of actuators (1 to 8), as a table and a plot.
+The repeats go round the columns in turn, so that each ratio of a row is
+measured on the same machine state; it prints wall and CPU medians (this
+process's CPU time, which other jobs on a shared machine inflate less),
+right-hand-side calls, the load average before and after each row, and
+checks that all trajectories agree (exit status 1 if one of the toolbox's
+is less accurate than the one-function right-hand side on the same solver:
+(a) and (s) against (v), (i) and (p) against (c)). It then reports how the cost of (a), (i), (p), (c), (d)
+and (v) grows with the relative degree (1 to 4) and the number of actuators
+(1 to 8), as a table and a plot.
 
 Timings are for reading side by side, not for pass/fail: the machine is
 shared and noisy.
@@ -111,36 +127,75 @@ def single_function_rhs(model, *, a, b, eta, c, Gamma, Gamma_k, reference, gain,
     return [t, *states, *rho_f, *uk_f], rhs, (list(model.x), uc, u)
 
 
+def _plain_source(args, rhs):
+    """Source of the plain form of the one-function right-hand side.
+
+    ``plain(t, y, c)`` takes the state and the segment's failure constants as
+    arrays and returns the derivative as an array; ``inplace(t, y, yp, ud)``
+    writes it into ``yp`` (``ud = (c,)``), the form CVODE calls. Both are
+    straight-line code: the states and constants read by index, the common
+    subexpressions of the whole list shared, no Python call inside.
+    """
+    from sympy.printing.pycode import PythonCodePrinter
+
+    t, n = args[0], len(rhs)
+    states, consts = args[1:1 + n], args[1 + n:]
+    temps, reduced = sp.cse(rhs, symbols=sp.numbered_symbols("_c"))
+    printer = PythonCodePrinter({"fully_qualified_modules": True, "inline": True})
+    pr = printer.doprint
+    head = ([f"    {s} = y[{i}]" for i, s in enumerate(states)]
+            + [f"    {s} = c[{i}]" for i, s in enumerate(consts)]
+            + [f"    {s} = {pr(e)}" for s, e in temps])
+    plain = (["def plain(t, y, c):", *head, f"    out = np.empty({n})"]
+             + [f"    out[{i}] = {pr(e)}" for i, e in enumerate(reduced)]
+             + ["    return out"])
+    inplace = (["def inplace(t, y, yp, ud):", "    c = ud[0]", *head]
+               + [f"    yp[{i}] = {pr(e)}" for i, e in enumerate(reduced)])
+    return "import math\nimport numpy as np\n\n" + "\n".join(plain) + "\n\n" \
+        + "\n".join(inplace) + "\n"
+
+
 class OneFunction:
-    """(c) and (d) for one loop: solve_ivp on a single right-hand side."""
+    """(c), (d) and (v) for one loop: a single right-hand side, three drivers."""
 
     def __init__(self, args, rhs, watch, n_states, m):
         self.n, self.m = n_states, m
         self.numpy_fn = sp.lambdify(args, rhs, modules="numpy", cse=True)
-        self.math_fn = sp.lambdify(args, rhs, modules="math", cse=True)
         self.watch = sp.lambdify(args, watch[0] + watch[1] + watch[2],
                                  modules="numpy", cse=True)
-        self.numba_fn = None
+        self.source = _plain_source(args, rhs)
+        self.plain = self.inplace = None
 
     def jit(self):
         import numba
 
-        self.numba_fn = numba.njit(cache=False)(self.math_fn)
+        namespace = {}
+        exec(compile(self.source, "<one function>", "exec"), namespace)
+        self.plain = numba.njit(cache=False)(namespace["plain"])
+        self.inplace = numba.njit(cache=False)(namespace["inplace"])
         return self
 
     def simulate(self, x0, t_final, grid, segments, kind, rtol=RTOL, atol=ATOL):
-        fn = self.numpy_fn if kind == "numpy" else self.numba_fn
+        """``kind``: "numpy" (c) or "numba" (d) on solve_ivp, "cvode" (v)."""
+        if kind == "cvode":
+            return self._cvode(x0, grid, segments, rtol, atol)
         calls = [0]
         xs, ts = [], []
         x = np.asarray(x0, float)
         for (t0, t1, consts, last) in segments:
-            def f(t, y, consts=consts):
-                calls[0] += 1
-                return np.array(fn(t, *y, *consts), dtype=float)
             keep = (grid >= t0) & ((grid <= t1) if last else (grid < t1))
             teval = np.unique(np.r_[t0, grid[keep], t1])
-            sol = solve_ivp(f, (t0, t1), x, method=METHOD, rtol=rtol, atol=atol,
-                            t_eval=teval)
+            if kind == "numpy":
+                def f(t, y, consts=consts):
+                    calls[0] += 1
+                    return np.array(self.numpy_fn(t, *y, *consts), dtype=float)
+                sol = solve_ivp(f, (t0, t1), x, method=METHOD, rtol=rtol, atol=atol,
+                                t_eval=teval)
+            else:  # the plain numba function itself, array in, array out
+                sol = solve_ivp(self.plain, (t0, t1), x, method=METHOD, rtol=rtol,
+                                atol=atol, t_eval=teval,
+                                args=(np.asarray(consts, dtype=float),))
+                calls[0] += sol.nfev
             if not sol.success:
                 raise RuntimeError(sol.message)
             ok = np.isin(sol.t, grid[keep])
@@ -148,6 +203,29 @@ class OneFunction:
             xs.append(sol.y[:, ok])
             x = sol.y[:, -1]
         return np.concatenate(ts), np.hstack(xs), calls[0]
+
+    def _cvode(self, x0, grid, segments, rtol, atol):
+        """The in-place numba function on SUNDIALS CVODE (BDF, dense Newton,
+        its own difference Jacobian), stepped to the output times in C."""
+        import sksundae
+
+        xs, ts, calls = [], [], 0
+        x = np.asarray(x0, float)
+        for (t0, t1, consts, last) in segments:
+            keep = (grid >= t0) & ((grid <= t1) if last else (grid < t1))
+            teval = np.unique(np.r_[t0, grid[keep], t1])
+            solver = sksundae.cvode.CVODE(
+                self.inplace, userdata=(np.asarray(consts, dtype=float),), method="BDF",
+                rtol=rtol, atol=atol, linsolver="dense", max_num_steps=10**7)
+            sol = solver.solve(teval, x)
+            if not sol.success:
+                raise RuntimeError(sol.message)
+            ok = np.isin(sol.t, grid[keep])
+            ts.append(sol.t[ok])
+            xs.append(sol.y[ok].T)
+            x = sol.y[-1]
+            calls += sol.nfev
+        return np.concatenate(ts), np.hstack(xs), calls
 
 
 def segments_for(failures, t_final):
@@ -229,66 +307,86 @@ def one_function_for(spec):
 # measurement
 
 
-def timed(fn, repeat):
-    """Median wall time and median CPU time of this process over ``repeat`` runs."""
-    walls, cpus, result = [], [], None
-    for _ in range(repeat):
-        start, cstart = time.perf_counter(), time.process_time()
-        result = fn()
-        walls.append(time.perf_counter() - start)
-        cpus.append(time.process_time() - cstart)
-    return (statistics.median(walls), statistics.median(cpus)), result
+def interleaved(methods, repeat):
+    """Median wall and CPU times of each of ``methods`` (name -> callable).
+
+    The repeats go round the methods in turn, so that every method sees the
+    same machine (whose load drifts within a minute), and every ratio of a
+    row is taken within one run. CPU time is this process's, which the
+    other jobs on a shared machine do not inflate as they do wall time.
+    """
+    walls = {k: [] for k in methods}
+    cpus = {k: [] for k in methods}
+    results = {}
+    for r in range(repeat):
+        for name, (fn, times) in methods.items():
+            if r >= times:
+                continue
+            start, cstart = time.perf_counter(), time.process_time()
+            results[name] = fn()
+            walls[name].append(time.perf_counter() - start)
+            cpus[name].append(time.process_time() - cstart)
+    return {k: (statistics.median(walls[k]), statistics.median(cpus[k]))
+            for k in methods}, results
 
 
-def measure(spec, t_final, n_points, repeat, with_plain=True, with_numba=True):
+def _states(resp):
+    return np.asarray(resp.states)
+
+
+def measure(spec, t_final, n_points, repeat, with_plain=True, with_numba=True,
+            case=None):
+    """The columns of one row: wall and CPU medians, rhs calls, and agreement."""
+    from hysteresis_ftc.studies.paper import run_case
+
     grid = np.linspace(0.0, t_final, n_points)
     loop = build_loop(spec)
     x0 = hf.initial_state(loop)
-    rows = {}
-    # the path without a compiler first, then the default one (whose plan the
-    # counters below wrap); each warmed up outside the timing
+    segs = segments_for(spec["failures"], t_final)
+    opts = dict(n_points=n_points, rtol=RTOL, atol=ATOL, max_steps=10**7, timeout=None)
+    # warm every cache outside the timing: the generated module, the blocks'
+    # compiled Jacobians, the numba functions of (d) and (v)
     hf.simulate(loop, min(0.01, t_final), n_points=2, timeout=None, backend="python")
-    hf._simulate._plan(loop, "python").jacobian(0.0, x0)  # compiled lazily
-
-    def run_p():
-        return hf.simulate(loop, t_final, n_points=n_points, method=METHOD,
-                           rtol=RTOL, atol=ATOL, max_steps=10**7, timeout=None,
-                           backend="python")
-
-    (wall, cpu), resp_p = timed(run_p, repeat)
-    rows["p"] = dict(wall=wall, cpu=cpu, rhs=None, jac=None)
+    hf._simulate._plan(loop, "python").jacobian(0.0, x0)
     hf.simulate(loop, min(0.01, t_final), n_points=2, timeout=None)
     plan = loop.compiled
+    plan.jacobian(0.0, x0)
+
+    def run_a():  # the default path, the loop built as a user builds it
+        if case is not None:
+            return run_case(case, t_final=t_final, n_points=n_points)
+        return hf.simulate(build_loop(spec), t_final, **opts)
+
+    if case is not None:
+        # run_case simulates with simulate's defaults, which are these
+        assert hf.studies.paper.solver_options()["rtol"] == RTOL
+        assert hf.studies.paper.solver_options()["atol"] == ATOL
+    methods = {
+        "a": (run_a, repeat),
+        "s": (lambda: hf.simulate(loop, t_final, **opts), repeat),
+        "i": (lambda: hf.simulate(loop, t_final, driver="input_output_response",
+                                  **opts), repeat),
+        "p": (lambda: hf.simulate(loop, t_final, backend="python", **opts), repeat),
+    }
+    if with_plain:
+        methods["b"] = (lambda: hf.simulate(loop, t_final, compiled=False, **opts),
+                        max(1, repeat // 2))
+    one = one_function_for(spec)
+    methods["c"] = (lambda: one.simulate(x0, t_final, grid, segs, "numpy"), repeat)
+
     counts = {"rhs": 0, "jac": 0}
-    rhs0, jac0 = plan.rhs, plan.jacobian
 
     def rhs(t, x):
         counts["rhs"] += 1
-        return rhs0(t, x)
+        return plan.rhs(t, x)
 
     def jac(t, x):
         counts["jac"] += 1
-        return jac0(t, x)
-
-    plan.rhs, plan.jacobian = rhs, jac
-
-    def run_a():
-        counts.update(rhs=0, jac=0)
-        return hf.simulate(loop, t_final, n_points=n_points, method=METHOD,
-                           rtol=RTOL, atol=ATOL, max_steps=10**7, timeout=None)
-
-    plan.jacobian(0.0, x0)  # compile the block Jacobians outside the timing
-    (wall, cpu), resp_a = timed(run_a, repeat)
-    rows["a"] = dict(wall=wall, cpu=cpu, rhs=counts["rhs"], jac=counts["jac"],
-                     backend=plan.backend)
-    X_a = np.asarray(resp_a.states)
-
-    # (e) the same compiled loop and Jacobian driven by solve_ivp directly:
-    # (a) - (e) is what python-control's driver adds per call (input
-    # interpolation, wrappers); (e) - (c) is what the block diagram costs.
-    segs = segments_for(spec["failures"], t_final)
+        return plan.jacobian(t, x)
 
     def run_e():
+        # (e) the compiled loop and Jacobian driven by solve_ivp directly:
+        # (i) - (e) is what python-control's driver adds per call
         counts.update(rhs=0, jac=0)
         x, out = x0, []
         for t0, t1, _, last in segs:
@@ -299,30 +397,27 @@ def measure(spec, t_final, n_points, repeat, with_plain=True, with_numba=True):
             x = sol.y[:, -1]
         return np.hstack(out)
 
-    (wall, cpu), X_e = timed(run_e, repeat)
-    rows["e"] = dict(wall=wall, cpu=cpu, rhs=counts["rhs"], jac=counts["jac"])
-
-    resp_b = None
-    if with_plain:
-        def run_b():
-            return hf.simulate(loop, t_final, n_points=n_points, method=METHOD,
-                               rtol=RTOL, atol=ATOL, compiled=False, max_steps=10**7,
-                               timeout=None)
-        (wall, cpu), resp_b = timed(run_b, max(1, repeat // 2))
-        rows["b"] = dict(wall=wall, cpu=cpu, rhs=None, jac=None)
-
-    one = one_function_for(spec)
-    (wall, cpu), (t_c, X_c, calls) = timed(
-        lambda: one.simulate(x0, t_final, grid, segs, "numpy"), repeat)
-    rows["c"] = dict(wall=wall, cpu=cpu, rhs=calls, jac=0)
+    methods["e"] = (run_e, repeat)
     if with_numba:
         one.jit()
-        one.simulate(x0, min(0.01, t_final), np.array([0.0, min(0.01, t_final)]),
-                     segments_for([None] * spec["model"].m, min(0.01, t_final)), "numba")
-        (wall, cpu), (t_d, X_d, calls) = timed(
-            lambda: one.simulate(x0, t_final, grid, segs, "numba"), repeat)
-        rows["d"] = dict(wall=wall, cpu=cpu, rhs=calls, jac=0)
-    plan.rhs, plan.jacobian = rhs0, jac0
+        short = min(0.01, t_final)
+        small = segments_for([None] * spec["model"].m, short)
+        one.simulate(x0, short, np.array([0.0, short]), small, "numba")
+        one.simulate(x0, short, np.array([0.0, short]), small, "cvode")
+        methods["d"] = (lambda: one.simulate(x0, t_final, grid, segs, "numba"), repeat)
+        methods["v"] = (lambda: one.simulate(x0, t_final, grid, segs, "cvode"), repeat)
+    run_a()  # run_case's own first call (the gain's functions, the plan's structure)
+    times, results = interleaved(methods, repeat)
+    rows = {k: dict(wall=w, cpu=c, rhs=None, jac=None) for k, (w, c) in times.items()}
+    for k in "asip":
+        st = getattr(results[k], "solver_stats", None) or {}
+        rows[k].update(rhs=st.get("nfev"), jac=st.get("njev"), steps=st.get("steps"),
+                       driver=st.get("driver"))
+    rows["s"]["backend"] = plan.backend
+    rows["e"].update(rhs=counts["rhs"], jac=counts["jac"])
+    for k in "cdv":
+        if k in results:
+            rows[k]["rhs"] = results[k][2]
 
     # Agreement: each trajectory's error against a tight-tolerance solution
     # of the one-function form, relative to each state's range. The loop's
@@ -336,11 +431,10 @@ def measure(spec, t_final, n_points, repeat, with_plain=True, with_numba=True):
     def err(X):
         return float(np.max(np.abs(np.asarray(X) - X_ref) / span))
 
-    agree = {"a": err(X_a), "p": err(resp_p.states), "c": err(X_c), "e": err(X_e)}
-    if resp_b is not None:
-        agree["b"] = err(resp_b.states)
-    if with_numba:
-        agree["d"] = err(X_d)
+    agree = {}
+    for k, value in results.items():
+        X = value[1] if k in "cdv" else value if k == "e" else _states(value)
+        agree[k] = err(X)
     return rows, agree
 
 
@@ -354,8 +448,25 @@ def _numba_version():
 
 def fmt_ratio(rows, num, den, key="wall"):
     if num not in rows or den not in rows:
-        return "   -  "
+        return "     -"
     return f"{rows[num][key] / rows[den][key]:6.2f}"
+
+
+#: Columns of the table, in order.
+COLUMNS = "asipbcdve"
+#: Ratios printed, numerator and denominator.
+RATIOS = (("a", "v"), ("s", "v"), ("i", "v"), ("a", "d"), ("a", "c"), ("p", "c"),
+          ("b", "c"))
+
+
+#: The toolbox's columns and the one-function column on the same solver:
+#: each must be as accurate (within 10x; the hysteresis states of the stiff
+#: loops amplify errors erratically, differently on each solver).
+_SAME_SOLVER = (("a", "v"), ("s", "v"), ("i", "c"), ("p", "c"))
+
+
+def _load():
+    return os.getloadavg()
 
 
 def main(argv=None):
@@ -365,6 +476,8 @@ def main(argv=None):
     parser.add_argument("--repeat", type=int, default=5)
     parser.add_argument("--out", default="benchmarks/out")
     parser.add_argument("--no-numba", action="store_true")
+    parser.add_argument("--no-scaling", action="store_true",
+                        help="skip the scaling table (rho 1-4, m 1-8)")
     args = parser.parse_args(argv)
     t_final = 1.0 if args.quick else 10.0
     repeat = 1 if args.quick else args.repeat
@@ -373,85 +486,102 @@ def main(argv=None):
     out = Path(args.out)
     out.mkdir(parents=True, exist_ok=True)
 
+    try:
+        import sksundae
+        sundae = getattr(sksundae, "__version__", "installed")
+    except ImportError:
+        sundae = "not installed"
     print(f"machine: {platform.machine()}, {os.cpu_count()} cores, "
           f"Python {platform.python_version()}, numpy {np.__version__}, scipy "
           f"{scipy.__version__}, control {ct.__version__}, numba "
-          f"{_numba_version()}, load average {os.getloadavg()[0]:.2f}")
-    print(f"method {METHOD}, rtol {RTOL:g}, atol {ATOL:g}, horizon {t_final:g} s, "
-          f"median of {repeat}\n")
+          f"{_numba_version()}, scikit-sundae {sundae}")
+    print(f"load average at the start: {' '.join(f'{v:.2f}' for v in _load())}")
+    print(f"rtol {RTOL:g}, atol {ATOL:g}, horizon {t_final:g} s, {n_points} points, "
+          f"median of {repeat} (interleaved)\n")
     backend = "numba" if hf._codegen.numba_available() else "python"
     print(f"(a) runs the {backend!r} back end\n")
-    cols = "apbcde"
-    print(f"{'loop':<14}" + "".join(f"{f'({k}) s':>8}" for k in cols)
-          + "".join(f"{r:>7}" for r in ("a/c", "p/c", "b/c", "a/d", "e/c"))
-          + "   cpu a/c  a/d    rhs calls a/c/d  jac a   rel. error "
-          + ", ".join(k for k in "apcebd"))
-    specs = [paper_spec(1), paper_spec(2), paper_spec(3),
-             chain_spec(3, 2, name="rho=3, m=2")]
+    header = (f"{'loop':<14}" + "".join(f"{f'({k}) s':>8}" for k in COLUMNS)
+              + "".join(f"{f'{n}/{d}':>7}" for n, d in RATIOS)
+              + "  | cpu" + "".join(f"{f'{n}/{d}':>7}" for n, d in RATIOS[:4])
+              + "   rhs calls a/i/d/v    rel. error " + ", ".join(COLUMNS))
+    print(header)
+    cases = [(paper_spec(1), 1, True), (paper_spec(2), 2, True), (paper_spec(3), 3, True),
+             (chain_spec(3, 2, name="rho=3, m=2"), None, True),
+             (chain_spec(4, 2, c=1.0, name="rho=4, m=2"), None, False)]
     report, ok = [], True
-    for spec in specs:
-        rows, agree = measure(spec, t_final, n_points, repeat, with_numba=with_numba)
-        w = "".join(f"{rows[k]['wall']:8.3f}" if k in rows else "       -" for k in cols)
-        calls = "/".join(str(rows[k]["rhs"]) if k in rows else "-" for k in "acd")
-        ratios = "".join(f"{fmt_ratio(rows, n, d):>7}"
-                         for n, d in (("a", "c"), ("p", "c"), ("b", "c"), ("a", "d"),
-                                      ("e", "c")))
-        print(f"{spec['name']:<14}{w}{ratios}   {fmt_ratio(rows, 'a', 'c', 'cpu')}"
-              f"{fmt_ratio(rows, 'a', 'd', 'cpu')}    {calls:<16} {rows['a']['jac']:>5}"
-              f"   {', '.join(f'{agree[k]:.1e}' for k in 'apcebd' if k in agree)}")
-        if agree["a"] > 10 * agree["c"] + 1e-9:
-            ok = False
-            print(f"  !! the toolbox's trajectory is less accurate than (c): "
-                  f"{agree['a']:.3g} against {agree['c']:.3g}")
-        report.append(dict(loop=spec["name"], rows=rows, agree=agree))
+    for spec, case, with_plain in cases:
+        if args.quick and spec["model"].rho == 4:
+            continue
+        load = _load()[0]
+        rows, agree = measure(spec, t_final, n_points, repeat, case=case,
+                              with_plain=with_plain, with_numba=with_numba)
+        w = "".join(f"{rows[k]['wall']:8.3f}" if k in rows else "       -" for k in COLUMNS)
+        calls = "/".join(str(rows[k]["rhs"]) if k in rows and rows[k]["rhs"] is not None
+                         else "-" for k in "aidv")
+        ratios = "".join(f"{fmt_ratio(rows, n, d):>7}" for n, d in RATIOS)
+        cpu = "".join(f"{fmt_ratio(rows, n, d, 'cpu'):>7}" for n, d in RATIOS[:4])
+        print(f"{spec['name']:<14}{w}{ratios}  |    {cpu}   {calls:<20}"
+              f" {', '.join(f'{agree[k]:.1e}' if k in agree else '-' for k in COLUMNS)}"
+              f"   (load {load:.2f} -> {_load()[0]:.2f})", flush=True)
+        for mine, theirs in _SAME_SOLVER:
+            if mine in agree and theirs in agree and agree[mine] > 10 * agree[theirs] + 1e-9:
+                ok = False
+                print(f"  !! the toolbox's ({mine}) is less accurate than ({theirs}) on the "
+                      f"same solver: {agree[mine]:.3g} against {agree[theirs]:.3g}")
+        report.append(dict(loop=spec["name"], rows=rows, agree=agree,
+                           load=[load, _load()[0]]))
 
-    if not args.quick:
+    if not args.quick and not args.no_scaling:
         scaling = []
         print("\nscaling (chains with c_i = 1, 10 s, one failure at 2 s), wall time in s:")
-        print(f"{'rho':>4}{'m':>4}{'states':>7}{'(a)':>9}{'(p)':>9}{'(c)':>9}{'(d)':>9}"
-              f"{'a/c':>7}{'a/d':>7}{'p/c':>7}{'rhs a':>8}")
+        print(f"{'rho':>4}{'m':>4}{'states':>7}{'(a)':>9}{'(i)':>9}{'(p)':>9}{'(c)':>9}"
+              f"{'(d)':>9}{'(v)':>9}{'a/v':>7}{'a/d':>7}{'a/c':>7}{'rhs a':>8}")
         cases = [(r, 2) for r in (1, 2, 3, 4)] + [(2, m) for m in (1, 4, 8)]
         for r, m in cases:
             spec = chain_spec(r, m, c=1.0)
             rows, agree = measure(spec, t_final, n_points, max(1, repeat // 2),
                                   with_plain=False, with_numba=with_numba)
             n_states = r + 2 * m + 2
-            d = rows.get("d", {}).get("wall", float("nan"))
-            print(f"{r:>4}{m:>4}{n_states:>7}{rows['a']['wall']:9.3f}"
-                  f"{rows['p']['wall']:9.3f}{rows['c']['wall']:9.3f}{d:9.3f}"
-                  f"{fmt_ratio(rows, 'a', 'c'):>7}{fmt_ratio(rows, 'a', 'd'):>7}"
-                  f"{fmt_ratio(rows, 'p', 'c'):>7}{rows['a']['rhs']:>8}", flush=True)
-            scaling.append(dict(rho=r, m=m, a=rows["a"]["wall"], p=rows["p"]["wall"],
-                                c=rows["c"]["wall"], d=d, agree=agree))
-            if agree["a"] > 10 * agree["c"] + 1e-9:
-                ok = False
-                print("  !! the toolbox's trajectory is less accurate than (c)")
+            get = {k: rows.get(k, {}).get("wall", float("nan")) for k in "aipcdv"}
+            print(f"{r:>4}{m:>4}{n_states:>7}" + "".join(f"{get[k]:9.3f}" for k in "aipcdv")
+                  + f"{fmt_ratio(rows, 'a', 'v'):>7}{fmt_ratio(rows, 'a', 'd'):>7}"
+                  f"{fmt_ratio(rows, 'a', 'c'):>7}{rows['a']['rhs'] or 0:>8}"
+                  f"   (load {_load()[0]:.2f})", flush=True)
+            scaling.append(dict(rho=r, m=m, **get, agree=agree))
+            for mine, theirs in _SAME_SOLVER:
+                if mine in agree and theirs in agree and \
+                        agree[mine] > 10 * agree[theirs] + 1e-9:
+                    ok = False
+                    print(f"  !! the toolbox's ({mine}) is less accurate than ({theirs})")
         import matplotlib
 
         matplotlib.use("Agg")
         import matplotlib.pyplot as plt
 
         fig, axes = plt.subplots(1, 2, figsize=(9, 3.6))
-        labels = {"a": f"(a) toolbox, {backend}", "p": "(p) toolbox, python",
-                  "c": "(c) one numpy function", "d": "(d) one numba function"}
+        labels = {"a": f"(a) toolbox, {backend}", "i": "(i) toolbox, input_output_response",
+                  "p": "(p) toolbox, python", "c": "(c) one numpy function",
+                  "d": "(d) one numba function, LSODA",
+                  "v": "(v) one numba function, CVODE"}
         for ax, key, fixed, value in ((axes[0], "rho", "m", 2), (axes[1], "m", "rho", 2)):
             sel = sorted((s for s in scaling if s[fixed] == value), key=lambda s: s[key])
             xs = [s[key] for s in sel]
-            for k, style in zip("apcd", ("o-", "v-", "s--", "d:")):
+            for k, style in zip("aipcdv", ("o-", "^-", "v-", "s--", "d:", "x:")):
                 ax.semilogy(xs, [s[k] for s in sel], style, label=labels[k])
             ax.set_xlabel("relative degree rho (m = 2)" if key == "rho"
                           else "actuators m (rho = 2)")
             ax.set_ylabel("wall time for 10 s [s]")
             ax.set_xticks(xs)
             ax.grid(True, alpha=0.3)
-        axes[0].legend(fontsize=8)
+        axes[0].legend(fontsize=7)
         fig.tight_layout()
         fig.savefig(out / "scaling.png", dpi=120)
         report.append(dict(scaling=scaling))
+    print(f"\nload average at the end: {' '.join(f'{v:.2f}' for v in _load())}")
     tmp = out / "results.json.tmp"
     tmp.write_text(json.dumps(report, indent=2))
     os.replace(tmp, out / "results.json")
-    print(f"\nwrote {out / 'results.json'}")
+    print(f"wrote {out / 'results.json'}")
     return 0 if ok else 1
 
 

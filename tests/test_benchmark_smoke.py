@@ -16,15 +16,20 @@ def test_benchmark_quick_run_agrees_and_reports(tmp_path):
         [sys.executable, str(ROOT / "benchmarks" / "bench_simulation.py"), "--quick",
          "--out", str(tmp_path)], capture_output=True, text=True, timeout=900,
         cwd=ROOT)
-    # exit status 1 means the toolbox's trajectory disagreed with (c)
+    # exit status 1 means a toolbox trajectory disagreed with the one-function
+    # right-hand side on the same solver
     assert run.returncode == 0, run.stdout[-3000:] + run.stderr[-3000:]
     for loop in ("paper case 1", "paper case 2", "paper case 3", "rho=3, m=2"):
         assert loop in run.stdout
     report = json.loads((tmp_path / "results.json").read_text())
     rows = {entry["loop"]: entry for entry in report if "loop" in entry}
     for entry in rows.values():
-        assert set(entry["rows"]) == {"a", "p", "b", "c", "d", "e"}
-        # both back ends are as accurate as the one-function right-hand side
-        assert entry["agree"]["a"] <= 10 * entry["agree"]["c"] + 1e-9
-        assert entry["agree"]["p"] <= 10 * entry["agree"]["c"] + 1e-9
+        assert set(entry["rows"]) == set("asipbcdve")
+        # the toolbox is as accurate as the one-function right-hand side on
+        # the same solver: CVODE (a, s against v), LSODA (i, p against c)
+        for mine, theirs in (("a", "v"), ("s", "v"), ("i", "c"), ("p", "c")):
+            assert entry["agree"][mine] <= 10 * entry["agree"][theirs] + 1e-9
+        assert entry["rows"]["a"]["driver"] == "cvode"
+        assert entry["rows"]["i"]["driver"] == "input_output_response"
     assert "(a) runs the 'numba' back end" in run.stdout  # the test extra has numba
+    assert "load average at the start" in run.stdout
