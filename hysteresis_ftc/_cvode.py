@@ -14,9 +14,12 @@ The run's guards then live where the steps are:
 
 * ``max_steps``, ``state_bound``, non-finite states and the wall-clock
   ``timeout`` are checked inside the compiled right-hand side (every new
-  time it is evaluated at is a step attempt; the clock is read every 32);
-  once one trips, every later derivative is NaN, CVODE fails at once and
-  returns the output times it reached;
+  time it is evaluated at is a step attempt; the clock, ``clock_gettime``
+  through :mod:`~hysteresis_ftc._clock`, is read every 32); once one trips,
+  every later derivative is NaN, CVODE fails at once and returns the
+  output times it reached. The time limit is also checked at the end of
+  every segment (the only check where the platform has no
+  ``clock_gettime``);
 * the blocks' guards (the plant's floor on ``|beta_j|``) are checked at the
   output times once the segment is done (a change of sign is seen between
   two output times).
@@ -43,8 +46,11 @@ import functools
 import importlib.util
 import io
 import math
+import time
 
 import numpy as np
+
+from . import _clock
 
 __all__ = ["available", "CvodeDriver", "Outcome", "NAME"]
 
@@ -149,6 +155,10 @@ class CvodeDriver:
         self.plan, self.memory, self.n = plan, memory, n
         self.max_steps, self.state_bound, self.deadline = max_steps, state_bound, deadline
         self.timeout = timeout
+        # the deadline on the clock the compiled right-hand side reads
+        self.clock_deadline = 0.0
+        if deadline is not None and _clock.CLOCK is not None:
+            self.clock_deadline = _clock.now() + (deadline - time.perf_counter())
         self.check_step, self.first_trip, self.full = check_step, first_trip, full
         self.steps = 0
         self.nfev = self.njev = 0  # right-hand sides and Jacobians, over the run
@@ -200,7 +210,7 @@ class CvodeDriver:
         w[:] = 0.0
         w[1] = float(self.steps)
         w[2] = float(self.max_steps) if guards else math.inf
-        w[3] = (self.deadline or 0.0) if guards else 0.0
+        w[3] = self.clock_deadline if guards else 0.0
         w[4] = math.nan
         w[5] = self.state_bound if guards else math.inf
         w[7] = math.nan
@@ -251,13 +261,17 @@ class CvodeDriver:
         ok = np.isin(T_ok, keep)
         w = self.work
         self.steps = int(w[1])
-        if sol.success and n_out == grid.size:
-            trip = self.first_trip(T_ok, X_ok, y0)
-            if trip is None:
-                return Outcome(T_ok[ok], X_ok[:, ok], x_end=Y[-1].copy())
-            self.steps = steps_before
-            return None
         reason = _STOPS.get(float(w[0]))
+        if sol.success and n_out == grid.size:
+            if self.deadline is not None and time.perf_counter() > self.deadline:
+                reason = "timeout"  # done, but after the time limit: as if stopped at t1
+                w[7] = t1
+            else:
+                trip = self.first_trip(T_ok, X_ok, y0)
+                if trip is None:
+                    return Outcome(T_ok[ok], X_ok[:, ok], x_end=Y[-1].copy())
+                self.steps = steps_before
+                return None
         if reason in ("max_steps", "timeout"):
             t_stop = float(w[7]) if math.isfinite(w[7]) else float(T[-1])
             why = (_max_steps_message(self.max_steps) if reason == "max_steps"
