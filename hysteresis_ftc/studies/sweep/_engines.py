@@ -128,20 +128,44 @@ class JoblibEngine:
                              f">= 1. Got {workers!r} instead.")
         self.workers = workers or _cpu_count()
 
+    def _parallel(self):
+        from joblib import Parallel
+
+        # the workers end with this process, even when it is killed (watch_owner);
+        # the same arguments every time, so that loky reuses its workers
+        return Parallel(n_jobs=self.workers, backend="loky",
+                        return_as="generator_unordered", batch_size=1,
+                        pre_dispatch="all", initializer=watch_owner,
+                        initargs=(os.getpid(),))
+
+    def start(self, func, *args):
+        """Start the workers now, each running ``func(*args)`` once, in the background.
+
+        A new worker imports the package and loads the loop's generated code
+        (seconds); started early, it does so while this process checks the
+        study and opens its folder. :meth:`map` waits for these first.
+        """
+        if self.workers == 1:
+            return
+        from joblib import delayed
+
+        pending = getattr(self, "_warming", [])
+        pending.append(self._parallel()(delayed(func)(*args) for _ in range(self.workers)))
+        self._warming = pending
+
     def map(self, func, tasks):
         """Yield ``func(task)`` for each task as the workers finish them (any order)."""
-        from joblib import Parallel, delayed
+        from joblib import delayed
 
         tasks = list(tasks)
+        for warming in getattr(self, "_warming", []):
+            for _ in warming:  # let the workers finish starting
+                pass
+        self._warming = []
         if self.workers == 1 or len(tasks) <= 1:
             yield from (func(t) for t in tasks)
             return
-        # the workers end with this process, even when it is killed (watch_owner)
-        parallel = Parallel(n_jobs=self.workers, backend="loky",
-                            return_as="generator_unordered", batch_size=1,
-                            pre_dispatch="all", initializer=watch_owner,
-                            initargs=(os.getpid(),))
-        yield from parallel(delayed(func)(t) for t in tasks)
+        yield from self._parallel()(delayed(func)(t) for t in tasks)
 
     def close(self):
         """Nothing to release: loky keeps its workers for the next study."""

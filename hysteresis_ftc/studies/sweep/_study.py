@@ -191,6 +191,16 @@ class RunParams(dict):
 _WORKER_LOOPS = {}
 
 
+def warm_worker(loop=None):
+    """A worker's first task: import what runs need and, given a ``loop``, build
+    and simulate it for an instant (its design, its generated code), so that
+    the study's first batch does not pay for them."""
+    if loop is None:
+        return None
+    loop = _WORKER_LOOPS.setdefault(loop.token, loop)
+    return evaluate_run(loop, {}, t_final=1e-3, n_points=2, solver={})["status"]
+
+
 def _run_batch(task):
     """Evaluate one batch in a worker: ``task = (loop, options, [(run, values, group)])``."""
     loop, options, items = task
@@ -414,6 +424,9 @@ class Study:
             :class:`~hysteresis_ftc.studies.sweep.FolderInUseError` for a
             folder another sweep holds.
         """
+        eng = get_engine(engine, workers=workers, scheduler=scheduler)
+        if hasattr(eng, "start"):
+            eng.start(warm_worker, self.loop)  # the workers start while this process works
         runs = self.check()
         pending_outputs = self.check_outputs()
         spec = self.spec()
@@ -421,7 +434,6 @@ class Study:
         options = dict(t_final=self.t_final, n_points=self.n_points, solver=solver,
                        window=self.window, recovery_tol=self.recovery_tol,
                        functions=list(self.functions))
-        eng = get_engine(engine, workers=workers, scheduler=scheduler)
         code = self.code()
         fp = run_fingerprint(spec, solver=solver, functions=code)
         store = None
