@@ -10,7 +10,7 @@ __all__ = ["write_atomic"]
 
 
 def write_atomic(path, text):
-    """Write ``text`` to ``path`` via a temporary file and ``os.replace``.
+    """Write ``text`` (a string, or bytes) to ``path`` via a temporary file and ``os.replace``.
 
     The temporary file is made in the same directory with mode ``0o666``
     less the process's umask, as ``open`` makes files (``tempfile.mkstemp``
@@ -22,7 +22,7 @@ def write_atomic(path, text):
     tmp = path.parent / f".{path.name}.{uuid.uuid4().hex[:12]}.tmp"
     fd = os.open(tmp, os.O_WRONLY | os.O_CREAT | os.O_EXCL, 0o666)
     try:
-        with os.fdopen(fd, "w") as fh:
+        with os.fdopen(fd, "wb" if isinstance(text, (bytes, bytearray)) else "w") as fh:
             fh.write(text)
             fh.flush()
             os.fsync(fh.fileno())

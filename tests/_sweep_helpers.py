@@ -47,6 +47,34 @@ def sleepy(response, params):
     return float(params["controller.c[0]"])
 
 
+def write_arrow_chunk(path, record, rows):
+    """Write ``rows`` as an Arrow chunk with the store's ``record`` (``None``: none)."""
+    import pyarrow as pa
+    import pyarrow.ipc as ipc
+
+    from hysteresis_ftc.studies.sweep._results import rows_to_arrow
+
+    table = rows_to_arrow(rows, record or {})
+    if record is None:
+        table = table.replace_schema_metadata({})
+    with pa.OSFile(str(path), "wb") as sink, ipc.new_file(sink, table.schema) as writer:
+        writer.write_table(table)
+
+
+def saved_runs(out):
+    """Run numbers in the folder's chunks (either format), with repetitions."""
+    from hysteresis_ftc.studies.sweep._results import read_chunk
+
+    runs = []
+    chunks = out / "chunks"
+    for path in [*chunks.glob("chunk-*.arrow"), *chunks.glob("chunk-*.json")]:
+        try:
+            runs += [row["run"] for row in read_chunk(path)[1]]
+        except Exception:  # noqa: BLE001 - a file being written: not a chunk yet
+            continue
+    return runs
+
+
 def env(**extra):
     """The environment of a child process that can import this module."""
     out = dict(os.environ, MPLBACKEND="Agg", **extra)

@@ -19,9 +19,10 @@ import pytest
 
 import _sweep_helpers as H
 from hysteresis_ftc.cli import main
-from hysteresis_ftc.studies.sweep import OneAtATime, Study, load_study
+from hysteresis_ftc.studies.sweep import OneAtATime, Study, load_study, read_results
 from hysteresis_ftc.studies.sweep._lock import LOCK_NAME
-from hysteresis_ftc.studies.sweep._results import ForeignResultsError, StudyFolderError
+from hysteresis_ftc.studies.sweep._results import (ForeignResultsError, StudyFolderError,
+                                                   read_chunk)
 
 SHORT = dict(t_final=0.2, n_points=21)
 
@@ -94,14 +95,20 @@ def test_a_folder_of_another_spec_is_refused_with_the_difference(tmp_path):
     assert renamed.run(tmp_path, engine="serial", progress=False).table["status"][0] == "ok"
 
 
-def test_a_chunk_without_a_fingerprint_is_refused(tmp_path):
+@pytest.mark.parametrize("kind", ["arrow", "json"])
+def test_a_chunk_without_a_fingerprint_is_refused(tmp_path, kind):
     loop = H.tiny_loop()
     study = Study(loop, OneAtATime({"controller.c[0]": [2.0, 3.0]}), **SHORT)
     study.run(tmp_path, engine="serial", progress=False)
-    chunk = sorted((tmp_path / "chunks").glob("chunk-*.json"))[0]
-    body = json.loads(chunk.read_text())
-    del body["fingerprint"]  # a chunk as the package wrote them before fingerprints
-    chunk.write_text(json.dumps(body))
+    chunk = sorted((tmp_path / "chunks").glob("chunk-*.arrow"))[0]
+    record, rows = read_chunk(chunk)
+    del record["fingerprint"]  # a chunk as the package wrote them before fingerprints
+    if kind == "arrow":
+        H.write_arrow_chunk(chunk, record, rows)
+    else:  # and in the JSON format of before (format 2)
+        chunk.unlink()
+        chunk = chunk.with_suffix(".json")
+        chunk.write_text(json.dumps(dict(record, rows=rows)))
     with pytest.raises(ForeignResultsError,
                        match=r"holds 1 chunk\(s\) of another specification \(for example "
                              rf"'{chunk.name}', fingerprint None"):
@@ -120,7 +127,8 @@ def test_fresh_moves_the_results_of_another_study_aside(tmp_path, capsys):
     meta = json.loads((out / "study.json").read_text())
     assert meta["spec"]["simulation"]["t_final"] == 0.1 and meta["status"] == "complete"
     assert (pd.read_csv(out / "results.csv")["t_reached"] == 0.1).all()
-    assert len(list((out / "chunks").glob("chunk-*.json"))) == 3
+    assert (read_results(out)["t_reached"] == 0.1).all()
+    assert len(list((out / "chunks").glob("chunk-*.arrow"))) == 3
     # a second --fresh keeps the first one aside too
     assert _sweep(H.study_file(tmp_path / "short.toml", t_final=0.1), out, "--fresh") == 0
     assert len(list(out.glob("previous-*"))) == 2
@@ -194,9 +202,9 @@ def test_the_files_of_a_study_follow_the_umask(tmp_path, umask, mode):
             tmp_path, engine="serial", progress=False)
     finally:
         os.umask(old)
-    files = [tmp_path / "study.json", tmp_path / "results.csv",
-             *(tmp_path / "chunks").glob("chunk-*.json")]
-    assert len(files) == 3
+    files = [tmp_path / "study.json", tmp_path / "results.csv", tmp_path / "results.parquet",
+             *(tmp_path / "chunks").glob("chunk-*.arrow")]
+    assert len(files) == 4
     assert {f.name: oct(stat.S_IMODE(f.stat().st_mode)) for f in files} == \
         {f.name: oct(mode) for f in files}
 
@@ -259,20 +267,30 @@ def test_a_full_disk_is_one_line_and_keeps_what_was_saved(tmp_path, capsys, monk
     assert [s["runs"] for s in meta["sessions"]] == [[[0, 0]], [[1, 2]]]
 
 
-@pytest.mark.parametrize("body, what", [
-    ("{}", "it has no key 'rows'"),
-    ('{"rows": [{"status": "ok"}]}', "its row 0 has no key 'run'"),
-    ('{"rows": "many"}', "its key 'rows' is not a list"),
-    ("[1, 2]", "it holds a list, not a table with key 'rows'"),
-    ('{"rows": [{"run": "3"}]}', "its row 0 has a key 'run' that is not an integer ('3')"),
-    ('{"rows": [', "it is not valid JSON"),
+@pytest.mark.parametrize("name, body, what", [
+    ("json", "{}", "it has no key 'rows'"),
+    ("json", '{"rows": [{"status": "ok"}]}', "its row 0 has no key 'run'"),
+    ("json", '{"rows": "many"}', "its key 'rows' is not a list"),
+    ("json", "[1, 2]", "it holds a list, not a table with key 'rows'"),
+    ("json", '{"rows": [{"run": "3"}]}',
+     "its row 0 has a key 'run' that is not an integer ('3')"),
+    ("json", '{"rows": [', "it is not valid JSON"),
+    ("arrow", "not arrow", "it is not an Arrow file"),
+    ("arrow", {"rows": [{"status": "ok"}]}, "it has no column 'run'"),
+    ("arrow", {"rows": [{"run": "3"}]},
+     "its row 0 has a key 'run' that is not an integer ('3')"),
+    ("arrow", {"rows": [{"run": 3}], "record": None},
+     "its metadata has no record under the key 'hysteresis_ftc'"),
 ])
-def test_a_chunk_that_is_not_one_is_one_line_naming_it(tmp_path, capsys, body, what):
+def test_a_chunk_that_is_not_one_is_one_line_naming_it(tmp_path, capsys, name, body, what):
     out = tmp_path / "out"
     spec = H.study_file(tmp_path / "tiny.toml")
     assert _sweep(spec, out) == 0
-    bad = out / "chunks" / "chunk-0000009-deadbeef.json"
-    bad.write_text(body)
+    bad = out / "chunks" / f"chunk-0000009-deadbeef.{name}"
+    if isinstance(body, str):
+        bad.write_text(body)
+    else:
+        H.write_arrow_chunk(bad, body.get("record", {"fingerprint": "x"}), body["rows"])
     capsys.readouterr()
     assert _sweep(spec, out) == 2
     line = _one_line(capsys.readouterr().err)
@@ -309,8 +327,83 @@ def test_an_output_a_dict_metric_does_not_make_stops_after_the_first_chunk(tmp_p
     with pytest.raises(ValueError, match=r"must name metrics of the runs \(ise, .*peak\)\. "
                                          r"Got \['peek'\] instead \(the runs saved so far"):
         study.run(tmp_path, engine="serial", batch_size=1, progress=False)
-    assert len(list((tmp_path / "chunks").glob("chunk-*.json"))) == 1
+    assert len(list((tmp_path / "chunks").glob("chunk-*.arrow"))) == 1
     fixed = Study(H.tiny_loop(), OneAtATime({"controller.c[0]": [1.0, 2.0, 3.0]}),
                   functions=[peak], outputs=["peak"], **SHORT)
     result = fixed.run(tmp_path, engine="serial", batch_size=1, progress=False)
     assert list(result.table["peak"]) == [1.0, 1.0, 1.0]
+
+
+# ------------------------------------------------- the columnar store (issue 13)
+def _many_chunks_study(values, **kw):
+    return Study(H.tiny_loop(), OneAtATime({"controller.c[0]": values}), t_final=0.05,
+                 n_points=6, **kw)
+
+
+def test_a_complete_study_of_many_chunks_is_compacted_into_one(tmp_path):
+    from hysteresis_ftc.studies.sweep._results import COMPACT_FROM
+
+    values = [1.0 + 0.1 * k for k in range(COMPACT_FROM + 4)]
+    study = _many_chunks_study(values)
+    result = study.run(tmp_path, engine="serial", batch_size=1, progress=False)
+    chunks = list((tmp_path / "chunks").glob("chunk-*"))
+    assert len(chunks) == 1 and chunks[0].suffix == ".arrow"
+    record, rows = read_chunk(chunks[0])
+    assert record["compacted"] == len(values) and record["fingerprint"] == study.fingerprint()
+    assert sorted(r["run"] for r in rows) == list(range(len(values)))
+    # the table, the files and a resume all see the same rows
+    table = read_results(tmp_path)
+    pd.testing.assert_frame_equal(table, result.table, check_dtype=False)
+    again = study.run(tmp_path, engine="serial", progress=False)
+    pd.testing.assert_frame_equal(again.table, result.table)
+    meta = json.loads((tmp_path / "study.json").read_text())
+    assert [s["runs"] for s in meta["sessions"]] == [[[0, len(values) - 1]], []]
+    assert meta["sessions"][0]["engine"]["engine"] == "serial"
+
+
+def test_an_interrupted_compaction_loses_nothing(tmp_path, monkeypatch):
+    from pathlib import Path
+
+    from hysteresis_ftc.studies.sweep._results import COMPACT_FROM
+
+    values = [1.0 + 0.1 * k for k in range(COMPACT_FROM)]
+    study = _many_chunks_study(values)
+    real_unlink = Path.unlink
+    removed = []
+
+    def unlink_twice(self, *args, **kwargs):  # the process dies after two removals
+        if "chunks" in self.parts and self.suffix == ".arrow":
+            if len(removed) == 2:
+                raise KeyboardInterrupt("killed while compacting")
+            removed.append(self)
+        return real_unlink(self, *args, **kwargs)
+
+    monkeypatch.setattr(Path, "unlink", unlink_twice)
+    with pytest.raises(KeyboardInterrupt, match="killed while compacting"):
+        study.run(tmp_path, engine="serial", batch_size=1, progress=False)
+    monkeypatch.setattr(Path, "unlink", real_unlink)
+    left = sorted((tmp_path / "chunks").glob("chunk-*.arrow"))
+    assert len(left) == len(values) + 1 - 2  # the compacted one, and duplicates of it
+    resumed = study.run(tmp_path, engine="serial", progress=False)
+    assert list(resumed.table["run"]) == list(range(len(values)))
+    meta = json.loads((tmp_path / "study.json").read_text())
+    assert meta["sessions"][-1]["runs"] == []  # nothing made again
+    assert len(list((tmp_path / "chunks").glob("chunk-*.arrow"))) == 1
+
+
+def mixed(response, params):
+    """A metric that is a number for some runs and a string for others."""
+    return 1.5 if params["controller.c[0]"] < 2.5 else "diverged"
+
+
+def test_a_column_of_mixed_types_round_trips_through_the_chunks(tmp_path):
+    study = Study(H.tiny_loop(), OneAtATime({"controller.c[0]": [2.0, 3.0]}),
+                  functions=[mixed], **SHORT)
+    first = study.run(tmp_path, engine="serial", batch_size=2, progress=False)
+    assert list(first.table["mixed"]) == [1.5, "diverged"]
+    record, rows = read_chunk(next((tmp_path / "chunks").glob("chunk-*.arrow")))
+    assert record["json_columns"] == ["mixed"]
+    assert [r["mixed"] for r in rows] == [1.5, "diverged"]
+    resumed = study.run(tmp_path, engine="serial", progress=False)  # from the chunk
+    assert list(resumed.table["mixed"]) == [1.5, "diverged"]
+    assert list(read_results(tmp_path)["mixed"]) == [1.5, "diverged"]

@@ -47,10 +47,7 @@ def _wait_for(condition, timeout, what):
 
 def _saved_runs(out):
     """Run numbers in the folder's chunks, with repetitions."""
-    runs = []
-    for path in (out / "chunks").glob("chunk-*.json"):
-        runs += [row["run"] for row in json.loads(path.read_text())["rows"]]
-    return runs
+    return H.saved_runs(out)
 
 
 def _gone(procs):

@@ -10,7 +10,7 @@ import sympy as sp
 
 import hysteresis_ftc as hf
 from hysteresis_ftc.studies.sweep import _results
-from hysteresis_ftc.studies.sweep import Grid, Loop, OneAtATime, Study
+from hysteresis_ftc.studies.sweep import Grid, Loop, OneAtATime, Study, read_results
 
 x1, t = sp.symbols("x1 t")
 MODEL = hf.StrictFeedbackModel(x=[x1], phi=[x1], beta=[1, 1], b_sign=[1, 1], t=t)
@@ -88,12 +88,12 @@ def test_an_interrupted_study_resumes_without_redoing_finished_runs(loop, tmp_pa
     with pytest.raises(KeyboardInterrupt, match="simulated interruption"):
         study.run(out, engine="serial", batch_size=1, progress=False)
     assert CALLS == [1.0, 2.0, 3.0, 4.0]
-    # three finished runs are on disk, each chunk a whole JSON file; no table yet
-    chunks = sorted((out / "chunks").glob("chunk-*.json"))
+    # three finished runs are on disk, each chunk a whole Arrow file; no table yet
+    chunks = sorted((out / "chunks").glob("chunk-*.arrow"))
     assert len(chunks) == 3
-    assert [json.loads(p.read_text())["rows"][0]["controller.c[0]"] for p in chunks] == \
+    assert [_results.read_chunk(p)[1][0]["controller.c[0]"] for p in chunks] == \
         [1.0, 2.0, 3.0]
-    assert not (out / "results.csv").exists()
+    assert not (out / "results.csv").exists() and not (out / "results.parquet").exists()
     assert json.loads((out / "study.json").read_text())["status"] == "running"
 
     CALLS.clear()
@@ -105,6 +105,9 @@ def test_an_interrupted_study_resumes_without_redoing_finished_runs(loop, tmp_pa
     pd.testing.assert_frame_equal(resumed.table[metric_cols], fresh.table[metric_cols])
     saved = pd.read_csv(out / "results.csv", keep_default_na=False, na_values=[""])
     np.testing.assert_array_equal(saved["ise"], resumed.table["ise"])
+    columnar = read_results(out)
+    np.testing.assert_array_equal(columnar["ise"], resumed.table["ise"])
+    assert list(columnar.columns) == list(resumed.table.columns)
     meta = json.loads((out / "study.json").read_text())
     assert meta["status"] == "complete"
     assert meta["version"] == hf.__version__

@@ -36,8 +36,8 @@ def add_parser(sub):
     p = sub.add_parser(
         "sweep", help="run a parameter study described by a TOML study file",
         description="Run the parameter study of STUDY.toml and write study.json, "
-                    "chunks/, results.csv and plot.png (every output of the study, "
-                    "one panel each) into --out. An interrupted study started again "
+                    "chunks/, results.parquet, results.csv and plot.png (every output "
+                    "of the study, one panel each) into --out. An interrupted study started again "
                     "with the same --out resumes where it stopped.",
         epilog=_EPILOG, formatter_class=argparse.RawDescriptionHelpFormatter)
     p.add_argument("study", metavar="STUDY.toml", nargs="?",
@@ -143,8 +143,8 @@ def run(args):
     except ValueError as exc:
         plotted = f" (no plot: {exc})"
     n = len(result.table)
-    print(f"{study.name}: {n} runs, {_failed_summary(result)}; wrote {out}/results.csv, "
-          f"{out}/study.json{plotted}")
+    print(f"{study.name}: {n} runs, {_failed_summary(result)}; wrote {out}/results.parquet, "
+          f"{out}/results.csv, {out}/study.json{plotted}")
     for metric, entry in result.analysis.items():
         if "error" in entry:
             print(f"  {metric}: {entry['error']}")

@@ -30,7 +30,8 @@ from ._plots import (plot_heatmap as plot_heatmap, plot_local as plot_local,
                      plot_sweep as plot_sweep, parameter_label as parameter_label)
 from ._lock import FolderInUseError as FolderInUseError
 from ._results import (ForeignResultsError as ForeignResultsError,
-                       StudyFolderError as StudyFolderError, StudyResult as StudyResult)
+                       StudyFolderError as StudyFolderError, StudyResult as StudyResult,
+                       read_results as read_results)
 from ._spec import SpecError as SpecError
 from ._spec import load as load_spec, parse as parse_spec
 from ._study import (RunParams as RunParams, Study as Study, evaluate_run as evaluate_run,
@@ -43,4 +44,4 @@ __all__ = ["Study", "run_study", "load_study", "study_from_spec", "load_spec",
            "Sobol", "FAST", "SerialEngine", "JoblibEngine", "DaskEngine", "SpecError",
            "ForeignResultsError", "StudyFolderError", "FolderInUseError",
            "plot_sweep", "plot_sobol", "plot_morris", "plot_heatmap", "plot_local",
-           "plot_result", "plot_study", "parameter_label"]
+           "plot_result", "plot_study", "parameter_label", "read_results"]

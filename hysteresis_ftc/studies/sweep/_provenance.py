@@ -36,7 +36,8 @@ ROW_KEYS = ("loop", "simulation", "metrics", "design", "parameters")
 
 _ADDRESS = re.compile(r" at 0x[0-9a-fA-F]+")
 _LIBRARIES = (("numpy", "numpy"), ("scipy", "scipy"), ("control", "control"),
-              ("SALib", "SALib"), ("numba", "numba"), ("hysteresis_ftc", "hysteresis-ftc"))
+              ("SALib", "SALib"), ("numba", "numba"), ("sksundae", "scikit-sundae"),
+              ("pyarrow", "pyarrow"), ("hysteresis_ftc", "hysteresis-ftc"))
 
 
 def _sha(text):
@@ -227,8 +228,8 @@ def provenance():
     -------
     dict
         ``python``, ``platform``, the versions of numpy, scipy, control
-        (python-control), SALib, numba and hysteresis_ftc (``None`` when
-        not installed), ``git_commit`` and ``git_dirty`` (changes to the
+        (python-control), SALib, numba, sksundae (scikit-sundae, CVODE),
+        pyarrow and hysteresis_ftc (``None`` when not installed), ``git_commit`` and ``git_dirty`` (changes to the
         package's files not committed) when the package runs from a git
         checkout, ``None`` otherwise.
     """

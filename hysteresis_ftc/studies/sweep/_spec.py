@@ -19,6 +19,7 @@ import numpy as np
 __all__ = ["SpecError", "Checker", "load", "parse", "qualified_key", "name_problem"]
 
 _METHODS = ("LSODA", "Radau", "BDF", "RK45", "RK23", "DOP853")
+_DRIVERS = ("auto", "cvode", "input_output_response")
 _GAINS = ("bounded", "literal", "polynomial", "constant")
 _TABLES = ("study", "loop", "simulation", "metrics", "design", "parameters", "engine")
 _DESIGN_KEYS = {
@@ -201,12 +202,14 @@ def parse(data, source="<spec>"):
 
     sim = c.table(data.get("simulation", {}), "simulation",
                   ("t_final", "n_points", "method", "rtol", "atol", "max_step", "timeout",
-                   "state_bound", "max_steps"))
+                   "state_bound", "max_steps", "driver"))
     simulation = {"t_final": c.number("simulation.t_final", sim.get("t_final", 10.0), low=0),
                   "n_points": c.number("simulation.n_points", sim.get("n_points", 1001),
                                        low=2, closed=True, integer=True)}
     if "method" in sim:
         simulation["method"] = c.string("simulation.method", sim["method"], _METHODS)
+    if "driver" in sim:
+        simulation["driver"] = c.string("simulation.driver", sim["driver"], _DRIVERS)
     for k in ("rtol", "atol", "max_step", "timeout", "state_bound"):
         if k in sim:
             simulation[k] = c.number(f"simulation.{k}", sim[k], low=0)

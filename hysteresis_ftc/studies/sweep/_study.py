@@ -9,6 +9,7 @@ import os
 import socket
 import time
 import traceback
+import warnings
 from pathlib import Path
 
 import numpy as np
@@ -26,7 +27,7 @@ __all__ = ["Study", "run_study", "load_study", "study_from_spec", "evaluate_run"
            "RunParams"]
 
 _SOLVER_KEYS = ("method", "rtol", "atol", "max_step", "timeout", "state_bound",
-                "max_steps")
+                "max_steps", "driver")
 _DEFAULT_OUTPUTS = ("ise", "max_abs_e_final")
 
 
@@ -234,7 +235,7 @@ class Study:
         Output grid of every run.
     solver : dict, optional
         ``method``, ``rtol``, ``atol``, ``max_step``, ``timeout``,
-        ``state_bound``, ``max_steps`` of
+        ``state_bound``, ``max_steps``, ``driver`` of
         :func:`hysteresis_ftc.simulate` (its defaults otherwise; a
         :class:`LocalSensitivity` design tightens ``rtol`` and ``atol``).
     window : float, > 0, default=1.0
@@ -308,8 +309,13 @@ class Study:
         }
 
     def solver_options(self):
-        """The solver keywords of every run (with the design's changes)."""
-        solver = {"rtol": 1e-6, "atol": 1e-8, **self.solver}
+        """The solver keywords of every run (with the design's changes).
+
+        ``driver`` is always among them (``"auto"`` by default), so that the
+        fingerprint of a study's rows differs from that of rows made before
+        :func:`~hysteresis_ftc.simulate` integrated on CVODE.
+        """
+        solver = {"rtol": 1e-6, "atol": 1e-8, "driver": "auto", **self.solver}
         solver.update(self.design.solver_overrides(solver))
         return solver
 
@@ -377,7 +383,8 @@ class Study:
         Parameters
         ----------
         out : path, optional
-            Directory for ``study.json``, ``chunks/`` and ``results.csv``;
+            Directory for ``study.json``, ``chunks/``, ``results.parquet`` and
+            ``results.csv``;
             nothing is written without it. A directory that holds an
             interrupted run of the same study (the same fingerprint, see
             :meth:`fingerprint`) is resumed; one that holds another study's
@@ -398,7 +405,8 @@ class Study:
         resume : bool, default=True
             Reuse the finished runs saved in ``out``. ``False`` starts
             afresh, without deleting anything: the previous results
-            (``study.json``, ``chunks/``, ``results.csv``, ``plot.png``)
+            (``study.json``, ``chunks/``, ``results.parquet``, ``results.csv``,
+            ``plot.png``)
             are moved into ``out/previous-<UTC time>/``.
         retry_timeouts : bool, default=True
             On resume, make again the runs saved with ``status =
@@ -495,6 +503,11 @@ class Study:
                 meta.update(engine=eng.describe(), sessions=sessions("complete"))
                 meta["sessions"][-1]["finished"] = time.time()
                 store.write_meta(key_spec, meta, status="complete", analysis=analysis)
+                try:
+                    store.compact()
+                except OSError as exc:  # the chunks are intact: only not compacted
+                    warnings.warn(f"The chunks of {str(out)!r} were not compacted: {exc}",
+                                  RuntimeWarning, stacklevel=2)
         finally:
             if store is not None:
                 store.close()
