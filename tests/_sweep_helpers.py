@@ -75,6 +75,11 @@ def saved_runs(out):
     return runs
 
 
+def worker_pid(response, params):
+    """A metric: the process that made the run."""
+    return float(os.getpid())
+
+
 def env(**extra):
     """The environment of a child process that can import this module."""
     out = dict(os.environ, MPLBACKEND="Agg", **extra)

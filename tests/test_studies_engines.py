@@ -69,3 +69,26 @@ def test_dask_at_a_scheduler_address_gives_the_serial_table(serial, cluster):
     result = study().run(engine="dask", scheduler=cluster.scheduler_address,
                          progress=False)
     _same(result, serial)
+
+
+def _slow_pid(t):
+    import os
+    import time
+
+    time.sleep(0.3)
+    return os.getpid()
+
+
+def test_workers_started_ahead_are_reused_by_the_engine():
+    # what the command line starts before its imports must be the pool the
+    # study then runs on (the same processes), not a second one
+    from hysteresis_ftc import _workers
+    from hysteresis_ftc.studies.sweep import JoblibEngine
+
+    _workers.start(2, _slow_pid, None)
+    ahead = set(_workers._PENDING[0])
+    _workers._PENDING.clear()
+    engine = JoblibEngine(workers=2)
+    engine.start(_slow_pid, None)
+    during = set(engine.map(_slow_pid, list(range(6))))
+    assert ahead and ahead <= during, (ahead, during)

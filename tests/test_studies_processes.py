@@ -154,3 +154,20 @@ def test_a_given_dask_cluster_is_never_shut_down(tmp_path):
         assert client.run(os.getpid) == pids  # the same workers, alive
         assert all(psutil.pid_exists(p) for p in pids.values())
         assert sum(client.nthreads().values()) == 2
+
+
+# ------------------------------------------------------------ issue 13
+def test_the_workers_started_early_are_the_ones_that_make_the_runs(tmp_path):
+    # the command line starts the joblib workers before it imports the study
+    # machinery; the study's engine must reuse them, not start a second pool
+    spec = H.study_file(tmp_path / "tiny.toml", values=VALUES,
+                        functions=["_sweep_helpers:worker_pid"])
+    out = tmp_path / "out"
+    done = subprocess.run(H.sweep_command(spec, out, "--engine", "joblib", "--workers", "2",
+                                          "--batch-size", "1"),
+                          capture_output=True, text=True, timeout=300, env=H.env())
+    assert done.returncode == 0, done.stderr
+    table = pd.read_csv(out / "results.csv")
+    assert (table["status"] == "ok").all()
+    pids = set(table["worker_pid"].astype(int))
+    assert 1 <= len(pids) <= 2, pids  # two workers at most, whoever started them

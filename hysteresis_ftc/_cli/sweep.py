@@ -85,6 +85,42 @@ def _failed_summary(result):
             "see the status and message columns of results.csv)")
 
 
+def _start_workers_early(args):
+    """Start the study's joblib workers before this process imports the study
+    machinery (seconds, which the workers spend importing it too), when the
+    command line and the study file choose joblib on more than one worker.
+
+    Only the file's ``[engine]`` table is read here (a file that cannot be
+    read is left to :func:`~hysteresis_ftc.studies.sweep.load_study` to report);
+    the study's own engine then reuses these workers.
+    """
+    import tomllib
+    from pathlib import Path
+
+    from .. import _workers
+
+    if args.scheduler or args.engine not in (None, "joblib"):
+        return
+    path = Path(args.study)
+    if not path.exists():  # a built-in study's name
+        path = (Path(__file__).resolve().parents[1] / "studies" / "builtin" / "specs"
+                / f"{args.study}.toml")
+    try:
+        data = tomllib.loads(path.read_text())
+    except (OSError, ValueError, UnicodeDecodeError):
+        return
+    table = data.get("engine") if isinstance(data.get("engine"), dict) else {}
+    name = args.engine or table.get("name", "joblib")
+    workers = args.workers or table.get("workers") or _workers.cpu_count()
+    if name != "joblib" or isinstance(workers, bool) or not isinstance(workers, int) \
+            or workers < 2:
+        return
+    try:
+        _workers.start(workers, _workers.warm_imports)
+    except ImportError:  # no joblib: the study says so itself
+        return
+
+
 def run(args):
     """Run the study file of ``args``; 0 on success, 2 for a bad file or option."""
     if args.list:
@@ -94,6 +130,7 @@ def run(args):
     if args.study is None:
         return error("sweep", "the following arguments are required: STUDY.toml "
                               "(or --list)")
+    _start_workers_early(args)
     import matplotlib
 
     matplotlib.use("Agg")

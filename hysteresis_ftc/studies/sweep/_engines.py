@@ -19,55 +19,14 @@ from __future__ import annotations
 
 import math
 import os
-import threading
-import time
 
 __all__ = ["SerialEngine", "JoblibEngine", "DaskEngine", "get_engine", "batches",
            "ENGINES"]
 
 
-def _cpu_count():
-    try:
-        return len(os.sched_getaffinity(0))
-    except AttributeError:  # pragma: no cover - not Linux
-        return os.cpu_count() or 1
-
-
-def _alive(pid):
-    """Whether process ``pid`` runs (a zombie, killed but not yet reaped, does not)."""
-    try:
-        with open(f"/proc/{pid}/stat", "rb") as fh:
-            return fh.read().rpartition(b")")[2].split()[0] != b"Z"
-    except FileNotFoundError:
-        return False
-    except OSError:  # pragma: no cover - no /proc: ask the kernel
-        try:
-            os.kill(pid, 0)
-        except ProcessLookupError:
-            return False
-        except PermissionError:
-            return True
-        return True
-
-
-def watch_owner(pid, interval=0.5):
-    """In a local worker process: exit as soon as the sweep's process ``pid`` ends.
-
-    The initializer of the joblib workers. A sweep killed with ``kill -9``
-    cannot stop its workers, and loky keeps idle workers for minutes; this
-    thread ends the worker within ``interval`` seconds of its owner (or its
-    parent) going. Never used for the workers of a cluster the user gives;
-    the workers of the Dask cluster a :class:`DaskEngine` starts get it too.
-    """
-    parent = os.getppid()
-
-    def watch():
-        while True:
-            time.sleep(interval)
-            if os.getppid() != parent or not _alive(pid):
-                os._exit(1)
-
-    threading.Thread(target=watch, name="hysteresis-ftc-watch-owner", daemon=True).start()
+from ..._workers import (alive as _alive, cpu_count as _cpu_count,  # noqa: F401
+                         watch_owner as watch_owner)
+from ... import _workers
 
 
 def batches(items, workers, batch_size=None, *, per_worker=10, largest=32):
@@ -128,16 +87,6 @@ class JoblibEngine:
                              f">= 1. Got {workers!r} instead.")
         self.workers = workers or _cpu_count()
 
-    def _parallel(self):
-        from joblib import Parallel
-
-        # the workers end with this process, even when it is killed (watch_owner);
-        # the same arguments every time, so that loky reuses its workers
-        return Parallel(n_jobs=self.workers, backend="loky",
-                        return_as="generator_unordered", batch_size=1,
-                        pre_dispatch="all", initializer=watch_owner,
-                        initargs=(os.getpid(),))
-
     def start(self, func, *args):
         """Start the workers now, each running ``func(*args)`` once, in the background.
 
@@ -145,27 +94,19 @@ class JoblibEngine:
         (seconds); started early, it does so while this process checks the
         study and opens its folder. :meth:`map` waits for these first.
         """
-        if self.workers == 1:
-            return
-        from joblib import delayed
-
-        pending = getattr(self, "_warming", [])
-        pending.append(self._parallel()(delayed(func)(*args) for _ in range(self.workers)))
-        self._warming = pending
+        if self.workers > 1:
+            _workers.start(self.workers, func, *args)
 
     def map(self, func, tasks):
         """Yield ``func(task)`` for each task as the workers finish them (any order)."""
         from joblib import delayed
 
         tasks = list(tasks)
-        for warming in getattr(self, "_warming", []):
-            for _ in warming:  # let the workers finish starting
-                pass
-        self._warming = []
+        _workers.wait_started()  # let the workers finish starting
         if self.workers == 1 or len(tasks) <= 1:
             yield from (func(t) for t in tasks)
             return
-        yield from self._parallel()(delayed(func)(t) for t in tasks)
+        yield from _workers.parallel(self.workers)(delayed(func)(t) for t in tasks)
 
     def close(self):
         """Nothing to release: loky keeps its workers for the next study."""
