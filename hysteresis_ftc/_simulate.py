@@ -10,6 +10,8 @@ import scipy.integrate
 
 from . import _cvode, _memory
 from ._compile import BACKENDS, CompiledLoop, first_nonfinite
+from ._fixed_step import FixedStepRK4
+from ._solver_names import DRIVERS, METHODS, SCIPY_METHODS
 from ._initial_state import initial_state
 from ._meta import block_info
 from ._validation import check_int, check_real, fail
@@ -17,11 +19,9 @@ from ._validation import check_int, check_real, fail
 __all__ = ["simulate", "SimulationError", "event_times", "check_solver_options"]
 
 _CALLER = "simulate"
-_SOLVERS = {name: getattr(scipy.integrate, name)
-            for name in ("LSODA", "Radau", "BDF", "RK45", "RK23", "DOP853")}
-_METHODS = tuple(_SOLVERS)
-#: Accepted values of the ``driver`` parameter of :func:`simulate`.
-DRIVERS = ("auto", "cvode", "input_output_response")
+_SOLVERS = {**{name: getattr(scipy.integrate, name) for name in SCIPY_METHODS},
+            "RK4": FixedStepRK4}
+_METHODS = METHODS
 
 
 class SimulationError(RuntimeError):
@@ -394,11 +394,16 @@ def simulate(system, t_final, *, initial=None, n_points=1001, method=None,
         ``"input_output_response"`` driver (``"LSODA"`` when omitted, which
         switches to a stiff method by itself, as the high-gain terms of (8)
         call for); giving one selects that driver under ``driver="auto"``.
+        ``"RK4"`` is the classical Runge-Kutta method with the fixed step
+        ``max_step`` and no error control
+        (:class:`~hysteresis_ftc._fixed_step.FixedStepRK4`), for a
+        discontinuous controller that stalls every variable-step method.
         The ``"cvode"`` driver takes none: it is CVODE's BDF.
     rtol, atol : float, > 0
         Solver tolerances.
     max_step : float, > 0, optional
-        Largest step; unbounded by default.
+        Largest step; unbounded by default. With ``method="RK4"``, the fixed
+        step, and required.
     state_bound : float, > 0, default=1e8
         The run stops with :class:`SimulationError` when any state exceeds it
         in magnitude (a finite escape or a diverging gain).
@@ -406,7 +411,7 @@ def simulate(system, t_final, *, initial=None, n_points=1001, method=None,
         Limit on the solver's steps over the whole horizon (the paper's
         10 s cases take about 6000 with LSODA and 3000 with CVODE, whose
         count is of step attempts). A run that needs more has stalled, as
-        under the literal gain (see the docs' Theory page), and stops with
+        under the literal gain (Theory, item 3), and stops with
         :class:`SimulationError` instead of grinding on.
     timeout : float, > 0 or None, default=120.0
         Wall-clock limit in seconds, a second guard against hanging.
@@ -486,6 +491,9 @@ def simulate(system, t_final, *, initial=None, n_points=1001, method=None,
         fail(_CALLER, "backend", f"one of {list(BACKENDS)}", backend)
     if max_step is not None:
         max_step = check_real(_CALLER, "max_step", max_step, low=0.0, closed="neither")
+    elif method == "RK4":
+        fail(_CALLER, "max_step", "the fixed step (a float > 0) with method='RK4'",
+             max_step)
     if driver == "cvode" and not compiled:
         fail(_CALLER, "compiled", "True with driver='cvode' (CVODE integrates the "
              "compiled loop)", compiled)

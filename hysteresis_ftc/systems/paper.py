@@ -27,9 +27,10 @@ import sympy as sp
 
 from .._model import StrictFeedbackModel
 from ..failures import PartialLoss, Stuck
-from ._closed_loop import closed_loop
+from ._closed_loop import adapts, closed_loop
 
-__all__ = ["model", "PARAMETERS", "TRUTH", "CASES", "failures", "closed_loop_case"]
+__all__ = ["model", "PARAMETERS", "TRUTH", "CASES", "failures", "closed_loop_case",
+           "case_keywords"]
 
 t = sp.Symbol("t")
 x1, x2 = sp.symbols("x1 x2")
@@ -94,4 +95,32 @@ def closed_loop_case(case, *, gain="bounded", **overrides):
     kwargs = dict(TRUTH, **PARAMETERS, failures=failures(case), gain=gain,
                   name=f"paper_case{case}")
     kwargs.update(overrides)
-    return closed_loop(_MODEL, **kwargs)
+    return closed_loop(_MODEL, **case_keywords(kwargs))
+
+
+def case_keywords(kwargs, model=None):
+    """The keywords of ``closed_loop`` from ``kwargs``, for a controller block.
+
+    When a ``controller`` block replaces the paper's, the paper controller's
+    ``c`` and ``gain`` are dropped (they belong to the block's factory), and
+    so are the update laws' ``Gamma``, ``Gamma_k``, ``a_hat0`` and ``k_hat0``
+    when the block does not adapt (no update laws are wired).
+
+    Parameters
+    ----------
+    kwargs : dict
+        Keywords of :func:`~hysteresis_ftc.systems.closed_loop`.
+    model : StrictFeedbackModel, optional
+        The loop's model; the paper's by default.
+
+    Returns
+    -------
+    dict
+    """
+    ctrl = kwargs.get("controller")
+    if ctrl is not None:
+        drop = {"c", "gain"}
+        if not adapts(ctrl, _MODEL if model is None else model):
+            drop |= {"Gamma", "Gamma_k", "a_hat0", "k_hat0"}
+        kwargs = {k: v for k, v in kwargs.items() if k not in drop}
+    return kwargs

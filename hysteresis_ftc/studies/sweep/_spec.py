@@ -16,10 +16,11 @@ from pathlib import Path
 
 import numpy as np
 
+from ..._solver_names import DRIVERS as _DRIVERS
+from ..._solver_names import METHODS as _METHODS
+
 __all__ = ["SpecError", "Checker", "load", "parse", "qualified_key", "name_problem"]
 
-_METHODS = ("LSODA", "Radau", "BDF", "RK45", "RK23", "DOP853")
-_DRIVERS = ("auto", "cvode", "input_output_response")
 _GAINS = ("bounded", "literal", "polynomial", "constant")
 _TABLES = ("study", "loop", "simulation", "metrics", "design", "parameters", "engine")
 _DESIGN_KEYS = {
@@ -129,6 +130,26 @@ def load(source, name=None):
     return parse(data, str(path)), str(path)
 
 
+_SOLVER_KEYS = ("method", "rtol", "atol", "max_step", "timeout", "state_bound", "max_steps",
+                "driver")
+
+
+def _solver_keys(c, table, where):
+    """The solver keywords of ``table`` (the ``[simulation]`` table or one inside it)."""
+    out = {}
+    if "method" in table:
+        out["method"] = c.string(f"{where}.method", table["method"], _METHODS)
+    if "driver" in table:
+        out["driver"] = c.string(f"{where}.driver", table["driver"], _DRIVERS)
+    for k in ("rtol", "atol", "max_step", "timeout", "state_bound"):
+        if k in table:
+            out[k] = c.number(f"{where}.{k}", table[k], low=0)
+    if "max_steps" in table:
+        out["max_steps"] = c.number(f"{where}.max_steps", table["max_steps"], low=1,
+                                    closed=True, integer=True)
+    return out
+
+
 def parse(data, source="<spec>"):
     """Validate a parsed study file and return it normalised (defaults filled)."""
     c = Checker(source)
@@ -151,8 +172,8 @@ def parse(data, source="<spec>"):
     if "expected_failures" in st:
         out["study"]["expected_failures"] = _expected_failures(c, st["expected_failures"])
 
-    lp = c.table(data["loop"], "loop", ("case", "factory", "gain", "set", "actuators",
-                                        "failures", "choices"))
+    lp = c.table(data["loop"], "loop", ("case", "factory", "gain", "set", "lag",
+                                        "actuators", "failures", "controller", "choices"))
     loop = {}
     if ("case" in lp) == ("factory" in lp):
         c.error("loop.case", "or 'loop.factory' is required (exactly one of them)")
@@ -191,7 +212,15 @@ def parse(data, source="<spec>"):
             c.error("loop.failures", f"must be an array with one entry per actuator; got "
                     f"{lp['failures']!r}")
         loop["failures"] = lp["failures"]
-    choices = c.table(lp.get("choices", {}), "loop.choices", ("actuators", "failures"))
+    if "lag" in lp:
+        loop["lag"] = c.number("loop.lag", lp["lag"], low=0)
+    if "controller" in lp:
+        if not isinstance(lp["controller"], dict):
+            c.error("loop.controller", f"must be a table {{ model = ..., <keywords> }}; "
+                    f"got {lp['controller']!r}")
+        loop["controller"] = lp["controller"]
+    choices = c.table(lp.get("choices", {}), "loop.choices",
+                      ("actuators", "failures", "controller"))
     for keyword, alternatives in choices.items():
         key = f"loop.choices.{keyword}"
         if not isinstance(alternatives, dict) or not alternatives:
@@ -201,21 +230,14 @@ def parse(data, source="<spec>"):
     out["loop"] = loop
 
     sim = c.table(data.get("simulation", {}), "simulation",
-                  ("t_final", "n_points", "method", "rtol", "atol", "max_step", "timeout",
-                   "state_bound", "max_steps", "driver"))
+                  ("t_final", "n_points", *_SOLVER_KEYS, "discontinuous"))
     simulation = {"t_final": c.number("simulation.t_final", sim.get("t_final", 10.0), low=0),
                   "n_points": c.number("simulation.n_points", sim.get("n_points", 1001),
                                        low=2, closed=True, integer=True)}
-    if "method" in sim:
-        simulation["method"] = c.string("simulation.method", sim["method"], _METHODS)
-    if "driver" in sim:
-        simulation["driver"] = c.string("simulation.driver", sim["driver"], _DRIVERS)
-    for k in ("rtol", "atol", "max_step", "timeout", "state_bound"):
-        if k in sim:
-            simulation[k] = c.number(f"simulation.{k}", sim[k], low=0)
-    if "max_steps" in sim:
-        simulation["max_steps"] = c.number("simulation.max_steps", sim["max_steps"], low=1,
-                                           closed=True, integer=True)
+    simulation.update(_solver_keys(c, sim, "simulation"))
+    if "discontinuous" in sim:
+        jumps = c.table(sim["discontinuous"], "simulation.discontinuous", _SOLVER_KEYS)
+        simulation["discontinuous"] = _solver_keys(c, jumps, "simulation.discontinuous")
     out["simulation"] = simulation
 
     met = c.table(data.get("metrics", {}), "metrics", ("window", "recovery_tol", "functions"))

@@ -2,7 +2,6 @@
 
 from __future__ import annotations
 
-import importlib
 import math
 import numbers
 import os
@@ -14,6 +13,7 @@ from pathlib import Path
 
 import numpy as np
 
+from ..._meta import discontinuous_blocks
 from ..._simulate import SimulationError, simulate
 from . import _objects, _spec
 from ._designs import DESIGNS, Design, LocalSensitivity
@@ -27,7 +27,7 @@ __all__ = ["Study", "run_study", "load_study", "study_from_spec", "evaluate_run"
            "RunParams"]
 
 _SOLVER_KEYS = ("method", "rtol", "atol", "max_step", "timeout", "state_bound",
-                "max_steps", "driver")
+                "max_steps", "driver", "discontinuous")
 _DEFAULT_OUTPUTS = ("ise", "max_abs_e_final")
 
 
@@ -43,13 +43,7 @@ def _resolve_function(ref):
     if not isinstance(ref, str) or ":" not in ref:
         raise ValueError(f"A metric function must be a callable or a 'module:function' "
                          f"string. Got {ref!r} instead.")
-    mod, _, attr = ref.partition(":")
-    try:
-        obj = importlib.import_module(mod)
-        for part in attr.split("."):
-            obj = getattr(obj, part)
-    except (ImportError, AttributeError) as exc:
-        raise ValueError(f"The metric function {ref!r} cannot be imported: {exc}") from exc
+    obj = _objects.import_ref(ref, "The metric function")
     if not callable(obj):
         raise ValueError(f"The metric function {ref!r} is not callable.")
     return obj
@@ -76,6 +70,20 @@ def _where(exc):
     return f"{type(exc).__name__}: {exc}{at}"
 
 
+def run_solver(solver, system):
+    """The solver keywords of one run: ``solver``, with its ``discontinuous``
+    options on top when ``system`` has a block whose output jumps (a
+    ``method`` there without a ``driver`` takes the ``solve_ivp`` driver,
+    the only one with methods to choose)."""
+    solver = dict(solver)
+    jumps = solver.pop("discontinuous", None)
+    if jumps and discontinuous_blocks(system):
+        solver.update(jumps)
+        if "method" in jumps and "driver" not in jumps:
+            solver["driver"] = "input_output_response"
+    return solver
+
+
 def evaluate_run(loop, values, *, t_final, n_points, solver, window=1.0,
                  recovery_tol=0.05, functions=()):
     """Build the loop with ``values``, simulate it and compute the metrics.
@@ -96,7 +104,9 @@ def evaluate_run(loop, values, *, t_final, n_points, solver, window=1.0,
     values : dict
         Parameter values by name.
     t_final, n_points, solver
-        Horizon, grid and the solver keywords of :func:`hysteresis_ftc.simulate`.
+        Horizon, grid and the solver keywords of :func:`hysteresis_ftc.simulate`;
+        ``solver["discontinuous"]``, if given, holds the keywords that replace
+        them for a loop with a discontinuous block (see :class:`Study`).
     window, recovery_tol
         Options of :func:`~hysteresis_ftc.studies.metrics.study_metrics`.
     functions : sequence of callables or "module:function" strings
@@ -118,6 +128,7 @@ def evaluate_run(loop, values, *, t_final, n_points, solver, window=1.0,
     try:
         system = loop.build(values)
         stage = "simulate"
+        solver = run_solver(solver, system)
         response = simulate(system, t_final, n_points=n_points, **solver)
         row["t_reached"] = float(response.time[-1])
         stage = "metrics"
@@ -238,6 +249,11 @@ class Study:
         ``state_bound``, ``max_steps``, ``driver`` of
         :func:`hysteresis_ftc.simulate` (its defaults otherwise; a
         :class:`LocalSensitivity` design tightens ``rtol`` and ``atol``).
+        ``discontinuous``, a dict of the same keys, replaces them in the
+        runs whose loop has a block whose output jumps (the pure sign of
+        :func:`~hysteresis_ftc.blocks.sign_robust_controller`), which stall
+        every variable-step method: ``{"method": "RK4", "max_step": 1e-5}``
+        runs those on a fixed step and leaves the others on the default.
     window : float, > 0, default=1.0
         Final window of the ``max_abs_e_final`` metric.
     recovery_tol : float, > 0, default=0.05
@@ -279,6 +295,12 @@ class Study:
         if unknown:
             raise ValueError(f"The 'solver' parameter of Study takes keys among "
                              f"{list(_SOLVER_KEYS)}. Got {sorted(unknown)} instead.")
+        jumps = solver.get("discontinuous")
+        if jumps is not None and (not isinstance(jumps, dict) or "discontinuous" in jumps
+                                  or set(jumps) - set(_SOLVER_KEYS)):
+            raise ValueError(f"The 'solver' parameter of Study takes as 'discontinuous' a "
+                             f"dict with keys among {list(_SOLVER_KEYS[:-1])}. Got "
+                             f"{jumps!r} instead.")
         self.solver = solver
         self.window, self.recovery_tol = float(window), float(recovery_tol)
         self.functions = list(functions)
@@ -349,7 +371,7 @@ class Study:
         refused (:class:`~hysteresis_ftc.studies.sweep.ForeignResultsError`).
         """
         return run_fingerprint(self.spec(), solver=self.solver_options(),
-                               functions=self.code())
+                               functions=self.code(), model=self.loop.model)
 
     def metric_names(self):
         """``(names, open_ended)``: the metrics every run has, and whether user
@@ -443,7 +465,7 @@ class Study:
                        window=self.window, recovery_tol=self.recovery_tol,
                        functions=list(self.functions))
         code = self.code()
-        fp = run_fingerprint(spec, solver=solver, functions=code)
+        fp = run_fingerprint(spec, solver=solver, functions=code, model=self.loop.model)
         store = None
         done = {}
         session = {"id": None, "started": time.time(), "host": socket.gethostname(),
@@ -620,14 +642,17 @@ def _with_objects(c, loop, lp):
     """``loop`` with the actuators, failures and choices of the ``[loop]`` table."""
     m = loop.model.m
     convert = {"actuators": _objects.actuators_from_spec,
-               "failures": _objects.failures_from_spec}
+               "failures": _objects.failures_from_spec,
+               "controller": lambda spec, m: _objects.controller_from_spec(spec, loop.model)}
     overrides, choices = {}, {}
-    for keyword in ("actuators", "failures"):
+    for keyword in ("actuators", "failures", "controller"):
         if keyword in lp:
             try:
                 overrides[keyword] = convert[keyword](lp[keyword], m)
             except (TypeError, ValueError) as exc:
                 c.error(f"loop.{keyword}", f"is not usable: {exc}")
+    if "lag" in lp:
+        overrides["lag"] = lp["lag"]
     for keyword, alternatives in lp.get("choices", {}).items():
         choices[keyword] = {}
         for name, value in alternatives.items():
