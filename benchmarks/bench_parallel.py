@@ -85,10 +85,10 @@ def _floor_setup(t_final, n_points):
     q, m = model.q, model.m
     G = np.atleast_2d(np.asarray(spec["Gamma"], float) * np.eye(q)).tolist()
     Gk = (np.asarray(spec["Gamma_k"], float) * np.eye(m + 1)).tolist()
-    args, rhs, watch = bench.single_function_rhs(
+    args, lines, rhs, watch = bench.single_function_rhs(
         model, a=spec["a"], b=spec["b"], eta=spec["eta"], c=spec["c"], Gamma=G,
         Gamma_k=Gk, reference=spec["reference"], gain=spec["gain"], actuators=actuators)
-    one = bench.OneFunction(args + [chi], rhs, watch, len(rhs), m).jit()
+    one = bench.OneFunction(args + [chi], lines, rhs, watch, len(rhs), m).jit()
     import hysteresis_ftc as hf
 
     x0 = hf.initial_state(bench.build_loop(spec))

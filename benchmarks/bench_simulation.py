@@ -20,12 +20,13 @@ tolerances (rtol 1e-6, atol 1e-8, 2001 output points):
     blocks' symbolic ones, LSODA;
 (b) plain python-control: the same ``control.interconnect`` block diagram
     through ``control.input_output_response`` (``simulate(compiled=False)``);
-(c) a single-function numpy right-hand side for ``scipy.integrate.solve_ivp``
-    (LSODA), built here by composing the design's equations into one
-    expression list for the whole loop (no blocks, no interconnection);
-(d) the same single function printed as straight-line code and compiled
-    with numba, plain: ``f(t, y, c)`` takes the state as an array and returns
-    the derivative as one, handed to ``solve_ivp`` (LSODA) as it is;
+(c) a single-function right-hand side for ``scipy.integrate.solve_ivp``
+    (LSODA), run by CPython: straight-line code printed here from the
+    design's program and the paper's equations for the plant, actuators,
+    failures and adaptive laws (no blocks, no interconnection);
+(d) the same function compiled with numba, plain: ``f(t, y, c)`` takes the
+    state as an array and returns the derivative as one, handed to
+    ``solve_ivp`` (LSODA) as it is;
 (v) the same numba function, in place (``f(t, y, yp, c)``), on SUNDIALS
     CVODE through scikit-sundae (BDF, dense linear solver, CVODE's own
     difference Jacobian), stepped to the output times in C: the floor;
@@ -77,13 +78,24 @@ METHOD, RTOL, ATOL = "LSODA", 1e-6, 1e-8
 
 def single_function_rhs(model, *, a, b, eta, c, Gamma, Gamma_k, reference, gain,
                         actuators):
-    """Sympy expressions of the closed loop's derivative, in one list.
+    """The closed loop's derivative as one straight-line function.
 
-    States: ``x, xi, zeta_1..m, a_hat, k_hat``. Extra arguments: the failure
-    constants ``rho_j, uk_j`` of the current segment.
+    Returns ``(args, lines, rhs, watch)``: the function's arguments (``t``,
+    the states ``x, xi, a_hat, k_hat, zeta_1..m``, then the failure
+    constants ``rho_j, uk_j`` of the current segment), the assignments
+    ``(symbol, expression)`` that come first, the derivative's expressions
+    in their symbols, and the watched ``x``, ``uc`` and ``u``. The control
+    law, the tuning functions and the command rate are the design's program
+    (:attr:`~hysteresis_ftc.BacksteppingDesign.program`, the
+    tuning-function design (5)-(13) as assignments), not its expanded trees,
+    whose size grows steeply with the relative degree (at rho = 4, sympy's
+    common-subexpression pass on the trees does not end in 10 minutes). The
+    plant, the actuators, the failures, the adaptive laws and the reference
+    are written here from the paper's equations, not from the package's
+    blocks.
     """
     design = hf.design_backstepping(model)
-    t, m, rho, q, nz = model.t, model.m, model.rho, model.q, model.nz
+    t, m, rho, q = model.t, model.m, model.rho, model.q
     zeta = sp.symbols(f"zeta1:{m + 1}")
     rho_f = sp.symbols(f"rhoF1:{m + 1}")
     uk_f = sp.symbols(f"ukF1:{m + 1}")
@@ -91,11 +103,18 @@ def single_function_rhs(model, *, a, b, eta, c, Gamma, Gamma_k, reference, gain,
     for _ in range(rho + 1):
         yr_exprs.append(sp.diff(yr_exprs[-1], t))
     g_expr = gain.expr.subs(sp.Symbol("t"), t)
-    subs = {design.yr[k]: yr_exprs[k] for k in range(rho + 2)}
-    subs.update({design.g: g_expr, design.g_dot: sp.diff(g_expr, t)})
-    subs.update({design.c[i]: c[i] for i in range(rho)})
-    subs.update({design.Gamma[i, j]: Gamma[i][j] for i in range(q) for j in range(q)})
-    uc = [e.xreplace(subs) for e in design.uc]
+    lines = [(design.yr[k], yr_exprs[k]) for k in range(rho + 2)]
+    lines += [(design.g, g_expr), (design.g_dot, sp.diff(g_expr, t))]
+    lines += [(design.c[i], sp.Float(c[i])) for i in range(rho)]
+    lines += [(design.Gamma[i, j], sp.Float(Gamma[i][j])) for i in range(q) for j in range(q)]
+    named, program = design.named, design.program
+    uc = list(named["uc"])
+    tau = list(named["tau"][-1])
+    omega = list(named["omega"])
+    z_rho = named["z"][-1]
+    first = program.lines(uc + tau + omega + [z_rho])
+    done = {sym for sym, _ in first}
+    lines += first
     v = [actuators[j]["mu1"] * uc[j] + actuators[j]["mu2"] * zeta[j] for j in range(m)]
     u = [rho_f[j] * v[j] + uk_f[j] for j in range(m)]
     a_vec = sp.Matrix(a)
@@ -103,67 +122,68 @@ def single_function_rhs(model, *, a, b, eta, c, Gamma, Gamma_k, reference, gain,
     xdot.append(model.phi0 + (model.phi[rho - 1, :] * a_vec)[0]
                 + sum(b[j] * model.beta[j] * u[j] for j in range(m)) + eta)
     xidot = list(model.psi + model.phi_xi * a_vec)
-    tau = [e.xreplace(subs) for e in design.tau[-1]]
-    omega = [e.xreplace(subs) for e in design.omega]
-    z_rho = design.z[-1].xreplace(subs)
     a_hat_dot = [sum(Gamma[i][j] * tau[j] for j in range(q)) for i in range(q)]
     k_hat_dot = [-z_rho * sum(Gamma_k[i][j] * omega[j] for j in range(m + 1))
                  for i in range(m + 1)]
-    rates = dict(zip(design.x_dot, xdot))
-    rates.update(zip(design.xi_dot, xidot))
-    rates.update(zip(design.a_hat_dot, a_hat_dot))
-    rates.update(zip(design.k_hat_dot, k_hat_dot))
-    uc_dot = [e.xreplace(subs).xreplace(rates) for e in design.uc_dot]
-    zeta_dot = []
-    for j in range(m):
-        p = actuators[j]
-        # Abs unevaluated: its sign simplification of the composed rate takes
-        # minutes at rho = 4
-        zeta_dot.append(uc_dot[j] - p["chi1"] * sp.Abs(uc_dot[j], evaluate=False)
-                        * zeta[j] - p["chi2"] * uc_dot[j] * sp.Abs(zeta[j]))
+    # the rates the command rate reads, then the rest of its program
+    lines += list(zip(design.x_dot, xdot)) + list(zip(design.xi_dot, xidot))
+    lines += list(zip(design.a_hat_dot, a_hat_dot)) + list(zip(design.k_hat_dot, k_hat_dot))
+    uc_dot = list(named["uc_dot"])
+    lines += [(sym, e) for sym, e in program.lines(uc_dot) if sym not in done]
+    zeta_dot = [uc_dot[j] - actuators[j]["chi1"] * sp.Abs(uc_dot[j], evaluate=False)
+                * zeta[j] - actuators[j]["chi2"] * uc_dot[j] * sp.Abs(zeta[j])
+                for j in range(m)]
     # the state order of closed_loop: plant, adaptation, then each actuator
     states = [*model.x, *model.xi, *design.a_hat, *design.k_hat, *zeta]
-    rhs = xdot + xidot + a_hat_dot + k_hat_dot + zeta_dot
-    return [t, *states, *rho_f, *uk_f], rhs, (list(model.x), uc, u)
+    rhs = [*design.x_dot, *design.xi_dot, *design.a_hat_dot, *design.k_hat_dot, *zeta_dot]
+    return [t, *states, *rho_f, *uk_f], lines, rhs, (list(model.x), uc, u)
 
 
-def _plain_source(args, rhs):
-    """Source of the plain form of the one-function right-hand side.
+def _plain_source(args, lines, rhs, watch):
+    """Source of the one-function right-hand side, in three forms.
 
-    ``plain(t, y, c)`` takes the state and the segment's failure constants as
-    arrays and returns the derivative as an array; ``inplace(t, y, yp, ud)``
-    writes it into ``yp`` (``ud = (c,)``), the form CVODE calls. Both are
-    straight-line code: the states and constants read by index, the common
-    subexpressions of the whole list shared, no Python call inside.
+    ``plain(t, y, c)`` takes the state and the segment's failure constants
+    as arrays and returns the derivative as an array; ``inplace(t, y, yp,
+    ud)`` writes it into ``yp`` (``ud = (c,)``), the form CVODE calls;
+    ``watched(t, y, c)`` returns ``x``, ``uc`` and ``u``. All are
+    straight-line code: the states and constants read by index, then the
+    assignments ``lines``, then the results, no Python call inside.
     """
     from sympy.printing.pycode import PythonCodePrinter
 
     t, n = args[0], len(rhs)
     states, consts = args[1:1 + n], args[1 + n:]
-    temps, reduced = sp.cse(rhs, symbols=sp.numbered_symbols("_c"))
     printer = PythonCodePrinter({"fully_qualified_modules": True, "inline": True})
     pr = printer.doprint
     head = ([f"    {s} = y[{i}]" for i, s in enumerate(states)]
             + [f"    {s} = c[{i}]" for i, s in enumerate(consts)]
-            + [f"    {s} = {pr(e)}" for s, e in temps])
+            + [f"    {s} = {pr(e)}" for s, e in lines])
     plain = (["def plain(t, y, c):", *head, f"    out = np.empty({n})"]
-             + [f"    out[{i}] = {pr(e)}" for i, e in enumerate(reduced)]
+             + [f"    out[{i}] = {pr(e)}" for i, e in enumerate(rhs)]
              + ["    return out"])
     inplace = (["def inplace(t, y, yp, ud):", "    c = ud[0]", *head]
-               + [f"    yp[{i}] = {pr(e)}" for i, e in enumerate(reduced)])
-    return "import math\nimport numpy as np\n\n" + "\n".join(plain) + "\n\n" \
-        + "\n".join(inplace) + "\n"
+               + [f"    yp[{i}] = {pr(e)}" for i, e in enumerate(rhs)])
+    seen = [e for group in watch for e in group]
+    watched = (["def watched(t, y, c):", *head]
+               + ["    return [" + ", ".join(pr(e) for e in seen) + "]"])
+    return ("import math\nimport numpy as np\n\n" + "\n".join(plain) + "\n\n"
+            + "\n".join(inplace) + "\n\n" + "\n".join(watched) + "\n")
 
 
 class OneFunction:
-    """(c), (d) and (v) for one loop: a single right-hand side, three drivers."""
+    """(c), (d) and (v) for one loop: a single right-hand side, three drivers.
 
-    def __init__(self, args, rhs, watch, n_states, m):
+    (c) runs the printed function in CPython (the ``math`` module, no
+    compiler), (d) the same compiled by numba, (v) its in-place form on
+    CVODE.
+    """
+
+    def __init__(self, args, lines, rhs, watch, n_states, m):
         self.n, self.m = n_states, m
-        self.numpy_fn = sp.lambdify(args, rhs, modules="numpy", cse=True)
-        self.watch = sp.lambdify(args, watch[0] + watch[1] + watch[2],
-                                 modules="numpy", cse=True)
-        self.source = _plain_source(args, rhs)
+        self.source = _plain_source(args, lines, rhs, watch)
+        namespace = {}
+        exec(compile(self.source, "<one function>", "exec"), namespace)
+        self.python_fn, self.watched = namespace["plain"], namespace["watched"]
         self.plain = self.inplace = None
 
     def jit(self):
@@ -186,9 +206,11 @@ class OneFunction:
             keep = (grid >= t0) & ((grid <= t1) if last else (grid < t1))
             teval = np.unique(np.r_[t0, grid[keep], t1])
             if kind == "numpy":
-                def f(t, y, consts=consts):
+                c_arr = np.asarray(consts, dtype=float)
+
+                def f(t, y, c_arr=c_arr):
                     calls[0] += 1
-                    return np.array(self.numpy_fn(t, *y, *consts), dtype=float)
+                    return self.python_fn(t, y, c_arr)
                 sol = solve_ivp(f, (t0, t1), x, method=METHOD, rtol=rtol, atol=atol,
                                 t_eval=teval)
             else:  # the plain numba function itself, array in, array out
@@ -296,11 +318,11 @@ def one_function_for(spec):
     q, m = model.q, model.m
     G = np.atleast_2d(np.asarray(spec["Gamma"], float) * np.eye(q)).tolist()
     Gk = (np.asarray(spec["Gamma_k"], float) * np.eye(m + 1)).tolist()
-    args, rhs, watch = single_function_rhs(
+    args, lines, rhs, watch = single_function_rhs(
         model, a=spec["a"], b=spec["b"], eta=spec["eta"], c=spec["c"], Gamma=G,
         Gamma_k=Gk, reference=spec["reference"], gain=spec["gain"],
         actuators=spec["actuators"])
-    return OneFunction(args, rhs, watch, len(rhs), m)
+    return OneFunction(args, lines, rhs, watch, len(rhs), m)
 
 
 # --------------------------------------------------------------------------

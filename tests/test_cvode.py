@@ -99,15 +99,16 @@ def _bench():
 @pytest.mark.parametrize("rho, c", [(3, 5.0), pytest.param(4, 1.0, marks=pytest.mark.slow)])
 def test_the_chains_of_relative_degree_3_and_4_are_as_accurate_as_a_fused_rhs(rho, c):
     # The benchmark's rho = 3 loop and its rho = 4 scaling loop against the
-    # one-function right-hand side composed from the design's equations (no
-    # blocks, no generated code, no driver of the package) at rtol 1e-11.
-    # On CVODE the package is as accurate as that function on CVODE (the
-    # benchmark's (a) against (v)), at three tolerances. The two solvers are
-    # not compared with each other: the hysteresis states of these stiff
-    # chains amplify errors erratically (measured at rho = 4: CVODE 0.12 of
-    # their range at rtol 1e-6 and 4e-5 at 1e-8, LSODA 0.006 and 0.026; the
-    # package on LSODA and the function on LSODA, whose Jacobians differ,
-    # 0.026 and 0.0017 at 1e-8); the errors of LSODA are in the message.
+    # one-function right-hand side printed from the design's program and the
+    # paper's equations (no blocks, no generated code of the package, no
+    # driver of the package) at rtol 1e-11. The hysteresis states of these
+    # stiff chains amplify errors erratically: one run's error is a draw
+    # (measured at rho = 4 on CVODE, from rtol 1e-6 to 1e-9: the package
+    # 1.3e-5 to 0.30 of their range, the fused function 1.3e-5 to 0.58, each
+    # not monotone in rtol). So each path is judged by its median error over
+    # seven tolerances against the fused function's on the same solver (the
+    # benchmark's (a) against (v), (i) against (d)), and must converge: at
+    # rtol 1e-9 within 1e-3 of the range.
     bench = _bench()
     spec = bench.chain_spec(rho, 2, c=c)
     t_final, n = 3.0, 301  # across the failure at 2 s
@@ -122,17 +123,22 @@ def test_the_chains_of_relative_degree_3_and_4_are_as_accurate_as_a_fused_rhs(rh
     def err(X):
         return float(np.max(np.abs(np.asarray(X) - X_ref) / span))
 
-    for rtol in (1e-6, 1e-7, 1e-8):
+    errors = {k: [] for k in ("cvode", "input_output_response", "cvode fused",
+                              "numba fused")}
+    for rtol in np.logspace(-6, -9, 7):
         atol = 1e-2 * rtol
-        errors = {}
         for driver in ("cvode", "input_output_response"):
             resp = simulate(loop, t_final, n_points=n, driver=driver, rtol=rtol,
                             atol=atol, max_steps=10**6)
-            errors[driver] = err(resp.states)
+            errors[driver].append(err(resp.states))
         for kind in ("cvode", "numba"):
-            errors[kind + " fused"] = err(one.simulate(x0, t_final, grid, segs, kind,
-                                                       rtol=rtol, atol=atol)[1])
-        assert errors["cvode"] <= FACTOR * errors["cvode fused"] + 10 * rtol, (rtol, errors)
+            errors[kind + " fused"].append(err(one.simulate(x0, t_final, grid, segs, kind,
+                                                            rtol=rtol, atol=atol)[1]))
+    median = {k: float(np.median(v)) for k, v in errors.items()}
+    assert median["cvode"] <= 2 * FACTOR * median["cvode fused"] + 1e-6, errors
+    assert (median["input_output_response"] <= 2 * FACTOR * median["numba fused"] + 1e-6), \
+        errors
+    assert errors["cvode"][-1] < 1e-3 and errors["input_output_response"][-1] < 1e-3, errors
 
 
 # --------------------------------------------------------- fast and stepwise
