@@ -1,4 +1,4 @@
-"""The names of the methods :func:`~hysteresis_ftc.simulate` integrates with.
+"""The names of the drivers and methods :func:`~hysteresis_ftc.simulate` integrates with.
 
 Kept apart from the solvers so that a study file's parser checks a method's
 name without importing scipy.
@@ -11,3 +11,7 @@ SCIPY_METHODS = ("LSODA", "Radau", "BDF", "RK45", "RK23", "DOP853")
 FIXED_STEP_METHODS = ("RK4",)
 
 METHODS = SCIPY_METHODS + FIXED_STEP_METHODS
+
+#: What integrates a loop's segments: SUNDIALS CVODE, or python-control's
+#: ``input_output_response`` over ``solve_ivp`` (``"auto"`` chooses).
+DRIVERS = ("auto", "cvode", "input_output_response")

@@ -36,8 +36,8 @@ def add_parser(sub):
     p = sub.add_parser(
         "sweep", help="run a parameter study described by a TOML study file",
         description="Run the parameter study of STUDY.toml and write study.json, "
-                    "chunks/, results.csv and plot.png (every output of the study, "
-                    "one panel each) into --out. An interrupted study started again "
+                    "chunks/, results.parquet, results.csv and plot.png (every output "
+                    "of the study, one panel each) into --out. An interrupted study started again "
                     "with the same --out resumes where it stopped.",
         epilog=_EPILOG, formatter_class=argparse.RawDescriptionHelpFormatter)
     p.add_argument("study", metavar="STUDY.toml", nargs="?",
@@ -85,6 +85,42 @@ def _failed_summary(result):
             "see the status and message columns of results.csv)")
 
 
+def _start_workers_early(args):
+    """Start the study's joblib workers before this process imports the study
+    machinery (seconds, which the workers spend importing it too), when the
+    command line and the study file choose joblib on more than one worker.
+
+    Only the file's ``[engine]`` table is read here (a file that cannot be
+    read is left to :func:`~hysteresis_ftc.studies.sweep.load_study` to report);
+    the study's own engine then reuses these workers.
+    """
+    import tomllib
+    from pathlib import Path
+
+    from .. import _workers
+
+    if args.scheduler or args.engine not in (None, "joblib"):
+        return
+    path = Path(args.study)
+    if not path.exists():  # a built-in study's name
+        path = (Path(__file__).resolve().parents[1] / "studies" / "builtin" / "specs"
+                / f"{args.study}.toml")
+    try:
+        data = tomllib.loads(path.read_text())
+    except (OSError, ValueError, UnicodeDecodeError):
+        return
+    table = data.get("engine") if isinstance(data.get("engine"), dict) else {}
+    name = args.engine or table.get("name", "joblib")
+    workers = args.workers or table.get("workers") or _workers.cpu_count()
+    if name != "joblib" or isinstance(workers, bool) or not isinstance(workers, int) \
+            or workers < 2:
+        return
+    try:
+        _workers.start(workers, _workers.warm_imports)
+    except ImportError:  # no joblib: the study says so itself
+        return
+
+
 def run(args):
     """Run the study file of ``args``; 0 on success, 2 for a bad file or option."""
     if args.list:
@@ -94,6 +130,7 @@ def run(args):
     if args.study is None:
         return error("sweep", "the following arguments are required: STUDY.toml "
                               "(or --list)")
+    _start_workers_early(args)
     import matplotlib
 
     matplotlib.use("Agg")
@@ -143,8 +180,8 @@ def run(args):
     except ValueError as exc:
         plotted = f" (no plot: {exc})"
     n = len(result.table)
-    print(f"{study.name}: {n} runs, {_failed_summary(result)}; wrote {out}/results.csv, "
-          f"{out}/study.json{plotted}")
+    print(f"{study.name}: {n} runs, {_failed_summary(result)}; wrote {out}/results.parquet, "
+          f"{out}/results.csv, {out}/study.json{plotted}")
     for metric, entry in result.analysis.items():
         if "error" in entry:
             print(f"  {metric}: {entry['error']}")

@@ -16,6 +16,7 @@ from pathlib import Path
 
 import numpy as np
 
+from ..._solver_names import DRIVERS as _DRIVERS
 from ..._solver_names import METHODS as _METHODS
 
 __all__ = ["SpecError", "Checker", "load", "parse", "qualified_key", "name_problem"]
@@ -129,7 +130,8 @@ def load(source, name=None):
     return parse(data, str(path)), str(path)
 
 
-_SOLVER_KEYS = ("method", "rtol", "atol", "max_step", "timeout", "state_bound", "max_steps")
+_SOLVER_KEYS = ("method", "rtol", "atol", "max_step", "timeout", "state_bound", "max_steps",
+                "driver")
 
 
 def _solver_keys(c, table, where):
@@ -137,6 +139,8 @@ def _solver_keys(c, table, where):
     out = {}
     if "method" in table:
         out["method"] = c.string(f"{where}.method", table["method"], _METHODS)
+    if "driver" in table:
+        out["driver"] = c.string(f"{where}.driver", table["driver"], _DRIVERS)
     for k in ("rtol", "atol", "max_step", "timeout", "state_bound"):
         if k in table:
             out[k] = c.number(f"{where}.{k}", table[k], low=0)

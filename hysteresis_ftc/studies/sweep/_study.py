@@ -8,6 +8,7 @@ import os
 import socket
 import time
 import traceback
+import warnings
 from pathlib import Path
 
 import numpy as np
@@ -26,7 +27,7 @@ __all__ = ["Study", "run_study", "load_study", "study_from_spec", "evaluate_run"
            "RunParams"]
 
 _SOLVER_KEYS = ("method", "rtol", "atol", "max_step", "timeout", "state_bound",
-                "max_steps", "discontinuous")
+                "max_steps", "driver", "discontinuous")
 _DEFAULT_OUTPUTS = ("ise", "max_abs_e_final")
 
 
@@ -71,11 +72,15 @@ def _where(exc):
 
 def run_solver(solver, system):
     """The solver keywords of one run: ``solver``, with its ``discontinuous``
-    options on top when ``system`` has a block whose output jumps."""
+    options on top when ``system`` has a block whose output jumps (a
+    ``method`` there without a ``driver`` takes the ``solve_ivp`` driver,
+    the only one with methods to choose)."""
     solver = dict(solver)
     jumps = solver.pop("discontinuous", None)
     if jumps and discontinuous_blocks(system):
         solver.update(jumps)
+        if "method" in jumps and "driver" not in jumps:
+            solver["driver"] = "input_output_response"
     return solver
 
 
@@ -198,6 +203,16 @@ class RunParams(dict):
 _WORKER_LOOPS = {}
 
 
+def warm_worker(loop=None):
+    """A worker's first task: import what runs need and, given a ``loop``, build
+    and simulate it for an instant (its design, its generated code), so that
+    the study's first batch does not pay for them."""
+    if loop is None:
+        return None
+    loop = _WORKER_LOOPS.setdefault(loop.token, loop)
+    return evaluate_run(loop, {}, t_final=1e-3, n_points=2, solver={})["status"]
+
+
 def _run_batch(task):
     """Evaluate one batch in a worker: ``task = (loop, options, [(run, values, group)])``."""
     loop, options, items = task
@@ -231,7 +246,7 @@ class Study:
         Output grid of every run.
     solver : dict, optional
         ``method``, ``rtol``, ``atol``, ``max_step``, ``timeout``,
-        ``state_bound``, ``max_steps`` of
+        ``state_bound``, ``max_steps``, ``driver`` of
         :func:`hysteresis_ftc.simulate` (its defaults otherwise; a
         :class:`LocalSensitivity` design tightens ``rtol`` and ``atol``).
         ``discontinuous``, a dict of the same keys, replaces them in the
@@ -316,8 +331,13 @@ class Study:
         }
 
     def solver_options(self):
-        """The solver keywords of every run (with the design's changes)."""
-        solver = {"rtol": 1e-6, "atol": 1e-8, **self.solver}
+        """The solver keywords of every run (with the design's changes).
+
+        ``driver`` is always among them (``"auto"`` by default), so that the
+        fingerprint of a study's rows differs from that of rows made before
+        :func:`~hysteresis_ftc.simulate` integrated on CVODE.
+        """
+        solver = {"rtol": 1e-6, "atol": 1e-8, "driver": "auto", **self.solver}
         solver.update(self.design.solver_overrides(solver))
         return solver
 
@@ -385,7 +405,8 @@ class Study:
         Parameters
         ----------
         out : path, optional
-            Directory for ``study.json``, ``chunks/`` and ``results.csv``;
+            Directory for ``study.json``, ``chunks/``, ``results.parquet`` and
+            ``results.csv``;
             nothing is written without it. A directory that holds an
             interrupted run of the same study (the same fingerprint, see
             :meth:`fingerprint`) is resumed; one that holds another study's
@@ -406,7 +427,8 @@ class Study:
         resume : bool, default=True
             Reuse the finished runs saved in ``out``. ``False`` starts
             afresh, without deleting anything: the previous results
-            (``study.json``, ``chunks/``, ``results.csv``, ``plot.png``)
+            (``study.json``, ``chunks/``, ``results.parquet``, ``results.csv``,
+            ``plot.png``)
             are moved into ``out/previous-<UTC time>/``.
         retry_timeouts : bool, default=True
             On resume, make again the runs saved with ``status =
@@ -432,6 +454,9 @@ class Study:
             :class:`~hysteresis_ftc.studies.sweep.FolderInUseError` for a
             folder another sweep holds.
         """
+        eng = get_engine(engine, workers=workers, scheduler=scheduler)
+        if hasattr(eng, "start"):
+            eng.start(warm_worker, self.loop)  # the workers start while this process works
         runs = self.check()
         pending_outputs = self.check_outputs()
         spec = self.spec()
@@ -439,7 +464,6 @@ class Study:
         options = dict(t_final=self.t_final, n_points=self.n_points, solver=solver,
                        window=self.window, recovery_tol=self.recovery_tol,
                        functions=list(self.functions))
-        eng = get_engine(engine, workers=workers, scheduler=scheduler)
         code = self.code()
         fp = run_fingerprint(spec, solver=solver, functions=code, model=self.loop.model)
         store = None
@@ -501,6 +525,11 @@ class Study:
                 meta.update(engine=eng.describe(), sessions=sessions("complete"))
                 meta["sessions"][-1]["finished"] = time.time()
                 store.write_meta(key_spec, meta, status="complete", analysis=analysis)
+                try:
+                    store.compact()
+                except OSError as exc:  # the chunks are intact: only not compacted
+                    warnings.warn(f"The chunks of {str(out)!r} were not compacted: {exc}",
+                                  RuntimeWarning, stacklevel=2)
         finally:
             if store is not None:
                 store.close()
