@@ -54,6 +54,7 @@ ROOT = Path(__file__).resolve().parents[1]
 def chain_model(rho):
     """The chain plant of issue 15 at relative degree ``rho``."""
     import sympy as sp
+
     from hysteresis_ftc import StrictFeedbackModel
 
     x = sp.symbols(f"x1:{rho + 1}")
@@ -67,6 +68,7 @@ def chain_model(rho):
 def zero_dynamics_model(rho):
     """``q = 2`` and one zero-dynamics state, at relative degree ``rho``."""
     import sympy as sp
+
     from hysteresis_ftc import StrictFeedbackModel
 
     x = sp.symbols(f"x1:{rho + 1}")
@@ -144,7 +146,7 @@ def run_child(plant, rho, cache, baseline, timeout):
 
 def fmt(res, key):
     if key not in res:
-        return "   >%4ds" % res["timeout"] if "timeout" in res else "      -"
+        return f"   >{res['timeout']:4d}s" if "timeout" in res else "      -"
     return f"{res[key]['wall']:7.2f}/{res[key]['cpu']:<7.2f}"
 
 
@@ -224,8 +226,8 @@ def plot(rows, path, before=()):
             ax1.semilogy(rho, [r["warm"]["build"]["cpu"] + r["warm"]["codegen"]["cpu"]
                                + r["warm"]["numba"]["cpu"] for r in sel], "^:",
                          color=col, label=f"{plant}: all three, cached")
-        old = sorted(((r["cold"]["rho"], r["cold"]["build"]["cpu"]) for r in before
-                      if r["cold"]["plant"] == plant and "build" in r["cold"]))
+        old = sorted((r["cold"]["rho"], r["cold"]["build"]["cpu"]) for r in before
+                      if r["cold"]["plant"] == plant and "build" in r["cold"])
         stopped = [(r["rho"], r["timeout"]) for r in (b["cold"] for b in before)
                    if r["plant"] == plant and "timeout" in r
                    and not any(p["phase"] == "build" for p in r.get("phases_done", ()))]

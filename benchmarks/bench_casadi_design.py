@@ -34,6 +34,7 @@ import sympy as sp
 sys.path.insert(0, str(Path(__file__).resolve().parent))
 
 import bench_build  # noqa: E402
+
 from hysteresis_ftc import _design  # noqa: E402
 
 

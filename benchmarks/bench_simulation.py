@@ -40,9 +40,9 @@ process's CPU time, which other jobs on a shared machine inflate less),
 right-hand-side calls, the load average before and after each row, and
 checks that all trajectories agree (exit status 1 if one of the toolbox's
 is less accurate than the one-function right-hand side on the same solver:
-(a) and (s) against (v), (i) and (p) against (c)). It then reports how the cost of (a), (i), (p), (c), (d)
-and (v) grows with the relative degree (1 to 4) and the number of actuators
-(1 to 8), as a table and a plot.
+(a) and (s) against (v), (i) and (p) against (c)). It then reports how the
+cost of (a), (i), (p), (c), (d) and (v) grows with the relative degree (1 to
+4) and the number of actuators (1 to 8), as a table and a plot.
 
 Timings are for reading side by side, not for pass/fail: the machine is
 shared and noisy.
@@ -59,12 +59,12 @@ import sys
 import time
 from pathlib import Path
 
+import control as ct
 import numpy as np
 import scipy
 import sympy as sp
 from scipy.integrate import solve_ivp
 
-import control as ct
 import hysteresis_ftc as hf
 from hysteresis_ftc.failures import PartialLoss, Stuck
 from hysteresis_ftc.systems import closed_loop, paper
@@ -151,7 +151,7 @@ def _plain_source(args, lines, rhs, watch):
     """
     from sympy.printing.pycode import PythonCodePrinter
 
-    t, n = args[0], len(rhs)
+    n = len(rhs)
     states, consts = args[1:1 + n], args[1 + n:]
     printer = PythonCodePrinter({"fully_qualified_modules": True, "inline": True})
     pr = printer.doprint

@@ -116,7 +116,8 @@ mine = blocks.equations_block(
 # %%
 # Run in the paper's three cases below, it tracks the healthy plant to about
 # 0.08 (Case 1), to about 0.3 with actuator 1 stuck at 45 from 3 s on
-# (Case 2), and diverges 0.7 s after the partial loss of Case 3 at 6 s: the state leaves ``state_bound`` and
+# (Case 2), and diverges 0.7 s after the partial loss of Case 3 at 6 s: the
+# state leaves ``state_bound`` and
 # :class:`~hysteresis_ftc.SimulationError` stops the run with the response
 # up to there. The paper's controller holds all three cases below 0.03.
 

@@ -15,7 +15,7 @@ from __future__ import annotations
 
 import time
 
-__all__ = ["monotonic", "CLOCK", "now"]
+__all__ = ["CLOCK", "now", "monotonic_for"]
 
 #: The clock's id, or ``None`` where ``clock_gettime`` is missing.
 CLOCK = getattr(time, "CLOCK_MONOTONIC", None) if hasattr(time, "clock_gettime") else None

@@ -135,7 +135,7 @@ def _make_fragment(key, stage_io, n_states, n_inputs, n_params, derivative_outpu
             target = (f"_Y{o}" if o < n_out else f"_D{o - n_out}" if o < n_upd
                       else "_E0" if o == n_upd else f"_M{o - n_upd - 1}")
             lines.append((target, reduced[o]))
-        for target, e in lines:
+        for _, e in lines:
             bad = {s for s in e.free_symbols
                    if s not in allowed and s not in temp_expr}
             if bad:
@@ -215,7 +215,7 @@ def generate_source(plan):
         params.extend(float(v) for v in k.symbolic.params)
         p_off.append(len(params))
     frags = []
-    for b, (s, k) in enumerate(zip(subs, kernels)):
+    for s, k in zip(subs, kernels):
         sym = k.symbolic
         stage_io = tuple((tuple(st.outputs), tuple(st.inputs)) for st in k.stages)
         deriv = None if k.derivative_outputs is None else tuple(k.derivative_outputs)

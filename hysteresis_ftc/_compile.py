@@ -406,9 +406,9 @@ def _structure_key(loop, kernels):
         blocks.append((s.name, sym.key, stages, s.nstates, s.ninputs, s.noutputs,
                        len(sym.params), deriv, sym.memory_build is not None,
                        k.event is not None))
-    C, O = np.asarray(loop.connect_map, float), np.asarray(loop.output_map, float)
+    C, D = np.asarray(loop.connect_map, float), np.asarray(loop.output_map, float)
     try:
-        key = (tuple(blocks), C.shape, C.tobytes(), O.shape, O.tobytes())
+        key = (tuple(blocks), C.shape, C.tobytes(), D.shape, D.tobytes())
         hash(key)
     except TypeError:  # a key that cannot be hashed: nothing shared
         return None

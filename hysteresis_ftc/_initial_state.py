@@ -2,8 +2,6 @@
 
 from __future__ import annotations
 
-import numbers
-
 import control as ct
 import numpy as np
 

@@ -112,7 +112,7 @@ class MemoryTrack:
         best = None
         for a, b, sol in pieces:
             res = scipy.optimize.minimize_scalar(
-                lambda s: -sign * self._inputs(s, sol(s))[i], bounds=(a, b),
+                lambda s, sol=sol: -sign * self._inputs(s, sol(s))[i], bounds=(a, b),
                 method="bounded", options={"xatol": 1e-12 * max(1.0, abs(b))})
             if best is None or res.fun < best[0]:
                 best = (res.fun, float(res.x), sol)

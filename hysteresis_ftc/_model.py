@@ -235,7 +235,7 @@ class StrictFeedbackModel:
         for i in range(self.rho):
             for j in range(self.q):
                 _check_depends(f"phi[{i}]", self.phi[i, j], self.x[: i + 1],
-                               "x_1 .. x_%d (strict feedback)" % (i + 1))
+                               f"x_1 .. x_{i + 1} (strict feedback)")
 
         if isinstance(beta, (str, bytes)) or not isinstance(beta, (list, tuple)):
             fail(_CALLER, "beta", "a sequence of m >= 1 expressions of x", beta,

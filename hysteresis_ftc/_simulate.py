@@ -11,9 +11,9 @@ import scipy.integrate
 from . import _cvode, _memory
 from ._compile import BACKENDS, CompiledLoop, first_nonfinite
 from ._fixed_step import FixedStepRK4
-from ._solver_names import DRIVERS, METHODS, SCIPY_METHODS
 from ._initial_state import initial_state
 from ._meta import block_info
+from ._solver_names import DRIVERS, METHODS, SCIPY_METHODS
 from ._validation import check_int, check_real, fail
 
 __all__ = ["simulate", "SimulationError", "event_times", "check_solver_options"]

@@ -11,10 +11,10 @@ Types are checked before values, so a string never reaches numpy.
 
 from __future__ import annotations
 
-import functools
 import contextlib
-import numbers
+import functools
 import math
+import numbers
 import re
 
 import numpy as np

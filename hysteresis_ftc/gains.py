@@ -1,8 +1,9 @@
 r"""High-gain functions :math:`e^{f(t)}` for the three high-gain terms of (8).
 
 The paper asks that :math:`f` be bounded *and* that
-:math:`\int_0^t e^{-f(s)}\,ds` converge as :math:`t \to \infty`; no function does both (Theory, item 2). Each gain here says
-which of the two it meets, and what the proof then gives:
+:math:`\int_0^t e^{-f(s)}\,ds` converge as :math:`t \to \infty`; no function
+does both (Theory, item 2). Each gain here says which of the two it meets,
+and what the proof then gives:
 
 .. list-table::
    :header-rows: 1

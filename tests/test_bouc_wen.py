@@ -209,7 +209,8 @@ def test_ramp_matches_closed_form(chi1, chi2, zeta0, direction):
 
 
 def test_paper_case_closed_form():
-    # Theory page's facts about Bouc-Wen: for chi1 = 1, chi2 = 0, zeta = s - (s - zeta0) exp(-|u - u0|).
+    # Theory page's facts about Bouc-Wen: for chi1 = 1, chi2 = 0,
+    # zeta = s - (s - zeta0) exp(-|u - u0|).
     T = np.linspace(0.0, 4.0, 81)
     sys = bouc_wen_actuator()
     zeta, _ = simulate_block(sys, T, -T, -np.ones_like(T), 0.4)

@@ -6,21 +6,18 @@ failure switch's ``if``, the lambdified design), which share no code with
 the generator beyond the design's sympy expressions.
 """
 
+import _plants
 import numpy as np
 import pytest
 import sympy as sp
 
 import hysteresis_ftc as hf
-from hysteresis_ftc import _codegen as cg
-from hysteresis_ftc import _kernel as kn
+from hysteresis_ftc import _codegen as cg, _kernel as kn
 from hysteresis_ftc._compile import CompiledLoop
-from hysteresis_ftc import _kernel as kn
 from hysteresis_ftc._kernel import Kernel, Stage
 from hysteresis_ftc._meta import attach
 from hysteresis_ftc.failures import PartialLoss, Stuck
 from hysteresis_ftc.systems import closed_loop, paper, zero_dynamics_example
-
-import _plants
 
 
 def test_the_test_environment_has_numba():

@@ -26,6 +26,9 @@ x1, x2, z1 = sp.symbols("x1 x2 z1")
 q_sym = sp.Symbol("q")
 
 #: A small model with every dimension distinct: rho = 2, q = 2, m = 2, nz = 1.
+#: The reference of the contract's reference block.
+SIN_3T = sp.sin(3 * sp.Symbol("t"))
+
 MODEL = StrictFeedbackModel(
     x=[x1, x2], phi=[[x1, 0], [0, x1 * x2]], beta=[1, 2 + sp.sin(x1)],
     b_sign=[1, -1], xi=[z1], psi=[-z1 + x1], phi_xi=[[0, x2]], name="small")
@@ -94,7 +97,7 @@ FACTORIES = {
         vec("a_hat", 2) + vec("k_hat", 3) + vec("a_hat_dot", 2) + vec("k_hat_dot", 3),
         vec("a_hat", 2) + vec("k_hat", 3)),
     "reference": (
-        lambda expr=sp.sin(3 * sp.Symbol("t")), **kw: blocks.reference(expr, **kw),
+        lambda expr=SIN_3T, **kw: blocks.reference(expr, **kw),
         [], vec("yr", 4), []),
     "equations_block": (
         lambda **kw: blocks.equations_block(**{

@@ -23,7 +23,7 @@ import pytest
 import sympy as sp
 
 import hysteresis_ftc as hf
-from hysteresis_ftc import SimulationError, StrictFeedbackModel, _cvode, gains, simulate
+from hysteresis_ftc import SimulationError, StrictFeedbackModel, _cvode, simulate
 from hysteresis_ftc.systems import closed_loop, paper
 
 ROOT = Path(__file__).resolve().parents[1]

@@ -11,15 +11,14 @@ import subprocess
 import sys
 import textwrap
 
+import _plants
 import numpy as np
 import pytest
 import sympy as sp
 
-import _plants
-from hysteresis_ftc import StrictFeedbackModel, _design, design_backstepping
+from hysteresis_ftc import StrictFeedbackModel, _codegen, _design, design_backstepping
 from hysteresis_ftc._compile import CompiledLoop
 from hysteresis_ftc._kernel import kernel_of
-from hysteresis_ftc import _codegen
 from hysteresis_ftc.blocks import backstepping_controller
 from hysteresis_ftc.systems import closed_loop
 

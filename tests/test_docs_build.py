@@ -373,7 +373,8 @@ _PAGE_PROBE = """
   const imgs = Array.from(document.images);
   const overflowing = Array.from(document.querySelectorAll('mjx-container[display="true"]'))
       .filter(c => c.firstElementChild &&
-              c.firstElementChild.getBoundingClientRect().width > c.getBoundingClientRect().width + 1)
+              c.firstElementChild.getBoundingClientRect().width >
+                  c.getBoundingClientRect().width + 1)
       .map(c => c.parentElement.textContent.trim().slice(0, 60));
   return {
     title: document.title,

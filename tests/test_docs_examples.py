@@ -23,7 +23,6 @@ import pytest
 matplotlib.use("Agg")
 
 import matplotlib.pyplot as plt  # noqa: E402
-
 from _figures import clipped_texts, data_axes  # noqa: E402
 
 ROOT = Path(__file__).resolve().parent.parent

@@ -186,7 +186,8 @@ def test_a_sequence_with_a_gap_is_healthy_in_the_gap():
 
 def test_a_drifting_effectiveness_follows_its_expression():
     t = sp.Symbol("t")
-    sw = failure_switch(failure=Drifting(at=1.0, rho=1 - sp.Rational(1, 2) * (1 - sp.exp(-(t - 1)))))
+    drift = 1 - sp.Rational(1, 2) * (1 - sp.exp(-(t - 1)))
+    sw = failure_switch(failure=Drifting(at=1.0, rho=drift))
     got = _outputs(sw, [0.5, 1.0, 2.0, 8.0])
     want = [10.0] + [10.0 * (1 - 0.5 * (1 - np.exp(-(tk - 1)))) for tk in (1.0, 2.0, 8.0)]
     np.testing.assert_allclose(got, want, rtol=1e-14)

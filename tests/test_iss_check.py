@@ -9,8 +9,14 @@ import sympy as sp
 from numpydoc.docscrape import ClassDoc, FunctionDoc
 
 from hysteresis_ftc import StrictFeedbackModel, iss
-from hysteresis_ftc.iss import (ISSReport, ISSWarning, check_iss,
-                                check_zero_dynamics, quick_check, warn_unless_iss)
+from hysteresis_ftc.iss import (
+    ISSReport,
+    ISSWarning,
+    check_iss,
+    check_zero_dynamics,
+    quick_check,
+    warn_unless_iss,
+)
 
 xi, x, y1, y2, u, a, b = sp.symbols("xi x y1 y2 u a b")
 x1, x2 = sp.symbols("x1 x2")
@@ -196,6 +202,7 @@ def test_auto_equilibrium_is_the_origin_when_it_is_one_else_the_nearest_root():
 
 def test_closed_loop_checks_zero_dynamics_around_their_own_equilibrium():
     import _plants
+
     from hysteresis_ftc.systems import closed_loop
 
     plant = _plants.get("rho1_zero_dynamics")  # w' = -w + x1 + a2 cos(x1) / 5

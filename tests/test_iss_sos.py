@@ -15,7 +15,7 @@ def _dissipation_holds(ev, f, states, inputs, params=None, samples=None):
     Independent of the Gram machinery: plain float evaluation of the
     returned polynomials.
     """
-    V, sigma, l = ev.V, ev.sigma, ev.l
+    V, sigma, l = ev.V, ev.sigma, ev.l  # noqa: E741 - the SOS multiplier's name
     grad = [sp.diff(V, s) for s in states]
     f = list(f) if isinstance(f, (list, tuple)) else [f]
     args = list(states) + list(inputs) + list(params or [])

@@ -22,11 +22,11 @@ outputs; V' by a central difference along the loop's vector field, in
 an O(1) relative amount.
 """
 
+import _plants
 import numpy as np
 import pytest
 import sympy as sp
 
-import _plants
 from hysteresis_ftc import gains
 from hysteresis_ftc.failures import PartialLoss, Stuck
 from hysteresis_ftc.systems import closed_loop

@@ -12,12 +12,11 @@ import matplotlib.pyplot as plt
 import numpy as np
 import pytest
 import sympy as sp
+from _figures import clipped_texts, data_axes, legend_overlaps_axes
 
 import hysteresis_ftc as hf
 from hysteresis_ftc.failures import PartialLoss, Stuck
 from hysteresis_ftc.studies.paper import failure_label, plot_case, reproduce, run_case
-
-from _figures import clipped_texts, data_axes, legend_overlaps_axes
 
 
 @pytest.fixture(autouse=True)
@@ -180,7 +179,7 @@ def test_metrics_json_records_what_produced_each_case(reproduced):
                                "max_step": None, "max_steps": 50_000, "driver": "cvode"}
     when = datetime.datetime.fromisoformat(entry["date"])
     assert when.tzinfo is not None
-    assert abs((datetime.datetime.now(datetime.timezone.utc) - when).total_seconds()) < 3600
+    assert abs((datetime.datetime.now(datetime.UTC) - when).total_seconds()) < 3600
     assert entry["max_abs_e_last_1s"] > 0
 
 

@@ -17,8 +17,14 @@ import hysteresis_ftc as hf
 from hysteresis_ftc import blocks
 from hysteresis_ftc._meta import block_info
 from hysteresis_ftc.failures import Drifting, Stuck
-from hysteresis_ftc.sensing import (actuated_plant, detection_report, failure_detector,
-                                    flat_process, simulate_sampled, ukf_estimator)
+from hysteresis_ftc.sensing import (
+    actuated_plant,
+    detection_report,
+    failure_detector,
+    flat_process,
+    simulate_sampled,
+    ukf_estimator,
+)
 from hysteresis_ftc.sensing._discrete import DiscreteModel
 from hysteresis_ftc.systems import paper
 

@@ -5,8 +5,7 @@ import pytest
 
 from hysteresis_ftc import simulate
 from hysteresis_ftc.failures import PartialLoss, Stuck
-from hysteresis_ftc.sensing import (actuated_plant, flat_process, simulate_sampled,
-                                    ukf_estimator)
+from hysteresis_ftc.sensing import actuated_plant, flat_process, simulate_sampled, ukf_estimator
 from hysteresis_ftc.systems import paper
 
 LAG = 1e-3

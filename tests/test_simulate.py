@@ -7,12 +7,12 @@ import json
 import subprocess
 import sys
 
+import _plants
 import numpy as np
 import pytest
 import sympy as sp
 from scipy.integrate import quad
 
-import _plants
 from hysteresis_ftc import SimulationError, StrictFeedbackModel, gains, simulate
 from hysteresis_ftc.failures import PartialLoss, Stuck
 from hysteresis_ftc.systems import closed_loop

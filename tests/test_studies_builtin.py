@@ -7,8 +7,7 @@ import numpy as np
 import pytest
 
 import hysteresis_ftc.studies as studies
-from hysteresis_ftc.studies import (actuator_lag, adaptation_gain, case3_robustness,
-                                    gain_readings)
+from hysteresis_ftc.studies import actuator_lag, adaptation_gain, case3_robustness, gain_readings
 from hysteresis_ftc.studies.sweep import load_study
 
 SPECS = sorted((Path(studies.builtin.__file__).parent / "specs").glob("*.toml"))

@@ -8,8 +8,16 @@ import sympy as sp
 
 import hysteresis_ftc as hf
 from hysteresis_ftc.failures import Stuck
-from hysteresis_ftc.studies.sweep import (FAST, Grid, LocalSensitivity, Loop, Morris,
-                                          OneAtATime, Sobol, Study)
+from hysteresis_ftc.studies.sweep import (
+    FAST,
+    Grid,
+    LocalSensitivity,
+    Loop,
+    Morris,
+    OneAtATime,
+    Sobol,
+    Study,
+)
 
 x1, t = sp.symbols("x1 t")
 # A first-order loop that simulates in a few tens of milliseconds. Actuator 1

@@ -6,8 +6,8 @@ import sympy as sp
 
 import hysteresis_ftc as hf
 from hysteresis_ftc.failures import Stuck
-from hysteresis_ftc.studies.sweep._engines import batches
 from hysteresis_ftc.studies.sweep import DaskEngine, Grid, Loop, Study
+from hysteresis_ftc.studies.sweep._engines import batches
 
 x1, t = sp.symbols("x1 t")
 MODEL = hf.StrictFeedbackModel(x=[x1], phi=[x1], beta=[1, 1], b_sign=[1, 1], t=t)
@@ -91,4 +91,6 @@ def test_workers_started_ahead_are_reused_by_the_engine():
     engine = JoblibEngine(workers=2)
     engine.start(_slow_pid, None)
     during = set(engine.map(_slow_pid, list(range(6))))
-    assert ahead and ahead <= during, (ahead, during)
+    # on a loaded machine one worker may take every task: the same processes,
+    # and never more than the pool's two, is what shows there is one pool
+    assert ahead & during and len(ahead | during) <= 2, (ahead, during)

@@ -14,15 +14,14 @@ import stat
 import subprocess
 import sys
 
+import _sweep_helpers as H
 import pandas as pd
 import pytest
 
-import _sweep_helpers as H
 from hysteresis_ftc.cli import main
 from hysteresis_ftc.studies.sweep import OneAtATime, Study, load_study, read_results
 from hysteresis_ftc.studies.sweep._lock import LOCK_NAME
-from hysteresis_ftc.studies.sweep._results import (ForeignResultsError, StudyFolderError,
-                                                   read_chunk)
+from hysteresis_ftc.studies.sweep._results import ForeignResultsError, StudyFolderError, read_chunk
 
 SHORT = dict(t_final=0.2, n_points=21)
 

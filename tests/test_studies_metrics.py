@@ -6,8 +6,12 @@ import control as ct
 import numpy as np
 import pytest
 
-from hysteresis_ftc.studies.metrics import (integral_squared_error, max_error_final,
-                                            recovery_time, study_metrics)
+from hysteresis_ftc.studies.metrics import (
+    integral_squared_error,
+    max_error_final,
+    recovery_time,
+    study_metrics,
+)
 
 
 def response(t, **signals):

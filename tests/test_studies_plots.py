@@ -5,8 +5,14 @@ import numpy as np
 import pandas as pd
 import pytest
 
-from hysteresis_ftc.studies.sweep import (StudyResult, plot_heatmap, plot_morris,
-                                          plot_result, plot_sobol, plot_sweep)
+from hysteresis_ftc.studies.sweep import (
+    StudyResult,
+    plot_heatmap,
+    plot_morris,
+    plot_result,
+    plot_sobol,
+    plot_sweep,
+)
 
 
 def result(design, table, parameters, analysis=None, outputs=("ise",)):

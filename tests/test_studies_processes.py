@@ -11,11 +11,10 @@ import signal
 import subprocess
 import time
 
+import _sweep_helpers as H
 import pandas as pd
 import psutil
 import pytest
-
-import _sweep_helpers as H
 
 pytestmark = pytest.mark.slow
 

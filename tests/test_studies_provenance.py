@@ -6,11 +6,11 @@ import subprocess
 import sys
 from pathlib import Path
 
+import _sweep_helpers as H
 import numpy as np
 import pytest
 import scipy
 
-import _sweep_helpers as H
 import hysteresis_ftc as hf
 from hysteresis_ftc.studies.sweep import Loop, OneAtATime, Study, load_study
 from hysteresis_ftc.studies.sweep._provenance import callable_id, describe_value

@@ -9,8 +9,7 @@ import pytest
 import sympy as sp
 
 import hysteresis_ftc as hf
-from hysteresis_ftc.studies.sweep import _results
-from hysteresis_ftc.studies.sweep import Grid, Loop, OneAtATime, Study, read_results
+from hysteresis_ftc.studies.sweep import Grid, Loop, OneAtATime, Study, _results, read_results
 
 x1, t = sp.symbols("x1 t")
 MODEL = hf.StrictFeedbackModel(x=[x1], phi=[x1], beta=[1, 1], b_sign=[1, 1], t=t)

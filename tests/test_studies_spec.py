@@ -6,8 +6,7 @@ import textwrap
 import numpy as np
 import pytest
 
-from hysteresis_ftc.studies.sweep import (LocalSensitivity, Morris, OneAtATime, SpecError,
-                                          load_study)
+from hysteresis_ftc.studies.sweep import LocalSensitivity, Morris, OneAtATime, SpecError, load_study
 
 GOOD = """
 [study]

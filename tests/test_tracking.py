@@ -24,12 +24,12 @@ Bouc-Wen bound) gives (22): ``V' <= -sum c_i z_i^2 + D0 / g`` with
 
 import functools
 
+import _plants
 import numpy as np
 import pytest
 import sympy as sp
 from scipy.integrate import quad
 
-import _plants
 from hysteresis_ftc import gains, simulate
 from hysteresis_ftc.failures import PartialLoss, Stuck
 from hysteresis_ftc.systems import closed_loop

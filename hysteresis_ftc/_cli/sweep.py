@@ -3,7 +3,6 @@
 from __future__ import annotations
 
 import argparse
-import sys
 
 from ._args import error, positive_int
 
@@ -139,8 +138,15 @@ def run(args):
     import matplotlib.pyplot as plt
 
     from ..studies import builtin
-    from ..studies.sweep import (FolderInUseError, ParameterError, SpecError, StudyFolderError,
-                                 load_study, plot_study, run_study)
+    from ..studies.sweep import (
+        FolderInUseError,
+        ParameterError,
+        SpecError,
+        StudyFolderError,
+        load_study,
+        plot_study,
+        run_study,
+    )
 
     path = Path(args.study)
     if not path.exists():

@@ -43,12 +43,15 @@
      - yours, from sympy equations
 """
 
+from ..failures import PartialLoss as PartialLoss, Stuck as Stuck
 from ._actuator_lag import actuator_lag as actuator_lag
 from ._adaptive_laws import adaptive_laws as adaptive_laws
 from ._backlash_like import backlash_like_actuator as backlash_like_actuator
-from ._baselines import (no_high_gain_controller as no_high_gain_controller,
-                         nominal_controller as nominal_controller,
-                         sign_robust_controller as sign_robust_controller)
+from ._baselines import (
+    no_high_gain_controller as no_high_gain_controller,
+    nominal_controller as nominal_controller,
+    sign_robust_controller as sign_robust_controller,
+)
 from ._bouc_wen import bouc_wen_actuator as bouc_wen_actuator
 from ._controller import backstepping_controller as backstepping_controller
 from ._equations import equations_block as equations_block
@@ -56,7 +59,6 @@ from ._failure_switch import failure_switch as failure_switch
 from ._plant import plant as plant
 from ._prandtl_ishlinskii import prandtl_ishlinskii_actuator as prandtl_ishlinskii_actuator
 from ._reference import reference as reference
-from ..failures import PartialLoss as PartialLoss, Stuck as Stuck
 
 __all__ = [
     "actuator_lag",

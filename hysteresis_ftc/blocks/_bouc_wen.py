@@ -12,7 +12,8 @@ __all__ = ["bouc_wen_actuator", "LAW"]
 
 
 def _equations(t, x, u, p, smooth):
-    """(2): ``v = mu1 uc + mu2 zeta``, ``zeta' = uc' - chi1 |uc'| |zeta|^(L-1) zeta - chi2 uc' |zeta|^L``.
+    """(2): ``v = mu1 uc + mu2 zeta``,
+    ``zeta' = uc' - chi1 |uc'| |zeta|^(L-1) zeta - chi2 uc' |zeta|^L``.
 
     The paper prints the second term without the factor ``zeta`` (Theory,
     item 1); that form drifts without bound and is not used. With ``L = 1``

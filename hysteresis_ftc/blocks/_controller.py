@@ -8,13 +8,12 @@ import control as ct
 import numpy as np
 import sympy as sp
 
-from .. import gains as _gains
+from .. import _kernel as cg, gains as _gains
 from .._design import design_backstepping
-from .. import _kernel as cg
 from .._kernel import Kernel, Stage
+from .._law import factory
 from .._meta import attach
 from .._model import StrictFeedbackModel
-from .._law import factory
 from .._params import Param, check_values
 from .._validation import check_name, fail
 

@@ -38,20 +38,30 @@ cvxpy and Clarabel (the ``iss`` extra) are imported only by the LMI and SOS
 layers.
 """
 
-from ._check import (LAYERS as LAYERS, ISSWarning as ISSWarning,
-                     budgeted_check as budgeted_check, check_iss as check_iss,
-                     check_zero_dynamics as check_zero_dynamics,
-                     quick_check as quick_check,
-                     warn_unless_iss as warn_unless_iss)
+from ._check import (
+    LAYERS as LAYERS,
+    ISSWarning as ISSWarning,
+    budgeted_check as budgeted_check,
+    check_iss as check_iss,
+    check_zero_dynamics as check_zero_dynamics,
+    quick_check as quick_check,
+    warn_unless_iss as warn_unless_iss,
+)
 from ._falsify import falsify as falsify
 from ._linearization import linearization as linearization
 from ._region import region_check as region_check
-from ._report import (Counterexample as Counterexample, Evidence as Evidence,
-                      FalsificationEvidence as FalsificationEvidence,
-                      ISSReport as ISSReport, LinearPoint as LinearPoint,
-                      LinearizationEvidence as LinearizationEvidence,
-                      LMIEvidence as LMIEvidence, RegionEvidence as RegionEvidence,
-                      SOSAttempt as SOSAttempt, SOSEvidence as SOSEvidence)
+from ._report import (
+    Counterexample as Counterexample,
+    Evidence as Evidence,
+    FalsificationEvidence as FalsificationEvidence,
+    ISSReport as ISSReport,
+    LinearizationEvidence as LinearizationEvidence,
+    LinearPoint as LinearPoint,
+    LMIEvidence as LMIEvidence,
+    RegionEvidence as RegionEvidence,
+    SOSAttempt as SOSAttempt,
+    SOSEvidence as SOSEvidence,
+)
 from ._robust_lmi import robust_lmi as robust_lmi
 from ._sos import sos_certificate as sos_certificate
 

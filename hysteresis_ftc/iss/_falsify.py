@@ -28,7 +28,6 @@ start at the equilibrium is reported as an estimate of the asymptotic gain.
 from __future__ import annotations
 
 import itertools
-import math
 import time
 
 import numpy as np

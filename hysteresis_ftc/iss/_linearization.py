@@ -20,7 +20,7 @@ import numpy as np
 import sympy as sp
 
 from ._field import make_field
-from ._report import LinearPoint, LinearizationEvidence
+from ._report import LinearizationEvidence, LinearPoint
 
 __all__ = ["linearization", "hurwitz", "classify_matrix"]
 

@@ -214,7 +214,7 @@ class SOSEvidence(Evidence):
 
     V: object = None
     sigma: object = None
-    l: object = None
+    l: object = None  # noqa: E741 - the multiplier's name in the SOS conditions
     degree: object = None
     attempts: tuple = ()
 

@@ -327,7 +327,9 @@ def _solve(st, g_vertices, nz, nv, mode, floor=None, deadline=None):
         return {"status": f"solver failure: {exc}"}
     out = {"status": prob.status, "level": level.value}
     if prob.status in ("optimal", "optimal_inaccurate"):
-        sym = lambda Q: None if Q is None else (Q.value + Q.value.T) / 2
+        def sym(Q):
+            return None if Q is None else (Q.value + Q.value.T) / 2
+
         out.update(Q_V=sym(Q_V), v=v.value, Q_s=sym(Q_s), c=c.value,
                    Q_D=[sym(Q) for Q in Q_D])
     return out

@@ -12,14 +12,18 @@ bank (filterpy's ``IMMEstimator``) with one hypothesis per failure mode;
 actuator data.
 """
 
-from ._detector import (detection_report as detection_report,
-                        failure_detector as failure_detector)
-from ._identify import (BoucWenFit as BoucWenFit,
-                        bouc_wen_response as bouc_wen_response,
-                        identify_bouc_wen as identify_bouc_wen)
+from ._detector import detection_report as detection_report, failure_detector as failure_detector
 from ._estimator import ukf_estimator as ukf_estimator
-from ._process import (actuated_plant as actuated_plant, flat_process as flat_process,
-                       memory_projection as memory_projection)
+from ._identify import (
+    BoucWenFit as BoucWenFit,
+    bouc_wen_response as bouc_wen_response,
+    identify_bouc_wen as identify_bouc_wen,
+)
+from ._process import (
+    actuated_plant as actuated_plant,
+    flat_process as flat_process,
+    memory_projection as memory_projection,
+)
 from ._sampled import simulate_sampled as simulate_sampled
 
 __all__ = [

@@ -227,7 +227,7 @@ class DiscreteModel:
             fail(caller, "model", "a StrictFeedbackModel", model, TypeError)
         self.model = model
         self.Ts = check_real(caller, "Ts", Ts, low=0.0, closed="neither")
-        q, m, rho, nz = model.q, model.m, model.rho, model.nz
+        q, m, rho = model.q, model.m, model.rho
         self.n, self.m = model.n, m
         self.a = np.zeros(q) if a is None else check_vector(caller, "a", a, length=q)
         if b is None:

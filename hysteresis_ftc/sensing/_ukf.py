@@ -6,8 +6,12 @@ import numpy as np
 import scipy.linalg
 
 try:
-    from filterpy.kalman import (IMMEstimator, MerweScaledSigmaPoints,
-                                 UnscentedKalmanFilter, unscented_transform)
+    from filterpy.kalman import (
+        IMMEstimator,
+        MerweScaledSigmaPoints,
+        UnscentedKalmanFilter,
+        unscented_transform,
+    )
 except ImportError as exc:  # pragma: no cover - filterpy is an optional extra
     raise ImportError(
         "hysteresis_ftc.sensing needs filterpy (>= 1.4.5): install it with "

@@ -12,10 +12,10 @@ from pathlib import Path
 
 import numpy as np
 
+from .._files import write_atomic
 from .._simulate import SimulationError, simulate
 from .._validation import check_int, check_real, fail
 from ..systems import paper as _paper
-from .._files import write_atomic
 from .metrics import paper_metrics
 
 __all__ = ["run_case", "plot_case", "failure_label", "solver_options", "reproduce",
@@ -58,9 +58,9 @@ def run_case(case, gain="bounded", t_final=10.0, n_points=2001, **overrides):
     -------
     control.TimeResponseData
         With ``response.params`` recording the case, the gain, the horizon,
-        the solver options (:func:`solver_options`) and the overrides, ``response.wall_s`` the wall time and
-        ``response.system`` the loop simulated (its failures are what
-        :func:`plot_case` marks).
+        the solver options (:func:`solver_options`) and the overrides,
+        ``response.wall_s`` the wall time and ``response.system`` the loop
+        simulated (its failures are what :func:`plot_case` marks).
 
     Raises
     ------
@@ -399,7 +399,7 @@ def reproduce(out_dir, cases=(1, 2, 3), gain="bounded", t_final=10.0,
         entry.update(gain=gain if isinstance(gain, str) else gain.name, t_final=t_final,
                      n_points=n_points, solver=solver,
                      package_version=_package_version(),
-                     date=datetime.datetime.now(datetime.timezone.utc).isoformat(
+                     date=datetime.datetime.now(datetime.UTC).isoformat(
                          timespec="seconds"))
         metrics[key] = entry
         if response is not None and response.time.size > 1:

@@ -9,9 +9,13 @@ The modules load when first used.
 
 import importlib
 
-from ._registry import (describe as describe, load_builtin as load_builtin,
-                        names as names, run_builtin as run_builtin,
-                        spec_path as spec_path)
+from ._registry import (
+    describe as describe,
+    load_builtin as load_builtin,
+    names as names,
+    run_builtin as run_builtin,
+    spec_path as spec_path,
+)
 
 MODULES = ("actuator_lag", "adaptation_gain", "case3_robustness", "controller_comparison",
            "gain_readings", "hysteresis_models", "sampled_data")

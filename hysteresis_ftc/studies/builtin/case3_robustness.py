@@ -64,7 +64,9 @@ def run(out=None, *, engine="joblib", workers=None, progress=True, top=4,
         ``t_final``, ``n_points``, ``design``, ``parameters`` for both stages
         (``design`` only for the Morris stage).
     """
-    sub = (lambda name: None if out is None else f"{out}/{name}")
+    def sub(name):
+        return None if out is None else f"{out}/{name}"
+
     design = overrides.pop("design", None)
     morris = run_builtin("case3_robustness", sub("morris"), engine=engine, workers=workers,
                          progress=progress, design=design, **overrides)

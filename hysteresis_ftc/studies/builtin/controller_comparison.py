@@ -21,7 +21,6 @@ draws them.
 
 from __future__ import annotations
 
-
 from ._panels import heatmap_panels
 from ._registry import run_builtin
 

@@ -18,25 +18,47 @@ Examples
 ['ok', 'ok']
 """
 
-from ._designs import (FAST as FAST, Design as Design, Grid as Grid,
-                       LocalSensitivity as LocalSensitivity, Morris as Morris,
-                       OneAtATime as OneAtATime, Sobol as Sobol)
-from ._engines import (DaskEngine as DaskEngine, JoblibEngine as JoblibEngine,
-                       SerialEngine as SerialEngine)
-from ._loop import Loop as Loop, ParameterError as ParameterError
-from ._plots import (plot_heatmap as plot_heatmap, plot_local as plot_local,
-                     plot_morris as plot_morris, plot_result as plot_result,
-                     plot_sobol as plot_sobol, plot_study as plot_study,
-                     plot_sweep as plot_sweep, parameter_label as parameter_label)
+from ._designs import (
+    FAST as FAST,
+    Design as Design,
+    Grid as Grid,
+    LocalSensitivity as LocalSensitivity,
+    Morris as Morris,
+    OneAtATime as OneAtATime,
+    Sobol as Sobol,
+)
+from ._engines import (
+    DaskEngine as DaskEngine,
+    JoblibEngine as JoblibEngine,
+    SerialEngine as SerialEngine,
+)
 from ._lock import FolderInUseError as FolderInUseError
-from ._results import (ForeignResultsError as ForeignResultsError,
-                       StudyFolderError as StudyFolderError, StudyResult as StudyResult,
-                       read_results as read_results)
-from ._spec import SpecError as SpecError
-from ._spec import load as load_spec, parse as parse_spec
-from ._study import (RunParams as RunParams, Study as Study, evaluate_run as evaluate_run,
-                     load_study as load_study, run_study as run_study,
-                     study_from_spec as study_from_spec)
+from ._loop import Loop as Loop, ParameterError as ParameterError
+from ._plots import (
+    parameter_label as parameter_label,
+    plot_heatmap as plot_heatmap,
+    plot_local as plot_local,
+    plot_morris as plot_morris,
+    plot_result as plot_result,
+    plot_sobol as plot_sobol,
+    plot_study as plot_study,
+    plot_sweep as plot_sweep,
+)
+from ._results import (
+    ForeignResultsError as ForeignResultsError,
+    StudyFolderError as StudyFolderError,
+    StudyResult as StudyResult,
+    read_results as read_results,
+)
+from ._spec import SpecError as SpecError, load as load_spec, parse as parse_spec
+from ._study import (
+    RunParams as RunParams,
+    Study as Study,
+    evaluate_run as evaluate_run,
+    load_study as load_study,
+    run_study as run_study,
+    study_from_spec as study_from_spec,
+)
 
 __all__ = ["Study", "run_study", "load_study", "study_from_spec", "load_spec",
            "parse_spec", "evaluate_run", "RunParams", "Loop", "ParameterError",

@@ -24,9 +24,8 @@ __all__ = ["SerialEngine", "JoblibEngine", "DaskEngine", "get_engine", "batches"
            "ENGINES"]
 
 
-from ..._workers import (alive as _alive, cpu_count as _cpu_count,  # noqa: F401
-                         watch_owner as watch_owner)
 from ... import _workers
+from ..._workers import alive as _alive, cpu_count as _cpu_count, watch_owner as watch_owner  # noqa: F401
 
 
 def batches(items, workers, batch_size=None, *, per_worker=10, largest=32):

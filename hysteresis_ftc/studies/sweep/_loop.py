@@ -42,8 +42,7 @@ from ... import gains as _gains
 from ..._meta import block_info
 from ..._model import StrictFeedbackModel
 from ...failures import segments
-from ...systems import apply_parameters, closed_loop, loop_parameters
-from ...systems import paper as _paper
+from ...systems import apply_parameters, closed_loop, loop_parameters, paper as _paper
 from ._provenance import describe_value
 
 __all__ = ["Loop", "ParameterError"]

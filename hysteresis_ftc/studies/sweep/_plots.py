@@ -102,9 +102,9 @@ def _axes(ax):
 def _metric(result, metric):
     metric = metric or result.outputs[0]
     if metric not in result.table:
+        columns = ", ".join(c for c in result.table.columns if c not in result.parameters)
         raise ValueError(f"The 'metric' parameter must be a column of the table "
-                         f"({', '.join(c for c in result.table.columns if c not in result.parameters)}). "
-                         f"Got {metric!r} instead.")
+                         f"({columns}). Got {metric!r} instead.")
     return metric
 
 

@@ -235,9 +235,9 @@ def provenance():
     dict
         ``python``, ``platform``, the versions of numpy, scipy, control
         (python-control), SALib, numba, sksundae (scikit-sundae, CVODE),
-        pyarrow and hysteresis_ftc (``None`` when not installed), ``git_commit`` and ``git_dirty`` (changes to the
-        package's files not committed) when the package runs from a git
-        checkout, ``None`` otherwise.
+        pyarrow and hysteresis_ftc (``None`` when not installed), ``git_commit``
+        and ``git_dirty`` (changes to the package's files not committed) when
+        the package runs from a git checkout, ``None`` otherwise.
     """
     out = {"python": platform.python_version(), "platform": sys.platform}
     for key, dist in _LIBRARIES:

@@ -16,8 +16,7 @@ from pathlib import Path
 
 import numpy as np
 
-from ..._solver_names import DRIVERS as _DRIVERS
-from ..._solver_names import METHODS as _METHODS
+from ..._solver_names import DRIVERS as _DRIVERS, METHODS as _METHODS
 
 __all__ = ["SpecError", "Checker", "load", "parse", "qualified_key", "name_problem"]
 

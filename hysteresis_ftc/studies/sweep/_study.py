@@ -15,13 +15,13 @@ import numpy as np
 
 from ..._meta import discontinuous_blocks
 from ..._simulate import SimulationError, simulate
+from ..metrics import study_metrics
 from . import _objects, _spec
 from ._designs import DESIGNS, Design, LocalSensitivity
 from ._engines import DaskEngine, batches, get_engine
 from ._loop import Loop, ParameterError
 from ._provenance import callable_id, provenance, run_fingerprint
 from ._results import ResultStore, StudyResult, _ranges, rows_to_table
-from ..metrics import study_metrics
 
 __all__ = ["Study", "run_study", "load_study", "study_from_spec", "evaluate_run",
            "RunParams"]
@@ -709,7 +709,8 @@ def study_from_spec(spec, source="<spec>"):
         try:
             loop.canonical(name)
         except ParameterError as exc:
-            c.error(_spec.qualified_key("parameters", name), f"is not a parameter of the loop: {exc}")
+            c.error(_spec.qualified_key("parameters", name),
+                    f"is not a parameter of the loop: {exc}")
     for name, value in params.items():
         if value == "loop":
             continue
@@ -721,7 +722,8 @@ def study_from_spec(spec, source="<spec>"):
             try:
                 loop.build({name: v})
             except ParameterError as exc:
-                c.error(_spec.qualified_key("parameters", name), f"has a value outside its domain: {exc}")
+                c.error(_spec.qualified_key("parameters", name),
+                        f"has a value outside its domain: {exc}")
 
     d = spec["design"]
     if kind in ("oat", "grid"):
