@@ -74,10 +74,13 @@ ax_u.set_title("20 ms of $u_1$: the pure sign chatters")
 # %%
 # The error floors are within a factor of two of each other in Case 1
 # (2.2e-2 for the paper's, 1.7e-2 for the sign, 2.8e-2 without the high
-# gain): what separates the controllers is how they get there. The pure sign reaches its
-# surface only because its constant ``K0 = 50`` is far above what the known
-# bounds give (``K0 = 1`` never reaches it), and then switches at about
-# 1.4 kHz; its boundary layer removes the switching and keeps the floor.
+# gain): what separates the controllers is how they get there. The pure
+# sign reaches its surface only because its constant ``K0 = 50`` is far
+# above what the known bounds give (``K0 = 1`` never reaches it), and then
+# its actuator output reverses about 4 800 times a second; its boundary
+# layer removes the switching and keeps the floor. Over all failures and
+# hysteresis models, the built-in study ``controller_comparison`` (the
+# docs' Studies page) shows the paper's controller with the lowest floors.
 #
 # A controller of your own
 # ------------------------
