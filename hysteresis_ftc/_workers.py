@@ -84,8 +84,14 @@ def parallel(workers):
 def start(workers, func, *args):
     """Start ``workers`` processes now, each running ``func(*args)`` once, in the
     background; :func:`wait_started` waits for them."""
+    import warnings
+
     from joblib import delayed
 
+    # a head start the process then drops (a study file with an error) is no
+    # result lost: joblib's warning about unused results would only confuse
+    warnings.filterwarnings("ignore", message=r"\d+ tasks have been successfully executed",
+                            category=UserWarning, module=r"joblib\.parallel")
     _PENDING.append(parallel(workers)(delayed(func)(*args) for _ in range(workers)))
 
 

@@ -218,3 +218,19 @@ def test_an_interrupted_command_exits_130_without_a_traceback(monkeypatch, capsy
     monkeypatch.setattr(command, "run", interrupted)
     assert main(["reproduce"]) == 130
     assert capsys.readouterr().err == "hysteresis-ftc reproduce: interrupted\n"
+
+
+def test_a_bad_study_file_is_one_line_even_with_the_workers_started_ahead(tmp_path):
+    """The command line starts the joblib workers before it reads the study;
+    an error in the file then ends it with the error alone (no warning about
+    the head start's unused results, no traceback)."""
+    study = tmp_path / "bad.toml"
+    study.write_text('[study]\nname = "bad"\ndesign = "grid"\n[loop]\ncase = 1\n'
+                     '[simulation]\nt_final = 0.1\ndriver = "cvode"\nmethod = "Radau"\n'
+                     '[engine]\nname = "joblib"\nworkers = 2\n'
+                     '[parameters]\n"plant.a[0]" = [2.0]\n')
+    proc = _run_cli("sweep", str(study), "--out", str(tmp_path / "out"))
+    assert proc.returncode == 2
+    lines = proc.stderr.strip().splitlines()
+    assert len(lines) == 1, proc.stderr
+    assert "key 'simulation.method'" in lines[0] and "CVODE" in lines[0]

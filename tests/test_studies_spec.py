@@ -388,6 +388,21 @@ def test_bad_discontinuous_solver_options_name_their_key(table, key, pattern):
         models_study(table, '"plant.a[0]" = [2.0]')
 
 
+def test_a_study_file_refuses_a_method_on_the_cvode_driver_naming_the_key():
+    data = _toml(MODELS.format(loop="", parameters='"plant.a[0]" = [2.0]'))
+    data["simulation"].update(driver="cvode", method="Radau")
+    with pytest.raises(SpecError, match=re.escape("key 'simulation.method'") + ".*CVODE"):
+        load_spec(data)
+
+
+def test_study_refuses_a_method_on_the_cvode_driver_before_any_run():
+    from hysteresis_ftc.studies.sweep import Grid, Loop, Study
+    for solver in ({"driver": "cvode", "method": "Radau"},
+                   {"discontinuous": {"driver": "cvode", "method": "RK4", "max_step": 1e-5}}):
+        with pytest.raises(ValueError, match="driver='cvode' and method="):
+            Study(Loop.paper(1), Grid({"plant.a[0]": [2.0]}), solver=solver)
+
+
 def test_study_refuses_a_bad_discontinuous_solver_naming_it():
     from hysteresis_ftc.studies.sweep import Grid, Loop, Study
     for bad in ({"step": 1e-5}, "RK4", {"discontinuous": {}}):

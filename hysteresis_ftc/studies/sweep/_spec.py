@@ -146,6 +146,10 @@ def _solver_keys(c, table, where):
     if "max_steps" in table:
         out["max_steps"] = c.number(f"{where}.max_steps", table["max_steps"], low=1,
                                     closed=True, integer=True)
+    if out.get("driver") == "cvode" and "method" in out:
+        c.error(f"{where}.method", "cannot be given with driver = \"cvode\" (CVODE "
+                "integrates with its own BDF; a method needs driver = "
+                "\"input_output_response\" or \"auto\")")
     return out
 
 

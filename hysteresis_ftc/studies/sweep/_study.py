@@ -301,6 +301,12 @@ class Study:
             raise ValueError(f"The 'solver' parameter of Study takes as 'discontinuous' a "
                              f"dict with keys among {list(_SOLVER_KEYS[:-1])}. Got "
                              f"{jumps!r} instead.")
+        for where, options in (("solver", solver), ("solver['discontinuous']", jumps or {})):
+            if options.get("driver") == "cvode" and "method" in options:
+                raise ValueError(f"The 'solver' parameter of Study gives {where} both "
+                                 f"driver='cvode' and method={options['method']!r}: CVODE "
+                                 "integrates with its own BDF; a method needs "
+                                 "driver='input_output_response' or 'auto'.")
         self.solver = solver
         self.window, self.recovery_tol = float(window), float(recovery_tol)
         self.functions = list(functions)
