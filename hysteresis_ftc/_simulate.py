@@ -13,7 +13,7 @@ from ._compile import BACKENDS, CompiledLoop, first_nonfinite
 from ._fixed_step import FixedStepRK4
 from ._initial_state import initial_state
 from ._meta import block_info
-from ._solver_names import DRIVERS, METHODS, SCIPY_METHODS
+from ._solver_names import DRIVERS, METHODS, SCIPY_METHODS, method_conflict
 from ._validation import check_int, check_real, fail
 
 __all__ = ["simulate", "SimulationError", "event_times", "check_solver_options"]
@@ -473,9 +473,9 @@ def simulate(system, t_final, *, initial=None, n_points=1001, method=None,
     n_points = check_int(_CALLER, "n_points", n_points, low=2)
     if driver not in DRIVERS:
         fail(_CALLER, "driver", f"one of {list(DRIVERS)}", driver)
-    if method is not None and driver == "cvode":
-        fail(_CALLER, "method", "None with driver='cvode' (CVODE integrates with its "
-             "own BDF; a solve_ivp method needs driver='input_output_response')", method)
+    why = method_conflict(driver, method)
+    if why:
+        fail(_CALLER, "method", f"None with driver='cvode' ({why})", method)
     rtol, atol, state_bound, timeout = check_solver_options(
         _CALLER, "LSODA" if method is None else method, rtol, atol, state_bound, timeout)
     if initial is None or isinstance(initial, dict):

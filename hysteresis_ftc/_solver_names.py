@@ -15,3 +15,16 @@ METHODS = SCIPY_METHODS + FIXED_STEP_METHODS
 #: What integrates a loop's segments: SUNDIALS CVODE, or python-control's
 #: ``input_output_response`` over ``solve_ivp`` (``"auto"`` chooses).
 DRIVERS = ("auto", "cvode", "input_output_response")
+
+
+def method_conflict(driver, method):
+    """Why ``method`` cannot go with ``driver``, or ``None`` if it can.
+
+    CVODE is one method, its own BDF: a ``solve_ivp`` method (``None`` for
+    none) needs the other driver. :func:`~hysteresis_ftc.simulate`, a
+    study's solver options and a study file all refuse with this reason.
+    """
+    if driver == "cvode" and method is not None:
+        return ("CVODE integrates with its own BDF; a solve_ivp method needs "
+                "driver='input_output_response' or 'auto'")
+    return None

@@ -32,15 +32,7 @@ NAME = "controller_comparison"
 def run(out=None, *, engine="joblib", workers=None, progress=True, **overrides):
     """Run the study; returns a :class:`~hysteresis_ftc.studies.sweep.StudyResult`.
 
-    Parameters
-    ----------
-    out : path, optional
-        Output folder (resumed if interrupted).
-    engine, workers, progress
-        See :meth:`~hysteresis_ftc.studies.sweep.Study.run`.
-    **overrides
-        ``t_final``, ``n_points``, ``parameters``, ... (see
-        :func:`~hysteresis_ftc.studies.builtin.load_builtin`).
+    Parameters as in :func:`hysteresis_ftc.studies.builtin.adaptation_gain.run`.
     """
     return run_builtin(NAME, out, engine=engine, workers=workers, progress=progress,
                        **overrides)

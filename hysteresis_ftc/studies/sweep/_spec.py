@@ -16,7 +16,7 @@ from pathlib import Path
 
 import numpy as np
 
-from ..._solver_names import DRIVERS as _DRIVERS, METHODS as _METHODS
+from ..._solver_names import DRIVERS as _DRIVERS, METHODS as _METHODS, method_conflict
 
 __all__ = ["SpecError", "Checker", "load", "parse", "qualified_key", "name_problem"]
 
@@ -146,10 +146,9 @@ def _solver_keys(c, table, where):
     if "max_steps" in table:
         out["max_steps"] = c.number(f"{where}.max_steps", table["max_steps"], low=1,
                                     closed=True, integer=True)
-    if out.get("driver") == "cvode" and "method" in out:
-        c.error(f"{where}.method", "cannot be given with driver = \"cvode\" (CVODE "
-                "integrates with its own BDF; a method needs driver = "
-                "\"input_output_response\" or \"auto\")")
+    why = method_conflict(out.get("driver"), out.get("method"))
+    if why:
+        c.error(f"{where}.method", f"cannot be given with driver = \"cvode\" ({why})")
     return out
 
 

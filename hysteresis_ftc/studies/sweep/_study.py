@@ -15,6 +15,7 @@ import numpy as np
 
 from ..._meta import discontinuous_blocks
 from ..._simulate import SimulationError, simulate
+from ..._solver_names import method_conflict
 from ..metrics import study_metrics
 from . import _objects, _spec
 from ._designs import DESIGNS, Design, LocalSensitivity
@@ -302,11 +303,10 @@ class Study:
                              f"dict with keys among {list(_SOLVER_KEYS[:-1])}. Got "
                              f"{jumps!r} instead.")
         for where, options in (("solver", solver), ("solver['discontinuous']", jumps or {})):
-            if options.get("driver") == "cvode" and "method" in options:
+            why = method_conflict(options.get("driver"), options.get("method"))
+            if why:
                 raise ValueError(f"The 'solver' parameter of Study gives {where} both "
-                                 f"driver='cvode' and method={options['method']!r}: CVODE "
-                                 "integrates with its own BDF; a method needs "
-                                 "driver='input_output_response' or 'auto'.")
+                                 f"driver='cvode' and method={options['method']!r}: {why}.")
         self.solver = solver
         self.window, self.recovery_tol = float(window), float(recovery_tol)
         self.functions = list(functions)
