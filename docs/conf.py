@@ -24,6 +24,7 @@ import sys  # noqa: E402
 
 sys.path.insert(0, str(HERE))
 import api_found  # noqa: E402
+import gallery  # noqa: E402
 
 api_found.write()  # the found models' and controllers' entries (api/models.rst)
 
@@ -36,16 +37,60 @@ version = ".".join(release.split(".")[:2])
 extensions = [
     "sphinx.ext.autodoc",
     "sphinx.ext.autosummary",
+    "sphinx.ext.intersphinx",
     "sphinx.ext.mathjax",
     "sphinx.ext.viewcode",
     "numpydoc",
     "sphinx_gallery.gen_gallery",
+    "sphinxarg.ext",
     "matplotlib.sphinxext.plot_directive",
 ]
 
 templates_path = ["_templates"]
-exclude_patterns = ["_build", "Thumbs.db", ".DS_Store"]
+exclude_patterns = ["_build", "_inventories", "Thumbs.db", ".DS_Store"]
 root_doc = "index"
+
+# Every cross-reference must resolve (with -W, one that does not fails the
+# build): to a page of these docs or, through the inventories below, to the
+# documentation of the libraries the toolbox builds on.
+nitpicky = True
+
+# -- Links to other projects' documentation, offline ---------------------------
+# The inventories live in docs/_inventories (see its README.rst): two as the
+# projects ship them, the others written by hand in Sphinx's plain format
+# with the names these pages cite, compressed here at every build.
+INVENTORIES = HERE / "_inventories"
+_BUILT_INVENTORIES = HERE / "_build" / "inventories"
+
+
+def _inventory(name: str) -> str:
+    """The path of the ``objects.inv`` of ``name``, compressed from its text when hand-made."""
+    import zlib
+
+    shipped = INVENTORIES / f"{name}.inv"
+    if shipped.is_file():
+        return str(shipped)
+    lines = (INVENTORIES / f"{name}.txt").read_text().splitlines(keepends=True)
+    head, body = "".join(lines[:4]), "".join(lines[4:])
+    _BUILT_INVENTORIES.mkdir(parents=True, exist_ok=True)
+    target = _BUILT_INVENTORIES / f"{name}.inv"
+    target.write_bytes(head.encode() + zlib.compress(body.encode(), 9))
+    return str(target)
+
+
+intersphinx_mapping = {
+    name: (url, _inventory(name)) for name, url in {
+        "python": "https://docs.python.org/3/",
+        "scipy": "https://docs.scipy.org/doc/scipy/",
+        "control": "https://python-control.readthedocs.io/en/stable/",
+        "numpy": "https://numpy.org/doc/stable/",
+        "matplotlib": "https://matplotlib.org/stable/",
+        "filterpy": "https://filterpy.readthedocs.io/en/latest/",
+        "sympy": "https://docs.sympy.org/latest/",
+        "pandas": "https://pandas.pydata.org/docs/",
+    }.items()
+}
+intersphinx_timeout = 1
 
 # -- API reference ------------------------------------------------------------
 autosummary_generate = True
@@ -134,8 +179,8 @@ html_theme_options = {
     "show_toc_level": 2,
     "navbar_align": "left",
     # one row of navbar at 1400 px however many pages there are: the first
-    # five toctree entries of index.rst (short titles), the rest under "More"
-    "header_links_before_dropdown": 5,
+    # eight toctree entries of index.rst (short titles), the rest under "More"
+    "header_links_before_dropdown": 8,
     "footer_start": ["copyright"],
     "footer_end": ["sphinx-version"],
     "secondary_sidebar_items": ["page-toc"],
@@ -162,7 +207,9 @@ sphinx_gallery_conf = {
     "gallery_dirs": ["auto_examples"],
     "filename_pattern": r"/plot_",
     "ignore_pattern": r"__init__\.py",
-    "within_subsection_order": "FileNameSortKey",
+    # sections in the order of gallery.SECTIONS, examples in gallery.FIRST's
+    "subsection_order": [f"../examples/{name}" for name in gallery.SECTIONS],
+    "within_subsection_order": "gallery.ExampleOrder",
     "doc_module": ("hysteresis_ftc",),
     "backreferences_dir": "gen_modules/backreferences",
     "reference_url": {"hysteresis_ftc": None},
@@ -177,7 +224,10 @@ sphinx_gallery_conf = {
     "image_scrapers": ("matplotlib",),
     "matplotlib_animations": False,
     "first_notebook_cell": None,
-    "capture_repr": ("_repr_html_", "__repr__"),
+    # a cell's last value is shown only when it renders as a table (pandas);
+    # a matplotlib object's repr ("<matplotlib.legend.Legend object at ...>")
+    # is never printed
+    "capture_repr": ("_repr_html_",),
 }
 
 # Examples run with the same headless backend as the test suite.
@@ -205,3 +255,5 @@ def _breakable_titles(app, pagename, templatename, context, doctree):
 
 def setup(app):
     app.connect("html-page-context", _breakable_titles)
+    # after sphinx-gallery has run the examples (its handler has priority 500)
+    app.connect("builder-inited", gallery.add_run_times, priority=900)

@@ -65,8 +65,8 @@ def _public_modules():
 
 
 def _documented():
-    """``{(module, name)}`` listed in autosummary tables of docs/api/index.rst
-    and of the entries the build generates for the found blocks."""
+    """``{(module, name)}`` listed in autosummary tables of the pages of
+    docs/api/ and of the page the build generates for the found blocks."""
     sys.path.insert(0, str(DOCS))
     try:
         import api_found
@@ -74,7 +74,8 @@ def _documented():
         sys.path.remove(str(DOCS))
     documented, module = set(), None
     in_table = False
-    text = (DOCS / "api" / "index.rst").read_text() + "\n" + api_found.found_blocks_rst()
+    pages = sorted(p for p in (DOCS / "api").glob("*.rst") if p != api_found.TARGET)
+    text = "\n".join([*(p.read_text() for p in pages), api_found.found_blocks_rst()])
     for line in text.splitlines():
         m = re.match(r"\.\. currentmodule:: (\S+)", line)
         if m:
@@ -106,7 +107,7 @@ def test_every_public_name_is_in_the_api_reference():
                 continue
             if (modname, name) not in documented and id(obj) not in objects:
                 missing.append(f"{modname}.{name}")
-    assert not missing, f"public names missing from docs/api/index.rst: {missing}"
+    assert not missing, f"public names missing from the pages of docs/api/: {missing}"
 
 
 def test_every_documented_name_exists():
@@ -139,10 +140,10 @@ def test_docs_build_with_warnings_as_errors(site):
                  "performance.html", "changelog.html", "api/index.html",
                  "auto_examples/index.html", "user_guide/extending.html"]:
         assert (site / page).is_file(), page
-    examples = sorted(p.stem for p in (ROOT / "examples").glob("plot_*.py"))
-    for stem in examples:
-        html = (site / "auto_examples" / f"{stem}.html").read_text()
-        assert "sphx-glr-single-img" in html or "sphx-glr-multi-img" in html, stem
+    examples = sorted((ROOT / "examples").glob("*/plot_*.py"))
+    for script in examples:
+        html = (site / "auto_examples" / script.parent.name / f"{script.stem}.html").read_text()
+        assert "sphx-glr-single-img" in html or "sphx-glr-multi-img" in html, script
     for module, name in _documented():
         assert (site / "api" / "generated" / f"{module}.{name}.html").is_file()
     assert (site / "_static" / "mathjax" / "tex-svg-full.js").stat().st_size > 1e6
@@ -462,7 +463,7 @@ def test_start_page_in_a_browser(served, browser, tmp_path):
 @pytest.mark.slow
 def test_gallery_page_in_a_browser(served, browser, tmp_path):
     base, _ = served
-    report = browser.open(base + "auto_examples/plot_bouc_wen_loop.html")
+    report = browser.open(base + "auto_examples/hysteresis/plot_bouc_wen_loop.html")
     assert report["problems"] == []
     assert report["math"] >= 5 and report["typeset"] == report["math"], report
     assert report["math_errors"] == 0 and report["raw_tex"] == []
@@ -600,7 +601,7 @@ _LAYOUT_PROBE = """
 # longest API title among them.
 _LAYOUT_PAGES = ["index.html", "getting_started.html", "theory.html", "studies.html",
                  "performance.html", "changelog.html", "user_guide/index.html",
-                 "auto_examples/plot_bouc_wen_loop.html", "api/index.html"]
+                 "auto_examples/hysteresis/plot_bouc_wen_loop.html", "api/index.html"]
 
 
 def _api_pages(site, n=3):

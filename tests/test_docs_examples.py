@@ -27,7 +27,7 @@ from _figures import clipped_texts, data_axes  # noqa: E402
 
 ROOT = Path(__file__).resolve().parent.parent
 EXAMPLES = ROOT / "examples"
-SCRIPTS = sorted(EXAMPLES.glob("plot_*.py"))
+SCRIPTS = sorted(EXAMPLES.glob("*/plot_*.py"))
 
 
 def test_the_gallery_has_its_examples():
@@ -90,7 +90,7 @@ def test_the_examples_live_in_one_folder():
 def test_an_example_runs_as_a_plain_script_from_a_checkout(tmp_path):
     import subprocess
 
-    proc = subprocess.run([sys.executable, str(EXAMPLES / "plot_bouc_wen_loop.py")],
+    proc = subprocess.run([sys.executable, str(EXAMPLES / "hysteresis" / "plot_bouc_wen_loop.py")],
                           cwd=tmp_path, capture_output=True, text=True, timeout=300,
                           env=dict(os.environ, MPLBACKEND="Agg"))
     assert proc.returncode == 0, proc.stderr
