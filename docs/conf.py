@@ -253,7 +253,77 @@ def _breakable_titles(app, pagename, templatename, context, doctree):
             body, count=1)
 
 
+# -- Names re-exported by a package ------------------------------------------------
+
+
+def _public_bases(app, name, obj, options, bases):
+    """Show a class's first public ancestors in "Bases:", never a private class.
+
+    ``Morris`` derives from ``_SALibDesign``, which the reference does not
+    document (a link to it would resolve nowhere): each private base is
+    replaced by its own bases, until the names are public.
+    """
+    out = []
+    for base in bases:
+        while base.__name__.startswith("_") and base.__bases__:
+            base = base.__bases__[0]
+        if base not in out and base is not object:
+            out.append(base)
+    bases[:] = out or [object]
+
+
+def _reexported_module(package: str, attr: str) -> str | None:
+    """The module a package's ``__init__`` imports ``attr`` from, read from its source."""
+    import ast
+    import importlib.util
+
+    spec = importlib.util.find_spec(package)
+    if spec is None or not spec.origin or not spec.origin.endswith("__init__.py"):
+        return None
+    tree = ast.parse(Path(spec.origin).read_text())
+    for node in ast.walk(tree):
+        if isinstance(node, ast.ImportFrom) and any(a.name == attr for a in node.names):
+            base = package.split(".")
+            if node.level:
+                base = base[:len(base) - node.level + 1]
+                return ".".join(base + ([node.module] if node.module else []))
+            return node.module
+    return None
+
+
+def _data_docs(app, what, name, obj, options, lines):
+    """A module constant's ``#:`` comment, also where a package re-exports it.
+
+    Sphinx reads the ``#:`` comment of a constant from the module that
+    documents it; for ``hysteresis_ftc.iss.LAYERS``, defined in a private
+    module and imported by the package, it finds none and shows the
+    docstring of the value's type ("Built-in immutable sequence...").
+    This reads the comment where the constant is defined, and shows nothing
+    rather than the type's docstring.
+    """
+    import inspect
+
+    from sphinx.pycode import ModuleAnalyzer
+
+    if what not in ("data", "attribute"):
+        return
+    type_doc = inspect.getdoc(type(obj)) or ""
+    if lines and "\n".join(lines).strip() != type_doc.strip():
+        return
+    module, _, attr = name.rpartition(".")
+    source = _reexported_module(module, attr)
+    doc = None
+    if source:
+        try:
+            doc = ModuleAnalyzer.for_module(source).find_attr_docs().get(("", attr))
+        except Exception:  # the source cannot be analysed: show nothing
+            doc = None
+    lines[:] = list(doc or [])
+
+
 def setup(app):
+    app.connect("autodoc-process-bases", _public_bases)
+    app.connect("autodoc-process-docstring", _data_docs)
     app.connect("html-page-context", _breakable_titles)
     # after sphinx-gallery has run the examples (its handler has priority 500)
     app.connect("builder-inited", gallery.add_run_times, priority=900)

@@ -9,7 +9,8 @@ expected and the value received, and compose the house message from them::
     Got -1.0 instead.
 
 A function that forwards a user's argument to another one reports the
-error under its own name with :meth:`ParameterError.renamed`, without
+error under its own name with
+:meth:`~hysteresis_ftc.errors.ParameterError.renamed`, without
 parsing the message. A run that stops raises
 :class:`~hysteresis_ftc.SimulationError` (defined with the simulator).
 """

@@ -87,7 +87,7 @@ def equations_block(*, name, outputs, states=(), update=None, inputs=(), params=
     """A block given by its equations: ``x' = f(t, x, u, p)``, ``y = h(t, x, u, p)``.
 
     The equations are compiled the way the package's own blocks are (they
-    are declared the same way, see :mod:`hysteresis_ftc.declare._law`): scalar code
+    are declared the same way, see :mod:`hysteresis_ftc.declare`): scalar code
     with common subexpressions for each group of outputs that reads the
     same inputs (so a loop with feedthrough in both directions still
     evaluates in one pass), numpy variants for the outputs over a grid, the

@@ -1,6 +1,6 @@
 """Code generation: a closed loop compiled into one function.
 
-:func:`compile_loop` orders the stages of a loop's blocks once
+:func:`~hysteresis_ftc.compile_loop` orders the stages of a loop's blocks once
 (:class:`CompiledLoop`) and, when every block states its equations
 symbolically, prints the whole loop as the straight-line source of one
 Python module that numba compiles (:func:`generate_source`, :func:`load`).

@@ -11,7 +11,7 @@ computed once here. Two back ends then evaluate the pass:
 
 ``"numba"``
     When every block states its equations symbolically, the whole loop is
-    printed as one straight-line function (:mod:`~hysteresis_ftc.codegen._python`)
+    printed as one straight-line function (:func:`~hysteresis_ftc.codegen.generate_source`)
     and compiled by numba, with a Jacobian by forward differences inside the
     compiled code.
 ``"python"``
@@ -44,13 +44,13 @@ class AlgebraicLoopError(ValueError):
 
 
 class CompiledLoop:
-    """Evaluation plan of an interconnected system (see :func:`compile_loop`).
+    """Evaluation plan of an interconnected system (see :func:`~hysteresis_ftc.compile_loop`).
 
     Parameters
     ----------
     loop : control.InterconnectedSystem
     backend : {"auto", "numba", "python"}, default="auto"
-        See :func:`compile_loop`.
+        See :func:`~hysteresis_ftc.compile_loop`.
 
     Attributes
     ----------
@@ -435,7 +435,7 @@ def compile_loop(loop, *, backend="auto"):
         blocks' symbolic equations and compiles it with numba (the ``fast``
         extra). The source depends only on the loop's structure, the
         parameters being passed at run time, and the machine code is cached
-        on disk (see :func:`hysteresis_ftc.codegen._python.cache_dir`), so a
+        on disk (see :func:`hysteresis_ftc.cache.cache_dir`), so a
         parameter study compiles once: the first compile of the paper's loop
         takes about 6 s, a cached load under 1 s. ``"python"`` calls the
         blocks' compiled scalar functions from generated glue code and
@@ -446,7 +446,7 @@ def compile_loop(loop, *, backend="auto"):
     -------
     control.NonlinearIOSystem
         The compiled loop. Its ``compiled`` attribute is the
-        :class:`CompiledLoop` plan (order, Jacobian, vectorised outputs).
+        :class:`~hysteresis_ftc.codegen.CompiledLoop` plan (order, Jacobian, vectorised outputs).
 
     Raises
     ------

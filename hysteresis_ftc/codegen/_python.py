@@ -2,7 +2,7 @@
 
 :func:`~hysteresis_ftc.compile_loop` orders the stages of the blocks'
 kernels once. When every block also states its equations symbolically (a
-:class:`Symbolic` on its kernel), this module prints the whole loop, in
+:class:`~hysteresis_ftc.declare.Symbolic` on its kernel), this module prints the whole loop, in
 that order, as the straight-line source of a single module:
 
 ``rhs(t, x, p)``
@@ -199,8 +199,8 @@ def parameters(plan):
 
 
 def generate_source(plan):
-    """Source of the module for the :class:`~hysteresis_ftc.codegen._loop.CompiledLoop`
-    ``plan``, whose kernels all have a :class:`Symbolic` form.
+    """Source of the module for the :class:`~hysteresis_ftc.codegen.CompiledLoop`
+    ``plan``, whose kernels all have a :class:`~hysteresis_ftc.declare.Symbolic` form.
 
     Returns
     -------
@@ -473,7 +473,7 @@ def load(source, backend):
     """The generated module's functions, as a dict, for ``backend``.
 
     ``"python"`` executes the source; ``"numba"`` writes it to
-    :func:`cache_dir` (atomically, named by its hash) and imports it with
+    :func:`~hysteresis_ftc.cache.cache_dir` (atomically, named by its hash) and imports it with
     ``numba.njit(cache=True)`` applied, so a later process reuses the
     machine code. Loaded modules are kept for the life of the process.
     """

@@ -15,7 +15,7 @@ Declaring
     :class:`Constraint` (a condition between parameters) and the decorator
     :func:`factory` (a factory's docstring and record, derived).
 The block record
-    :class:`BlockRecord`, what a block knows about itself beyond its
+    the block record (:func:`block_info`), what a block knows about itself beyond its
     signals, read with :func:`block_info`; :func:`declared` and
     :func:`rebuild` read and remake a block from it.
 The fast path

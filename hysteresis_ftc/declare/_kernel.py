@@ -1,4 +1,4 @@
-"""Fast evaluation protocol of a block, used by :func:`compile_loop`.
+"""Fast evaluation protocol of a block, used by :func:`~hysteresis_ftc.compile_loop`.
 
 A python-control system evaluates its outputs as one function of numpy
 arrays. A :class:`Kernel` says more about a block of this package:
@@ -11,10 +11,10 @@ arrays. A :class:`Kernel` says more about a block of this package:
   per-call numpy overhead on scalars;
 * optional vectorised variants evaluate all time points at once, and an
   optional Jacobian serves the stiff solvers;
-* a :class:`Symbolic` form gives the block's equations as sympy
+* a :class:`~hysteresis_ftc.declare.Symbolic` form gives the block's equations as sympy
   expressions in canonical symbols (:data:`T`, :func:`state_symbols`,
   :func:`input_symbols`, :func:`param_symbols`), from which
-  :mod:`~hysteresis_ftc.codegen._python` prints the whole loop as one function.
+  :func:`~hysteresis_ftc.codegen.generate_source` prints the whole loop as one function.
 """
 
 from __future__ import annotations
@@ -28,7 +28,7 @@ __all__ = ["Kernel", "Stage", "Symbolic", "T", "state_symbols", "input_symbols",
            "param_symbols", "generic_kernel", "kernel_of"]
 
 
-#: The time symbol of every :class:`Symbolic` block.
+#: The time symbol of every :class:`~hysteresis_ftc.declare.Symbolic` block.
 T = sp.Symbol("_T", real=True)
 
 
@@ -129,10 +129,10 @@ class Kernel:
         instant since which the input has been monotone, so
         :func:`hysteresis_ftc.simulate` applies it at every extremum of the
         input it finds and at every segment's start (see
-        :mod:`~hysteresis_ftc.simulation._memory`).
+        the memories of :doc:`/user_guide/hysteresis`).
     symbolic : Symbolic or None
         The block's equations as sympy expressions, from which
-        :mod:`~hysteresis_ftc.codegen._python` generates the whole loop as one
+        :func:`~hysteresis_ftc.codegen.generate_source` generates the whole loop as one
         function; ``None`` for a block that has only callables.
     """
 
@@ -200,7 +200,7 @@ def generic_kernel(sys):
 
 
 def kernel_of(sys):
-    """The kernel a block recorded with :func:`~hysteresis_ftc.declare._record.attach`,
+    """The kernel a block recorded with :func:`~hysteresis_ftc.declare.attach`,
     or a :func:`generic_kernel` for a block from outside the package."""
     from ._record import block_info
 

@@ -18,7 +18,7 @@ Everything a block needs follows from that one declaration, in
   (``numpy``) of every stage and of the update;
 * the Jacobian, derived by sympy, for the stiff solvers;
 * the symbolic form, in canonical symbols, from which
-  :mod:`~hysteresis_ftc.codegen._python` prints the whole loop as one function;
+  :func:`~hysteresis_ftc.codegen.generate_source` prints the whole loop as one function;
 * which outputs equal the state derivative (a loop reuses them);
 * the initial state and the event times;
 * the record from which a study names the block's parameters and rebuilds
@@ -76,7 +76,7 @@ def _derivative_outputs(outputs, update):
 class BlockCode:
     """The compiled functions of one structure of a law.
 
-    Built from canonical expressions (:data:`~hysteresis_ftc.declare._kernel.T`,
+    Built from canonical expressions (:data:`~hysteresis_ftc.declare.T`,
     ``_X<i>``, ``_U<i>``, ``_P<i>``); every function takes the parameter
     values as trailing arguments. The Jacobian compiles on first use.
 
@@ -260,7 +260,7 @@ class Law:
     Notes
     -----
     Adding a block is one module: its :class:`Law`, and a factory whose
-    docstring's parameter entries :func:`~hysteresis_ftc.declare._params.document`
+    docstring's parameter entries :func:`~hysteresis_ftc.declare.document`
     writes from the declarations and that returns :meth:`build`.
     """
 
@@ -358,7 +358,7 @@ def factory(params, *, before=(), after=()):
     The ``Parameters`` entries of the docstring are written from
     ``params``, the numeric parameters a study may vary (``None`` when the
     factory records its own, as :func:`~hysteresis_ftc.blocks.equations_block`
-    does; see :func:`~hysteresis_ftc.declare._params.document`, which also
+    does; see :func:`~hysteresis_ftc.declare.document`, which also
     checks that the signature and the declarations agree), and every block
     the factory returns records the factory, the arguments of the call and
     the declarations, from which a study names its parameters

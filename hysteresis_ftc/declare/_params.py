@@ -128,7 +128,7 @@ class Param:
         """``value`` checked against the declaration: a float or an array.
 
         ``label`` is the parameter's name in the message (default
-        :attr:`name`).
+        ``name``).
         """
         label = label or self.name
         if value is None and self.optional:

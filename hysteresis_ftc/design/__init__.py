@@ -1,7 +1,7 @@
 """The plant class and the adaptive backstepping design derived for it.
 
-:class:`StrictFeedbackModel` declares the plant class (1) symbolically;
-:func:`design_backstepping` derives the tuning-function design (5)-(13)
+:class:`~hysteresis_ftc.StrictFeedbackModel` declares the plant class (1) symbolically;
+:func:`~hysteresis_ftc.design_backstepping` derives the tuning-function design (5)-(13)
 for it as a straight-line :class:`Program`, once per model structure
 (cached on disk under :func:`hysteresis_ftc.cache.cache_dir`).
 """

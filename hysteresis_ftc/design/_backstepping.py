@@ -442,13 +442,13 @@ def _restore(model, derivation):
 
 @dataclass(frozen=True, eq=False)
 class BacksteppingDesign:
-    """Result of the design for one :class:`StrictFeedbackModel`.
+    """Result of the design for one :class:`~hysteresis_ftc.StrictFeedbackModel`.
 
-    The design is a straight-line :attr:`program`; the attributes ``z``,
+    The design is a straight-line ``program``; the attributes ``z``,
     ``alpha``, ``w``, ``tau``, ``omega``, ``uc`` and ``uc_dot`` give its
     quantities as expression trees, expanded on first access (their size
     grows steeply with ``rho``: use them to read the design at low ``rho``,
-    and :attr:`named` with :attr:`program` otherwise).
+    and ``named`` with ``program`` otherwise).
 
     Attributes
     ----------
@@ -481,7 +481,7 @@ class BacksteppingDesign:
     origin : {"derived", "disk"}
         Whether this process derived the program or loaded it from disk.
     variant : str
-        The last step's term (see :data:`VARIANTS`).
+        The last step's term (see :data:`~hysteresis_ftc.design.VARIANTS`).
     extra : tuple of sympy.Symbol
         The robust variants' parameters (``K_0``, ``H``, ``epsilon``), after
         ``c`` and ``Gamma`` in :attr:`controller_args`.
@@ -549,7 +549,7 @@ class BacksteppingDesign:
         """Flat argument list of the compiled functions.
 
         :attr:`input_symbols` (in the controller block's input order), then
-        ``t, g, g_dot``, then ``c``, ``Gamma`` (row-major) and :attr:`extra`.
+        ``t, g, g_dot``, then ``c``, ``Gamma`` (row-major) and ``extra``.
         """
         return (self.input_symbols + [self.model.t, self.g, self.g_dot]
                 + list(self.c) + list(self.Gamma) + list(self.extra))
@@ -613,7 +613,7 @@ class BacksteppingDesign:
 
         Row-major ``(n_outputs, n_inputs)``, in terms of the program: one
         reverse sweep per output (there are fewer outputs than inputs),
-        appended to :attr:`program`.
+        appended to ``program``.
         """
         with _LOCK:  # the program is shared by the designs of one structure
             rows = [self.program.gradient(o, self.input_symbols)

@@ -172,7 +172,7 @@ class StrictFeedbackModel:
         real zero (along the axes through the origin) gives a
         ``UserWarning``, and a run stops with a
         :class:`~hysteresis_ftc.SimulationError` naming ``beta_j`` when
-        ``|beta_j(x)|`` falls below :data:`BETA_FLOOR` (``1e-6``) or changes
+        ``|beta_j(x)|`` falls below :data:`~hysteresis_ftc.design.BETA_FLOOR` (``1e-6``) or changes
         sign between two solver steps (:meth:`beta_guard`, which the plant
         block records).
     b_sign : sequence of m values in {-1, +1}
@@ -318,11 +318,11 @@ class StrictFeedbackModel:
         return self.psi + self.phi_xi * a, self.xi, self.x, self.a_symbols
 
     def beta_guard(self, floor=None):
-        """A guard for :func:`hysteresis_ftc.declare._record.attach`: ``beta_j`` must not vanish.
+        """A guard for :func:`hysteresis_ftc.declare.attach`: ``beta_j`` must not vanish.
 
         ``guard(t, x, x_prev)`` on the plant's states (``x_1 .. x_rho``
         first) returns a message when some ``|beta_j(x)|`` is below
-        ``floor`` (:data:`BETA_FLOOR` by default) or ``beta_j`` has changed
+        ``floor`` (:data:`~hysteresis_ftc.design.BETA_FLOOR` by default) or ``beta_j`` has changed
         sign since ``x_prev`` (it crossed zero within the step), else
         ``None``.
         """

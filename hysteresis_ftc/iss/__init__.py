@@ -4,7 +4,7 @@ The whole design rests on the zero dynamics
 :math:`\dot\xi = \psi(x, \xi) + \Phi(x, \xi)\, a` being input-to-state
 stable (ISS) with respect to the chain states :math:`x`.
 :func:`check_iss`          answers that question for any sympy field, and
-:func:`check_zero_dynamics`  for a declared :class:`StrictFeedbackModel`, in
+:func:`check_zero_dynamics`  for a declared :class:`~hysteresis_ftc.StrictFeedbackModel`, in
 layers that are each callable alone:
 
 =========================  ====================================================

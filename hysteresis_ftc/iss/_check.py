@@ -269,7 +269,7 @@ def check_zero_dynamics(model, *, a_box=None, **options):
     """:func:`check_iss` on the zero dynamics of Assumption 4 of a model.
 
     The field is ``psi(x, xi) + phi_xi(x, xi) a`` from
-    :meth:`StrictFeedbackModel.zero_dynamics`, with input ``x`` (the chain
+    :meth:`~hysteresis_ftc.StrictFeedbackModel.zero_dynamics`, with input ``x`` (the chain
     states) and parameters ``model.a_symbols``.
 
     Parameters

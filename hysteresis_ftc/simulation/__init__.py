@@ -1,10 +1,10 @@
 """Simulation of closed loops: segments across failures, drivers, guards.
 
-:func:`simulate` integrates a loop segment by segment across the
+:func:`~hysteresis_ftc.simulate` integrates a loop segment by segment across the
 instants its blocks declare, on SUNDIALS CVODE or ``solve_ivp`` (with the
 fixed-step :class:`FixedStepRK4` among its methods), and raises
-:class:`SimulationError`, with the response so far, when a run stops.
-:func:`initial_state` reads a loop's initial state off its blocks.
+:class:`~hysteresis_ftc.SimulationError`, with the response so far, when a run stops.
+:func:`~hysteresis_ftc.initial_state` reads a loop's initial state off its blocks.
 """
 
 from ._cvode import available as cvode_available

@@ -4,7 +4,7 @@ CVODE (the variable-order BDF solver of SUNDIALS, here through
 scikit-sundae, the ``fast`` extra) steps in C and calls back only for the
 right-hand side and the Jacobian. Given the loop's generated numba
 functions directly (``cvode_rhs``, ``cvode_jac`` of
-:mod:`~hysteresis_ftc.codegen._python`), one segment between two failure instants
+:func:`~hysteresis_ftc.codegen.generate_source`), one segment between two failure instants
 is one call into CVODE that returns the states at every output time: no
 Python runs per solver step. That is the *fast* mode, and it is what makes
 this driver several times faster than ``input_output_response`` (whose

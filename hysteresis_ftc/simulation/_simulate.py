@@ -336,7 +336,7 @@ def _where(system, plan, t, x, exc=None):
 def _plan(system, backend):
     """The compiled plan of ``system`` for ``backend``, built once and kept.
 
-    The default plan is ``system.compiled`` (as :func:`compile_loop` sets
+    The default plan is ``system.compiled`` (as :func:`~hysteresis_ftc.compile_loop` sets
     it); plans for an explicit other back end are kept beside it.
     """
     plan = getattr(system, "compiled", None)
@@ -384,7 +384,7 @@ def simulate(system, t_final, *, initial=None, n_points=1001, method=None,
     t_final : float, > 0
         Horizon in seconds.
     initial : dict or array_like, optional
-        Initial state, by name (see :func:`initial_state`) or as a full
+        Initial state, by name (see :func:`~hysteresis_ftc.initial_state`) or as a full
         vector; by default the blocks' own initial values.
     n_points : int, >= 2, default=1001
         Number of equally spaced output points on ``[0, t_final]``.
@@ -404,14 +404,14 @@ def simulate(system, t_final, *, initial=None, n_points=1001, method=None,
         Largest step; unbounded by default. With ``method="RK4"``, the fixed
         step, and required.
     state_bound : float, > 0, default=1e8
-        The run stops with :class:`SimulationError` when any state exceeds it
+        The run stops with :class:`~hysteresis_ftc.SimulationError` when any state exceeds it
         in magnitude (a finite escape or a diverging gain).
     max_steps : int, >= 1, default=50000
         Limit on the solver's steps over the whole horizon (the paper's
         10 s cases take about 6000 with LSODA and 3000 with CVODE, whose
         count is of step attempts). A run that needs more has stalled, as
         under the literal gain (Theory, item 3), and stops with
-        :class:`SimulationError` instead of grinding on.
+        :class:`~hysteresis_ftc.SimulationError` instead of grinding on.
     timeout : float, > 0 or None, default=120.0
         Wall-clock limit in seconds, a second guard against hanging.
     compiled : bool, default=True
@@ -455,7 +455,7 @@ def simulate(system, t_final, *, initial=None, n_points=1001, method=None,
         or infinite, the time limit is reached, the loop's equations raise
         (a math domain error, an overflow), or a block's guard trips (the
         plant's: ``|beta_j(x)|`` below
-        :data:`hysteresis_ftc.design._model.BETA_FLOOR` ``= 1e-6``, or a change of
+        :data:`hysteresis_ftc.design.BETA_FLOOR` ``= 1e-6``, or a change of
         sign of ``beta_j``). It carries the time reached, the solver's
         message, the ``reason``, the ``block`` and ``signal`` where the
         value first went wrong when that can be found, and the response so
@@ -599,7 +599,7 @@ def _segment(run, t0, t1, keep, x, ts, ys, xs):
 
     Appends the states (and, without a compiled plan, the outputs) at the
     grid points ``keep`` to ``ts``, ``xs``, ``ys``. Raises
-    :class:`SimulationError` when the solver or a guard stops the run, or
+    :class:`~hysteresis_ftc.SimulationError` when the solver or a guard stops the run, or
     the equations raise.
     """
     system, watch, recorder, plan = run["system"], run["watch"], run["recorder"], run["plan"]
@@ -682,7 +682,7 @@ def _segment_cvode(run, t0, t1, keep, x, ts, ys, xs):
 
 
 def _stopped(run, t_reached, why, reason, partial, *, at=None, exc=None):
-    """The :class:`SimulationError` of a run stopped at ``t_reached``."""
+    """The :class:`~hysteresis_ftc.SimulationError` of a run stopped at ``t_reached``."""
     system = run["system"]
     block = signal = None
     where = ""

@@ -23,7 +23,7 @@ __all__ = ["run_case", "plot_case", "failure_label", "solver_options", "reproduc
 
 
 def solver_options():
-    """The solver options :func:`run_case` simulates with: :func:`simulate`'s defaults.
+    """The solver options :func:`run_case` simulates with: :func:`~hysteresis_ftc.simulate`'s defaults.
 
     Returns
     -------
@@ -254,7 +254,7 @@ def plot_case(response, axes=None, *, loop=None, steady_after=None):
         ``response.system``, which :func:`run_case` sets.
     steady_after : float, >= 0, optional
         Start of the zoomed window in seconds; by default
-        :data:`STEADY_AFTER` (5 %) of the horizon.
+        5 % of the horizon.
 
     Returns
     -------

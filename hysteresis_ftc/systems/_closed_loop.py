@@ -51,12 +51,12 @@ def closed_loop(model, *, a=None, b=None, eta=None, d=None, x0=None, xi0=None,
     ----------
     model : StrictFeedbackModel
     a, b, eta, d, x0, xi0
-        The plant's truth and initial state; see :func:`blocks.plant`.
+        The plant's truth and initial state; see :func:`~hysteresis_ftc.blocks.plant`.
     reference : sympy expression of ``model.t``, default=``sin(3 t)``
         The reference ``y_r``.
     controller : control.NonlinearIOSystem or None, default=None
         ``None`` builds the paper's controller,
-        :func:`blocks.backstepping_controller`, from ``c``, ``gain`` and
+        :func:`~hysteresis_ftc.blocks.backstepping_controller`, from ``c``, ``gain`` and
         ``Gamma``. A block is used as it is (a baseline of
         :mod:`hysteresis_ftc.blocks`, or a user's own): named
         ``controller``, reading any of the signals the paper's controller
@@ -68,20 +68,20 @@ def closed_loop(model, *, a=None, b=None, eta=None, d=None, x0=None, xi0=None,
         ``gain`` belong to the block's factory then and are refused here.
     c, gain
         Controller gains and high-gain function of the paper's controller;
-        see :func:`blocks.backstepping_controller` (``gain`` defaults to
+        see :func:`~hysteresis_ftc.blocks.backstepping_controller` (``gain`` defaults to
         ``"bounded"``). One float ``c`` is used for every step (``c=5`` is
         ``c=[5] * rho``).
     Gamma, Gamma_k, a_hat0, k_hat0
         Adaptation gains and initial estimates; see
-        :func:`blocks.adaptive_laws` (``Gamma`` defaults to 1). ``Gamma``
+        :func:`~hysteresis_ftc.blocks.adaptive_laws` (``Gamma`` defaults to 1). ``Gamma``
         goes to both the update law and the controller's tuning functions.
     actuators : dict, block, or sequence of m dicts or blocks, default=paper's
-        A dict is the keyword arguments of :func:`blocks.bouc_wen_actuator`
+        A dict is the keyword arguments of :func:`~hysteresis_ftc.blocks.bouc_wen_actuator`
         (``mu1``, ``mu2``, ``chi1``, ``chi2``, ``L``, ``zeta0``; by default all
         1 with ``chi2 = 0``), one for all actuators or one per actuator. A
         block is any actuator: one of :mod:`hysteresis_ftc.blocks` (for
-        example :func:`blocks.prandtl_ishlinskii_actuator`), a user's
-        :func:`blocks.equations_block`, or a ``control.nlsys`` (which runs on
+        example :func:`~hysteresis_ftc.blocks.prandtl_ishlinskii_actuator`), a user's
+        :func:`~hysteresis_ftc.blocks.equations_block`, or a ``control.nlsys`` (which runs on
         the ``"python"`` back end), named ``actuator<j>``, with input ``uc``
         (and ``uc_dot`` when its law needs the command rate: it is
         connected only then) and output ``v``. Dicts and blocks may be
@@ -118,7 +118,7 @@ def closed_loop(model, *, a=None, b=None, eta=None, d=None, x0=None, xi0=None,
         ``k_hat[i]``, ``z[i]``, ``alpha_rho``, ``tau[i]``, ``omega[i]`` (the
         last six when the controller and the update laws give them).
         Signal indices start at 0; block numbers (``actuator1``) at 1.
-        Initial values are recorded per block; see :func:`initial_state`.
+        Initial values are recorded per block; see :func:`~hysteresis_ftc.initial_state`.
 
     Raises
     ------
@@ -196,7 +196,7 @@ def actuator_block(spec, j, *, caller=_CALLER, name="actuators"):
     Parameters
     ----------
     spec : dict, control.NonlinearIOSystem or None
-        A dict is the keywords of :func:`blocks.bouc_wen_actuator` (``None``
+        A dict is the keywords of :func:`~hysteresis_ftc.blocks.bouc_wen_actuator` (``None``
         its defaults); a block must be named ``actuator<j + 1>``, read
         ``uc`` (and, if its law needs the command rate, ``uc_dot``) and
         give ``v``.

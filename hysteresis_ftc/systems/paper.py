@@ -85,7 +85,7 @@ def closed_loop_case(case, *, gain="bounded", **overrides):
     gain : HighGain or str, default="bounded"
         High-gain reading; see :mod:`hysteresis_ftc.gains`.
     **overrides
-        Any keyword of :func:`closed_loop` to replace the paper's value
+        Any keyword of :func:`~hysteresis_ftc.systems.closed_loop` to replace the paper's value
         (for example ``Gamma=0.05`` or ``lag=1e-3``).
 
     Returns

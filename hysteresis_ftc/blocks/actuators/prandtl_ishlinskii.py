@@ -78,7 +78,7 @@ def prandtl_ishlinskii_actuator(*, name="actuator", p0, thresholds, weights, w0=
     them in closed form, and declares a *memory*: at every reversal of
     ``uc`` (a local extremum, which :func:`hysteresis_ftc.simulate` finds
     on each solver step's interpolant) each memory takes its play's output
-    (see :mod:`hysteresis_ftc.simulation._memory`).
+    (see :doc:`/user_guide/hysteresis`).
     The plays follow the operator exactly between reversals, never drift
     off a play's boundary and never chatter; the only error is that of
     locating the reversals, and since the input is stationary there it

@@ -4,8 +4,8 @@ Each module builds one controller block for a
 :class:`~hysteresis_ftc.StrictFeedbackModel` with the factory
 ``<module>_controller(model, *, name="controller", ...)``; the module's
 name is the controller's name in study files (``model = "nominal"``). The
-controllers derived from the backstepping design's program share
-:func:`~hysteresis_ftc.blocks.controllers._design_block.controller_block`.
+controllers derived from the backstepping design's program share one
+block builder, so a baseline is a few lines.
 
 * :mod:`~hysteresis_ftc.blocks.controllers.backstepping` -- the paper's
   controller, (5)-(11), with its three high-gain terms;

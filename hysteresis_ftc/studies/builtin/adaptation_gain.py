@@ -40,7 +40,7 @@ def run(out=None, *, engine="joblib", workers=None, progress=True, **overrides):
     **overrides
         ``t_final``, ``n_points``, ``parameters``, ``design``, ``loop_set``
         replacing the study file's (see
-        :func:`~hysteresis_ftc.studies._builtin.load_builtin`).
+        :func:`~hysteresis_ftc.studies.builtin.load_builtin`).
     """
     return run_builtin(NAME, out, engine=engine, workers=workers, progress=progress,
                        **overrides)

@@ -63,6 +63,9 @@ from ..metrics import total_variation
 __all__ = ["Result", "DetectionResult", "run", "plot", "run_detection",
            "plot_diagnosis", "largest_workable_period", "CONFIGURATIONS"]
 
+#: The three ways of forming the fed-back state, as the module's docstring
+#: describes them: measured, estimated by the UKF, estimated by the
+#: multiple-model failure detector.
 CONFIGURATIONS = ("state", "estimator", "diagnosis")
 _CALLER = "sampled_data.run"
 

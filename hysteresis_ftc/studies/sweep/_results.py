@@ -271,7 +271,7 @@ def read_chunk(path):
 def read_results(out_dir):
     """The consolidated table of a study folder as a pandas DataFrame.
 
-    ``results.parquet``, with the JSON-text columns of :func:`rows_to_arrow`
+    ``results.parquet``, with its JSON-text columns
     restored.
     """
     import pyarrow.parquet as pq

@@ -4,7 +4,7 @@ The format is documented, with every table and key, on the docs' Study
 files page (``docs/user_guide/study_files.rst``). :func:`load` reads a file
 and :func:`parse` validates it: a file with an unknown table or key, a
 value of the wrong type or outside its domain is rejected with a
-:class:`SpecError` that names the offending key.
+:class:`~hysteresis_ftc.studies.sweep.SpecError` that names the offending key.
 """
 
 from __future__ import annotations

@@ -318,7 +318,7 @@ class Study:
 
     # ----------------------------------------------------------------- spec
     def spec(self):
-        """The specification, as a study file holds it (see :mod:`._spec`)."""
+        """The specification, as a study file holds it (see :doc:`/user_guide/study_files`)."""
         if self._spec is not None:
             return self._spec
         d = self.design.to_dict()
