@@ -197,7 +197,8 @@ plot_html_show_source_link = False
 plot_html_show_formats = False
 plot_formats = [("png", 96)]
 plot_rcparams = {"figure.figsize": (6.4, 3.6), "figure.autolayout": True}
-plot_pre_code = "import numpy as np\nimport matplotlib.pyplot as plt\n"
+# each block imports what it uses, as the reader who copies it must
+plot_pre_code = ""
 
 # -- Gallery ------------------------------------------------------------------
 # The examples live in examples/ at the root of the repository (as in

@@ -1,44 +1,147 @@
-"""The Python code blocks of the user-guide pages that promise runnable code run.
+"""The code of every page runs when a reader pastes it.
 
-Each page listed here has self-contained ``.. code-block:: python`` blocks;
-they are executed one after another in one namespace, as a reader pasting
-them would.
+For each page of the documentation (every ``.rst`` file under ``docs/``
+that the build reads, the generated ones aside), its ``.. code-block::
+python`` blocks, its ``.. plot::`` blocks and the ``>>>`` lines of its
+``pycon`` blocks are pasted in order into a fresh interpreter, one per page,
+as a reader copying them would: nothing is imported or defined for them.
+After each ``.. plot::`` block no axes of an open figure is empty. A new
+page is checked by being there.
+
+Code that is not meant to run as it stands (a fragment, a signature) is
+shown as ``.. code-block:: text``; a literal block (``::``), which Sphinx
+highlights as Python, must say what it is (``.. code-block:: bash``, ...).
 """
 
+from __future__ import annotations
+
+import json
+import os
 import re
+import subprocess
+import sys
+import textwrap
 from pathlib import Path
 
 import pytest
 
 DOCS = Path(__file__).resolve().parent.parent / "docs"
-PAGES = ["user_guide/controllers.rst", "user_guide/results.rst"]
+# generated at build time, or not pages (the inventories' notes)
+SKIP = ("_build", "auto_examples", "gen_modules", "_inventories", "_templates")
 
 
-def python_blocks(text):
-    blocks, lines = [], text.splitlines()
+def pages():
+    return sorted(str(p.relative_to(DOCS)) for p in DOCS.rglob("*.rst")
+                  if not any(part in SKIP for part in p.relative_to(DOCS).parts)
+                  and p.relative_to(DOCS).parts[:2] != ("api", "generated"))
+
+
+_DIRECTIVE = re.compile(r"^(\s*)\.\. (code-block|code|sourcecode|plot)::\s*(\S*)\s*$")
+
+
+def _body(lines, start, indent):
+    """The indented body of the directive at ``lines[start]``, its options dropped."""
+    body, i = [], start + 1
+    while i < len(lines) and (not lines[i].strip() or
+                              len(lines[i]) - len(lines[i].lstrip()) > indent):
+        body.append(lines[i])
+        i += 1
+    text = textwrap.dedent("\n".join(body)).strip("\n").splitlines()
+    while text and re.match(r"^:[\w-]+:", text[0]):
+        text.pop(0)
+    return "\n".join(text).strip("\n")
+
+
+def code_blocks(text):
+    """``[(kind, line, code)]`` of a page: ``python``, ``plot`` and ``pycon`` blocks."""
+    lines, out = text.splitlines(), []
     for i, line in enumerate(lines):
-        if line.strip() == ".. code-block:: python":
-            body = []
-            for nxt in lines[i + 1:]:
-                if nxt.strip() and not nxt.startswith("    "):
-                    break
-                body.append(nxt[4:])
-            blocks.append("\n".join(body).strip("\n"))
-    return blocks
+        m = _DIRECTIVE.match(line)
+        if not m:
+            continue
+        directive, language = m[2], m[3].lower()
+        kind = "plot" if directive == "plot" else language
+        if kind not in ("python", "python3", "py", "plot", "pycon"):
+            continue
+        code = _body(lines, i, len(m[1]))
+        if kind == "pycon":
+            code = "\n".join(ln[4:] for ln in code.splitlines()
+                             if ln.startswith((">>> ", "... ")) or ln in (">>>", "..."))
+        out.append(("plot" if kind == "plot" else "python", i + 1, code))
+    return out
 
 
-@pytest.mark.parametrize("page", PAGES)
-def test_the_pages_python_blocks_run(page):
-    blocks = python_blocks((DOCS / page).read_text())
-    assert blocks, f"{page} has no Python code block"
-    namespace = {}
-    for code in blocks:
-        exec(compile(code, f"{page}", "exec"), namespace)
+def literal_blocks(text):
+    """Line numbers of ``::`` literal blocks (Sphinx would highlight them as Python)."""
+    return [i + 1 for i, line in enumerate(text.splitlines())
+            if line.rstrip().endswith("::") and not line.lstrip().startswith(".. ")]
+
+
+# Runs in the fresh interpreter: each block in turn in one namespace, and
+# after a plot block the figures it left open, checked for empty axes.
+_RUNNER = r'''
+import json, sys
+import matplotlib
+matplotlib.use("Agg")
+import matplotlib.pyplot as plt
+
+def empty_axes():
+    return [f"figure {n}: {ax.get_title() or 'axes %d' % i}"
+            for n in plt.get_fignums()
+            for i, ax in enumerate(plt.figure(n).axes)
+            if ax.get_visible() and ax.axison and not ax.has_data()
+            and not hasattr(ax, "_colorbar") and not ax.texts and not ax.images]
+
+page, blocks = json.loads(sys.stdin.read())
+namespace = {"__name__": "__main__"}
+for kind, line, code in blocks:
+    exec(compile(code, f"{page}, the {kind} block at line {line}", "exec"), namespace)
+    if kind == "plot":
+        empty = empty_axes()
+        if empty:
+            sys.exit(f"{page}, the plot block at line {line}: empty axes {empty}")
+        plt.close("all")
+'''
+
+
+def run_page(page, blocks, cwd):
+    return subprocess.run([sys.executable, "-c", _RUNNER], input=json.dumps([page, blocks]),
+                          cwd=cwd, capture_output=True, text=True, timeout=900,
+                          env=dict(os.environ, MPLBACKEND="Agg"))
+
+
+@pytest.mark.parametrize("page", pages())
+def test_the_pages_code_runs_when_pasted(page, tmp_path):
+    text = (DOCS / page).read_text()
+    assert literal_blocks(text) == [], (
+        f"{page}: literal blocks ('::') at lines {literal_blocks(text)}: say what they "
+        "hold (.. code-block:: bash / text / python)")
+    blocks = code_blocks(text)
+    if not blocks:
+        return
+    # in an empty folder: a page that writes files writes them there
+    proc = run_page(page, blocks, tmp_path)
+    assert proc.returncode == 0, f"{page}:\n{proc.stderr[-4000:]}"
+
+
+def test_the_check_sees_a_name_from_another_page(tmp_path):
+    blocks = code_blocks(".. code-block:: python\n\n   import numpy as np\n\n"
+                         ".. plot::\n   :include-source:\n\n   plt.plot(np.arange(3))\n")
+    assert [kind for kind, _, _ in blocks] == ["python", "plot"]
+    proc = run_page("page.rst", blocks, tmp_path)
+    assert proc.returncode != 0 and "NameError: name 'plt'" in proc.stderr
+
+
+def test_the_check_sees_an_empty_axes(tmp_path):
+    blocks = code_blocks(".. plot::\n\n   import matplotlib.pyplot as plt\n"
+                         "   fig, axes = plt.subplots(2)\n   axes[0].plot([0, 1])\n")
+    proc = run_page("page.rst", blocks, tmp_path)
+    assert proc.returncode != 0 and "empty axes" in proc.stderr
 
 
 def test_the_controllers_page_builds_what_it_says():
     namespace = {}
-    for code in python_blocks((DOCS / "user_guide/controllers.rst").read_text()):
+    for kind, _, code in code_blocks((DOCS / "user_guide/controllers.rst").read_text()):
         exec(compile(code, "controllers.rst", "exec"), namespace)
     assert namespace["loop"].name == "paper_case1"
     assert {s.name for s in namespace["loop"].syslist} >= {"controller", "lag1"}

@@ -86,7 +86,7 @@ LAW = Law(
         Param("b", "True input gains ``b_j``; their signs must be ``model.b_sign``.",
               kind="vector", size=lambda s: s[0].m,
               fill=lambda s: np.array(s[0].b_sign, dtype=float),
-              default_doc="``model.b_sign``"),
+              default_doc="model.b_sign"),
         Param("x0", "Initial chain state.", kind="vector", size=lambda s: s[0].rho,
               initial=True, fill=lambda s: np.zeros(s[0].rho), default_doc="zeros"),
         Param("xi0", "Initial zero-dynamics state.", kind="vector",

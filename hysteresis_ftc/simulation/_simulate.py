@@ -462,6 +462,25 @@ def simulate(system, t_final, *, initial=None, n_points=1001, method=None,
         far (``response``).
     ImportError
         For ``driver="cvode"`` without scikit-sundae.
+
+    See Also
+    --------
+    hysteresis_ftc.systems.closed_loop : builds the loops this integrates.
+    hysteresis_ftc.initial_state : a loop's initial state, by name.
+
+    Examples
+    --------
+    The paper's Case 2 (the first actuator sticks at 45 from :math:`t = 3`
+    s), its outputs read by signal name:
+
+    >>> import numpy as np
+    >>> import hysteresis_ftc as hf
+    >>> from hysteresis_ftc.systems import paper
+    >>> response = hf.simulate(paper.closed_loop_case(2), 5.0, n_points=501)
+    >>> float(response.time[-1]), response.outputs["y"].shape
+    (5.0, (501,))
+    >>> bool(np.all(response.outputs["u[0]"][response.time > 3.0] == 45.0))
+    True
     """
     if not isinstance(system, ct.NonlinearIOSystem):
         fail(_CALLER, "system", "a control.NonlinearIOSystem", system, TypeError)

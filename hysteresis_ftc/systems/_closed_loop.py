@@ -35,25 +35,30 @@ def closed_loop(model, *, a=None, b=None, eta=None, d=None, x0=None, xi0=None,
                 lag=None, iss="warn", name="closed_loop"):
     """Wire plant, actuators, failure switches, controller and update laws.
 
-    Blocks (named as in the interconnection)::
+    The blocks, named as in the interconnection: ``reference`` gives
+    ``y_r`` and its rates to ``controller``, whose commands ``uc[j]`` (with
+    their rates) drive ``actuator<j>`` (Bouc-Wen (2) by default, or any
+    actuator block), whose output ``v`` passes the failure switch
+    ``failure<j>`` (3) to the ``plant``; the plant's state is fed back to
+    the controller and to ``adaptation``, the update laws (12)-(13), which
+    exchange ``z``, ``tau``, ``omega`` and the estimates with the
+    controller. There is one actuator and one failure switch per input,
+    ``j = 1 .. m``, and one ``lag<j>`` in front of each actuator when
+    ``lag`` is given. Connections are made by signal name with
+    :func:`control.interconnect` (``check_unused`` on).
 
-        reference -> controller -> actuator<j> -> failure<j> -> plant
-                        ^   ^--------- adaptation <---'          |
-                        '------------------------------------------'
-
-    with one ``actuator<j>`` (Bouc-Wen (2) by default, or any actuator
-    block) and one ``failure<j>`` switch (3) per input, ``j = 1 .. m`` (and
-    one ``lag<j>`` in front of each actuator when ``lag`` is given).
-    Connections are made by signal name with ``control.interconnect``
-    (``check_unused`` on).
+    .. image:: /_static/figures/closed_loop.svg
+       :alt: The closed loop: reference, controller, actuator j, failure j,
+             plant, the state fed back to the controller and the update laws.
 
     Parameters
     ----------
     model : StrictFeedbackModel
     a, b, eta, d, x0, xi0
         The plant's truth and initial state; see :func:`~hysteresis_ftc.blocks.plant`.
-    reference : sympy expression of ``model.t``, default=``sin(3 t)``
-        The reference ``y_r``.
+    reference : sympy expression of model.t, default sin(3 t)
+        The reference :math:`y_r`, by default :math:`\\sin 3t` as in the
+        paper's Section 5.
     controller : control.NonlinearIOSystem or None, default=None
         ``None`` builds the paper's controller,
         :func:`~hysteresis_ftc.blocks.backstepping_controller`, from ``c``, ``gain`` and
@@ -125,6 +130,28 @@ def closed_loop(model, *, a=None, b=None, eta=None, d=None, x0=None, xi0=None,
     ValueError
         If more than ``m - 1`` actuators are stuck at once (Assumption 2),
         or for any parameter outside its domain.
+
+    See Also
+    --------
+    hysteresis_ftc.systems.paper.closed_loop_case : the paper's loops.
+    hysteresis_ftc.simulate : integrates the loop across its failures.
+
+    Examples
+    --------
+    Two Bouc-Wen actuators, the first stuck at 1 from :math:`t = 2` s:
+
+    >>> import sympy as sp
+    >>> import hysteresis_ftc as hf
+    >>> from hysteresis_ftc.failures import Stuck
+    >>> x1, x2 = sp.symbols("x1 x2")
+    >>> model = hf.StrictFeedbackModel(x=[x1, x2], phi=[x1**2, 0],
+    ...                                beta=[1, 1 + x1**2], b_sign=[1, 1])
+    >>> loop = hf.systems.closed_loop(model, a=[0.5], c=[5, 5],
+    ...                               failures=[Stuck(at=2.0, value=1.0), None])
+    >>> loop.output_labels[:5]
+    ['y', 'y_r', 'e', 'x[0]', 'x[1]']
+    >>> sorted(block.name for block in loop.syslist)[:4]
+    ['actuator1', 'actuator2', 'adaptation', 'controller']
     """
     if not isinstance(model, StrictFeedbackModel):
         fail(_CALLER, "model", "a StrictFeedbackModel", model, TypeError)
