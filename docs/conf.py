@@ -308,8 +308,10 @@ def _data_docs(app, what, name, obj, options, lines):
 
     if what not in ("data", "attribute"):
         return
-    type_doc = inspect.getdoc(type(obj)) or ""
-    if lines and "\n".join(lines).strip() != type_doc.strip():
+    type_doc = (inspect.getdoc(type(obj)) or "").strip()
+    # numpydoc may have reformatted the docstring already: compare its first line
+    first = type_doc.splitlines()[0] if type_doc else None
+    if lines and not (first and any(first in line for line in lines)):
         return
     module, _, attr = name.rpartition(".")
     source = _reexported_module(module, attr)

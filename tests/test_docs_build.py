@@ -20,6 +20,7 @@ from __future__ import annotations
 
 import base64
 import functools
+import html.parser
 import hashlib
 import http.server
 import importlib
@@ -683,3 +684,177 @@ def test_api_docstrings_typeset_their_equations(served, browser):
         assert section["math"] >= 1, module
         # no derivative written in ASCII ("x1' = ...")
         assert re.search(r"[A-Za-z0-9_)]' =", section["text"]) is None, (module, section)
+
+
+# -- every page: layout at 420 px and 1400 px, text ---------------------------------
+
+def _site_pages(site):
+    """Every page of the built site (the highlighted source listings of
+    ``_modules/`` and Sphinx's search page aside)."""
+    skip = {"_static", "_sources", "_modules", "_images", "_downloads"}
+    return sorted(str(p.relative_to(site)) for p in site.rglob("*.html")
+                  if not skip & set(p.relative_to(site).parts)
+                  and p.name not in ("search.html",) and not p.name.startswith("_"))
+
+
+# Everything in the article and in the links to the previous and next pages
+# that reaches outside its box: the nearest ancestor that clips or scrolls,
+# else the article. Inside a box that scrolls sideways only a start out of
+# reach (left of the box) counts: the rest is a scrollbar away.
+_OVERFLOW_PROBE = (Path(__file__).with_name("_overflow_probe.js")).read_text() \
+    if Path(__file__).with_name("_overflow_probe.js").is_file() else None
+
+
+@pytest.mark.slow
+def test_every_page_fits_420_and_1400_px(served, browser):
+    base, site = served
+    problems = []
+    for page in _site_pages(site):
+        browser.resize(1400)
+        browser.open(base + page)
+        for width in (1400, 420):
+            browser.resize(width)
+            report = browser.evaluate(_OVERFLOW_PROBE)
+            if report["page_scrolls"]:
+                problems.append(f"{page} at {width} px: the page scrolls sideways")
+            problems += [f"{page} at {width} px: {item}" for item in report["overflowing"]]
+    assert problems == [], "\n".join(problems[:60])
+
+
+@pytest.mark.slow
+def test_the_layout_check_sees_what_overflows(served, browser):
+    base, site = served
+    (site / "_overflow_check.html").write_text(
+        "<html><body><article class='bd-article' style='width: 300px'>"
+        "<div id='wide' style='width: 600px'>a box wider than the article</div>"
+        "<div style='overflow-x: hidden; width: 200px'><span style='display: inline-block;"
+        " width: 400px'>cut by its box</span></div>"
+        "<div style='overflow-x: auto; width: 200px'><div style='width: 400px'>"
+        "scrolls</div></div>"
+        "<div style='overflow-x: auto; width: 200px; display: flex; "
+        "flex-direction: row-reverse'><div style='flex: none; width: 400px'>"
+        "out of reach on the left</div></div>"
+        "</article></body></html>")
+    try:
+        browser.resize(1400)
+        browser.open(base + "_overflow_check.html")
+        report = browser.evaluate(_OVERFLOW_PROBE)
+    finally:
+        (site / "_overflow_check.html").unlink()
+    text = "\n".join(report["overflowing"])
+    assert "a box wider than the article" in text and "cut by its box" in text
+    assert "out of reach on the left" in text and "left by" in text
+    assert "scrolls\"" not in text and len(report["overflowing"]) == 3, text
+
+
+_PLACEHOLDERS = ["Built-in immutable sequence", "Built-in mutable sequence",
+                 "Initialize self.", "Create and return a new object",
+                 "dict() -> new empty dictionary", "str(object='') -> str",
+                 "int([x]) -> integer", "float(x=0, /)", "frozenset() -> empty frozenset",
+                 "Return self==value"]
+_REPR = re.compile(r"<[\w.]+ object at 0x[0-9a-fA-F]+>|\b(?:Text|Legend)\(-?[\d.]+, -?[\d.]+")
+_RAW_MARKUP = re.compile(r"``|:(?:func|class|meth|mod|attr|data|exc|obj|ref|doc|math|term)"
+                         r":`")
+# words of a development log, not of a page for users
+_PROCESS_WORDS = re.compile(
+    r"development machine|load average|before/after|\(before\)|\bissue \d+|"
+    r"the commit before|an earlier run|reading notes|the tests? checks?\b|"
+    r"tests/test_\w+\.py|benchmarks/\w+\.py|\bpre-commit\b|\blinter\b",
+    re.IGNORECASE)
+# pages for contributors, which speak of the tests and the tools
+_CONTRIBUTOR_PAGES = {"contributing.html"}
+
+
+class _ArticleText(html.parser.HTMLParser):
+    """A page's article as text: all of it, without code blocks, and without any code."""
+
+    _VOID = {"br", "img", "hr", "input", "meta", "link", "wbr", "col", "source", "area"}
+
+    def __init__(self):
+        super().__init__(convert_charrefs=True)
+        self.stack = []  # per open tag inside the article: None, "block" or "inline"
+        self.inside = False
+        self.all, self.no_blocks, self.prose = [], [], []
+
+    def handle_starttag(self, tag, attrs):
+        classes = (dict(attrs).get("class") or "").split()
+        if not self.inside:
+            self.inside = tag == "article" and "bd-article" in classes
+            return
+        if tag in self._VOID:
+            return
+        if tag in ("pre", "script", "style") or "math" in classes:
+            self.stack.append("block")
+        elif tag == "code":
+            self.stack.append("inline")
+        else:
+            self.stack.append(None)
+
+    def handle_endtag(self, tag):
+        if not self.inside or tag in self._VOID:
+            return
+        if not self.stack:
+            self.inside = False  # the article's own end
+            return
+        self.stack.pop()
+
+    def handle_data(self, data):
+        if not self.inside:
+            return
+        self.all.append(data)
+        if "block" not in self.stack:
+            self.no_blocks.append(data)
+            if "inline" not in self.stack:
+                self.prose.append(data)
+
+    def texts(self, text):
+        self.feed(text)
+        return " ".join(self.all), " ".join(self.no_blocks), " ".join(self.prose)
+
+
+def page_text_problems(page, text):
+    """What a page's text must not carry: placeholder docstrings, object
+    reprs, raw markup outside code, and (on pages for users) process words."""
+    everything, no_blocks, prose = _ArticleText().texts(text)
+    problems = [f"{page}: placeholder docstring {p!r}" for p in _PLACEHOLDERS
+                if p in everything]
+    problems += [f"{page}: object repr {m.group(0)!r}" for m in _REPR.finditer(everything)]
+    problems += [f"{page}: raw markup ...{prose[max(0, m.start() - 40):m.end() + 20]!r}..."
+                 for m in _RAW_MARKUP.finditer(prose)]
+    if Path(page).name not in _CONTRIBUTOR_PAGES:
+        problems += [f"{page}: {m.group(0)!r} in "
+                     f"...{no_blocks[max(0, m.start() - 50):m.end() + 30]!r}..."
+                     for m in _PROCESS_WORDS.finditer(no_blocks)
+                     # a benchmark named as the command that runs it is a user's command
+                     if not (m.group(0).startswith("benchmarks/")
+                             and no_blocks[:m.start()].rstrip().endswith("python"))]
+    return problems
+
+
+@pytest.mark.slow
+def test_no_page_carries_placeholders_reprs_raw_markup_or_process_words(site):
+    problems = []
+    for page in _site_pages(site):
+        problems += page_text_problems(page, (site / page).read_text(errors="replace"))
+    assert problems == [], "\n".join(problems[:80])
+
+
+def test_the_text_check_sees_each_problem():
+    page = ("<html><body><article class='bd-article'><p>Measured on the development "
+            "machine, see <code>tests/test_cvode.py</code>; default=``x``.</p>"
+            "<dl><dd>Built-in immutable sequence.</dd></dl>"
+            "<div class='sphx-glr-script-out'><pre>&lt;matplotlib.legend.Legend object "
+            "at 0x7f00&gt;\nText(0.5, 1.0, 'title')</pre></div>"
+            "<pre>``literal in code is fine``</pre>"
+            "<p>Run <code>python benchmarks/bench_simulation.py</code>.</p>"
+            "</article><p>outside the article: issue 15</p></body></html>")
+    problems = "\n".join(page_text_problems("user.html", page))
+    assert "placeholder docstring" in problems
+    assert problems.count("object repr") == 2
+    assert "raw markup" in problems and "default=" in problems
+    assert "literal in code is fine" not in problems
+    assert "development machine" in problems and "tests/test_cvode.py" in problems
+    assert "issue 15" not in problems and "bench_simulation" not in problems
+    assert page_text_problems("contributing.html", page.replace("``x``", "x")) != []
+    assert not [p for p in page_text_problems("contributing.html", page)
+                if p.startswith("contributing.html: 'development machine'")]
