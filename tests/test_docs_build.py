@@ -858,3 +858,26 @@ def test_the_text_check_sees_each_problem():
     assert page_text_problems("contributing.html", page.replace("``x``", "x")) != []
     assert not [p for p in page_text_problems("contributing.html", page)
                 if p.startswith("contributing.html: 'development machine'")]
+
+
+def test_the_theory_page_shows_the_values_26_the_package_uses():
+    from hysteresis_ftc.systems import paper
+
+    text = (DOCS / "theory.rst").read_text()
+    table = text[text.index(".. _paper-values:"):text.index(".. _paper-references:")]
+    p, truth = paper.PARAMETERS, paper.TRUTH
+
+    def g(values):
+        return ", ".join(f"{v:g}" for v in values)
+
+    act = p["actuators"]
+    for shown in [f"- {g(truth['a'])}\n", f"- {g(truth['b'])}\n",
+                  f"- {g([act[k] for k in ('mu1', 'mu2', 'chi1', 'chi2', 'L')])}\n",
+                  f":math:`[{g(p['x0'])}]`", f"- {g(p['c'])}\n",
+                  f"- {g([*p['a_hat0'], p['Gamma']])}\n",
+                  f":math:`[{g(p['k_hat0'])}]`, :math:`{p['Gamma_k']:g} I_3`"]:
+        assert shown in table, f"the Theory page's values (26) lack {shown!r}"
+    (stuck2, none), (loss, stuck) = paper.CASES[2], paper.CASES[3]
+    assert f"sticks at\n:math:`u_1 = {stuck2.value:g}` from :math:`t = {stuck2.at:g}` s" in table
+    assert f":math:`u_2 = {stuck.value:g}` from :math:`t = {stuck.at:g}` s" in table
+    assert f"(:math:`\\rho_1 = {loss.rho:g}`) from :math:`t = {loss.at:g}` s" in table

@@ -39,7 +39,7 @@ def solver_options():
 
 
 def run_case(case, gain="bounded", t_final=10.0, n_points=2001, **overrides):
-    """Simulate Case 1, 2 or 3 with the parameters of (26).
+    """Simulate Case 1, 2 or 3 with the parameters of (26) (see :ref:`paper-values`).
 
     Parameters
     ----------

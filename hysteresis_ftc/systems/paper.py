@@ -77,7 +77,7 @@ def failures(case):
 
 
 def closed_loop_case(case, *, gain="bounded", **overrides):
-    """The closed loop of Case ``case`` with the values (26).
+    """The closed loop of Case ``case`` with the values (26) (see :ref:`paper-values`).
 
     Parameters
     ----------
