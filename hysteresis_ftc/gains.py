@@ -126,9 +126,9 @@ class HighGain:
 
 
 def bounded(k=2.5):
-    """``exp(k atan t)``: the gain of Section 5 read as intended (default).
+    r"""The gain :math:`e^{k \arctan t}`: Section 5 read as intended (default).
 
-    Bounded by ``exp(k pi / 2)`` (about 50.8 for ``k = 2.5``); meets the
+    Bounded by :math:`e^{k \pi / 2}` (about 50.8 for :math:`k = 2.5`); meets the
     boundedness condition but not the integral condition, so the proof gives
     uniformly ultimately bounded tracking, not asymptotic tracking.
 
@@ -147,9 +147,9 @@ def bounded(k=2.5):
 
 
 def literal(k=2.5):
-    """``exp(exp(k atan t))``: Section 5's text read literally.
+    r"""The gain :math:`e^{e^{k \arctan t}}`: Section 5's text read literally.
 
-    Bounded only by ``exp(exp(k pi / 2))`` (about 1e22); it reaches 3e8 at
+    Bounded only by :math:`e^{e^{k \pi / 2}}` (about 1e22); it reaches 3e8 at
     t = 2.5 s and no double-precision solver gets far with it.
 
     Parameters

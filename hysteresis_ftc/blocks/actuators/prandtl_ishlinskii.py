@@ -51,7 +51,7 @@ LAW = Law(
 
 @factory(LAW.params, before=[("name", "str", "Block name used in the interconnection.")])
 def prandtl_ishlinskii_actuator(*, name="actuator", p0, thresholds, weights, w0=None):
-    """Prandtl-Ishlinskii hysteretic actuator: a weighted sum of plays.
+    r"""Prandtl-Ishlinskii hysteretic actuator: a weighted sum of plays.
 
     .. math::
 
@@ -88,11 +88,12 @@ def prandtl_ishlinskii_actuator(*, name="actuator", p0, thresholds, weights, w0=
     a ``max_step`` shorter than half the signal's shortest swing, so that
     each solver step sees the reversals in it.
 
-    With ``p0 > 0`` and positive weights the output is bounded by
-    ``|v| <= p0 |uc| + sum_i p_i (|uc| + r_i)`` once every play has been
-    reached by the input (by ``max(|w_i|, ...)`` before), and the loops are
-    counterclockwise: on a branch the slope grows from ``p0`` at the
-    reversal to ``p0 + sum p_i`` once every play moves again.
+    With :math:`p_0 > 0` and positive weights the output is bounded by
+    :math:`|v| \le p_0 |u_c| + \sum_i p_i (|u_c| + r_i)` once every play has been
+    reached by the input (with :math:`\max(|w_i|, \dots)` in place of
+    :math:`|u_c| + r_i` before), and the loops are counterclockwise: on a
+    branch the slope grows from :math:`p_0` at the reversal to
+    :math:`p_0 + \sum_i p_i` once every play moves again.
 
     References
     ----------

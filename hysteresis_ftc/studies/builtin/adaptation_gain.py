@@ -1,17 +1,18 @@
-"""Built-in study: the adaptation gain ``Gamma`` against the error floor.
+r"""Built-in study: the adaptation gain :math:`\Gamma` against the error floor.
 
-Theory, item 4: with the paper's ``Gamma = 0.0005`` the estimate
-``a_hat`` barely moves from 1.5 towards ``theta = 2`` in 10 s, and the first
+Theory, item 4: with the paper's :math:`\Gamma = 0.0005` the estimate
+:math:`\hat a` barely moves from 1.5 towards :math:`\theta = 2` in 10 s, and the first
 backstepping step leaves a tracking error of about
-``(theta - a_hat) * phi_1 / c_1``, on the order of ``1e-2``: the error does
+:math:`(\theta - \hat a) \varphi_1 / c_1`, on the order of :math:`10^{-2}`: the error does
 not "vanish". This study sweeps ``Gamma`` over five decades on Case 1 (study
 file ``specs/adaptation_gain.toml``) and records the maximum error over the
 last second, the integral of squared error, the final estimate and the
 command's total variation.
 
 :func:`plot` draws the error floor against ``Gamma`` together with the
-floor predicted from the final estimate, ``(theta - a_hat(T)) * max phi_1 /
-c_1`` with ``max phi_1 = 1 + max y_r^2 = 2`` (the first step's residual),
+floor predicted from the final estimate,
+:math:`(\theta - \hat a(T)) \max \varphi_1 / c_1` with
+:math:`\max \varphi_1 = 1 + \max y_r^2 = 2` (the first step's residual),
 so a reader sees whether the floor is the estimation error and nothing else.
 """
 
@@ -47,7 +48,10 @@ def run(out=None, *, engine="joblib", workers=None, progress=True, **overrides):
 
 
 def predicted_floor(a_hat_final):
-    """``(theta - a_hat) * max phi_1 / c_1`` of Theory, item 4 (``theta = 2``, ``c_1 = 60``)."""
+    r"""The floor :math:`(\theta - \hat a) \max \varphi_1 / c_1` of Theory, item 4.
+
+    With the paper's :math:`\theta = 2` and :math:`c_1 = 60`.
+    """
     theta = _paper.TRUTH["a"][0]
     c1 = _paper.PARAMETERS["c"][0]
     return np.abs(theta - np.asarray(a_hat_final, dtype=float)) * 2.0 / c1

@@ -1,14 +1,14 @@
-"""Built-in study: the three readings of the high-gain function on Cases 1-3.
+r"""Built-in study: the three readings of the high-gain function on Cases 1-3.
 
 Theory, items 2 and 3: the paper's condition on the gain cannot hold, and
 "the high-gain function" reads three ways. The study file
 ``specs/gain_readings.toml`` runs every case under
 
-* ``literal`` -- ``exp(exp(2.5 atan t))``, the text read literally: where
+* ``literal`` -- :math:`e^{e^{2.5 \arctan t}}`, the text read literally: where
   does the solver stop (``t_reached``)?
-* ``bounded`` -- ``exp(2.5 atan t) <= 50.8``, the likely intent: what error
+* ``bounded`` -- :math:`e^{2.5 \arctan t} \le 50.8`, the likely intent: what error
   floor does it reach?
-* ``polynomial`` -- ``(1 + t)^2``, unbounded, meets the integral condition
+* ``polynomial`` -- :math:`(1 + t)^2`, unbounded, meets the integral condition
   of the proof: does the error keep going down (asymptotic tracking), and
   what does it cost in control effort (peak and total variation of the
   commands)?

@@ -1,4 +1,4 @@
-"""Study: the paper's controller on a computer -- sampling, noise, estimation, diagnosis.
+r"""Study: the paper's controller on a computer -- sampling, noise, estimation, diagnosis.
 
 The paper's controller sees the exact state in continuous time, with gains
 near 50 (the high-gain function) and ``c = 60``. This study puts it on a
@@ -31,7 +31,7 @@ What it shows (lag 1 ms, measured with this module; ``settle`` 0.5 s):
   0.034 in Case 2, Theory, item 4) from 1 to 8 ms, the command's
   chattering grows from about 100/s (4 ms) to 860/s (8 ms). At 10-12 ms
   the loop diverges at about 2.4-2.5 s, *before* any failure: the gain
-  ``exp(2.5 atan t)`` is still rising towards 50.8, and with it the
+  :math:`e^{2.5 \arctan t}` is still rising towards 50.8, and with it the
   bandwidth the hold must follow. With sensor noise 1e-2 on the fed-back
   state the limit drops to 6 ms.
 * **Noise.** Feeding back noisy states multiplies the noise by the high
