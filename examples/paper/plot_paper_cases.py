@@ -31,18 +31,34 @@ print(paper.CASES)
 responses = {case: run_case(case, t_final=8.0, n_points=801) for case in (1, 2, 3)}
 
 # %%
-# Figures 1-6 of the paper
-# ------------------------
-# Each row is one case: output, reference and error on the left (the
-# paper's Figures 1, 3, 5), the actuator outputs on the right (Figures 2, 4,
-# 6), zoomed after the start-up so that their steady values read at their
-# own scale (the start-up swing, to about -300, is off that scale; called
-# with three axes, :func:`~hysteresis_ftc.studies.paper.plot_case` also
-# draws the whole run). A dotted line marks each failure instant with what
-# failed. The failures show in :math:`u_1`, :math:`u_2`; the error stays small.
-fig, axes = plt.subplots(3, 2, figsize=(13, 10), layout="constrained")
-for row, case in enumerate((1, 2, 3)):
-    plot_case(responses[case], axes=axes[row])
+# Case 1: no failure (the paper's Figures 1 and 2)
+# ------------------------------------------------
+# Output, reference and error above, the actuator outputs below,
+# zoomed after the start-up so that their steady values read at
+# their own scale (the start-up swing, to about -300, is off that scale;
+# called with three axes, :func:`~hysteresis_ftc.studies.paper.plot_case`
+# also draws the whole run).
+fig, axes = plt.subplots(2, 1, figsize=(8, 6.4), layout="constrained")
+plot_case(responses[1], axes=axes)
+plt.show()
+
+# %%
+# Case 2: the first actuator sticks (Figures 3 and 4)
+# ---------------------------------------------------
+# A dotted line marks the failure instant with what failed: :math:`u_1`
+# holds 45 from 3 s, and :math:`u_2` takes over; the error stays small.
+fig, axes = plt.subplots(2, 1, figsize=(8, 6.4), layout="constrained")
+plot_case(responses[2], axes=axes)
+plt.show()
+
+# %%
+# Case 3: a stuck actuator, then a partial loss (Figures 5 and 6)
+# ---------------------------------------------------------------
+# :math:`u_2` holds 40 from 3 s; from 6 s :math:`u_1` keeps 40 % of its
+# effectiveness, and the controller raises its command to make up for it.
+fig, axes = plt.subplots(2, 1, figsize=(8, 6.4), layout="constrained")
+plot_case(responses[3], axes=axes)
+plt.show()
 
 # %%
 # The error floor
