@@ -218,7 +218,8 @@ sphinx_gallery_conf = {
     "only_warn_on_example_error": False,
     "remove_config_comments": True,
     "download_all_examples": False,
-    "min_reported_time": 1,
+    # every example page states its run time (the gallery lists them all)
+    "min_reported_time": 0,
     # the timing page loads DataTables from a CDN: the site must work offline
     "write_computation_times": False,
     "show_memory": False,

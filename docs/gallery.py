@@ -72,4 +72,5 @@ def add_run_times(app) -> None:
     for section, page, title, seconds in rows:
         table += [f"   * - :ref:`{title} <sphx_glr_auto_examples_{section}_{page}.py>`",
                   f"     - {section}", f"     - {seconds:.1f}"]
+    table += ["   * - all the examples", "     -", f"     - {sum(r[3] for r in rows):.0f}"]
     index.write_text(text.rstrip() + "\n\n" + "\n".join(table) + "\n")

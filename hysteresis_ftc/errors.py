@@ -51,8 +51,9 @@ class ParameterError(ValueError):
     >>> err = ParameterError("bouc_wen_actuator", "chi1", "a finite float > 0", -1.0)
     >>> str(err)
     "The 'chi1' parameter of bouc_wen_actuator must be a finite float > 0. Got -1.0 instead."
-    >>> str(err.renamed("closed_loop", "actuators[0]['chi1']"))
-    "The \\"actuators[0]['chi1']\\" parameter of closed_loop must be a finite float > 0. Got -1.0 instead."
+    >>> print(err.renamed("closed_loop", "actuators[0]['chi1']"))  # doctest: +NORMALIZE_WHITESPACE
+    The "actuators[0]['chi1']" parameter of closed_loop must be a finite float > 0.
+    Got -1.0 instead.
     """
 
     def __init__(self, caller: str, parameter: str, expected: str, value: Any = _UNSET):

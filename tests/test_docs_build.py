@@ -20,8 +20,8 @@ from __future__ import annotations
 
 import base64
 import functools
-import html.parser
 import hashlib
+import html.parser
 import http.server
 import importlib
 import json
@@ -877,7 +877,7 @@ def test_the_theory_page_shows_the_values_26_the_package_uses():
                   f"- {g([*p['a_hat0'], p['Gamma']])}\n",
                   f":math:`[{g(p['k_hat0'])}]`, :math:`{p['Gamma_k']:g} I_3`"]:
         assert shown in table, f"the Theory page's values (26) lack {shown!r}"
-    (stuck2, none), (loss, stuck) = paper.CASES[2], paper.CASES[3]
+    (stuck2, _), (loss, stuck) = paper.CASES[2], paper.CASES[3]
     assert f"sticks at\n:math:`u_1 = {stuck2.value:g}` from :math:`t = {stuck2.at:g}` s" in table
     assert f":math:`u_2 = {stuck.value:g}` from :math:`t = {stuck.at:g}` s" in table
     assert f"(:math:`\\rho_1 = {loss.rho:g}`) from :math:`t = {loss.at:g}` s" in table

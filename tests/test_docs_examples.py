@@ -15,7 +15,6 @@ from __future__ import annotations
 
 import ast
 import os
-import runpy
 import sys
 from pathlib import Path
 

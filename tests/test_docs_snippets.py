@@ -141,7 +141,7 @@ def test_the_check_sees_an_empty_axes(tmp_path):
 
 def test_the_controllers_page_builds_what_it_says():
     namespace = {}
-    for kind, _, code in code_blocks((DOCS / "user_guide/controllers.rst").read_text()):
+    for _kind, _, code in code_blocks((DOCS / "user_guide/controllers.rst").read_text()):
         exec(compile(code, "controllers.rst", "exec"), namespace)
     assert namespace["loop"].name == "paper_case1"
     assert {s.name for s in namespace["loop"].syslist} >= {"controller", "lag1"}

@@ -104,8 +104,9 @@ ax.legend(loc="upper left", fontsize=8)
 # ---------------------------------
 # :mod:`hysteresis_ftc.systems.zero_dynamics_example` has the zero dynamics
 # :math:`\dot\xi = -\xi - a_2 \xi^3 + x_1 x_2` with the unknown
-# :math:`a_2 \in [0.5, 2]`; its :func:`~hysteresis_ftc.systems.zero_dynamics_example.check` covers the whole parameter
-# box (the condition is affine in :math:`a`, so its vertices suffice).
+# :math:`a_2 \in [0.5, 2]`; its
+# :func:`~hysteresis_ftc.systems.zero_dynamics_example.check` covers the whole
+# parameter box (the condition is affine in :math:`a`, so its vertices suffice).
 example = zero_dynamics_example.check()
 print("verdict:  ", example.verdict)
 print("guarantee:", example.guarantee)

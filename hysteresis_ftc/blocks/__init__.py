@@ -1,4 +1,4 @@
-"""Block factories: each returns a ``control.NonlinearIOSystem``.
+"""Block factories: each returns a :class:`control.NonlinearIOSystem`.
 
 .. list-table::
    :header-rows: 1

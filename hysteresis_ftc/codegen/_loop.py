@@ -1,6 +1,6 @@
 """Compile a block diagram into one system that evaluates each block once.
 
-``control.interconnect`` evaluates a loop by sweeping over every block until
+:func:`control.interconnect` evaluates a loop by sweeping over every block until
 the signals stop changing, on every right-hand-side call. The loops of this
 package have no algebraic loop at the level of signals, only at the level of
 blocks (the controller's command drives the actuators, whose outputs drive the
@@ -421,7 +421,7 @@ def compile_loop(loop, *, backend="auto"):
     ``loop``; its update and output functions evaluate every block stage
     once, in a topological order computed here, with index maps fixed at
     compile time, instead of python-control's fixed-point sweep. It is
-    simulated with ``control.input_output_response`` like any system.
+    simulated with :func:`control.input_output_response` like any system.
 
     Parameters
     ----------

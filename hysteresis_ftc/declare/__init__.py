@@ -1,6 +1,6 @@
 """Declare a block once: the toolbox's extension API.
 
-A block of this toolbox is a ``control.NonlinearIOSystem`` declared once,
+A block of this toolbox is a :class:`control.NonlinearIOSystem` declared once,
 by its parameters (with their domains) and its equations (sympy
 expressions). Everything else is derived from that one declaration: the
 factory's validation and messages, the ``Parameters`` section of its

@@ -388,7 +388,7 @@ def factory(params, *, before=(), after=()):
 def declared(block):
     """``[(param, value)]``: the declared numeric parameters of ``block``.
 
-    Empty for a block without declarations (a foreign ``control.nlsys``).
+    Empty for a block without declarations (a foreign :func:`control.nlsys`).
     """
     info = block_info(block)
     if info is None or info.get("declared") is None:

@@ -698,6 +698,17 @@ def design_backstepping(model, *, cache=True, variant="paper"):
     Returns
     -------
     BacksteppingDesign
+
+    Examples
+    --------
+    The design of the paper's Section 5 plant; its named quantities are
+    the paper's symbols:
+
+    >>> import hysteresis_ftc as hf
+    >>> from hysteresis_ftc.systems import paper
+    >>> design = hf.design_backstepping(paper.model())
+    >>> sorted(design.named)[:5]
+    ['alpha', 'dalpha_da', 'omega', 'tau', 'uc']
     """
     if variant not in VARIANTS:
         raise ValueError(f"The 'variant' parameter of design_backstepping must be one "

@@ -60,6 +60,16 @@ class PartialLoss:
         Failure instant ``t_jF`` in seconds.
     rho : float, 0 < rho < 1
         Remaining effectiveness ``rho_j`` of (3).
+
+    Examples
+    --------
+    >>> from hysteresis_ftc.failures import PartialLoss
+    >>> PartialLoss(at=6.0, rho=0.4).effectiveness
+    0.4
+    >>> PartialLoss(at=1.0, rho=1.5)
+    Traceback (most recent call last):
+    ...
+    ValueError: The 'rho' parameter of PartialLoss must be a finite float > 0.0 and < 1.0. ...
     """
 
     at: float
@@ -92,6 +102,17 @@ class Stuck:
         Failure instant ``t_jF`` in seconds.
     value : float, default=0.0
         The stuck output ``u_kj``; ``0`` is a floating actuator.
+
+    Examples
+    --------
+    The second actuator of the paper's Case 3, and a loop with it:
+
+    >>> from hysteresis_ftc.failures import Stuck
+    >>> from hysteresis_ftc.systems import paper
+    >>> stuck = Stuck(at=3.0, value=40.0)
+    >>> stuck.effectiveness, stuck.stuck_value
+    (0.0, 40.0)
+    >>> loop = paper.closed_loop_case(1, failures=[None, stuck])
     """
 
     at: float

@@ -226,6 +226,7 @@ def falsify(f, xi, x, a=None, a_box=None, *, equilibrium=None, input_bound=1.0,
     Examples
     --------
     >>> import sympy as sp
+    >>> from hysteresis_ftc.iss import falsify
     >>> xi, x = sp.symbols("xi x")
     >>> ev = falsify(-xi + xi**2 * x, [xi], [x])
     >>> ev.result, ev.counterexample.xi0, round(ev.counterexample.escape_time, 3)

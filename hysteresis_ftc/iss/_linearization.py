@@ -245,6 +245,7 @@ def linearization(f, xi, x, a=None, a_box=None, *, equilibrium=None):
     Examples
     --------
     >>> import sympy as sp
+    >>> from hysteresis_ftc.iss import linearization
     >>> xi, x = sp.symbols("xi x")
     >>> linearization(-xi**3 + x, [xi], [x]).result
     'inconclusive'

@@ -290,6 +290,7 @@ def region_check(f, xi, x, a=None, a_box=None, *, equilibrium=None,
     Examples
     --------
     >>> import sympy as sp
+    >>> from hysteresis_ftc.iss import region_check
     >>> xi, x = sp.symbols("xi x")
     >>> ev = region_check(-2 * xi + sp.sin(xi) + sp.tanh(x), [xi], [x])
     >>> ev.result, ev.kind, round(ev.rate, 6), round(ev.gain, 6)

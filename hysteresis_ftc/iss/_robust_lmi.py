@@ -175,6 +175,7 @@ def robust_lmi(f, xi, x, a=None, a_box=None, *, equilibrium=None):
     ``P`` exists:
 
     >>> import sympy as sp
+    >>> from hysteresis_ftc.iss import robust_lmi
     >>> x1, x2, u, a = sp.symbols("x1 x2 u a")
     >>> f = [-x1 + 10 * a * x2, 10 * (1 - a) * x1 - x2 + u]
     >>> robust_lmi(f, [x1, x2], [u], [a], [(0, 1)]).result

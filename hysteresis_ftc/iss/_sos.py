@@ -737,6 +737,7 @@ def sos_certificate(f, xi, x, a=None, a_box=None, *, equilibrium=None,
     Examples
     --------
     >>> import sympy as sp
+    >>> from hysteresis_ftc.iss import sos_certificate
     >>> xi, x = sp.symbols("xi x")
     >>> ev = sos_certificate(-xi**3 + x, [xi], [x])
     >>> ev.result, ev.kind, ev.degree

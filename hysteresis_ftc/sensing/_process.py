@@ -42,7 +42,7 @@ def loop_blocks(caller, loop):
 def actuated_plant(loop, *, name="process"):
     """The loop's plant with its lags, actuators and failure switches.
 
-    The blocks of ``loop`` are wired again with ``control.interconnect``:
+    The blocks of ``loop`` are wired again with :func:`control.interconnect`:
     ``lag<j> -> actuator<j> -> failure<j> -> plant``, the command ``uc[j]``
     of each lag being an external input. The lag's ``w`` drives the
     actuator's ``uc``, and its ``w_dot`` the actuator's ``uc_dot`` when the
@@ -200,7 +200,7 @@ def memory_projection(process):
 def flat_process(process):
     """The same system as ``process``, evaluated block by block in order.
 
-    ``control.interconnect`` resolves the signals of a diagram generically,
+    :func:`control.interconnect` resolves the signals of a diagram generically,
     at a cost of about 0.1 ms per evaluation for the paper's loop; between
     two samples the solver evaluates the right-hand side tens of times. The
     chain ``lag -> actuator -> failure -> plant`` has no algebraic loop, so

@@ -72,7 +72,7 @@ def simulate_sampled(loop, t_final, *, Ts, noise_std=0.0, quantization=0.0,
     The continuous part -- the loop's own plant, lag, actuator (of any
     model) and failure switch blocks, wired again by :func:`actuated_plant`
     -- is
-    integrated with ``control.input_output_response`` from one sampling
+    integrated with :func:`control.input_output_response` from one sampling
     instant to the next (and across any failure instant in between, as a
     segment boundary), the held command being its input and the previous
     segment's final state its initial state. At each instant
@@ -123,7 +123,7 @@ def simulate_sampled(loop, t_final, *, Ts, noise_std=0.0, quantization=0.0,
         Initial values by name, as for :func:`hysteresis_ftc.initial_state`
         of ``loop`` (``{"plant.x": [0.3, 0.0]}``).
     method : str, default="RK45"
-        ``scipy.integrate.solve_ivp`` method between samples. Each held
+        :func:`scipy.integrate.solve_ivp` method between samples. Each held
         command starts a fast Bouc-Wen transient (its rate is
         ``chi1 |w'|``), which the explicit RK45 resolves in fewer
         evaluations than LSODA over one short period.

@@ -45,6 +45,7 @@ def initial_state(system, values=None):
 
     Examples
     --------
+    >>> from hysteresis_ftc import initial_state
     >>> from hysteresis_ftc.systems import paper
     >>> loop = paper.closed_loop_case(1)
     >>> x0 = initial_state(loop, {"plant.x": [0.3, 0.0], "adaptation.a_hat[0]": 1.5})

@@ -369,7 +369,7 @@ def simulate(system, t_final, *, initial=None, n_points=1001, method=None,
     called on the loop's generated numba right-hand side and Jacobian: it
     steps in compiled code and returns the output times' states, several
     times faster than ``"input_output_response"``, python-control's driver
-    over ``scipy.integrate.solve_ivp``, whose solvers step in Python (see
+    over :func:`scipy.integrate.solve_ivp`, whose solvers step in Python (see
     the docs' Performance page for the figures). ``"auto"`` takes
     ``"cvode"`` when scikit-sundae is installed, the loop runs on the
     ``"numba"`` back end and no ``method`` is given; else
@@ -389,7 +389,7 @@ def simulate(system, t_final, *, initial=None, n_points=1001, method=None,
     n_points : int, >= 2, default=1001
         Number of equally spaced output points on ``[0, t_final]``.
     method : str, optional
-        A ``scipy.integrate.solve_ivp`` method for the
+        A :func:`scipy.integrate.solve_ivp` method for the
         ``"input_output_response"`` driver (``"LSODA"`` when omitted, which
         switches to a stiff method by itself, as the high-gain terms of (8)
         call for); giving one selects that driver under ``driver="auto"``.

@@ -4,7 +4,7 @@ Kept apart from the solvers so that a study file's parser checks a method's
 name without importing scipy.
 """
 
-#: ``scipy.integrate.solve_ivp`` methods, by their scipy names.
+#: :func:`scipy.integrate.solve_ivp` methods, by their scipy names.
 SCIPY_METHODS = ("LSODA", "Radau", "BDF", "RK45", "RK23", "DOP853")
 
 #: The package's fixed-step methods (:mod:`hysteresis_ftc.simulation._rk4`).

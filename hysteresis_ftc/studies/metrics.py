@@ -247,6 +247,7 @@ def metric_label(name, functions=()):
 
     Examples
     --------
+    >>> from hysteresis_ftc.studies.metrics import metric_label
     >>> metric_label("uc_peak[0]")
     'peak $|u_{c1}|$'
     >>> metric_label("my_metric")

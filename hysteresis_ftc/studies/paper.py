@@ -23,7 +23,7 @@ __all__ = ["run_case", "plot_case", "failure_label", "solver_options", "reproduc
 
 
 def solver_options():
-    """The solver options :func:`run_case` simulates with: :func:`~hysteresis_ftc.simulate`'s defaults.
+    """The solver options :func:`run_case` simulates with: the simulator's defaults.
 
     Returns
     -------
@@ -66,6 +66,19 @@ def run_case(case, gain="bounded", t_final=10.0, n_points=2001, **overrides):
     ------
     hysteresis_ftc.SimulationError
         If the integration fails (the literal gain does, near t = 2 s).
+
+    Examples
+    --------
+    Case 2 over 4 s: the first actuator sticks at 45 from 3 s, and the
+    error a second later is of the order of the floor (Theory, item 4):
+
+    >>> import numpy as np
+    >>> from hysteresis_ftc.studies.paper import run_case
+    >>> response = run_case(2, t_final=4.0, n_points=401)
+    >>> response.params["case"], float(response.time[-1])
+    (2, 4.0)
+    >>> bool(np.max(np.abs(response.outputs["e"][response.time >= 3.0])) < 0.05)
+    True
     """
     if case not in _paper.CASES:
         fail("run_case", "case", f"one of {sorted(_paper.CASES)}", case)
@@ -109,6 +122,7 @@ def failure_label(failure, actuator):
     Examples
     --------
     >>> from hysteresis_ftc.failures import PartialLoss, Stuck
+    >>> from hysteresis_ftc.studies.paper import failure_label
     >>> failure_label(Stuck(at=3.0, value=40.0), 2), failure_label(PartialLoss(at=6.0, rho=0.4), 1)
     ('u2 stuck at 40', 'u1 at 40 %')
     """

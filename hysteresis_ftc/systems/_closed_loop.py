@@ -86,7 +86,7 @@ def closed_loop(model, *, a=None, b=None, eta=None, d=None, x0=None, xi0=None,
         1 with ``chi2 = 0``), one for all actuators or one per actuator. A
         block is any actuator: one of :mod:`hysteresis_ftc.blocks` (for
         example :func:`~hysteresis_ftc.blocks.prandtl_ishlinskii_actuator`), a user's
-        :func:`~hysteresis_ftc.blocks.equations_block`, or a ``control.nlsys`` (which runs on
+        :func:`~hysteresis_ftc.blocks.equations_block`, or a :func:`control.nlsys` (which runs on
         the ``"python"`` back end), named ``actuator<j>``, with input ``uc``
         (and ``uc_dot`` when its law needs the command rate: it is
         connected only then) and output ``v``. Dicts and blocks may be

@@ -91,6 +91,16 @@ def closed_loop_case(case, *, gain="bounded", **overrides):
     Returns
     -------
     control.InterconnectedSystem
+
+    Examples
+    --------
+    Case 3 with a 1 ms actuator lag in front of each actuator:
+
+    >>> from hysteresis_ftc.systems import paper
+    >>> loop = paper.closed_loop_case(3, lag=1e-3)
+    >>> sorted(block.name for block in loop.syslist)  # doctest: +NORMALIZE_WHITESPACE
+    ['actuator1', 'actuator2', 'adaptation', 'controller', 'failure1', 'failure2',
+     'lag1', 'lag2', 'plant', 'reference']
     """
     kwargs = dict(TRUTH, **PARAMETERS, failures=failures(case), gain=gain,
                   name=f"paper_case{case}")

@@ -27,7 +27,8 @@ The zero dynamics are ISS for every :math:`a_2 > 0`: with :math:`V = \xi^2`,
     \dot V = -2 \xi^2 - 2 a_2 \xi^4 + 2 \xi x_1 x_2 \le -\xi^2 + (x_1 x_2)^2.
 
 The SOS layer of :mod:`hysteresis_ftc.iss` finds and verifies such a
-certificate for the whole box (:func:`~hysteresis_ftc.systems.zero_dynamics_example.check`). The closed loop of
+certificate for the whole box
+(:func:`~hysteresis_ftc.systems.zero_dynamics_example.check`). The closed loop of
 :func:`closed_loop_example` tracks :math:`y_r = 0.5 \sin 2t` with two
 Bouc-Wen actuators, the second of which sticks at 0.5 from :math:`t = 1.5`
 s (a total loss of effectiveness that leaves the first actuator alone,

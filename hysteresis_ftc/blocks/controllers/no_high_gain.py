@@ -21,8 +21,9 @@ def no_high_gain_controller(model, *, name="controller", c=None, Gamma=1.0,
     """The paper's adaptive backstepping without the three high-gain terms of (8).
 
     :func:`backstepping_controller` with the high-gain function ``g = 0``
-    (:data:`~hysteresis_ftc.blocks.controllers.no_high_gain.ZERO_GAIN`): the last stabilising function keeps its adaptive
-    and tuning-function terms but loses
+    (:data:`~hysteresis_ftc.blocks.controllers.no_high_gain.ZERO_GAIN`): the
+    last stabilising function keeps its adaptive and tuning-function terms
+    but loses
     ``-g (1 + delta^2 + sum_j beta_j^2) z_rho``, the paper's answer to the
     disturbance, the modelling error and the hysteresis. The update laws
     (12)-(13) stay.

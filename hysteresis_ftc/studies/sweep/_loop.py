@@ -1,6 +1,7 @@
 """A closed loop a study varies: rebuilt for every run with parameters by name.
 
-A :class:`~hysteresis_ftc.studies.sweep.Loop` is a :class:`~hysteresis_ftc.StrictFeedbackModel` and the keywords of
+A :class:`~hysteresis_ftc.studies.sweep.Loop` is a
+:class:`~hysteresis_ftc.StrictFeedbackModel` and the keywords of
 :func:`hysteresis_ftc.systems.closed_loop`, from which a fresh closed loop is
 built for every run with some parameters replaced by name. The names are
 read from the loop's own blocks (see
@@ -354,7 +355,10 @@ class Loop:
         return {**self._fixed, **given}
 
     def closed_loop_kwargs(self, values=None):
-        """The keywords of :func:`~hysteresis_ftc.systems.closed_loop` with ``values`` (name -> value) applied."""
+        """The keywords of :func:`~hysteresis_ftc.systems.closed_loop`, ``values`` applied.
+
+        ``values`` maps parameter names to values.
+        """
         canon = self._given(values)
         kw = dict(self.kwargs)
         kind, gkw, gobj = self._gain
