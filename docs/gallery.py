@@ -43,7 +43,9 @@ def run_times(gallery: Path) -> list[tuple[str, str, str, float]]:
     """``(section, page, title, seconds)`` of every example page under ``gallery``."""
     rows = []
     for section in SECTIONS:
-        for page in sorted((gallery / section).glob("plot_*.rst")):
+        order = ExampleOrder(gallery / section)
+        for page in sorted((gallery / section).glob("plot_*.rst"),
+                           key=lambda page: order(page.stem + ".py")):
             text = page.read_text()
             found, title = _TIME.search(text), _TITLE.search(text)
             if found and title:
