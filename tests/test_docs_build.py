@@ -774,7 +774,7 @@ class _ArticleText(html.parser.HTMLParser):
         super().__init__(convert_charrefs=True)
         self.stack = []  # per open tag inside the article: None, "block" or "inline"
         self.inside = False
-        self.all, self.no_blocks, self.prose = [], [], []
+        self.all, self.no_blocks, self.prose, self.math = [], [], [], []
 
     def handle_starttag(self, tag, attrs):
         classes = (dict(attrs).get("class") or "").split()
@@ -783,7 +783,9 @@ class _ArticleText(html.parser.HTMLParser):
             return
         if tag in self._VOID:
             return
-        if tag in ("pre", "script", "style") or "math" in classes:
+        if "math" in classes:
+            self.stack.append("math")
+        elif tag in ("pre", "script", "style"):
             self.stack.append("block")
         elif tag == "code":
             self.stack.append("inline")
@@ -802,23 +804,30 @@ class _ArticleText(html.parser.HTMLParser):
         if not self.inside:
             return
         self.all.append(data)
-        if "block" not in self.stack:
+        if "math" in self.stack:
+            self.math.append(data)
+        elif "block" not in self.stack:
             self.no_blocks.append(data)
             if "inline" not in self.stack:
                 self.prose.append(data)
 
     def texts(self, text):
         self.feed(text)
-        return " ".join(self.all), " ".join(self.no_blocks), " ".join(self.prose)
+        return (" ".join(self.all), " ".join(self.no_blocks), " ".join(self.prose),
+                " ".join(self.math))
 
 
 def page_text_problems(page, text):
     """What a page's text must not carry: placeholder docstrings, object
     reprs, raw markup outside code, and (on pages for users) process words."""
-    everything, no_blocks, prose = _ArticleText().texts(text)
+    everything, no_blocks, prose, math = _ArticleText().texts(text)
     problems = [f"{page}: placeholder docstring {p!r}" for p in _PLACEHOLDERS
                 if p in everything]
     problems += [f"{page}: object repr {m.group(0)!r}" for m in _REPR.finditer(everything)]
+    # a doubled backslash before a command (`\\sum` for `\sum`) is a line break
+    # the command's name as text: an escape meant for a non-raw docstring
+    problems += [f"{page}: broken TeX {m.group(0)!r}"
+                 for m in re.finditer(r"\\\\[A-Za-z]+", math)]
     problems += [f"{page}: raw markup ...{prose[max(0, m.start() - 40):m.end() + 20]!r}..."
                  for m in _RAW_MARKUP.finditer(prose)]
     if Path(page).name not in _CONTRIBUTOR_PAGES:
@@ -846,6 +855,7 @@ def test_the_text_check_sees_each_problem():
             "<div class='sphx-glr-script-out'><pre>&lt;matplotlib.legend.Legend object "
             "at 0x7f00&gt;\nText(0.5, 1.0, 'title')</pre></div>"
             "<pre>``literal in code is fine``</pre>"
+            "<div class='math notranslate'>\\[ v = p_0 + \\\\sum_i p_i \\]</div>"
             "<p>Run <code>python benchmarks/bench_simulation.py</code>.</p>"
             "</article><p>outside the article: issue 15</p></body></html>")
     problems = "\n".join(page_text_problems("user.html", page))
@@ -853,6 +863,7 @@ def test_the_text_check_sees_each_problem():
     assert problems.count("object repr") == 2
     assert "raw markup" in problems and "default=" in problems
     assert "literal in code is fine" not in problems
+    assert "broken TeX" in problems and "sum" in problems
     assert "development machine" in problems and "tests/test_cvode.py" in problems
     assert "issue 15" not in problems and "bench_simulation" not in problems
     assert page_text_problems("contributing.html", page.replace("``x``", "x")) != []

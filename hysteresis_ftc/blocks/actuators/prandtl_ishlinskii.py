@@ -55,8 +55,8 @@ def prandtl_ishlinskii_actuator(*, name="actuator", p0, thresholds, weights, w0=
 
     .. math::
 
-        v(t) = p_0 u_c(t) + \\sum_{i=1}^n p_i F_{r_i}[u_c](t), \\qquad
-        F_r[u](t) = \\max\\bigl(u(t) - r, \\min(u(t) + r, F_r[u](t^-))\\bigr).
+        v(t) = p_0 u_c(t) + \sum_{i=1}^n p_i F_{r_i}[u_c](t), \qquad
+        F_r[u](t) = \max\bigl(u(t) - r, \min(u(t) + r, F_r[u](t^-))\bigr).
 
     Unlike the Bouc-Wen law (2) this model is not a differential equation:
     it is rate independent, not smooth, and has as many thresholds as plays.
