@@ -825,7 +825,7 @@ def page_text_problems(page, text):
                 if p in everything]
     problems += [f"{page}: object repr {m.group(0)!r}" for m in _REPR.finditer(everything)]
     # a doubled backslash before a command (`\\sum` for `\sum`) is a line break
-    # the command's name as text: an escape meant for a non-raw docstring
+    # and the command's name as text: an escape meant for a non-raw docstring
     problems += [f"{page}: broken TeX {m.group(0)!r}"
                  for m in re.finditer(r"\\\\[A-Za-z]+", math)]
     problems += [f"{page}: raw markup ...{prose[max(0, m.start() - 40):m.end() + 20]!r}..."
