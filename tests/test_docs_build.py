@@ -26,7 +26,6 @@ import http.server
 import importlib
 import json
 import os
-import pkgutil
 import re
 import shutil
 import socket
@@ -42,6 +41,7 @@ from pathlib import Path
 
 import numpy as np
 import pytest
+from _api import public_modules
 
 import hysteresis_ftc
 
@@ -58,11 +58,7 @@ PAPER_TAGS = ["1", "2", "3", "5", "6", "8", "9", "10", "11", "12", "13", "19"]
 # -- the API reference lists every public name ---------------------------------
 
 def _public_modules():
-    names = ["hysteresis_ftc"]
-    for info in pkgutil.walk_packages(hysteresis_ftc.__path__, "hysteresis_ftc."):
-        if not any(part.startswith("_") for part in info.name.split(".")[1:]):
-            names.append(info.name)
-    return names
+    return public_modules()
 
 
 def _documented():
@@ -609,7 +605,7 @@ def _api_pages(site, n=3):
     pages = sorted((site / "api" / "generated").glob("*.html"),
                    key=lambda p: -len(p.stem))
     return [f"api/generated/{p.name}" for p in pages[:n]] + [
-        "api/generated/hysteresis_ftc.blocks.actuators.bouc_wen.bouc_wen_actuator.html"]
+        "api/generated/hysteresis_ftc.blocks.bouc_wen_actuator.html"]
 
 
 @pytest.mark.slow
@@ -663,7 +659,7 @@ def test_api_titles_wrap_at_their_dots_and_never_overflow(served, browser, tmp_p
     _keep(png)
 
 
-# Module docstrings on the API page whose equations are typeset, not ASCII.
+# Module docstrings on the API pages whose equations are typeset, not ASCII.
 _MATH_MODULES = ["hysteresis_ftc.gains", "hysteresis_ftc.systems.paper",
                  "hysteresis_ftc.systems.zero_dynamics_example", "hysteresis_ftc.iss",
                  "hysteresis_ftc.studies.builtin.actuator_lag"]
@@ -671,11 +667,15 @@ _MATH_MODULES = ["hysteresis_ftc.gains", "hysteresis_ftc.systems.paper",
 
 @pytest.mark.slow
 def test_api_docstrings_typeset_their_equations(served, browser):
-    base, _ = served
-    report = browser.open(base + "api/index.html")
-    assert report["problems"] == [] and report["math_errors"] == 0
-    assert report["raw_tex"] == []
+    base, site = served
     for module in _MATH_MODULES:
+        # the page of the API reference that documents the module
+        anchor = f'id="module-{module}"'
+        pages = [p for p in sorted((site / "api").glob("*.html")) if anchor in p.read_text()]
+        assert len(pages) == 1, (module, pages)
+        report = browser.open(base + f"api/{pages[0].name}")
+        assert report["problems"] == [] and report["math_errors"] == 0
+        assert report["raw_tex"] == []
         section = browser.evaluate(f"""(() => {{
             const s = document.getElementById('module-{module}');
             return s ? {{text: s.innerText, math: s.querySelectorAll('mjx-container').length}}

@@ -11,22 +11,16 @@ from __future__ import annotations
 
 import doctest
 import importlib
-import pkgutil
 
 import matplotlib
 import pytest
-
-import hysteresis_ftc
+from _api import public_modules
 
 matplotlib.use("Agg")
 
 
 def _public_modules():
-    names = ["hysteresis_ftc"]
-    for info in pkgutil.walk_packages(hysteresis_ftc.__path__, "hysteresis_ftc."):
-        if not any(part.startswith("_") for part in info.name.split(".")[1:]):
-            names.append(info.name)
-    return names
+    return public_modules()
 
 
 def _examples():

@@ -67,14 +67,20 @@ for label, resp in [("continuous", continuous), *runs.items()]:
     print(f"{label:24s} {max_abs(resp, 'e', 0.5):.5f}             "
           f"{max_abs(resp, 'e', 3.0):.5f}")
 
-fig, ax = plt.subplots(figsize=(7, 3.4), layout="constrained")
-ax.plot(continuous.time, continuous.outputs["e"], "k", lw=1.5, label="continuous")
-for label, resp in runs.items():
-    ax.step(resp.time, resp.outputs["e"], where="post", lw=0.9, label=label)
-ax.set(ylabel="$e = y - y_r$", xlabel="t [s]", title="tracking error, Case 2",
-       ylim=(-0.06, 0.06))
-ax.legend(loc="lower right", fontsize=8)
-ax.grid(True, alpha=0.3)
+
+def draw(signal, **labels):
+    """One figure: ``signal`` of the continuous loop and of every sampled run."""
+    fig, ax = plt.subplots(figsize=(7, 3.4), layout="constrained")
+    ax.plot(continuous.time, continuous.outputs[signal], "k", lw=1.5, label="continuous")
+    for label, resp in runs.items():
+        ax.step(resp.time, resp.outputs[signal], where="post", lw=0.9, label=label)
+    ax.set(xlabel="t [s]", **labels)
+    ax.legend(loc="best", fontsize=8)
+    ax.grid(True, alpha=0.3)
+    return ax
+
+
+draw("e", ylabel="$e = y - y_r$", title="tracking error, Case 2", ylim=(-0.06, 0.06))
 
 # %%
 # The command
@@ -96,14 +102,7 @@ for label, resp in runs.items():
     print(f"{label:24s} total variation of uc[0] = "
           f"{chattering(resp, 'uc[0]'):8.1f} per s")
 
-fig, ax = plt.subplots(figsize=(7, 3.4), layout="constrained")
-ax.plot(continuous.time, continuous.outputs["uc[0]"], "k", lw=1.5, label="continuous")
-for label, resp in runs.items():
-    ax.step(resp.time, resp.outputs["uc[0]"], where="post", lw=0.8, label=label)
+ax = draw("uc[0]", ylabel="$u_{c1}$", title="command of actuator 1 (stuck at 45 from t = 3 s)")
 ax.axvline(3.0, color="k", lw=0.8, ls=":")
-ax.set(ylabel="$u_{c1}$", xlabel="t [s]",
-       title="command of actuator 1 (stuck at 45 from t = 3 s)")
-ax.legend(loc="upper right", fontsize=8)
-ax.grid(True, alpha=0.3)
 
 plt.show()
