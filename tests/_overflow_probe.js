@@ -37,7 +37,14 @@
       }
     }
   }
+  // figures shown at less than 60 % of their width: their text is too small
+  // to read (thumbnails of the gallery aside)
+  const shrunk = Array.from(article.querySelectorAll('img'))
+    .filter(i => i.naturalWidth > 0 && !i.closest('.sphx-glr-thumbcontainer'))
+    .map(i => [i.getAttribute('src'), i.naturalWidth, i.getBoundingClientRect().width])
+    .filter(([src, natural, shown]) => shown > 0 && shown < 0.6 * natural)
+    .map(([src, natural, shown]) => `${src} shown at ${Math.round(shown)} px of its ${natural}`);
   const doc = document.documentElement;
   return {width: doc.clientWidth, page_scrolls: doc.scrollWidth > doc.clientWidth + 1,
-          overflowing: found.slice(0, 20), n_overflowing: found.length};
+          overflowing: found.slice(0, 20), n_overflowing: found.length, shrunk: shrunk};
 })()

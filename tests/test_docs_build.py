@@ -718,6 +718,9 @@ def test_every_page_fits_420_and_1400_px(served, browser):
             if report["page_scrolls"]:
                 problems.append(f"{page} at {width} px: the page scrolls sideways")
             problems += [f"{page} at {width} px: {item}" for item in report["overflowing"]]
+            if width == 1400:
+                problems += [f"{page}: figure {item}, too small to read"
+                             for item in report["shrunk"]]
     assert problems == [], "\n".join(problems[:60])
 
 
@@ -734,6 +737,8 @@ def test_the_layout_check_sees_what_overflows(served, browser):
         "<div style='overflow-x: auto; width: 200px; display: flex; "
         "flex-direction: row-reverse'><div style='flex: none; width: 400px'>"
         "out of reach on the left</div></div>"
+        "<img alt='wide' src=\"data:image/svg+xml,<svg xmlns='http://www.w3.org/2000/svg' "
+        "width='2000' height='100'></svg>\" style='max-width: 100%'>"
         "</article></body></html>")
     try:
         browser.resize(1400)
@@ -745,6 +750,7 @@ def test_the_layout_check_sees_what_overflows(served, browser):
     assert "a box wider than the article" in text and "cut by its box" in text
     assert "out of reach on the left" in text and "left by" in text
     assert "scrolls\"" not in text and len(report["overflowing"]) == 3, text
+    assert len(report["shrunk"]) == 1 and "of its 2000" in report["shrunk"][0], report
 
 
 _PLACEHOLDERS = ["Built-in immutable sequence", "Built-in mutable sequence",
