@@ -14,6 +14,13 @@
   in the theme's "More" dropdown), no empty "Section Navigation" sidebar and
   no second "On this page" box, API titles that wrap at their dots instead
   of overflowing or being cut, API docstrings whose equations are typeset.
+* Every page at 420 px and 1400 px: nothing wider than its box unless the
+  box scrolls, no start out of reach on the left, no page that scrolls
+  sideways, no figure shown at less than 60 % of its width at 1400 px.
+* Every page's text: no placeholder docstring, no object repr, no raw
+  markup outside code, no broken TeX, and on a user's page no words of a
+  development log. Each check is shown to fail on a page made bad on purpose.
+* The values (26) on the Theory page are the package's own.
 """
 
 from __future__ import annotations
