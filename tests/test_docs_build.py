@@ -14,6 +14,13 @@
   in the theme's "More" dropdown), no empty "Section Navigation" sidebar and
   no second "On this page" box, API titles that wrap at their dots instead
   of overflowing or being cut, API docstrings whose equations are typeset.
+* Every page at 420 px and 1400 px: nothing wider than its box unless the
+  box scrolls, no start out of reach on the left, no page that scrolls
+  sideways, no figure shown at less than 60 % of its width at 1400 px.
+* Every page's text: no placeholder docstring, no object repr, no raw
+  markup outside code, no broken TeX, and on a user's page no words of a
+  development log. Each check is shown to fail on a page made bad on purpose.
+* The values (26) on the Theory page are the package's own.
 """
 
 from __future__ import annotations
@@ -21,11 +28,11 @@ from __future__ import annotations
 import base64
 import functools
 import hashlib
+import html.parser
 import http.server
 import importlib
 import json
 import os
-import pkgutil
 import re
 import shutil
 import socket
@@ -41,6 +48,7 @@ from pathlib import Path
 
 import numpy as np
 import pytest
+from _api import public_modules
 
 import hysteresis_ftc
 
@@ -57,16 +65,12 @@ PAPER_TAGS = ["1", "2", "3", "5", "6", "8", "9", "10", "11", "12", "13", "19"]
 # -- the API reference lists every public name ---------------------------------
 
 def _public_modules():
-    names = ["hysteresis_ftc"]
-    for info in pkgutil.walk_packages(hysteresis_ftc.__path__, "hysteresis_ftc."):
-        if not any(part.startswith("_") for part in info.name.split(".")[1:]):
-            names.append(info.name)
-    return names
+    return public_modules()
 
 
 def _documented():
-    """``{(module, name)}`` listed in autosummary tables of docs/api/index.rst
-    and of the entries the build generates for the found blocks."""
+    """``{(module, name)}`` listed in autosummary tables of the pages of
+    docs/api/ and of the page the build generates for the found blocks."""
     sys.path.insert(0, str(DOCS))
     try:
         import api_found
@@ -74,7 +78,8 @@ def _documented():
         sys.path.remove(str(DOCS))
     documented, module = set(), None
     in_table = False
-    text = (DOCS / "api" / "index.rst").read_text() + "\n" + api_found.found_blocks_rst()
+    pages = sorted(p for p in (DOCS / "api").glob("*.rst") if p != api_found.TARGET)
+    text = "\n".join([*(p.read_text() for p in pages), api_found.found_blocks_rst()])
     for line in text.splitlines():
         m = re.match(r"\.\. currentmodule:: (\S+)", line)
         if m:
@@ -106,7 +111,7 @@ def test_every_public_name_is_in_the_api_reference():
                 continue
             if (modname, name) not in documented and id(obj) not in objects:
                 missing.append(f"{modname}.{name}")
-    assert not missing, f"public names missing from docs/api/index.rst: {missing}"
+    assert not missing, f"public names missing from the pages of docs/api/: {missing}"
 
 
 def test_every_documented_name_exists():
@@ -139,10 +144,10 @@ def test_docs_build_with_warnings_as_errors(site):
                  "performance.html", "changelog.html", "api/index.html",
                  "auto_examples/index.html", "user_guide/extending.html"]:
         assert (site / page).is_file(), page
-    examples = sorted(p.stem for p in (ROOT / "examples").glob("plot_*.py"))
-    for stem in examples:
-        html = (site / "auto_examples" / f"{stem}.html").read_text()
-        assert "sphx-glr-single-img" in html or "sphx-glr-multi-img" in html, stem
+    examples = sorted((ROOT / "examples").glob("*/plot_*.py"))
+    for script in examples:
+        html = (site / "auto_examples" / script.parent.name / f"{script.stem}.html").read_text()
+        assert "sphx-glr-single-img" in html or "sphx-glr-multi-img" in html, script
     for module, name in _documented():
         assert (site / "api" / "generated" / f"{module}.{name}.html").is_file()
     assert (site / "_static" / "mathjax" / "tex-svg-full.js").stat().st_size > 1e6
@@ -462,7 +467,7 @@ def test_start_page_in_a_browser(served, browser, tmp_path):
 @pytest.mark.slow
 def test_gallery_page_in_a_browser(served, browser, tmp_path):
     base, _ = served
-    report = browser.open(base + "auto_examples/plot_bouc_wen_loop.html")
+    report = browser.open(base + "auto_examples/hysteresis/plot_bouc_wen_loop.html")
     assert report["problems"] == []
     assert report["math"] >= 5 and report["typeset"] == report["math"], report
     assert report["math_errors"] == 0 and report["raw_tex"] == []
@@ -600,7 +605,7 @@ _LAYOUT_PROBE = """
 # longest API title among them.
 _LAYOUT_PAGES = ["index.html", "getting_started.html", "theory.html", "studies.html",
                  "performance.html", "changelog.html", "user_guide/index.html",
-                 "auto_examples/plot_bouc_wen_loop.html", "api/index.html"]
+                 "auto_examples/hysteresis/plot_bouc_wen_loop.html", "api/index.html"]
 
 
 def _api_pages(site, n=3):
@@ -661,7 +666,7 @@ def test_api_titles_wrap_at_their_dots_and_never_overflow(served, browser, tmp_p
     _keep(png)
 
 
-# Module docstrings on the API page whose equations are typeset, not ASCII.
+# Module docstrings on the API pages whose equations are typeset, not ASCII.
 _MATH_MODULES = ["hysteresis_ftc.gains", "hysteresis_ftc.systems.paper",
                  "hysteresis_ftc.systems.zero_dynamics_example", "hysteresis_ftc.iss",
                  "hysteresis_ftc.studies.builtin.actuator_lag"]
@@ -669,11 +674,15 @@ _MATH_MODULES = ["hysteresis_ftc.gains", "hysteresis_ftc.systems.paper",
 
 @pytest.mark.slow
 def test_api_docstrings_typeset_their_equations(served, browser):
-    base, _ = served
-    report = browser.open(base + "api/index.html")
-    assert report["problems"] == [] and report["math_errors"] == 0
-    assert report["raw_tex"] == []
+    base, site = served
     for module in _MATH_MODULES:
+        # the page of the API reference that documents the module
+        anchor = f'id="module-{module}"'
+        pages = [p for p in sorted((site / "api").glob("*.html")) if anchor in p.read_text()]
+        assert len(pages) == 1, (module, pages)
+        report = browser.open(base + f"api/{pages[0].name}")
+        assert report["problems"] == [] and report["math_errors"] == 0
+        assert report["raw_tex"] == []
         section = browser.evaluate(f"""(() => {{
             const s = document.getElementById('module-{module}');
             return s ? {{text: s.innerText, math: s.querySelectorAll('mjx-container').length}}
@@ -682,3 +691,217 @@ def test_api_docstrings_typeset_their_equations(served, browser):
         assert section["math"] >= 1, module
         # no derivative written in ASCII ("x1' = ...")
         assert re.search(r"[A-Za-z0-9_)]' =", section["text"]) is None, (module, section)
+
+
+# -- every page: layout at 420 px and 1400 px, text ---------------------------------
+
+def _site_pages(site):
+    """Every page of the built site (the highlighted source listings of
+    ``_modules/`` and Sphinx's search page aside)."""
+    skip = {"_static", "_sources", "_modules", "_images", "_downloads"}
+    return sorted(str(p.relative_to(site)) for p in site.rglob("*.html")
+                  if not skip & set(p.relative_to(site).parts)
+                  and p.name not in ("search.html",) and not p.name.startswith("_"))
+
+
+# Everything in the article and in the links to the previous and next pages
+# that reaches outside its box: the nearest ancestor that clips or scrolls,
+# else the article. Inside a box that scrolls sideways only a start out of
+# reach (left of the box) counts: the rest is a scrollbar away.
+_OVERFLOW_PROBE = (Path(__file__).with_name("_overflow_probe.js")).read_text() \
+    if Path(__file__).with_name("_overflow_probe.js").is_file() else None
+
+
+@pytest.mark.slow
+def test_every_page_fits_420_and_1400_px(served, browser):
+    base, site = served
+    problems = []
+    for page in _site_pages(site):
+        browser.resize(1400)
+        browser.open(base + page)
+        for width in (1400, 420):
+            browser.resize(width)
+            report = browser.evaluate(_OVERFLOW_PROBE)
+            if report["page_scrolls"]:
+                problems.append(f"{page} at {width} px: the page scrolls sideways")
+            problems += [f"{page} at {width} px: {item}" for item in report["overflowing"]]
+            if width == 1400:
+                problems += [f"{page}: figure {item}, too small to read"
+                             for item in report["shrunk"]]
+    assert problems == [], "\n".join(problems[:60])
+
+
+@pytest.mark.slow
+def test_the_layout_check_sees_what_overflows(served, browser):
+    base, site = served
+    (site / "_overflow_check.html").write_text(
+        "<html><body><article class='bd-article' style='width: 300px'>"
+        "<div id='wide' style='width: 600px'>a box wider than the article</div>"
+        "<div style='overflow-x: hidden; width: 200px'><span style='display: inline-block;"
+        " width: 400px'>cut by its box</span></div>"
+        "<div style='overflow-x: auto; width: 200px'><div style='width: 400px'>"
+        "scrolls</div></div>"
+        "<div style='overflow-x: auto; width: 200px; display: flex; "
+        "flex-direction: row-reverse'><div style='flex: none; width: 400px'>"
+        "out of reach on the left</div></div>"
+        "<img alt='wide' src=\"data:image/svg+xml,<svg xmlns='http://www.w3.org/2000/svg' "
+        "width='2000' height='100'></svg>\" style='max-width: 100%'>"
+        "</article></body></html>")
+    try:
+        browser.resize(1400)
+        browser.open(base + "_overflow_check.html")
+        report = browser.evaluate(_OVERFLOW_PROBE)
+    finally:
+        (site / "_overflow_check.html").unlink()
+    text = "\n".join(report["overflowing"])
+    assert "a box wider than the article" in text and "cut by its box" in text
+    assert "out of reach on the left" in text and "left by" in text
+    assert "scrolls\"" not in text and len(report["overflowing"]) == 3, text
+    assert len(report["shrunk"]) == 1 and "of its 2000" in report["shrunk"][0], report
+
+
+_PLACEHOLDERS = ["Built-in immutable sequence", "Built-in mutable sequence",
+                 "Initialize self.", "Create and return a new object",
+                 "dict() -> new empty dictionary", "str(object='') -> str",
+                 "int([x]) -> integer", "float(x=0, /)", "frozenset() -> empty frozenset",
+                 "Return self==value"]
+_REPR = re.compile(r"<[\w.]+ object at 0x[0-9a-fA-F]+>|\b(?:Text|Legend)\(-?[\d.]+, -?[\d.]+")
+_RAW_MARKUP = re.compile(r"``|:(?:func|class|meth|mod|attr|data|exc|obj|ref|doc|math|term)"
+                         r":`")
+# words of a development log, not of a page for users
+_PROCESS_WORDS = re.compile(
+    r"development machine|load average|before/after|\(before\)|\bissue \d+|"
+    r"the commit before|an earlier run|reading notes|the tests? checks?\b|"
+    r"tests/test_\w+\.py|benchmarks/\w+\.py|\bpre-commit\b|\blinter\b",
+    re.IGNORECASE)
+# pages for contributors, which speak of the tests and the tools
+_CONTRIBUTOR_PAGES = {"contributing.html"}
+
+
+class _ArticleText(html.parser.HTMLParser):
+    """A page's article as text: all of it, without code blocks, and without any code."""
+
+    _VOID = {"br", "img", "hr", "input", "meta", "link", "wbr", "col", "source", "area"}
+
+    def __init__(self):
+        super().__init__(convert_charrefs=True)
+        self.stack = []  # per open tag inside the article: None, "block" or "inline"
+        self.inside = False
+        self.all, self.no_blocks, self.prose, self.math = [], [], [], []
+
+    def handle_starttag(self, tag, attrs):
+        classes = (dict(attrs).get("class") or "").split()
+        if not self.inside:
+            self.inside = tag == "article" and "bd-article" in classes
+            return
+        if tag in self._VOID:
+            return
+        if "math" in classes:
+            self.stack.append("math")
+        elif tag in ("pre", "script", "style"):
+            self.stack.append("block")
+        elif tag == "code":
+            self.stack.append("inline")
+        else:
+            self.stack.append(None)
+
+    def handle_endtag(self, tag):
+        if not self.inside or tag in self._VOID:
+            return
+        if not self.stack:
+            self.inside = False  # the article's own end
+            return
+        self.stack.pop()
+
+    def handle_data(self, data):
+        if not self.inside:
+            return
+        self.all.append(data)
+        if "math" in self.stack:
+            self.math.append(data)
+        elif "block" not in self.stack:
+            self.no_blocks.append(data)
+            if "inline" not in self.stack:
+                self.prose.append(data)
+
+    def texts(self, text):
+        self.feed(text)
+        return (" ".join(self.all), " ".join(self.no_blocks), " ".join(self.prose),
+                " ".join(self.math))
+
+
+def page_text_problems(page, text):
+    """What a page's text must not carry: placeholder docstrings, object
+    reprs, raw markup outside code, and (on pages for users) process words."""
+    everything, no_blocks, prose, math = _ArticleText().texts(text)
+    problems = [f"{page}: placeholder docstring {p!r}" for p in _PLACEHOLDERS
+                if p in everything]
+    problems += [f"{page}: object repr {m.group(0)!r}" for m in _REPR.finditer(everything)]
+    # a doubled backslash before a command (`\\sum` for `\sum`) is a line break
+    # and the command's name as text: an escape meant for a non-raw docstring
+    problems += [f"{page}: broken TeX {m.group(0)!r}"
+                 for m in re.finditer(r"\\\\[A-Za-z]+", math)]
+    problems += [f"{page}: raw markup ...{prose[max(0, m.start() - 40):m.end() + 20]!r}..."
+                 for m in _RAW_MARKUP.finditer(prose)]
+    if Path(page).name not in _CONTRIBUTOR_PAGES:
+        problems += [f"{page}: {m.group(0)!r} in "
+                     f"...{no_blocks[max(0, m.start() - 50):m.end() + 30]!r}..."
+                     for m in _PROCESS_WORDS.finditer(no_blocks)
+                     # a benchmark named as the command that runs it is a user's command
+                     if not (m.group(0).startswith("benchmarks/")
+                             and no_blocks[:m.start()].rstrip().endswith("python"))]
+    return problems
+
+
+@pytest.mark.slow
+def test_no_page_carries_placeholders_reprs_raw_markup_or_process_words(site):
+    problems = []
+    for page in _site_pages(site):
+        problems += page_text_problems(page, (site / page).read_text(errors="replace"))
+    assert problems == [], "\n".join(problems[:80])
+
+
+def test_the_text_check_sees_each_problem():
+    page = ("<html><body><article class='bd-article'><p>Measured on the development "
+            "machine, see <code>tests/test_cvode.py</code>; default=``x``.</p>"
+            "<dl><dd>Built-in immutable sequence.</dd></dl>"
+            "<div class='sphx-glr-script-out'><pre>&lt;matplotlib.legend.Legend object "
+            "at 0x7f00&gt;\nText(0.5, 1.0, 'title')</pre></div>"
+            "<pre>``literal in code is fine``</pre>"
+            "<div class='math notranslate'>\\[ v = p_0 + \\\\sum_i p_i \\]</div>"
+            "<p>Run <code>python benchmarks/bench_simulation.py</code>.</p>"
+            "</article><p>outside the article: issue 15</p></body></html>")
+    problems = "\n".join(page_text_problems("user.html", page))
+    assert "placeholder docstring" in problems
+    assert problems.count("object repr") == 2
+    assert "raw markup" in problems and "default=" in problems
+    assert "literal in code is fine" not in problems
+    assert "broken TeX" in problems and "sum" in problems
+    assert "development machine" in problems and "tests/test_cvode.py" in problems
+    assert "issue 15" not in problems and "bench_simulation" not in problems
+    assert page_text_problems("contributing.html", page.replace("``x``", "x")) != []
+    assert not [p for p in page_text_problems("contributing.html", page)
+                if p.startswith("contributing.html: 'development machine'")]
+
+
+def test_the_theory_page_shows_the_values_26_the_package_uses():
+    from hysteresis_ftc.systems import paper
+
+    text = (DOCS / "theory.rst").read_text()
+    table = text[text.index(".. _paper-values:"):text.index(".. _paper-references:")]
+    p, truth = paper.PARAMETERS, paper.TRUTH
+
+    def g(values):
+        return ", ".join(f"{v:g}" for v in values)
+
+    act = p["actuators"]
+    for shown in [f"- {g(truth['a'])}\n", f"- {g(truth['b'])}\n",
+                  f"- {g([act[k] for k in ('mu1', 'mu2', 'chi1', 'chi2', 'L')])}\n",
+                  f":math:`[{g(p['x0'])}]`", f"- {g(p['c'])}\n",
+                  f"- {g([*p['a_hat0'], p['Gamma']])}\n",
+                  f":math:`[{g(p['k_hat0'])}]`, :math:`{p['Gamma_k']:g} I_3`"]:
+        assert shown in table, f"the Theory page's values (26) lack {shown!r}"
+    (stuck2, _), (loss, stuck) = paper.CASES[2], paper.CASES[3]
+    assert f"sticks at\n:math:`u_1 = {stuck2.value:g}` from :math:`t = {stuck2.at:g}` s" in table
+    assert f":math:`u_2 = {stuck.value:g}` from :math:`t = {stuck.at:g}` s" in table
+    assert f"(:math:`\\rho_1 = {loss.rho:g}`) from :math:`t = {loss.at:g}` s" in table

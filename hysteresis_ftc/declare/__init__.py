@@ -1,6 +1,6 @@
 """Declare a block once: the toolbox's extension API.
 
-A block of this toolbox is a ``control.NonlinearIOSystem`` declared once,
+A block of this toolbox is a :class:`control.NonlinearIOSystem` declared once,
 by its parameters (with their domains) and its equations (sympy
 expressions). Everything else is derived from that one declaration: the
 factory's validation and messages, the ``Parameters`` section of its
@@ -15,7 +15,7 @@ Declaring
     :class:`Constraint` (a condition between parameters) and the decorator
     :func:`factory` (a factory's docstring and record, derived).
 The block record
-    :class:`BlockRecord`, what a block knows about itself beyond its
+    the block record (:func:`block_info`), what a block knows about itself beyond its
     signals, read with :func:`block_info`; :func:`declared` and
     :func:`rebuild` read and remake a block from it.
 The fast path

@@ -65,7 +65,7 @@ class BlockRecord:
         The fast evaluation of the block (:class:`~hysteresis_ftc.declare.Kernel`),
         which :func:`hysteresis_ftc.compile_loop` uses.
     declared : tuple of Param or None
-        The declarations of the numeric entries of :attr:`params` (the names
+        The declarations of the numeric entries of ``params`` (the names
         a study varies); ``None`` for a block without declarations.
     call : tuple or None
         ``(factory function, args, kwargs)`` of the call that made the block,

@@ -275,7 +275,7 @@ def check_zero_dynamics(model: Any, *, a_box: Sequence[tuple[float, float]] | No
     """:func:`check_iss` on the zero dynamics of Assumption 4 of a model.
 
     The field is ``psi(x, xi) + phi_xi(x, xi) a`` from
-    :meth:`StrictFeedbackModel.zero_dynamics`, with input ``x`` (the chain
+    :meth:`~hysteresis_ftc.StrictFeedbackModel.zero_dynamics`, with input ``x`` (the chain
     states) and parameters ``model.a_symbols``.
 
     Parameters

@@ -230,6 +230,7 @@ def falsify(f: Any, xi: Sequence[Any], x: Sequence[Any], a: Sequence[Any] | None
     Examples
     --------
     >>> import sympy as sp
+    >>> from hysteresis_ftc.iss import falsify
     >>> xi, x = sp.symbols("xi x")
     >>> ev = falsify(-xi + xi**2 * x, [xi], [x])
     >>> ev.result, ev.counterexample.xi0, round(ev.counterexample.escape_time, 3)

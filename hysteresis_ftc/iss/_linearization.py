@@ -250,6 +250,7 @@ def linearization(f: Any, xi: Sequence[Any], x: Sequence[Any],
     Examples
     --------
     >>> import sympy as sp
+    >>> from hysteresis_ftc.iss import linearization
     >>> xi, x = sp.symbols("xi x")
     >>> linearization(-xi**3 + x, [xi], [x]).result
     'inconclusive'

@@ -81,7 +81,7 @@ def failures(case: int) -> list[Any]:
 
 def closed_loop_case(case: int, *, gain: Any = "bounded",
                      **overrides: Any) -> ct.InterconnectedSystem:
-    """The closed loop of Case ``case`` with the values (26).
+    """The closed loop of Case ``case`` with the values (26) (see :ref:`paper-values`).
 
     Parameters
     ----------
@@ -89,12 +89,22 @@ def closed_loop_case(case: int, *, gain: Any = "bounded",
     gain : HighGain or str, default="bounded"
         High-gain reading; see :mod:`hysteresis_ftc.gains`.
     **overrides
-        Any keyword of :func:`closed_loop` to replace the paper's value
+        Any keyword of :func:`~hysteresis_ftc.systems.closed_loop` to replace the paper's value
         (for example ``Gamma=0.05`` or ``lag=1e-3``).
 
     Returns
     -------
     control.InterconnectedSystem
+
+    Examples
+    --------
+    Case 3 with a 1 ms actuator lag in front of each actuator:
+
+    >>> from hysteresis_ftc.systems import paper
+    >>> loop = paper.closed_loop_case(3, lag=1e-3)
+    >>> sorted(block.name for block in loop.syslist)  # doctest: +NORMALIZE_WHITESPACE
+    ['actuator1', 'actuator2', 'adaptation', 'controller', 'failure1', 'failure2',
+     'lag1', 'lag2', 'plant', 'reference']
     """
     kwargs = dict(TRUTH, **PARAMETERS, failures=failures(case), gain=gain,
                   name=f"paper_case{case}")
