@@ -11,6 +11,10 @@ page is checked by being there.
 Code that is not meant to run as it stands (a fragment, a signature) is
 shown as ``.. code-block:: text``; a literal block (``::``), which Sphinx
 highlights as Python, must say what it is (``.. code-block:: bash``, ...).
+A page that shows whole files of the package (python blocks with a
+``:caption:`` that is their path, such as ``hysteresis_ftc/failures/bias.py``)
+runs in a copy of the package with those files in place, in
+``tests/test_extending.py``.
 """
 
 from __future__ import annotations
@@ -71,6 +75,19 @@ def code_blocks(text):
     return out
 
 
+_CAPTION = re.compile(r"^(\s*)\.\. code-block:: python\s*\n\1   :caption: (\S+\.py)\s*$", re.M)
+
+
+def file_blocks(text):
+    """``{path: code}`` of a page's python blocks captioned with a file's path."""
+    lines = text.splitlines()
+    out = {}
+    for m in _CAPTION.finditer(text):
+        start = text.count("\n", 0, m.start())
+        out[m[2]] = _body(lines, start, len(m[1]))
+    return out
+
+
 def literal_blocks(text):
     """Line numbers of ``::`` literal blocks (Sphinx would highlight them as Python)."""
     return [i + 1 for i, line in enumerate(text.splitlines())
@@ -104,10 +121,10 @@ for kind, line, code in blocks:
 '''
 
 
-def run_page(page, blocks, cwd):
+def run_page(page, blocks, cwd, **env):
     return subprocess.run([sys.executable, "-c", _RUNNER], input=json.dumps([page, blocks]),
                           cwd=cwd, capture_output=True, text=True, timeout=900,
-                          env=dict(os.environ, MPLBACKEND="Agg"))
+                          env=dict(os.environ, MPLBACKEND="Agg", **env))
 
 
 @pytest.mark.parametrize("page", pages())
@@ -117,8 +134,8 @@ def test_the_pages_code_runs_when_pasted(page, tmp_path):
         f"{page}: literal blocks ('::') at lines {literal_blocks(text)}: say what they "
         "hold (.. code-block:: bash / text / python)")
     blocks = code_blocks(text)
-    if not blocks:
-        return
+    if not blocks or file_blocks(text):
+        return  # nothing to run, or run in a copy of the package (test_extending.py)
     # in an empty folder: a page that writes files writes them there
     proc = run_page(page, blocks, tmp_path)
     assert proc.returncode == 0, f"{page}:\n{proc.stderr[-4000:]}"
