@@ -9,8 +9,12 @@ from __future__ import annotations
 
 import argparse
 import sys
+from typing import TYPE_CHECKING
 
 from . import _reproduce, _sweep
+
+if TYPE_CHECKING:  # pragma: no cover - for the annotations only
+    from collections.abc import Sequence
 
 #: The subcommands' modules, in the order ``--help`` lists them.
 COMMANDS = [_reproduce, _sweep]
@@ -18,7 +22,7 @@ COMMANDS = [_reproduce, _sweep]
 __all__ = ["main", "build_parser", "COMMANDS"]
 
 
-def build_parser():
+def build_parser() -> argparse.ArgumentParser:
     """The argument parser with every subcommand of :mod:`hysteresis_ftc.cli`."""
     parser = argparse.ArgumentParser(
         prog="hysteresis-ftc",
@@ -29,7 +33,7 @@ def build_parser():
     return parser
 
 
-def main(argv=None):
+def main(argv: Sequence[str] | None = None) -> int:
     """Entry point of the ``hysteresis-ftc`` script.
 
     Returns the exit status: 0 on success, 1 when a run failed, 2 for a

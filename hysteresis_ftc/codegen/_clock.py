@@ -14,6 +14,10 @@ each segment.
 from __future__ import annotations
 
 import time
+from typing import TYPE_CHECKING
+
+if TYPE_CHECKING:  # pragma: no cover - for the annotations only
+    from collections.abc import Callable
 
 __all__ = ["CLOCK", "now", "monotonic_for"]
 
@@ -21,9 +25,9 @@ __all__ = ["CLOCK", "now", "monotonic_for"]
 CLOCK = getattr(time, "CLOCK_MONOTONIC", None) if hasattr(time, "clock_gettime") else None
 
 
-def now():
+def now() -> float:
     """The time in seconds on the clock compiled code reads."""
-    return time.clock_gettime(CLOCK)
+    return time.clock_gettime(CLOCK)  # type: ignore[arg-type]  # CLOCK is None only where clock_gettime is missing
 
 
 def _intrinsic():
@@ -54,7 +58,7 @@ def _intrinsic():
     return monotonic
 
 
-def monotonic_for(backend):
+def monotonic_for(backend: str) -> Callable[[int], float]:
     """``monotonic(clock_id)`` for the generated module run by ``backend``."""
     if backend == "numba":
         return _intrinsic()

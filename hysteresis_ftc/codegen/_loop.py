@@ -24,7 +24,7 @@ computed once here. Two back ends then evaluate the pass:
 from __future__ import annotations
 
 import warnings
-from typing import Any
+from typing import TYPE_CHECKING, Any
 
 import control as ct
 import numpy as np
@@ -32,6 +32,9 @@ import numpy as np
 from ..declare import attach, block_info, fail, kernel_of
 from . import _python as _codegen
 from ._fragments import connection, output_rows
+
+if TYPE_CHECKING:  # pragma: no cover - for the annotations only
+    from collections.abc import Sequence
 
 __all__ = ["compile_loop", "CompiledLoop", "AlgebraicLoopError", "BACKENDS",
            "first_nonfinite"]
@@ -84,7 +87,7 @@ class CompiledLoop:
         The indices of the memory blocks' states.
     """
 
-    def __init__(self, loop, backend="auto"):
+    def __init__(self, loop: ct.InterconnectedSystem, backend: str = "auto") -> None:
         if backend not in BACKENDS:
             fail("compile_loop", "backend", f"one of {list(BACKENDS)}", backend)
         if not isinstance(loop, ct.InterconnectedSystem):
@@ -116,7 +119,7 @@ class CompiledLoop:
             return
 
         producer = {}
-        nodes = []
+        nodes: list[tuple[int, int]] = []
         for b, (s, k) in enumerate(zip(subs, self.kernels)):
             covered = sorted(o for st in k.stages for o in st.outputs)
             if covered != list(range(s.noutputs)):
@@ -410,7 +413,8 @@ def _structure_key(loop, kernels):
     return key
 
 
-def compile_loop(loop, *, backend="auto"):
+def compile_loop(loop: ct.InterconnectedSystem, *,
+                 backend: str = "auto") -> ct.NonlinearIOSystem:
     """Compile an interconnected closed loop into a single fast system.
 
     The result has the same (no) inputs, outputs, states and signal names as
@@ -474,7 +478,8 @@ def compile_loop(loop, *, backend="auto"):
     return sys
 
 
-def first_nonfinite(plan, t, x):
+def first_nonfinite(plan: CompiledLoop, t: float, x: Sequence[float] | np.ndarray,
+                    ) -> tuple[str, str, Exception | None] | None:
     """Where the loop's evaluation at ``(t, x)`` first raises or turns non-finite.
 
     Evaluates the blocks' stages one at a time in the plan's order (their
@@ -519,7 +524,7 @@ def first_nonfinite(plan, t, x):
             continue
         xs = tuple(xl[plan.x_off[b]:plan.x_off[b + 1]])
         try:
-            dx = [float(v) for v in k.update(t, xs, ins(b))]
+            dx = [float(v) for v in k.update(t, xs, ins(b))]  # type: ignore[operator]  # Kernel.update: object
         except Exception as exc:  # noqa: BLE001
             return s.name, f"d/dt {', '.join(s.state_labels)}", exc
         for label, v in zip(s.state_labels, dx):

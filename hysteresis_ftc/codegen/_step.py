@@ -19,6 +19,7 @@ import hashlib
 import keyword
 import re
 from dataclasses import dataclass
+from typing import TYPE_CHECKING
 
 import numpy as np
 import sympy as sp
@@ -26,6 +27,9 @@ import sympy as sp
 from ..declare import block_info, check_real, fail
 from ..errors import ParameterError, parameter_error
 from ._fragments import block_lines
+
+if TYPE_CHECKING:  # pragma: no cover - for the annotations only
+    import control as ct
 
 __all__ = ["DigitalStep", "Quantity", "Assignment", "digital_step", "identifier",
            "NotExportableError", "REFERENCES", "RESERVED", "DERIVED"]
@@ -304,7 +308,8 @@ def _symbolic(block, kernel, role):
     return sym
 
 
-def digital_step(loop, *, Ts: float, reference: str = "expression") -> DigitalStep:
+def digital_step(loop: ct.InterconnectedSystem, *, Ts: float,
+                 reference: str = "expression") -> DigitalStep:
     """The digital controller of ``loop`` at period ``Ts``, as a :class:`DigitalStep`.
 
     Parameters

@@ -2,9 +2,14 @@
 
 from __future__ import annotations
 
+from typing import TYPE_CHECKING
+
 import sympy as sp
 
 from ...declare import Constraint, Law, Param, check_name, factory
+
+if TYPE_CHECKING:  # pragma: no cover - for the annotations only
+    import control as ct
 
 __all__ = ["backlash_like_actuator", "LAW", "EXAMPLE"]
 
@@ -39,7 +44,8 @@ EXAMPLE = dict(alpha=1.0, c=3.1635, B1=0.345)
 
 
 @factory(LAW.params, before=[("name", "str", "Block name used in the interconnection.")])
-def backlash_like_actuator(*, name="actuator", alpha, c, B1, v0=0.0):
+def backlash_like_actuator(*, name: str = "actuator", alpha: float, c: float, B1: float,
+                           v0: float = 0.0) -> ct.NonlinearIOSystem:
     """Backlash-like hysteretic actuator of Su, Stepanenko, Svoboda and Leung.
 
     .. math::

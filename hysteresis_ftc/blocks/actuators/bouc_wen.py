@@ -2,9 +2,14 @@
 
 from __future__ import annotations
 
+from typing import TYPE_CHECKING
+
 import sympy as sp
 
 from ...declare import Constraint, Law, Param, check_name, factory
+
+if TYPE_CHECKING:  # pragma: no cover - for the annotations only
+    import control as ct
 
 __all__ = ["bouc_wen_actuator", "LAW"]
 
@@ -53,8 +58,9 @@ LAW = Law(
 
 
 @factory(LAW.params, before=[("name", "str", "Block name used in the interconnection.")])
-def bouc_wen_actuator(*, name="actuator", mu1=1.0, mu2=1.0, chi1=1.0, chi2=0.0, L=1.0,
-                      zeta0=0.0):
+def bouc_wen_actuator(*, name: str = "actuator", mu1: float = 1.0, mu2: float = 1.0,
+                      chi1: float = 1.0, chi2: float = 0.0, L: float = 1.0,
+                      zeta0: float = 0.0) -> ct.NonlinearIOSystem:
     """Bouc-Wen hysteretic actuator, equation (2).
 
     .. math::
