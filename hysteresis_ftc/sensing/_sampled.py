@@ -5,6 +5,7 @@ from __future__ import annotations
 import copy
 import math
 import time
+from typing import TYPE_CHECKING, Any
 
 import control as ct
 import numpy as np
@@ -20,6 +21,11 @@ from ..simulation import (
 from ._discrete import signal_names
 from ._noise import check_levels, measure
 from ._process import actuated_plant, flat_process, loop_blocks, memory_projection
+
+if TYPE_CHECKING:  # pragma: no cover - for the annotations only
+    from collections.abc import Mapping, Sequence
+
+    from ..codegen import CExport
 
 __all__ = ["simulate_sampled"]
 
@@ -63,11 +69,17 @@ def _check_block(name, block, Ts, model):
     return info
 
 
-def simulate_sampled(loop, t_final, *, Ts, noise_std=0.0, quantization=0.0,
-                     delay=False, seed=None, estimator=None, monitor=None,
-                     initial=None, method="RK45", rtol=1e-5, atol=1e-8,
-                     state_bound=1e8, timeout=300.0, fast=True, resume=None,
-                     computer=None):
+def simulate_sampled(loop: ct.InterconnectedSystem, t_final: float, *, Ts: float,
+                     noise_std: float | Sequence[float] | Mapping[str, float] = 0.0,
+                     quantization: float | Sequence[float] | Mapping[str, float] = 0.0,
+                     delay: bool = False, seed: int | None = None,
+                     estimator: ct.NonlinearIOSystem | None = None,
+                     monitor: ct.NonlinearIOSystem | None = None,
+                     initial: dict[str, Any] | None = None, method: str = "RK45",
+                     rtol: float = 1e-5, atol: float = 1e-8, state_bound: float = 1e8,
+                     timeout: float | None = 300.0, fast: bool = True,
+                     resume: ct.TimeResponseData | None = None,
+                     computer: CExport | None = None) -> ct.TimeResponseData:
     """Simulate ``loop`` with its controller run digitally at period ``Ts``.
 
     The continuous part -- the loop's own plant, lag, actuator (of any

@@ -13,9 +13,13 @@ frequency, filtered by whatever lag the actuators have.
 from __future__ import annotations
 
 import math
+from typing import TYPE_CHECKING, Any
 
 import numpy as np
 from scipy.integrate import DenseOutput, OdeSolver
+
+if TYPE_CHECKING:  # pragma: no cover - for the annotations only
+    from collections.abc import Callable, Sequence
 
 __all__ = ["FixedStepRK4"]
 
@@ -40,8 +44,10 @@ class FixedStepRK4(OdeSolver):
         signature ``solve_ivp`` calls with, and unused.
     """
 
-    def __init__(self, fun, t0, y0, t_bound, max_step=None, vectorized=False,
-                 **extraneous):
+    def __init__(self, fun: Callable[[float, np.ndarray], np.ndarray], t0: float,
+                 y0: Sequence[float] | np.ndarray, t_bound: float,
+                 max_step: float | None = None, vectorized: bool = False,
+                 **extraneous: Any) -> None:
         super().__init__(fun, t0, y0, t_bound, vectorized)
         if max_step is None or not (isinstance(max_step, (int, float))
                                     and math.isfinite(max_step) and max_step > 0):

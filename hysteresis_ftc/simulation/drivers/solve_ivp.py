@@ -11,6 +11,8 @@ integrates the interconnection itself, as python-control evaluates it.
 
 from __future__ import annotations
 
+from typing import TYPE_CHECKING, Any
+
 import control as ct
 import numpy as np
 import scipy.integrate
@@ -18,6 +20,12 @@ import scipy.integrate
 from .._rk4 import FixedStepRK4
 from .._run import Outcome
 from ._base import Driver
+
+if TYPE_CHECKING:  # pragma: no cover - for the annotations only
+    from collections.abc import Callable
+
+    from .._memory import MemoryTrack
+    from .._run import Run, StepChecks
 
 __all__ = ["SolveIvpDriver", "guarded_solver", "SOLVERS", "SCIPY_METHODS"]
 
@@ -82,7 +90,9 @@ def _capture(fun, watch):
     return checked
 
 
-def guarded_solver(method, rhs, watch, checks, recorder=None, memory=None):
+def guarded_solver(method: str, rhs: Callable[[float, np.ndarray], np.ndarray] | None,
+                   watch: _Watch, checks: StepChecks, recorder: _Recorder | None = None,
+                   memory: MemoryTrack | None = None) -> type[scipy.integrate.OdeSolver]:
     """A ``solve_ivp`` method class: ``method`` with the run's guards.
 
     After every accepted step it calls ``checks`` (a
@@ -100,7 +110,7 @@ def guarded_solver(method, rhs, watch, checks, recorder=None, memory=None):
     extrema. The right-hand side that raises leaves its arguments in
     ``watch.bad``; ``watch.y`` is the last accepted (solver) state.
     """
-    base = SOLVERS[method]
+    base: Any = SOLVERS[method]  # a class mypy cannot take as a base otherwise
 
     class Guarded(base):
         def __init__(self, fun, t0, y0, t_bound, **options):
@@ -155,12 +165,12 @@ class SolveIvpDriver(Driver):
     methods = tuple(SOLVERS)
     default_method = "LSODA"
 
-    def __init__(self, run):
+    def __init__(self, run: Run) -> None:
         super().__init__(run)
         plan, memory, system = run.plan, run.memory, run.system
         method = run.method or self.default_method
         self.watch, self.recorder = _Watch(), _Recorder()
-        kwargs = dict(rtol=run.rtol, atol=run.atol)
+        kwargs: dict[str, Any] = dict(rtol=run.rtol, atol=run.atol)
         if plan is not None:
             labels = list(system.state_labels)
             self.target = ct.nlsys(_unused_update, None, inputs=0, name=system.name,
@@ -183,7 +193,8 @@ class SolveIvpDriver(Driver):
         """Whether the solver was given the loop's Jacobian."""
         return "jac" in self.kwargs
 
-    def segment(self, t0, t1, times, y0, keep):
+    def segment(self, t0: float, t1: float, times: np.ndarray, y0: np.ndarray,
+                keep: np.ndarray) -> Outcome:
         run, watch, recorder = self.run, self.watch, self.recorder
         memory, plan = run.memory, run.plan
         watch.t, watch.y = t0, np.array(y0, dtype=float)
