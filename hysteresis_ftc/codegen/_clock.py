@@ -27,7 +27,8 @@ CLOCK = getattr(time, "CLOCK_MONOTONIC", None) if hasattr(time, "clock_gettime")
 
 def now() -> float:
     """The time in seconds on the clock compiled code reads."""
-    return time.clock_gettime(CLOCK)  # type: ignore[arg-type]  # CLOCK is None only where clock_gettime is missing
+    # CLOCK is None only on a platform without clock_gettime (or CLOCK_MONOTONIC)
+    return time.clock_gettime(CLOCK)  # type: ignore[arg-type]
 
 
 def _intrinsic():

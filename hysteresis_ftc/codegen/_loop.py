@@ -524,7 +524,8 @@ def first_nonfinite(plan: CompiledLoop, t: float, x: Sequence[float] | np.ndarra
             continue
         xs = tuple(xl[plan.x_off[b]:plan.x_off[b + 1]])
         try:
-            dx = [float(v) for v in k.update(t, xs, ins(b))]  # type: ignore[operator]  # Kernel.update: object
+            # Kernel.update is declared an object (a callable, or None without states)
+            dx = [float(v) for v in k.update(t, xs, ins(b))]  # type: ignore[operator]
         except Exception as exc:  # noqa: BLE001
             return s.name, f"d/dt {', '.join(s.state_labels)}", exc
         for label, v in zip(s.state_labels, dx):
