@@ -8,18 +8,25 @@ from __future__ import annotations
 
 import copy
 from pathlib import Path
+from typing import TYPE_CHECKING, Any
+
+if TYPE_CHECKING:  # pragma: no cover - for the annotations only
+    from collections.abc import Mapping
+    from os import PathLike
+
+    from ..sweep import StudyResult
 
 __all__ = ["names", "describe", "spec_path", "load_builtin", "run_builtin"]
 
 SPECS = Path(__file__).with_name("specs")
 
 
-def names():
+def names() -> list[str]:
     """The names of the built-in studies, sorted."""
     return sorted(p.stem for p in SPECS.glob("*.toml"))
 
 
-def describe():
+def describe() -> dict[str, str]:
     """``{name: description}`` of every built-in study, from its file."""
     import tomllib
 
@@ -27,7 +34,7 @@ def describe():
             for name in names()}
 
 
-def spec_path(name):
+def spec_path(name: str) -> Path:
     """Path of the built-in study file ``specs/<name>.toml``."""
     path = SPECS / f"{name}.toml" if isinstance(name, str) else None
     if path is None or "/" in name or not path.exists():
@@ -37,8 +44,10 @@ def spec_path(name):
     return path
 
 
-def load_builtin(name, *, t_final=None, n_points=None, parameters=None, design=None,
-                 loop_set=None):
+def load_builtin(name: str, *, t_final: float | None = None, n_points: int | None = None,
+                 parameters: Mapping[str, Any] | None = None,
+                 design: Mapping[str, Any] | None = None,
+                 loop_set: Mapping[str, Any] | None = None) -> tuple[dict[str, Any], str]:
     """The parsed spec of a built-in study, with some entries replaced.
 
     ``t_final`` and ``n_points`` replace the horizon and grid (short ones
@@ -63,8 +72,10 @@ def load_builtin(name, *, t_final=None, n_points=None, parameters=None, design=N
     return parse_spec(spec, source), source
 
 
-def run_builtin(name, out=None, *, engine="joblib", workers=None, scheduler=None,
-                progress=True, **overrides):
+def run_builtin(name: str, out: str | PathLike[str] | None = None, *,
+                engine: str | Any = "joblib", workers: int | None = None,
+                scheduler: str | Any | None = None, progress: bool = True,
+                **overrides: Any) -> StudyResult:
     """Run a built-in study file (see :func:`load_builtin` for ``overrides``)."""
     from ..sweep import load_study, run_study
 

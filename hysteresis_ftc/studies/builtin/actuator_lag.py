@@ -18,13 +18,22 @@ the whole horizon (the layer's effect on ``y`` is ``O(tau)``).
 
 from __future__ import annotations
 
-from typing import Any
+from typing import TYPE_CHECKING, Any
 
 import numpy as np
 
 from ...simulation import simulate
 from ..sweep import plot_sweep
 from ._registry import run_builtin
+
+if TYPE_CHECKING:  # pragma: no cover - for the annotations only
+    from collections.abc import Mapping
+    from os import PathLike
+
+    import control as ct
+    from matplotlib.axes import Axes
+
+    from ..sweep import StudyResult
 
 __all__ = ["run", "plot", "deviation_from_exact", "convergence_order"]
 
@@ -44,7 +53,8 @@ def _exact(response):
     return _EXACT[key]
 
 
-def deviation_from_exact(response, params):
+def deviation_from_exact(response: ct.TimeResponseData,
+                         params: Mapping[str, Any]) -> dict[str, float]:
     """``dev_y = max |y - y_exact|`` and ``dev_u = max_j max_(t >= 10 tau) |u_j - u_j,exact|``.
 
     ``y_exact``, ``u_exact`` come from the same loop with ``lag.tau = None``
@@ -68,7 +78,7 @@ deviation_from_exact.labels = {  # type: ignore[attr-defined]  # read by metric_
 }
 
 
-def convergence_order(result, metric="dev_y", smallest=3):
+def convergence_order(result: StudyResult, metric: str = "dev_y", smallest: int = 3) -> float:
     """Slope of ``log metric`` against ``log tau`` over the ``smallest`` values of tau."""
     t = result.table[result.table["status"] == "ok"].sort_values("lag.tau")
     t = t[np.isfinite(t[metric]) & (t[metric] > 0)].head(smallest)
@@ -77,7 +87,9 @@ def convergence_order(result, metric="dev_y", smallest=3):
     return float(np.polyfit(np.log(t["lag.tau"]), np.log(t[metric]), 1)[0])
 
 
-def run(out=None, *, engine="joblib", workers=None, progress=True, **overrides):
+def run(out: str | PathLike[str] | None = None, *, engine: str | Any = "joblib",
+        workers: int | None = None, progress: bool = True,
+        **overrides: Any) -> StudyResult:
     """Run the study; returns a :class:`~hysteresis_ftc.studies.sweep.StudyResult`.
 
     Parameters as in :func:`hysteresis_ftc.studies.builtin.adaptation_gain.run`.
@@ -86,7 +98,7 @@ def run(out=None, *, engine="joblib", workers=None, progress=True, **overrides):
                        **overrides)
 
 
-def plot(result, ax=None):
+def plot(result: StudyResult, ax: Axes | None = None) -> Axes:
     """Deviation from the exact loop against ``tau`` (log-log), slope-1 guide."""
     ax = plot_sweep(result, "dev_y", "lag.tau", ax=ax, label=r"max $|y - y_{exact}|$",
                     logy=True)

@@ -18,18 +18,30 @@ so a reader sees whether the floor is the estimation error and nothing else.
 
 from __future__ import annotations
 
+from typing import TYPE_CHECKING, Any
+
 import numpy as np
 
 from ...systems import paper as _paper
 from ..sweep import plot_sweep
 from ._registry import run_builtin
 
+if TYPE_CHECKING:  # pragma: no cover - for the annotations only
+    from os import PathLike
+
+    from matplotlib.axes import Axes
+    from numpy.typing import ArrayLike
+
+    from ..sweep import StudyResult
+
 __all__ = ["run", "plot", "predicted_floor"]
 
 NAME = "adaptation_gain"
 
 
-def run(out=None, *, engine="joblib", workers=None, progress=True, **overrides):
+def run(out: str | PathLike[str] | None = None, *, engine: str | Any = "joblib",
+        workers: int | None = None, progress: bool = True,
+        **overrides: Any) -> StudyResult:
     """Run the study; returns a :class:`~hysteresis_ftc.studies.sweep.StudyResult`.
 
     Parameters
@@ -47,7 +59,7 @@ def run(out=None, *, engine="joblib", workers=None, progress=True, **overrides):
                        **overrides)
 
 
-def predicted_floor(a_hat_final):
+def predicted_floor(a_hat_final: ArrayLike) -> np.ndarray:
     r"""The floor :math:`(\theta - \hat a) \max \varphi_1 / c_1` of Theory, item 4.
 
     With the paper's :math:`\theta = 2` and :math:`c_1 = 60`.
@@ -57,7 +69,7 @@ def predicted_floor(a_hat_final):
     return np.abs(theta - np.asarray(a_hat_final, dtype=float)) * 2.0 / c1
 
 
-def plot(result, ax=None):
+def plot(result: StudyResult, ax: Axes | None = None) -> Axes:
     """Error floor against ``Gamma`` (log-log), with the predicted floor."""
     ax = plot_sweep(result, "max_abs_e_final", "adaptation.Gamma", ax=ax,
                     label="max |e| over the last second", logy=True)

@@ -17,11 +17,18 @@ instants and values, in two stages:
 from __future__ import annotations
 
 import dataclasses
+from typing import TYPE_CHECKING, Any
 
 import numpy as np
 
 from ..sweep import plot_morris, plot_sobol
 from ._registry import load_builtin, run_builtin
+
+if TYPE_CHECKING:  # pragma: no cover - for the annotations only
+    from collections.abc import Sequence
+    from os import PathLike
+
+    from matplotlib.axes import Axes
 
 __all__ = ["run", "plot", "Result"]
 
@@ -44,8 +51,10 @@ class Result:
     selected: tuple
 
 
-def run(out=None, *, engine="joblib", workers=None, progress=True, top=4,
-        metric="max_abs_e_final", sobol_n=None, **overrides):
+def run(out: str | PathLike[str] | None = None, *, engine: str | Any = "joblib",
+        workers: int | None = None, progress: bool = True, top: int = 4,
+        metric: str = "max_abs_e_final", sobol_n: int | None = None,
+        **overrides: Any) -> Result:
     """Run Morris, then Sobol on the ``top`` parameters by ``mu*`` of ``metric``.
 
     Parameters
@@ -88,7 +97,8 @@ def run(out=None, *, engine="joblib", workers=None, progress=True, top=4,
     return Result(morris, sobol, selected)
 
 
-def plot(result, ax=None):
+def plot(result: Result,
+         ax: Sequence[Axes] | None = None) -> Sequence[Axes] | np.ndarray:
     """Morris ``mu*``-``sigma`` and Sobol bars side by side.
 
     ``ax`` is a sequence of two Axes (new figure when omitted). Returns them.

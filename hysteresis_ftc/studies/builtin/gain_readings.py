@@ -21,17 +21,28 @@ sequence.
 from __future__ import annotations
 
 import re
+from typing import TYPE_CHECKING, Any
 
 import numpy as np
 
 from ._registry import run_builtin
+
+if TYPE_CHECKING:  # pragma: no cover - for the annotations only
+    from collections.abc import Mapping
+    from os import PathLike
+
+    import control as ct
+    from matplotlib.axes import Axes
+
+    from ..sweep import StudyResult
 
 __all__ = ["run", "plot", "error_envelope"]
 
 NAME = "gain_readings"
 
 
-def error_envelope(response, params):
+def error_envelope(response: ct.TimeResponseData,
+                   params: Mapping[str, Any]) -> dict[str, float]:
     """``max |e|`` over the windows ending at ``T/5``, ``T/2`` and ``T``.
 
     Each window is ``min(1, T/10)`` long; keys ``max_abs_e_t<time>``
@@ -56,7 +67,9 @@ def _envelope_label(name):
 error_envelope.labels = _envelope_label  # type: ignore[attr-defined]  # read by metric_label
 
 
-def run(out=None, *, engine="joblib", workers=None, progress=True, **overrides):
+def run(out: str | PathLike[str] | None = None, *, engine: str | Any = "joblib",
+        workers: int | None = None, progress: bool = True,
+        **overrides: Any) -> StudyResult:
     """Run the study; returns a :class:`~hysteresis_ftc.studies.sweep.StudyResult`.
 
     Parameters as in :func:`hysteresis_ftc.studies.builtin.adaptation_gain.run`.
@@ -65,7 +78,7 @@ def run(out=None, *, engine="joblib", workers=None, progress=True, **overrides):
                        **overrides)
 
 
-def plot(result, ax=None):
+def plot(result: StudyResult, ax: Axes | None = None) -> Axes:
     """The error envelope over time for each case and reading; failed runs marked.
 
     Each curve is ``max |e|`` over the windows of :func:`error_envelope`

@@ -22,15 +22,28 @@ peak and total variation of the actuator outputs ``u`` and the commands
 
 from __future__ import annotations
 
+from typing import TYPE_CHECKING, Any
+
 from ._panels import heatmap_panels
 from ._registry import run_builtin
+
+if TYPE_CHECKING:  # pragma: no cover - for the annotations only
+    from collections.abc import Sequence
+    from os import PathLike
+
+    import numpy as np
+    from matplotlib.axes import Axes
+
+    from ..sweep import StudyResult
 
 __all__ = ["run", "plot"]
 
 NAME = "hysteresis_models"
 
 
-def run(out=None, *, engine="joblib", workers=None, progress=True, **overrides):
+def run(out: str | PathLike[str] | None = None, *, engine: str | Any = "joblib",
+        workers: int | None = None, progress: bool = True,
+        **overrides: Any) -> StudyResult:
     """Run the study; returns a :class:`~hysteresis_ftc.studies.sweep.StudyResult`.
 
     Parameters as in :func:`hysteresis_ftc.studies.builtin.adaptation_gain.run`.
@@ -39,7 +52,7 @@ def run(out=None, *, engine="joblib", workers=None, progress=True, **overrides):
                        **overrides)
 
 
-def plot(result, ax=None):
+def plot(result: StudyResult, ax: Sequence[Axes] | None = None) -> np.ndarray:
     """Error floor and actuator effort, models against failure patterns.
 
     Parameters
