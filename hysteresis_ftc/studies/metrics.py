@@ -4,20 +4,28 @@ from __future__ import annotations
 
 import math
 import re
+from typing import TYPE_CHECKING, Any
 
 import numpy as np
+
+if TYPE_CHECKING:  # pragma: no cover - for the annotations only
+    from collections.abc import Callable, Mapping, Sequence
+
+    import control as ct
+    from numpy.typing import ArrayLike
 
 __all__ = ["paper_metrics", "total_variation", "chattering", "integral_squared_error",
            "max_error_final", "recovery_time", "study_metrics", "metric_label"]
 
 
-def total_variation(signal):
+def total_variation(signal: ArrayLike) -> float:
     """``sum |s[k+1] - s[k]|``: a chattering measure of a sampled signal."""
     s = np.asarray(signal, dtype=float)
     return float(np.sum(np.abs(np.diff(s))))
 
 
-def chattering(signal, time, *, start=1.0, threshold=1e-3):
+def chattering(signal: ArrayLike, time: ArrayLike, *, start: float = 1.0,
+               threshold: float = 1e-3) -> float:
     """Reversals per second of a signal, counting only swings above a threshold.
 
     A reversal is a turn of the signal (a sign change of its rate) after which
@@ -68,7 +76,8 @@ def _labels(response, base):
     return [lab for lab in response.output_labels if lab.startswith(base + "[")]
 
 
-def paper_metrics(response, *, window=1.0):
+def paper_metrics(response: ct.TimeResponseData, *,
+                  window: float = 1.0) -> dict[str, float | list[float]]:
     """The metrics that ``hysteresis-ftc reproduce`` writes for one case.
 
     Parameters
@@ -92,7 +101,9 @@ def paper_metrics(response, *, window=1.0):
     e = np.asarray(out["e"])
     last = t >= t[-1] - window
     duration = t[-1] - t[0]
-    e2 = np.trapezoid(e**2, t) if hasattr(np, "trapezoid") else np.trapz(e**2, t)
+    # np.trapz is numpy 1 (the stubs read are numpy 2's)
+    e2 = (np.trapezoid(e**2, t) if hasattr(np, "trapezoid")
+          else np.trapz(e**2, t))  # type: ignore[attr-defined]
     us = _labels(response, "u")
     return {
         "max_abs_e_last_1s": float(np.max(np.abs(e[last]))),
@@ -112,21 +123,22 @@ def _trapezoid(y, t):
     return float(np.trapezoid(y, t) if hasattr(np, "trapezoid") else np.trapz(y, t))
 
 
-def integral_squared_error(response):
+def integral_squared_error(response: ct.TimeResponseData) -> float:
     r""":math:`\int_0^T e(t)^2\,dt` by the trapezoidal rule on the output grid."""
     t = np.asarray(response.time)
     e = np.asarray(response.outputs["e"])
     return _trapezoid(e**2, t)
 
 
-def max_error_final(response, *, window=1.0):
+def max_error_final(response: ct.TimeResponseData, *, window: float = 1.0) -> float:
     r""":math:`\max |e(t)|` over the final ``window`` seconds of the horizon."""
     t = np.asarray(response.time)
     e = np.asarray(response.outputs["e"])
     return float(np.max(np.abs(e[t >= t[-1] - window])))
 
 
-def recovery_time(response, at, *, tol=0.05, until=None):
+def recovery_time(response: ct.TimeResponseData, at: float, *, tol: float = 0.05,
+                  until: float | None = None) -> float:
     """Time from a failure at ``at`` until ``|e|`` stays within ``tol``.
 
     Parameters
@@ -164,7 +176,9 @@ def recovery_time(response, at, *, tol=0.05, until=None):
     return float(ts[last + 1] - at)
 
 
-def study_metrics(response, *, window=1.0, failure_times=None, recovery_tol=0.05):
+def study_metrics(response: ct.TimeResponseData, *, window: float = 1.0,
+                  failure_times: Mapping[int, float] | None = None,
+                  recovery_tol: float = 0.05) -> dict[str, float]:
     """The standard metrics of a parameter study, as flat scalars.
 
     Parameters
@@ -222,7 +236,7 @@ def study_metrics(response, *, window=1.0, failure_times=None, recovery_tol=0.05
 _INDEXED = re.compile(r"^(?P<base>[A-Za-z_]+?)\[(?P<i>\d+)\]$")
 
 
-def metric_label(name, functions=()):
+def metric_label(name: str, functions: Sequence[Callable[..., Any]] = ()) -> str:
     """A readable label, with its unit where it has one, of a metric column.
 
     Knows the columns of :func:`study_metrics` (``ise``, ``rms_e``,

@@ -9,6 +9,7 @@ import numbers
 import os
 import time
 from pathlib import Path
+from typing import TYPE_CHECKING, Any
 
 import numpy as np
 
@@ -18,11 +19,20 @@ from ..systems import paper as _paper
 from ._files import write_atomic
 from .metrics import paper_metrics
 
+if TYPE_CHECKING:  # pragma: no cover - for the annotations only
+    from collections.abc import Callable, Iterable, Sequence
+
+    import control as ct
+    from matplotlib.axes import Axes
+    from matplotlib.figure import Figure
+
+    from ..gains import HighGain
+
 __all__ = ["run_case", "plot_case", "failure_label", "solver_options", "reproduce",
            "write_json_atomic"]
 
 
-def solver_options():
+def solver_options() -> dict[str, Any]:
     """The solver options :func:`run_case` simulates with: the simulator's defaults.
 
     Returns
@@ -38,7 +48,8 @@ def solver_options():
                                              "max_steps", "driver")}
 
 
-def run_case(case, gain="bounded", t_final=10.0, n_points=2001, **overrides):
+def run_case(case: int, gain: str | HighGain = "bounded", t_final: float = 10.0,
+             n_points: int = 2001, **overrides: Any) -> ct.TimeResponseData:
     """Simulate Case 1, 2 or 3 with the parameters of (26) (see :ref:`paper-values`).
 
     Parameters
@@ -86,9 +97,9 @@ def run_case(case, gain="bounded", t_final=10.0, n_points=2001, **overrides):
     n_points = check_int("run_case", "n_points", n_points, low=2)
     loop = _paper.closed_loop_case(case, gain=gain, **overrides)
     gain_name = gain if isinstance(gain, str) else gain.name
-    params = dict(case=case, gain=gain_name, t_final=t_final, n_points=n_points,
-                  solver=solver_options(),
-                  **{k: repr(v) for k, v in overrides.items()})
+    params: dict[str, Any] = dict(case=case, gain=gain_name, t_final=t_final,
+                                  n_points=n_points, solver=solver_options(),
+                                  **{k: repr(v) for k, v in overrides.items()})
     start = time.perf_counter()
     try:
         response = simulate(loop, t_final, n_points=n_points)
@@ -108,7 +119,7 @@ def run_case(case, gain="bounded", t_final=10.0, n_points=2001, **overrides):
 STEADY_AFTER = 0.05
 
 
-def failure_label(failure, actuator):
+def failure_label(failure: object, actuator: int) -> str:
     """A short label of what ``failure`` does to actuator ``actuator`` (1-based).
 
     ``"u2 stuck at 40"``, ``"u1 floating"`` (stuck at 0), ``"u1 at 40 %"``
@@ -239,7 +250,9 @@ def _legend_outside(ax):
               fontsize=9)
 
 
-def plot_case(response, axes=None, *, loop=None, steady_after=None):
+def plot_case(response: ct.TimeResponseData, axes: Sequence[Axes] | np.ndarray | None = None,
+              *, loop: ct.InterconnectedSystem | None = None,
+              steady_after: float | None = None) -> list[Figure]:
     """Draw the paper's figure pair for one case, failures marked.
 
     The first figure holds the output ``y``, the reference ``y_r`` and the
@@ -342,7 +355,7 @@ def plot_case(response, axes=None, *, loop=None, steady_after=None):
     return figs
 
 
-def write_json_atomic(path, data):
+def write_json_atomic(path: str | os.PathLike[str], data: Any) -> None:
     """Write ``data`` as JSON so that an interrupted write leaves no corrupt file."""
     write_atomic(path, json.dumps(data, indent=2, sort_keys=True) + "\n")
 
@@ -364,8 +377,9 @@ def _package_version():
     return __version__
 
 
-def reproduce(out_dir, cases=(1, 2, 3), gain="bounded", t_final=10.0,
-              n_points=2001, log=print):
+def reproduce(out_dir: str | os.PathLike[str], cases: Iterable[int] = (1, 2, 3),
+              gain: str | HighGain = "bounded", t_final: float = 10.0, n_points: int = 2001,
+              log: Callable[[str], object] | None = print) -> dict[str, Any]:
     """Run the paper's cases and write ``fig1.png .. fig6.png`` and ``metrics.json``.
 
     Case ``k`` gives ``fig(2k-1).png`` (output, reference, error) and
@@ -402,7 +416,7 @@ def reproduce(out_dir, cases=(1, 2, 3), gain="bounded", t_final=10.0,
         solver = solver_options()
         try:
             response = run_case(case, gain=gain, t_final=t_final, n_points=n_points)
-            entry = dict(paper_metrics(response), status="ok", message="")
+            entry: dict[str, Any] = dict(paper_metrics(response), status="ok", message="")
             solver = response.params["solver"]
         except SimulationError as exc:
             response = exc.response
