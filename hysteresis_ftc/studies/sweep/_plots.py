@@ -14,10 +14,20 @@ import importlib
 import math
 import re
 import textwrap
+from typing import TYPE_CHECKING
 
 import numpy as np
 
 from ..metrics import metric_label
+
+if TYPE_CHECKING:  # pragma: no cover - for the annotations only
+    from collections.abc import Sequence
+
+    import pandas as pd
+    from matplotlib.axes import Axes
+    from matplotlib.figure import Figure
+
+    from ._results import StudyResult
 
 __all__ = ["plot_sweep", "plot_sobol", "plot_morris", "plot_heatmap", "plot_local",
            "plot_result", "plot_study", "parameter_label"]
@@ -49,7 +59,7 @@ def _symbol(name):
     return f"{head}_{{{sub}}}" if sub else head
 
 
-def parameter_label(name):
+def parameter_label(name: str) -> str:
     """A readable label of a study parameter, with its unit where it has one.
 
     ``"lag.tau"`` -> ``"lag time constant $\\tau$ [s]"``,
@@ -114,8 +124,9 @@ def _logscale(values):
     return v.size > 1 and np.all(v > 0) and v.max() / v.min() >= 50
 
 
-def plot_sweep(result, metric=None, parameter=None, *, ax=None, logy=None, label=None,
-               mark_failed=True):
+def plot_sweep(result: StudyResult, metric: str | None = None, parameter: str | None = None,
+               *, ax: Axes | None = None, logy: bool | None = None, label: str | None = None,
+               mark_failed: bool = True) -> Axes:
     """Metric against a swept parameter, failed runs marked.
 
     Parameters
@@ -139,7 +150,7 @@ def plot_sweep(result, metric=None, parameter=None, *, ax=None, logy=None, label
     ax = _axes(ax)
     metric = _metric(result, metric)
     parameter = parameter or result.parameters[0]
-    t = result.table
+    t: pd.DataFrame = result.table  # StudyResult.table is declared an object
     if "group" in t and parameter in set(t["group"]):
         t = t[t["group"] == parameter]
     t = t[t[parameter].notna()]
@@ -188,13 +199,15 @@ def _indices(result, metric):
     return metric, entry
 
 
-def plot_sobol(result, metric=None, *, ax=None):
+def plot_sobol(result: StudyResult, metric: str | None = None, *,
+               ax: Axes | None = None) -> Axes:
     """First-order and total indices with their confidence intervals as bars.
 
     Works for Sobol and eFAST results (``S1``, ``ST`` and their ``_conf``).
     """
     ax = _axes(ax)
     metric, e = _indices(result, metric)
+    table: pd.DataFrame = result.table  # StudyResult.table is declared an object
     names = e["names"]
     k = np.arange(len(names))
     w = 0.38
@@ -205,13 +218,14 @@ def plot_sobol(result, metric=None, *, ax=None):
     ax.set_xlabel("parameter")
     ax.set_ylabel(f"sensitivity index of {_mlabel(result, metric)}")
     ax.set_title(_title(result, f"{result.design.upper() if result.design == 'fast' else 'Sobol'} "
-                                f"indices ({len(result.table)} runs)"), fontsize=10)
+                                f"indices ({len(table)} runs)"), fontsize=10)
     ax.legend(loc="best")
     ax.grid(True, axis="y", alpha=0.3)
     return ax
 
 
-def plot_morris(result, metric=None, *, ax=None):
+def plot_morris(result: StudyResult, metric: str | None = None, *,
+                ax: Axes | None = None) -> Axes:
     """Morris screening: ``sigma`` against ``mu*``, each parameter labelled."""
     ax = _axes(ax)
     metric, e = _indices(result, metric)
@@ -247,8 +261,9 @@ def _levels(column):
     return values
 
 
-def plot_heatmap(result, metric=None, x=None, y=None, *, ax=None, log=None,
-                 annotate=False):
+def plot_heatmap(result: StudyResult, metric: str | None = None, x: str | None = None,
+                 y: str | None = None, *, ax: Axes | None = None, log: bool | None = None,
+                 annotate: bool = False) -> Axes:
     """A grid of two parameters as a heat map; failed runs hatched and marked.
 
     A grid of more parameters is drawn over ``x`` and ``y`` (by default its
@@ -266,12 +281,12 @@ def plot_heatmap(result, metric=None, x=None, y=None, *, ax=None, log=None,
             raise ValueError("plot_heatmap needs a grid of two parameters; the study "
                              f"varies {list(result.parameters)}.")
         x, y = x or result.parameters[0], y or result.parameters[1]
-    t = result.table
+    t: pd.DataFrame = result.table  # StudyResult.table is declared an object
     xs, ys = _levels(t[x]), _levels(t[y])
     z = np.full((len(ys), len(xs)), np.nan)
     failed = np.zeros(z.shape, dtype=int)
     runs = np.zeros(z.shape, dtype=int)
-    cells = {}
+    cells: dict[tuple[int, int], list[float]] = {}
     for _, row in t.iterrows():
         i, j = ys.index(row[y]), xs.index(row[x])
         runs[i, j] += 1
@@ -283,7 +298,8 @@ def plot_heatmap(result, metric=None, x=None, y=None, *, ax=None, log=None,
         z[i, j] = np.median(values)
     finite = z[np.isfinite(z)]
     if log is None:
-        log = finite.size > 1 and np.all(finite > 0) and finite.max() / finite.min() > 100
+        log = bool(finite.size > 1 and np.all(finite > 0)
+                   and finite.max() / finite.min() > 100)
     norm = mcolors.LogNorm() if log else None
     mesh = ax.pcolormesh(np.arange(len(xs) + 1) - 0.5, np.arange(len(ys) + 1) - 0.5,
                          np.ma.masked_invalid(z), norm=norm, shading="flat")
@@ -291,7 +307,8 @@ def plot_heatmap(result, metric=None, x=None, y=None, *, ax=None, log=None,
     if annotate:
         for i, j in zip(*np.nonzero(np.isfinite(z) & (failed == 0))):
             ax.text(j, i, f"{z[i, j]:.2g}", ha="center", va="center", fontsize=7,
-                    color="black" if mesh.norm(z[i, j]) > 0.5 else "white")
+                    # the stubs type Normalize.__call__ as returning any array-like
+                    color="black" if mesh.norm(z[i, j]) > 0.5 else "white")  # type: ignore[operator]
     for i, j in zip(*np.nonzero(failed)):
         every = failed[i, j] == runs[i, j]
         ax.add_patch(Rectangle((j - 0.5, i - 0.5), 1, 1, fill=False,
@@ -311,7 +328,8 @@ def plot_heatmap(result, metric=None, x=None, y=None, *, ax=None, log=None,
     return ax
 
 
-def plot_local(result, metric=None, *, ax=None):
+def plot_local(result: StudyResult, metric: str | None = None, *,
+               ax: Axes | None = None) -> Axes:
     """Normalised local sensitivities as bars; unresolved ones hatched."""
     ax = _axes(ax)
     metric, e = _indices(result, metric)
@@ -332,7 +350,8 @@ def plot_local(result, metric=None, *, ax=None):
     return ax
 
 
-def plot_result(result, metric=None, *, ax=None):
+def plot_result(result: StudyResult, metric: str | None = None, *,
+                ax: Axes | None = None) -> Axes:
     """The plot that suits the design of ``result``."""
     d = result.design
     if d in ("sobol", "fast"):
@@ -353,7 +372,7 @@ def plot_result(result, metric=None, *, ax=None):
     return ax
 
 
-def plot_study(result, metrics=None):
+def plot_study(result: StudyResult, metrics: Sequence[str] | None = None) -> Figure:
     """Every output of a study, one panel each, on a new figure.
 
     Each panel is :func:`plot_result` of one metric; a metric whose analysis
