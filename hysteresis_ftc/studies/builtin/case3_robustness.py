@@ -30,6 +30,8 @@ if TYPE_CHECKING:  # pragma: no cover - for the annotations only
 
     from matplotlib.axes import Axes
 
+    from ..sweep import StudyResult
+
 __all__ = ["run", "plot", "Result"]
 
 
@@ -46,9 +48,9 @@ class Result:
         The parameters kept for the Sobol stage, by decreasing ``mu*``.
     """
 
-    morris: object
-    sobol: object
-    selected: tuple
+    morris: StudyResult
+    sobol: StudyResult | None
+    selected: tuple[str, ...]
 
 
 def run(out: str | PathLike[str] | None = None, *, engine: str | Any = "joblib",

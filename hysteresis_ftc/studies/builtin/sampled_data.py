@@ -52,6 +52,7 @@ from __future__ import annotations
 import math
 import time
 from dataclasses import dataclass, field
+from typing import TYPE_CHECKING, Any
 
 import numpy as np
 
@@ -59,6 +60,15 @@ from ...declare import check_int, check_real, fail
 from ...simulation import SimulationError
 from ...systems import paper as _paper
 from ..metrics import total_variation
+
+if TYPE_CHECKING:  # pragma: no cover - for the annotations only
+    from collections.abc import Callable, Mapping, Sequence
+
+    import control as ct
+    import pandas as pd
+    from matplotlib.axes import Axes
+
+    from ...failures import Failure
 
 __all__ = ["Result", "DetectionResult", "run", "plot", "run_detection",
            "plot_diagnosis", "largest_workable_period", "CONFIGURATIONS"]
@@ -93,10 +103,10 @@ class Result:
         The settings of the study.
     """
 
-    table: object
-    workable: object
-    identification: list
-    params: dict = field(default_factory=dict)
+    table: pd.DataFrame
+    workable: pd.DataFrame
+    identification: list[dict[str, Any]]
+    params: dict[str, Any] = field(default_factory=dict)
 
 
 @dataclass(frozen=True)
@@ -117,9 +127,9 @@ class DetectionResult:
     params : dict
     """
 
-    table: object
-    summary: object
-    params: dict = field(default_factory=dict)
+    table: pd.DataFrame
+    summary: pd.DataFrame
+    params: dict[str, Any] = field(default_factory=dict)
 
 
 def _check_sequence(caller, name, values, low):
@@ -185,7 +195,8 @@ def _identify(case, t_final, Ts, lag, noise, seed):
     return rows
 
 
-def largest_workable_period(table, factor=2.0, chattering_factor=10.0):
+def largest_workable_period(table: pd.DataFrame, factor: float = 2.0,
+                            chattering_factor: float = 10.0) -> pd.DataFrame:
     """Largest ``Ts`` per configuration and noise that still tracks.
 
     A period is workable when its run succeeded, its ``max_abs_e`` is at
@@ -232,10 +243,13 @@ def largest_workable_period(table, factor=2.0, chattering_factor=10.0):
     return pd.DataFrame(rows)
 
 
-def run(*, case=1, t_final=2.0, periods=(5e-4, 1e-3, 2e-3, 5e-3),
-        noise_levels=(0.0, 1e-3, 1e-2), configurations=CONFIGURATIONS, lag=1e-3,
-        settle=0.5, seed=0, identification_noise=0.0, factor=2.0, state_bound=1e4,
-        timeout=120.0, log=None):
+def run(*, case: int = 1, t_final: float = 2.0,
+        periods: Sequence[float] = (5e-4, 1e-3, 2e-3, 5e-3),
+        noise_levels: Sequence[float] = (0.0, 1e-3, 1e-2),
+        configurations: str | Sequence[str] = CONFIGURATIONS, lag: float = 1e-3,
+        settle: float = 0.5, seed: int = 0, identification_noise: float = 0.0,
+        factor: float = 2.0, state_bound: float = 1e4, timeout: float = 120.0,
+        log: Callable[[str], object] | None = None) -> Result:
     """Tracking and chattering of the sampled paper loop against ``Ts`` and noise.
 
     Parameters
@@ -357,7 +371,7 @@ def run(*, case=1, t_final=2.0, periods=(5e-4, 1e-3, 2e-3, 5e-3),
                               measured="y (estimator, diagnosis); x (state)"))
 
 
-def plot(result, ax=None):
+def plot(result: Result, ax: Axes | Sequence[Axes] | None = None) -> list[Axes]:
     """Tracking error and chattering against ``Ts``, one line per configuration and noise.
 
     Parameters
@@ -408,9 +422,12 @@ def plot(result, ax=None):
 _HORIZON = {1: 3.0, 2: 3.5, 3: 7.0}
 
 
-def run_detection(*, cases=(1, 2, 3), seeds=(0, 1, 2), noise_levels=(1e-3,), Ts=2e-3,
-                  lag=1e-3, horizon=None, split=None, detector_options=None,
-                  log=None):
+def run_detection(*, cases: Sequence[int] = (1, 2, 3), seeds: Sequence[int] = (0, 1, 2),
+                  noise_levels: Sequence[float] = (1e-3,), Ts: float = 2e-3,
+                  lag: float = 1e-3, horizon: dict[int, float] | float | None = None,
+                  split: float | None = None,
+                  detector_options: Mapping[str, Any] | None = None,
+                  log: Callable[[str], object] | None = None) -> DetectionResult:
     """Seeded Monte Carlo of the failure detector on the paper's cases.
 
     The detector (:func:`~hysteresis_ftc.sensing.failure_detector`, ``y``
@@ -470,7 +487,7 @@ def run_detection(*, cases=(1, 2, 3), seeds=(0, 1, 2), noise_levels=(1e-3,), Ts=
     if split > first:
         fail(caller, "split", f"at most the first failure or horizon, {first!r}", split)
 
-    rows = []
+    rows: list[dict[str, Any]] = []
     for noise in noise_levels:
         for seed in seeds:
             det = failure_detector(
@@ -539,7 +556,9 @@ def run_detection(*, cases=(1, 2, 3), seeds=(0, 1, 2), noise_levels=(1e-3,), Ts=
                                        detector_options=options))
 
 
-def plot_diagnosis(response, failures=None, ax=None):
+def plot_diagnosis(response: ct.TimeResponseData,
+                   failures: Sequence[Failure | None] | None = None,
+                   ax: Axes | None = None) -> Axes:
     """The detector's hypothesis probabilities over time, with its decisions.
 
     Parameters
