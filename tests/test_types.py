@@ -3,9 +3,14 @@
 The annotations of every public function and class are part of its
 contract; mypy checks that they agree with the code and with each other.
 The check is shown to fail on a module that contradicts its annotations, so
-that a clean result is not a checker that reads nothing.
+that a clean result is not a checker that reads nothing. Every public
+function and class is annotated (parameters and return), but for the
+modules of :data:`PENDING`; that check, too, is shown to fail.
 """
 
+import importlib
+import inspect
+import pkgutil
 import subprocess
 import sys
 import textwrap
@@ -38,3 +43,201 @@ def test_the_type_check_can_fail(tmp_path):
     proc = mypy("--no-error-summary", "--ignore-missing-imports", str(bad), cwd=tmp_path)
     assert proc.returncode == 1
     assert 'Argument 1 to "half" has incompatible type "str"' in proc.stdout
+
+
+# --------------------------------------------------------------------------
+# Every public function and class is annotated
+# --------------------------------------------------------------------------
+
+#: Modules (where the functions are defined, private ones among them) whose
+#: public functions are being annotated on other branches right now; each is
+#: annotated, and removed from here, when its branch lands. The list only
+#: shrinks: a module here that is already fully annotated fails the test.
+PENDING = (
+    "hysteresis_ftc.blocks.actuators.prandtl_ishlinskii",
+    "hysteresis_ftc.codegen._c",
+    "hysteresis_ftc.codegen._export",
+    "hysteresis_ftc.codegen._python",
+    "hysteresis_ftc.declare._law",
+    "hysteresis_ftc.design._backstepping",
+    "hysteresis_ftc.design._model",
+    "hysteresis_ftc.sensing._process",
+    "hysteresis_ftc.simulation._simulate",
+    "hysteresis_ftc.simulation.drivers.cvode",
+    "hysteresis_ftc.simulation.drivers.rk4",
+    "hysteresis_ftc.studies.builtin.controller_comparison",
+    "hysteresis_ftc.studies.sweep._designs",
+    "hysteresis_ftc.studies.sweep._engines",
+    "hysteresis_ftc.studies.sweep._lock",
+    "hysteresis_ftc.studies.sweep._loop",
+    "hysteresis_ftc.studies.sweep._results",
+    "hysteresis_ftc.studies.sweep._spec",
+    "hysteresis_ftc.studies.sweep._study",
+    "hysteresis_ftc.studies.sweep.workers",
+    "hysteresis_ftc.systems._closed_loop",
+)
+
+
+def public_modules(package):
+    """``package`` and every module under it whose dotted path has no private part."""
+    root = importlib.import_module(package)
+    names = [package]
+    for info in pkgutil.walk_packages(root.__path__, package + "."):
+        if not any(part.startswith("_") for part in info.name.split(".")[1:]):
+            names.append(info.name)
+    return [importlib.import_module(name) for name in names]
+
+
+def public_callables(obj, name):
+    """``[(label, function)]`` of a public object: a function, or a class's
+    ``__init__`` and its public methods, class and static methods and properties."""
+    if inspect.isfunction(obj):
+        return [(name, obj)]
+    if not inspect.isclass(obj):
+        return []
+    found = []
+    for attr, member in vars(obj).items():
+        if attr.startswith("_") and attr != "__init__":
+            continue
+        if isinstance(member, (classmethod, staticmethod)):
+            member = member.__func__
+        elif isinstance(member, property):
+            member = member.fget
+        if inspect.isfunction(member):
+            found.append((f"{name}.{attr}", member))
+    return found
+
+
+def unannotated(label, function):
+    """The parameters of ``function`` without an annotation, and ``"return"``
+    if its return is not annotated (not asked of ``__init__``); ``self``,
+    ``cls``, ``*args`` and ``**kwargs`` are not asked either. A factory
+    wrapped by a decorator is read through :func:`inspect.unwrap`."""
+    sig = inspect.signature(inspect.unwrap(function))
+    empty = inspect.Parameter.empty
+    bare = [p.name for p in sig.parameters.values()
+            if p.name not in ("self", "cls") and p.annotation is empty
+            and p.kind not in (p.VAR_POSITIONAL, p.VAR_KEYWORD)]
+    if sig.return_annotation is empty and label.split(".")[-1] != "__init__":
+        bare.append("return")
+    return bare
+
+
+def missing_annotations(package="hysteresis_ftc"):
+    """``{module: ["function (parameters)", ...]}``: what lacks an annotation among
+    the names in the ``__all__`` of the public modules of ``package``, by the
+    module that defines them (each object once, however many modules export it)."""
+    missing = {}
+    seen = set()
+    for module in public_modules(package):
+        for name in getattr(module, "__all__", ()):
+            obj = getattr(module, name)
+            if id(obj) in seen:
+                continue
+            seen.add(id(obj))
+            for label, function in public_callables(obj, name):
+                bare = unannotated(label, function)
+                if bare:
+                    missing.setdefault(obj.__module__, []).append(
+                        f"{label} ({', '.join(bare)})")
+    return missing
+
+
+def annotation_problems(missing, pending):
+    """What fails the check: a module not in ``pending`` with a missing
+    annotation (naming the functions), and a module in ``pending`` that is
+    fully annotated already."""
+    problems = [f"{module}: not annotated: {'; '.join(labels)}"
+                for module, labels in sorted(missing.items()) if module not in pending]
+    problems += [f"{module}: fully annotated, remove it from PENDING"
+                 for module in pending if module not in missing]
+    return problems
+
+
+def test_every_public_function_is_annotated():
+    problems = annotation_problems(missing_annotations(), PENDING)
+    assert not problems, "\n".join(problems)
+
+
+def test_the_annotation_check_names_what_is_missing():
+    missing = {"pkg.late": ["f (x, return)"], "pkg.other": ["g (return)"]}
+    assert annotation_problems(missing, ("pkg.late",)) == [
+        "pkg.other: not annotated: g (return)"]
+    assert annotation_problems(missing, ("pkg.late", "pkg.other", "pkg.done")) == [
+        "pkg.done: fully annotated, remove it from PENDING"]
+    assert annotation_problems({}, ()) == []
+
+
+def test_the_annotation_check_finds_an_unannotated_function(tmp_path, monkeypatch):
+    pkg = tmp_path / "annotated_probe"
+    (pkg / "_hidden").mkdir(parents=True)
+    (pkg / "__init__.py").write_text(textwrap.dedent("""
+        from .tools import Thing, good, bare
+        __all__ = ["good", "bare", "Thing", "LIMIT"]
+        LIMIT = 3
+    """))
+    (pkg / "tools.py").write_text(textwrap.dedent("""
+        from __future__ import annotations
+
+        from ._hidden.impl import wrapped
+
+        __all__ = ["good", "bare", "Thing", "wrapped"]
+
+        def good(x: float, *args, **kwargs) -> float:
+            return x
+
+        def bare(x, y: int = 1):
+            return x
+
+        class Thing:
+            def __init__(self, n: int):
+                self.n = n
+
+            def fine(self) -> int:
+                return self.n
+
+            def loose(self, k):
+                return k
+
+            @property
+            def size(self):
+                return self.n
+
+            @classmethod
+            def make(cls) -> Thing:
+                return cls(1)
+
+            def _private(self, z):
+                return z
+    """))
+    (pkg / "_hidden" / "__init__.py").write_text("")
+    (pkg / "_hidden" / "impl.py").write_text(textwrap.dedent("""
+        import functools
+
+        def _decorate(fn):
+            @functools.wraps(fn)
+            def wrapper(*args, **kwargs):
+                return fn(*args, **kwargs)
+            return wrapper
+
+        @_decorate
+        def wrapped(*, name="x") -> str:
+            return name
+
+        __all__ = ["wrapped"]
+    """))
+    monkeypatch.syspath_prepend(str(tmp_path))
+    try:
+        missing = missing_annotations("annotated_probe")
+    finally:
+        for name in [m for m in sys.modules if m.split(".")[0] == "annotated_probe"]:
+            del sys.modules[name]
+    assert missing == {
+        "annotated_probe.tools": ["bare (x, return)", "Thing.loose (k, return)",
+                                  "Thing.size (return)"],
+        # the decorator's (*args, **kwargs) would hide it without inspect.unwrap
+        "annotated_probe._hidden.impl": ["wrapped (name)"],
+    }
+    problems = annotation_problems(missing, ("annotated_probe._hidden.impl",))
+    assert problems == ["annotated_probe.tools: not annotated: bare (x, return); "
+                        "Thing.loose (k, return); Thing.size (return)"]
