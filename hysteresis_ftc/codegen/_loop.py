@@ -478,8 +478,9 @@ def compile_loop(loop: ct.InterconnectedSystem, *,
     return sys
 
 
-def first_nonfinite(plan: CompiledLoop, t: float, x: Sequence[float] | np.ndarray,
-                    ) -> tuple[str, str, Exception | None] | None:
+def first_nonfinite(
+        plan: CompiledLoop, t: float,
+        x: Sequence[float] | np.ndarray) -> tuple[str, str, Exception | None] | None:
     """Where the loop's evaluation at ``(t, x)`` first raises or turns non-finite.
 
     Evaluates the blocks' stages one at a time in the plan's order (their
