@@ -774,8 +774,9 @@ _PROCESS_WORDS = re.compile(
     r"the commit before|an earlier run|reading notes|the tests? checks?\b|"
     r"tests/test_\w+\.py|benchmarks/\w+\.py|\bpre-commit\b|\blinter\b",
     re.IGNORECASE)
-# pages for contributors, which speak of the tests and the tools
-_CONTRIBUTOR_PAGES = {"contributing.html"}
+# pages for contributors (the Extending page says how a part is added and
+# tested), which speak of the tests and the tools
+_CONTRIBUTOR_PAGES = {"contributing.html", "extending.html"}
 
 
 class _ArticleText(html.parser.HTMLParser):
