@@ -7,12 +7,18 @@ fixed-step :class:`FixedStepRK4` among its methods), and raises
 :func:`initial_state` reads a loop's initial state off its blocks.
 """
 
+from ._budget import (
+    available_memory as available_memory,
+    format_bytes as format_bytes,
+    grid_bytes as grid_bytes,
+)
 from ._cvode import available as cvode_available
 from ._initial_state import initial_state as initial_state
 from ._rk4 import FixedStepRK4 as FixedStepRK4
 from ._simulate import (
     SimulationError as SimulationError,
     check_horizon as check_horizon,
+    check_run_options as check_run_options,
     check_solver_options as check_solver_options,
     event_times as event_times,
     simulate as simulate,
@@ -25,5 +31,6 @@ from ._solver_names import (
 )
 
 __all__ = ["simulate", "SimulationError", "initial_state", "event_times", "check_horizon",
-           "check_solver_options", "FixedStepRK4", "DRIVERS", "METHODS", "SCIPY_METHODS",
-           "method_conflict", "cvode_available"]
+           "check_solver_options", "check_run_options", "FixedStepRK4", "DRIVERS",
+           "METHODS", "SCIPY_METHODS", "method_conflict", "cvode_available",
+           "available_memory", "grid_bytes", "format_bytes"]

@@ -2,6 +2,7 @@
 
 from __future__ import annotations
 
+import math
 import time
 
 import control as ct
@@ -11,11 +12,13 @@ import scipy.integrate
 from ..codegen import BACKENDS, CompiledLoop, first_nonfinite
 from ..declare import block_info, check_int, check_real, fail
 from . import _cvode, _memory
+from ._budget import available_memory, format_bytes, grid_bytes
 from ._initial_state import initial_state
 from ._rk4 import FixedStepRK4
 from ._solver_names import DRIVERS, METHODS, SCIPY_METHODS, method_conflict
 
-__all__ = ["simulate", "SimulationError", "event_times", "check_solver_options"]
+__all__ = ["simulate", "SimulationError", "event_times", "check_solver_options",
+           "check_run_options"]
 
 _CALLER = "simulate"
 _SOLVERS = {**{name: getattr(scipy.integrate, name) for name in SCIPY_METHODS},
@@ -103,6 +106,128 @@ def check_solver_options(caller, method, rtol, atol, state_bound, timeout):
     if timeout is not None:
         timeout = check_real(caller, "timeout", timeout, low=0.0, closed="neither")
     return rtol, atol, state_bound, timeout
+
+
+def _check_flag(caller, name, value):
+    """``value`` as a bool; only ``True`` and ``False`` (numpy's too) are flags."""
+    if not isinstance(value, (bool, np.bool_)):
+        fail(caller, name, "True or False", value, TypeError)
+    return bool(value)
+
+
+def _check_positive_or_inf(caller, name, value):
+    """A float > 0, where ``inf`` (no bound) is allowed."""
+    if isinstance(value, (float, np.floating)) and value == math.inf:
+        return math.inf
+    return check_real(caller, name, value, low=0.0, closed="neither")
+
+
+def _check_points(caller, n_points, n_signals):
+    """``n_points`` as an int >= 2 whose output grid fits in the memory available."""
+    n_points = check_int(caller, "n_points", n_points, low=2)
+    if n_signals is None:
+        return n_points
+    avail = available_memory()
+    need = grid_bytes(n_points, n_signals)
+    if avail is not None and need > avail:
+        most = max(2, avail // grid_bytes(1, n_signals))
+        fail(caller, "n_points", f"an integer >= 2 whose output grid fits in memory: at "
+             f"most {most:,} points of {n_signals} signals on this machine "
+             f"({format_bytes(avail)} available; these would take {format_bytes(need)})",
+             n_points)
+    return n_points
+
+
+def check_run_options(caller, *, t_final, n_points=1001, method=None, rtol=1e-6,
+                      atol=1e-8, max_step=None, state_bound=1e8, max_steps=50_000,
+                      timeout=120.0, compiled=True, backend="auto", jacobian=True,
+                      driver="auto", n_signals=None):
+    """Check the keywords of :func:`simulate` for their kind and domain.
+
+    The one statement of :func:`simulate`'s argument checks, which a study
+    also runs on its solver options before any run (so that a study file's
+    ``method = "RK4"`` without ``max_step`` is refused when it is read).
+
+    Parameters
+    ----------
+    caller : str
+        The function named in the messages (``"simulate"``).
+    t_final, n_points, method, rtol, atol, max_step, state_bound, max_steps,
+    timeout, compiled, backend, jacobian, driver
+        As :func:`simulate` takes them.
+    n_signals : int, optional
+        The outputs and states of the loop: with it, ``n_points`` must leave
+        an output grid that fits in the memory available
+        (:func:`~hysteresis_ftc.simulation._budget.available_memory`).
+
+    Returns
+    -------
+    dict
+        The keywords, normalised: floats, ``max_step`` and ``timeout`` of
+        ``inf`` as ``None`` (no bound).
+
+    Raises
+    ------
+    TypeError, ValueError
+        Naming the parameter, the caller, the domain and the value.
+    """
+    t_final = check_real(caller, "t_final", t_final, low=0.0, closed="neither")
+    n_points = _check_points(caller, n_points, n_signals)
+    if not isinstance(driver, str) or driver not in DRIVERS:
+        fail(caller, "driver", f"one of {list(DRIVERS)}", driver)
+    if method is not None and (not isinstance(method, str) or method not in _METHODS):
+        fail(caller, "method", f"None or one of {list(_METHODS)}", method)
+    why = method_conflict(driver, method)
+    if why:
+        fail(caller, "method", f"None with driver='cvode' ({why})", method)
+    if timeout is not None:
+        timeout = _check_positive_or_inf(caller, "timeout", timeout)
+        timeout = None if timeout == math.inf else timeout
+    rtol, atol, _, _ = check_solver_options(caller, "LSODA" if method is None else method,
+                                            rtol, atol, 1.0, None)
+    state_bound = _check_positive_or_inf(caller, "state_bound", state_bound)
+    max_steps = check_int(caller, "max_steps", max_steps, low=1)
+    given_step = max_step
+    if max_step is not None:
+        max_step = _check_positive_or_inf(caller, "max_step", max_step)
+        max_step = None if max_step == math.inf else max_step
+    if method == "RK4" and max_step is None:
+        fail(caller, "max_step", "the fixed step (a finite float > 0) with method='RK4'",
+             given_step)
+    compiled = _check_flag(caller, "compiled", compiled)
+    jacobian = _check_flag(caller, "jacobian", jacobian)
+    if not isinstance(backend, str) or backend not in BACKENDS:
+        fail(caller, "backend", f"one of {list(BACKENDS)}", backend)
+    if driver == "cvode" and not compiled:
+        fail(caller, "compiled", "True with driver='cvode' (CVODE integrates the "
+             "compiled loop)", compiled)
+    return dict(t_final=t_final, n_points=n_points, method=method, rtol=rtol, atol=atol,
+                max_step=max_step, state_bound=state_bound, max_steps=max_steps,
+                timeout=timeout, compiled=compiled, backend=backend, jacobian=jacobian,
+                driver=driver)
+
+
+def _initial_vector(system, initial):
+    """The initial state of ``system`` from simulate's ``initial``."""
+    if initial is None or isinstance(initial, dict):
+        try:
+            return initial_state(system, initial)
+        except (TypeError, ValueError) as exc:  # initial_state's own message, renamed
+            if hasattr(exc, "renamed"):
+                raise exc.renamed(_CALLER, "initial") from exc
+            message = str(exc).replace(f"'values' parameter of {initial_state.__name__}",
+                                       f"'initial' parameter of {_CALLER}")
+            raise type(exc)(message) from exc
+    expected = f"a dict of state names or {system.nstates} finite floats"
+    if isinstance(initial, (str, bytes)) or not np.iterable(initial):
+        fail(_CALLER, "initial", expected, initial, TypeError)
+    try:
+        x = np.asarray(initial, dtype=float).reshape(-1)
+    except (TypeError, ValueError):
+        fail(_CALLER, "initial", expected, initial, TypeError)
+    if x.size != system.nstates or not np.all(np.isfinite(x)):
+        fail(_CALLER, "initial", expected, initial)
+    return x
 
 
 def _unused_update(t, x, u, params):  # pragma: no cover - never called
@@ -387,7 +512,9 @@ def simulate(system, t_final, *, initial=None, n_points=1001, method=None,
         Initial state, by name (see :func:`initial_state`) or as a full
         vector; by default the blocks' own initial values.
     n_points : int, >= 2, default=1001
-        Number of equally spaced output points on ``[0, t_final]``.
+        Number of equally spaced output points on ``[0, t_final]``. The
+        output grid (every output and state at every point) must fit in the
+        memory available, which is checked before it is allocated.
     method : str, optional
         A ``scipy.integrate.solve_ivp`` method for the
         ``"input_output_response"`` driver (``"LSODA"`` when omitted, which
@@ -398,14 +525,15 @@ def simulate(system, t_final, *, initial=None, n_points=1001, method=None,
         (:class:`~hysteresis_ftc.simulation._rk4.FixedStepRK4`), for a
         discontinuous controller that stalls every variable-step method.
         The ``"cvode"`` driver takes none: it is CVODE's BDF.
-    rtol, atol : float, > 0
+    rtol, atol : float, finite, > 0
         Solver tolerances.
     max_step : float, > 0, optional
-        Largest step; unbounded by default. With ``method="RK4"``, the fixed
-        step, and required.
+        Largest step; unbounded by default (``inf`` too). With
+        ``method="RK4"``, the fixed step, and required (finite).
     state_bound : float, > 0, default=1e8
         The run stops with :class:`SimulationError` when any state exceeds it
-        in magnitude (a finite escape or a diverging gain).
+        in magnitude (a finite escape or a diverging gain); ``inf`` sets no
+        bound.
     max_steps : int, >= 1, default=50000
         Limit on the solver's steps over the whole horizon (the paper's
         10 s cases take about 6000 with LSODA and 3000 with CVODE, whose
@@ -413,7 +541,8 @@ def simulate(system, t_final, *, initial=None, n_points=1001, method=None,
         under the literal gain (Theory, item 3), and stops with
         :class:`SimulationError` instead of grinding on.
     timeout : float, > 0 or None, default=120.0
-        Wall-clock limit in seconds, a second guard against hanging.
+        Wall-clock limit in seconds, a second guard against hanging;
+        ``None`` or ``inf`` sets none.
     compiled : bool, default=True
         Integrate the loop compiled by :func:`hysteresis_ftc.compile_loop`
         (same trajectories, a fraction of the cost) and compute the outputs
@@ -460,6 +589,9 @@ def simulate(system, t_final, *, initial=None, n_points=1001, method=None,
         message, the ``reason``, the ``block`` and ``signal`` where the
         value first went wrong when that can be found, and the response so
         far (``response``).
+    TypeError, ValueError
+        Before anything runs, for an argument of the wrong kind or outside
+        its domain (:func:`check_run_options`), naming it.
     ImportError
         For ``driver="cvode"`` without scikit-sundae.
     """
@@ -468,34 +600,17 @@ def simulate(system, t_final, *, initial=None, n_points=1001, method=None,
     if system.ninputs:
         fail(_CALLER, "system", "a system without external inputs (a closed loop)",
              system)
-    t_final = check_real(_CALLER, "t_final", t_final, low=0.0, closed="neither")
-    n_points = check_int(_CALLER, "n_points", n_points, low=2)
-    if driver not in DRIVERS:
-        fail(_CALLER, "driver", f"one of {list(DRIVERS)}", driver)
-    why = method_conflict(driver, method)
-    if why:
-        fail(_CALLER, "method", f"None with driver='cvode' ({why})", method)
-    rtol, atol, state_bound, timeout = check_solver_options(
-        _CALLER, "LSODA" if method is None else method, rtol, atol, state_bound, timeout)
-    if initial is None or isinstance(initial, dict):
-        x = initial_state(system, initial)
-    else:
-        x = np.asarray(initial, dtype=float).reshape(-1)
-        if x.size != system.nstates or not np.all(np.isfinite(x)):
-            fail(_CALLER, "initial", f"a dict of state names or {system.nstates} "
-                 "finite floats", initial)
-
-    max_steps = check_int(_CALLER, "max_steps", max_steps, low=1)
-    if backend not in BACKENDS:
-        fail(_CALLER, "backend", f"one of {list(BACKENDS)}", backend)
-    if max_step is not None:
-        max_step = check_real(_CALLER, "max_step", max_step, low=0.0, closed="neither")
-    elif method == "RK4":
-        fail(_CALLER, "max_step", "the fixed step (a float > 0) with method='RK4'",
-             max_step)
-    if driver == "cvode" and not compiled:
-        fail(_CALLER, "compiled", "True with driver='cvode' (CVODE integrates the "
-             "compiled loop)", compiled)
+    options = check_run_options(
+        _CALLER, t_final=t_final, n_points=n_points, method=method, rtol=rtol, atol=atol,
+        max_step=max_step, state_bound=state_bound, max_steps=max_steps, timeout=timeout,
+        compiled=compiled, backend=backend, jacobian=jacobian, driver=driver,
+        n_signals=system.noutputs + system.nstates)
+    t_final, n_points, rtol, atol = (options[k] for k in ("t_final", "n_points", "rtol",
+                                                          "atol"))
+    max_step, state_bound, max_steps, timeout = (
+        options[k] for k in ("max_step", "state_bound", "max_steps", "timeout"))
+    compiled, jacobian = options["compiled"], options["jacobian"]
+    x = _initial_vector(system, initial)
     if driver == "cvode" and not _cvode.available():
         raise ImportError(
             "The 'driver' parameter of simulate is 'cvode', but scikit-sundae cannot "
