@@ -47,16 +47,27 @@ def sleepy(response, params):
     return float(params["controller.c[0]"])
 
 
-def write_arrow_chunk(path, record, rows):
-    """Write ``rows`` as an Arrow chunk with the store's ``record`` (``None``: none)."""
+def write_arrow_chunk(path, record, rows, *, checksum=True):
+    """Write ``rows`` as an Arrow chunk with the store's ``record`` (``None``: none).
+
+    With ``checksum``, the record gets the checksum of the content written
+    (as the store writes it), so that the chunk is refused, if it is, for
+    what else is wrong with it; ``False`` writes ``record`` as it is.
+    """
+    import json
+
     import pyarrow as pa
     import pyarrow.ipc as ipc
 
-    from hysteresis_ftc.studies.sweep._results import rows_to_arrow
+    from hysteresis_ftc.studies.sweep._results import content_checksum, rows_to_arrow
 
     table = rows_to_arrow(rows, record or {})
     if record is None:
         table = table.replace_schema_metadata({})
+    elif checksum:
+        stored = json.loads(table.schema.metadata[b"hysteresis_ftc"])
+        stored["checksum"] = content_checksum(table, stored)
+        table = table.replace_schema_metadata({b"hysteresis_ftc": json.dumps(stored)})
     with pa.OSFile(str(path), "wb") as sink, ipc.new_file(sink, table.schema) as writer:
         writer.write_table(table)
 

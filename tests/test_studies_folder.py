@@ -102,8 +102,10 @@ def test_a_chunk_without_a_fingerprint_is_refused(tmp_path, kind):
     chunk = sorted((tmp_path / "chunks").glob("chunk-*.arrow"))[0]
     record, rows = read_chunk(chunk)
     del record["fingerprint"]  # a chunk as the package wrote them before fingerprints
+    del record["checksum"]     # (and before checksums: format 3 and earlier)
+    record["format"] = 3
     if kind == "arrow":
-        H.write_arrow_chunk(chunk, record, rows)
+        H.write_arrow_chunk(chunk, record, rows, checksum=False)
     else:  # and in the JSON format of before (format 2)
         chunk.unlink()
         chunk = chunk.with_suffix(".json")

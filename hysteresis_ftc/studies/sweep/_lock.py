@@ -17,7 +17,8 @@ import json
 import os
 import socket
 import time
-import warnings
+
+from ._notices import notify
 
 __all__ = ["FolderLock", "FolderInUseError", "LOCK_NAME"]
 
@@ -78,7 +79,7 @@ class FolderLock:
         """Take the lock, or raise :class:`FolderInUseError` naming its owner.
 
         A record left by a sweep that died without releasing the lock is
-        reported with a ``RuntimeWarning`` and replaced.
+        reported in one line (a :class:`~._notices.StudyNotice`) and replaced.
         """
         fd = os.open(self.path, os.O_RDWR | os.O_CREAT, 0o666)
         try:
@@ -96,11 +97,9 @@ class FolderLock:
         previous = self._read(fd)
         if previous:
             self.stale = previous
-            warnings.warn(
-                f"The output folder {os.path.dirname(self.path)!r} held the lock of "
-                f"{_describe(previous)}, which ended without releasing it (killed?); "
-                "this sweep takes it over and resumes from the saved runs.",
-                RuntimeWarning, stacklevel=3)
+            notify(f"The output folder {os.path.dirname(self.path)!r} held the lock of "
+                   f"{_describe(previous)}, which ended without releasing it (killed?); "
+                   "this sweep takes it over and resumes from the saved runs.")
         record = {"pid": os.getpid(), "host": socket.gethostname(),
                   "started": time.time(), "study": self.study}
         os.ftruncate(fd, 0)

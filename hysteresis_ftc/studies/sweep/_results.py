@@ -45,15 +45,32 @@ Nothing finished is lost, nothing foreign is mixed in:
   previous results (``study.json``, ``chunks/``, ``results.csv``,
   ``plot.png``) are moved aside into ``previous-<UTC time>/`` inside the
   folder;
-* one sweep at a time per folder (:class:`~._lock.FolderLock`).
+* one sweep at a time per folder (:class:`~._lock.FolderLock`);
+* every chunk carries a checksum of its content (:func:`content_checksum`:
+  its rows, column by column, and its metadata), checked whenever it is
+  read: a chunk changed after it was written (one flipped bit of a stored
+  number) is refused in one line naming it, never read as it is;
+* every chunk carries the record of the session that wrote it (host,
+  process, start, engine, versions), so that a ``study.json`` that cannot
+  be read is rebuilt with the history of every session (the unreadable one
+  is moved aside to ``study.json.unreadable``, and this is said in one line);
+* the temporary files an interrupted write left (``.<name>.<hex>.tmp``) are
+  removed when a sweep takes the folder's lock: only the names of a
+  study's own files, and only by the one sweep that holds the folder;
+* a failure at the end of a study (the Parquet file, the CSV, ``study.json``,
+  the compaction, the plot) is one :class:`StudySaveError` that says what
+  is saved and how to finish: running the same command again, which
+  makes no run again.
 """
 
 from __future__ import annotations
 
 import dataclasses
 import errno
+import hashlib
 import json
 import os
+import re
 import time
 import uuid
 from pathlib import Path
@@ -62,14 +79,22 @@ import numpy as np
 
 from .._files import write_atomic
 from ._lock import FolderLock
+from ._notices import notify
 from ._provenance import spec_differences
 
 __all__ = ["StudyResult", "ResultStore", "fingerprint", "ForeignResultsError",
-           "StudyFolderError", "read_chunk", "read_results", "rows_to_arrow"]
+           "StudyFolderError", "StudySaveError", "read_chunk", "read_results",
+           "rows_to_arrow", "content_checksum"]
 
 #: The files of a study that starting afresh moves aside.
 STUDY_FILES = ("study.json", "chunks", "results.parquet", "results.csv", "plot.png")
-CHUNK_FORMAT = 3
+#: Format 4: every chunk carries a checksum of its content and its session's
+#: record (format 3, the first Arrow chunks, had neither and is still read).
+CHUNK_FORMAT = 4
+#: The temporary files of :func:`~hysteresis_ftc.studies._files.write_atomic`
+#: for a study's own files, in the folder and in ``chunks/``.
+_LEFTOVER = re.compile(r"^\.(study\.json|results\.parquet|results\.csv|plot\.png"
+                       r"|chunk-\d{7}-[0-9a-f]{8}\.(arrow|json))\.[0-9a-f]{12}\.tmp$")
 #: The key of a Parquet chunk's metadata that holds the store's own record.
 _META_KEY = b"hysteresis_ftc"
 #: The column of a compacted chunk that holds each row's session.
@@ -91,6 +116,24 @@ class StudyFolderError(OSError):
 
     def __str__(self):
         return self.args[0]
+
+
+class StudySaveError(StudyFolderError):
+    """A write at the end of a study failed; the message says what is saved.
+
+    Attributes
+    ----------
+    stage : str
+        What could not be written: ``"results.parquet"``, ``"results.csv"``,
+        ``"study.json"``, ``"compaction"`` or ``"plot.png"``.
+    result : StudyResult or None
+        The study's result when every run is made (its table is complete
+        even though a file of it could not be written).
+    """
+
+    def __init__(self, message, *, stage, result=None):
+        super().__init__(message)
+        self.stage, self.result = stage, result
 
 
 _PLAIN = (str, int, float, bool, type(None))
@@ -195,6 +238,38 @@ def _chunk_bytes(table, compress=False):
     return sink.getvalue().to_pybytes()
 
 
+def content_checksum(table, record):
+    """``"sha256:<hex>"`` of a chunk's content: its metadata and its rows.
+
+    The digest covers ``record`` (the chunk's metadata, less its
+    ``checksum``, as canonical JSON) and every column of ``table`` in order:
+    its name, its Arrow type, which entries are null, and its values (the
+    bytes of a numeric column, the JSON of any other). It depends on what
+    the chunk holds, not on how Arrow lays the file out, so a chunk that is
+    compressed, or written by another version of pyarrow, has the same one;
+    and one flipped bit of a stored number changes it.
+    """
+    import pyarrow as pa
+
+    digest = hashlib.sha256()
+    body = {k: v for k, v in record.items() if k != "checksum"}
+    digest.update(json.dumps(body, sort_keys=True, default=repr).encode())
+    for name, column in zip(table.column_names, table.columns):
+        array = column.combine_chunks() if isinstance(column, pa.ChunkedArray) else column
+        kind = array.type
+        digest.update(f"\0{name}\0{kind}\0{len(array)}\0".encode())
+        digest.update(np.asarray(array.is_null().to_numpy(zero_copy_only=False),
+                                 dtype=np.uint8).tobytes())
+        if pa.types.is_floating(kind) or pa.types.is_integer(kind) \
+                or pa.types.is_boolean(kind):
+            filled = array.fill_null(False if pa.types.is_boolean(kind) else 0)
+            values = np.asarray(filled.to_numpy(zero_copy_only=False))
+            digest.update(values.astype(values.dtype.newbyteorder("<")).tobytes())
+        elif not pa.types.is_null(kind):
+            digest.update(json.dumps(array.to_pylist(), default=repr).encode())
+    return "sha256:" + digest.hexdigest()
+
+
 def _arrow_record(table):
     raw = (table.schema.metadata or {}).get(_META_KEY)
     if raw is None:
@@ -251,6 +326,7 @@ def read_chunk(path):
         record = _arrow_record(table)
         if record is None:
             bad(f"its metadata has no record under the key {_META_KEY.decode()!r}")
+        _check_content(table, record, bad)
         if "run" not in table.column_names:
             bad("it has no column 'run'")
         rows = []
@@ -266,6 +342,24 @@ def read_chunk(path):
         if isinstance(row["run"], bool) or not isinstance(row["run"], int):
             bad(f"its row {i} has a key 'run' that is not an integer ({row['run']!r})")
     return record, rows
+
+
+def _check_content(table, record, bad):
+    """Refuse (``bad``) a chunk whose content does not match its checksum.
+
+    Chunks of format 4 on carry one; those of format 3, written before,
+    have none and are read as they are.
+    """
+    stored = record.get("checksum")
+    fmt = record.get("format")
+    if stored is None:
+        if isinstance(fmt, int) and not isinstance(fmt, bool) and fmt < 4:
+            return
+        bad("it has no checksum of its content, which every chunk of this version "
+            "carries")
+    if stored != content_checksum(table, record):
+        bad("its content does not match its checksum (the file was changed after it "
+            "was written: a damaged disk or copy, an edit); its runs are not read")
 
 
 def read_results(out_dir):
@@ -297,9 +391,12 @@ class ResultStore:
         self.session = uuid.uuid4().hex[:12]
         self.fingerprint = None
         self.moved_to = None
+        self.completed = False    # whether study.json says so (finish got that far)
         self._lock = None
         self._rows = {}
-        self._sessions = {}
+        self._sessions = {}       # session id -> its record in study.json
+        self._session_info = {}   # this session's record, carried by its chunks
+        self._chunk_info = {}     # session id -> the record its chunks carry
         self._chunk_sessions = {}
         self._engine = None
         self._paths = []          # the chunk files of this study, read or written
@@ -307,7 +404,8 @@ class ResultStore:
         self._compacted = False   # whether a chunk is a compaction (one interrupted?)
 
     # ---------------------------------------------------------------- open
-    def open(self, spec, meta, *, fingerprint, code=(), fresh=False, study=None):
+    def open(self, spec, meta, *, fingerprint, code=(), fresh=False, study=None,
+             session=None):
         """Lock the folder, check what it holds, and mark the study running.
 
         Parameters
@@ -324,6 +422,9 @@ class ResultStore:
             Move previous results aside instead of resuming them.
         study : str, optional
             The study's name, for the lock's record.
+        session : dict, optional
+            This session's record (``started``, ``host``, ``pid``,
+            ``engine``, ``provenance``), written into every chunk it saves.
 
         Raises
         ------
@@ -337,6 +438,8 @@ class ResultStore:
         """
         self.fingerprint = fingerprint
         self._engine = meta.get("engine")
+        self._session_info = _clean({k: v for k, v in dict(session or {}).items()
+                                     if k not in ("id", "runs", "status")})
         out = self.out_dir
         if out.exists() and not out.is_dir():
             raise StudyFolderError(
@@ -355,15 +458,18 @@ class ResultStore:
                                        f"locked: {_reason(exc)}.") from exc
             raise
         try:
+            self._remove_leftovers()
             if fresh:
                 self.moved_to = self._move_aside()
-            old = self._read_meta()
+            old, unreadable = self._read_meta()
             if old is not None:
                 self._check_meta(old, spec, fingerprint, code)
                 for s in old.get("sessions", []):
-                    if isinstance(s, dict) and "id" in s:
+                    if isinstance(s, dict) and isinstance(s.get("id"), str):
                         self._sessions[s["id"]] = s
             self._rows = self._scan(fingerprint, have_meta=old is not None)
+            if unreadable is not None:
+                self._set_aside_meta(unreadable)
             try:
                 self.chunks.mkdir(exist_ok=True)
             except OSError as exc:
@@ -380,6 +486,33 @@ class ResultStore:
         if self._lock is not None:
             self._lock.release()
             self._lock = None
+
+    def _remove_leftovers(self):
+        """Remove the temporary files an interrupted write of a study file left.
+
+        Called with the folder's lock held, so that no other sweep is
+        writing them; only names :func:`write_atomic` gives a study's own
+        files are touched. Said in one line when there were some.
+        """
+        removed = []
+        for folder in (self.out_dir, self.chunks):
+            try:
+                names = os.listdir(folder)
+            except OSError:
+                continue
+            for name in names:
+                if _LEFTOVER.match(name):
+                    try:
+                        os.unlink(folder / name)
+                    except FileNotFoundError:
+                        continue
+                    except OSError:
+                        continue  # not ours to insist on: it is only a leftover
+                    removed.append(name)
+        if removed:
+            notify(f"Removed {len(removed)} temporary file(s) that an interrupted write "
+                   f"left in {str(self.out_dir)!r} (for example {removed[0]!r}); "
+                   "nothing saved was in them.")
 
     def _move_aside(self):
         present = [n for n in STUDY_FILES if (self.out_dir / n).exists()]
@@ -401,15 +534,36 @@ class ResultStore:
         return dest
 
     def _read_meta(self):
-        """``study.json`` as a dict, or ``None`` if it is missing or unreadable."""
+        """``(study.json as a dict, None)``, ``(None, None)`` when it is missing,
+        or ``(None, why)`` when it cannot be read."""
         path = self.out_dir / "study.json"
         try:
             old = json.loads(path.read_text())
         except FileNotFoundError:
-            return None
-        except (OSError, ValueError, UnicodeDecodeError):
-            return None  # torn or foreign: the chunks' fingerprints decide
-        return old if isinstance(old, dict) else None
+            return None, None
+        except UnicodeDecodeError as exc:
+            return None, f"it is not UTF-8 text: {exc.reason} at byte {exc.start}"
+        except ValueError as exc:
+            return None, f"it is not valid JSON: {exc}"
+        except OSError as exc:
+            return None, f"it cannot be read: {_reason(exc)}"
+        if not isinstance(old, dict):
+            return None, f"it holds a {type(old).__name__}, not a table"
+        return old, None
+
+    def _set_aside_meta(self, why):
+        """Move an unreadable ``study.json`` aside; it is rebuilt from the chunks."""
+        path = self.out_dir / "study.json"
+        aside = self.out_dir / "study.json.unreadable"
+        try:
+            os.replace(path, aside)
+        except OSError as exc:
+            raise StudyFolderError(f"The file {str(path)!r} cannot be read ({why}) nor "
+                                   f"moved aside: {_reason(exc)}.") from exc
+        kept = len(self._chunk_info)
+        notify(f"The file {str(path)!r} could not be read ({why}); it was moved to "
+               f"{aside.name!r} and is written again from the chunks, which keep the "
+               f"record of {kept} session(s) and every saved run.")
 
     def _check_meta(self, old, spec, fp, code):
         stored = old.get("fingerprint")
@@ -462,13 +616,22 @@ class ResultStore:
                 "results aside and start again.")
         # later chunks win: a run redone after a timeout replaces the earlier row
         for _, _, chunk in sorted(chunks, key=lambda c: (c[0], c[1])):
-            engines = chunk.get("sessions") or {}  # a compacted chunk: every session's
+            # a compacted chunk: every session's record (format 3: its engine only)
+            records = chunk.get("session_records") or {}
+            engines = chunk.get("sessions") or {}
+            for sid, info in records.items():
+                if isinstance(info, dict):
+                    self._chunk_info.setdefault(sid, info)
+            if isinstance(chunk.get("session"), str) and isinstance(
+                    chunk.get("session_info"), dict):
+                self._chunk_info.setdefault(chunk["session"], chunk["session_info"])
             for row in chunk["rows"]:
                 sess = row.pop(_SESSION, None) or chunk.get("session")
                 run = int(row["run"])
                 rows[run] = row
                 if isinstance(sess, str):
-                    engine = engines.get(sess, chunk.get("engine"))
+                    engine = (self._chunk_info.get(sess) or {}).get(
+                        "engine", engines.get(sess, chunk.get("engine")))
                     self._chunk_sessions.setdefault(sess, {"engine": engine, "runs": set()})
                     self._chunk_sessions[sess]["runs"].add(run)
                     self._run_session[run] = sess
@@ -487,16 +650,19 @@ class ResultStore:
         """Every session that made rows of this study, this one last.
 
         Each is a dict with ``id``, ``engine``, ``runs`` (ranges of run
-        numbers, ``[first, last]``) and, when ``study.json`` kept them,
-        ``started``, ``host``, ``pid`` and ``provenance``.
+        numbers, ``[first, last]``) and ``started``, ``host``, ``pid`` and
+        ``provenance`` (from ``study.json``, or from the chunks when it was
+        rebuilt), with ``status`` and ``finished`` when ``study.json`` kept
+        them.
         """
         out = []
-        ids = list(self._sessions) + [s for s in self._chunk_sessions
+        ids = list(self._sessions) + [s for s in [*self._chunk_info, *self._chunk_sessions]
                                       if s not in self._sessions]
-        for sid in ids:
+        for sid in dict.fromkeys(ids):
             if sid == self.session:
                 continue
-            s = dict(self._sessions.get(sid, {"id": sid}))
+            s = {"id": sid, **dict(self._chunk_info.get(sid, {})),
+                 **dict(self._sessions.get(sid, {}))}
             made = self._chunk_sessions.get(sid)
             if made is not None:
                 s["runs"] = _ranges(made["runs"])
@@ -504,39 +670,80 @@ class ResultStore:
             out.append(s)
         return out
 
+    def _session_records(self):
+        """Every session's record the chunks should keep (for a compacted chunk)."""
+        records = {}
+        for s in self.sessions():
+            records[s["id"]] = {k: v for k, v in s.items() if k not in ("id", "runs")}
+        records[self.session] = dict(self._session_info)
+        return _clean(records)
+
     # --------------------------------------------------------------- write
-    def _write(self, path, text, what):
+    def _write(self, path, data, what):
+        """Write a file atomically; a failure names it and what is kept."""
         try:
-            write_atomic(path, text)
+            write_atomic(path, data)
         except OSError as exc:
-            saved = (len([*self.chunks.glob("chunk-*.arrow"), *self.chunks.glob("chunk-*.json")])
-                     if self.chunks.is_dir() else 0)
+            saved = self._n_chunks()
             hint = ("; free some space and run the same command again to resume"
                     if exc.errno in (errno.ENOSPC, errno.EDQUOT) else "")
             raise StudyFolderError(
                 f"Could not write {what} {str(path)!r}: {_reason(exc)}. The {saved} "
                 f"chunk(s) of results saved before are kept{hint}.") from exc
 
-    def write_meta(self, spec, meta, *, status, analysis=None):
-        """Write ``study.json``: spec, metadata, status and (when done) the analysis."""
+    def _n_chunks(self):
+        if not self.chunks.is_dir():
+            return 0
+        return len([*self.chunks.glob("chunk-*.arrow"), *self.chunks.glob("chunk-*.json")])
+
+    def _meta_text(self, spec, meta, status, analysis):
         data = {"spec": spec, **meta, "fingerprint": self.fingerprint, "status": status,
                 "updated": time.time()}
         if analysis is not None:
             data["analysis"] = analysis
-        self._write(self.out_dir / "study.json",
-                    json.dumps(_clean(data), indent=2, sort_keys=True) + "\n", "the file")
+        return json.dumps(_clean(data), indent=2, sort_keys=True) + "\n"
+
+    def write_meta(self, spec, meta, *, status, analysis=None):
+        """Write ``study.json``: spec, metadata, status and (when done) the analysis."""
+        self._write(self.out_dir / "study.json", self._meta_text(spec, meta, status, analysis),
+                    "the file")
+
+    def mark_interrupted(self, spec, meta, why):
+        """Say in ``study.json`` that this session stopped before the end (best effort:
+        the disk may be full, and the chunks are what counts)."""
+        if self.completed or self._lock is None:
+            return
+        meta = dict(meta)
+        sessions = [dict(s) for s in meta.get("sessions") or []]
+        if sessions:
+            sessions[-1].update(status="interrupted", finished=time.time(), reason=why)
+        meta["sessions"] = sessions
+        try:
+            write_atomic(self.out_dir / "study.json",
+                         self._meta_text(spec, meta, "interrupted", None))
+        except OSError:
+            pass
 
     def _record(self, **extra):
-        return {"format": CHUNK_FORMAT, "fingerprint": self.fingerprint,
-                "session": self.session, "engine": self._engine, "written": time.time(),
-                **extra}
+        record = {"format": CHUNK_FORMAT, "fingerprint": self.fingerprint,
+                  "session": self.session, "session_info": self._session_info,
+                  "engine": self._engine, "written": time.time(), **extra}
+        return _clean(record)
+
+    def _chunk_file(self, rows, record, compress=False):
+        """The bytes of a chunk of ``rows``: Arrow IPC, with ``record`` and its checksum."""
+        table = rows_to_arrow(rows, record)
+        record = _arrow_record(table)  # as it is stored (with json_columns)
+        record["checksum"] = content_checksum(table, record)
+        table = table.replace_schema_metadata({_META_KEY: json.dumps(record).encode()})
+        return _chunk_bytes(table, compress=compress)
 
     def write_chunk(self, rows):
         """Save one finished batch as a new chunk file, with the fingerprint."""
         first = min(int(r["run"]) for r in rows)
         path = self.chunks / f"chunk-{first:07d}-{uuid.uuid4().hex[:8]}.arrow"
         runs = sorted(int(r["run"]) for r in rows)
-        self._write(path, _chunk_bytes(rows_to_arrow(rows, self._record())),
+        self._write(path, self._chunk_file(rows, self._record()),
                     f"runs {runs[0]}..{runs[-1]} to the chunk")
         self._paths.append(path)
         for row in rows:
@@ -546,8 +753,8 @@ class ResultStore:
                                                              "runs": set()})
         made["runs"].update(runs)
 
-    def write_table(self, table):
-        """The consolidated table: ``results.parquet`` and ``results.csv``."""
+    def _table_files(self, table):
+        """``[(name, bytes or text)]``: ``results.parquet`` and ``results.csv``."""
         import pyarrow as pa
 
         try:
@@ -561,14 +768,64 @@ class ResultStore:
             records = [{k: v for k, v in r.items() if not _missing(v)}
                        for r in table.to_dict("records")]
             arrow = rows_to_arrow(records, {"fingerprint": self.fingerprint})
-        self._write(self.out_dir / "results.parquet", _table_bytes(arrow), "the table")
-        self._write(self.out_dir / "results.csv", table.to_csv(index=False), "the table")
+        return [("results.parquet", _table_bytes(arrow)),
+                ("results.csv", table.to_csv(index=False))]
+
+    def write_table(self, table):
+        """The consolidated table: ``results.parquet`` and ``results.csv``."""
+        for name, data in self._table_files(table):
+            self._write(self.out_dir / name, data, "the table")
+
+    def finish(self, table, spec, meta, analysis, *, result=None):
+        """The end of a complete study: the tables, ``study.json``, the compaction.
+
+        Raises
+        ------
+        StudySaveError
+            Naming the file that could not be written and what is saved
+            (every run is in the chunks; the files written before it), and
+            saying how to finish: the same command again, which makes no run.
+        """
+        out = str(self.out_dir)
+        written = []
+        for name, data in [*self._table_files(table), ("study.json", None)]:
+            if data is None:
+                data = self._meta_text(spec, meta, "complete", analysis)
+            try:
+                write_atomic(self.out_dir / name, data)
+            except OSError as exc:
+                have = (f"the results are complete ({', '.join(written)})" if written else
+                        f"every one of the {len(table)} runs is saved in its chunks")
+                raise StudySaveError(
+                    f"In {out!r} {have}, but {name} could not be written: {_reason(exc)}. "
+                    f"{_remedy(exc, 'write it')}", stage=name, result=result) from exc
+            written.append(name)
+        self.completed = True
+        try:
+            self.compact()
+        except OSError as exc:
+            reason = _reason(exc.__cause__ if isinstance(exc.__cause__, OSError) else exc)
+            raise StudySaveError(
+                f"In {out!r} the results are complete ({', '.join(written)}); the chunks "
+                f"could not be compacted into one: {reason}. "
+                f"{_remedy(exc.__cause__ or exc, 'compact them')}",
+                stage="compaction", result=result) from exc
+
+    def write_plot(self, png, *, result=None):
+        """Write ``plot.png`` (bytes) atomically, after :meth:`finish`."""
+        try:
+            write_atomic(self.out_dir / "plot.png", png)
+        except OSError as exc:
+            raise StudySaveError(
+                f"In {str(self.out_dir)!r} the results are complete (results.parquet, "
+                f"results.csv, study.json); the plot could not be written: {_reason(exc)}. "
+                f"{_remedy(exc, 'draw it')}", stage="plot.png", result=result) from exc
 
     def compact(self, least=COMPACT_FROM):
         """Replace the study's chunk files by one holding every row.
 
         The new chunk (every row, with the session that made it, and every
-        session's engine) is written atomically first; only then are the
+        session's record) is written atomically first; only then are the
         files it replaces removed, so an interruption leaves duplicates that
         the newest file wins, never a loss, and which the next completion of
         the study compacts. Returns the new file's path, or ``None`` when
@@ -581,9 +838,10 @@ class ResultStore:
         rows = [dict(self._rows[r], **{_SESSION: self._run_session.get(r)}) for r in runs]
         engines = {sid: made["engine"] for sid, made in self._chunk_sessions.items()}
         path = self.chunks / f"chunk-{runs[0]:07d}-{uuid.uuid4().hex[:8]}.arrow"
-        self._write(path, _chunk_bytes(rows_to_arrow(
-            rows, self._record(compacted=len(old), sessions=engines)), compress=True),
-            f"runs {runs[0]}..{runs[-1]} to the compacted chunk")
+        record = self._record(compacted=len(old), sessions=engines,
+                              session_records=self._session_records())
+        self._write(path, self._chunk_file(rows, record, compress=True),
+                    f"runs {runs[0]}..{runs[-1]} to the compacted chunk")
         for p in old:
             try:
                 p.unlink()
@@ -591,6 +849,13 @@ class ResultStore:
                 pass
         self._paths = [path]
         return path
+
+
+def _remedy(exc, what):
+    """How to finish after a failed write at the end of a study."""
+    full = isinstance(exc, OSError) and exc.errno in (errno.ENOSPC, errno.EDQUOT)
+    return (("Free some space and run" if full else "Run") +
+            f" the same command again to {what} (no run is made again).")
 
 
 @dataclasses.dataclass(frozen=True)
