@@ -48,7 +48,7 @@ def test_sweep_refuses_a_bad_file_naming_the_key(tmp_path, capsys):
     spec.write_text(TINY.replace("t_final = 0.05", "t_final = 0"))
     code = main(["sweep", str(spec), "--out", str(tmp_path / "out")])
     assert code == 2
-    assert "key 'simulation.t_final' must be a number > 0" in capsys.readouterr().err
+    assert "key 'simulation.t_final' must be a finite float > 0" in capsys.readouterr().err
     assert not (tmp_path / "out").exists()
 
 
@@ -180,12 +180,17 @@ def test_expected_failures_are_said_so_in_the_summary(tmp_path, capsys):
     spec.write_text(FAILING)
     code = main(["sweep", str(spec), "--engine", "serial", "--out", str(tmp_path / "o"),
                  "--no-progress"])
-    assert code == 0
-    out = capsys.readouterr().out
-    assert "tiny: 2 runs, 2 not ok (1 expected: the second run has a 1-step limit;" in out
+    assert code == 1  # every run failed, one was expected to: said in one line
+    captured = capsys.readouterr()
+    assert "tiny: 2 runs, 2 not ok (1 expected: the second run has a 1-step limit;" \
+        in captured.out
+    (line,) = captured.err.strip().splitlines()
+    assert line.startswith("hysteresis-ftc sweep: error: every one of the 2 runs failed; "
+                           "the commonest failure (2 of 2): Simulation of ")
+    assert "max_steps = 1" in line
     spec.write_text(FAILING.replace("count = 1", "count = 2"))
-    main(["sweep", str(spec), "--engine", "serial", "--out", str(tmp_path / "o2"),
-          "--no-progress"])
+    assert main(["sweep", str(spec), "--engine", "serial", "--out", str(tmp_path / "o2"),
+                 "--no-progress"]) == 0
     assert ("tiny: 2 runs, 2 not ok, as expected (the second run has a 1-step limit)"
             in capsys.readouterr().out)
 

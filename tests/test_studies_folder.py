@@ -9,6 +9,7 @@ import errno
 import hashlib
 import json
 import os
+import re
 import socket
 import stat
 import subprocess
@@ -165,9 +166,14 @@ def test_a_folder_in_use_is_refused_and_a_killed_owners_lock_taken_over(tmp_path
     finally:
         holder.kill()
         holder.wait()
-    # the owner died with kill -9: its lock is stale and taken over
-    with pytest.warns(RuntimeWarning, match=rf"pid {holder.pid} .*ended without releasing"):
-        assert _sweep(spec, out) == 0
+    # the owner died with kill -9: its lock is stale and taken over, said in one line
+    capsys.readouterr()
+    assert _sweep(spec, out) == 0
+    (line,) = capsys.readouterr().err.strip().splitlines()
+    assert re.fullmatch(rf"hysteresis-ftc sweep: note: The output folder .* held the lock of "
+                        rf"the sweep 'other' of pid {holder.pid} .* ended without releasing it "
+                        r"\(killed\?\); this sweep takes it over and resumes from the saved "
+                        r"runs\.", line), line
     assert json.loads((out / LOCK_NAME).read_text() or "null") is None  # released
 
 
@@ -179,14 +185,16 @@ def test_a_run_stopped_by_its_time_limit_is_retried_on_resume(tmp_path, capsys,
                         values=(1.0, 2.0))
     spec.write_text(spec.read_text().replace("n_points = 21", "n_points = 21\ntimeout = 0.3"))
     monkeypatch.setitem(H.SLOW, "d", 0.05)  # every right-hand side call sleeps
-    assert _sweep(spec, out) == 0
+    assert _sweep(spec, out) == 1  # no run is ok
     table = pd.read_csv(out / "results.csv", keep_default_na=False)
     assert list(table["status"]) == ["timeout", "timeout"]
     assert "the time limit of 0.3 s was reached" in table["message"][0]
-    assert "2 not ok" in capsys.readouterr().out
+    captured = capsys.readouterr()
+    assert "2 not ok" in captured.out
+    assert "the commonest failure (2 of 2): " in _one_line(captured.err)
 
     monkeypatch.setitem(H.SLOW, "d", 0.0)
-    assert _sweep(spec, out, "--no-retry-timeouts") == 0  # kept as they are
+    assert _sweep(spec, out, "--no-retry-timeouts") == 1  # kept as they are
     assert list(pd.read_csv(out / "results.csv")["status"]) == ["timeout", "timeout"]
     assert _sweep(spec, out) == 0  # made again by default
     assert list(pd.read_csv(out / "results.csv")["status"]) == ["ok", "ok"]
@@ -259,7 +267,9 @@ def test_a_full_disk_is_one_line_and_keeps_what_was_saved(tmp_path, capsys, monk
     assert "run the same command again to resume" in line
     chunks = list((out / "chunks").iterdir())
     assert len(chunks) == 1 and chunks[0].name.startswith("chunk-0000000")  # no torn file
-    assert json.loads((out / "study.json").read_text())["status"] == "running"
+    meta = json.loads((out / "study.json").read_text())  # (the injected fault spares it)
+    assert meta["status"] == "interrupted"
+    assert meta["sessions"][-1]["reason"].startswith("StudyFolderError: Could not write")
 
     monkeypatch.setattr(os, "fsync", real_fsync)
     assert _sweep(spec, out) == 0

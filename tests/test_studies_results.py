@@ -93,7 +93,10 @@ def test_an_interrupted_study_resumes_without_redoing_finished_runs(loop, tmp_pa
     assert [_results.read_chunk(p)[1][0]["controller.c[0]"] for p in chunks] == \
         [1.0, 2.0, 3.0]
     assert not (out / "results.csv").exists() and not (out / "results.parquet").exists()
-    assert json.loads((out / "study.json").read_text())["status"] == "running"
+    meta = json.loads((out / "study.json").read_text())
+    assert meta["status"] == "interrupted"  # not "running": this session ended
+    assert meta["sessions"][-1]["status"] == "interrupted"
+    assert meta["sessions"][-1]["reason"] == "KeyboardInterrupt: simulated interruption"
 
     CALLS.clear()
     STOP_AT["value"] = None

@@ -90,9 +90,9 @@ BAD = [
     (GOOD.replace('design = "oat"', 'design = "sobl"'),
      r"key 'study\.design' must be one of 'oat', 'grid'"),
     (GOOD.replace("t_final = 2.0", 't_final = "ten"'),
-     r"key 'simulation\.t_final' must be a number > 0; got 'ten'"),
+     r"key 'simulation\.t_final' must be a finite float > 0(\.0)?; got 'ten'"),
     (GOOD.replace("t_final = 2.0", "t_final = -2.0"),
-     r"key 'simulation\.t_final' must be a number > 0; got -2\.0"),
+     r"key 'simulation\.t_final' must be a finite float > 0(\.0)?; got -2\.0"),
     (GOOD.replace("n_points = 201", "n_points = 2.5"),
      r"key 'simulation\.n_points' must be an integer >= 2"),
     (GOOD.replace("case = 1", "case = 4"), r"key 'loop\.case' must be 1, 2 or 3"),
@@ -377,11 +377,11 @@ def test_a_discontinuous_method_takes_the_solve_ivp_driver_from_cvode():
 
 @pytest.mark.parametrize("table, key, pattern", [
     ('[simulation.discontinuous]\nmethod = "Euler"', "simulation.discontinuous.method",
-     "must be one of"),
+     "must be None or one of"),
     ('[simulation.discontinuous]\nstep = 1e-5', "simulation.discontinuous.step",
      "is not a known key"),
     ('[simulation.discontinuous]\nmax_step = -1.0', "simulation.discontinuous.max_step",
-     "must be a number > 0"),
+     "must be a finite float > 0"),
 ])
 def test_bad_discontinuous_solver_options_name_their_key(table, key, pattern):
     with pytest.raises(SpecError, match=re.escape(f"key {key!r}") + ".*" + pattern):
@@ -399,7 +399,9 @@ def test_study_refuses_a_method_on_the_cvode_driver_before_any_run():
     from hysteresis_ftc.studies.sweep import Grid, Loop, Study
     for solver in ({"driver": "cvode", "method": "Radau"},
                    {"discontinuous": {"driver": "cvode", "method": "RK4", "max_step": 1e-5}}):
-        with pytest.raises(ValueError, match="driver='cvode' and method="):
+        with pytest.raises(ValueError, match="The 'solver' parameter of Study gives .* "
+                                             "simulate refuses: The 'method' parameter of "
+                                             "simulate must be None with driver='cvode'"):
             Study(Loop.paper(1), Grid({"plant.a[0]": [2.0]}), solver=solver)
 
 

@@ -3,8 +3,9 @@
 from __future__ import annotations
 
 import argparse
+import sys
 
-from ._args import error, positive_int
+from ._args import error, positive_float, positive_int
 
 _EPILOG = """\
 A study file is TOML; the docs' "Study files" page documents every table and
@@ -60,6 +61,17 @@ def add_parser(sub):
     p.add_argument("--no-retry-timeouts", action="store_true",
                    help="on resume, keep the runs stopped by the wall-clock timeout "
                         "(status 'timeout') instead of making them again")
+    p.add_argument("--no-plot", action="store_true", help="do not draw plot.png")
+    p.add_argument("--check", action="store_true",
+                   help="check the study file whole (every key and value, the loop at the "
+                        "ends of every range, the size against this machine's memory), say "
+                        "how large the study is, and exit without running it")
+    p.add_argument("--cluster-timeout", type=positive_float, default=30.0, metavar="SECONDS",
+                   help="Dask: how long to wait for the scheduler to answer, and for a "
+                        "worker when the cluster has none, before stopping with the saved "
+                        "runs kept (default 30)")
+    p.add_argument("--wait-for-workers", action="store_true",
+                   help="Dask: wait for workers without bound when the cluster has none")
     p.set_defaults(run=run)
     return p
 
@@ -112,8 +124,8 @@ def _start_workers_early(args):
     name = args.engine or table.get("name", "joblib")
     workers = args.workers or table.get("workers") or _workers.cpu_count()
     if name != "joblib" or isinstance(workers, bool) or not isinstance(workers, int) \
-            or workers < 2:
-        return
+            or not 2 <= workers <= 4 * _workers.cpu_count():
+        return  # (more than that is the study's checks to judge, before any start)
     try:
         _workers.start(workers, warm_imports)
     except ImportError:  # no joblib: the study says so itself
@@ -129,8 +141,49 @@ def warm_imports():
     cvode_available()
 
 
+def _commonest_failure(table):
+    """``(count, message)`` of the commonest failure of ``table``'s runs (messages
+    alike but for their numbers count as one)."""
+    import re
+
+    groups = {}
+    for status, message in zip(table["status"], table["message"]):
+        if status == "ok":
+            continue
+        text = " ".join(str(message).split()) or status
+        shape = re.sub(r"[-+]?\d[\d.e+-]*", "#", text)
+        count, first = groups.get(shape, (0, text))
+        groups[shape] = (count + 1, first)
+    count, message = max(groups.values(), key=lambda g: g[0])
+    return count, message if len(message) <= 240 else message[:237] + "..."
+
+
+def _one_line_notes():
+    """Show the warnings of the study (a lock taken over, a study.json rebuilt, a
+    library's own) as one line each, ``hysteresis-ftc sweep: note: ...``."""
+    import warnings
+
+    def show(message, category, filename, lineno, file=None, line=None):
+        kind = "note" if category.__name__ == "StudyNotice" else f"warning ({category.__name__})"
+        print(f"hysteresis-ftc sweep: {kind}: {' '.join(str(message).split())}",
+              file=sys.stderr)
+
+    warnings.showwarning = show
+
+
+def _quiet_dask():
+    """Dask's own loggers say in many lines what the study says in one."""
+    import logging
+
+    for name in ("distributed", "distributed.client", "distributed.core",
+                 "distributed.comm", "distributed.worker", "distributed.nanny",
+                 "distributed.scheduler", "tornado", "asyncio"):
+        logging.getLogger(name).setLevel(logging.CRITICAL)
+
+
 def run(args):
-    """Run the study file of ``args``; 0 on success, 2 for a bad file or option."""
+    """Run the study file of ``args``; 0 on success, 2 for a bad file or option, 1 when
+    every run failed."""
     if args.list:
         print("built-in studies (hysteresis-ftc sweep NAME):")
         print("\n".join(_builtin_lines()))
@@ -138,22 +191,31 @@ def run(args):
     if args.study is None:
         return error("sweep", "the following arguments are required: STUDY.toml "
                               "(or --list)")
-    _start_workers_early(args)
+    import warnings
+
+    if not args.check:
+        _start_workers_early(args)
+    with warnings.catch_warnings():
+        _one_line_notes()
+        return _sweep(args)
+
+
+def _sweep(args):
     import matplotlib
 
     matplotlib.use("Agg")
     from pathlib import Path
 
-    import matplotlib.pyplot as plt
-
     from ..studies import builtin
     from ..studies.sweep import (
+        ClusterError,
+        DaskEngine,
         FolderInUseError,
         ParameterError,
         SpecError,
         StudyFolderError,
+        StudySaveError,
         load_study,
-        plot_study,
         run_study,
     )
 
@@ -170,30 +232,51 @@ def run(args):
         study = load_study(path)
     except (SpecError, FileNotFoundError) as exc:
         return error("sweep", str(exc))
+    size = study.size()
+    if args.check:
+        print(f"{study.name}: {size.describe()}; the study file is usable")
+        return 0
+    if size.large:
+        print(f"{study.name}: {size.describe()}; starting", flush=True)
     engine = args.engine or ("dask" if args.scheduler else None)
     out = args.out or f"results/{study.name}"
+    if (engine or (study.spec().get("engine") or {}).get("name")) == "dask":
+        _quiet_dask()
+        table = study.spec().get("engine") or {}
+        scheduler = args.scheduler or table.get("scheduler")
+        try:
+            engine = DaskEngine(scheduler=scheduler, workers=args.workers or table.get("workers"),
+                                timeout=args.cluster_timeout,
+                                wait_for_workers=args.wait_for_workers)
+        except (TypeError, ValueError) as exc:
+            return error("sweep", str(exc))
     try:
-        result = run_study(study, out, engine=engine, workers=args.workers,
-                           scheduler=args.scheduler, batch_size=args.batch_size,
-                           progress=not args.no_progress, resume=not args.fresh,
-                           retry_timeouts=not args.no_retry_timeouts)
+        result = run_study(study, out, engine=engine, workers=None if isinstance(
+                               engine, DaskEngine) else args.workers,
+                           batch_size=args.batch_size, progress=not args.no_progress,
+                           resume=not args.fresh, retry_timeouts=not args.no_retry_timeouts,
+                           plot=not args.no_plot,
+                           scheduler=None if isinstance(engine, DaskEngine) else args.scheduler)
     except (ParameterError, ValueError) as exc:
         return error("sweep", str(exc))
     except ImportError as exc:
         return error("sweep", f"the engine needs a package that is not installed ({exc}); "
                               "pip install 'hysteresis-ftc[studies]'")
-    except (StudyFolderError, FolderInUseError) as exc:  # each names the folder
+    except ClusterError as exc:
+        return error("sweep", str(exc))
+    except (StudySaveError, StudyFolderError, FolderInUseError) as exc:  # each names the folder
         return error("sweep", str(exc))
     except OSError as exc:
         return error("sweep", f"argument --out: cannot write into {out!r}: "
                               f"{exc.strerror or exc}")
-    try:
-        fig = plot_study(result)
-        fig.savefig(f"{out}/plot.png", dpi=200, bbox_inches="tight")
-        plt.close(fig)
-        plotted = f", {out}/plot.png"
-    except ValueError as exc:
-        plotted = f" (no plot: {exc})"
+    return _summary(study, result, out)
+
+
+def _summary(study, result, out):
+    """Print what the study made; 1 (with the commonest failure in one line) when no
+    run is ok and that was not expected."""
+    plotted = (f", {out}/plot.png" if result.plot else
+               f" (no plot: {result.plot_note})" if result.plot_note else "")
     n = len(result.table)
     print(f"{study.name}: {n} runs, {_failed_summary(result)}; wrote {out}/results.parquet, "
           f"{out}/results.csv, {out}/study.json{plotted}")
@@ -213,4 +296,11 @@ def run(args):
                               + ("" if v["resolved"] else " (unresolved)")
                               for nm, v in entry.items())
             print(f"  {metric}: {cells}")
+    expected = ((result.spec or {}).get("study") or {}).get("expected_failures") or {}
+    if n and result.n_failed == n and expected.get("count") != n:
+        count, message = _commonest_failure(result.table)
+        error("sweep", f"every one of the {n} runs failed; the commonest failure ({count} "
+                       f"of {n}): {message} (see the status and message columns of "
+                       f"{out}/results.csv)")
+        return 1
     return 0

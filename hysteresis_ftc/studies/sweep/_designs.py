@@ -19,6 +19,7 @@ label) and analyses the table of results:
 
 from __future__ import annotations
 
+import inspect
 import itertools
 import math
 import numbers
@@ -62,10 +63,27 @@ def _check_bounds(design, bounds):
     return out
 
 
+def _default(cls, name):
+    """The default of keyword ``name`` of ``cls``'s constructor (one statement of it)."""
+    return inspect.signature(cls.__init__).parameters[name].default
+
+
 class Design:
     """Base class: a list of runs and the analysis of their table."""
 
     kind = "design"
+
+    @classmethod
+    def size(cls, counts, **options):
+        """The number of runs of a design of ``len(counts)`` parameters, the
+        ``i``-th with ``counts[i]`` values (where the design takes values),
+        with its ``options``; arithmetic only, so that a study too large
+        for the machine is refused before its runs are listed."""
+        raise NotImplementedError
+
+    def count(self):
+        """The number of runs, without listing them."""
+        raise NotImplementedError
 
     def parameters(self):
         """Names of the parameters the design varies."""
@@ -102,6 +120,13 @@ class OneAtATime(Design):
     def __init__(self, values):
         self.values = _check_values("OneAtATime", values)
 
+    @classmethod
+    def size(cls, counts, **options):
+        return sum(int(c) for c in counts)
+
+    def count(self):
+        return self.size([len(v) for v in self.values.values()])
+
     def parameters(self):
         return list(self.values)
 
@@ -124,6 +149,13 @@ class Grid(Design):
 
     def __init__(self, values):
         self.values = _check_values("Grid", values)
+
+    @classmethod
+    def size(cls, counts, **options):
+        return math.prod(int(c) for c in counts)
+
+    def count(self):
+        return self.size([len(v) for v in self.values.values()])
 
     def parameters(self):
         return list(self.values)
@@ -182,6 +214,13 @@ class LocalSensitivity(Design):
                                  f"float > 0. Got {val!r} instead.")
         self.rtol = None if rtol is None else float(rtol)
         self.atol = None if atol is None else float(atol)
+
+    @classmethod
+    def size(cls, counts, **options):
+        return 1 + 2 * len(counts)
+
+    def count(self):
+        return self.size(self.names)
 
     def parameters(self):
         return list(self.names)
@@ -273,6 +312,9 @@ class _SALibDesign(Design):
     def parameters(self):
         return list(self.bounds)
 
+    def count(self):
+        return self.size(list(self.bounds), **self._options())
+
     @property
     def problem(self):
         """The SALib problem dict."""
@@ -341,6 +383,11 @@ class Morris(_SALibDesign):
     kind = "morris"
     _keys = ("mu", "mu_star", "sigma", "mu_star_conf")
 
+    @classmethod
+    def size(cls, counts, *, trajectories=None, **options):
+        r = _default(cls, "trajectories") if trajectories is None else int(trajectories)
+        return r * (len(counts) + 1)
+
     def __init__(self, bounds, *, trajectories=10, levels=4, **kw):
         super().__init__(bounds, **kw)
         self.trajectories = int(trajectories)
@@ -383,6 +430,13 @@ class Sobol(_SALibDesign):
     kind = "sobol"
     _keys = ("S1", "S1_conf", "ST", "ST_conf", "S2", "S2_conf")
 
+    @classmethod
+    def size(cls, counts, *, n=None, second_order=None, **options):
+        n = _default(cls, "n") if n is None else int(n)
+        second = _default(cls, "second_order") if second_order is None else second_order
+        k = len(counts)
+        return n * (2 * k + 2 if second else k + 2)
+
     def __init__(self, bounds, *, n=64, second_order=False, **kw):
         super().__init__(bounds, **kw)
         n = int(n)
@@ -422,6 +476,10 @@ class FAST(_SALibDesign):
 
     kind = "fast"
     _keys = ("S1", "S1_conf", "ST", "ST_conf")
+
+    @classmethod
+    def size(cls, counts, *, n=None, **options):
+        return (_default(cls, "n") if n is None else int(n)) * len(counts)
 
     def __init__(self, bounds, *, n=65, M=4, **kw):
         super().__init__(bounds, **kw)

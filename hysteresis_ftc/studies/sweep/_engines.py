@@ -12,17 +12,17 @@ stays busy and an interruption loses little.
 * :class:`DaskEngine` -- Dask distributed: a ``LocalCluster`` it starts
   itself, one it is given, or a scheduler at an address
   (``tcp://host:8786``), so the same study scales past one machine with no
-  code change.
+  code change. A cluster that goes away is one :class:`ClusterError`: a
+  scheduler that cannot be reached within ``timeout``, one lost during the
+  study (its connection closes), or one left without a worker for
+  ``timeout`` seconds (unless told to wait for workers without bound).
 """
 
 from __future__ import annotations
 
 import math
 import os
-
-__all__ = ["SerialEngine", "JoblibEngine", "DaskEngine", "get_engine", "batches",
-           "ENGINES"]
-
+import time
 
 from . import workers as _workers
 from .workers import (  # noqa: F401 - watch_owner is the workers' initializer
@@ -30,6 +30,56 @@ from .workers import (  # noqa: F401 - watch_owner is the workers' initializer
     cpu_count as _cpu_count,
     watch_owner as watch_owner,
 )
+
+__all__ = ["SerialEngine", "JoblibEngine", "DaskEngine", "ClusterError", "get_engine",
+           "batches", "workers_problem", "ENGINES"]
+
+
+class ClusterError(RuntimeError):
+    """The Dask cluster of a study cannot be reached, was lost, or has no worker.
+
+    Attributes
+    ----------
+    scheduler : str
+        The scheduler's address (or a description of the cluster).
+    reason : {"unreachable", "lost", "no_workers", "workers_died"}
+    """
+
+    def __init__(self, message, *, scheduler, reason):
+        super().__init__(message)
+        self.scheduler, self.reason = scheduler, reason
+
+
+
+def workers_problem(workers):
+    """Why ``workers`` local worker processes cannot run on this machine, or ``""``.
+
+    Each imports the package and its loop's compiled code (about
+    :data:`~._size.WORKER_BYTES`); more than the memory available holds would
+    swap, or be killed, before the first run.
+    """
+    from ...simulation import available_memory, format_bytes
+    from ._size import WORKER_BYTES
+
+    available = available_memory()
+    if available is None or workers * WORKER_BYTES <= available:
+        return ""
+    return (f"{workers:,} workers would take about {format_bytes(workers * WORKER_BYTES)} "
+            f"and {format_bytes(available)} are available (at most "
+            f"{max(1, available // WORKER_BYTES):,} here)")
+
+
+def _check_workers(engine, workers):
+    if workers is None:
+        return None
+    if isinstance(workers, bool) or not isinstance(workers, int) or workers < 1:
+        raise ValueError(f"The 'workers' parameter of {engine} must be an integer >= 1. "
+                         f"Got {workers!r} instead.")
+    why = workers_problem(workers)
+    if why:
+        raise ValueError(f"The 'workers' parameter of {engine} must be an integer >= 1 "
+                         f"that this machine can hold ({why}). Got {workers!r} instead.")
+    return workers
 
 
 def batches(items, workers, batch_size=None, *, per_worker=10, largest=32):
@@ -85,10 +135,7 @@ class JoblibEngine:
     name = "joblib"
 
     def __init__(self, workers=None):
-        if workers is not None and (not isinstance(workers, int) or workers < 1):
-            raise ValueError(f"The 'workers' parameter of JoblibEngine must be an integer "
-                             f">= 1. Got {workers!r} instead.")
-        self.workers = workers or _cpu_count()
+        self.workers = _check_workers("JoblibEngine", workers) or _cpu_count()
 
     def start(self, func, *args):
         """Start the workers now, each running ``func(*args)`` once, in the background.
@@ -131,31 +178,67 @@ class DaskEngine:
         processes=True)`` is started and closed with the engine.
     workers : int, optional
         Workers of the local cluster it starts (all cores by default).
+    timeout : float, > 0, default=30.0
+        Seconds to wait for the scheduler to answer when connecting, and for
+        a worker when the cluster has none (from the start, or after its
+        workers died); then :class:`ClusterError`.
+    wait_for_workers : bool, default=False
+        Wait for workers without bound instead (said once, in one line).
+    poll : float, > 0, default=0.25
+        Seconds between two looks at the cluster while no batch finishes.
     """
 
     name = "dask"
 
-    def __init__(self, scheduler=None, workers=None):
-        if workers is not None and (not isinstance(workers, int) or workers < 1):
-            raise ValueError(f"The 'workers' parameter of DaskEngine must be an integer "
-                             f">= 1. Got {workers!r} instead.")
+    def __init__(self, scheduler=None, workers=None, *, timeout=30.0,
+                 wait_for_workers=False, poll=0.25):
+        workers = _check_workers("DaskEngine", workers)
+        for key, value in (("timeout", timeout), ("poll", poll)):
+            if isinstance(value, bool) or not isinstance(value, (int, float)) \
+                    or not (0 < value < math.inf):
+                raise ValueError(f"The {key!r} parameter of DaskEngine must be a finite "
+                                 f"float > 0. Got {value!r} instead.")
+        if not isinstance(wait_for_workers, bool):
+            raise TypeError(f"The 'wait_for_workers' parameter of DaskEngine must be True "
+                            f"or False. Got {wait_for_workers!r} instead.")
         self._scheduler = scheduler
         self._requested = workers
         self._client = None
         self._owned = []
+        self.timeout, self.wait_for_workers, self.poll = float(timeout), wait_for_workers, \
+            float(poll)
         self.workers = workers or (_cpu_count() if scheduler is None else 1)
 
+    @property
+    def address(self):
+        """The scheduler's address, for messages (``"a local cluster"`` before it starts)."""
+        if isinstance(self._scheduler, str):
+            return self._scheduler
+        client = self._client
+        try:
+            return client.scheduler.address if client is not None else "a local cluster"
+        except AttributeError:  # pragma: no cover - a client without a scheduler
+            return "the cluster"
+
     def client(self):
-        """The ``distributed.Client`` (connecting or starting a cluster on first use)."""
+        """The ``distributed.Client`` (connecting or starting a cluster on first use).
+
+        Raises
+        ------
+        ClusterError
+            When the scheduler does not answer within ``timeout`` seconds.
+        """
         if self._client is not None:
             return self._client
+        import logging
+
         from distributed import Client, LocalCluster
 
         sched = self._scheduler
         if sched is None:
             cluster = LocalCluster(n_workers=self._requested or _cpu_count(),
                                    threads_per_worker=1, processes=True,
-                                   dashboard_address=None)
+                                   dashboard_address=None, silence_logs=logging.ERROR)
             self._owned.append(cluster)
             self._client = Client(cluster)
             self._owned.insert(0, self._client)
@@ -163,34 +246,111 @@ class DaskEngine:
             self._client.run(watch_owner, os.getpid())
         elif isinstance(sched, Client):
             self._client = sched
-        elif isinstance(sched, str):
-            self._client = Client(sched)
-            self._owned.append(self._client)
-        else:  # a cluster object
-            self._client = Client(sched)
+        else:  # an address or a cluster object
+            try:
+                self._client = Client(sched, timeout=self.timeout)
+            except (OSError, TimeoutError) as exc:
+                where = sched if isinstance(sched, str) else repr(sched)
+                raise ClusterError(
+                    f"The Dask scheduler {where!r} cannot be reached: {_why(exc)}",
+                    scheduler=where, reason="unreachable") from exc
             self._owned.append(self._client)
         threads = sum(self._client.nthreads().values())
         self.workers = max(1, threads)
         return self._client
 
     def map(self, func, tasks):
-        """Submit every task and yield the results as they complete (any order)."""
-        from distributed import as_completed
+        """Submit every task and yield the results as they complete (any order).
+
+        Raises
+        ------
+        ClusterError
+            When the scheduler is lost (its connection closes), when the
+            cluster has had no worker for ``timeout`` seconds (unless
+            ``wait_for_workers``), or when a task's workers died three times.
+        """
+        from distributed import wait
 
         client = self.client()
         futures = client.map(func, list(tasks), pure=False)
+        pending = set(futures)
+        idle = None  # since when the cluster has had no worker
         try:
-            for fut in as_completed(futures):
-                yield fut.result()
+            while pending:
+                try:
+                    done, pending = wait(pending, timeout=self.poll,
+                                         return_when="FIRST_COMPLETED")
+                except TimeoutError:
+                    done = set()
+                except Exception as exc:  # noqa: BLE001 - cancelled: the scheduler went
+                    raise self._lost(exc) from exc
+                for fut in done:
+                    yield self._result(fut)
+                if done:
+                    idle = None
+                    continue
+                idle = self._check_workers(client, idle)
         finally:
             for fut in futures:
                 if not fut.done():
                     fut.cancel()
 
+    def _result(self, fut):
+        if fut.status == "cancelled":
+            raise self._lost(None)
+        try:
+            return fut.result()
+        except Exception as exc:
+            if type(exc).__name__ == "KilledWorker":
+                raise ClusterError(
+                    f"The workers of the Dask scheduler {self.address!r} died while "
+                    f"running a batch of runs, three times ({_why(exc)})",
+                    scheduler=self.address, reason="workers_died") from exc
+            if type(exc).__name__ in ("CancelledError", "FuturesCancelledError",
+                                      "CommClosedError"):
+                raise self._lost(exc) from exc
+            raise
+
+    def _lost(self, exc):
+        return ClusterError(f"The Dask scheduler {self.address!r} was lost during the "
+                            "study (the connection to it closed)", scheduler=self.address,
+                            reason="lost")
+
+    def _check_workers(self, client, idle):
+        """``idle`` (when the cluster last had no worker, or ``None``), updated;
+        raises :class:`ClusterError` past ``timeout`` without a worker."""
+        if client.status in ("closing", "closed"):
+            raise self._lost(None)
+        try:
+            n = len(client.nthreads())
+        except Exception as exc:  # noqa: BLE001 - the scheduler does not answer
+            raise self._lost(exc) from exc
+        if n:
+            return None
+        now = time.monotonic()
+        if idle is None:
+            if self.wait_for_workers:
+                from ._notices import notify
+
+                notify(f"The Dask scheduler {self.address!r} has no worker; the study "
+                       "waits for one (start workers with: dask worker "
+                       f"{self.address}).")
+            return now
+        if not self.wait_for_workers and now - idle >= self.timeout:
+            raise ClusterError(
+                f"The Dask scheduler {self.address!r} has had no worker for "
+                f"{self.timeout:g} s", scheduler=self.address, reason="no_workers")
+        return idle
+
     def close(self):
         """Close the client and the cluster this engine started (not given ones)."""
         for obj in self._owned:
-            obj.close()
+            try:
+                obj.close(timeout=min(self.timeout, 10.0))
+            except TypeError:  # a cluster whose close takes no timeout
+                obj.close()
+            except Exception:  # noqa: BLE001 - a lost scheduler: nothing left to close
+                pass
         self._owned = []
         self._client = None
 
@@ -200,11 +360,22 @@ class DaskEngine:
         return {"engine": self.name, "workers": self.workers, "scheduler": addr}
 
 
+def _why(exc):
+    """One line of an exception of the cluster: its message's first line."""
+    text = str(exc).strip().splitlines()
+    line = text[0] if text else type(exc).__name__
+    return line if len(line) <= 200 else line[:197] + "..."
+
+
 ENGINES = {"serial": SerialEngine, "joblib": JoblibEngine, "dask": DaskEngine}
 
 
-def get_engine(engine="joblib", *, workers=None, scheduler=None):
-    """An engine by name (``"serial"``, ``"joblib"``, ``"dask"``), or ``engine`` itself."""
+def get_engine(engine="joblib", *, workers=None, scheduler=None, **dask):
+    """An engine by name (``"serial"``, ``"joblib"``, ``"dask"``), or ``engine`` itself.
+
+    ``dask`` holds the keywords of :class:`DaskEngine` (``timeout``,
+    ``wait_for_workers``) for ``engine="dask"``.
+    """
     if hasattr(engine, "map") and hasattr(engine, "close"):
         return engine
     if engine not in ENGINES:
@@ -214,5 +385,5 @@ def get_engine(engine="joblib", *, workers=None, scheduler=None):
         raise ValueError(f"A scheduler address is only used by the 'dask' engine; the "
                          f"engine is {engine!r}.")
     if engine == "dask":
-        return DaskEngine(scheduler=scheduler, workers=workers)
+        return DaskEngine(scheduler=scheduler, workers=workers, **dask)
     return ENGINES[engine](workers=workers)

@@ -32,6 +32,7 @@ from __future__ import annotations
 
 import copy
 import inspect
+import json
 import math
 import numbers
 import uuid
@@ -45,7 +46,7 @@ from ...failures import segments
 from ...systems import apply_parameters, closed_loop, loop_parameters, paper as _paper
 from ._provenance import describe_value
 
-__all__ = ["Loop", "ParameterError"]
+__all__ = ["Loop", "ParameterError", "built_signature", "gain_parameter"]
 
 _GAINS = _gains.READINGS
 
@@ -58,7 +59,7 @@ def _is_real(value):
     return isinstance(value, numbers.Real) and not isinstance(value, bool)
 
 
-def _gain_param(kind):
+def gain_parameter(kind):
     """``(name, default)`` of the one parameter of a gain factory."""
     (param,) = inspect.signature(getattr(_gains, kind)).parameters.values()
     return param.name, param.default
@@ -73,7 +74,7 @@ def _gain_spec(gain):
             raise ParameterError(f"The 'gain' parameter must be one of {sorted(_GAINS)}. "
                                  f"Got {gain!r} instead.")
         return gain, {}, None
-    if isinstance(gain, dict) and set(gain) <= {"name", *(_gain_param(k)[0] for k in _GAINS)}:
+    if isinstance(gain, dict) and set(gain) <= {"name", *(gain_parameter(k)[0] for k in _GAINS)}:
         kind = _gain_spec(gain.get("name", "bounded"))[0]
         return kind, {k: v for k, v in gain.items() if k != "name"}, None
     raise ParameterError(
@@ -203,7 +204,7 @@ class Loop:
         self._system, self._entries, self._aliases = self._loop_of(self._base_combo())
         names += list(self.choices)
         if self.kwargs.get("controller") is None:
-            names += ["gain"] + [f"gain.{_gain_param(k)[0]}" for k in _GAINS]
+            names += ["gain"] + [f"gain.{gain_parameter(k)[0]}" for k in _GAINS]
         self._names = tuple(dict.fromkeys(names + ["case"]))
 
     def _base_combo(self):
@@ -250,6 +251,13 @@ class Loop:
             self.kwargs, self.choices = _unrecipe(self.kwargs), _unrecipe(self.choices)
         self._init_base()
 
+    def signals(self):
+        """``(outputs, outputs + states)`` of the loop, the largest over its
+        alternatives: what each time of a run's output grid holds."""
+        systems = [hit[0] for hit in self._systems.values()] or [self._system]
+        return (max(s.noutputs for s in systems),
+                max(s.noutputs + s.nstates for s in systems))
+
     # ------------------------------------------------------------------ names
     def names(self):
         """The parameter names this loop accepts, in a stable order."""
@@ -292,7 +300,7 @@ class Loop:
             kind, gkw, _ = self._gain
             if name == "gain":
                 return kind
-            pname, default = _gain_param(kind)
+            pname, default = gain_parameter(kind)
             return float(gkw.get(pname, default)) if name == f"gain.{pname}" else None
         return self._entries[name][0] if name in self._entries else None
 
@@ -373,7 +381,7 @@ class Loop:
             kw["name"] = f"paper_case{canon['case']}"
         if "gain" in canon and canon["gain"] != kind:
             kind, gkw, gobj = canon["gain"], {}, None
-        pname = _gain_param(kind)[0]
+        pname = gain_parameter(kind)[0]
         for name, value in canon.items():
             if name.startswith("gain."):
                 if name != f"gain.{pname}":
@@ -489,6 +497,27 @@ class Loop:
         else:
             text = f"Loop({self.model!r}, ...)"
         return text + (f".fix({self._fixed!r})" if self._fixed else "")
+
+
+def built_signature(system):
+    """A text that two built loops share exactly when their blocks are the same.
+
+    Every block's name, recorded parameters (the values its factory was
+    called with, described without memory addresses), initial state and
+    event times, and the loop's own record (its failures and lag). Two
+    loops with the same signature make the same runs: a parameter whose
+    two values give one signature does not act on the loop.
+    """
+    parts = []
+    for sub in getattr(system, "syslist", ()):
+        info = block_info(sub) or {}
+        params = {k: v for k, v in info.get("params", {}).items() if k != "model"}
+        parts.append([sub.name, describe_value(params),
+                      np.asarray(info.get("x0", ())).tolist(), list(info.get("events", ()))])
+    own = block_info(system) or {}
+    parts.append(describe_value({k: v for k, v in own.get("params", {}).items()
+                                 if k not in ("model", "iss")}))
+    return json.dumps(parts, sort_keys=True, default=repr)
 
 
 def _check_choices(choices):

@@ -58,12 +58,12 @@ def import_ref(ref, what):
 
 
 def _factory(model):
-    if model in MODELS:
+    if isinstance(model, str) and model in MODELS:
         return MODELS[model]
     if isinstance(model, str) and ":" in model:
         return import_ref(model, "the actuator model")
     raise ValueError(f"the actuator model must be one of {sorted(MODELS)} or a "
-                     f"'module:function'; got {model!r}")
+                     f"'module:function' (a string); got {model!r}")
 
 
 def actuator_from_spec(spec, j):
@@ -97,13 +97,13 @@ def controller_from_spec(spec, model):
         raise ValueError(f"a controller must be a table with a 'model' key and the "
                          f"controller's keywords; got {spec!r}")
     kind = spec["model"]
-    if kind in CONTROLLERS:
+    if isinstance(kind, str) and kind in CONTROLLERS:
         make = CONTROLLERS[kind]
     elif isinstance(kind, str) and ":" in kind:
         make = import_ref(kind, "the controller")
     else:
         raise ValueError(f"the controller must be one of {sorted(CONTROLLERS)} or a "
-                         f"'module:function'; got {kind!r}")
+                         f"'module:function' (a string); got {kind!r}")
     kwargs = {k: v for k, v in spec.items() if k != "model"}
     return make(model, name="controller", **kwargs)
 
@@ -113,7 +113,8 @@ def _failure(spec):
         return None
     if isinstance(spec, list):
         return [_failure(s) for s in spec]
-    if not isinstance(spec, dict) or spec.get("kind") not in KINDS:
+    if not isinstance(spec, dict) or not isinstance(spec.get("kind"), str) \
+            or spec["kind"] not in KINDS:
         raise ValueError(f"a failure must be \"none\", a table whose kind is one of "
                          f"{sorted(KINDS)}, or an array of such tables; got {spec!r}")
     fields = {k: v for k, v in spec.items() if k != "kind"}
@@ -121,9 +122,20 @@ def _failure(spec):
         fields["failure"] = _failure(fields["failure"])
     if spec["kind"] == "Drifting" and isinstance(fields.get("rho"), str):
         t = sp.Symbol("t")
-        fields["rho"] = sp.sympify(fields["rho"], locals={"t": t})
+        fields["rho"] = _expression(fields["rho"], t)
         fields["t"] = t
     return KINDS[spec["kind"]](**fields)
+
+
+def _expression(text, t):
+    """The sympy expression of ``text`` in ``t``; one-line ``ValueError`` if it is none."""
+    try:
+        return sp.sympify(text, locals={"t": t})
+    except (sp.SympifyError, SyntaxError, TypeError, ValueError) as exc:
+        cause = getattr(exc, "base_exc", None) or exc
+        why = " ".join(str(cause).split()) or type(cause).__name__
+        raise ValueError(f"the drifting effectiveness rho = {text!r} is not an expression "
+                         f"of t ({type(cause).__name__}: {why})") from None
 
 
 def failures_from_spec(spec, m):

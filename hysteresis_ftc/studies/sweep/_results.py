@@ -890,6 +890,10 @@ class StudyResult:
         The package version that made the results.
     out_dir : str or None
         Where the files are.
+    plot : str or None
+        The figure of every output, when the study drew it (``plot=True``).
+    plot_note : str
+        Why there is no figure, when the table gave nothing to draw.
     """
 
     name: str
@@ -901,6 +905,8 @@ class StudyResult:
     spec: dict
     version: str
     out_dir: str | None = None
+    plot: str | None = None
+    plot_note: str = ""
 
     @property
     def n_failed(self):

@@ -2,25 +2,37 @@
 
 The format is documented, with every table and key, on the docs' Study
 files page (``docs/user_guide/study_files.rst``). :func:`load` reads a file
-and :func:`parse` validates it: a file with an unknown table or key, a
-value of the wrong type or outside its domain is rejected with a
-:class:`SpecError` that names the offending key.
+and :func:`parse` validates it whole before anything is built or
+allocated: a file that is not UTF-8 text or not TOML (with the line and
+column), an unknown table or key, a value of the wrong type or outside its
+domain, a design of more runs than the machine can hold (with the
+estimate) -- each is rejected with a :class:`SpecError` that names the
+offending key, in one line. The ``[simulation]`` table is checked by
+:func:`hysteresis_ftc.simulation.check_run_options`, the checks of
+:func:`~hysteresis_ftc.simulate` itself, and a gain's parameter by its
+factory in :mod:`hysteresis_ftc.gains`.
 """
 
 from __future__ import annotations
 
 import math
 import numbers
+import re
 import tomllib
 from pathlib import Path
 
 import numpy as np
 
-from ...simulation import DRIVERS as _DRIVERS, METHODS as _METHODS, method_conflict
+from ... import gains as _gains
+from ...simulation import check_run_options
+from ._designs import DESIGNS
+from ._loop import gain_parameter
+from ._size import too_many_runs
 
-__all__ = ["SpecError", "Checker", "load", "parse", "qualified_key", "name_problem"]
+__all__ = ["SpecError", "Checker", "load", "parse", "qualified_key", "name_problem",
+           "SOLVER_KEYS", "discontinuous_options", "simulate_key"]
 
-_GAINS = ("bounded", "literal", "polynomial", "constant")
+_GAINS = _gains.READINGS
 _TABLES = ("study", "loop", "simulation", "metrics", "design", "parameters", "engine")
 _DESIGN_KEYS = {
     "oat": (), "grid": (),
@@ -29,14 +41,27 @@ _DESIGN_KEYS = {
     "sobol": ("n", "second_order", "seed", "conf_level", "num_resamples"),
     "fast": ("n", "M", "seed", "conf_level", "num_resamples"),
 }
+#: The keys of ``[simulation]`` (and ``[simulation.discontinuous]``) that are
+#: keywords of :func:`~hysteresis_ftc.simulate` besides ``t_final`` and ``n_points``.
+SOLVER_KEYS = ("method", "rtol", "atol", "max_step", "timeout", "state_bound", "max_steps",
+               "driver")
+#: The house message of a bad parameter: ``The 'x' parameter of f must be E. Got V instead.``
+_HOUSE = re.compile(r"^The '([^']+)' parameter of \S+ must be (.*)\. Got (.*) instead\.$",
+                    re.S)
+#: Byte-order marks of encodings that are not UTF-8.
+_OTHER_BOMS = ((b"\x00\x00\xfe\xff", "UTF-32"), (b"\xff\xfe\x00\x00", "UTF-32"),
+               (b"\xfe\xff", "UTF-16"), (b"\xff\xfe", "UTF-16"))
 
 
 class SpecError(ValueError):
-    """A study file that cannot be used; ``key`` is the offending key."""
+    """A study file that cannot be used; ``key`` is the offending key.
+
+    The message is one line, ``<file>: key '<key>' <what is wrong>``.
+    """
 
     def __init__(self, source, key, message):
         self.source, self.key = source, key
-        super().__init__(f"{source}: key {key!r} {message}")
+        super().__init__(" ".join(f"{source}: key {key!r} {message}".split()))
 
 
 def name_problem(name):
@@ -60,55 +85,102 @@ def name_problem(name):
 
 
 def qualified_key(*parts):
+    """``parts`` joined with dots, each quoted when it holds a dot, a bracket or a space."""
     out = []
-    for p in parts:
+    for p in map(str, parts):
         out.append(f'"{p}"' if any(ch in p for ch in ".[] ") else p)
     return ".".join(out)
 
 
+def _shown(value, width=80):
+    text = repr(value)
+    return text if len(text) <= width else text[:width - 3] + "..."
+
+
+def house_parts(exc):
+    """``(parameter, expected, value text)`` of a house message, or ``None``."""
+    if all(hasattr(exc, k) for k in ("parameter", "expected", "value")):
+        return exc.parameter, exc.expected, _shown(exc.value)
+    m = _HOUSE.match(str(exc))
+    return m.groups() if m else None
+
+
 class Checker:
+    """The checks of one study file, each raising :class:`SpecError` with the key."""
+
     def __init__(self, source):
         self.source = source
 
     def error(self, key, message):
         raise SpecError(self.source, key, message)
 
-    def table(self, data, key, allowed, required=()):
+    def table(self, data, key, allowed, required=(), none="takes no keys"):
         if not isinstance(data, dict):
-            self.error(key, f"must be a table; got {data!r}")
+            self.error(key or "<file>", f"must be a table; got {_shown(data)}")
         for k in data:
             if k not in allowed:
+                known = (f"known keys: {', '.join(allowed)}" if allowed else
+                         f"[{key}] {none}")
                 self.error(f"{key}.{qualified_key(k)}" if key else qualified_key(k),
                            f"is not a known key{' of [' + key + ']' if key else ''}; "
-                           f"known keys: {', '.join(allowed)}")
+                           f"{known}")
         for k in required:
             if k not in data:
                 self.error(f"{key}.{k}" if key else k, "is required but missing")
         return data
 
-    def number(self, key, value, *, low=None, closed=False, integer=False):
+    def number(self, key, value, *, low=None, closed=False, integer=False, high=None):
         ok_type = (isinstance(value, numbers.Integral) if integer
                    else isinstance(value, numbers.Real)) and not isinstance(value, bool)
         what = "an integer" if integer else "a number"
         if low is not None:
             what += f" {'>=' if closed else '>'} {low:g}"
+        if high is not None:
+            what += f"{' and' if low is not None else ''} <= {high:,}"
         if not ok_type or not math.isfinite(value):
-            self.error(key, f"must be {what}; got {value!r}")
+            self.error(key, f"must be {what}; got {_shown(value)}")
         if low is not None and (value < low if closed else value <= low):
+            self.error(key, f"must be {what}; got {value!r}")
+        if high is not None and value > high:
             self.error(key, f"must be {what}; got {value!r}")
         return int(value) if integer else float(value)
 
     def string(self, key, value, choices=None):
         if not isinstance(value, str):
-            self.error(key, f"must be a string; got {value!r}")
+            self.error(key, f"must be a string; got {_shown(value)}")
         if choices is not None and value not in choices:
-            self.error(key, f"must be one of {', '.join(map(repr, choices))}; got {value!r}")
+            self.error(key, f"must be one of {', '.join(map(repr, choices))}; got "
+                            f"{_shown(value)}")
         return value
 
     def strings(self, key, value):
         if not isinstance(value, list) or not all(isinstance(v, str) for v in value):
-            self.error(key, f"must be a list of strings; got {value!r}")
+            self.error(key, f"must be a list of strings; got {_shown(value)}")
         return list(value)
+
+    def flag(self, key, value):
+        if not isinstance(value, bool):
+            self.error(key, f"must be true or false; got {_shown(value)}")
+        return value
+
+
+def _text(raw, source):
+    """The text of a study file's bytes: UTF-8 (a byte-order mark allowed)."""
+    c = Checker(source)
+    if raw.startswith(b"\xef\xbb\xbf"):
+        raw = raw[3:]
+    for bom, encoding in _OTHER_BOMS:
+        if raw.startswith(bom):
+            c.error("<file>", f"is {encoding} text (it starts with a {encoding} byte-order "
+                              "mark); a study file is UTF-8: save it as UTF-8")
+    try:
+        return raw.decode("utf-8")
+    except UnicodeDecodeError as exc:
+        line = raw.count(b"\n", 0, exc.start) + 1
+        column = exc.start - (raw.rfind(b"\n", 0, exc.start) + 1) + 1
+        c.error("<file>", f"is not UTF-8 text: the byte 0x{raw[exc.start]:02x} at line "
+                          f"{line}, column {column} ({exc.reason}); a study file is UTF-8: "
+                          "save it as UTF-8")
 
 
 def load(source, name=None):
@@ -123,32 +195,74 @@ def load(source, name=None):
     if not path.exists():
         raise FileNotFoundError(f"The study file {str(path)!r} does not exist.")
     try:
-        data = tomllib.loads(path.read_text())
-    except tomllib.TOMLDecodeError as exc:
+        raw = path.read_bytes()
+    except OSError as exc:
+        raise SpecError(str(path), "<file>", f"cannot be read: {exc.strerror or exc}") \
+            from exc
+    text = _text(raw, str(path))
+    try:
+        data = tomllib.loads(text)
+    except ValueError as exc:  # TOMLDecodeError (line and column), or an integer too long
         raise SpecError(str(path), "<file>", f"is not valid TOML: {exc}") from exc
+    except RecursionError as exc:
+        raise SpecError(str(path), "<file>", "is not valid TOML: its arrays or tables "
+                                             "nest too deeply") from exc
     return parse(data, str(path)), str(path)
 
 
-_SOLVER_KEYS = ("method", "rtol", "atol", "max_step", "timeout", "state_bound", "max_steps",
-                "driver")
+def discontinuous_options(solver):
+    """The solver keywords of a run whose loop has a block that jumps.
+
+    ``solver`` with its ``discontinuous`` options on top (without them, it
+    is itself); a ``method`` there without a ``driver`` takes the
+    ``solve_ivp`` driver, the only one with methods to choose.
+    """
+    solver = dict(solver)
+    jumps = solver.pop("discontinuous", None)
+    if jumps:
+        solver.update(jumps)
+        if "method" in jumps and "driver" not in jumps:
+            solver["driver"] = "input_output_response"
+    return solver
 
 
-def _solver_keys(c, table, where):
-    """The solver keywords of ``table`` (the ``[simulation]`` table or one inside it)."""
-    out = {}
-    if "method" in table:
-        out["method"] = c.string(f"{where}.method", table["method"], _METHODS)
-    if "driver" in table:
-        out["driver"] = c.string(f"{where}.driver", table["driver"], _DRIVERS)
-    for k in ("rtol", "atol", "max_step", "timeout", "state_bound"):
-        if k in table:
-            out[k] = c.number(f"{where}.{k}", table[k], low=0)
-    if "max_steps" in table:
-        out["max_steps"] = c.number(f"{where}.max_steps", table["max_steps"], low=1,
-                                    closed=True, integer=True)
-    why = method_conflict(out.get("driver"), out.get("method"))
-    if why:
-        c.error(f"{where}.method", f"cannot be given with driver = \"cvode\" ({why})")
+def simulate_key(exc, table, jumps=None, where="simulation"):
+    """``(key, message)`` in a study file's words for an error of
+    :func:`check_run_options` on the keys of ``table`` (``[simulation]``)
+    and ``jumps`` (``[simulation.discontinuous]``, whose keys it names when
+    the parameter is among them or missing while they are checked)."""
+    parts = house_parts(exc)
+    if parts is None:
+        return where, f"is not usable: {exc}"
+    param, expected, got = parts
+    jumps = jumps or {}
+    inner = param in jumps or (jumps and param not in table)
+    key = f"{where}.discontinuous.{param}" if inner else f"{where}.{param}"
+    if param not in table and param not in jumps:
+        return key, f"is required: it must be {expected} (it is not given)"
+    return key, f"must be {expected}; got {got}"
+
+
+def _simulation(c, data):
+    """The ``[simulation]`` table, checked by :func:`check_run_options`."""
+    sim = c.table(data.get("simulation", {}), "simulation",
+                  ("t_final", "n_points", *SOLVER_KEYS, "discontinuous"))
+    given = {k: v for k, v in sim.items() if k != "discontinuous"}
+    grid = {"t_final": given.get("t_final", 10.0), "n_points": given.get("n_points", 1001)}
+    solver = {k: v for k, v in given.items() if k in SOLVER_KEYS}
+    try:
+        base = check_run_options("simulate", **grid, **solver)
+    except (TypeError, ValueError) as exc:
+        c.error(*simulate_key(exc, given))
+    out = {k: base[k] for k in ("t_final", "n_points", *solver)}
+    if "discontinuous" in sim:
+        jumps = dict(c.table(sim["discontinuous"], "simulation.discontinuous", SOLVER_KEYS))
+        try:
+            checked = check_run_options("simulate", **grid, **discontinuous_options(
+                dict(solver, discontinuous=jumps)))
+        except (TypeError, ValueError) as exc:
+            c.error(*simulate_key(exc, given, jumps))
+        out["discontinuous"] = {k: checked[k] for k in jumps}
     return out
 
 
@@ -167,15 +281,73 @@ def parse(data, source="<spec>"):
                     "design": kind,
                     "outputs": c.strings("study.outputs",
                                          st.get("outputs", ["ise", "max_abs_e_final"]))}
+    if not out["study"]["outputs"]:
+        c.error("study.outputs", "must name at least one metric to analyse and plot; got []")
     problem = name_problem(out["study"]["name"])
     if problem:
         c.error("study.name", f"must be a name without path separators, not a path "
-                f"({problem}); got {out['study']['name']!r}")
+                f"({problem}); got {_shown(out['study']['name'])}")
     if "expected_failures" in st:
         out["study"]["expected_failures"] = _expected_failures(c, st["expected_failures"])
 
-    lp = c.table(data["loop"], "loop", ("case", "factory", "gain", "set", "lag",
-                                        "actuators", "failures", "controller", "choices"))
+    out["loop"] = _loop_table(c, data["loop"])
+    out["simulation"] = _simulation(c, data)
+
+    met = c.table(data.get("metrics", {}), "metrics", ("window", "recovery_tol", "functions"))
+    out["metrics"] = {
+        "window": c.number("metrics.window", met.get("window", 1.0), low=0),
+        "recovery_tol": c.number("metrics.recovery_tol", met.get("recovery_tol", 0.05), low=0),
+        "functions": c.strings("metrics.functions", met.get("functions", []))}
+    for i, f in enumerate(out["metrics"]["functions"]):
+        if ":" not in f:
+            c.error(f"metrics.functions[{i}]", f"must be 'module:function'; got {f!r}")
+
+    out["design"] = _design_table(c, kind, data.get("design", {}))
+
+    params = data["parameters"]
+    if not isinstance(params, dict) or not params:
+        c.error("parameters", f"must be a non-empty table of parameter names; got "
+                              f"{_shown(params)}")
+    counts = {name: _count(c, kind, name, value) for name, value in params.items()}
+    runs = DESIGNS[kind].size(list(counts.values()), **out["design"])
+    why = too_many_runs(runs, columns=len(counts) + 32)
+    if why:
+        c.error("design" if kind in ("morris", "sobol", "fast") and out["design"]
+                else "parameters", f"asks for {runs:,} runs, more than this machine can "
+                                   f"hold: {why}")
+    out["parameters"] = {name: _parameter(c, kind, name, value)
+                         for name, value in params.items()}
+
+    out_engine = _engine_table(c, data.get("engine", {}))
+    if out_engine:
+        out["engine"] = out_engine
+    return out
+
+
+def _gain(c, gain):
+    """A gain reading by name, or a table of its name and its one parameter."""
+    if not isinstance(gain, dict):
+        return c.string("loop.gain", gain, _GAINS)
+    name = c.string("loop.gain.name", c.table(gain, "loop.gain", ("name", *(
+        gain_parameter(k)[0] for k in _GAINS)), required=("name",))["name"], _GAINS)
+    param = gain_parameter(name)[0]
+    for k in gain:
+        if k not in ("name", param):
+            c.error(f"loop.gain.{k}", f"is not a parameter of the {name!r} gain, whose "
+                                      f"parameter is {param!r}")
+    if param in gain:
+        try:
+            getattr(_gains, name)(**{param: gain[param]})
+        except (TypeError, ValueError) as exc:
+            parts = house_parts(exc)
+            c.error(f"loop.gain.{param}", f"must be {parts[1]}; got {parts[2]}" if parts
+                    else f"is not usable: {exc}")
+    return dict(gain)
+
+
+def _loop_table(c, data):
+    lp = c.table(data, "loop", ("case", "factory", "gain", "set", "lag", "actuators",
+                                "failures", "controller", "choices"))
     loop = {}
     if ("case" in lp) == ("factory" in lp):
         c.error("loop.case", "or 'loop.factory' is required (exactly one of them)")
@@ -187,116 +359,106 @@ def parse(data, source="<spec>"):
         loop["factory"] = c.string("loop.factory", lp["factory"])
         if ":" not in loop["factory"]:
             c.error("loop.factory", f"must be 'module:function'; got {lp['factory']!r}")
-    gain = lp.get("gain", "bounded")
-    if isinstance(gain, dict):
-        c.table(gain, "loop.gain", ("name", "k", "p", "g"), required=("name",))
-        c.string("loop.gain.name", gain["name"], _GAINS)
-        for k in ("k", "p", "g"):
-            if k in gain:
-                c.number(f"loop.gain.{k}", gain[k])
-    else:
-        c.string("loop.gain", gain, _GAINS)
-    loop["gain"] = gain
-    loop_set = c.table(lp.get("set", {}), "loop.set", tuple(lp.get("set", {})))
+    loop["gain"] = _gain(c, lp.get("gain", "bounded"))
+    loop_set = lp.get("set", {})
+    if not isinstance(loop_set, dict):
+        c.error("loop.set", f"must be a table of parameter names and values; got "
+                            f"{_shown(loop_set)}")
     for k, v in loop_set.items():
-        if not (isinstance(v, (str, numbers.Real)) and not isinstance(v, bool)):
-            c.error(qualified_key("loop", "set", k), f"must be a number or a string; got {v!r}")
+        if isinstance(v, bool) or not (isinstance(v, str) or (
+                isinstance(v, numbers.Real) and math.isfinite(v))):
+            c.error(qualified_key("loop", "set", k), f"must be a finite number or a string; "
+                                                     f"got {_shown(v)}")
     loop["set"] = dict(loop_set)
     if "actuators" in lp:
         acts = lp["actuators"]
         if not (isinstance(acts, dict) or (isinstance(acts, list) and acts
                                            and all(isinstance(a, dict) for a in acts))):
             c.error("loop.actuators", f"must be a table {{ model = ..., <keywords> }} or "
-                    f"an array of them, one per actuator; got {acts!r}")
+                    f"an array of them, one per actuator; got {_shown(acts)}")
         loop["actuators"] = acts
     if "failures" in lp:
         if not isinstance(lp["failures"], list):
             c.error("loop.failures", f"must be an array with one entry per actuator; got "
-                    f"{lp['failures']!r}")
+                    f"{_shown(lp['failures'])}")
         loop["failures"] = lp["failures"]
     if "lag" in lp:
         loop["lag"] = c.number("loop.lag", lp["lag"], low=0)
     if "controller" in lp:
         if not isinstance(lp["controller"], dict):
             c.error("loop.controller", f"must be a table {{ model = ..., <keywords> }}; "
-                    f"got {lp['controller']!r}")
+                    f"got {_shown(lp['controller'])}")
         loop["controller"] = lp["controller"]
     choices = c.table(lp.get("choices", {}), "loop.choices",
                       ("actuators", "failures", "controller"))
     for keyword, alternatives in choices.items():
         key = f"loop.choices.{keyword}"
         if not isinstance(alternatives, dict) or not alternatives:
-            c.error(key, f"must be a table of named alternatives; got {alternatives!r}")
+            c.error(key, f"must be a table of named alternatives; got {_shown(alternatives)}")
     if choices:
         loop["choices"] = {k: dict(v) for k, v in choices.items()}
-    out["loop"] = loop
+    return loop
 
-    sim = c.table(data.get("simulation", {}), "simulation",
-                  ("t_final", "n_points", *_SOLVER_KEYS, "discontinuous"))
-    simulation = {"t_final": c.number("simulation.t_final", sim.get("t_final", 10.0), low=0),
-                  "n_points": c.number("simulation.n_points", sim.get("n_points", 1001),
-                                       low=2, closed=True, integer=True)}
-    simulation.update(_solver_keys(c, sim, "simulation"))
-    if "discontinuous" in sim:
-        jumps = c.table(sim["discontinuous"], "simulation.discontinuous", _SOLVER_KEYS)
-        simulation["discontinuous"] = _solver_keys(c, jumps, "simulation.discontinuous")
-    out["simulation"] = simulation
 
-    met = c.table(data.get("metrics", {}), "metrics", ("window", "recovery_tol", "functions"))
-    out["metrics"] = {
-        "window": c.number("metrics.window", met.get("window", 1.0), low=0),
-        "recovery_tol": c.number("metrics.recovery_tol", met.get("recovery_tol", 0.05), low=0),
-        "functions": c.strings("metrics.functions", met.get("functions", []))}
-    for i, f in enumerate(out["metrics"]["functions"]):
-        if ":" not in f:
-            c.error(f"metrics.functions[{i}]", f"must be 'module:function'; got {f!r}")
-
-    des = c.table(data.get("design", {}), "design", _DESIGN_KEYS[kind])
+def _design_table(c, kind, data):
+    des = c.table(data, "design", _DESIGN_KEYS[kind],
+                  none=f"takes no keys for a {kind!r} design (its runs are the values "
+                       "given in [parameters])")
     design = {}
     for k, v in des.items():
         key = f"design.{k}"
-        if k in ("trajectories", "levels", "n", "M", "num_resamples"):
+        if k in ("trajectories", "levels"):
+            design[k] = c.number(key, v, low=2, closed=True, integer=True)
+        elif k in ("n", "M", "num_resamples"):
             design[k] = c.number(key, v, low=1, closed=True, integer=True)
         elif k == "seed":
             design[k] = c.number(key, v, low=0, closed=True, integer=True)
         elif k == "second_order":
-            if not isinstance(v, bool):
-                c.error(key, f"must be true or false; got {v!r}")
-            design[k] = v
+            design[k] = c.flag(key, v)
         elif k == "conf_level":
             design[k] = c.number(key, v, low=0)
             if design[k] >= 1:
                 c.error(key, f"must be a number in (0, 1); got {v!r}")
         else:
             design[k] = c.number(key, v, low=0)
-    if kind == "sobol" and "n" in design and design["n"] & (design["n"] - 1):
-        c.error("design.n", f"must be a power of 2 for a Sobol design; got {design['n']!r}")
+    if kind == "morris" and design.get("levels", 4) % 2:
+        c.error("design.levels", f"must be an even integer >= 2 (Morris's grid of p levels "
+                                 f"is unbiased only for p even); got {design['levels']!r}")
+    if kind == "sobol" and "n" in design and (design["n"] < 2
+                                               or design["n"] & (design["n"] - 1)):
+        c.error("design.n", f"must be a power of 2 >= 2 for a Sobol design; got "
+                            f"{design['n']!r}")
     if kind == "fast" and design.get("n", 65) <= 4 * design.get("M", 4) ** 2:
         c.error("design.n", f"must exceed 4 M^2 = {4 * design.get('M', 4) ** 2} for a "
                 f"FAST design; got {design.get('n', 65)!r}")
-    if kind == "local" and "rel_step" in design and design["rel_step"] >= 1:
-        c.error("design.rel_step", f"must be a number in (0, 1); got {design['rel_step']!r}")
-    out["design"] = design
+    if kind == "local":
+        if design.get("rel_step", 0.5) >= 1:
+            c.error("design.rel_step", f"must be a number in (0, 1); got "
+                                       f"{design['rel_step']!r}")
+    return design
 
-    params = data["parameters"]
-    if not isinstance(params, dict) or not params:
-        c.error("parameters", f"must be a non-empty table of parameter names; got {params!r}")
-    out["parameters"] = {name: _parameter(c, kind, name, value)
-                         for name, value in params.items()}
 
-    eng = c.table(data.get("engine", {}), "engine",
-                  ("name", "workers", "scheduler", "batch_size"))
+def _engine_table(c, data):
+    eng = c.table(data, "engine", ("name", "workers", "scheduler", "batch_size"))
     engine = {}
     if "name" in eng:
         engine["name"] = c.string("engine.name", eng["name"], ("serial", "joblib", "dask"))
     for k in ("workers", "batch_size"):
         if k in eng:
             engine[k] = c.number(f"engine.{k}", eng[k], low=1, closed=True, integer=True)
+    if "workers" in engine:
+        from ._engines import workers_problem
+
+        why = workers_problem(engine["workers"])
+        if why:
+            c.error("engine.workers", f"must be an integer >= 1 that this machine can "
+                                      f"hold: {why}; got {engine['workers']!r}")
     if "scheduler" in eng:
         engine["scheduler"] = c.string("engine.scheduler", eng["scheduler"])
-    if engine:
-        out["engine"] = engine
-    return out
+        if engine.get("name", "dask") != "dask":
+            c.error("engine.scheduler", f"is only used by the 'dask' engine; the engine "
+                                        f"is {engine['name']!r}")
+    return engine
 
 
 def _expected_failures(c, value):
@@ -311,19 +473,34 @@ def _expected_failures(c, value):
             "reason": reason}
 
 
+def _count(c, kind, name, value):
+    """The number of values of parameter ``name`` (1 where the design samples a range),
+    checked before any list of values is made."""
+    key = qualified_key("parameters", name)
+    if kind in ("oat", "grid") and isinstance(value, dict):
+        c.table(value, key, ("low", "high", "num", "scale"), required=("low", "high", "num"))
+        return c.number(f"{key}.num", value["num"], low=1, closed=True, integer=True)
+    if kind in ("oat", "grid") and isinstance(value, list):
+        return len(value)
+    return 1
+
+
+def _value(c, key, v):
+    """One value of a parameter: a finite number or a string."""
+    if isinstance(v, bool) or not (isinstance(v, str) or (
+            isinstance(v, numbers.Real) and math.isfinite(v))):
+        c.error(key, f"must be a finite number or a string; got {_shown(v)}")
+    return v
+
+
 def _parameter(c, kind, name, value):
     key = qualified_key("parameters", name)
     if kind in ("oat", "grid"):
         if isinstance(value, list):
             if not value:
                 c.error(key, "must be a non-empty list of values or a range table")
-            for i, v in enumerate(value):
-                if not (isinstance(v, (str, numbers.Real)) and not isinstance(v, bool)):
-                    c.error(f"{key}[{i}]", f"must be a number or a string; got {v!r}")
-            return list(value)
+            return [_value(c, f"{key}[{i}]", v) for i, v in enumerate(value)]
         if isinstance(value, dict):
-            c.table(value, key, ("low", "high", "num", "scale"),
-                    required=("low", "high", "num"))
             low = c.number(f"{key}.low", value["low"])
             high = c.number(f"{key}.high", value["high"])
             num = c.number(f"{key}.num", value["num"], low=1, closed=True, integer=True)
@@ -339,7 +516,7 @@ def _parameter(c, kind, name, value):
                 return [float(v) for v in np.geomspace(low, high, num)]
             return [float(v) for v in np.linspace(low, high, num)]
         c.error(key, f"must be a list of values or a table {{low, high, num, scale}} for "
-                f"a {kind!r} design; got {value!r}")
+                f"a {kind!r} design; got {_shown(value)}")
     if kind == "local":
         if value == "loop":
             return "loop"
@@ -347,7 +524,7 @@ def _parameter(c, kind, name, value):
                 and math.isfinite(value):
             return float(value)
         c.error(key, f"must be a number (the point) or \"loop\" for a 'local' design; "
-                f"got {value!r}")
+                f"got {_shown(value)}")
     if isinstance(value, dict):
         c.table(value, key, ("low", "high"), required=("low", "high"))
         low, high = value["low"], value["high"]
@@ -355,7 +532,7 @@ def _parameter(c, kind, name, value):
         low, high = value
     else:
         c.error(key, f"must be a range {{ low = ..., high = ... }} or [low, high] for a "
-                f"{kind!r} design; got {value!r}")
+                f"{kind!r} design; got {_shown(value)}")
     low = c.number(f"{key}.low", low)
     high = c.number(f"{key}.high", high)
     if not low < high:

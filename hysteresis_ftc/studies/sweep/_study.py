@@ -8,26 +8,25 @@ import os
 import socket
 import time
 import traceback
-import warnings
 from pathlib import Path
 
 import numpy as np
 
-from ...declare import discontinuous_blocks
-from ...simulation import SimulationError, method_conflict, simulate
+from ...declare import check_real, discontinuous_blocks
+from ...simulation import SimulationError, check_run_options, simulate
 from ..metrics import study_metrics
 from . import _objects, _spec
 from ._designs import DESIGNS, Design, LocalSensitivity
-from ._engines import DaskEngine, batches, get_engine
-from ._loop import Loop, ParameterError
+from ._engines import ClusterError, DaskEngine, batches, get_engine
+from ._loop import Loop, ParameterError, built_signature
 from ._provenance import callable_id, provenance, run_fingerprint
 from ._results import ResultStore, StudyResult, _ranges, rows_to_table
+from ._size import StudySize
 
 __all__ = ["Study", "run_study", "load_study", "study_from_spec", "evaluate_run",
            "RunParams"]
 
-_SOLVER_KEYS = ("method", "rtol", "atol", "max_step", "timeout", "state_bound",
-                "max_steps", "driver", "discontinuous")
+_SOLVER_KEYS = _spec.SOLVER_KEYS
 _DEFAULT_OUTPUTS = ("ise", "max_abs_e_final")
 
 
@@ -36,16 +35,16 @@ def _version():
     return __version__
 
 
-def _resolve_function(ref):
-    """A metric function from a callable or a ``"module:function"`` string."""
+def _resolve_function(ref, what="metric function"):
+    """A function (a metric, by default) from a callable or a ``"module:function"`` string."""
     if callable(ref):
         return ref
     if not isinstance(ref, str) or ":" not in ref:
-        raise ValueError(f"A metric function must be a callable or a 'module:function' "
+        raise ValueError(f"A {what} must be a callable or a 'module:function' "
                          f"string. Got {ref!r} instead.")
-    obj = _objects.import_ref(ref, "The metric function")
+    obj = _objects.import_ref(ref, f"The {what}")
     if not callable(obj):
-        raise ValueError(f"The metric function {ref!r} is not callable.")
+        raise ValueError(f"The {what} {ref!r} is not callable.")
     return obj
 
 
@@ -72,16 +71,11 @@ def _where(exc):
 
 def run_solver(solver, system):
     """The solver keywords of one run: ``solver``, with its ``discontinuous``
-    options on top when ``system`` has a block whose output jumps (a
-    ``method`` there without a ``driver`` takes the ``solve_ivp`` driver,
-    the only one with methods to choose)."""
-    solver = dict(solver)
-    jumps = solver.pop("discontinuous", None)
-    if jumps and discontinuous_blocks(system):
-        solver.update(jumps)
-        if "method" in jumps and "driver" not in jumps:
-            solver["driver"] = "input_output_response"
-    return solver
+    options on top when ``system`` has a block whose output jumps
+    (:func:`~._spec.discontinuous_options`)."""
+    if solver.get("discontinuous") and discontinuous_blocks(system):
+        return _spec.discontinuous_options(solver)
+    return {k: v for k, v in solver.items() if k != "discontinuous"}
 
 
 def evaluate_run(loop, values, *, t_final, n_points, solver, window=1.0,
@@ -283,37 +277,55 @@ class Study:
             raise ValueError(f"The 'name' parameter of Study must be a non-empty string "
                              f"without path separators ({problem}). Got {name!r} instead.")
         self.name, self.description = str(name), str(description)
-        if not (isinstance(t_final, numbers.Real) and t_final > 0):
-            raise ValueError(f"The 't_final' parameter of Study must be a float > 0. "
-                             f"Got {t_final!r} instead.")
-        if not (isinstance(n_points, numbers.Integral) and n_points >= 2):
-            raise ValueError(f"The 'n_points' parameter of Study must be an integer >= 2. "
-                             f"Got {n_points!r} instead.")
-        self.t_final, self.n_points = float(t_final), int(n_points)
+        checked = check_run_options("Study", t_final=t_final, n_points=n_points,
+                                    n_signals=loop.signals()[1])
+        grid = {k: checked[k] for k in ("t_final", "n_points")}
+        self.t_final, self.n_points = grid["t_final"], grid["n_points"]
+        if solver is not None and not isinstance(solver, dict):
+            raise TypeError(f"The 'solver' parameter of Study must be a dict of keywords of "
+                            f"simulate. Got {solver!r} instead.")
         solver = dict(solver or {})
-        unknown = set(solver) - set(_SOLVER_KEYS)
+        unknown = set(solver) - {*_SOLVER_KEYS, "discontinuous"}
         if unknown:
             raise ValueError(f"The 'solver' parameter of Study takes keys among "
-                             f"{list(_SOLVER_KEYS)}. Got {sorted(unknown)} instead.")
+                             f"{[*_SOLVER_KEYS, 'discontinuous']}. Got {sorted(unknown)} "
+                             "instead.")
         jumps = solver.get("discontinuous")
-        if jumps is not None and (not isinstance(jumps, dict) or "discontinuous" in jumps
+        if jumps is not None and (not isinstance(jumps, dict)
                                   or set(jumps) - set(_SOLVER_KEYS)):
             raise ValueError(f"The 'solver' parameter of Study takes as 'discontinuous' a "
-                             f"dict with keys among {list(_SOLVER_KEYS[:-1])}. Got "
+                             f"dict with keys among {list(_SOLVER_KEYS)}. Got "
                              f"{jumps!r} instead.")
-        for where, options in (("solver", solver), ("solver['discontinuous']", jumps or {})):
-            why = method_conflict(options.get("driver"), options.get("method"))
-            if why:
-                raise ValueError(f"The 'solver' parameter of Study gives {where} both "
-                                 f"driver='cvode' and method={options['method']!r}: {why}.")
+        base = {k: v for k, v in solver.items() if k != "discontinuous"}
+        for where, options in (("solver", base),
+                               ("solver['discontinuous']",
+                                _spec.discontinuous_options(solver) if jumps else None)):
+            if options is None:
+                continue
+            try:
+                check_run_options("simulate", **grid, **options)
+            except (TypeError, ValueError) as exc:
+                kind = TypeError if isinstance(exc, TypeError) else ValueError
+                raise kind(f"The 'solver' parameter of Study gives {where} options that "
+                           f"simulate refuses: {exc}") from exc
         self.solver = solver
-        self.window, self.recovery_tol = float(window), float(recovery_tol)
+        self.window = check_real("Study", "window", window, low=0.0, closed="neither")
+        self.recovery_tol = check_real("Study", "recovery_tol", recovery_tol, low=0.0,
+                                       closed="neither")
+        if isinstance(functions, (str, bytes)) or not np.iterable(functions):
+            raise TypeError(f"The 'functions' parameter of Study must be a sequence of "
+                            f"callables or 'module:function' strings. Got {functions!r} "
+                            "instead.")
         self.functions = list(functions)
         for ref in self.functions:
             _resolve_function(ref)
         if outputs is None:
             outputs = list(_DEFAULT_OUTPUTS)
-        self.outputs = [str(o) for o in outputs]
+        if isinstance(outputs, (str, bytes)) or not np.iterable(outputs) \
+                or not list(outputs) or not all(isinstance(o, str) for o in outputs):
+            raise TypeError(f"The 'outputs' parameter of Study must be a non-empty sequence "
+                            f"of metric names. Got {outputs!r} instead.")
+        self.outputs = list(outputs)
         self._spec = spec
 
     # ----------------------------------------------------------------- spec
@@ -351,6 +363,27 @@ class Study:
         return [(i, values, group) for i, (values, group)
                 in enumerate(self.design.runs(self.loop))]
 
+    def size(self, workers=1):
+        """The study's size, estimated without listing its runs (a :class:`StudySize`).
+
+        ``workers`` local processes each hold one run's output grid.
+        """
+        outputs, signals = self.loop.signals()
+        known, _ = self.metric_names()
+        return StudySize(runs=self.design.count(), n_points=self.n_points, outputs=outputs,
+                         signals=signals,
+                         columns=len(known) + len(self.design.parameters()) + 8,
+                         workers=workers,
+                         resamples=int(getattr(self.design, "num_resamples", 0)))
+
+    def check_size(self, workers=1):
+        """Refuse, before anything is listed or allocated, a study that the
+        machine's memory cannot hold (``ValueError``, with the estimate)."""
+        problem = self.size(workers).problem()
+        if problem:
+            raise ValueError(f"The study {self.name!r} is too large for this machine: "
+                             f"{problem}.")
+
     def check(self):
         """Validate every run's names and values; raises :class:`ParameterError`."""
         runs = self.runs()
@@ -363,7 +396,7 @@ class Study:
         funcs = [_resolve_function(f) for f in self.functions]
         factory = ((self._spec or {}).get("loop") or {}).get("factory")
         if factory is not None:
-            funcs.append(_resolve_function(factory))
+            funcs.append(_resolve_function(factory, "loop factory"))
         return funcs
 
     def fingerprint(self):
@@ -404,7 +437,7 @@ class Study:
         return unknown
 
     def run(self, out=None, *, engine="joblib", workers=None, scheduler=None,
-            batch_size=None, progress=True, resume=True, retry_timeouts=True):
+            batch_size=None, progress=True, resume=True, retry_timeouts=True, plot=False):
         """Make the runs and analyse them.
 
         Parameters
@@ -423,7 +456,9 @@ class Study:
             Worker processes (all cores by default).
         scheduler : str or distributed object, optional
             Dask scheduler address, ``Client`` or cluster (``engine="dask"``);
-            it is never shut down by the study.
+            it is never shut down by the study. For the timeouts of a
+            cluster, give a :class:`~hysteresis_ftc.studies.sweep.DaskEngine`
+            as ``engine``.
         batch_size : int, optional
             Runs per task; by default about ten tasks per worker, at most 32
             runs each.
@@ -439,6 +474,10 @@ class Study:
             On resume, make again the runs saved with ``status =
             "timeout"`` (stopped by the wall-clock ``timeout``, which
             depends on the machine's load); ``False`` keeps them.
+        plot : bool, default=False
+            Also draw every output (:func:`plot_study`) into ``out/plot.png``,
+            written atomically like the other files, while the folder is
+            still this sweep's.
 
         Returns
         -------
@@ -449,17 +488,26 @@ class Study:
         ParameterError
             Before any run, for an unknown name or a value outside its domain.
         ValueError
-            Before any run, for an output that no run can have, or a folder
-            that holds another study's results
+            Before any run, for an output that no run can have, a study too
+            large for the machine's memory (:meth:`size` says why), or a
+            folder that holds another study's results
             (:class:`~hysteresis_ftc.studies.sweep.ForeignResultsError`).
         OSError
             :class:`~hysteresis_ftc.studies.sweep.StudyFolderError` for a
             folder that is a file or cannot be written (a full disk: the
-            runs saved so far are kept), and
+            runs saved so far are kept; at the end of the study,
+            :class:`~hysteresis_ftc.studies.sweep.StudySaveError`, which says
+            what is saved and carries the result), and
             :class:`~hysteresis_ftc.studies.sweep.FolderInUseError` for a
             folder another sweep holds.
+        ClusterError
+            A Dask scheduler that cannot be reached, is lost, or has no
+            worker left (the runs saved so far are kept; the message says
+            how to resume).
         """
         eng = get_engine(engine, workers=workers, scheduler=scheduler)
+        self.check_size(1 if isinstance(eng, DaskEngine) and scheduler is not None
+                        else eng.workers)
         if hasattr(eng, "start"):
             eng.start(warm_worker, self.loop)  # the workers start while this process works
         runs = self.check()
@@ -491,7 +539,8 @@ class Study:
         if out is not None:
             store = ResultStore(out)
             store.open(key_spec, dict(meta, sessions=[]), fingerprint=fp,
-                       code=meta["code"], fresh=not resume, study=self.name)
+                       code=meta["code"], fresh=not resume, study=self.name,
+                       session=session)
         try:
             if store is not None:
                 store.write_meta(key_spec, dict(meta, sessions=sessions("running")),
@@ -505,47 +554,100 @@ class Study:
             bar.set_postfix(failed=n_failed)
             try:
                 if todo:
-                    if isinstance(eng, DaskEngine):
-                        eng.client()
                     tasks = [(self.loop, options, b)
                              for b in batches(todo, eng.workers, batch_size)]
-                    for chunk in eng.map(_run_batch, tasks):
-                        if store is not None:
-                            store.write_chunk(chunk)
-                        made.update(int(r["run"]) for r in chunk)
-                        rows.extend(chunk)
-                        n_failed += sum(r["status"] != "ok" for r in chunk)
-                        bar.update(len(chunk))
-                        bar.set_postfix(failed=n_failed)
-                        if pending_outputs:
-                            pending_outputs = _check_pending(
-                                pending_outputs, chunk, _parameter_columns(runs))
+                    try:
+                        if isinstance(eng, DaskEngine):
+                            eng.client()
+                        for chunk in eng.map(_run_batch, tasks):
+                            if store is not None:
+                                store.write_chunk(chunk)
+                            made.update(int(r["run"]) for r in chunk)
+                            rows.extend(chunk)
+                            n_failed += sum(r["status"] != "ok" for r in chunk)
+                            bar.update(len(chunk))
+                            bar.set_postfix(failed=n_failed)
+                            if pending_outputs:
+                                pending_outputs = _check_pending(
+                                    pending_outputs, chunk, _parameter_columns(runs))
+                    except ClusterError as exc:
+                        raise _cluster_gone(exc, out, len(rows), len(runs)) from exc
             finally:
                 bar.close()
                 eng.close()
             table = rows_to_table(rows, _parameter_columns(runs))
             analysis = self.design.analyse(table, self.loop, self.outputs, solver)
+            result = StudyResult(name=self.name, design=self.design.kind, table=table,
+                                 parameters=tuple(self.design.parameters()),
+                                 outputs=tuple(self.outputs), analysis=analysis, spec=spec,
+                                 version=_version(),
+                                 out_dir=None if out is None else str(out))
             if store is not None:
-                store.write_table(table)
                 meta.update(engine=eng.describe(), sessions=sessions("complete"))
                 meta["sessions"][-1]["finished"] = time.time()
-                store.write_meta(key_spec, meta, status="complete", analysis=analysis)
-                try:
-                    store.compact()
-                except OSError as exc:  # the chunks are intact: only not compacted
-                    warnings.warn(f"The chunks of {str(out)!r} were not compacted: {exc}",
-                                  RuntimeWarning, stacklevel=2)
+                store.finish(table, key_spec, meta, analysis, result=result)
+                if plot:
+                    result = _write_plot(store, result)
+        except BaseException as exc:
+            if store is not None:
+                store.mark_interrupted(key_spec, dict(meta, sessions=sessions("interrupted")),
+                                       _one_line(exc))
+            raise
         finally:
             if store is not None:
                 store.close()
-        return StudyResult(name=self.name, design=self.design.kind, table=table,
-                           parameters=tuple(self.design.parameters()),
-                           outputs=tuple(self.outputs), analysis=analysis, spec=spec,
-                           version=_version(), out_dir=None if out is None else str(out))
+        return result
 
     def __repr__(self):
         return (f"Study({self.name!r}, {self.loop!r}, {type(self.design).__name__}, "
                 f"{len(self.runs())} runs, t_final={self.t_final:g})")
+
+
+def _one_line(exc):
+    """What stopped a session, for its record: ``"Type: first line of the message"``."""
+    text = str(exc).strip().splitlines()
+    line = f"{type(exc).__name__}: {text[0]}" if text else type(exc).__name__
+    return line if len(line) <= 300 else line[:297] + "..."
+
+
+def _cluster_gone(exc, out, saved, total):
+    """:class:`ClusterError` ``exc`` with what is kept and how to resume."""
+    if exc.reason == "no_workers":
+        how = (f"start workers for it (dask worker {exc.scheduler}) and run the same "
+               "command again to resume (--wait-for-workers waits for them)")
+    elif exc.reason == "workers_died":
+        how = "see the workers' logs, then run the same command again to resume"
+    else:
+        how = "run the same command again once the scheduler is up to resume"
+    kept = (f"the {saved} of {total} runs saved in {str(out)!r} are kept"
+            if out is not None else f"{saved} of {total} runs were made (no folder kept them)")
+    return ClusterError(f"{exc}; {kept}: {how}.", scheduler=exc.scheduler, reason=exc.reason)
+
+
+def _write_plot(store, result):
+    """Draw every output of ``result`` into ``plot.png`` of the store, atomically.
+
+    Returns the result with ``plot`` set to the file (``plot_note`` saying
+    why there is none when the table gives nothing to draw).
+    """
+    import dataclasses
+    import io
+
+    import matplotlib.pyplot as plt
+
+    from ._plots import plot_study
+
+    try:
+        fig = plot_study(result)
+    except ValueError as exc:
+        return dataclasses.replace(result, plot_note=str(exc))
+    buf = io.BytesIO()
+    try:
+        fig.savefig(buf, format="png", dpi=200, bbox_inches="tight")
+    finally:
+        plt.close(fig)
+    store.write_plot(buf.getvalue(), result=result)
+    return dataclasses.replace(result, plot=str(store.out_dir / "plot.png"))
 
 
 def _parameter_columns(runs):
@@ -643,6 +745,15 @@ def run_study(study, out=None, **kwargs):
     return study.run(out, **kwargs)
 
 
+def _error_text(exc):
+    """An exception as one line for a study file's message: its own message for
+    the errors of bad input, with its type for any other."""
+    text = " ".join(str(exc).split())
+    if isinstance(exc, (TypeError, ValueError)) and text:
+        return text
+    return f"{type(exc).__name__}: {text}" if text else type(exc).__name__
+
+
 def _with_objects(c, loop, lp):
     """``loop`` with the actuators, failures and choices of the ``[loop]`` table."""
     m = loop.model.m
@@ -654,8 +765,8 @@ def _with_objects(c, loop, lp):
         if keyword in lp:
             try:
                 overrides[keyword] = convert[keyword](lp[keyword], m)
-            except (TypeError, ValueError) as exc:
-                c.error(f"loop.{keyword}", f"is not usable: {exc}")
+            except Exception as exc:  # noqa: BLE001 - a user's factory may raise anything
+                c.error(f"loop.{keyword}", f"is not usable: {_error_text(exc)}")
     if "lag" in lp:
         overrides["lag"] = lp["lag"]
     for keyword, alternatives in lp.get("choices", {}).items():
@@ -663,9 +774,9 @@ def _with_objects(c, loop, lp):
         for name, value in alternatives.items():
             try:
                 choices[keyword][name] = convert[keyword](value, m)
-            except (TypeError, ValueError) as exc:
+            except Exception as exc:  # noqa: BLE001 - as above
                 c.error(_spec.qualified_key("loop", "choices", keyword, name),
-                        f"is not usable: {exc}")
+                        f"is not usable: {_error_text(exc)}")
     if not overrides and not choices:
         return loop
     try:
@@ -673,35 +784,77 @@ def _with_objects(c, loop, lp):
             return Loop.paper(lp["case"], gain=lp["gain"], choices=choices or None,
                               **overrides)
         return Loop(loop.model, choices=choices or None, **{**loop.kwargs, **overrides})
-    except (TypeError, ValueError) as exc:
+    except Exception as exc:  # noqa: BLE001 - reported with the key
         c.error("loop.choices" if choices else f"loop.{next(iter(overrides))}",
-                f"does not make a loop: {exc}")
+                f"does not make a loop: {_error_text(exc)}")
+
+
+def _base_loop(c, lp):
+    """The loop of the ``[loop]`` table's ``case`` or ``factory``, with its gain."""
+    if "case" in lp:
+        try:
+            return Loop.paper(lp["case"], gain=lp["gain"])
+        except Exception as exc:  # noqa: BLE001 - reported with the key
+            c.error("loop.gain", f"does not make the paper's loop: {_error_text(exc)}")
+    try:
+        factory = _resolve_function(lp["factory"], "loop factory")
+    except ValueError as exc:
+        c.error("loop.factory", f"is not usable: {_error_text(exc)}")
+    try:
+        loop = factory()
+    except Exception as exc:  # noqa: BLE001 - the user's factory, reported with the key
+        c.error("loop.factory", f"could not make a Loop: {_error_text(exc)}")
+    if not isinstance(loop, Loop):
+        c.error("loop.factory", f"must return a Loop; got {loop!r}")
+    return loop
+
+
+def _probe(c, loop, name, values):
+    """Build ``loop`` at the ends of a parameter's ``values`` (its smallest and
+    largest, or each value of a non-numeric one); refuse, naming the key, a
+    value outside its domain and a parameter whose values all make one loop."""
+    key = _spec.qualified_key("parameters", name)
+    nums = [v for v in values if isinstance(v, numbers.Real) and not isinstance(v, bool)]
+    probes = [min(nums), max(nums)] if len(nums) == len(values) else list(values)
+    built = {}
+    for v in dict.fromkeys(probes):
+        try:
+            built[v] = loop.build({name: v})
+        except ParameterError as exc:
+            c.error(key, f"has a value outside its domain: {_error_text(exc)}")
+        except Exception as exc:  # noqa: BLE001 - any failure to build, with the key
+            c.error(key, f"has a value that does not make a loop ({name} = {v!r}): "
+                         f"{_error_text(exc)}")
+    canonical = loop.canonical(name)
+    if len(built) > 1 and len(nums) == len(values) and canonical != "case" \
+            and not canonical.startswith("gain") and canonical not in loop.choices:
+        signatures = {built_signature(system) for system in built.values()}
+        if len(signatures) == 1:
+            c.error(key, f"does not act on the loop: its values {probes[0]!r} and "
+                         f"{probes[-1]!r} make the same blocks, so every run would be "
+                         "the same (is the block it belongs to in this loop?)")
 
 
 def study_from_spec(spec, source="<spec>"):
     """The :class:`~hysteresis_ftc.studies.sweep.Study` of a parsed spec.
 
-    Parameter names and the ends of every range are checked against the
-    loop here; errors name the key.
+    Everything that can be checked before a run is checked here, each error
+    a :class:`~hysteresis_ftc.studies.sweep.SpecError` naming its key: the
+    loop, its fixed values and the metric functions; every parameter name;
+    the ends of every range, by building the loop there (and a parameter
+    whose ends make the same loop, which would not act); the solver options
+    against the loop's output grid (:func:`~hysteresis_ftc.simulation.check_run_options`);
+    the study's size against the machine's memory.
     """
     c = _spec.Checker(source)
     lp = spec["loop"]
-    if "case" in lp:
-        loop = Loop.paper(lp["case"], gain=lp["gain"])
-    else:
-        try:
-            factory = _resolve_function(lp["factory"])
-            loop = factory()
-        except Exception as exc:  # noqa: BLE001 - reported with the key
-            c.error("loop.factory", f"could not make a Loop: {exc}")
-        if not isinstance(loop, Loop):
-            c.error("loop.factory", f"must return a Loop; got {loop!r}")
-    loop = _with_objects(c, loop, lp)
+    loop = _with_objects(c, _base_loop(c, lp), lp)
     for name, value in lp["set"].items():
         try:
             loop = loop.fix({name: value})
-        except ParameterError as exc:
-            c.error(_spec.qualified_key("loop", "set", name), f"is not usable: {exc}")
+        except Exception as exc:  # noqa: BLE001 - reported with the key
+            c.error(_spec.qualified_key("loop", "set", name),
+                    f"is not usable: {_error_text(exc)}")
     for i, ref in enumerate(spec["metrics"]["functions"]):
         try:
             _resolve_function(ref)
@@ -721,26 +874,33 @@ def study_from_spec(spec, source="<spec>"):
             continue
         ends = (value if isinstance(value, list) else
                 [value["low"], value["high"]] if isinstance(value, dict) else [value])
-        nums = [v for v in ends if isinstance(v, numbers.Real)]
-        probes = ([min(nums), max(nums)] if len(nums) == len(ends) else list(ends))
-        for v in dict.fromkeys(probes):
-            try:
-                loop.build({name: v})
-            except ParameterError as exc:
-                c.error(_spec.qualified_key("parameters", name),
-                        f"has a value outside its domain: {exc}")
+        _probe(c, loop, name, ends)
 
-    d = spec["design"]
-    if kind in ("oat", "grid"):
-        design = DESIGNS[kind](params)
-    elif kind == "local":
-        at = {n: v for n, v in params.items() if v != "loop"}
-        design = LocalSensitivity(list(params), at=at, **d)
-    else:
-        bounds = {n: (v["low"], v["high"]) for n, v in params.items()}
-        design = DESIGNS[kind](bounds, **d)
-    st, sim, met = spec["study"], spec["simulation"], spec["metrics"]
+    sim = spec["simulation"]
     solver = {k: v for k, v in sim.items() if k not in ("t_final", "n_points")}
+    n_signals = loop.signals()[1]
+    checks = [({k: v for k, v in solver.items() if k != "discontinuous"}, None)]
+    if solver.get("discontinuous"):
+        checks.append((_spec.discontinuous_options(solver), solver["discontinuous"]))
+    for options, jumps in checks:
+        try:
+            check_run_options("simulate", t_final=sim["t_final"], n_points=sim["n_points"],
+                              n_signals=n_signals, **options)
+        except (TypeError, ValueError) as exc:
+            c.error(*_spec.simulate_key(exc, sim, jumps))
+    d = spec["design"]
+    try:
+        if kind in ("oat", "grid"):
+            design = DESIGNS[kind](params)
+        elif kind == "local":
+            at = {n: v for n, v in params.items() if v != "loop"}
+            design = LocalSensitivity(list(params), at=at, **d)
+        else:
+            bounds = {n: (v["low"], v["high"]) for n, v in params.items()}
+            design = DESIGNS[kind](bounds, **d)
+    except (TypeError, ValueError) as exc:
+        c.error("design", f"is not usable: {_error_text(exc)}")
+    st, met = spec["study"], spec["metrics"]
     study = Study(loop, design, name=st["name"], description=st["description"],
                   t_final=sim["t_final"], n_points=sim["n_points"], solver=solver,
                   window=met["window"], recovery_tol=met["recovery_tol"],
@@ -750,4 +910,8 @@ def study_from_spec(spec, source="<spec>"):
     if unknown and not open_ended:
         c.error("study.outputs", f"names {', '.join(map(repr, unknown))}, not a metric of "
                 f"the runs; the metrics are: {', '.join(known)}")
+    problem = study.size().problem()
+    if problem:
+        c.error("design" if kind in ("morris", "sobol", "fast") else "parameters",
+                f"makes a study too large for this machine: {problem}")
     return study
