@@ -27,7 +27,37 @@ import numbers
 import numpy as np
 
 __all__ = ["Design", "OneAtATime", "Grid", "LocalSensitivity", "Morris", "Sobol",
-           "FAST", "DESIGNS"]
+           "FAST", "DESIGNS", "extreme_runs"]
+
+
+def _is_number(value):
+    return isinstance(value, numbers.Real) and not isinstance(value, bool)
+
+
+def _extremes(values):
+    """The smallest and largest of numeric ``values``, else each distinct one."""
+    values = list(values)
+    if values and all(_is_number(v) for v in values):
+        return list(dict.fromkeys([min(values), max(values)]))
+    return list(dict.fromkeys(values))
+
+
+def extreme_runs(runs, names):
+    """The runs that hold each parameter's smallest and largest value (or each
+    distinct value of a non-numeric one): real runs, so no combination is
+    probed that the study would not make."""
+    picks = {}
+    for n in names:
+        having = [(i, r[n]) for i, r in enumerate(runs) if n in r]
+        if all(_is_number(v) for _, v in having):
+            picks[min(having, key=lambda p: p[1])[0]] = None
+            picks[max(having, key=lambda p: p[1])[0]] = None
+        else:
+            first = {}
+            for i, v in having:
+                first.setdefault(repr(v), i)
+            picks.update(dict.fromkeys(first.values()))
+    return [runs[i] for i in picks]
 
 
 def _check_values(design, values):
@@ -89,9 +119,35 @@ class Design:
         """Names of the parameters the design varies."""
         raise NotImplementedError
 
+    def columns(self):
+        """Names of the parameter columns of the table (those of every run's values)."""
+        return self.parameters()
+
     def runs(self, loop):
         """``[(values, group), ...]`` in run order."""
         raise NotImplementedError
+
+    def iter_runs(self, loop):
+        """The runs of :meth:`runs` one by one, without listing them all first."""
+        return iter(self.runs(loop))
+
+    def values_by_name(self, loop):
+        """``{name: [distinct values]}``: what every parameter takes in the runs."""
+        out = {}
+        for values, _ in self.iter_runs(loop):
+            for n, v in values.items():
+                out.setdefault(n, {})[v] = None
+        return {n: list(vals) for n, vals in out.items()}
+
+    def probe_runs(self, loop, max_builds=64):
+        """The runs whose loops are built before any run starts: every distinct
+        one when there are at most ``max_builds``, else those at the ends of
+        each parameter's values (:func:`extreme_runs`)."""
+        runs = [dict(values) for values, _ in self.iter_runs(loop)]
+        distinct = {tuple(sorted((k, repr(v)) for k, v in r.items())): r for r in runs}
+        if len(distinct) <= max_builds:
+            return list(distinct.values())
+        return extreme_runs(runs, sorted({n for r in runs for n in r}))
 
     def solver_overrides(self, solver):
         """Changes to the solver options the design needs (none by default)."""
@@ -133,6 +189,14 @@ class OneAtATime(Design):
     def runs(self, loop):
         return [({n: v}, n) for n, vals in self.values.items() for v in vals]
 
+    def values_by_name(self, loop):
+        return {n: list(dict.fromkeys(vals)) for n, vals in self.values.items()}
+
+    def probe_runs(self, loop, max_builds=64):
+        if self.count() <= max_builds:
+            return [values for values, _ in self.runs(loop)]
+        return [{n: v} for n, vals in self.values.items() for v in _extremes(vals)]
+
     def to_dict(self):
         return {"design": {"kind": self.kind}, "parameters": dict(self.values)}
 
@@ -161,9 +225,26 @@ class Grid(Design):
         return list(self.values)
 
     def runs(self, loop):
+        return list(self.iter_runs(loop))
+
+    def iter_runs(self, loop):
         names = list(self.values)
-        return [(dict(zip(names, combo)), "grid")
-                for combo in itertools.product(*self.values.values())]
+        return ((dict(zip(names, combo)), "grid")
+                for combo in itertools.product(*self.values.values()))
+
+    def values_by_name(self, loop):
+        return {n: list(dict.fromkeys(vals)) for n, vals in self.values.items()}
+
+    def probe_runs(self, loop, max_builds=64):
+        if self.count() <= max_builds:
+            return [values for values, _ in self.iter_runs(loop)]
+        first = {n: vals[0] for n, vals in self.values.items()}
+        probes = {}
+        for n, vals in self.values.items():
+            for v in _extremes(vals):  # a run of the grid: the others at their first value
+                run = dict(first, **{n: v})
+                probes[tuple((k, repr(x)) for k, x in run.items())] = run
+        return list(probes.values())
 
     def to_dict(self):
         return {"design": {"kind": self.kind}, "parameters": dict(self.values)}
@@ -224,6 +305,9 @@ class LocalSensitivity(Design):
 
     def parameters(self):
         return list(self.names)
+
+    def columns(self):
+        return list({**self.at, **dict.fromkeys(self.names)})
 
     def _point(self, loop):
         point = {}
@@ -325,9 +409,31 @@ class _SALibDesign(Design):
         """The SALib sample matrix ``X`` (one row per run)."""
         raise NotImplementedError
 
+    def _matrix(self):
+        """:meth:`samples`, drawn once (they are a function of the seed)."""
+        if getattr(self, "_drawn", None) is None:
+            self._drawn = np.asarray(self.samples(), dtype=float)
+        return self._drawn
+
     def runs(self, loop):
+        return list(self.iter_runs(loop))
+
+    def iter_runs(self, loop):
         names = list(self.bounds)
-        return [(dict(zip(names, map(float, row))), self.kind) for row in self.samples()]
+        return ((dict(zip(names, map(float, row))), self.kind) for row in self._matrix())
+
+    def values_by_name(self, loop):
+        x = self._matrix()
+        return {n: [float(v) for v in np.unique(x[:, j])] for j, n in enumerate(self.bounds)}
+
+    def probe_runs(self, loop, max_builds=64):
+        x, names = self._matrix(), list(self.bounds)
+        if len(x) <= max_builds:
+            rows = range(len(x))
+        else:
+            rows = dict.fromkeys(int(k) for j in range(x.shape[1])
+                                 for k in (np.argmin(x[:, j]), np.argmax(x[:, j])))
+        return [dict(zip(names, map(float, x[k]))) for k in rows]
 
     def _y(self, table, metric):
         t = table.sort_values("run")
@@ -403,7 +509,7 @@ class Morris(_SALibDesign):
 
     def _analyse(self, y, table):
         from SALib.analyze import morris
-        x = self.samples()
+        x = self._matrix()
         return morris.analyze(self.problem, x, y, num_resamples=self.num_resamples,
                               conf_level=self.conf_level, num_levels=self.levels,
                               seed=self.seed)

@@ -20,6 +20,7 @@ stays busy and an interruption loses little.
 
 from __future__ import annotations
 
+import itertools
 import math
 import os
 import time
@@ -32,7 +33,7 @@ from .workers import (  # noqa: F401 - watch_owner is the workers' initializer
 )
 
 __all__ = ["SerialEngine", "JoblibEngine", "DaskEngine", "ClusterError", "get_engine",
-           "batches", "workers_problem", "ENGINES"]
+           "batches", "batch_length", "iter_batches", "workers_problem", "ENGINES"]
 
 
 class ClusterError(RuntimeError):
@@ -82,6 +83,25 @@ def _check_workers(engine, workers):
     return workers
 
 
+def batch_length(n, workers, batch_size=None, *, per_worker=10, largest=32):
+    """Runs per batch for ``n`` runs on ``workers``: ``batch_size`` when given,
+    else about ``per_worker`` batches per worker of at most ``largest`` runs."""
+    if batch_size is None:
+        batch_size = max(1, min(largest, math.ceil(n / (per_worker * max(1, workers)))))
+    batch_size = int(batch_size)
+    if batch_size < 1:
+        raise ValueError(f"The 'batch_size' parameter must be an integer >= 1. "
+                         f"Got {batch_size!r} instead.")
+    return batch_size
+
+
+def iter_batches(items, size):
+    """``items`` (any iterable) in lists of ``size``, made as they are consumed."""
+    items = iter(items)
+    while batch := list(itertools.islice(items, size)):
+        yield batch
+
+
 def batches(items, workers, batch_size=None, *, per_worker=10, largest=32):
     """Split ``items`` into batches.
 
@@ -93,13 +113,9 @@ def batches(items, workers, batch_size=None, *, per_worker=10, largest=32):
     items = list(items)
     if not items:
         return []
-    if batch_size is None:
-        batch_size = max(1, min(largest, math.ceil(len(items) / (per_worker * max(1, workers)))))
-    batch_size = int(batch_size)
-    if batch_size < 1:
-        raise ValueError(f"The 'batch_size' parameter must be an integer >= 1. "
-                         f"Got {batch_size!r} instead.")
-    return [items[i:i + batch_size] for i in range(0, len(items), batch_size)]
+    size = batch_length(len(items), workers, batch_size, per_worker=per_worker,
+                        largest=largest)
+    return list(iter_batches(items, size))
 
 
 class SerialEngine:
@@ -151,12 +167,14 @@ class JoblibEngine:
         """Yield ``func(task)`` for each task as the workers finish them (any order)."""
         from joblib import delayed
 
-        tasks = list(tasks)
+        tasks = iter(tasks)
+        head = list(itertools.islice(tasks, 2))
         _workers.wait_started()  # let the workers finish starting
-        if self.workers == 1 or len(tasks) <= 1:
-            yield from (func(t) for t in tasks)
+        if self.workers == 1 or len(head) <= 1:
+            yield from (func(t) for t in itertools.chain(head, tasks))
             return
-        yield from _workers.parallel(self.workers)(delayed(func)(t) for t in tasks)
+        yield from _workers.parallel(self.workers, pre_dispatch="4*n_jobs")(
+            delayed(func)(t) for t in itertools.chain(head, tasks))
 
     def close(self):
         """Nothing to release: loky keeps its workers for the next study."""
@@ -260,7 +278,11 @@ class DaskEngine:
         return self._client
 
     def map(self, func, tasks):
-        """Submit every task and yield the results as they complete (any order).
+        """Submit the tasks and yield the results as they complete (any order).
+
+        At most ``8 * workers`` tasks (64 at least) wait on the cluster at a
+        time; one more is submitted as each finishes, so that ``tasks`` may
+        be made as they are needed.
 
         Raises
         ------
@@ -272,8 +294,12 @@ class DaskEngine:
         from distributed import wait
 
         client = self.client()
-        futures = client.map(func, list(tasks), pure=False)
-        pending = set(futures)
+        tasks = iter(tasks)
+
+        def submit(n):
+            return set(client.map(func, list(itertools.islice(tasks, n)), pure=False))
+
+        pending = submit(max(64, 8 * self.workers))
         idle = None  # since when the cluster has had no worker
         try:
             while pending:
@@ -287,11 +313,12 @@ class DaskEngine:
                 for fut in done:
                     yield self._result(fut)
                 if done:
+                    pending |= submit(len(done))
                     idle = None
                     continue
                 idle = self._check_workers(client, idle)
         finally:
-            for fut in futures:
+            for fut in pending:
                 if not fut.done():
                     fut.cancel()
 

@@ -44,6 +44,7 @@ from ...declare import block_info
 from ...design import StrictFeedbackModel
 from ...failures import segments
 from ...systems import apply_parameters, closed_loop, loop_parameters, paper as _paper
+from ._designs import extreme_runs
 from ._provenance import describe_value
 
 __all__ = ["Loop", "ParameterError", "built_signature", "gain_parameter"]
@@ -461,14 +462,38 @@ class Loop:
             Naming the first bad parameter and value.
         """
         runs = [dict(r) for r in runs]
-        names = sorted({n for r in runs for n in r})
+        values = {}
         for r in runs:
             for n, v in r.items():
-                self._check_type(self.canonical(n), v)
+                values.setdefault(n, {})[repr(v)] = v
         distinct = {tuple(sorted((k, repr(v)) for k, v in r.items())): r for r in runs}
-        candidates = (list(distinct.values()) if len(distinct) <= max_builds
-                      else _extremes(runs, names))
-        for r in candidates:
+        probes = (list(distinct.values()) if len(distinct) <= max_builds
+                  else extreme_runs(runs, sorted(values)))
+        self.check_values({n: list(v.values()) for n, v in values.items()}, probes)
+
+    def check_values(self, values, probes=()):
+        """Validate names and values, and build the loop for each of ``probes``.
+
+        The fast form of :meth:`check` for a design that knows its values
+        without listing its runs (a grid of millions of runs).
+
+        Parameters
+        ----------
+        values : dict of str to sequence
+            Every name and the distinct values it takes.
+        probes : sequence of dict
+            The value sets whose loops are built (the ends of the ranges).
+
+        Raises
+        ------
+        ParameterError
+            Naming the first bad parameter and value.
+        """
+        for n, vals in values.items():
+            cname = self.canonical(n)
+            for v in vals:
+                self._check_type(cname, v)
+        for r in probes:
             self.build(r)
 
     def describe(self):
@@ -541,24 +566,6 @@ def _check_choices(choices):
                             f"{alternatives!r} instead.")
         out[keyword] = dict(alternatives)
     return out
-
-
-def _extremes(runs, names):
-    """The runs that hold each parameter's smallest and largest value (or each
-    distinct value of a non-numeric one): real runs, so no combination is
-    probed that the study would not make."""
-    picks = {}
-    for n in names:
-        having = [(i, r[n]) for i, r in enumerate(runs) if n in r]
-        if all(_is_real(v) for _, v in having):
-            picks[min(having, key=lambda p: p[1])[0]] = None
-            picks[max(having, key=lambda p: p[1])[0]] = None
-        else:
-            first = {}
-            for i, v in having:
-                first.setdefault(repr(v), i)
-            picks.update(dict.fromkeys(first.values()))
-    return [runs[i] for i in picks]
 
 
 def _jsonable(value):

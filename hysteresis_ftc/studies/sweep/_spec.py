@@ -402,7 +402,7 @@ def _loop_table(c, data):
 
 def _design_table(c, kind, data):
     des = c.table(data, "design", _DESIGN_KEYS[kind],
-                  none=f"takes no keys for a {kind!r} design (its runs are the values "
+                  none=f"takes no keys for the {kind!r} design (its runs are the values "
                        "given in [parameters])")
     design = {}
     for k, v in des.items():

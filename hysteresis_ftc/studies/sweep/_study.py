@@ -17,7 +17,7 @@ from ...simulation import SimulationError, check_run_options, simulate
 from ..metrics import study_metrics
 from . import _objects, _spec
 from ._designs import DESIGNS, Design, LocalSensitivity
-from ._engines import ClusterError, DaskEngine, batches, get_engine
+from ._engines import ClusterError, DaskEngine, batch_length, get_engine, iter_batches
 from ._loop import Loop, ParameterError, built_signature
 from ._provenance import callable_id, provenance, run_fingerprint
 from ._results import ResultStore, StudyResult, _ranges, rows_to_table
@@ -360,8 +360,12 @@ class Study:
 
     def runs(self):
         """``[(run, values, group), ...]`` of the design."""
-        return [(i, values, group) for i, (values, group)
-                in enumerate(self.design.runs(self.loop))]
+        return list(self.iter_runs())
+
+    def iter_runs(self):
+        """The runs of :meth:`runs` one by one, as the design makes them."""
+        return ((i, values, group) for i, (values, group)
+                in enumerate(self.design.iter_runs(self.loop)))
 
     def size(self, workers=1):
         """The study's size, estimated without listing its runs (a :class:`StudySize`).
@@ -385,10 +389,14 @@ class Study:
                              f"{problem}.")
 
     def check(self):
-        """Validate every run's names and values; raises :class:`ParameterError`."""
-        runs = self.runs()
-        self.loop.check([values for _, values, _ in runs])
-        return runs
+        """Validate every run's names and values; raises :class:`ParameterError`.
+
+        Every distinct value of every parameter is checked, and the loop
+        built at the ends of their ranges (:meth:`Loop.check_values`),
+        without listing the runs.
+        """
+        self.loop.check_values(self.design.values_by_name(self.loop),
+                               self.design.probe_runs(self.loop))
 
     # ------------------------------------------------------------------ run
     def code(self):
@@ -510,7 +518,8 @@ class Study:
                         else eng.workers)
         if hasattr(eng, "start"):
             eng.start(warm_worker, self.loop)  # the workers start while this process works
-        runs = self.check()
+        self.check()
+        n_runs, columns = self.design.count(), self.design.columns()
         pending_outputs = self.check_outputs()
         spec = self.spec()
         solver = self.solver_options()
@@ -523,7 +532,7 @@ class Study:
         done = {}
         session = {"id": None, "started": time.time(), "host": socket.gethostname(),
                    "pid": os.getpid(), "engine": eng.describe(), "provenance": provenance()}
-        meta = {"version": _version(), "engine": eng.describe(), "n_runs": len(runs),
+        meta = {"version": _version(), "engine": eng.describe(), "n_runs": n_runs,
                 "solver": solver, "seed": getattr(self.design, "seed", None),
                 "provenance": provenance(), "code": [callable_id(f) for f in code]}
         key_spec = {k: v for k, v in spec.items() if k != "engine"}
@@ -546,16 +555,17 @@ class Study:
                 store.write_meta(key_spec, dict(meta, sessions=sessions("running")),
                                  status="running")
                 retry = ("timeout",) if retry_timeouts else ()
-                done = _matching(store.done(retry=retry), runs)
-            todo = [r for r in runs if r[0] not in done]
+                saved = store.done(retry=retry)
+                done = _matching(saved, self.iter_runs()) if saved else {}
+            todo = (r for r in self.iter_runs() if r[0] not in done)
             rows = list(done.values())
             n_failed = sum(r.get("status") != "ok" for r in rows)
-            bar = _progress(progress, total=len(runs), initial=len(rows), desc=self.name)
+            bar = _progress(progress, total=n_runs, initial=len(rows), desc=self.name)
             bar.set_postfix(failed=n_failed)
             try:
-                if todo:
-                    tasks = [(self.loop, options, b)
-                             for b in batches(todo, eng.workers, batch_size)]
+                if len(done) < n_runs:
+                    size = batch_length(n_runs - len(done), eng.workers, batch_size)
+                    tasks = ((self.loop, options, b) for b in iter_batches(todo, size))
                     try:
                         if isinstance(eng, DaskEngine):
                             eng.client()
@@ -568,14 +578,14 @@ class Study:
                             bar.update(len(chunk))
                             bar.set_postfix(failed=n_failed)
                             if pending_outputs:
-                                pending_outputs = _check_pending(
-                                    pending_outputs, chunk, _parameter_columns(runs))
+                                pending_outputs = _check_pending(pending_outputs, chunk,
+                                                                 columns)
                     except ClusterError as exc:
-                        raise _cluster_gone(exc, out, len(rows), len(runs)) from exc
+                        raise _cluster_gone(exc, out, len(rows), n_runs) from exc
             finally:
                 bar.close()
                 eng.close()
-            table = rows_to_table(rows, _parameter_columns(runs))
+            table = rows_to_table(rows, columns)
             analysis = self.design.analyse(table, self.loop, self.outputs, solver)
             result = StudyResult(name=self.name, design=self.design.kind, table=table,
                                  parameters=tuple(self.design.parameters()),
@@ -648,14 +658,6 @@ def _write_plot(store, result):
         plt.close(fig)
     store.write_plot(buf.getvalue(), result=result)
     return dataclasses.replace(result, plot=str(store.out_dir / "plot.png"))
-
-
-def _parameter_columns(runs):
-    cols = {}
-    for _, values, _ in runs:
-        for k in values:
-            cols[k] = None
-    return list(cols)
 
 
 def _check_pending(pending, chunk, parameters):

@@ -67,17 +67,19 @@ def watch_owner(pid, interval=0.5):
     threading.Thread(target=watch, name="hysteresis-ftc-watch-owner", daemon=True).start()
 
 
-def parallel(workers):
+def parallel(workers, pre_dispatch="all"):
     """A ``joblib.Parallel`` on ``workers`` loky processes, results as they come.
 
     The workers end with this process, even when it is killed
-    (:func:`watch_owner`); the arguments are the same at every call, so that
-    loky reuses its workers.
+    (:func:`watch_owner`); the arguments of the pool are the same at every
+    call, so that loky reuses its workers. ``pre_dispatch`` bounds the tasks
+    sent ahead (``"4*n_jobs"``: a study's tasks are made as they are sent,
+    so that the first results come in seconds even for millions of runs).
     """
     from joblib import Parallel
 
     return Parallel(n_jobs=workers, backend="loky", return_as="generator_unordered",
-                    batch_size=1, pre_dispatch="all", initializer=watch_owner,
+                    batch_size=1, pre_dispatch=pre_dispatch, initializer=watch_owner,
                     initargs=(os.getpid(),))
 
 
