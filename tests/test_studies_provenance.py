@@ -177,3 +177,63 @@ def test_a_run_of_case_3_is_labelled_paper_case3():
     assert list(table["status"]) == ["failed", "failed"]
     assert table["message"][0].startswith("Simulation of paper_case3 stopped at t = ")
     assert table["message"][1].startswith("Simulation of paper_case2 stopped at t = ")
+
+
+# ------------------------------------------------- issue 23, item 7: git's locks
+def _checkout(tmp_path):
+    """A git checkout holding a package ``pkg`` whose file is newer than the index:
+    ``git status`` then refreshes the index, and writes it back when it may lock."""
+    import os
+    import shutil
+
+    if shutil.which("git") is None:  # pragma: no cover - git is in every image we use
+        pytest.skip("git is not installed")
+    root = tmp_path / "checkout"
+    (root / "pkg").mkdir(parents=True)
+    (root / "pkg" / "mod.py").write_text("x = 1\n")
+    env = {"GIT_AUTHOR_NAME": "t", "GIT_AUTHOR_EMAIL": "t@t", "GIT_COMMITTER_NAME": "t",
+           "GIT_COMMITTER_EMAIL": "t@t", "HOME": str(tmp_path), "PATH": os.environ["PATH"]}
+    for args in (["init", "-q"], ["add", "."], ["commit", "-qm", "first"]):
+        subprocess.run(["git", "-C", str(root), *args], check=True, env=env,
+                       capture_output=True)
+    index = root / ".git" / "index"
+    later = index.stat().st_mtime_ns + 5 * 10**9  # same content, a newer stat: stale entry
+    os.utime(root / "pkg" / "mod.py", ns=(later, later))
+    head = subprocess.run(["git", "-C", str(root), "rev-parse", "HEAD"], check=True,
+                          capture_output=True, text=True).stdout.strip()
+    return root, head
+
+
+def _index(root):
+    import hashlib
+
+    index = root / ".git" / "index"
+    st = index.stat()
+    return st.st_ino, st.st_mtime_ns, hashlib.sha256(index.read_bytes()).hexdigest()
+
+
+def test_a_plain_git_status_rewrites_the_index_of_such_a_checkout(tmp_path):
+    # what the next test guards against happens: the check below can fail
+    root, _ = _checkout(tmp_path)
+    before = _index(root)
+    subprocess.run(["git", "-C", str(root), "status", "--porcelain"], check=True,
+                   capture_output=True)
+    assert _index(root) != before
+
+
+def test_provenance_reads_git_without_writing_or_locking_the_index(tmp_path):
+    from hysteresis_ftc.studies.sweep._provenance import git_commit
+
+    root, head = _checkout(tmp_path)
+    before = _index(root)
+    assert git_commit(root / "pkg") == (head, False)
+    assert _index(root) == before  # not refreshed: git's index lock was never taken
+    assert not (root / ".git" / "index.lock").exists()
+    # a user's git holding the lock at that moment: provenance is read all the same,
+    # and the user's lock is left as it is (their commit then succeeds)
+    lock = root / ".git" / "index.lock"
+    lock.write_bytes(b"held by the user's git")
+    assert git_commit(root / "pkg") == (head, False)
+    assert lock.read_bytes() == b"held by the user's git"
+    (root / "pkg" / "mod.py").write_text("x = 2\n")
+    assert git_commit(root / "pkg") == (head, True)  # a change is seen without the index

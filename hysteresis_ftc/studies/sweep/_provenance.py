@@ -9,7 +9,8 @@ covers what decides the rows of its table -- the loop, the simulation, the
 metrics with the code of the user's functions, the design and its
 parameters -- and not its name, description or outputs, which only decide
 what is analysed and shown. :func:`provenance` records the versions of the
-libraries, the package and its git commit.
+libraries, the package and its git commit, read without taking git's locks
+(a user committing in the same checkout meanwhile is never refused).
 """
 
 from __future__ import annotations
@@ -19,6 +20,7 @@ import hashlib
 import importlib.metadata
 import inspect
 import json
+import os
 import platform
 import re
 import subprocess
@@ -29,7 +31,7 @@ from pathlib import Path
 import numpy as np
 
 __all__ = ["callable_id", "describe_value", "code_hash", "run_fingerprint",
-           "spec_differences", "provenance", "ROW_KEYS"]
+           "spec_differences", "provenance", "git_commit", "ROW_KEYS"]
 
 #: The tables of a specification that decide the rows of a study's table.
 ROW_KEYS = ("loop", "simulation", "metrics", "design", "parameters")
@@ -205,20 +207,35 @@ def spec_differences(old, new, *, limit=4):
     return shown
 
 
-def _git_commit():
-    """``(commit, dirty)`` of the checkout the package runs from, or ``(None, None)``."""
-    package = Path(__file__).resolve().parents[2]
+def _git(root, *args, timeout=5):
+    """Run a read-only ``git`` command in ``root`` without taking git's locks.
+
+    ``git status`` refreshes the index, and to write it back takes
+    ``.git/index.lock``: a user's own ``git commit`` in the same checkout at
+    that moment would fail. ``--no-optional-locks`` (and
+    ``GIT_OPTIONAL_LOCKS=0``, for a git older than the option) keeps it from
+    writing anything; no other command here writes.
+    """
+    env = dict(os.environ, GIT_OPTIONAL_LOCKS="0")
+    return subprocess.run(["git", "--no-optional-locks", "-C", str(root), *args],
+                          capture_output=True, text=True, timeout=timeout, env=env)
+
+
+def git_commit(package=None):
+    """``(commit, dirty)`` of the checkout ``package`` (a folder; this package's
+    by default) runs from, or ``(None, None)`` outside a git checkout.
+
+    Only read-only commands, without git's optional locks (:func:`_git`).
+    """
+    package = Path(__file__).resolve().parents[2] if package is None else Path(package)
     root = package.parent
     try:
-        top = subprocess.run(["git", "-C", str(root), "rev-parse", "--show-toplevel"],
-                             capture_output=True, text=True, timeout=5)
-        if top.returncode or Path(top.stdout.strip()).resolve() != root:
+        top = _git(root, "rev-parse", "--show-toplevel")
+        if top.returncode or Path(top.stdout.strip()).resolve() != root.resolve():
             return None, None
-        head = subprocess.run(["git", "-C", str(root), "rev-parse", "HEAD"],
-                              capture_output=True, text=True, timeout=5)
-        status = subprocess.run(["git", "-C", str(root), "status", "--porcelain",
-                                 "--untracked-files=no", "--", package.name],
-                                capture_output=True, text=True, timeout=10)
+        head = _git(root, "rev-parse", "HEAD")
+        status = _git(root, "status", "--porcelain", "--untracked-files=no", "--",
+                      package.name, timeout=10)
     except (OSError, subprocess.SubprocessError):
         return None, None
     if head.returncode:
@@ -245,5 +262,5 @@ def provenance():
             out[key] = importlib.metadata.version(dist)
         except importlib.metadata.PackageNotFoundError:
             out[key] = None
-    out["git_commit"], out["git_dirty"] = _git_commit()
+    out["git_commit"], out["git_dirty"] = git_commit()
     return out
