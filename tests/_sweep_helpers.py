@@ -47,6 +47,28 @@ def sleepy(response, params):
     return float(params["controller.c[0]"])
 
 
+def gated(response, params):
+    """A metric that holds its run until the test says so: a sweep open at a known point.
+
+    In the run whose ``controller.c[0]`` is ``SWEEP_GATE_AT`` (default 2.0,
+    the second of :func:`study_file`'s values), it writes the file
+    ``SWEEP_GATE + ".waiting"`` (its process id) and waits until the file
+    ``SWEEP_GATE`` exists; every other run, and every run without
+    ``SWEEP_GATE``, passes at once. However slow the machine, the sweep is
+    then held there: not a race the test may lose.
+    """
+    gate = os.environ.get("SWEEP_GATE")
+    value = float(params["controller.c[0]"])
+    if gate and value == float(os.environ.get("SWEEP_GATE_AT", "2.0")):
+        Path(gate + ".waiting").write_text(str(os.getpid()))
+        deadline = time.monotonic() + 600
+        while not os.path.exists(gate):
+            if time.monotonic() > deadline:
+                raise TimeoutError("the test never opened the gate")
+            time.sleep(0.02)
+    return value
+
+
 def write_arrow_chunk(path, record, rows, *, checksum=True):
     """Write ``rows`` as an Arrow chunk with the store's ``record`` (``None``: none).
 

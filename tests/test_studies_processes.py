@@ -116,17 +116,33 @@ def test_two_sweeps_racing_on_one_folder_make_every_run_once(tmp_path):
 
 
 def test_fresh_while_a_sweep_runs_is_refused_and_deletes_nothing(tmp_path):
-    out, spec = tmp_path / "out", _spec(tmp_path)
-    running = _start(spec, out, "--engine", "serial")
-    _wait_for(lambda: len(_saved_runs(out)) >= 1 or running.poll() is not None, 120,
-              "a saved run")
-    fresh = subprocess.run(H.sweep_command(spec, out, "--engine", "serial", "--fresh"),
-                           capture_output=True, text=True, timeout=300, env=H.env())
-    assert fresh.returncode == 2
-    assert f"is in use by the sweep 'tiny' of pid {running.pid}" in fresh.stderr
-    assert len(fresh.stderr.strip().splitlines()) == 1
-    assert not list(out.glob("previous-*"))
-    assert running.wait(timeout=300) == 0, _output(running)
+    # deterministic by construction (issue 23, item 8): the running sweep is held
+    # inside its second run (the gated metric) until the --fresh one has been refused,
+    # so it cannot finish first however slow or loaded the machine is
+    out = tmp_path / "out"
+    spec = H.study_file(tmp_path / "tiny.toml", values=VALUES,
+                        functions=["_sweep_helpers:gated"])
+    gate = tmp_path / "gate"
+    running = subprocess.Popen(H.sweep_command(spec, out, "--engine", "serial",
+                                               "--batch-size", "1"),
+                               stdout=subprocess.PIPE, stderr=subprocess.STDOUT, text=True,
+                               env=H.env(SWEEP_GATE=str(gate)))
+    try:
+        _wait_for(lambda: (tmp_path / "gate.waiting").exists() or running.poll() is not None,
+                  300, "the sweep to reach its second run")
+        assert running.poll() is None, running.stdout.read()
+        assert _saved_runs(out) == [0]  # the first run is saved; the second is held
+        before = {p.name for p in out.rglob("*")}
+        fresh = subprocess.run(H.sweep_command(spec, out, "--engine", "serial", "--fresh"),
+                               capture_output=True, text=True, timeout=300, env=H.env())
+        assert fresh.returncode == 2
+        assert f"is in use by the sweep 'tiny' of pid {running.pid}" in fresh.stderr
+        assert len(fresh.stderr.strip().splitlines()) == 1
+        assert not list(out.glob("previous-*"))
+        assert {p.name for p in out.rglob("*")} == before  # nothing moved or deleted
+    finally:
+        gate.write_text("open")
+    assert running.wait(timeout=300) == 0, running.stdout.read()
     assert sorted(_saved_runs(out)) == list(range(len(VALUES)))
     assert len(pd.read_csv(out / "results.csv")) == len(VALUES)
 
