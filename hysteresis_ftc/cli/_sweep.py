@@ -172,12 +172,20 @@ def _one_line_notes():
 
 
 def _quiet_dask():
-    """Dask's own loggers say in many lines what the study says in one."""
+    """Dask's own loggers say in many lines what the study says in one.
+
+    ``distributed`` sets its loggers' levels when it is imported, so it is
+    imported first; its loggers then show nothing below CRITICAL.
+    """
     import logging
 
-    for name in ("distributed", "distributed.client", "distributed.core",
-                 "distributed.comm", "distributed.worker", "distributed.nanny",
-                 "distributed.scheduler", "tornado", "asyncio"):
+    try:
+        import distributed  # noqa: F401 - its import configures the loggers set here
+    except ImportError:  # the engine says so itself
+        return
+    for name in [n for n in logging.root.manager.loggerDict
+                 if n.split(".")[0] in ("distributed", "tornado")] + ["distributed",
+                                                                       "asyncio"]:
         logging.getLogger(name).setLevel(logging.CRITICAL)
 
 

@@ -346,10 +346,12 @@ class DaskEngine:
     def _check_workers(self, client, idle):
         """``idle`` (when the cluster last had no worker, or ``None``), updated;
         raises :class:`ClusterError` past ``timeout`` without a worker."""
-        if client.status in ("closing", "closed"):
+        # "connecting": the client lost its connection and reconnects, having
+        # cancelled every future (distributed's own rule): the study's tasks are gone
+        if client.status in ("connecting", "closing", "closed"):
             raise self._lost(None)
-        try:
-            n = len(client.nthreads())
+        try:  # (generous: the client's own thread may be busy sending tasks)
+            n = len(client.nthreads(callback_timeout=max(self.timeout, 60.0)))
         except Exception as exc:  # noqa: BLE001 - the scheduler does not answer
             raise self._lost(exc) from exc
         if n:
