@@ -319,8 +319,11 @@ def read_chunk(path):
         try:
             with pa.memory_map(str(path)) as source:
                 table = ipc.open_file(source).read_all()
-        except (pa.ArrowInvalid, pa.ArrowTypeError, ValueError) as exc:
-            bad(f"it is not an Arrow file ({exc})")
+            table.validate(full=True)  # offsets, lengths, UTF-8: before any value is read
+        except (pa.ArrowException, ValueError, IndexError, MemoryError,
+                OverflowError) as exc:  # (a damaged length can ask for exabytes)
+            bad(f"it is not an Arrow file ({exc})" if isinstance(exc, ValueError) else
+                f"it is not an Arrow file ({type(exc).__name__}: {exc})")
         except OSError as exc:
             bad(f"it cannot be read ({_reason(exc)})")
         record = _arrow_record(table)
