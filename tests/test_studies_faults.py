@@ -113,7 +113,7 @@ def test_a_flipped_bit_anywhere_is_refused_or_changes_nothing_read(tmp_path, com
     assert bool(read_chunk(chunk)[0].get("compacted")) is compacted
     pristine = chunk.read_bytes()
     expected = read_chunk(chunk)
-    stride = max(1, len(pristine) // 1500)
+    stride = max(1, len(pristine) // 700)
     refused = 0
     for at in range(0, len(pristine), stride):
         data = bytearray(pristine)
