@@ -412,3 +412,160 @@ def test_study_refuses_a_bad_discontinuous_solver_naming_it():
                            "'discontinuous' a dict"):
             Study(Loop.paper(1), Grid({"plant.a[0]": [2.0]}),
                   solver={"discontinuous": bad})
+
+
+# --------------------------------------------- issue 23, item 4: a file checked whole
+TINY = """
+[study]
+name = "tiny"
+design = "oat"
+
+[loop]
+case = 1
+
+[simulation]
+t_final = 0.05
+n_points = 11
+
+[parameters]
+"adaptation.Gamma" = [0.0005, 0.05]
+"""
+
+ISSUE_23 = {
+    "latin-1": (TINY.replace('"tiny"', '"tiné"').encode("latin-1"),
+                r"key '<file>' is not UTF-8 text: the byte 0xe9 at line 3, column 12 "
+                r"\(invalid continuation byte\)"),
+    "utf-16": (TINY.encode("utf-16"), r"key '<file>' is UTF-16 text \(it starts with a "
+                                      r"UTF-16 byte-order mark\); a study file is UTF-8"),
+    "gain p=-1": (TINY.replace("case = 1", 'case = 1\ngain = { name = "polynomial", p = -1 }'),
+                  r"key 'loop\.gain\.p' must be a finite float > 1(\.0)?; got -1"),
+    "gain k=0": (TINY.replace("case = 1", 'case = 1\ngain = { name = "constant", k = 0 }'),
+                 r"key 'loop\.gain\.k' is not a parameter of the 'constant' gain, whose "
+                 r"parameter is 'g'"),
+    "gain k=-1": (TINY.replace("case = 1", 'case = 1\ngain = { name = "bounded", k = -1 }'),
+                  r"key 'loop\.gain\.k' must be a finite float > 0(\.0)?; got -1"),
+    "set = 5": (TINY.replace("case = 1", "case = 1\nset = 5"),
+                r"key 'loop\.set' must be a table of parameter names and values; got 5"),
+    "num = 10**12": (TINY.replace("[0.0005, 0.05]", "{ low = 1e-4, high = 1.0, "
+                                                     "num = 1000000000000 }"),
+                     r"key 'parameters' asks for 1,000,000,000,000 runs, more than this "
+                     r"machine can hold: .* of results in memory"),
+    "num = 1e18": (TINY.replace("[0.0005, 0.05]", "{ low = 1e-4, high = 1.0, num = 1e18 }"),
+                   r"key 'parameters\.\"adaptation\.Gamma\"\.num' must be an integer >= 1; "
+                   r"got 1e\+18"),
+    "sobol n = 2^40": (TINY.replace('"oat"', '"sobol"').replace(
+        "[0.0005, 0.05]", "[0.0005, 0.05]\n[design]\nn = 1099511627776"),
+        r"key 'design' asks for 3,298,534,883,328 runs, more than this machine can hold"),
+    "morris levels = 1": (TINY.replace('"oat"', '"morris"').replace(
+        "[0.0005, 0.05]", "[0.0005, 0.05]\n[design]\nlevels = 1"),
+        r"key 'design\.levels' must be an integer >= 2; got 1"),
+    "morris levels = 5": (TINY.replace('"oat"', '"morris"').replace(
+        "[0.0005, 0.05]", "[0.0005, 0.05]\n[design]\nlevels = 5"),
+        r"key 'design\.levels' must be an even integer >= 2"),
+    "morris trajectories = 10**8": (TINY.replace('"oat"', '"morris"').replace(
+        "[0.0005, 0.05]", "[0.0005, 0.05]\n[design]\ntrajectories = 100000000"),
+        r"key 'design' asks for 200,000,000 runs, more than this machine can hold"),
+    "RK4 without max_step": (TINY.replace("n_points = 11", 'n_points = 11\nmethod = "RK4"'),
+                             r"key 'simulation\.max_step' is required: it must be the fixed "
+                             r"step \(a finite float > 0\) with method='RK4'"),
+    "n_points = 10**18": (TINY.replace("n_points = 11", "n_points = 1000000000000000000"),
+                          r"key 'simulation\.n_points' must be an integer >= 2 whose output "
+                          r"grid fits in memory: at most [\d,]+ points of \d+ signals on this "
+                          r"machine"),
+    "a broken factory": (TINY.replace("case = 1", 'factory = "nomodule:loop"'),
+                         r"key 'loop\.factory' is not usable: The loop factory "
+                         r"'nomodule:loop' cannot be imported"),
+    "n given to oat": (TINY + "[design]\nn = 4\n",
+                       r"key 'design\.n' is not a known key of \[design\]; \[design\] takes "
+                       r"no keys for the 'oat' design"),
+    "a list as model": (TINY.replace("case = 1", 'case = 1\nactuators = { model = '
+                                                 '["bouc_wen"] }'),
+                        r"key 'loop\.actuators' is not usable: the actuator model must be one "
+                        r"of .* \(a string\); got \['bouc_wen'\]"),
+    "a bad Drifting rho": (TINY.replace("case = 1", 'case = 1\nfailures = [ { kind = '
+                                                    '"Drifting", rho = "0.5 + " }, "none" ]'),
+                           r"key 'loop\.failures' is not usable: the drifting effectiveness "
+                           r"rho = '0\.5 \+ ' is not an expression of t \(SyntaxError: "
+                           r"invalid syntax"),
+    "a factory's gain": (TINY.replace("case = 1", 'factory = "_sweep_helpers:tiny_loop"\n'
+                                                  'gain = "polynomial"'),
+                         r"key 'loop\.gain' is the gain of the paper's loop \(loop\.case\) and "
+                         r"does not act on a loop\.factory's Loop"),
+    "outputs = []": (TINY.replace('design = "oat"', 'design = "oat"\noutputs = []'),
+                     r"key 'study\.outputs' must name at least one metric"),
+    "workers = 10**6": (TINY + '[engine]\nworkers = 1000000\n',
+                        r"key 'engine\.workers' must be an integer >= 1 that this machine can "
+                        r"hold: 1,000,000 workers would take about"),
+    "a scheduler for joblib": (TINY + '[engine]\nname = "joblib"\nscheduler = "tcp://h:1"\n',
+                               r"key 'engine\.scheduler' is only used by the 'dask' engine"),
+    "a nan in a list": (TINY.replace("[0.0005, 0.05]", "[0.0005, nan]"),
+                        r"key 'parameters\.\"adaptation\.Gamma\"\[1\]' must be a finite number "
+                        r"or a string; got nan"),
+}
+
+
+@pytest.mark.parametrize("text, match", ISSUE_23.values(), ids=list(ISSUE_23))
+def test_the_files_of_issue_23_are_refused_in_one_line_naming_the_key(tmp_path, text,
+                                                                      match):
+    path = tmp_path / "study.toml"
+    path.write_bytes(text if isinstance(text, bytes) else text.encode())
+    with pytest.raises(SpecError, match=match) as info:
+        load_study(path)
+    assert "\n" not in str(info.value)
+
+
+def test_a_utf8_byte_order_mark_is_read_as_the_file(tmp_path):
+    path = tmp_path / "study.toml"
+    path.write_bytes(b"\xef\xbb\xbf" + TINY.encode())
+    assert load_study(path).name == "tiny"
+
+
+def test_a_parameter_whose_values_make_the_same_loop_is_refused(monkeypatch):
+    # every block records its parameters; one that no block takes up does not act
+    from hysteresis_ftc.studies.sweep import _loop
+
+    loop = _loop.Loop.paper(1)
+    real = _loop.built_signature
+    monkeypatch.setattr(_loop, "built_signature", lambda system: "same")
+    import hysteresis_ftc.studies.sweep._study as study_module
+
+    monkeypatch.setattr(study_module, "built_signature", lambda system: "same")
+    with pytest.raises(SpecError, match=r"key 'parameters\.\"adaptation\.Gamma\"' does not "
+                                        r"act on the loop: its values 0\.0005 and 0\.05 make "
+                                        r"the same blocks"):
+        load_study(_toml(TINY))
+    monkeypatch.setattr(study_module, "built_signature", real)
+    # and the real signature tells every parameter of the paper's loop apart
+    base = real(loop.build({}))
+    for name in loop.names():
+        value = loop.nominal(name)
+        if isinstance(value, float) and name not in ("case",):
+            assert real(loop.build({name: value * 1.5 if value else 0.5})) != base, name
+
+
+def _toml(text):
+    import tomllib
+
+    return tomllib.loads(text)
+
+
+def test_check_says_how_large_a_study_is_within_seconds_without_running_it(tmp_path,
+                                                                          capsys):
+    import time
+
+    from hysteresis_ftc.cli import main
+
+    path = tmp_path / "big.toml"
+    path.write_text(TINY.replace('"oat"', '"grid"').replace('case = 1', 'factory = '
+                    '"_sweep_helpers:tiny_loop"').replace(
+        '"adaptation.Gamma" = [0.0005, 0.05]',
+        '"controller.c[0]" = { low = 1.0, high = 3.0, num = 2000 }\n'
+        '"plant.a[0]" = { low = 0.1, high = 1.0, num = 2000 }'))
+    start = time.monotonic()
+    assert main(["sweep", str(path), "--check"]) == 0
+    took = time.monotonic() - start
+    out = capsys.readouterr().out
+    assert out.startswith("tiny: 4,000,000 runs of 11 points (about 9.68e+08 output values; ")
+    assert out.strip().endswith("of table in memory); the study file is usable")
+    assert took < 10, took  # the runs are not listed, let alone made
+    assert not (tmp_path / "results").exists()

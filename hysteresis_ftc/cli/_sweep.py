@@ -244,8 +244,7 @@ def _sweep(args):
     if args.check:
         print(f"{study.name}: {size.describe()}; the study file is usable")
         return 0
-    if size.large:
-        print(f"{study.name}: {size.describe()}; starting", flush=True)
+    print(f"{study.name}: {size.describe()}; starting", flush=True)
     engine = args.engine or ("dask" if args.scheduler else None)
     out = args.out or f"results/{study.name}"
     if (engine or (study.spec().get("engine") or {}).get("name")) == "dask":

@@ -27,9 +27,11 @@ ROW_BYTES = 512
 #: Bytes of one local worker process (python-control, sympy, numba and the
 #: loop's compiled code imported).
 WORKER_BYTES = 300_000_000
-#: A study is announced before it starts from this many runs ...
+#: A study is large from this many runs ...
 LARGE_RUNS = 10_000
-#: ... or this many output values (runs x points x outputs) on.
+#: ... or this many output values (runs x points x outputs) on: worth a look
+#: at :meth:`StudySize.describe` before it starts (``hysteresis-ftc sweep
+#: --check``).
 LARGE_VALUES = 10**9
 
 
@@ -115,7 +117,9 @@ class StudySize:
 
     def describe(self) -> str:
         """``"4,000,000 runs of 1,001 points (about 8.0e+10 output values; 1.2 GB of
-        table in memory)"``."""
-        return (f"{self.runs:,} runs of {self.n_points:,} points (about "
-                f"{self.output_values:.3g} output values; "
-                f"{format_bytes(self.table_bytes)} of table in memory)")
+        table in memory)"``: what a study is about to do, in one line."""
+        values = self.output_values
+        shown = f"{values:,}" if values < 10**7 else f"about {values:.3g}"
+        return (f"{self.runs:,} run{'s' if self.runs != 1 else ''} of {self.n_points:,} "
+                f"points ({shown} output values; {format_bytes(self.table_bytes)} of table "
+                "in memory)")

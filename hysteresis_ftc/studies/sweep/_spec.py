@@ -359,6 +359,11 @@ def _loop_table(c, data):
         loop["factory"] = c.string("loop.factory", lp["factory"])
         if ":" not in loop["factory"]:
             c.error("loop.factory", f"must be 'module:function'; got {lp['factory']!r}")
+        if "gain" in lp:  # it would be ignored: the factory's Loop has its own gain
+            c.error("loop.gain", "is the gain of the paper's loop (loop.case) and does not "
+                                 "act on a loop.factory's Loop, which has its own: fix its "
+                                 "reading in [loop.set] (\"gain\" = ..., \"gain.k\" = ...) "
+                                 "or vary it in [parameters]")
     loop["gain"] = _gain(c, lp.get("gain", "bounded"))
     loop_set = lp.get("set", {})
     if not isinstance(loop_set, dict):
