@@ -42,18 +42,19 @@ from __future__ import annotations
 
 import math
 from dataclasses import dataclass, field
+from typing import Any
 
 import numpy as np
 import sympy as sp
 
-from .declare import check_real
+from .declare import check_real, fail
 
 __all__ = ["HighGain", "bounded", "literal", "polynomial", "constant", "by_name",
            "READINGS"]
 
 _t = sp.Symbol("t")
 #: The compiled value and rate of each gain expression, made once per expression.
-_FUNCTIONS = {}
+_FUNCTIONS: dict[Any, Any] = {}
 
 
 @dataclass(frozen=True)
@@ -235,9 +236,7 @@ def by_name(gain, caller="gains.by_name"):
         return gain
     expected = f"a HighGain or one of {sorted(_FACTORIES)}"
     if not isinstance(gain, str):
-        raise TypeError(f"The 'gain' parameter of {caller} must be {expected}. "
-                        f"Got {gain!r} instead.")
+        fail(caller, "gain", expected, gain, TypeError)
     if gain not in _FACTORIES:
-        raise ValueError(f"The 'gain' parameter of {caller} must be {expected}. "
-                         f"Got {gain!r} instead.")
+        fail(caller, "gain", expected, gain)
     return _FACTORIES[gain]()

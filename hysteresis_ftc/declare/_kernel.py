@@ -140,7 +140,7 @@ class Kernel:
     update: object = None
     jacobian: object = None
     name: str = field(default="")
-    derivative_outputs: tuple = None
+    derivative_outputs: tuple | None = None
     symbolic: object = None
     event: object = None
     memory: object = None
@@ -205,6 +205,6 @@ def kernel_of(sys):
     from ._record import block_info
 
     info = block_info(sys)
-    if info is not None and info.get("kernel") is not None:
-        return info["kernel"]
+    if info is not None and info.kernel is not None:
+        return info.kernel
     return generic_kernel(sys)

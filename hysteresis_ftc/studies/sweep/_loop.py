@@ -100,8 +100,8 @@ def _recipe(value):
     if isinstance(value, dict):
         return {k: _recipe(v) for k, v in value.items()}
     info = block_info(value) if hasattr(value, "nstates") else None
-    if info is not None and info.get("call") is not None:
-        return ("__block__", info["call"])
+    if info is not None and info.call is not None:
+        return ("__block__", info.call)
     return value
 
 
@@ -277,7 +277,7 @@ class Loop:
             hint = ""
             if name.startswith("failure") and "." in name:
                 block = name.split(".")[0]
-                failures = block_info(self._system)["params"]["failures"]
+                failures = block_info(self._system).params["failures"]
                 if block[7:].isdigit() and 0 < int(block[7:]) <= len(failures):
                     hint = f" ({block} of this loop is {failures[int(block[7:]) - 1]!r})"
             raise ParameterError(f"Unknown parameter name {name!r}{hint}. "
@@ -535,13 +535,17 @@ def built_signature(system):
     """
     parts = []
     for sub in getattr(system, "syslist", ()):
-        info = block_info(sub) or {}
-        params = {k: v for k, v in info.get("params", {}).items() if k != "model"}
-        parts.append([sub.name, describe_value(params),
-                      np.asarray(info.get("x0", ())).tolist(), list(info.get("events", ()))])
-    own = block_info(system) or {}
-    parts.append(describe_value({k: v for k, v in own.get("params", {}).items()
-                                 if k not in ("model", "iss")}))
+        record = block_info(sub)
+        if record is None:  # a foreign block: its name and signals only
+            parts.append([sub.name, list(sub.input_labels), list(sub.output_labels)])
+            continue
+        params = {k: v for k, v in record.params.items() if k != "model"}
+        parts.append([sub.name, describe_value(params), np.asarray(record.x0).tolist(),
+                      list(record.events)])
+    own = block_info(system)
+    if own is not None:
+        parts.append(describe_value({k: v for k, v in own.params.items()
+                                     if k not in ("model", "iss")}))
     return json.dumps(parts, sort_keys=True, default=repr)
 
 
@@ -583,7 +587,7 @@ def _jsonable(value):
         return value.describe()
     info = block_info(value) if hasattr(value, "nstates") else None
     if info is not None:
-        return {"block": value.name, "factory": info["factory"],
-                "params": {str(k): _jsonable(v) for k, v in info["params"].items()
+        return {"block": value.name, "factory": info.factory,
+                "params": {str(k): _jsonable(v) for k, v in info.params.items()
                            if not k.startswith("_")}}
     return describe_value(value)  # a callable by module, name and code; no address

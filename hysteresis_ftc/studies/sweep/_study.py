@@ -9,6 +9,7 @@ import socket
 import time
 import traceback
 from pathlib import Path
+from typing import Any
 
 import numpy as np
 
@@ -194,7 +195,7 @@ class RunParams(dict):
         return self._loop.nominal(name)
 
 
-_WORKER_LOOPS = {}
+_WORKER_LOOPS: dict[Any, Any] = {}
 
 
 def warm_worker(loop=None):
