@@ -135,6 +135,34 @@ def study_file(path, *, name="tiny", factory="_sweep_helpers:tiny_loop", t_final
     return path
 
 
+#: A study file of two short runs of the paper's Case 1, varying its adaptation gain.
+CASE1_STUDY = """
+[study]
+name = "tiny"
+design = "oat"
+
+[loop]
+case = 1
+
+[simulation]
+t_final = 0.05
+n_points = 11
+
+[parameters]
+"adaptation.Gamma" = [0.0005, 0.05]
+"""
+
+
+def wait_for(condition, timeout, what, interval=0.05):
+    """Poll ``condition()`` until it is true; ``AssertionError`` after ``timeout`` s."""
+    end = time.monotonic() + timeout
+    while time.monotonic() < end:
+        if condition():
+            return
+        time.sleep(interval)
+    raise AssertionError(f"timed out waiting for {what}")
+
+
 def sweep_command(spec, out, *args):
     """The command line of ``hysteresis-ftc sweep`` in a fresh interpreter."""
     return [sys.executable, "-m", "hysteresis_ftc.cli", "sweep", str(spec), "--out",

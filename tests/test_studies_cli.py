@@ -5,26 +5,13 @@ import subprocess
 import sys
 import textwrap
 
+import _sweep_helpers as H
 import pandas as pd
 import pytest
 
 from hysteresis_ftc.cli import main
 
-TINY = """
-[study]
-name = "tiny"
-design = "oat"
-
-[loop]
-case = 1
-
-[simulation]
-t_final = 0.05
-n_points = 11
-
-[parameters]
-"adaptation.Gamma" = [0.0005, 0.05]
-"""
+TINY = H.CASE1_STUDY
 
 
 def test_sweep_writes_the_table_the_spec_and_a_plot(tmp_path, capsys):

@@ -43,15 +43,6 @@ asyncio.run(main())
 """
 
 
-def _wait_for(condition, timeout, what):
-    end = time.monotonic() + timeout
-    while time.monotonic() < end:
-        if condition():
-            return
-        time.sleep(0.05)
-    raise AssertionError(f"timed out waiting for {what}")
-
-
 @pytest.fixture
 def processes():
     """Start processes of the test; every one is killed at the end."""
@@ -97,7 +88,7 @@ def _spec(tmp_path):
 
 def _held(tmp_path, sweep, out):
     """Wait until the sweep saved its first run and its second is held at the gate."""
-    _wait_for(lambda: ((tmp_path / "gate.waiting").exists() and H.saved_runs(out) == [0])
+    H.wait_for(lambda: ((tmp_path / "gate.waiting").exists() and H.saved_runs(out) == [0])
               or sweep.poll() is not None, 120, "the first run saved, the second held")
     assert sweep.poll() is None, sweep.communicate()
 

@@ -35,15 +35,6 @@ def _output(proc):
     return proc.log.read()
 
 
-def _wait_for(condition, timeout, what):
-    end = time.monotonic() + timeout
-    while time.monotonic() < end:
-        if condition():
-            return
-        time.sleep(0.1)
-    raise AssertionError(f"timed out waiting for {what}")
-
-
 def _saved_runs(out):
     """Run numbers in the folder's chunks, with repetitions."""
     return H.saved_runs(out)
@@ -68,7 +59,7 @@ def _spec(tmp_path):
 def test_kill_9_loses_no_finished_run_and_leaves_no_worker_behind(tmp_path, engine):
     out, spec = tmp_path / "out", _spec(tmp_path)
     proc = _start(spec, out, "--engine", engine, "--workers", "2", "--batch-size", "1")
-    _wait_for(lambda: len(_saved_runs(out)) >= 3 or proc.poll() is not None, 180,
+    H.wait_for(lambda: len(_saved_runs(out)) >= 3 or proc.poll() is not None, 180,
               "three saved runs")
     assert proc.poll() is None, _output(proc)
     workers = psutil.Process(proc.pid).children(recursive=True)
@@ -76,7 +67,7 @@ def test_kill_9_loses_no_finished_run_and_leaves_no_worker_behind(tmp_path, engi
     os.kill(proc.pid, signal.SIGKILL)
     proc.wait()
     try:
-        _wait_for(lambda: _gone(workers), 30, "the workers to end")
+        H.wait_for(lambda: _gone(workers), 30, "the workers to end")
     finally:
         for p in workers:  # never leave them to the next test
             try:
@@ -128,7 +119,7 @@ def test_fresh_while_a_sweep_runs_is_refused_and_deletes_nothing(tmp_path):
                                stdout=subprocess.PIPE, stderr=subprocess.STDOUT, text=True,
                                env=H.env(SWEEP_GATE=str(gate)))
     try:
-        _wait_for(lambda: (tmp_path / "gate.waiting").exists() or running.poll() is not None,
+        H.wait_for(lambda: (tmp_path / "gate.waiting").exists() or running.poll() is not None,
                   300, "the sweep to reach its second run")
         assert running.poll() is None, running.stdout.read()
         assert _saved_runs(out) == [0]  # the first run is saved; the second is held
@@ -161,7 +152,7 @@ def test_a_given_dask_cluster_is_never_shut_down(tmp_path):
                               env=H.env(SWEEP_SLEEP="0"))
         assert done.returncode == 0, done.stderr
         killed = _start(spec, tmp_path / "b", "--scheduler", address, "--batch-size", "1")
-        _wait_for(lambda: len(_saved_runs(tmp_path / "b")) >= 2 or killed.poll() is not None,
+        H.wait_for(lambda: len(_saved_runs(tmp_path / "b")) >= 2 or killed.poll() is not None,
                   120, "two saved runs")
         os.kill(killed.pid, signal.SIGKILL)
         killed.wait()

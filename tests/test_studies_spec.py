@@ -3,6 +3,7 @@
 import re
 import textwrap
 
+import _sweep_helpers as H
 import numpy as np
 import pytest
 
@@ -415,21 +416,7 @@ def test_study_refuses_a_bad_discontinuous_solver_naming_it():
 
 
 # --------------------------------------------- issue 23, item 4: a file checked whole
-TINY = """
-[study]
-name = "tiny"
-design = "oat"
-
-[loop]
-case = 1
-
-[simulation]
-t_final = 0.05
-n_points = 11
-
-[parameters]
-"adaptation.Gamma" = [0.0005, 0.05]
-"""
+TINY = H.CASE1_STUDY
 
 ISSUE_23 = {
     "latin-1": (TINY.replace('"tiny"', '"tiné"').encode("latin-1"),
