@@ -201,11 +201,16 @@ def run(args):
                               "(or --list)")
     import warnings
 
+    from ..studies.sweep import workers as _workers
+
     if not args.check:
         _start_workers_early(args)
-    with warnings.catch_warnings():
-        _one_line_notes()
-        return _sweep(args)
+    try:
+        with warnings.catch_warnings():
+            _one_line_notes()
+            return _sweep(args)
+    finally:
+        _workers.abandon_started()  # a head start the study did not use (refused)
 
 
 def _sweep(args):

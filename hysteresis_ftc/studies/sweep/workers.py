@@ -16,7 +16,8 @@ import threading
 import time
 from typing import Any
 
-__all__ = ["cpu_count", "alive", "watch_owner", "parallel", "start", "wait_started"]
+__all__ = ["cpu_count", "alive", "watch_owner", "parallel", "start", "wait_started",
+           "abandon_started"]
 
 #: Background calls of :func:`start` not yet waited for.
 _PENDING: list[Any] = []
@@ -108,3 +109,24 @@ def wait_started():
         except Exception:  # noqa: BLE001 - only a head start was lost
             pass
 
+
+
+def abandon_started():
+    """Let the calls of :func:`start` not waited for (a study refused before it
+    ran) finish in the background, their results dropped.
+
+    Closing them would abort loky's pool in the middle of its start (a race in
+    its manager thread), and leaving them to the garbage collector at exit
+    makes loky's shutdown fail noisily; a daemon thread that reads them to the
+    end does neither, and ends with the process.
+    """
+    def drain(pending):
+        try:
+            for _ in pending:
+                pass
+        except Exception:  # noqa: BLE001 - only a head start is dropped
+            pass
+
+    while _PENDING:
+        threading.Thread(target=drain, args=(_PENDING.pop(),), daemon=True,
+                         name="hysteresis-ftc-head-start").start()
