@@ -35,28 +35,33 @@ def closed_loop(model, *, a=None, b=None, eta=None, d=None, x0=None, xi0=None,
                 lag=None, iss="warn", name="closed_loop"):
     """Wire plant, actuators, failure switches, controller and update laws.
 
-    Blocks (named as in the interconnection)::
+    The blocks, named as in the interconnection: ``reference`` gives
+    ``y_r`` and its rates to ``controller``, whose commands ``uc[j]`` (with
+    their rates) drive ``actuator<j>`` (Bouc-Wen (2) by default, or any
+    actuator block), whose output ``v`` passes the failure switch
+    ``failure<j>`` (3) to the ``plant``; the plant's state is fed back to
+    the controller and to ``adaptation``, the update laws (12)-(13), which
+    exchange ``z``, ``tau``, ``omega`` and the estimates with the
+    controller. There is one actuator and one failure switch per input,
+    ``j = 1 .. m``, and one ``lag<j>`` in front of each actuator when
+    ``lag`` is given. Connections are made by signal name with
+    :func:`control.interconnect` (``check_unused`` on).
 
-        reference -> controller -> actuator<j> -> failure<j> -> plant
-                        ^   ^--------- adaptation <---'          |
-                        '------------------------------------------'
-
-    with one ``actuator<j>`` (Bouc-Wen (2) by default, or any actuator
-    block) and one ``failure<j>`` switch (3) per input, ``j = 1 .. m`` (and
-    one ``lag<j>`` in front of each actuator when ``lag`` is given).
-    Connections are made by signal name with ``control.interconnect``
-    (``check_unused`` on).
+    .. image:: /_static/figures/closed_loop.svg
+       :alt: The closed loop: reference, controller, actuator j, failure j,
+             plant, the state fed back to the controller and the update laws.
 
     Parameters
     ----------
     model : StrictFeedbackModel
     a, b, eta, d, x0, xi0
-        The plant's truth and initial state; see :func:`blocks.plant`.
-    reference : sympy expression of ``model.t``, default=``sin(3 t)``
-        The reference ``y_r``.
+        The plant's truth and initial state; see :func:`~hysteresis_ftc.blocks.plant`.
+    reference : sympy expression of model.t, default sin(3 t)
+        The reference :math:`y_r`, by default :math:`\\sin 3t` as in the
+        paper's Section 5.
     controller : control.NonlinearIOSystem or None, default=None
         ``None`` builds the paper's controller,
-        :func:`blocks.backstepping_controller`, from ``c``, ``gain`` and
+        :func:`~hysteresis_ftc.blocks.backstepping_controller`, from ``c``, ``gain`` and
         ``Gamma``. A block is used as it is (a baseline of
         :mod:`hysteresis_ftc.blocks`, or a user's own): named
         ``controller``, reading any of the signals the paper's controller
@@ -68,20 +73,20 @@ def closed_loop(model, *, a=None, b=None, eta=None, d=None, x0=None, xi0=None,
         ``gain`` belong to the block's factory then and are refused here.
     c, gain
         Controller gains and high-gain function of the paper's controller;
-        see :func:`blocks.backstepping_controller` (``gain`` defaults to
+        see :func:`~hysteresis_ftc.blocks.backstepping_controller` (``gain`` defaults to
         ``"bounded"``). One float ``c`` is used for every step (``c=5`` is
         ``c=[5] * rho``).
     Gamma, Gamma_k, a_hat0, k_hat0
         Adaptation gains and initial estimates; see
-        :func:`blocks.adaptive_laws` (``Gamma`` defaults to 1). ``Gamma``
+        :func:`~hysteresis_ftc.blocks.adaptive_laws` (``Gamma`` defaults to 1). ``Gamma``
         goes to both the update law and the controller's tuning functions.
     actuators : dict, block, or sequence of m dicts or blocks, default=paper's
-        A dict is the keyword arguments of :func:`blocks.bouc_wen_actuator`
+        A dict is the keyword arguments of :func:`~hysteresis_ftc.blocks.bouc_wen_actuator`
         (``mu1``, ``mu2``, ``chi1``, ``chi2``, ``L``, ``zeta0``; by default all
         1 with ``chi2 = 0``), one for all actuators or one per actuator. A
         block is any actuator: one of :mod:`hysteresis_ftc.blocks` (for
-        example :func:`blocks.prandtl_ishlinskii_actuator`), a user's
-        :func:`blocks.equations_block`, or a ``control.nlsys`` (which runs on
+        example :func:`~hysteresis_ftc.blocks.prandtl_ishlinskii_actuator`), a user's
+        :func:`~hysteresis_ftc.blocks.equations_block`, or a :func:`control.nlsys` (which runs on
         the ``"python"`` back end), named ``actuator<j>``, with input ``uc``
         (and ``uc_dot`` when its law needs the command rate: it is
         connected only then) and output ``v``. Dicts and blocks may be
@@ -118,13 +123,35 @@ def closed_loop(model, *, a=None, b=None, eta=None, d=None, x0=None, xi0=None,
         ``k_hat[i]``, ``z[i]``, ``alpha_rho``, ``tau[i]``, ``omega[i]`` (the
         last six when the controller and the update laws give them).
         Signal indices start at 0; block numbers (``actuator1``) at 1.
-        Initial values are recorded per block; see :func:`initial_state`.
+        Initial values are recorded per block; see :func:`~hysteresis_ftc.initial_state`.
 
     Raises
     ------
     ValueError
         If more than ``m - 1`` actuators are stuck at once (Assumption 2),
         or for any parameter outside its domain.
+
+    See Also
+    --------
+    hysteresis_ftc.systems.paper.closed_loop_case : the paper's loops.
+    hysteresis_ftc.simulate : integrates the loop across its failures.
+
+    Examples
+    --------
+    Two Bouc-Wen actuators, the first stuck at 1 from :math:`t = 2` s:
+
+    >>> import sympy as sp
+    >>> import hysteresis_ftc as hf
+    >>> from hysteresis_ftc.failures import Stuck
+    >>> x1, x2 = sp.symbols("x1 x2")
+    >>> model = hf.StrictFeedbackModel(x=[x1, x2], phi=[x1**2, 0],
+    ...                                beta=[1, 1 + x1**2], b_sign=[1, 1])
+    >>> loop = hf.systems.closed_loop(model, a=[0.5], c=[5, 5],
+    ...                               failures=[Stuck(at=2.0, value=1.0), None])
+    >>> loop.output_labels[:5]
+    ['y', 'y_r', 'e', 'x[0]', 'x[1]']
+    >>> sorted(block.name for block in loop.syslist)[:4]
+    ['actuator1', 'actuator2', 'adaptation', 'controller']
     """
     if not isinstance(model, StrictFeedbackModel):
         fail(_CALLER, "model", "a StrictFeedbackModel", model, TypeError)
@@ -196,7 +223,7 @@ def actuator_block(spec, j, *, caller=_CALLER, name="actuators"):
     Parameters
     ----------
     spec : dict, control.NonlinearIOSystem or None
-        A dict is the keywords of :func:`blocks.bouc_wen_actuator` (``None``
+        A dict is the keywords of :func:`~hysteresis_ftc.blocks.bouc_wen_actuator` (``None``
         its defaults); a block must be named ``actuator<j + 1>``, read
         ``uc`` (and, if its law needs the command rate, ``uc_dot``) and
         give ``v``.

@@ -368,7 +368,7 @@ def _check_content(table, record, bad):
 def read_results(out_dir):
     """The consolidated table of a study folder as a pandas DataFrame.
 
-    ``results.parquet``, with the JSON-text columns of :func:`rows_to_arrow`
+    ``results.parquet``, with its JSON-text columns
     restored.
     """
     import pyarrow.parquet as pq

@@ -6,7 +6,7 @@ and :func:`parse` validates it whole before anything is built or
 allocated: a file that is not UTF-8 text or not TOML (with the line and
 column), an unknown table or key, a value of the wrong type or outside its
 domain, a design of more runs than the machine can hold (with the
-estimate) -- each is rejected with a :class:`SpecError` that names the
+estimate) -- each is rejected with a :class:`~hysteresis_ftc.studies.sweep.SpecError` that names the
 offending key, in one line. The ``[simulation]`` table is checked by
 :func:`hysteresis_ftc.simulation.check_run_options`, the checks of
 :func:`~hysteresis_ftc.simulate` itself, and a gain's parameter by its
