@@ -172,3 +172,74 @@ def test_an_analysis_with_failed_runs_says_so(loop):
 def test_bad_designs_are_refused(make, match):
     with pytest.raises(ValueError, match=match):
         make()
+
+
+# What a study checks before it runs reads a design without listing its runs
+# (count, Design.size from the numbers of values alone, values_by_name,
+# probe_runs, iter_runs one by one). Each is checked here against the runs the
+# design makes, and the sizes against the formulas of the designs' docstrings
+# and the length of SALib's own sample matrices.
+BOUNDS = {"plant.a[0]": (0.1, 1.0), "controller.c[0]": (1.0, 3.0),
+          "plant.x0[0]": (-0.5, 0.5)}
+LISTED = {"controller.c[0]": [1.0, 2.0, 4.0], "plant.a[0]": [0.3, 0.1],
+          "adaptation.Gamma": [0.5, 0.05, 5.0, 1.0]}
+
+
+def _designs():
+    return [OneAtATime(LISTED), Grid(LISTED), Morris(BOUNDS, trajectories=3, levels=4),
+            Sobol(BOUNDS, n=8), Sobol(BOUNDS, n=4, second_order=True),
+            FAST(BOUNDS, n=17, M=2)]
+
+
+@pytest.mark.parametrize("design", _designs(), ids=lambda d: type(d).__name__)
+def test_a_design_read_without_its_list_of_runs_agrees_with_its_runs(design, loop):
+    runs = design.runs(loop)
+    assert list(design.iter_runs(loop)) == runs
+    assert design.count() == len(runs)
+    listed = getattr(design, "values", None)  # a design of bounds takes no values
+    counts = [len(v) for v in listed.values()] if listed else [2] * len(BOUNDS)
+    options = design._options() if hasattr(design, "_options") else {}
+    assert type(design).size(counts, **options) == len(runs)
+    seen = {}
+    for values, _ in runs:
+        for n, v in values.items():
+            seen.setdefault(n, set()).add(v)
+    assert {n: set(v) for n, v in design.values_by_name(loop).items()} == seen
+    probes = design.probe_runs(loop, max_builds=4)
+    assert all(p in [dict(v) for v, _ in runs] for p in probes)  # real runs only
+    for n, vals in seen.items():  # each parameter's ends are among the probes
+        probed = {p[n] for p in probes if n in p}
+        assert {min(vals), max(vals)} <= probed, n
+
+
+def test_the_sizes_are_the_docstrings_formulas_and_salibs_matrices():
+    k = len(BOUNDS)
+    grid = [[a, c, g] for a in LISTED["controller.c[0]"] for c in LISTED["plant.a[0]"]
+            for g in LISTED["adaptation.Gamma"]]  # the last name varies fastest
+    assert [list(v.values()) for v, _ in Grid(LISTED).iter_runs(None)] == grid
+    assert OneAtATime(LISTED).count() == 3 + 2 + 4
+    cases = [(Morris(BOUNDS, trajectories=3), 3 * (k + 1)),
+             (Sobol(BOUNDS, n=8), 8 * (k + 2)),
+             (Sobol(BOUNDS, n=4, second_order=True), 4 * (2 * k + 2)),
+             (FAST(BOUNDS, n=17, M=2), 17 * k)]
+    for design, expected in cases:
+        assert design.count() == expected == len(design.samples())
+
+
+def test_a_grid_of_four_million_runs_is_read_without_listing_them():
+    import tracemalloc
+
+    big = Grid({"controller.c[0]": list(np.linspace(1.0, 3.0, 2000)),
+                "plant.a[0]": list(np.linspace(0.1, 1.0, 2000))})
+    tracemalloc.start()
+    try:
+        assert big.count() == 4_000_000
+        probes = big.probe_runs(None)
+        first = next(big.iter_runs(None))
+        peak = tracemalloc.get_traced_memory()[1]
+    finally:
+        tracemalloc.stop()
+    assert first == ({"controller.c[0]": 1.0, "plant.a[0]": 0.1}, "grid")
+    # the ends of each parameter, the other at its first value: three runs of the grid
+    assert sorted(tuple(p.values()) for p in probes) == [(1.0, 0.1), (1.0, 1.0), (3.0, 0.1)]
+    assert peak < 1_000_000, peak  # 4e6 dicts would take about a gigabyte
