@@ -69,6 +69,20 @@ def gated(response, params):
     return value
 
 
+def interrupt(response, params):
+    """A metric that stops the study at its first run, as Ctrl-C would.
+
+    Its time (``time.monotonic()``) is kept in ``INTERRUPTED``: when the
+    first run of a study had been made.
+    """
+    INTERRUPTED.append(time.monotonic())
+    raise KeyboardInterrupt
+
+
+#: the times :func:`interrupt` was called
+INTERRUPTED = []
+
+
 def write_arrow_chunk(path, record, rows, *, checksum=True):
     """Write ``rows`` as an Arrow chunk with the store's ``record`` (``None``: none).
 

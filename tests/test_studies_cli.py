@@ -226,3 +226,35 @@ def test_a_bad_study_file_is_one_line_even_with_the_workers_started_ahead(tmp_pa
     lines = proc.stderr.strip().splitlines()
     assert len(lines) == 1, proc.stderr
     assert "key 'simulation.method'" in lines[0] and "CVODE" in lines[0]
+
+
+def test_a_study_of_four_million_runs_starts_within_seconds(tmp_path):
+    """The line that says what the study does, the progress bar and the first
+    run come within seconds, not after a list of 4,000,000 runs is made: the
+    study is stopped at its first run (the metric raises KeyboardInterrupt)."""
+    import contextlib
+    import io
+    import time
+
+    spec = tmp_path / "big.toml"
+    spec.write_text(TINY.replace('"oat"', '"grid"').replace(
+        "case = 1", 'factory = "_sweep_helpers:tiny_loop"').replace(
+        '"adaptation.Gamma" = [0.0005, 0.05]',
+        '"controller.c[0]" = { low = 1.0, high = 3.0, num = 2000 }\n'
+        '"plant.a[0]" = { low = 0.1, high = 1.0, num = 2000 }').replace(
+        "[parameters]", '[metrics]\nfunctions = ["_sweep_helpers:interrupt"]\n\n[parameters]'))
+    H.INTERRUPTED.clear()
+    stdout, stderr = io.StringIO(), io.StringIO()
+    start = time.monotonic()
+    with contextlib.redirect_stdout(stdout), contextlib.redirect_stderr(stderr):
+        code = main(["sweep", str(spec), "--engine", "serial", "--out",
+                     str(tmp_path / "out"), "--no-plot"])
+    assert code == 130, stderr.getvalue()
+    assert "Traceback" not in stderr.getvalue()
+    assert stdout.getvalue().startswith("tiny: 4,000,000 runs of 11 points (about 9.68e+08 "
+                                        "output values; ")
+    assert "starting" in stdout.getvalue().splitlines()[0]
+    assert "0/4000000" in stderr.getvalue()  # the progress bar, before the first run ended
+    assert len(H.INTERRUPTED) == 1
+    print(f"the first of 4,000,000 runs made after {H.INTERRUPTED[0] - start:.1f} s")
+    assert H.INTERRUPTED[0] - start < 30, H.INTERRUPTED[0] - start  # about 2 s measured
