@@ -93,3 +93,32 @@ def test_workers_started_ahead_are_reused_by_the_engine():
     # on a loaded machine one worker may take every task: the same processes,
     # and never more than the pool's two, is what shows there is one pool
     assert ahead & during and len(ahead | during) <= 2, (ahead, during)
+
+
+@pytest.mark.parametrize("keyword, value, kind, expected", [
+    ("engine", ["serial"], TypeError, r"one of \['dask', 'joblib', 'serial'\] or an engine"),
+    ("engine", "threads", ValueError, r"one of \['dask', 'joblib', 'serial'\] or an engine"),
+    ("workers", 1.5, TypeError, "an integer >= 1"),
+    ("workers", 0, ValueError, "an integer >= 1"),
+    ("batch_size", float("inf"), TypeError, "an integer >= 1"),
+    ("batch_size", True, TypeError, "an integer >= 1"),
+    ("batch_size", 0, ValueError, "an integer >= 1"),
+    ("progress", "yes", TypeError, "True or False"),
+    ("resume", 0, TypeError, "True or False"),
+    ("retry_timeouts", None, TypeError, "True or False"),
+    ("plot", "no", TypeError, "True or False"),
+    ("out", 5, TypeError, r"a folder's path \(a str or os.PathLike\) or None"),
+])
+def test_run_refuses_an_argument_of_the_wrong_kind_or_domain_naming_it(tmp_path, keyword,
+                                                                       value, kind,
+                                                                       expected):
+    from hysteresis_ftc.errors import ParameterError, ParameterTypeError
+
+    kw = dict(out=tmp_path / "out", engine="serial", progress=False)
+    kw[keyword] = value
+    with pytest.raises(kind, match=rf"^The '{keyword}' parameter of Study\.run must be "
+                                   rf"{expected}") as info:
+        study().run(**kw)
+    assert isinstance(info.value, ParameterTypeError if kind is TypeError else ParameterError)
+    assert info.value.parameter == keyword and info.value.caller == "Study.run"
+    assert not (tmp_path / "out").exists()  # refused before anything is written

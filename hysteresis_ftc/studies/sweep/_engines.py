@@ -407,7 +407,7 @@ def get_engine(engine="joblib", *, workers=None, scheduler=None, **dask):
     """
     if hasattr(engine, "map") and hasattr(engine, "close"):
         return engine
-    if engine not in ENGINES:
+    if not isinstance(engine, str) or engine not in ENGINES:
         raise ValueError(f"The 'engine' parameter must be one of {sorted(ENGINES)} or an "
                          f"engine object. Got {engine!r} instead.")
     if scheduler is not None and engine != "dask":

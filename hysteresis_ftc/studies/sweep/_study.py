@@ -13,12 +13,19 @@ from typing import Any
 
 import numpy as np
 
-from ...declare import check_real, discontinuous_blocks
+from ...declare import check_int, check_real, discontinuous_blocks, fail
 from ...simulation import SimulationError, check_run_options, simulate
 from ..metrics import study_metrics
 from . import _objects, _spec
 from ._designs import DESIGNS, Design, LocalSensitivity
-from ._engines import ClusterError, DaskEngine, batch_length, get_engine, iter_batches
+from ._engines import (
+    ENGINES,
+    ClusterError,
+    DaskEngine,
+    batch_length,
+    get_engine,
+    iter_batches,
+)
 from ._loop import Loop, ParameterError, built_signature
 from ._provenance import callable_id, provenance, run_fingerprint
 from ._results import ResultStore, StudyResult, _ranges, rows_to_table
@@ -496,6 +503,12 @@ class Study:
         ------
         ParameterError
             Before any run, for an unknown name or a value outside its domain.
+        hysteresis_ftc.errors.ParameterError
+            Before anything starts, for an argument here outside its domain
+            (``workers`` and ``batch_size`` integers >= 1, ``engine`` a known
+            name), naming it;
+            :class:`~hysteresis_ftc.errors.ParameterTypeError` for one of the
+            wrong kind (the switches are ``True`` or ``False``).
         ValueError
             Before any run, for an output that no run can have, a study too
             large for the machine's memory (:meth:`size` says why), or a
@@ -514,6 +527,9 @@ class Study:
             worker left (the runs saved so far are kept; the message says
             how to resume).
         """
+        _check_run_arguments(out=out, engine=engine, workers=workers,
+                             batch_size=batch_size, progress=progress, resume=resume,
+                             retry_timeouts=retry_timeouts, plot=plot)
         eng = get_engine(engine, workers=workers, scheduler=scheduler)
         self.check_size(1 if isinstance(eng, DaskEngine) and scheduler is not None
                         else eng.workers)
@@ -612,6 +628,24 @@ class Study:
     def __repr__(self):
         return (f"Study({self.name!r}, {self.loop!r}, {type(self.design).__name__}, "
                 f"{len(self.runs())} runs, t_final={self.t_final:g})")
+
+
+def _check_run_arguments(*, out, engine, workers, batch_size, **flags):
+    """Refuse an argument of :meth:`Study.run` of the wrong kind or outside its
+    domain, naming it, before anything is started or written."""
+    caller = "Study.run"
+    if out is not None and not isinstance(out, (str, os.PathLike)):
+        fail(caller, "out", "a folder's path (a str or os.PathLike) or None", out, TypeError)
+    if isinstance(engine, str) or not (hasattr(engine, "map") and hasattr(engine, "close")):
+        if not isinstance(engine, str) or engine not in ENGINES:
+            fail(caller, "engine", f"one of {sorted(ENGINES)} or an engine object", engine,
+                 ValueError if isinstance(engine, str) else TypeError)
+    for name, value in (("workers", workers), ("batch_size", batch_size)):
+        if value is not None:
+            check_int(caller, name, value, low=1)
+    for name, value in flags.items():
+        if not isinstance(value, (bool, np.bool_)):
+            fail(caller, name, "True or False", value, TypeError)
 
 
 def _one_line(exc):
