@@ -167,7 +167,21 @@ def test_an_analysis_with_failed_runs_says_so(loop):
     (lambda: FAST({"plant.a[0]": (0.0, 1.0)}, n=16, M=2), r"n > 4 M\^2 = 16"),
     (lambda: Morris({"plant.a[0]": (1.0, 0.0)}), "low < high"),
     (lambda: OneAtATime({"plant.a[0]": []}), "non-empty sequence"),
-    (lambda: LocalSensitivity(["plant.a[0]"], rel_step=2.0), r"float in \(0, 1\)"),
+    (lambda: LocalSensitivity(["plant.a[0]"], rel_step=2.0),
+     r"'rel_step' parameter of LocalSensitivity must be a finite float > 0.0 and < 1.0"),
+    # every keyword, named, whatever its kind (inf was an OverflowError, -1 taken)
+    (lambda: Morris(BOUNDS, trajectories=float("inf")), "'trajectories' .* an integer >= 2"),
+    (lambda: Morris(BOUNDS, levels=5), "'levels' parameter of Morris must be an even"),
+    (lambda: Morris(BOUNDS, seed=-1), "'seed' parameter of Morris must be an integer >= 0"),
+    (lambda: Sobol(BOUNDS, conf_level=1.5), "'conf_level' parameter of Sobol must be a "
+                                            "finite float > 0.0 and < 1.0"),
+    (lambda: FAST(BOUNDS, num_resamples=0), "'num_resamples' parameter of FAST must be an "
+                                            "integer >= 1"),
+    (lambda: Sobol(BOUNDS, second_order="yes"), "'second_order' .* True or False"),
+    (lambda: FAST(BOUNDS, M=0), "'M' parameter of FAST must be an integer >= 1"),
+    (lambda: LocalSensitivity(["plant.a[0]"], at=[1.0]), "'at' parameter .* a dict"),
+    (lambda: LocalSensitivity([1]), "'parameters' parameter .* names"),
+    (lambda: LocalSensitivity(["plant.a[0]"], rtol=0.0), "'rtol' .* float > 0.0"),
 ])
 def test_bad_designs_are_refused(make, match):
     with pytest.raises(ValueError, match=match):

@@ -26,6 +26,8 @@ import numbers
 
 import numpy as np
 
+from ...declare import check_int, check_real, fail
+
 __all__ = ["Design", "OneAtATime", "Grid", "LocalSensitivity", "Morris", "Sobol",
            "FAST", "DESIGNS", "extreme_runs"]
 
@@ -284,17 +286,19 @@ class LocalSensitivity(Design):
             raise ValueError("The 'parameters' parameter of LocalSensitivity must be a "
                              f"non-empty sequence of names. Got {parameters!r} instead.")
         self.names = list(parameters)
-        if not (isinstance(rel_step, numbers.Real) and 0 < rel_step < 1):
-            raise ValueError("The 'rel_step' parameter of LocalSensitivity must be a "
-                             f"float in (0, 1). Got {rel_step!r} instead.")
-        self.rel_step = float(rel_step)
+        if not all(isinstance(n, str) for n in self.names):
+            fail("LocalSensitivity", "parameters", "a non-empty sequence of names (strings)",
+                 parameters, TypeError)
+        self.rel_step = check_real("LocalSensitivity", "rel_step", rel_step, low=0.0,
+                                   high=1.0, closed="neither")
+        if at is not None and not isinstance(at, dict):
+            fail("LocalSensitivity", "at", "a dict of parameter name -> value, or None", at,
+                 TypeError)
         self.at = dict(at or {})
-        for key, val in (("rtol", rtol), ("atol", atol)):
-            if val is not None and not (isinstance(val, numbers.Real) and val > 0):
-                raise ValueError(f"The {key!r} parameter of LocalSensitivity must be a "
-                                 f"float > 0. Got {val!r} instead.")
-        self.rtol = None if rtol is None else float(rtol)
-        self.atol = None if atol is None else float(atol)
+        self.rtol, self.atol = (
+            None if val is None else check_real("LocalSensitivity", key, val, low=0.0,
+                                                closed="neither")
+            for key, val in (("rtol", rtol), ("atol", atol)))
 
     @classmethod
     def size(cls, counts, **options):
@@ -388,10 +392,12 @@ class LocalSensitivity(Design):
 
 class _SALibDesign(Design):
     def __init__(self, bounds, *, seed=0, conf_level=0.95, num_resamples=100):
-        self.bounds = _check_bounds(type(self).__name__, bounds)
-        self.seed = int(seed)
-        self.conf_level = float(conf_level)
-        self.num_resamples = int(num_resamples)
+        caller = type(self).__name__
+        self.bounds = _check_bounds(caller, bounds)
+        self.seed = check_int(caller, "seed", seed, low=0)
+        self.conf_level = check_real(caller, "conf_level", conf_level, low=0.0, high=1.0,
+                                     closed="neither")
+        self.num_resamples = check_int(caller, "num_resamples", num_resamples, low=1)
 
     def parameters(self):
         return list(self.bounds)
@@ -496,11 +502,11 @@ class Morris(_SALibDesign):
 
     def __init__(self, bounds, *, trajectories=10, levels=4, **kw):
         super().__init__(bounds, **kw)
-        self.trajectories = int(trajectories)
-        self.levels = int(levels)
-        if self.trajectories < 2 or self.levels < 2:
-            raise ValueError("Morris needs trajectories >= 2 and levels >= 2. Got "
-                             f"{trajectories!r} and {levels!r} instead.")
+        self.trajectories = check_int("Morris", "trajectories", trajectories, low=2)
+        self.levels = check_int("Morris", "levels", levels, low=2)
+        if self.levels % 2:
+            fail("Morris", "levels", "an even integer >= 2 (the grid of p levels is "
+                 "unbiased only for p even)", levels)
 
     def samples(self):
         from SALib.sample import morris
@@ -545,11 +551,12 @@ class Sobol(_SALibDesign):
 
     def __init__(self, bounds, *, n=64, second_order=False, **kw):
         super().__init__(bounds, **kw)
-        n = int(n)
-        if n < 2 or n & (n - 1):
-            raise ValueError(f"The 'n' parameter of Sobol must be a power of 2 >= 2. "
-                             f"Got {n!r} instead.")
+        n = check_int("Sobol", "n", n, low=2)
+        if n & (n - 1):
+            fail("Sobol", "n", "a power of 2 >= 2", n)
         self.n = n
+        if not isinstance(second_order, (bool, np.bool_)):
+            fail("Sobol", "second_order", "True or False", second_order, TypeError)
         self.second_order = bool(second_order)
 
     def samples(self):
@@ -589,10 +596,11 @@ class FAST(_SALibDesign):
 
     def __init__(self, bounds, *, n=65, M=4, **kw):
         super().__init__(bounds, **kw)
-        self.n, self.M = int(n), int(M)
-        if self.M < 1 or self.n <= 4 * self.M**2:
-            raise ValueError(f"FAST needs M >= 1 and n > 4 M^2 = {4 * self.M**2}. Got "
-                             f"n = {n!r}, M = {M!r} instead.")
+        self.M = check_int("FAST", "M", M, low=1)
+        self.n = check_int("FAST", "n", n, low=1)
+        if self.n <= 4 * self.M**2:
+            fail("FAST", "n", f"an integer with n > 4 M^2 = {4 * self.M**2} (M = {self.M})",
+                 n)
 
     def samples(self):
         from SALib.sample import fast_sampler
