@@ -153,3 +153,26 @@ def test_the_table_is_tidy(loop):
                 "k_hat_final[2]"):
         assert col in t
     assert (t["wall_s"] > 0).all()
+
+
+def test_read_results_refuses_in_one_line_and_a_second_run_writes_the_table_again(
+        loop, tmp_path):
+    from hysteresis_ftc.errors import ParameterTypeError
+    from hysteresis_ftc.studies.sweep import StudyFolderError
+
+    with pytest.raises(ParameterTypeError, match="'out_dir' parameter of read_results"):
+        read_results(5)
+    with pytest.raises(StudyFolderError, match="does not exist"):
+        read_results(tmp_path / "nowhere")
+    with pytest.raises(StudyFolderError, match="holds no results.parquet"):
+        read_results(tmp_path)
+    study = Study(loop, OneAtATime({"controller.c[0]": [2.0, 3.0]}), **SHORT)
+    first = study.run(tmp_path, engine="serial", progress=False).table
+    (tmp_path / "results.parquet").write_bytes(b"not parquet")  # bit rot of the table
+    with pytest.raises(StudyFolderError) as info:
+        read_results(tmp_path)
+    assert "\n" not in str(info.value) and "cannot be read (ArrowInvalid: " in str(info.value)
+    assert "run the study again with this folder" in str(info.value)
+    study.run(tmp_path, engine="serial", progress=False)  # as the message says
+    cols = [c for c in first.columns if c != "wall_s"]
+    pd.testing.assert_frame_equal(read_results(tmp_path)[cols], first[cols])

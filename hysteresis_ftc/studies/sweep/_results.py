@@ -77,6 +77,7 @@ from pathlib import Path
 
 import numpy as np
 
+from ...declare import fail
 from .._files import write_atomic
 from ._lock import FolderLock
 from ._notices import notify
@@ -370,10 +371,36 @@ def read_results(out_dir):
 
     ``results.parquet``, with its JSON-text columns
     restored.
+
+    Raises
+    ------
+    hysteresis_ftc.errors.ParameterTypeError
+        For an ``out_dir`` that is not a path.
+    StudyFolderError
+        For a folder without ``results.parquet`` (a study not finished) or
+        whose ``results.parquet`` cannot be read, in one line: running the
+        study again on the folder writes it from the saved runs.
     """
+    import pyarrow as pa
     import pyarrow.parquet as pq
 
-    table = pq.read_table(Path(out_dir) / "results.parquet")
+    if not isinstance(out_dir, (str, os.PathLike)):
+        fail("read_results", "out_dir", "a study folder's path (a str or os.PathLike)",
+             out_dir, TypeError)
+    path = Path(out_dir) / "results.parquet"
+    again = "run the study again with this folder as its output to write it from the " \
+            "runs saved in chunks/"
+    if not Path(out_dir).is_dir():
+        raise StudyFolderError(f"The study folder {str(out_dir)!r} does not exist.")
+    if not path.is_file():
+        raise StudyFolderError(f"The folder {str(out_dir)!r} holds no results.parquet (a "
+                               f"study writes it when its last run is saved): {again}.")
+    try:
+        table = pq.read_table(path)
+    except (OSError, pa.ArrowException) as exc:
+        why = " ".join(str(exc).split())
+        raise StudyFolderError(f"{str(path)!r} cannot be read ({type(exc).__name__}: "
+                               f"{why}): {again}.") from None
     record = _arrow_record(table) or {}
     frame = table.to_pandas()
     for name in record.get("json_columns") or ():
