@@ -12,6 +12,7 @@ from __future__ import annotations
 
 import math
 import time
+from typing import Any
 
 import control as ct
 import numpy as np
@@ -111,13 +112,15 @@ def _check_points(caller, n_points, n_signals):
     return n_points
 
 
-def check_run_options(caller, *, t_final, n_points=1001, method=None, rtol=1e-6,
-                      atol=1e-8, max_step=None, state_bound=1e8, max_steps=50_000,
-                      timeout=120.0, compiled=True, backend="auto", jacobian=True,
-                      driver="auto", n_signals=None):
-    """Check the keywords of :func:`simulate` for their kind and domain.
+def check_run_options(caller: str, *, t_final: Any, n_points: Any = 1001,
+                      method: Any = None, rtol: Any = 1e-6, atol: Any = 1e-8,
+                      max_step: Any = None, state_bound: Any = 1e8,
+                      max_steps: Any = 50_000, timeout: Any = 120.0, compiled: Any = True,
+                      backend: Any = "auto", jacobian: Any = True, driver: Any = "auto",
+                      n_signals: int | None = None) -> dict[str, Any]:
+    """Check the keywords of :func:`~hysteresis_ftc.simulate` for their kind and domain.
 
-    The one statement of :func:`simulate`'s argument checks, which a study
+    The one statement of :func:`~hysteresis_ftc.simulate`'s argument checks, which a study
     also runs on its solver options before any run (so that a study file's
     ``method = "RK4"`` without ``max_step`` is refused when it is read).
 
@@ -127,11 +130,11 @@ def check_run_options(caller, *, t_final, n_points=1001, method=None, rtol=1e-6,
         The function named in the messages (``"simulate"``).
     t_final, n_points, method, rtol, atol, max_step, state_bound, max_steps,
     timeout, compiled, backend, jacobian, driver
-        As :func:`simulate` takes them.
+        As :func:`~hysteresis_ftc.simulate` takes them.
     n_signals : int, optional
         The outputs and states of the loop: with it, ``n_points`` must leave
         an output grid that fits in the memory available
-        (:func:`~hysteresis_ftc.simulation._budget.available_memory`).
+        (:func:`~hysteresis_ftc.simulation.available_memory`).
 
     Returns
     -------
@@ -398,7 +401,7 @@ def simulate(system, t_final, *, initial=None, n_points=1001, method=None,
         far (``response``).
     TypeError, ValueError
         Before anything runs, for an argument of the wrong kind or outside
-        its domain (:func:`check_run_options`), naming it.
+        its domain (:func:`~hysteresis_ftc.simulation.check_run_options`), naming it.
     ImportError
         For ``driver="cvode"`` without scikit-sundae.
 

@@ -144,7 +144,7 @@ class Design:
     def probe_runs(self, loop, max_builds=64):
         """The runs whose loops are built before any run starts: every distinct
         one when there are at most ``max_builds``, else those at the ends of
-        each parameter's values (:func:`extreme_runs`)."""
+        each parameter's values (the runs that hold them)."""
         runs = [dict(values) for values, _ in self.iter_runs(loop)]
         distinct = {tuple(sorted((k, repr(v)) for k, v in r.items())): r for r in runs}
         if len(distinct) <= max_builds:

@@ -228,7 +228,7 @@ def discontinuous_options(solver):
 
 def simulate_key(exc, table, jumps=None, where="simulation"):
     """``(key, message)`` in a study file's words for an error of
-    :func:`check_run_options` on the keys of ``table`` (``[simulation]``)
+    :func:`~hysteresis_ftc.simulation.check_run_options` on the keys of ``table`` (``[simulation]``)
     and ``jumps`` (``[simulation.discontinuous]``, whose keys it names when
     the parameter is among them or missing while they are checked)."""
     parts = house_parts(exc)
@@ -244,7 +244,7 @@ def simulate_key(exc, table, jumps=None, where="simulation"):
 
 
 def _simulation(c, data):
-    """The ``[simulation]`` table, checked by :func:`check_run_options`."""
+    """The ``[simulation]`` table, checked by ``check_run_options``."""
     sim = c.table(data.get("simulation", {}), "simulation",
                   ("t_final", "n_points", *SOLVER_KEYS, "discontinuous"))
     given = {k: v for k, v in sim.items() if k != "discontinuous"}
