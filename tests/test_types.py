@@ -67,8 +67,6 @@ PENDING = (
     "hysteresis_ftc.simulation.drivers.rk4",
     "hysteresis_ftc.studies.builtin.controller_comparison",
     "hysteresis_ftc.studies.sweep._designs",
-    "hysteresis_ftc.studies.sweep._engines",
-    "hysteresis_ftc.studies.sweep._lock",
     "hysteresis_ftc.studies.sweep._loop",
     "hysteresis_ftc.studies.sweep._results",
     "hysteresis_ftc.studies.sweep._spec",

@@ -24,6 +24,8 @@ import itertools
 import math
 import os
 import time
+from collections.abc import Callable, Iterable, Iterator
+from typing import Any
 
 from . import workers as _workers
 from .workers import (  # noqa: F401 - watch_owner is the workers' initializer
@@ -46,7 +48,7 @@ class ClusterError(RuntimeError):
     reason : {"unreachable", "lost", "no_workers", "workers_died"}
     """
 
-    def __init__(self, message, *, scheduler, reason):
+    def __init__(self, message: str, *, scheduler: str, reason: str) -> None:
         super().__init__(message)
         self.scheduler, self.reason = scheduler, reason
 
@@ -123,18 +125,18 @@ class SerialEngine:
 
     name = "serial"
 
-    def __init__(self, workers=None):
+    def __init__(self, workers: int | None = None) -> None:
         self.workers = 1
 
-    def map(self, func, tasks):
+    def map(self, func: Callable[[Any], Any], tasks: Iterable[Any]) -> Iterator[Any]:
         """Yield ``func(task)`` for each task, in order."""
         for task in tasks:
             yield func(task)
 
-    def close(self):
+    def close(self) -> None:
         """Nothing to release."""
 
-    def describe(self):
+    def describe(self) -> dict[str, Any]:
         """``{"engine": "serial", "workers": 1}``, for the saved metadata."""
         return {"engine": self.name, "workers": 1}
 
@@ -150,10 +152,10 @@ class JoblibEngine:
 
     name = "joblib"
 
-    def __init__(self, workers=None):
+    def __init__(self, workers: int | None = None) -> None:
         self.workers = _check_workers("JoblibEngine", workers) or _cpu_count()
 
-    def start(self, func, *args):
+    def start(self, func: Callable[..., Any], *args: Any) -> None:
         """Start the workers now, each running ``func(*args)`` once, in the background.
 
         A new worker imports the package and loads the loop's generated code
@@ -163,7 +165,7 @@ class JoblibEngine:
         if self.workers > 1:
             _workers.start(self.workers, func, *args)
 
-    def map(self, func, tasks):
+    def map(self, func: Callable[[Any], Any], tasks: Iterable[Any]) -> Iterator[Any]:
         """Yield ``func(task)`` for each task as the workers finish them (any order)."""
         from joblib import delayed
 
@@ -176,10 +178,10 @@ class JoblibEngine:
         yield from _workers.parallel(self.workers, pre_dispatch="4*n_jobs")(
             delayed(func)(t) for t in itertools.chain(head, tasks))
 
-    def close(self):
+    def close(self) -> None:
         """Nothing to release: loky keeps its workers for the next study."""
 
-    def describe(self):
+    def describe(self) -> dict[str, Any]:
         """Engine name and number of workers, for the saved metadata."""
         return {"engine": self.name, "workers": self.workers}
 
@@ -208,8 +210,9 @@ class DaskEngine:
 
     name = "dask"
 
-    def __init__(self, scheduler=None, workers=None, *, timeout=30.0,
-                 wait_for_workers=False, poll=0.25):
+    def __init__(self, scheduler: Any = None, workers: int | None = None, *,
+                 timeout: float = 30.0, wait_for_workers: bool = False,
+                 poll: float = 0.25) -> None:
         workers = _check_workers("DaskEngine", workers)
         for key, value in (("timeout", timeout), ("poll", poll)):
             if isinstance(value, bool) or not isinstance(value, (int, float)) \
@@ -221,14 +224,14 @@ class DaskEngine:
                             f"or False. Got {wait_for_workers!r} instead.")
         self._scheduler = scheduler
         self._requested = workers
-        self._client = None
-        self._owned = []
+        self._client: Any = None
+        self._owned: list[Any] = []
         self.timeout, self.wait_for_workers, self.poll = float(timeout), wait_for_workers, \
             float(poll)
         self.workers = workers or (_cpu_count() if scheduler is None else 1)
 
     @property
-    def address(self):
+    def address(self) -> str:
         """The scheduler's address, for messages (``"a local cluster"`` before it starts)."""
         if isinstance(self._scheduler, str):
             return self._scheduler
@@ -238,7 +241,7 @@ class DaskEngine:
         except AttributeError:  # pragma: no cover - a client without a scheduler
             return "the cluster"
 
-    def client(self):
+    def client(self) -> Any:
         """The ``distributed.Client`` (connecting or starting a cluster on first use).
 
         Raises
@@ -277,7 +280,7 @@ class DaskEngine:
         self.workers = max(1, threads)
         return self._client
 
-    def map(self, func, tasks):
+    def map(self, func: Callable[[Any], Any], tasks: Iterable[Any]) -> Iterator[Any]:
         """Submit the tasks and yield the results as they complete (any order).
 
         At most ``8 * workers`` tasks (64 at least) wait on the cluster at a
@@ -371,7 +374,7 @@ class DaskEngine:
                 f"{self.timeout:g} s", scheduler=self.address, reason="no_workers")
         return idle
 
-    def close(self):
+    def close(self) -> None:
         """Close the client and the cluster this engine started (not given ones)."""
         for obj in self._owned:
             try:
@@ -383,7 +386,7 @@ class DaskEngine:
         self._owned = []
         self._client = None
 
-    def describe(self):
+    def describe(self) -> dict[str, Any]:
         """Engine name, workers and scheduler address, for the saved metadata."""
         addr = self._scheduler if isinstance(self._scheduler, str) else None
         return {"engine": self.name, "workers": self.workers, "scheduler": addr}

@@ -17,6 +17,7 @@ import json
 import os
 import socket
 import time
+from typing import Any
 
 from ._notices import notify
 
@@ -28,7 +29,7 @@ LOCK_NAME = ".sweep.lock"
 class FolderInUseError(OSError):
     """Another sweep holds the output folder; ``owner`` is its record."""
 
-    def __init__(self, message, owner=None):
+    def __init__(self, message: str, owner: dict[str, Any] | None = None) -> None:
         super().__init__(message)
         self.owner = owner or {}
 
