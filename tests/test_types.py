@@ -68,10 +68,7 @@ PENDING = (
     "hysteresis_ftc.studies.builtin.controller_comparison",
     "hysteresis_ftc.studies.sweep._designs",
     "hysteresis_ftc.studies.sweep._loop",
-    "hysteresis_ftc.studies.sweep._results",
-    "hysteresis_ftc.studies.sweep._spec",
     "hysteresis_ftc.studies.sweep._study",
-    "hysteresis_ftc.studies.sweep.workers",
     "hysteresis_ftc.systems._closed_loop",
 )
 

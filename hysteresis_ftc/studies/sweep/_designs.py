@@ -616,5 +616,6 @@ class FAST(_SALibDesign):
 
 
 #: Design classes by the name used in a study file.
-DESIGNS = {"oat": OneAtATime, "grid": Grid, "local": LocalSensitivity,
-           "morris": Morris, "sobol": Sobol, "fast": FAST}
+DESIGNS: dict[str, type[Design]] = {"oat": OneAtATime, "grid": Grid,
+                                    "local": LocalSensitivity, "morris": Morris,
+                                    "sobol": Sobol, "fast": FAST}

@@ -74,6 +74,7 @@ import re
 import time
 import uuid
 from pathlib import Path
+from typing import TYPE_CHECKING
 
 import numpy as np
 
@@ -82,6 +83,9 @@ from .._files import write_atomic
 from ._lock import FolderLock
 from ._notices import notify
 from ._provenance import spec_differences
+
+if TYPE_CHECKING:
+    import pandas as pd
 
 __all__ = ["StudyResult", "ResultStore", "fingerprint", "ForeignResultsError",
            "StudyFolderError", "StudySaveError", "read_chunk", "read_results",
@@ -112,7 +116,7 @@ class ForeignResultsError(ValueError):
 class StudyFolderError(OSError):
     """The output folder cannot be used or written (one line, naming the path)."""
 
-    def __init__(self, message):
+    def __init__(self, message: str) -> None:
         super().__init__(message)
 
     def __str__(self):
@@ -132,7 +136,7 @@ class StudySaveError(StudyFolderError):
         even though a file of it could not be written).
     """
 
-    def __init__(self, message, *, stage, result=None):
+    def __init__(self, message: str, *, stage: str, result: StudyResult | None = None) -> None:
         super().__init__(message)
         self.stage, self.result = stage, result
 
@@ -366,7 +370,7 @@ def _check_content(table, record, bad):
             "was written: a damaged disk or copy, an edit); its runs are not read")
 
 
-def read_results(out_dir):
+def read_results(out_dir: str | os.PathLike[str]) -> pd.DataFrame:
     """The consolidated table of a study folder as a pandas DataFrame.
 
     ``results.parquet``, with its JSON-text columns
@@ -928,7 +932,7 @@ class StudyResult:
 
     name: str
     design: str
-    table: object
+    table: pd.DataFrame
     parameters: tuple
     outputs: tuple
     analysis: dict
@@ -939,11 +943,11 @@ class StudyResult:
     plot_note: str = ""
 
     @property
-    def n_failed(self):
+    def n_failed(self) -> int:
         """Number of runs whose status is not ``"ok"``."""
         return int((self.table["status"] != "ok").sum())
 
-    def sensitivity(self, metric=None):
+    def sensitivity(self, metric: str | None = None) -> pd.DataFrame:
         """The analysis of ``metric`` (the first output by default) as a DataFrame."""
         import pandas as pd
 

@@ -17,9 +17,11 @@ from __future__ import annotations
 
 import math
 import numbers
+import os
 import re
 import tomllib
 from pathlib import Path
+from typing import Any
 
 import numpy as np
 
@@ -59,7 +61,7 @@ class SpecError(ValueError):
     The message is one line, ``<file>: key '<key>' <what is wrong>``.
     """
 
-    def __init__(self, source, key, message):
+    def __init__(self, source: str, key: str, message: str) -> None:
         self.source, self.key = source, key
         super().__init__(" ".join(f"{source}: key {key!r} {message}".split()))
 
@@ -183,7 +185,8 @@ def _text(raw, source):
                           "save it as UTF-8")
 
 
-def load(source, name=None):
+def load(source: str | os.PathLike[str] | dict[str, Any],
+         name: str | None = None) -> tuple[dict[str, Any], str]:
     """``(spec, source_name)`` from a path or a dict; validated.
 
     ``name`` is a dict's name in messages (default ``"<spec>"``).
@@ -266,7 +269,7 @@ def _simulation(c, data):
     return out
 
 
-def parse(data, source="<spec>"):
+def parse(data: dict[str, Any], source: str = "<spec>") -> dict[str, Any]:
     """Validate a parsed study file and return it normalised (defaults filled)."""
     c = Checker(source)
     c.table(data, "", _TABLES, required=("study", "loop", "parameters"))

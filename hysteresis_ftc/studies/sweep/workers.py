@@ -14,6 +14,7 @@ from __future__ import annotations
 import os
 import threading
 import time
+from collections.abc import Callable
 from typing import Any
 
 __all__ = ["cpu_count", "alive", "watch_owner", "parallel", "start", "wait_started",
@@ -23,7 +24,7 @@ __all__ = ["cpu_count", "alive", "watch_owner", "parallel", "start", "wait_start
 _PENDING: list[Any] = []
 
 
-def cpu_count():
+def cpu_count() -> int:
     """The cores this process may run on."""
     try:
         return len(os.sched_getaffinity(0))
@@ -31,7 +32,7 @@ def cpu_count():
         return os.cpu_count() or 1
 
 
-def alive(pid):
+def alive(pid: int) -> bool:
     """Whether process ``pid`` runs (a zombie, killed but not yet reaped, does not)."""
     try:
         with open(f"/proc/{pid}/stat", "rb") as fh:
@@ -48,7 +49,7 @@ def alive(pid):
         return True
 
 
-def watch_owner(pid, interval=0.5):
+def watch_owner(pid: int, interval: float = 0.5) -> None:
     """In a local worker process: exit as soon as the sweep's process ``pid`` ends.
 
     The initializer of the joblib workers. A sweep killed with ``kill -9``
@@ -69,7 +70,7 @@ def watch_owner(pid, interval=0.5):
     threading.Thread(target=watch, name="hysteresis-ftc-watch-owner", daemon=True).start()
 
 
-def parallel(workers, pre_dispatch="all"):
+def parallel(workers: int, pre_dispatch: str = "all") -> Any:
     """A ``joblib.Parallel`` on ``workers`` loky processes, results as they come.
 
     The workers end with this process, even when it is killed
@@ -85,7 +86,7 @@ def parallel(workers, pre_dispatch="all"):
                     initargs=(os.getpid(),))
 
 
-def start(workers, func, *args):
+def start(workers: int, func: Callable[..., Any], *args: Any) -> None:
     """Start ``workers`` processes now, each running ``func(*args)`` once, in the
     background; :func:`wait_started` waits for them."""
     import warnings
@@ -99,7 +100,7 @@ def start(workers, func, *args):
     _PENDING.append(parallel(workers)(delayed(func)(*args) for _ in range(workers)))
 
 
-def wait_started():
+def wait_started() -> None:
     """Wait for the calls of :func:`start` (their results are dropped; a first
     task that fails leaves the study's own tasks to report the problem)."""
     while _PENDING:
@@ -111,7 +112,7 @@ def wait_started():
 
 
 
-def abandon_started():
+def abandon_started() -> None:
     """Let the calls of :func:`start` not waited for (a study refused before it
     ran) finish in the background, their results dropped.
 
