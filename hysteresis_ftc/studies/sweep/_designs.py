@@ -23,10 +23,17 @@ import inspect
 import itertools
 import math
 import numbers
+from collections.abc import Iterable, Iterator, Sequence
+from typing import TYPE_CHECKING, Any
 
 import numpy as np
 
 from ...declare import check_int, check_real, fail
+
+if TYPE_CHECKING:
+    import pandas as pd
+
+    from ._loop import Loop
 
 __all__ = ["Design", "OneAtATime", "Grid", "LocalSensitivity", "Morris", "Sobol",
            "FAST", "DESIGNS", "extreme_runs"]
@@ -106,42 +113,42 @@ class Design:
     kind = "design"
 
     @classmethod
-    def size(cls, counts, **options):
+    def size(cls, counts: Sequence[Any], **options: Any) -> int:
         """The number of runs of a design of ``len(counts)`` parameters, the
         ``i``-th with ``counts[i]`` values (where the design takes values),
         with its ``options``; arithmetic only, so that a study too large
         for the machine is refused before its runs are listed."""
         raise NotImplementedError
 
-    def count(self):
+    def count(self) -> int:
         """The number of runs, without listing them."""
         raise NotImplementedError
 
-    def parameters(self):
+    def parameters(self) -> list[str]:
         """Names of the parameters the design varies."""
         raise NotImplementedError
 
-    def columns(self):
+    def columns(self) -> list[str]:
         """Names of the parameter columns of the table (those of every run's values)."""
         return self.parameters()
 
-    def runs(self, loop):
+    def runs(self, loop: Loop) -> list[tuple[dict[str, Any], str]]:
         """``[(values, group), ...]`` in run order."""
         raise NotImplementedError
 
-    def iter_runs(self, loop):
+    def iter_runs(self, loop: Loop) -> Iterator[tuple[dict[str, Any], str]]:
         """The runs of :meth:`runs` one by one, without listing them all first."""
         return iter(self.runs(loop))
 
-    def values_by_name(self, loop):
+    def values_by_name(self, loop: Loop) -> dict[str, list[Any]]:
         """``{name: [distinct values]}``: what every parameter takes in the runs."""
-        out = {}
+        out: dict[str, dict[Any, None]] = {}
         for values, _ in self.iter_runs(loop):
             for n, v in values.items():
                 out.setdefault(n, {})[v] = None
         return {n: list(vals) for n, vals in out.items()}
 
-    def probe_runs(self, loop, max_builds=64):
+    def probe_runs(self, loop: Loop, max_builds: int = 64) -> list[dict[str, Any]]:
         """The runs whose loops are built before any run starts: every distinct
         one when there are at most ``max_builds``, else those at the ends of
         each parameter's values (the runs that hold them)."""
@@ -151,15 +158,16 @@ class Design:
             return list(distinct.values())
         return extreme_runs(runs, sorted({n for r in runs for n in r}))
 
-    def solver_overrides(self, solver):
+    def solver_overrides(self, solver: dict[str, Any]) -> dict[str, Any]:
         """Changes to the solver options the design needs (none by default)."""
         return {}
 
-    def analyse(self, table, loop, outputs, solver):
+    def analyse(self, table: pd.DataFrame, loop: Loop, outputs: Sequence[str],
+                solver: dict[str, Any]) -> dict[str, Any]:
         """What the design concludes from ``table`` for each metric in ``outputs``."""
         return {}
 
-    def to_dict(self):
+    def to_dict(self) -> dict[str, Any]:
         """JSON-ready description (the ``[design]`` and ``[parameters]`` tables)."""
         raise NotImplementedError
 
@@ -175,31 +183,31 @@ class OneAtATime(Design):
 
     kind = "oat"
 
-    def __init__(self, values):
+    def __init__(self, values: dict[str, Sequence[Any]]) -> None:
         self.values = _check_values("OneAtATime", values)
 
     @classmethod
-    def size(cls, counts, **options):
+    def size(cls, counts: Sequence[Any], **options: Any) -> int:
         return sum(int(c) for c in counts)
 
-    def count(self):
+    def count(self) -> int:
         return self.size([len(v) for v in self.values.values()])
 
-    def parameters(self):
+    def parameters(self) -> list[str]:
         return list(self.values)
 
-    def runs(self, loop):
+    def runs(self, loop: Loop) -> list[tuple[dict[str, Any], str]]:
         return [({n: v}, n) for n, vals in self.values.items() for v in vals]
 
-    def values_by_name(self, loop):
+    def values_by_name(self, loop: Loop) -> dict[str, list[Any]]:
         return {n: list(dict.fromkeys(vals)) for n, vals in self.values.items()}
 
-    def probe_runs(self, loop, max_builds=64):
+    def probe_runs(self, loop: Loop, max_builds: int = 64) -> list[dict[str, Any]]:
         if self.count() <= max_builds:
             return [values for values, _ in self.runs(loop)]
         return [{n: v} for n, vals in self.values.items() for v in _extremes(vals)]
 
-    def to_dict(self):
+    def to_dict(self) -> dict[str, Any]:
         return {"design": {"kind": self.kind}, "parameters": dict(self.values)}
 
 
@@ -213,31 +221,31 @@ class Grid(Design):
 
     kind = "grid"
 
-    def __init__(self, values):
+    def __init__(self, values: dict[str, Sequence[Any]]) -> None:
         self.values = _check_values("Grid", values)
 
     @classmethod
-    def size(cls, counts, **options):
+    def size(cls, counts: Sequence[Any], **options: Any) -> int:
         return math.prod(int(c) for c in counts)
 
-    def count(self):
+    def count(self) -> int:
         return self.size([len(v) for v in self.values.values()])
 
-    def parameters(self):
+    def parameters(self) -> list[str]:
         return list(self.values)
 
-    def runs(self, loop):
+    def runs(self, loop: Loop) -> list[tuple[dict[str, Any], str]]:
         return list(self.iter_runs(loop))
 
-    def iter_runs(self, loop):
+    def iter_runs(self, loop: Loop) -> Iterator[tuple[dict[str, Any], str]]:
         names = list(self.values)
         return ((dict(zip(names, combo)), "grid")
                 for combo in itertools.product(*self.values.values()))
 
-    def values_by_name(self, loop):
+    def values_by_name(self, loop: Loop) -> dict[str, list[Any]]:
         return {n: list(dict.fromkeys(vals)) for n, vals in self.values.items()}
 
-    def probe_runs(self, loop, max_builds=64):
+    def probe_runs(self, loop: Loop, max_builds: int = 64) -> list[dict[str, Any]]:
         if self.count() <= max_builds:
             return [values for values, _ in self.iter_runs(loop)]
         first = {n: vals[0] for n, vals in self.values.items()}
@@ -248,7 +256,7 @@ class Grid(Design):
                 probes[tuple((k, repr(x)) for k, x in run.items())] = run
         return list(probes.values())
 
-    def to_dict(self):
+    def to_dict(self) -> dict[str, Any]:
         return {"design": {"kind": self.kind}, "parameters": dict(self.values)}
 
 
@@ -281,7 +289,9 @@ class LocalSensitivity(Design):
 
     kind = "local"
 
-    def __init__(self, parameters, *, rel_step=1e-2, at=None, rtol=None, atol=None):
+    def __init__(self, parameters: Sequence[str], *, rel_step: float = 1e-2,
+                 at: dict[str, Any] | None = None, rtol: float | None = None,
+                 atol: float | None = None) -> None:
         if isinstance(parameters, str) or not np.iterable(parameters) or not list(parameters):
             raise ValueError("The 'parameters' parameter of LocalSensitivity must be a "
                              f"non-empty sequence of names. Got {parameters!r} instead.")
@@ -301,16 +311,16 @@ class LocalSensitivity(Design):
             for key, val in (("rtol", rtol), ("atol", atol)))
 
     @classmethod
-    def size(cls, counts, **options):
+    def size(cls, counts: Sequence[Any], **options: Any) -> int:
         return 1 + 2 * len(counts)
 
-    def count(self):
+    def count(self) -> int:
         return self.size(self.names)
 
-    def parameters(self):
+    def parameters(self) -> list[str]:
         return list(self.names)
 
-    def columns(self):
+    def columns(self) -> list[str]:
         return list({**self.at, **dict.fromkeys(self.names)})
 
     def _point(self, loop):
@@ -326,7 +336,7 @@ class LocalSensitivity(Design):
     def _step(self, p0):
         return self.rel_step * abs(p0) if p0 != 0 else self.rel_step
 
-    def runs(self, loop):
+    def runs(self, loop: Loop) -> list[tuple[dict[str, Any], str]]:
         point = self._point(loop)
         out = [(dict(point), "base")]
         for n in self.names:
@@ -335,12 +345,13 @@ class LocalSensitivity(Design):
             out.append(({**point, n: point[n] + dp}, f"{n}+"))
         return out
 
-    def solver_overrides(self, solver):
+    def solver_overrides(self, solver: dict[str, Any]) -> dict[str, Any]:
         rtol = self.rtol if self.rtol is not None else self.rel_step * 1e-4
         atol = self.atol if self.atol is not None else rtol * 1e-2
         return {"rtol": rtol, "atol": atol}
 
-    def analyse(self, table, loop, outputs, solver):
+    def analyse(self, table: pd.DataFrame, loop: Loop, outputs: Sequence[str],
+                solver: dict[str, Any]) -> dict[str, Any]:
         rtol, atol = solver["rtol"], solver["atol"]
         tolerance_ok = rtol <= self.rel_step * 1e-2
         point = self._point(loop)
@@ -378,7 +389,7 @@ class LocalSensitivity(Design):
             result[metric] = entry
         return result
 
-    def to_dict(self):
+    def to_dict(self) -> dict[str, Any]:
         d = {"kind": self.kind, "rel_step": self.rel_step}
         if self.rtol is not None:
             d["rtol"] = self.rtol
@@ -391,7 +402,8 @@ class LocalSensitivity(Design):
 
 
 class _SALibDesign(Design):
-    def __init__(self, bounds, *, seed=0, conf_level=0.95, num_resamples=100):
+    def __init__(self, bounds: dict[str, tuple[float, float]], *, seed: int = 0,
+                 conf_level: float = 0.95, num_resamples: int = 100) -> None:
         caller = type(self).__name__
         self.bounds = _check_bounds(caller, bounds)
         self.seed = check_int(caller, "seed", seed, low=0)
@@ -399,19 +411,29 @@ class _SALibDesign(Design):
                                      closed="neither")
         self.num_resamples = check_int(caller, "num_resamples", num_resamples, low=1)
 
-    def parameters(self):
+    _keys: tuple[str, ...] = ()  # the entries of SALib's analysis kept
+
+    def parameters(self) -> list[str]:
         return list(self.bounds)
 
-    def count(self):
+    def count(self) -> int:
         return self.size(list(self.bounds), **self._options())
 
+    def _options(self) -> dict[str, Any]:
+        """The design's own keywords (those :meth:`size` takes)."""
+        raise NotImplementedError
+
+    def _analyse(self, y: np.ndarray, table: pd.DataFrame) -> dict[str, Any]:
+        """SALib's analysis of the metric values ``y`` (in run order)."""
+        raise NotImplementedError
+
     @property
-    def problem(self):
+    def problem(self) -> dict[str, Any]:
         """The SALib problem dict."""
         return {"num_vars": len(self.bounds), "names": list(self.bounds),
                 "bounds": [list(b) for b in self.bounds.values()]}
 
-    def samples(self):
+    def samples(self) -> np.ndarray:
         """The SALib sample matrix ``X`` (one row per run)."""
         raise NotImplementedError
 
@@ -421,19 +443,20 @@ class _SALibDesign(Design):
             self._drawn = np.asarray(self.samples(), dtype=float)
         return self._drawn
 
-    def runs(self, loop):
+    def runs(self, loop: Loop) -> list[tuple[dict[str, Any], str]]:
         return list(self.iter_runs(loop))
 
-    def iter_runs(self, loop):
+    def iter_runs(self, loop: Loop) -> Iterator[tuple[dict[str, Any], str]]:
         names = list(self.bounds)
         return ((dict(zip(names, map(float, row))), self.kind) for row in self._matrix())
 
-    def values_by_name(self, loop):
+    def values_by_name(self, loop: Loop) -> dict[str, list[Any]]:
         x = self._matrix()
         return {n: [float(v) for v in np.unique(x[:, j])] for j, n in enumerate(self.bounds)}
 
-    def probe_runs(self, loop, max_builds=64):
+    def probe_runs(self, loop: Loop, max_builds: int = 64) -> list[dict[str, Any]]:
         x, names = self._matrix(), list(self.bounds)
+        rows: Iterable[int]
         if len(x) <= max_builds:
             rows = range(len(x))
         else:
@@ -455,7 +478,8 @@ class _SALibDesign(Design):
                           f"{type(self).__name__} indices are undefined")
         return y, None
 
-    def analyse(self, table, loop, outputs, solver):
+    def analyse(self, table: pd.DataFrame, loop: Loop, outputs: Sequence[str],
+                solver: dict[str, Any]) -> dict[str, Any]:
         out = {}
         for metric in outputs:
             y, err = self._y(table, metric)
@@ -472,7 +496,7 @@ class _SALibDesign(Design):
         return {"seed": self.seed, "conf_level": self.conf_level,
                 "num_resamples": self.num_resamples}
 
-    def to_dict(self):
+    def to_dict(self) -> dict[str, Any]:
         return {"design": {"kind": self.kind, **self._options(), **self._base_dict()},
                 "parameters": {n: {"low": b[0], "high": b[1]} for n, b in self.bounds.items()}}
 
@@ -496,11 +520,13 @@ class Morris(_SALibDesign):
     _keys = ("mu", "mu_star", "sigma", "mu_star_conf")
 
     @classmethod
-    def size(cls, counts, *, trajectories=None, **options):
+    def size(cls, counts: Sequence[Any], *, trajectories: int | None = None,
+             **options: Any) -> int:
         r = _default(cls, "trajectories") if trajectories is None else int(trajectories)
         return r * (len(counts) + 1)
 
-    def __init__(self, bounds, *, trajectories=10, levels=4, **kw):
+    def __init__(self, bounds: dict[str, tuple[float, float]], *, trajectories: int = 10,
+                 levels: int = 4, **kw: Any) -> None:
         super().__init__(bounds, **kw)
         self.trajectories = check_int("Morris", "trajectories", trajectories, low=2)
         self.levels = check_int("Morris", "levels", levels, low=2)
@@ -508,7 +534,7 @@ class Morris(_SALibDesign):
             fail("Morris", "levels", "an even integer >= 2 (the grid of p levels is "
                  "unbiased only for p even)", levels)
 
-    def samples(self):
+    def samples(self) -> np.ndarray:
         from SALib.sample import morris
         return morris.sample(self.problem, self.trajectories, num_levels=self.levels,
                              seed=self.seed)
@@ -543,13 +569,15 @@ class Sobol(_SALibDesign):
     _keys = ("S1", "S1_conf", "ST", "ST_conf", "S2", "S2_conf")
 
     @classmethod
-    def size(cls, counts, *, n=None, second_order=None, **options):
+    def size(cls, counts: Sequence[Any], *, n: int | None = None,
+             second_order: bool | None = None, **options: Any) -> int:
         n = _default(cls, "n") if n is None else int(n)
         second = _default(cls, "second_order") if second_order is None else second_order
         k = len(counts)
         return n * (2 * k + 2 if second else k + 2)
 
-    def __init__(self, bounds, *, n=64, second_order=False, **kw):
+    def __init__(self, bounds: dict[str, tuple[float, float]], *, n: int = 64,
+                 second_order: bool = False, **kw: Any) -> None:
         super().__init__(bounds, **kw)
         n = check_int("Sobol", "n", n, low=2)
         if n & (n - 1):
@@ -559,7 +587,7 @@ class Sobol(_SALibDesign):
             fail("Sobol", "second_order", "True or False", second_order, TypeError)
         self.second_order = bool(second_order)
 
-    def samples(self):
+    def samples(self) -> np.ndarray:
         from SALib.sample import sobol
         return sobol.sample(self.problem, self.n, calc_second_order=self.second_order,
                             seed=self.seed)
@@ -591,10 +619,11 @@ class FAST(_SALibDesign):
     _keys = ("S1", "S1_conf", "ST", "ST_conf")
 
     @classmethod
-    def size(cls, counts, *, n=None, **options):
+    def size(cls, counts: Sequence[Any], *, n: int | None = None, **options: Any) -> int:
         return (_default(cls, "n") if n is None else int(n)) * len(counts)
 
-    def __init__(self, bounds, *, n=65, M=4, **kw):
+    def __init__(self, bounds: dict[str, tuple[float, float]], *, n: int = 65, M: int = 4,
+                 **kw: Any) -> None:
         super().__init__(bounds, **kw)
         self.M = check_int("FAST", "M", M, low=1)
         self.n = check_int("FAST", "n", n, low=1)
@@ -602,7 +631,7 @@ class FAST(_SALibDesign):
             fail("FAST", "n", f"an integer with n > 4 M^2 = {4 * self.M**2} (M = {self.M})",
                  n)
 
-    def samples(self):
+    def samples(self) -> np.ndarray:
         from SALib.sample import fast_sampler
         return fast_sampler.sample(self.problem, self.n, M=self.M, seed=self.seed)
 
