@@ -37,16 +37,21 @@ import json
 import math
 import numbers
 import uuid
+from collections.abc import Iterable
+from typing import TYPE_CHECKING, Any
 
 import numpy as np
 
 from ... import gains as _gains
-from ...declare import block_info
+from ...declare import block_info, record_of
 from ...design import StrictFeedbackModel
 from ...failures import segments
 from ...systems import apply_parameters, closed_loop, loop_parameters, paper as _paper
 from ._designs import extreme_runs
 from ._provenance import describe_value
+
+if TYPE_CHECKING:
+    import control as ct
 
 __all__ = ["Loop", "ParameterError", "built_signature", "gain_parameter"]
 
@@ -153,20 +158,22 @@ class Loop:
     (0.4, 0.0005)
     """
 
-    def __init__(self, model, *, choices=None, **kwargs):
+    def __init__(self, model: StrictFeedbackModel, *,
+                 choices: dict[str, dict[str, Any]] | None = None, **kwargs: Any) -> None:
         if not isinstance(model, StrictFeedbackModel):
             raise TypeError("The 'model' parameter of Loop must be a "
                             f"StrictFeedbackModel. Got {model!r} instead.")
         self.model = model
-        self._paper_case = None
+        self._paper_case: tuple[Any, ...] | None = None
         self.kwargs = dict(kwargs)
         self.choices = _check_choices(choices)
-        self._fixed = {}
+        self._fixed: dict[str, Any] = {}
         self.token = uuid.uuid4().hex
         self._init_base()
 
     @classmethod
-    def paper(cls, case, *, gain="bounded", choices=None, **overrides):
+    def paper(cls, case: int, *, gain: Any = "bounded",
+              choices: dict[str, dict[str, Any]] | None = None, **overrides: Any) -> Loop:
         """The loop of the paper's Case ``case`` with the values (26).
 
         Parameters
@@ -253,7 +260,7 @@ class Loop:
             self.kwargs, self.choices = _unrecipe(self.kwargs), _unrecipe(self.choices)
         self._init_base()
 
-    def signals(self):
+    def signals(self) -> tuple[int, int]:
         """``(outputs, outputs + states)`` of the loop, the largest over its
         alternatives: what each time of a run's output grid holds."""
         systems = [hit[0] for hit in self._systems.values()] or [self._system]
@@ -261,14 +268,14 @@ class Loop:
                 max(s.noutputs + s.nstates for s in systems))
 
     # ------------------------------------------------------------------ names
-    def names(self):
+    def names(self) -> list[str]:
         """The parameter names this loop accepts, in a stable order."""
         names = list(self._names)
         if self._paper_case is None:
             names = [n for n in names if n != "case"]
         return names
 
-    def canonical(self, name):
+    def canonical(self, name: str) -> str:
         """The canonical spelling of ``name``; raises :class:`ParameterError` if unknown."""
         if not isinstance(name, str):
             raise ParameterError(f"A parameter name must be a string. Got {name!r} "
@@ -278,7 +285,7 @@ class Loop:
             hint = ""
             if name.startswith("failure") and "." in name:
                 block = name.split(".")[0]
-                failures = block_info(self._system).params["failures"]
+                failures = record_of(self._system).params["failures"]
                 if block[7:].isdigit() and 0 < int(block[7:]) <= len(failures):
                     hint = f" ({block} of this loop is {failures[int(block[7:]) - 1]!r})"
             raise ParameterError(f"Unknown parameter name {name!r}{hint}. "
@@ -289,12 +296,12 @@ class Loop:
         return "Valid names: " + ", ".join(self.names()) + "."
 
     # ---------------------------------------------------------------- values
-    def nominal(self, name):
+    def nominal(self, name: str) -> Any:
         """The value of parameter ``name`` in this loop (``None`` if it has none)."""
         name = self.canonical(name)
         if name in self._fixed:
             return self._fixed[name]
-        if name == "case":
+        if name == "case" and self._paper_case is not None:  # "case" names a paper loop
             return self._paper_case[0]
         if name in self.choices:
             return next(iter(self.choices[name]))
@@ -331,7 +338,7 @@ class Loop:
                                  f"Got {value!r} instead.")
         return float(value)
 
-    def fix(self, values):
+    def fix(self, values: dict[str, Any] | None) -> Loop:
         """A copy of this loop with ``values`` (name -> value) as its own values.
 
         Fixed values apply before a run's values, are not columns of a
@@ -349,7 +356,7 @@ class Loop:
         return new
 
     @property
-    def fixed(self):
+    def fixed(self) -> dict[str, Any]:
         """The values set with :meth:`fix`."""
         return dict(self._fixed)
 
@@ -363,7 +370,7 @@ class Loop:
             given[cname] = self._check_type(cname, value)
         return {**self._fixed, **given}
 
-    def closed_loop_kwargs(self, values=None):
+    def closed_loop_kwargs(self, values: dict[str, Any] | None = None) -> dict[str, Any]:
         """The keywords of :func:`~hysteresis_ftc.systems.closed_loop`, ``values`` applied.
 
         ``values`` maps parameter names to values.
@@ -417,7 +424,7 @@ class Loop:
             kw.pop("gain", None)
         return _paper.case_keywords(kw, self.model)
 
-    def build(self, values=None):
+    def build(self, values: dict[str, Any] | None = None) -> ct.NonlinearIOSystem:
         """A fresh closed loop with ``values`` (a dict name -> value) applied.
 
         Raises
@@ -436,13 +443,13 @@ class Loop:
             raise ParameterError(f"The loop cannot be built with {shown or 'its own values'}: "
                                  f"{exc}") from exc
 
-    def failure_times(self, values=None):
+    def failure_times(self, values: dict[str, Any] | None = None) -> dict[int, float]:
         """``{j: at}``: when each failing actuator ``j`` (0-based) first fails."""
         kw = self.closed_loop_kwargs(values)
         return {j: segments(f)[0][0] for j, f in enumerate(kw["failures"])
                 if f is not None}
 
-    def check(self, runs, *, max_builds=64):
+    def check(self, runs: Iterable[dict[str, Any]], *, max_builds: int = 64) -> None:
         """Validate every name, and values by building the loop, before any run.
 
         Every name and the type of every value are checked; the values
@@ -466,7 +473,7 @@ class Loop:
             Naming the first bad parameter and value.
         """
         runs = [dict(r) for r in runs]
-        values = {}
+        values: dict[str, dict[str, Any]] = {}
         for r in runs:
             for n, v in r.items():
                 values.setdefault(n, {})[repr(v)] = v
@@ -475,7 +482,8 @@ class Loop:
                   else extreme_runs(runs, sorted(values)))
         self.check_values({n: list(v.values()) for n, v in values.items()}, probes)
 
-    def check_values(self, values, probes=()):
+    def check_values(self, values: dict[str, Iterable[Any]],
+                     probes: Iterable[dict[str, Any]] = ()) -> None:
         """Validate names and values, and build the loop for each of ``probes``.
 
         The fast form of :meth:`check` for a design that knows its values
@@ -500,7 +508,7 @@ class Loop:
         for r in probes:
             self.build(r)
 
-    def describe(self):
+    def describe(self) -> dict[str, Any]:
         """A JSON-ready description of the loop, for the saved specification."""
         if self._paper_case is not None:
             case, gain, overrides, _ = self._paper_case
