@@ -66,7 +66,6 @@ PENDING = (
     "hysteresis_ftc.simulation.drivers.cvode",
     "hysteresis_ftc.simulation.drivers.rk4",
     "hysteresis_ftc.studies.builtin.controller_comparison",
-    "hysteresis_ftc.studies.sweep._study",
     "hysteresis_ftc.systems._closed_loop",
 )
 

@@ -37,7 +37,7 @@ import json
 import math
 import numbers
 import uuid
-from collections.abc import Iterable
+from collections.abc import Iterable, Mapping
 from typing import TYPE_CHECKING, Any
 
 import numpy as np
@@ -482,7 +482,7 @@ class Loop:
                   else extreme_runs(runs, sorted(values)))
         self.check_values({n: list(v.values()) for n, v in values.items()}, probes)
 
-    def check_values(self, values: dict[str, Iterable[Any]],
+    def check_values(self, values: Mapping[str, Iterable[Any]],
                      probes: Iterable[dict[str, Any]] = ()) -> None:
         """Validate names and values, and build the loop for each of ``probes``.
 

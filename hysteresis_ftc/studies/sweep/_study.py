@@ -8,6 +8,7 @@ import os
 import socket
 import time
 import traceback
+from collections.abc import Callable, Iterator, Sequence
 from pathlib import Path
 from typing import Any
 
@@ -86,8 +87,9 @@ def run_solver(solver, system):
     return {k: v for k, v in solver.items() if k != "discontinuous"}
 
 
-def evaluate_run(loop, values, *, t_final, n_points, solver, window=1.0,
-                 recovery_tol=0.05, functions=()):
+def evaluate_run(loop: Loop, values: dict[str, Any], *, t_final: float, n_points: int,
+                 solver: dict[str, Any], window: float = 1.0, recovery_tol: float = 0.05,
+                 functions: Sequence[Any] = ()) -> dict[str, Any]:
     """Build the loop with ``values``, simulate it and compute the metrics.
 
     Never raises for a bad run: a :class:`~hysteresis_ftc.SimulationError`
@@ -194,7 +196,7 @@ def _scalar(v):
 class RunParams(dict):
     """The parameter values of one run; other names give the loop's value."""
 
-    def __init__(self, loop, values):
+    def __init__(self, loop: Loop, values: dict[str, Any]) -> None:
         super().__init__(values)
         self._loop = loop
 
@@ -270,9 +272,12 @@ class Study:
         the arguments otherwise).
     """
 
-    def __init__(self, loop, design, *, name="study", description="", t_final=10.0,
-                 n_points=1001, solver=None, window=1.0, recovery_tol=0.05,
-                 functions=(), outputs=None, spec=None):
+    def __init__(self, loop: Loop, design: Design, *, name: str = "study",
+                 description: str = "", t_final: float = 10.0, n_points: int = 1001,
+                 solver: dict[str, Any] | None = None, window: float = 1.0,
+                 recovery_tol: float = 0.05, functions: Sequence[Any] = (),
+                 outputs: Sequence[str] | None = None,
+                 spec: dict[str, Any] | None = None) -> None:
         if not isinstance(loop, Loop):
             raise TypeError(f"The 'loop' parameter of Study must be a Loop. Got "
                             f"{loop!r} instead.")
@@ -337,7 +342,7 @@ class Study:
         self._spec = spec
 
     # ----------------------------------------------------------------- spec
-    def spec(self):
+    def spec(self) -> dict[str, Any]:
         """The specification, as a study file holds it (see :doc:`/user_guide/study_files`)."""
         if self._spec is not None:
             return self._spec
@@ -355,7 +360,7 @@ class Study:
             "parameters": d["parameters"],
         }
 
-    def solver_options(self):
+    def solver_options(self) -> dict[str, Any]:
         """The solver keywords of every run (with the design's changes).
 
         ``driver`` is always among them (``"auto"`` by default), so that the
@@ -366,16 +371,16 @@ class Study:
         solver.update(self.design.solver_overrides(solver))
         return solver
 
-    def runs(self):
+    def runs(self) -> list[tuple[int, dict[str, Any], str]]:
         """``[(run, values, group), ...]`` of the design."""
         return list(self.iter_runs())
 
-    def iter_runs(self):
+    def iter_runs(self) -> Iterator[tuple[int, dict[str, Any], str]]:
         """The runs of :meth:`runs` one by one, as the design makes them."""
         return ((i, values, group) for i, (values, group)
                 in enumerate(self.design.iter_runs(self.loop)))
 
-    def size(self, workers=1):
+    def size(self, workers: int = 1) -> StudySize:
         """The study's size, estimated without listing its runs (a :class:`StudySize`).
 
         ``workers`` local processes each hold one run's output grid.
@@ -388,7 +393,7 @@ class Study:
                          workers=workers,
                          resamples=int(getattr(self.design, "num_resamples", 0)))
 
-    def check_size(self, workers=1):
+    def check_size(self, workers: int = 1) -> None:
         """Refuse, before anything is listed or allocated, a study that the
         machine's memory cannot hold (``ValueError``, with the estimate)."""
         problem = self.size(workers).problem()
@@ -396,7 +401,7 @@ class Study:
             raise ValueError(f"The study {self.name!r} is too large for this machine: "
                              f"{problem}.")
 
-    def check(self):
+    def check(self) -> None:
         """Validate every run's names and values; raises :class:`ParameterError`.
 
         Every distinct value of every parameter is checked, and the loop
@@ -407,7 +412,7 @@ class Study:
                                self.design.probe_runs(self.loop))
 
     # ------------------------------------------------------------------ run
-    def code(self):
+    def code(self) -> list[Any]:
         """The user's functions whose code decides the rows: metrics, loop factory."""
         funcs = [_resolve_function(f) for f in self.functions]
         factory = ((self._spec or {}).get("loop") or {}).get("factory")
@@ -415,7 +420,7 @@ class Study:
             funcs.append(_resolve_function(factory, "loop factory"))
         return funcs
 
-    def fingerprint(self):
+    def fingerprint(self) -> str:
         """The fingerprint of this study's rows, the same in every process.
 
         It covers the loop, the simulation and solver options, the metrics
@@ -427,7 +432,7 @@ class Study:
         return run_fingerprint(self.spec(), solver=self.solver_options(),
                                functions=self.code(), model=self.loop.model)
 
-    def metric_names(self):
+    def metric_names(self) -> tuple[list[str], bool]:
         """``(names, open_ended)``: the metrics every run has, and whether user
         functions may add others (a function returning a dict names its own)."""
         import control as ct
@@ -441,7 +446,7 @@ class Study:
         names += [_function_name(f) for f in self.functions]
         return names, bool(self.functions)
 
-    def check_outputs(self):
+    def check_outputs(self) -> list[str]:
         """The outputs that are not metrics of the runs; raises ``ValueError``
         for those no run can have, returns those a user function may still make."""
         known, open_ended = self.metric_names()
@@ -452,8 +457,10 @@ class Study:
                 f"({', '.join(known)}). Got {unknown!r} instead.")
         return unknown
 
-    def run(self, out=None, *, engine="joblib", workers=None, scheduler=None,
-            batch_size=None, progress=True, resume=True, retry_timeouts=True, plot=False):
+    def run(self, out: str | os.PathLike[str] | None = None, *, engine: Any = "joblib",
+            workers: int | None = None, scheduler: Any = None,
+            batch_size: int | None = None, progress: bool = True, resume: bool = True,
+            retry_timeouts: bool = True, plot: bool = False) -> StudyResult:
         """Make the runs and analyse them.
 
         Parameters
@@ -546,14 +553,14 @@ class Study:
         code = self.code()
         fp = run_fingerprint(spec, solver=solver, functions=code, model=self.loop.model)
         store = None
-        done = {}
+        done: dict[int, dict[str, Any]] = {}
         session = {"id": None, "started": time.time(), "host": socket.gethostname(),
                    "pid": os.getpid(), "engine": eng.describe(), "provenance": provenance()}
         meta = {"version": _version(), "engine": eng.describe(), "n_runs": n_runs,
                 "solver": solver, "seed": getattr(self.design, "seed", None),
                 "provenance": provenance(), "code": [callable_id(f) for f in code]}
         key_spec = {k: v for k, v in spec.items() if k != "engine"}
-        made = set()
+        made: set[int] = set()
 
         def sessions(status):
             if store is None:
@@ -749,7 +756,8 @@ def _progress(enabled, **kw):
     return tqdm(unit="run", smoothing=0.1, **kw)
 
 
-def load_study(path_or_spec, *, source=None):
+def load_study(path_or_spec: str | os.PathLike[str] | dict[str, Any], *,
+               source: str | None = None) -> Study:
     """A :class:`Study` from a study file (TOML) or an already parsed dict.
 
     ``source`` names a dict's origin in error messages (a file's path is
@@ -765,7 +773,8 @@ def load_study(path_or_spec, *, source=None):
     return study_from_spec(spec, source)
 
 
-def run_study(study, out=None, **kwargs):
+def run_study(study: Study | str | os.PathLike[str] | dict[str, Any],
+              out: str | os.PathLike[str] | None = None, **kwargs: Any) -> StudyResult:
     """Run a :class:`Study`, a study file or a parsed spec; see :meth:`Study.run`.
 
     The ``[engine]`` table of a study file gives the defaults of ``engine``,
@@ -872,7 +881,7 @@ def _probe(c, loop, name, values):
                          "the same (is the block it belongs to in this loop?)")
 
 
-def study_from_spec(spec, source="<spec>"):
+def study_from_spec(spec: dict[str, Any], source: str = "<spec>") -> Study:
     """The :class:`~hysteresis_ftc.studies.sweep.Study` of a parsed spec.
 
     Everything that can be checked before a run is checked here, each error
@@ -926,15 +935,16 @@ def study_from_spec(spec, source="<spec>"):
         except (TypeError, ValueError) as exc:
             c.error(*_spec.simulate_key(exc, sim, jumps))
     d = spec["design"]
+    make: Callable[..., Design] = DESIGNS[kind]  # the constructors differ by design
     try:
         if kind in ("oat", "grid"):
-            design = DESIGNS[kind](params)
+            design = make(params)
         elif kind == "local":
             at = {n: v for n, v in params.items() if v != "loop"}
             design = LocalSensitivity(list(params), at=at, **d)
         else:
             bounds = {n: (v["low"], v["high"]) for n, v in params.items()}
-            design = DESIGNS[kind](bounds, **d)
+            design = make(bounds, **d)
     except (TypeError, ValueError) as exc:
         c.error("design", f"is not usable: {_error_text(exc)}")
     st, met = spec["study"], spec["metrics"]
