@@ -10,6 +10,7 @@ import pandas as pd
 import pytest
 
 from hysteresis_ftc.cli import main
+from hysteresis_ftc.studies.sweep import _size
 
 TINY = H.CASE1_STUDY
 
@@ -228,7 +229,7 @@ def test_a_bad_study_file_is_one_line_even_with_the_workers_started_ahead(tmp_pa
     assert "key 'simulation.method'" in lines[0] and "CVODE" in lines[0]
 
 
-def test_a_study_of_four_million_runs_starts_within_seconds(tmp_path):
+def test_a_study_of_four_million_runs_starts_within_seconds(tmp_path, monkeypatch):
     """The line that says what the study does, the progress bar and the first
     run come within seconds, not after a list of 4,000,000 runs is made: the
     study is stopped at its first run (the metric raises KeyboardInterrupt)."""
@@ -243,6 +244,9 @@ def test_a_study_of_four_million_runs_starts_within_seconds(tmp_path):
         '"controller.c[0]" = { low = 1.0, high = 3.0, num = 2000 }\n'
         '"plant.a[0]" = { low = 0.1, high = 1.0, num = 2000 }').replace(
         "[parameters]", '[metrics]\nfunctions = ["_sweep_helpers:interrupt"]\n\n[parameters]'))
+    # its table would take about 19.5 GB: what this machine holds at the moment
+    # must not decide whether the test runs (the refusal has its own tests)
+    monkeypatch.setattr(_size, "available_memory", lambda: 64 * 10**9)
     H.INTERRUPTED.clear()
     stdout, stderr = io.StringIO(), io.StringIO()
     start = time.monotonic()

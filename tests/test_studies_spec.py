@@ -538,10 +538,15 @@ def _toml(text):
 
 
 def test_check_says_how_large_a_study_is_within_seconds_without_running_it(tmp_path,
-                                                                          capsys):
+                                                                          capsys,
+                                                                          monkeypatch):
     import time
 
     from hysteresis_ftc.cli import main
+    from hysteresis_ftc.studies.sweep import _size
+
+    # 16.9 GB of table: the memory free at the moment must not decide the test
+    monkeypatch.setattr(_size, "available_memory", lambda: 64 * 10**9)
 
     path = tmp_path / "big.toml"
     path.write_text(TINY.replace('"oat"', '"grid"').replace('case = 1', 'factory = '
