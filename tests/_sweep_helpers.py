@@ -47,16 +47,63 @@ def sleepy(response, params):
     return float(params["controller.c[0]"])
 
 
-def write_arrow_chunk(path, record, rows):
-    """Write ``rows`` as an Arrow chunk with the store's ``record`` (``None``: none)."""
+def gated(response, params):
+    """A metric that holds its run until the test says so: a sweep open at a known point.
+
+    In the run whose ``controller.c[0]`` is ``SWEEP_GATE_AT`` (default 2.0,
+    the second of :func:`study_file`'s values), it writes the file
+    ``SWEEP_GATE + ".waiting"`` (its process id) and waits until the file
+    ``SWEEP_GATE`` exists; every other run, and every run without
+    ``SWEEP_GATE``, passes at once. However slow the machine, the sweep is
+    then held there: not a race the test may lose.
+    """
+    gate = os.environ.get("SWEEP_GATE")
+    value = float(params["controller.c[0]"])
+    if gate and value == float(os.environ.get("SWEEP_GATE_AT", "2.0")):
+        Path(gate + ".waiting").write_text(str(os.getpid()))
+        deadline = time.monotonic() + 600
+        while not os.path.exists(gate):
+            if time.monotonic() > deadline:
+                raise TimeoutError("the test never opened the gate")
+            time.sleep(0.02)
+    return value
+
+
+def interrupt(response, params):
+    """A metric that stops the study at its first run, as Ctrl-C would.
+
+    Its time (``time.monotonic()``) is kept in ``INTERRUPTED``: when the
+    first run of a study had been made.
+    """
+    INTERRUPTED.append(time.monotonic())
+    raise KeyboardInterrupt
+
+
+#: the times :func:`interrupt` was called
+INTERRUPTED = []
+
+
+def write_arrow_chunk(path, record, rows, *, checksum=True):
+    """Write ``rows`` as an Arrow chunk with the store's ``record`` (``None``: none).
+
+    With ``checksum``, the record gets the checksum of the content written
+    (as the store writes it), so that the chunk is refused, if it is, for
+    what else is wrong with it; ``False`` writes ``record`` as it is.
+    """
+    import json
+
     import pyarrow as pa
     import pyarrow.ipc as ipc
 
-    from hysteresis_ftc.studies.sweep._results import rows_to_arrow
+    from hysteresis_ftc.studies.sweep._results import content_checksum, rows_to_arrow
 
     table = rows_to_arrow(rows, record or {})
     if record is None:
         table = table.replace_schema_metadata({})
+    elif checksum:
+        stored = json.loads(table.schema.metadata[b"hysteresis_ftc"])
+        stored["checksum"] = content_checksum(table, stored)
+        table = table.replace_schema_metadata({b"hysteresis_ftc": json.dumps(stored)})
     with pa.OSFile(str(path), "wb") as sink, ipc.new_file(sink, table.schema) as writer:
         writer.write_table(table)
 
@@ -100,6 +147,34 @@ def study_file(path, *, name="tiny", factory="_sweep_helpers:tiny_loop", t_final
         f"[metrics]\nfunctions = [{funcs}]\n\n"
         f'[parameters]\n"controller.c[0]" = {list(values)}\n{extra}')
     return path
+
+
+#: A study file of two short runs of the paper's Case 1, varying its adaptation gain.
+CASE1_STUDY = """
+[study]
+name = "tiny"
+design = "oat"
+
+[loop]
+case = 1
+
+[simulation]
+t_final = 0.05
+n_points = 11
+
+[parameters]
+"adaptation.Gamma" = [0.0005, 0.05]
+"""
+
+
+def wait_for(condition, timeout, what, interval=0.05):
+    """Poll ``condition()`` until it is true; ``AssertionError`` after ``timeout`` s."""
+    end = time.monotonic() + timeout
+    while time.monotonic() < end:
+        if condition():
+            return
+        time.sleep(interval)
+    raise AssertionError(f"timed out waiting for {what}")
 
 
 def sweep_command(spec, out, *args):

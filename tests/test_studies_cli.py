@@ -5,26 +5,14 @@ import subprocess
 import sys
 import textwrap
 
+import _sweep_helpers as H
 import pandas as pd
 import pytest
 
 from hysteresis_ftc.cli import main
+from hysteresis_ftc.studies.sweep import _size
 
-TINY = """
-[study]
-name = "tiny"
-design = "oat"
-
-[loop]
-case = 1
-
-[simulation]
-t_final = 0.05
-n_points = 11
-
-[parameters]
-"adaptation.Gamma" = [0.0005, 0.05]
-"""
+TINY = H.CASE1_STUDY
 
 
 def test_sweep_writes_the_table_the_spec_and_a_plot(tmp_path, capsys):
@@ -48,7 +36,7 @@ def test_sweep_refuses_a_bad_file_naming_the_key(tmp_path, capsys):
     spec.write_text(TINY.replace("t_final = 0.05", "t_final = 0"))
     code = main(["sweep", str(spec), "--out", str(tmp_path / "out")])
     assert code == 2
-    assert "key 'simulation.t_final' must be a number > 0" in capsys.readouterr().err
+    assert "key 'simulation.t_final' must be a finite float > 0" in capsys.readouterr().err
     assert not (tmp_path / "out").exists()
 
 
@@ -180,12 +168,17 @@ def test_expected_failures_are_said_so_in_the_summary(tmp_path, capsys):
     spec.write_text(FAILING)
     code = main(["sweep", str(spec), "--engine", "serial", "--out", str(tmp_path / "o"),
                  "--no-progress"])
-    assert code == 0
-    out = capsys.readouterr().out
-    assert "tiny: 2 runs, 2 not ok (1 expected: the second run has a 1-step limit;" in out
+    assert code == 1  # every run failed, one was expected to: said in one line
+    captured = capsys.readouterr()
+    assert "tiny: 2 runs, 2 not ok (1 expected: the second run has a 1-step limit;" \
+        in captured.out
+    (line,) = captured.err.strip().splitlines()
+    assert line.startswith("hysteresis-ftc sweep: error: every one of the 2 runs failed; "
+                           "the commonest failure (2 of 2): Simulation of ")
+    assert "max_steps = 1" in line
     spec.write_text(FAILING.replace("count = 1", "count = 2"))
-    main(["sweep", str(spec), "--engine", "serial", "--out", str(tmp_path / "o2"),
-          "--no-progress"])
+    assert main(["sweep", str(spec), "--engine", "serial", "--out", str(tmp_path / "o2"),
+                 "--no-progress"]) == 0
     assert ("tiny: 2 runs, 2 not ok, as expected (the second run has a 1-step limit)"
             in capsys.readouterr().out)
 
@@ -234,3 +227,38 @@ def test_a_bad_study_file_is_one_line_even_with_the_workers_started_ahead(tmp_pa
     lines = proc.stderr.strip().splitlines()
     assert len(lines) == 1, proc.stderr
     assert "key 'simulation.method'" in lines[0] and "CVODE" in lines[0]
+
+
+def test_a_study_of_four_million_runs_starts_within_seconds(tmp_path, monkeypatch):
+    """The line that says what the study does, the progress bar and the first
+    run come within seconds, not after a list of 4,000,000 runs is made: the
+    study is stopped at its first run (the metric raises KeyboardInterrupt)."""
+    import contextlib
+    import io
+    import time
+
+    spec = tmp_path / "big.toml"
+    spec.write_text(TINY.replace('"oat"', '"grid"').replace(
+        "case = 1", 'factory = "_sweep_helpers:tiny_loop"').replace(
+        '"adaptation.Gamma" = [0.0005, 0.05]',
+        '"controller.c[0]" = { low = 1.0, high = 3.0, num = 2000 }\n'
+        '"plant.a[0]" = { low = 0.1, high = 1.0, num = 2000 }').replace(
+        "[parameters]", '[metrics]\nfunctions = ["_sweep_helpers:interrupt"]\n\n[parameters]'))
+    # its table would take about 19.5 GB: what this machine holds at the moment
+    # must not decide whether the test runs (the refusal has its own tests)
+    monkeypatch.setattr(_size, "available_memory", lambda: 64 * 10**9)
+    H.INTERRUPTED.clear()
+    stdout, stderr = io.StringIO(), io.StringIO()
+    start = time.monotonic()
+    with contextlib.redirect_stdout(stdout), contextlib.redirect_stderr(stderr):
+        code = main(["sweep", str(spec), "--engine", "serial", "--out",
+                     str(tmp_path / "out"), "--no-plot"])
+    assert code == 130, stderr.getvalue()
+    assert "Traceback" not in stderr.getvalue()
+    assert stdout.getvalue().startswith("tiny: 4,000,000 runs of 11 points (about 9.68e+08 "
+                                        "output values; ")
+    assert "starting" in stdout.getvalue().splitlines()[0]
+    assert "0/4000000" in stderr.getvalue()  # the progress bar, before the first run ended
+    assert len(H.INTERRUPTED) == 1
+    print(f"the first of 4,000,000 runs made after {H.INTERRUPTED[0] - start:.1f} s")
+    assert H.INTERRUPTED[0] - start < 30, H.INTERRUPTED[0] - start  # about 2 s measured

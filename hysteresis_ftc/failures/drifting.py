@@ -95,7 +95,14 @@ class Drifting(Failure):
         fields = dict(fields)
         if isinstance(fields.get("rho"), str):
             t = sp.Symbol("t")
-            fields["rho"] = sp.sympify(fields["rho"], locals={"t": t})
+            text = fields["rho"]
+            try:
+                fields["rho"] = sp.sympify(text, locals={"t": t})
+            except (sp.SympifyError, SyntaxError, TypeError, ValueError) as exc:
+                cause = getattr(exc, "base_exc", None) or exc  # sympify wraps the parser's
+                why = " ".join(str(cause).split())
+                raise ValueError(f"the drifting effectiveness rho = {text!r} is not an "
+                                 f"expression of t ({type(cause).__name__}: {why})") from None
             fields["t"] = t
         return cls(**fields)
 

@@ -17,7 +17,9 @@ import json
 import os
 import socket
 import time
-import warnings
+from typing import Any
+
+from ._notices import notify
 
 __all__ = ["FolderLock", "FolderInUseError", "LOCK_NAME"]
 
@@ -27,7 +29,7 @@ LOCK_NAME = ".sweep.lock"
 class FolderInUseError(OSError):
     """Another sweep holds the output folder; ``owner`` is its record."""
 
-    def __init__(self, message, owner=None):
+    def __init__(self, message: str, owner: dict[str, Any] | None = None) -> None:
         super().__init__(message)
         self.owner = owner or {}
 
@@ -78,7 +80,7 @@ class FolderLock:
         """Take the lock, or raise :class:`FolderInUseError` naming its owner.
 
         A record left by a sweep that died without releasing the lock is
-        reported with a ``RuntimeWarning`` and replaced.
+        reported in one line (a :class:`~._notices.StudyNotice`) and replaced.
         """
         fd = os.open(self.path, os.O_RDWR | os.O_CREAT, 0o666)
         try:
@@ -96,11 +98,9 @@ class FolderLock:
         previous = self._read(fd)
         if previous:
             self.stale = previous
-            warnings.warn(
-                f"The output folder {os.path.dirname(self.path)!r} held the lock of "
-                f"{_describe(previous)}, which ended without releasing it (killed?); "
-                "this sweep takes it over and resumes from the saved runs.",
-                RuntimeWarning, stacklevel=3)
+            notify(f"The output folder {os.path.dirname(self.path)!r} held the lock of "
+                   f"{_describe(previous)}, which ended without releasing it (killed?); "
+                   "this sweep takes it over and resumes from the saved runs.")
         record = {"pid": os.getpid(), "host": socket.gethostname(),
                   "started": time.time(), "study": self.study}
         os.ftruncate(fd, 0)

@@ -33,20 +33,27 @@ from __future__ import annotations
 
 import copy
 import inspect
+import json
 import math
 import numbers
 import uuid
+from collections.abc import Iterable, Mapping
+from typing import TYPE_CHECKING, Any
 
 import numpy as np
 
 from ... import gains as _gains
-from ...declare import block_info
+from ...declare import block_info, record_of
 from ...design import StrictFeedbackModel
 from ...failures import segments
 from ...systems import apply_parameters, closed_loop, loop_parameters, paper as _paper
+from ._designs import extreme_runs
 from ._provenance import describe_value
 
-__all__ = ["Loop", "ParameterError"]
+if TYPE_CHECKING:
+    import control as ct
+
+__all__ = ["Loop", "ParameterError", "built_signature", "gain_parameter"]
 
 _GAINS = _gains.READINGS
 
@@ -59,7 +66,7 @@ def _is_real(value):
     return isinstance(value, numbers.Real) and not isinstance(value, bool)
 
 
-def _gain_param(kind):
+def gain_parameter(kind):
     """``(name, default)`` of the one parameter of a gain factory."""
     (param,) = inspect.signature(getattr(_gains, kind)).parameters.values()
     return param.name, param.default
@@ -74,7 +81,7 @@ def _gain_spec(gain):
             raise ParameterError(f"The 'gain' parameter must be one of {sorted(_GAINS)}. "
                                  f"Got {gain!r} instead.")
         return gain, {}, None
-    if isinstance(gain, dict) and set(gain) <= {"name", *(_gain_param(k)[0] for k in _GAINS)}:
+    if isinstance(gain, dict) and set(gain) <= {"name", *(gain_parameter(k)[0] for k in _GAINS)}:
         kind = _gain_spec(gain.get("name", "bounded"))[0]
         return kind, {k: v for k, v in gain.items() if k != "name"}, None
     raise ParameterError(
@@ -151,20 +158,22 @@ class Loop:
     (0.4, 0.0005)
     """
 
-    def __init__(self, model, *, choices=None, **kwargs):
+    def __init__(self, model: StrictFeedbackModel, *,
+                 choices: dict[str, dict[str, Any]] | None = None, **kwargs: Any) -> None:
         if not isinstance(model, StrictFeedbackModel):
             raise TypeError("The 'model' parameter of Loop must be a "
                             f"StrictFeedbackModel. Got {model!r} instead.")
         self.model = model
-        self._paper_case = None
+        self._paper_case: tuple[Any, ...] | None = None
         self.kwargs = dict(kwargs)
         self.choices = _check_choices(choices)
-        self._fixed = {}
+        self._fixed: dict[str, Any] = {}
         self.token = uuid.uuid4().hex
         self._init_base()
 
     @classmethod
-    def paper(cls, case, *, gain="bounded", choices=None, **overrides):
+    def paper(cls, case: int, *, gain: Any = "bounded",
+              choices: dict[str, dict[str, Any]] | None = None, **overrides: Any) -> Loop:
         """The loop of the paper's Case ``case`` with the values (26).
 
         Parameters
@@ -204,7 +213,7 @@ class Loop:
         self._system, self._entries, self._aliases = self._loop_of(self._base_combo())
         names += list(self.choices)
         if self.kwargs.get("controller") is None:
-            names += ["gain"] + [f"gain.{_gain_param(k)[0]}" for k in _GAINS]
+            names += ["gain"] + [f"gain.{gain_parameter(k)[0]}" for k in _GAINS]
         self._names = tuple(dict.fromkeys(names + ["case"]))
 
     def _base_combo(self):
@@ -251,15 +260,22 @@ class Loop:
             self.kwargs, self.choices = _unrecipe(self.kwargs), _unrecipe(self.choices)
         self._init_base()
 
+    def signals(self) -> tuple[int, int]:
+        """``(outputs, outputs + states)`` of the loop, the largest over its
+        alternatives: what each time of a run's output grid holds."""
+        systems = [hit[0] for hit in self._systems.values()] or [self._system]
+        return (max(s.noutputs for s in systems),
+                max(s.noutputs + s.nstates for s in systems))
+
     # ------------------------------------------------------------------ names
-    def names(self):
+    def names(self) -> list[str]:
         """The parameter names this loop accepts, in a stable order."""
         names = list(self._names)
         if self._paper_case is None:
             names = [n for n in names if n != "case"]
         return names
 
-    def canonical(self, name):
+    def canonical(self, name: str) -> str:
         """The canonical spelling of ``name``; raises :class:`ParameterError` if unknown."""
         if not isinstance(name, str):
             raise ParameterError(f"A parameter name must be a string. Got {name!r} "
@@ -269,7 +285,7 @@ class Loop:
             hint = ""
             if name.startswith("failure") and "." in name:
                 block = name.split(".")[0]
-                failures = block_info(self._system).params["failures"]
+                failures = record_of(self._system).params["failures"]
                 if block[7:].isdigit() and 0 < int(block[7:]) <= len(failures):
                     hint = f" ({block} of this loop is {failures[int(block[7:]) - 1]!r})"
             raise ParameterError(f"Unknown parameter name {name!r}{hint}. "
@@ -280,12 +296,12 @@ class Loop:
         return "Valid names: " + ", ".join(self.names()) + "."
 
     # ---------------------------------------------------------------- values
-    def nominal(self, name):
+    def nominal(self, name: str) -> Any:
         """The value of parameter ``name`` in this loop (``None`` if it has none)."""
         name = self.canonical(name)
         if name in self._fixed:
             return self._fixed[name]
-        if name == "case":
+        if name == "case" and self._paper_case is not None:  # "case" names a paper loop
             return self._paper_case[0]
         if name in self.choices:
             return next(iter(self.choices[name]))
@@ -293,7 +309,7 @@ class Loop:
             kind, gkw, _ = self._gain
             if name == "gain":
                 return kind
-            pname, default = _gain_param(kind)
+            pname, default = gain_parameter(kind)
             return float(gkw.get(pname, default)) if name == f"gain.{pname}" else None
         return self._entries[name][0] if name in self._entries else None
 
@@ -322,7 +338,7 @@ class Loop:
                                  f"Got {value!r} instead.")
         return float(value)
 
-    def fix(self, values):
+    def fix(self, values: dict[str, Any] | None) -> Loop:
         """A copy of this loop with ``values`` (name -> value) as its own values.
 
         Fixed values apply before a run's values, are not columns of a
@@ -340,7 +356,7 @@ class Loop:
         return new
 
     @property
-    def fixed(self):
+    def fixed(self) -> dict[str, Any]:
         """The values set with :meth:`fix`."""
         return dict(self._fixed)
 
@@ -354,7 +370,7 @@ class Loop:
             given[cname] = self._check_type(cname, value)
         return {**self._fixed, **given}
 
-    def closed_loop_kwargs(self, values=None):
+    def closed_loop_kwargs(self, values: dict[str, Any] | None = None) -> dict[str, Any]:
         """The keywords of :func:`~hysteresis_ftc.systems.closed_loop`, ``values`` applied.
 
         ``values`` maps parameter names to values.
@@ -377,7 +393,7 @@ class Loop:
             kw["name"] = f"paper_case{canon['case']}"
         if "gain" in canon and canon["gain"] != kind:
             kind, gkw, gobj = canon["gain"], {}, None
-        pname = _gain_param(kind)[0]
+        pname = gain_parameter(kind)[0]
         for name, value in canon.items():
             if name.startswith("gain."):
                 if name != f"gain.{pname}":
@@ -408,7 +424,7 @@ class Loop:
             kw.pop("gain", None)
         return _paper.case_keywords(kw, self.model)
 
-    def build(self, values=None):
+    def build(self, values: dict[str, Any] | None = None) -> ct.NonlinearIOSystem:
         """A fresh closed loop with ``values`` (a dict name -> value) applied.
 
         Raises
@@ -427,13 +443,13 @@ class Loop:
             raise ParameterError(f"The loop cannot be built with {shown or 'its own values'}: "
                                  f"{exc}") from exc
 
-    def failure_times(self, values=None):
+    def failure_times(self, values: dict[str, Any] | None = None) -> dict[int, float]:
         """``{j: at}``: when each failing actuator ``j`` (0-based) first fails."""
         kw = self.closed_loop_kwargs(values)
         return {j: segments(f)[0][0] for j, f in enumerate(kw["failures"])
                 if f is not None}
 
-    def check(self, runs, *, max_builds=64):
+    def check(self, runs: Iterable[dict[str, Any]], *, max_builds: int = 64) -> None:
         """Validate every name, and values by building the loop, before any run.
 
         Every name and the type of every value are checked; the values
@@ -457,17 +473,42 @@ class Loop:
             Naming the first bad parameter and value.
         """
         runs = [dict(r) for r in runs]
-        names = sorted({n for r in runs for n in r})
+        values: dict[str, dict[str, Any]] = {}
         for r in runs:
             for n, v in r.items():
-                self._check_type(self.canonical(n), v)
+                values.setdefault(n, {})[repr(v)] = v
         distinct = {tuple(sorted((k, repr(v)) for k, v in r.items())): r for r in runs}
-        candidates = (list(distinct.values()) if len(distinct) <= max_builds
-                      else _extremes(runs, names))
-        for r in candidates:
+        probes = (list(distinct.values()) if len(distinct) <= max_builds
+                  else extreme_runs(runs, sorted(values)))
+        self.check_values({n: list(v.values()) for n, v in values.items()}, probes)
+
+    def check_values(self, values: Mapping[str, Iterable[Any]],
+                     probes: Iterable[dict[str, Any]] = ()) -> None:
+        """Validate names and values, and build the loop for each of ``probes``.
+
+        The fast form of :meth:`check` for a design that knows its values
+        without listing its runs (a grid of millions of runs).
+
+        Parameters
+        ----------
+        values : dict of str to sequence
+            Every name and the distinct values it takes.
+        probes : sequence of dict
+            The value sets whose loops are built (the ends of the ranges).
+
+        Raises
+        ------
+        ParameterError
+            Naming the first bad parameter and value.
+        """
+        for n, vals in values.items():
+            cname = self.canonical(n)
+            for v in vals:
+                self._check_type(cname, v)
+        for r in probes:
             self.build(r)
 
-    def describe(self):
+    def describe(self) -> dict[str, Any]:
         """A JSON-ready description of the loop, for the saved specification."""
         if self._paper_case is not None:
             case, gain, overrides, _ = self._paper_case
@@ -495,6 +536,31 @@ class Loop:
         return text + (f".fix({self._fixed!r})" if self._fixed else "")
 
 
+def built_signature(system):
+    """A text that two built loops share exactly when their blocks are the same.
+
+    Every block's name, recorded parameters (the values its factory was
+    called with, described without memory addresses), initial state and
+    event times, and the loop's own record (its failures and lag). Two
+    loops with the same signature make the same runs: a parameter whose
+    two values give one signature does not act on the loop.
+    """
+    parts = []
+    for sub in getattr(system, "syslist", ()):
+        record = block_info(sub)
+        if record is None:  # a foreign block: its name and signals only
+            parts.append([sub.name, list(sub.input_labels), list(sub.output_labels)])
+            continue
+        params = {k: v for k, v in record.params.items() if k != "model"}
+        parts.append([sub.name, describe_value(params), np.asarray(record.x0).tolist(),
+                      list(record.events)])
+    own = block_info(system)
+    if own is not None:
+        parts.append(describe_value({k: v for k, v in own.params.items()
+                                     if k not in ("model", "iss")}))
+    return json.dumps(parts, sort_keys=True, default=repr)
+
+
 def _check_choices(choices):
     """``{keyword: {name: value}}`` for keywords of ``closed_loop``."""
     if choices is None:
@@ -516,24 +582,6 @@ def _check_choices(choices):
                             f"{alternatives!r} instead.")
         out[keyword] = dict(alternatives)
     return out
-
-
-def _extremes(runs, names):
-    """The runs that hold each parameter's smallest and largest value (or each
-    distinct value of a non-numeric one): real runs, so no combination is
-    probed that the study would not make."""
-    picks = {}
-    for n in names:
-        having = [(i, r[n]) for i, r in enumerate(runs) if n in r]
-        if all(_is_real(v) for _, v in having):
-            picks[min(having, key=lambda p: p[1])[0]] = None
-            picks[max(having, key=lambda p: p[1])[0]] = None
-        else:
-            first = {}
-            for i, v in having:
-                first.setdefault(repr(v), i)
-            picks.update(dict.fromkeys(first.values()))
-    return [runs[i] for i in picks]
 
 
 def _jsonable(value):

@@ -14,15 +14,17 @@ from __future__ import annotations
 import os
 import threading
 import time
+from collections.abc import Callable
 from typing import Any
 
-__all__ = ["cpu_count", "alive", "watch_owner", "parallel", "start", "wait_started"]
+__all__ = ["cpu_count", "alive", "watch_owner", "parallel", "start", "wait_started",
+           "abandon_started"]
 
 #: Background calls of :func:`start` not yet waited for.
 _PENDING: list[Any] = []
 
 
-def cpu_count():
+def cpu_count() -> int:
     """The cores this process may run on."""
     try:
         return len(os.sched_getaffinity(0))
@@ -30,7 +32,7 @@ def cpu_count():
         return os.cpu_count() or 1
 
 
-def alive(pid):
+def alive(pid: int) -> bool:
     """Whether process ``pid`` runs (a zombie, killed but not yet reaped, does not)."""
     try:
         with open(f"/proc/{pid}/stat", "rb") as fh:
@@ -47,7 +49,7 @@ def alive(pid):
         return True
 
 
-def watch_owner(pid, interval=0.5):
+def watch_owner(pid: int, interval: float = 0.5) -> None:
     """In a local worker process: exit as soon as the sweep's process ``pid`` ends.
 
     The initializer of the joblib workers. A sweep killed with ``kill -9``
@@ -68,21 +70,23 @@ def watch_owner(pid, interval=0.5):
     threading.Thread(target=watch, name="hysteresis-ftc-watch-owner", daemon=True).start()
 
 
-def parallel(workers):
+def parallel(workers: int, pre_dispatch: str = "all") -> Any:
     """A ``joblib.Parallel`` on ``workers`` loky processes, results as they come.
 
     The workers end with this process, even when it is killed
-    (:func:`watch_owner`); the arguments are the same at every call, so that
-    loky reuses its workers.
+    (:func:`watch_owner`); the arguments of the pool are the same at every
+    call, so that loky reuses its workers. ``pre_dispatch`` bounds the tasks
+    sent ahead (``"4*n_jobs"``: a study's tasks are made as they are sent,
+    so that the first results come in seconds even for millions of runs).
     """
     from joblib import Parallel
 
     return Parallel(n_jobs=workers, backend="loky", return_as="generator_unordered",
-                    batch_size=1, pre_dispatch="all", initializer=watch_owner,
+                    batch_size=1, pre_dispatch=pre_dispatch, initializer=watch_owner,
                     initargs=(os.getpid(),))
 
 
-def start(workers, func, *args):
+def start(workers: int, func: Callable[..., Any], *args: Any) -> None:
     """Start ``workers`` processes now, each running ``func(*args)`` once, in the
     background; :func:`wait_started` waits for them."""
     import warnings
@@ -96,7 +100,7 @@ def start(workers, func, *args):
     _PENDING.append(parallel(workers)(delayed(func)(*args) for _ in range(workers)))
 
 
-def wait_started():
+def wait_started() -> None:
     """Wait for the calls of :func:`start` (their results are dropped; a first
     task that fails leaves the study's own tasks to report the problem)."""
     while _PENDING:
@@ -106,3 +110,24 @@ def wait_started():
         except Exception:  # noqa: BLE001 - only a head start was lost
             pass
 
+
+
+def abandon_started() -> None:
+    """Let the calls of :func:`start` not waited for (a study refused before it
+    ran) finish in the background, their results dropped.
+
+    Closing them would abort loky's pool in the middle of its start (a race in
+    its manager thread), and leaving them to the garbage collector at exit
+    makes loky's shutdown fail noisily; a daemon thread that reads them to the
+    end does neither, and ends with the process.
+    """
+    def drain(pending):
+        try:
+            for _ in pending:
+                pass
+        except Exception:  # noqa: BLE001 - only a head start is dropped
+            pass
+
+    while _PENDING:
+        threading.Thread(target=drain, args=(_PENDING.pop(),), daemon=True,
+                         name="hysteresis-ftc-head-start").start()
