@@ -32,6 +32,10 @@ SIN_3T = sp.sin(3 * sp.Symbol("t"))
 MODEL = StrictFeedbackModel(
     x=[x1, x2], phi=[[x1, 0], [0, x1 * x2]], beta=[1, 2 + sp.sin(x1)],
     b_sign=[1, -1], xi=[z1], psi=[-z1 + x1], phi_xi=[[0, x2]], name="small")
+#: The same with unknown control directions (``b_sign=None``).
+UNSIGNED = StrictFeedbackModel(
+    x=[x1, x2], phi=[[x1, 0], [0, x1 * x2]], beta=[1, 2 + sp.sin(x1)],
+    b_sign=None, xi=[z1], psi=[-z1 + x1], phi_xi=[[0, x2]], name="unsigned")
 
 
 def vec(base, n):
@@ -85,6 +89,39 @@ FACTORIES = {
         []),
     "sign_robust_controller": (
         lambda model=MODEL, **kw: blocks.sign_robust_controller(model, **kw),
+        vec("x", 2) + vec("xi", 1) + vec("a_hat", 2) + vec("k_hat", 3)
+        + vec("yr", 4) + vec("x_dot", 2) + vec("xi_dot", 1) + vec("a_hat_dot", 2)
+        + vec("k_hat_dot", 3),
+        vec("uc", 2) + vec("uc_dot", 2) + vec("z", 2) + ["alpha_rho"]
+        + vec("tau", 2) + vec("omega", 3),
+        []),
+    "dynamic_surface_controller": (
+        lambda model=MODEL, **kw: blocks.dynamic_surface_controller(model, **kw),
+        vec("x", 2) + vec("xi", 1) + vec("a_hat", 2) + vec("k_hat", 3)
+        + vec("yr", 4) + vec("x_dot", 2) + vec("xi_dot", 1) + vec("a_hat_dot", 2)
+        + vec("k_hat_dot", 3),
+        vec("uc", 2) + vec("uc_dot", 2) + vec("z", 2) + ["alpha_rho"]
+        + vec("tau", 2) + vec("omega", 3),
+        ["s[0]"]),
+    "command_filtered_controller": (
+        lambda model=MODEL, **kw: blocks.command_filtered_controller(model, **kw),
+        vec("x", 2) + vec("xi", 1) + vec("a_hat", 2) + vec("k_hat", 3)
+        + vec("yr", 4) + vec("x_dot", 2) + vec("xi_dot", 1) + vec("a_hat_dot", 2)
+        + vec("k_hat_dot", 3),
+        vec("uc", 2) + vec("uc_dot", 2) + vec("z", 2) + ["alpha_rho"]
+        + vec("tau", 2) + vec("omega", 3),
+        ["x_c[0]", "x_c_dot[0]", "xi_c[0]"]),
+    "prescribed_performance_controller": (
+        lambda model=MODEL, **kw: blocks.prescribed_performance_controller(model, **{
+            "rho0": 1.0, "rho_inf": 0.01, "l": 1.0, **kw}),
+        vec("x", 2) + vec("xi", 1) + vec("a_hat", 2) + vec("k_hat", 3)
+        + vec("yr", 4) + vec("x_dot", 2) + vec("xi_dot", 1) + vec("a_hat_dot", 2)
+        + vec("k_hat_dot", 3),
+        vec("uc", 2) + vec("uc_dot", 2) + vec("z", 2) + ["alpha_rho"]
+        + vec("tau", 2) + vec("omega", 3) + ["funnel"],
+        []),
+    "nussbaum_controller": (
+        lambda model=MODEL, **kw: blocks.nussbaum_controller(model, **kw),
         vec("x", 2) + vec("xi", 1) + vec("a_hat", 2) + vec("k_hat", 3)
         + vec("yr", 4) + vec("x_dot", 2) + vec("xi_dot", 1) + vec("a_hat_dot", 2)
         + vec("k_hat_dot", 3),
@@ -268,7 +305,44 @@ BAD = [
     ("sign_robust_controller", dict(boundary_layer=0.0), ValueError, "boundary_layer"),
     ("sign_robust_controller", dict(boundary_layer=-0.1), ValueError, "boundary_layer"),
     ("sign_robust_controller", dict(boundary_layer="0.1"), TypeError, "boundary_layer"),
-] + [(factory, dict(name=3), TypeError, "name") for factory in sorted(FACTORIES)]
+    ("dynamic_surface_controller", dict(model="paper"), TypeError, "model"),
+    ("dynamic_surface_controller", dict(c=[1.0, -1.0]), ValueError, "c"),
+    ("dynamic_surface_controller", dict(Gamma=0.0), ValueError, "Gamma"),
+    ("dynamic_surface_controller", dict(tau=0.0), ValueError, "tau"),
+    ("dynamic_surface_controller", dict(tau=-0.01), ValueError, "tau"),
+    ("dynamic_surface_controller", dict(tau=math.inf), ValueError, "tau"),
+    ("dynamic_surface_controller", dict(tau=[0.01, 0.01]), ValueError, "tau"),  # rho - 1 = 1
+    ("dynamic_surface_controller", dict(tau="0.01"), TypeError, "tau"),
+    ("dynamic_surface_controller", dict(gain="fast"), ValueError, "gain"),
+    ("dynamic_surface_controller", dict(jacobian="exact"), ValueError, "jacobian"),
+    ("command_filtered_controller", dict(model=None), TypeError, "model"),
+    ("command_filtered_controller", dict(c=[1.0]), ValueError, "c"),
+    ("command_filtered_controller", dict(omega=0.0), ValueError, "omega"),
+    ("command_filtered_controller", dict(omega=-100.0), ValueError, "omega"),
+    ("command_filtered_controller", dict(omega=math.nan), ValueError, "omega"),
+    ("command_filtered_controller", dict(omega=[100.0, 100.0]), ValueError, "omega"),
+    ("command_filtered_controller", dict(zeta=0.0), ValueError, "zeta"),
+    ("command_filtered_controller", dict(zeta=-1.0), ValueError, "zeta"),
+    ("command_filtered_controller", dict(zeta=None), TypeError, "zeta"),
+    ("prescribed_performance_controller", dict(model=1.0), TypeError, "model"),
+    ("prescribed_performance_controller", dict(rho0=0.0), ValueError, "rho0"),
+    ("prescribed_performance_controller", dict(rho0=-1.0), ValueError, "rho0"),
+    ("prescribed_performance_controller", dict(rho0=0.005), ValueError, "rho0"),  # < rho_inf
+    ("prescribed_performance_controller", dict(rho0="1"), TypeError, "rho0"),
+    ("prescribed_performance_controller", dict(rho_inf=0.0), ValueError, "rho_inf"),
+    ("prescribed_performance_controller", dict(rho_inf=math.inf), ValueError, "rho_inf"),
+    ("prescribed_performance_controller", dict(l=-1.0), ValueError, "l"),
+    ("prescribed_performance_controller", dict(l=math.nan), ValueError, "l"),
+    ("prescribed_performance_controller", dict(Gamma=-1.0), ValueError, "Gamma"),
+    ("nussbaum_controller", dict(model="paper"), TypeError, "model"),
+    ("nussbaum_controller", dict(c=[1.0, 0.0]), ValueError, "c"),
+    ("nussbaum_controller", dict(Gamma=[1.0, -1.0]), ValueError, "Gamma"),
+    ("nussbaum_controller", dict(gain=2.0), TypeError, "gain"),
+] + [(factory, dict(name=3), TypeError, "name") for factory in sorted(FACTORIES)] + [
+    # unknown control directions: every controller that multiplies by sign(b_j)
+    (factory, dict(model=UNSIGNED), ValueError, "model")
+    for factory in sorted(FACTORIES) if factory.endswith("_controller")
+    and factory != "nussbaum_controller"]
 
 
 @pytest.mark.parametrize(
@@ -277,6 +351,20 @@ BAD = [
 def test_rejects_bad_value_naming_the_parameter(factory, kw, exc, param):
     with pytest.raises(exc, match=re.escape(f"The '{param}' parameter of {factory}")):
         FACTORIES[factory][0](**kw)
+
+
+def test_the_nussbaum_controller_takes_unknown_control_directions():
+    ctrl = blocks.nussbaum_controller(UNSIGNED)
+    assert ctrl.output_labels == FACTORIES["nussbaum_controller"][2]
+
+
+def test_unknown_directions_are_refused_naming_the_controller_that_takes_them():
+    with pytest.raises(ValueError, match=re.escape(
+            "The 'model' parameter of dynamic_surface_controller must be a "
+            "StrictFeedbackModel with known control directions (b_sign): its law "
+            "multiplies by sign(b_j), and this model declares them unknown "
+            "(b_sign=None); nussbaum_controller does not need them.")):
+        blocks.dynamic_surface_controller(UNSIGNED)
 
 
 def test_message_shape():

@@ -83,8 +83,9 @@ LAW = Law(
         Param("a", "True parameter vector ``a`` (unknown to the controller).",
               kind="vector", size=lambda s: s[0].q, fill=lambda s: np.zeros(s[0].q),
               default_doc="zeros"),
-        Param("b", "True input gains ``b_j``; their signs must be ``model.b_sign``.",
-              kind="vector", size=lambda s: s[0].m,
+        Param("b", "True input gains ``b_j``, nonzero; their signs must be "
+              "``model.b_sign`` (required when the model declares unknown control "
+              "directions, ``b_sign=None``).", kind="vector", size=lambda s: s[0].m,
               fill=lambda s: np.array(s[0].b_sign, dtype=float),
               default_doc="``model.b_sign``"),
         Param("x0", "Initial chain state.", kind="vector", size=lambda s: s[0].rho,
@@ -129,8 +130,15 @@ def plant(model, *, name="plant", a=None, b=None, eta=None, d=None, x0=None, xi0
     eta_term = _time_function("eta", eta, (*model.x, *model.xi, model.t), "x, xi and t")
     d_term = _time_function("d", d, (model.t,), "t")
     structure = (model, eta_term, d_term)
+    if b is None and model.b_sign is None:
+        fail(_CALLER, "b", f"a sequence of m = {model.m} nonzero floats: the model "
+             "declares unknown control directions (b_sign=None), so the true b has no "
+             "default", b)
     values = LAW.check(dict(a=a, b=b, x0=x0, xi0=xi0), structure)
-    if np.any(np.sign(values["b"]) != np.array(model.b_sign)):
+    if model.b_sign is None:
+        if np.any(values["b"] == 0):
+            fail(_CALLER, "b", f"a sequence of m = {model.m} nonzero floats", b)
+    elif np.any(np.sign(values["b"]) != np.array(model.b_sign)):
         fail(_CALLER, "b", f"nonzero with the model's signs {list(model.b_sign)}", b)
     sys = LAW.build(name, values, structure, info=dict(model=model, eta=eta, d=d))
     block_info(sys).guards = (model.beta_guard(),)  # simulate stops as beta_j -> 0

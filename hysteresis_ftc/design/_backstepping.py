@@ -41,11 +41,13 @@ import sympy as sp
 
 from ..cache import cache_dir
 from ..declare import fail
+from ._model import require_known_signs
 
-__all__ = ["BacksteppingDesign", "Program", "design_backstepping"]
+__all__ = ["BacksteppingDesign", "Program", "design_backstepping", "cached_design",
+           "source_digest"]
 
 #: Version of the cache files' layout.
-FORMAT = 1
+FORMAT = 2
 
 
 def _source_digest():
@@ -272,7 +274,12 @@ def _inline(expr):
 
 @dataclass(frozen=True)
 class _Derivation:
-    """What :func:`_derive` produces: model-independent, picklable."""
+    """What a derivation produces: model-independent, picklable.
+
+    ``states`` are the controller's own states (the filters of the filtered
+    designs), independent variables of the program like ``x``; their names
+    in the block are ``state_labels``.
+    """
 
     yr: tuple
     a_hat: tuple
@@ -288,6 +295,8 @@ class _Derivation:
     assignments: tuple
     named: dict
     extra: tuple = ()
+    states: tuple = ()
+    state_labels: tuple = ()
 
 
 #: The variants of the last step (8): what dominates the disturbance, the
@@ -298,6 +307,216 @@ VARIANTS = ("paper", "sign", "saturation")
 def _robust_symbols():
     """``K_0``, the hysteresis bound ``H`` and the boundary layer ``epsilon``."""
     return sp.symbols("K_0 H_bound epsilon_layer", positive=True)
+
+
+@dataclass(frozen=True)
+class _Symbols:
+    """The symbols every derivation of a model uses besides the model's own."""
+
+    yr: tuple
+    a_hat: tuple
+    k_hat: tuple
+    c: tuple
+    Gamma: sp.Matrix
+    g: sp.Symbol
+    g_dot: sp.Symbol
+    x_dot: tuple
+    xi_dot: tuple
+    a_hat_dot: tuple
+    k_hat_dot: tuple
+
+
+def _symbols(model, own=()):
+    """The design's symbols for ``model``; ``own`` are a design's further ones
+    (filter constants, filter states, funnel parameters).
+
+    Raises
+    ------
+    ValueError
+        When a symbol of the model clashes with one of the design's, or
+        starts with ``_`` (the names of the program's quantities).
+    """
+    rho, q, mm, nz = model.rho, model.q, model.m, model.nz
+    S = _Symbols(
+        yr=sp.symbols(f"y_r0:{rho + 2}"), a_hat=sp.symbols(f"a_hat1:{q + 1}"),
+        k_hat=sp.symbols(f"k_hat1:{mm + 2}"), c=sp.symbols(f"c1:{rho + 1}", positive=True),
+        Gamma=sp.Matrix(q, q, lambda i, j: sp.Symbol(f"Gamma_{i + 1}{j + 1}")),
+        g=sp.Symbol("g"), g_dot=sp.Symbol("g_dot"), x_dot=sp.symbols(f"x_dot1:{rho + 1}"),
+        xi_dot=tuple(sp.symbols(f"xi_dot1:{nz + 1}")) if nz else (),
+        a_hat_dot=sp.symbols(f"a_hat_dot1:{q + 1}"),
+        k_hat_dot=sp.symbols(f"k_hat_dot1:{mm + 2}"))
+    names = {s.name for s in (*S.yr, *S.a_hat, *S.k_hat, *S.c, *S.Gamma, S.g, S.g_dot,
+                              *S.x_dot, *S.xi_dot, *S.a_hat_dot, *S.k_hat_dot,
+                              *_robust_symbols(), *own)}
+    clash = sorted(s.name for s in (*model.x, *model.xi, model.t)
+                   if s.name in names or s.name.startswith("_"))
+    if clash:
+        raise ValueError(
+            f"The symbols of model {model.name!r} must differ from the design's "
+            f"own ({', '.join(sorted(names)[:6])}, ...) and not start with '_', "
+            f"which names its intermediate quantities. Got {clash} instead.")
+    return S
+
+
+def _program(model, S, states=()):
+    """An empty :class:`Program` of the design, and its named regressors.
+
+    Returns ``(P, phi, beta)``: ``phi[i][j]`` is entry ``j`` of ``phi_(i+1)``.
+    """
+    P = Program([*model.x, *model.xi, model.t, *S.yr, *S.a_hat, *S.k_hat, S.g, *S.x_dot,
+                 *S.xi_dot, *S.a_hat_dot, *S.k_hat_dot, *states])
+    phi = [[P.let(model.phi[i, j], f"phi{i + 1}_{j + 1}") for j in range(model.q)]
+           for i in range(model.rho)]
+    beta = [P.let(b, f"beta{j + 1}") for j, b in enumerate(model.beta)]
+    return P, phi, beta
+
+
+def _dot(u, v):
+    return sum((ui * vi for ui, vi in zip(u, v)), sp.Integer(0))
+
+
+def _gamma_times(P, S, v):
+    """``Gamma v``, each entry named."""
+    q = len(v)
+    return [P.let(sum((S.Gamma[r, s] * v[s] for s in range(q)), sp.Integer(0)))
+            for r in range(q)]
+
+
+def _last_step(P, model, S, alpha, beta, z_rho, variant="paper", reference=0):
+    """The last stabilising function (8) from its step's terms ``alpha``.
+
+    Adds ``-phi_0``, ``reference`` (the paper's ``y_r^(rho)``; the filtered
+    designs have none) and the term against the disturbance, the modelling
+    error and the hysteresis: ``-g (1 + delta^2 + sum_j beta_j^2) z_rho`` for
+    the paper's variant, ``-K sign(z_rho)`` (or ``-K sat(z_rho / epsilon)``)
+    with ``K = K_0 + delta + H sum_j |beta_j|`` for the robust ones.
+    """
+    K0, H, eps = _robust_symbols()
+    delta = P.let(model.delta, "delta")
+    if variant == "paper":
+        beta_sq = P.let(sum((b**2 for b in beta), sp.Integer(0)), "beta_sq")
+        robust = S.g * (1 + delta**2 + beta_sq) * z_rho
+    else:
+        bound = P.let(K0 + delta + H * sum((sp.Abs(b, evaluate=False) for b in beta),
+                                           sp.Integer(0)), "K_robust")
+        switch = (sp.sign(z_rho) if variant == "sign" else
+                  sp.Piecewise((z_rho / eps, sp.Abs(z_rho) <= eps), (sp.sign(z_rho), True)))
+        robust = bound * P.let(switch, "switch")
+    return alpha - P.let(model.phi0, "phi0") + reference - robust
+
+
+def _extra_of(variant):
+    """The robust variants' parameters, after ``c`` and ``Gamma``."""
+    K0, H, eps = _robust_symbols()
+    return {"paper": (), "sign": (K0, H), "saturation": (K0, H, eps)}[variant]
+
+
+@dataclass(frozen=True)
+class _FirstStep:
+    """The first step of a tuning-function design, when it is not (5)-(6)'s.
+
+    ``z1`` is the first error coordinate, ``w1`` its regressor (the
+    coefficient of ``a`` in ``z1'``, over the coefficient of ``x_2``),
+    ``alpha1`` the first stabilising function and ``coupling`` the
+    coefficient of ``z_1 z_2`` in ``V_1'``, which step 2 cancels with
+    ``-coupling z_1``; ``depends_on_t`` says that ``alpha_1`` depends on
+    the time itself, whose partial derivative the later steps then add.
+    """
+
+    z1: sp.Expr
+    w1: tuple
+    alpha1: sp.Expr
+    coupling: sp.Expr
+    depends_on_t: bool = False
+
+
+def _tuning_steps(P, model, S, phi, beta, *, variant="paper", mode="reverse", first=None):
+    """Steps 1 .. rho of the tuning-function design, (5)-(9), in ``P``.
+
+    ``first`` replaces step 1 (the prescribed-performance design's
+    transformed error). Returns ``(z, alpha, w, tau, d_a)``: the error
+    coordinates, the stabilising functions (``alpha[-1]`` is (8)), the
+    regressors ``omega_i``, the tuning functions ``tau_i`` and the partial
+    derivatives of ``alpha_1 .. alpha_(rho-1)`` with respect to ``a_hat``.
+    """
+    rho, q = model.rho, model.q
+    x, t, yr, a_hat = model.x, model.t, S.yr, S.a_hat
+    timed = first is not None and first.depends_on_t
+    z, alpha, w, tau, d_a = [], [], [], [], []
+    for i in range(rho):  # step i + 1 of the design
+        if i == 0:
+            if first is None:
+                z_i, w_i = P.let(x[0] - yr[0], "z1"), phi[0]
+                alpha_i = -S.c[0] * z_i - _dot(w_i, a_hat)
+            else:
+                z_i, w_i, alpha_i = first.z1, list(first.w1), first.alpha1
+            tau_i = [P.let(w_i[j] * z_i, f"tau1_{j + 1}") for j in range(q)]
+        else:
+            prev = alpha[i - 1]
+            wrt = [*x[:i], *yr[:i], *a_hat] + ([t] if timed else [])
+            names = ([f"dalpha{i}_dx{k + 1}" for k in range(i)]
+                     + [f"dalpha{i}_dyr{k}" for k in range(i)]
+                     + [f"dalpha{i}_da{j + 1}" for j in range(q)]
+                     + ([f"dalpha{i}_dt"] if timed else []))
+            if mode == "reverse":
+                grad = P.gradient(prev, wrt, names)
+            else:
+                grad = [P.jvp([prev], {s: 1}, [n])[0] for s, n in zip(wrt, names)]
+            dx, dyr, da = grad[:i], grad[i:2 * i], grad[2 * i:2 * i + q]
+            d_a.append(da)
+            z_i = P.let(x[i] - yr[i] - prev, f"z{i + 1}")
+            w_i = [P.let(phi[i][j] - _dot(dx, [phi[k][j] for k in range(i)]),
+                         f"omega{i + 1}_{j + 1}") for j in range(q)]
+            tau_i = [P.let(tau[i - 1][j] + w_i[j] * z_i, f"tau{i + 1}_{j + 1}")
+                     for j in range(q)]
+            gw = _gamma_times(P, S, w_i)
+            coupling = first.coupling if (first is not None and i == 1) else 1
+            alpha_i = (-coupling * z[i - 1] - S.c[i] * z_i - _dot(w_i, a_hat)
+                       + _dot(dx, x[1:i + 1]) + _dot(dyr, yr[1:i + 1])
+                       + _dot(da, _gamma_times(P, S, tau_i))
+                       + sum((z[k] * _dot(d_a[k - 1], gw) for k in range(1, i)),
+                             sp.Integer(0))
+                       + (grad[-1] if timed else 0))
+        if i == rho - 1:
+            alpha_i = _last_step(P, model, S, alpha_i, beta, z_i, variant, yr[rho])
+        z.append(z_i)
+        w.append(w_i)
+        tau.append(tau_i)
+        alpha.append(P.let(alpha_i, f"alpha{i + 1}"))
+    return z, alpha, w, tau, d_a
+
+
+def _signed_command(P, model, S, alpha_rho, beta):
+    """(10)-(11): ``omega = [alpha_rho, beta_1 .. beta_m]`` and
+    ``uc_j = sign(b_j) / beta_j k_hat^T omega``."""
+    omega = [alpha_rho, *beta]
+    k_omega = P.let(_dot(S.k_hat, omega), "k_omega")
+    uc = [P.let(model.b_sign[j] * k_omega / beta[j], f"uc{j + 1}") for j in range(model.m)]
+    return omega, uc
+
+
+def _command_rate(P, model, S, uc, state_rates=None):
+    """The exact ``uc'`` along the loop (Theory, item 5): one forward sweep.
+
+    ``state_rates`` maps the controller's own states to their derivatives.
+    """
+    seeds = dict(zip(model.x, S.x_dot))
+    seeds.update(zip(model.xi, S.xi_dot))
+    seeds.update(zip(S.a_hat, S.a_hat_dot))
+    seeds.update(zip(S.k_hat, S.k_hat_dot))
+    seeds.update({S.yr[k]: S.yr[k + 1] for k in range(model.rho + 1)})
+    seeds.update({S.g: S.g_dot, model.t: sp.Integer(1)})
+    seeds.update(state_rates or {})
+    return P.jvp(uc, seeds, [f"uc_dot{j + 1}" for j in range(model.m)])
+
+
+def _derivation(S, P, named, extra=(), states=(), state_labels=()):
+    """The :class:`_Derivation` of a finished program."""
+    return _Derivation(yr=S.yr, a_hat=S.a_hat, k_hat=S.k_hat, c=S.c, Gamma=tuple(S.Gamma),
+                       g=S.g, g_dot=S.g_dot, x_dot=S.x_dot, xi_dot=S.xi_dot,
+                       a_hat_dot=S.a_hat_dot, k_hat_dot=S.k_hat_dot,
+                       assignments=tuple(P.assignments), named=named, extra=tuple(extra),
+                       states=tuple(states), state_labels=tuple(state_labels))
 
 
 def _derive(model, mode="reverse", variant="paper"):
@@ -319,114 +538,22 @@ def _derive(model, mode="reverse", variant="paper"):
     """
     if variant not in VARIANTS:
         fail("design_backstepping", "variant", f"one of {list(VARIANTS)}", variant)
-    rho, q, mm, nz = model.rho, model.q, model.m, model.nz
-    x, xi, t = model.x, model.xi, model.t
-    yr = sp.symbols(f"y_r0:{rho + 2}")
-    a_hat = sp.symbols(f"a_hat1:{q + 1}")
-    k_hat = sp.symbols(f"k_hat1:{mm + 2}")
-    c = sp.symbols(f"c1:{rho + 1}", positive=True)
-    Gamma = sp.Matrix(q, q, lambda i, j: sp.Symbol(f"Gamma_{i + 1}{j + 1}"))
-    g, g_dot = sp.symbols("g g_dot")
-    x_dot = sp.symbols(f"x_dot1:{rho + 1}")
-    xi_dot = tuple(sp.symbols(f"xi_dot1:{nz + 1}")) if nz else ()
-    a_hat_dot = sp.symbols(f"a_hat_dot1:{q + 1}")
-    k_hat_dot = sp.symbols(f"k_hat_dot1:{mm + 2}")
-    K0, H, eps = _robust_symbols()
-    own = {s.name for s in (*yr, *a_hat, *k_hat, *c, *Gamma, g, g_dot, *x_dot, *xi_dot,
-                            *a_hat_dot, *k_hat_dot, K0, H, eps)}
-    clash = sorted(s.name for s in (*x, *xi, t)
-                   if s.name in own or s.name.startswith("_"))
-    if clash:
-        raise ValueError(
-            f"The symbols of model {model.name!r} must differ from the design's "
-            f"own ({', '.join(sorted(own)[:6])}, ...) and not start with '_', "
-            f"which names its intermediate quantities. Got {clash} instead.")
-
-    P = Program([*x, *xi, t, *yr, *a_hat, *k_hat, g, *x_dot, *xi_dot, *a_hat_dot,
-                 *k_hat_dot])
-    phi = [[P.let(model.phi[i, j], f"phi{i + 1}_{j + 1}") for j in range(q)]
-           for i in range(rho)]
-    beta = [P.let(b, f"beta{j + 1}") for j, b in enumerate(model.beta)]
-
-    def gamma_times(v):
-        return [P.let(sum((Gamma[r, s] * v[s] for s in range(q)), sp.Integer(0)))
-                for r in range(q)]
-
-    def dot(u, v):
-        return sum((ui * vi for ui, vi in zip(u, v)), sp.Integer(0))
-
-    z, alpha, w, tau, d_a = [], [], [], [], []
-    for i in range(rho):  # step i + 1 of the design
-        if i == 0:
-            z_i = P.let(x[0] - yr[0], "z1")
-            w_i = phi[0]
-            tau_i = [P.let(w_i[j] * z_i, f"tau1_{j + 1}") for j in range(q)]
-            alpha_i = -c[0] * z_i - dot(w_i, a_hat)
-        else:
-            prev = alpha[i - 1]
-            wrt = [*x[:i], *yr[:i], *a_hat]
-            names = ([f"dalpha{i}_dx{k + 1}" for k in range(i)]
-                     + [f"dalpha{i}_dyr{k}" for k in range(i)]
-                     + [f"dalpha{i}_da{j + 1}" for j in range(q)])
-            if mode == "reverse":
-                grad = P.gradient(prev, wrt, names)
-            else:
-                grad = [P.jvp([prev], {s: 1}, [n])[0] for s, n in zip(wrt, names)]
-            dx, dyr, da = grad[:i], grad[i:2 * i], grad[2 * i:]
-            d_a.append(da)
-            z_i = P.let(x[i] - yr[i] - prev, f"z{i + 1}")
-            w_i = [P.let(phi[i][j] - dot(dx, [phi[k][j] for k in range(i)]),
-                         f"omega{i + 1}_{j + 1}") for j in range(q)]
-            tau_i = [P.let(tau[i - 1][j] + w_i[j] * z_i, f"tau{i + 1}_{j + 1}")
-                     for j in range(q)]
-            gw = gamma_times(w_i)
-            alpha_i = (-z[i - 1] - c[i] * z_i - dot(w_i, a_hat)
-                       + dot(dx, x[1:i + 1]) + dot(dyr, yr[1:i + 1])
-                       + dot(da, gamma_times(tau_i))
-                       + sum((z[k] * dot(d_a[k - 1], gw) for k in range(1, i)),
-                             sp.Integer(0)))
-        if i == rho - 1:
-            delta = P.let(model.delta, "delta")
-            if variant == "paper":
-                beta_sq = P.let(sum((b**2 for b in beta), sp.Integer(0)), "beta_sq")
-                robust = g * (1 + delta**2 + beta_sq) * z_i
-            else:
-                bound = P.let(K0 + delta + H * sum((sp.Abs(b, evaluate=False) for b in beta),
-                                                   sp.Integer(0)), "K_robust")
-                switch = (sp.sign(z_i) if variant == "sign" else
-                          sp.Piecewise((z_i / eps, sp.Abs(z_i) <= eps),
-                                       (sp.sign(z_i), True)))
-                robust = bound * P.let(switch, "switch")
-            alpha_i = alpha_i - P.let(model.phi0, "phi0") + yr[rho] - robust
-        z.append(z_i)
-        w.append(w_i)
-        tau.append(tau_i)
-        alpha.append(P.let(alpha_i, f"alpha{i + 1}"))
-
-    omega = [alpha[-1], *beta]
-    k_omega = P.let(dot(k_hat, omega), "k_omega")
-    uc = [P.let(model.b_sign[j] * k_omega / beta[j], f"uc{j + 1}") for j in range(mm)]
-    seeds = {s: r for s, r in zip(x, x_dot)}
-    seeds.update(zip(xi, xi_dot))
-    seeds.update(zip(a_hat, a_hat_dot))
-    seeds.update(zip(k_hat, k_hat_dot))
-    seeds.update({yr[k]: yr[k + 1] for k in range(rho + 1)})
-    seeds.update({g: g_dot, t: sp.Integer(1)})
-    uc_dot = P.jvp(uc, seeds, [f"uc_dot{j + 1}" for j in range(mm)])
+    S = _symbols(model)
+    P, phi, beta = _program(model, S)
+    z, alpha, w, tau, d_a = _tuning_steps(P, model, S, phi, beta, variant=variant,
+                                          mode=mode)
+    omega, uc = _signed_command(P, model, S, alpha[-1], beta)
+    uc_dot = _command_rate(P, model, S, uc)
     named = dict(z=z, alpha=alpha, w=w, tau=tau, omega=omega, uc=uc, uc_dot=uc_dot,
                  dalpha_da=d_a)
-    extra = {"paper": (), "sign": (K0, H), "saturation": (K0, H, eps)}[variant]
-    return _Derivation(yr=yr, a_hat=a_hat, k_hat=k_hat, c=c, Gamma=tuple(Gamma),
-                       g=g, g_dot=g_dot, x_dot=x_dot, xi_dot=xi_dot,
-                       a_hat_dot=a_hat_dot, k_hat_dot=k_hat_dot,
-                       assignments=tuple(P.assignments), named=named, extra=extra)
+    return _derivation(S, P, named, _extra_of(variant))
 
 
 def _restore(model, derivation):
     """The :class:`Program` of a (loaded) derivation of ``model``."""
     d = derivation
     P = Program([*model.x, *model.xi, model.t, *d.yr, *d.a_hat, *d.k_hat, d.g, *d.x_dot,
-                 *d.xi_dot, *d.a_hat_dot, *d.k_hat_dot])
+                 *d.xi_dot, *d.a_hat_dot, *d.k_hat_dot, *d.states])
     for s, e in d.assignments:
         P._pos[s] = len(P.assignments)
         P.assignments.append((s, e))
@@ -442,13 +569,20 @@ def _restore(model, derivation):
 
 @dataclass(frozen=True, eq=False)
 class BacksteppingDesign:
-    """Result of the design for one :class:`StrictFeedbackModel`.
+    """Result of a design for one :class:`StrictFeedbackModel`.
 
     The design is a straight-line :attr:`program`; the attributes ``z``,
     ``alpha``, ``w``, ``tau``, ``omega``, ``uc`` and ``uc_dot`` give its
     quantities as expression trees, expanded on first access (their size
-    grows steeply with ``rho``: use them to read the design at low ``rho``,
-    and :attr:`named` with :attr:`program` otherwise).
+    grows steeply with ``rho`` for the tuning-function designs: use them
+    to read the design at low ``rho``, and :attr:`named` with
+    :attr:`program` otherwise). The paper's design
+    (:func:`design_backstepping`) and the designs of the field beside it
+    (:func:`~hysteresis_ftc.design.design_dynamic_surface`,
+    :func:`~hysteresis_ftc.design.design_command_filtered`,
+    :func:`~hysteresis_ftc.design.design_prescribed_performance`,
+    :func:`~hysteresis_ftc.design.design_nussbaum`) are all of this class;
+    the filtered ones have states of their own (:attr:`states`).
 
     Attributes
     ----------
@@ -474,17 +608,31 @@ class BacksteppingDesign:
         ``"alpha"``, ``"omega"`` (10), ``"uc"``, ``"uc_dot"`` (lists),
         ``"w"``, ``"tau"`` (lists of q-lists: ``omega_i``, ``tau_i``),
         ``"dalpha_da"`` (the partials of ``alpha_1 .. alpha_(rho-1)`` with
-        respect to ``a_hat``).
+        respect to ``a_hat``), and for a design with states ``"state_dot"``
+        (their derivatives) and ``"start"`` (the initial value of each state,
+        in terms of the inputs and the states before it).
     key : str
         :meth:`StrictFeedbackModel.structure_key` of the model (with the
-        variant, when it is not the paper's).
+        variant, when it is not the paper's, and the family, when the
+        design is not the paper's).
     origin : {"derived", "disk"}
         Whether this process derived the program or loaded it from disk.
     variant : str
         The last step's term (see :data:`VARIANTS`).
     extra : tuple of sympy.Symbol
-        The robust variants' parameters (``K_0``, ``H``, ``epsilon``), after
-        ``c`` and ``Gamma`` in :attr:`controller_args`.
+        Parameters beyond ``c`` and ``Gamma``: the robust variants' ``K_0``,
+        ``H``, ``epsilon``, a filtered design's filter constants, the
+        prescribed performance's funnel; after ``c`` and ``Gamma`` in
+        :attr:`controller_args`.
+    family : str
+        ``"backstepping"`` (the paper's tuning functions), or the design's
+        family: ``"dynamic_surface"``, ``"command_filtered"``,
+        ``"prescribed_performance"``, ``"nussbaum"``.
+    states : tuple of sympy.Symbol
+        The controller's own states (filters), first in
+        :attr:`controller_args`; empty for a static controller.
+    state_labels : tuple of str
+        Their signal names in the controller block.
     """
 
     model: object
@@ -505,6 +653,9 @@ class BacksteppingDesign:
     origin: str = "derived"
     variant: str = "paper"
     extra: tuple = ()
+    family: str = "backstepping"
+    states: tuple = ()
+    state_labels: tuple = ()
 
     def _tree(self, exprs):
         return self.program.expand(exprs)
@@ -548,18 +699,26 @@ class BacksteppingDesign:
     def controller_args(self):
         """Flat argument list of the compiled functions.
 
-        :attr:`input_symbols` (in the controller block's input order), then
-        ``t, g, g_dot``, then ``c``, ``Gamma`` (row-major) and :attr:`extra`.
+        :attr:`states`, :attr:`input_symbols` (in the controller block's
+        input order), then ``t, g, g_dot``, then ``c``, ``Gamma``
+        (row-major) and :attr:`extra`.
         """
-        return (self.input_symbols + [self.model.t, self.g, self.g_dot]
+        return (list(self.states) + self.input_symbols + [self.model.t, self.g, self.g_dot]
                 + list(self.c) + list(self.Gamma) + list(self.extra))
 
     @functools.cached_property
     def output_names(self):
-        """``uc, uc_dot, z, alpha_rho, tau_rho, omega`` in terms of the program."""
+        """``uc, uc_dot, z, alpha_rho, tau_rho, omega`` in terms of the program,
+        then the design's own outputs (``named["outputs"]``, the funnel of the
+        prescribed-performance design), which must not depend on the rates."""
         n = self.named
         return [*n["uc"], *n["uc_dot"], *n["z"], n["alpha"][-1], *n["tau"][-1],
-                *n["omega"]]
+                *n["omega"], *n.get("outputs", {}).values()]
+
+    @functools.cached_property
+    def state_rate_names(self):
+        """The derivatives of :attr:`states`, in terms of the program."""
+        return list(self.named.get("state_dot", ()))
 
     @functools.cached_property
     def controller_outputs(self):
@@ -594,6 +753,37 @@ class BacksteppingDesign:
         return self._function(self.named["uc_dot"])
 
     @functools.cached_property
+    def update_function(self):
+        """Python function of :attr:`controller_args` returning the states' rates
+        (``None`` without states)."""
+        return self._function(self.state_rate_names) if self.states else None
+
+    @functools.cached_property
+    def start_functions(self):
+        """One Python function of :attr:`controller_args` per state: its initial
+        value, from the inputs and the states before it (see :meth:`initial_states`)."""
+        return [self._function([e]) for e in self.named.get("start", ())]
+
+    def initial_states(self, args):
+        """The states' initial values at the point ``args`` of :attr:`controller_args`.
+
+        The entries of ``args`` for the states are ignored: each state is set
+        in turn from its ``"start"`` expression, which reads only the states
+        before it (a filter starts at the virtual control it filters).
+
+        Returns
+        -------
+        list of float
+        """
+        args = list(args)
+        out = []
+        for k, fn in enumerate(self.start_functions):
+            value = float(fn(*args)[0])
+            args[k] = value
+            out.append(value)
+        return out
+
+    @functools.cached_property
     def vectorized_functions(self):
         """numpy variants of (:attr:`command_function`, :attr:`rate_function`)."""
         return (self._function(self.command_names, True),
@@ -609,15 +799,17 @@ class BacksteppingDesign:
 
     @functools.cached_property
     def jacobian_names(self):
-        """The Jacobian of :attr:`output_names` w.r.t. :attr:`input_symbols`.
+        """The Jacobian of the outputs and state rates w.r.t. the states and inputs.
 
-        Row-major ``(n_outputs, n_inputs)``, in terms of the program: one
-        reverse sweep per output (there are fewer outputs than inputs),
-        appended to :attr:`program`.
+        Rows: :attr:`output_names`, then :attr:`state_rate_names`; columns:
+        :attr:`states`, then :attr:`input_symbols`. Row-major, in terms of
+        the program: one reverse sweep per row (there are fewer rows than
+        columns), appended to :attr:`program`.
         """
+        wrt = list(self.states) + self.input_symbols
         with _LOCK:  # the program is shared by the designs of one structure
-            rows = [self.program.gradient(o, self.input_symbols)
-                    for o in self.output_names]
+            rows = [self.program.gradient(o, wrt)
+                    for o in self.output_names + self.state_rate_names]
         return [e for row in rows for e in row]
 
     @functools.cached_property
@@ -642,8 +834,9 @@ def _disk_path(key):
     return design_dir() / f"{key}.pickle"
 
 
-def _load(key, text):
-    """The derivation stored under ``key``, if it was made from ``text``."""
+def _load(key, text, code=None):
+    """The derivation stored under ``key``, if it was made from ``text`` by ``code``."""
+    code = _SOURCE if code is None else code
     try:
         path = _disk_path(key)
         with open(path, "rb") as fh:
@@ -651,22 +844,23 @@ def _load(key, text):
     except Exception:  # absent, unreadable, truncated, or from another version
         return None
     if (not isinstance(stored, dict) or stored.get("format") != FORMAT
-            or stored.get("code") != _SOURCE or stored.get("sympy") != sp.__version__
+            or stored.get("code") != code or stored.get("sympy") != sp.__version__
             or stored.get("model") != text
             or not isinstance(stored.get("derivation"), _Derivation)):
         return None
     return stored["derivation"]
 
 
-def _store(key, text, derivation):
+def _store(key, text, derivation, code=None):
     """Write the derivation atomically; a failure to write is not an error."""
+    code = _SOURCE if code is None else code
     tmp = None
     try:
         path = _disk_path(key)
         path.parent.mkdir(parents=True, exist_ok=True)
         tmp = path.with_name(f"{path.name}.{os.getpid()}.tmp")
         with open(tmp, "wb") as fh:
-            pickle.dump({"format": FORMAT, "code": _SOURCE, "sympy": sp.__version__,
+            pickle.dump({"format": FORMAT, "code": code, "sympy": sp.__version__,
                          "model": text, "derivation": derivation}, fh,
                         protocol=pickle.HIGHEST_PROTOCOL)
         os.replace(tmp, path)
@@ -676,12 +870,84 @@ def _store(key, text, derivation):
                 tmp.unlink()
 
 
+def source_digest(path):
+    """A digest of the source file ``path`` and of this module's: a cached
+    design of a family defined in another module is only loaded by the code
+    that derived it."""
+    try:
+        with open(path, "rb") as fh:
+            own = hashlib.sha256(fh.read()).hexdigest()[:16]
+    except OSError:
+        own = "unknown"
+    return f"{_SOURCE}-{own}"
+
+
+def cached_design(model, *, family, derive, cache=True, variant="paper", code=None):
+    """The design of ``model`` by ``derive(model)``, derived once per structure.
+
+    The cache of :func:`design_backstepping`, for any family of designs:
+    kept for the life of the process and on disk (``designs/`` under
+    :func:`hysteresis_ftc.cache.cache_dir`), named by the model's
+    :meth:`~StrictFeedbackModel.structure_key`, the variant and the family.
+
+    Parameters
+    ----------
+    model : StrictFeedbackModel
+    family : str
+        The design's family (``"backstepping"`` for the paper's).
+    derive : callable
+        ``derive(model) -> _Derivation``.
+    cache : bool, default=True
+        Read and write the disk cache.
+    variant : str, default="paper"
+    code : str, optional
+        The digest of the code that derives (:func:`source_digest`); a
+        stored design made by other code is derived again.
+
+    Returns
+    -------
+    BacksteppingDesign
+    """
+    text = model.structure_text()
+    key = (model.structure_key() + ("" if variant == "paper" else f"-{variant}")
+           + ("" if family == "backstepping" else f"-{family}"))
+    with _LOCK:
+        entry = _BY_KEY.get(key)
+        if entry is None or entry["text"] != text:
+            derivation = _load(key, text, code) if cache else None
+            origin = "disk" if derivation is not None else "derived"
+            if derivation is None:
+                derivation = derive(model)
+            entry = _BY_KEY[key] = dict(
+                text=text, derivation=derivation, stored=origin == "disk",
+                program=_restore(model, derivation), origin=origin,
+                designs=collections.OrderedDict())
+        if cache and not entry["stored"]:
+            _store(key, text, entry["derivation"], code)
+            entry["stored"] = True
+        designs, d = entry["designs"], entry["derivation"]
+        design = designs.get(id(model))
+        if design is None or design.model is not model:
+            while len(designs) >= 16:
+                designs.popitem(last=False)
+            design = designs[id(model)] = BacksteppingDesign(
+                model=model, yr=d.yr, a_hat=d.a_hat, k_hat=d.k_hat, c=d.c,
+                Gamma=sp.Matrix(model.q, model.q, list(d.Gamma)), g=d.g,
+                g_dot=d.g_dot, x_dot=d.x_dot, xi_dot=d.xi_dot, a_hat_dot=d.a_hat_dot,
+                k_hat_dot=d.k_hat_dot, program=entry["program"], named=d.named,
+                key=key, origin=entry["origin"], variant=variant, extra=d.extra,
+                family=family, states=d.states, state_labels=d.state_labels)
+    return design
+
+
 def design_backstepping(model, *, cache=True, variant="paper"):
     """Derive the tuning-function design (5)-(13) for ``model``.
 
     Parameters
     ----------
     model : StrictFeedbackModel
+        A model with known control directions (``b_sign``; a model declared
+        with ``b_sign=None`` is refused, see :func:`design_nussbaum`).
     variant : {"paper", "sign", "saturation"}, default="paper"
         The last step's term against the disturbance, the modelling error
         and the hysteresis: the paper's three high-gain terms (8), or the
@@ -701,31 +967,7 @@ def design_backstepping(model, *, cache=True, variant="paper"):
     """
     if variant not in VARIANTS:
         fail("design_backstepping", "variant", f"one of {list(VARIANTS)}", variant)
-    text = model.structure_text()
-    key = model.structure_key() + ("" if variant == "paper" else f"-{variant}")
-    with _LOCK:
-        entry = _BY_KEY.get(key)
-        if entry is None or entry["text"] != text:
-            derivation = _load(key, text) if cache else None
-            origin = "disk" if derivation is not None else "derived"
-            if derivation is None:
-                derivation = _derive(model, variant=variant)
-            entry = _BY_KEY[key] = dict(
-                text=text, derivation=derivation, stored=origin == "disk",
-                program=_restore(model, derivation), origin=origin,
-                designs=collections.OrderedDict())
-        if cache and not entry["stored"]:
-            _store(key, text, entry["derivation"])
-            entry["stored"] = True
-        designs, d = entry["designs"], entry["derivation"]
-        design = designs.get(id(model))
-        if design is None or design.model is not model:
-            while len(designs) >= 16:
-                designs.popitem(last=False)
-            design = designs[id(model)] = BacksteppingDesign(
-                model=model, yr=d.yr, a_hat=d.a_hat, k_hat=d.k_hat, c=d.c,
-                Gamma=sp.Matrix(model.q, model.q, list(d.Gamma)), g=d.g,
-                g_dot=d.g_dot, x_dot=d.x_dot, xi_dot=d.xi_dot, a_hat_dot=d.a_hat_dot,
-                k_hat_dot=d.k_hat_dot, program=entry["program"], named=d.named,
-                key=key, origin=entry["origin"], variant=variant, extra=d.extra)
-    return design
+    require_known_signs("design_backstepping", model)
+    return cached_design(model, family="backstepping",
+                         derive=lambda md: _derive(md, variant=variant), cache=cache,
+                         variant=variant)

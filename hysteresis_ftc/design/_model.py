@@ -12,7 +12,7 @@ import sympy as sp
 
 from ..declare import check_expr, fail
 
-__all__ = ["StrictFeedbackModel", "BETA_FLOOR"]
+__all__ = ["StrictFeedbackModel", "BETA_FLOOR", "require_known_signs"]
 
 _CALLER = "StrictFeedbackModel"
 
@@ -173,8 +173,12 @@ class StrictFeedbackModel:
         ``|beta_j(x)|`` falls below :data:`BETA_FLOOR` (``1e-6``) or changes
         sign between two solver steps (:meth:`beta_guard`, which the plant
         block records).
-    b_sign : sequence of m values in {-1, +1}
-        The known signs of the unknown ``b_j``.
+    b_sign : sequence of m values in {-1, +1}, or None
+        The known signs of the unknown ``b_j`` (the plant class (1) assumes them).
+        ``None`` declares the control directions unknown: the controllers
+        that divide by a known sign refuse such a model, and
+        :func:`~hysteresis_ftc.blocks.nussbaum_controller`, whose Nussbaum
+        gain finds the direction, takes it.
     phi0 : expression of ``x`` and ``xi``, default=0
         The known drift ``phi_0`` of the last equation.
     delta : expression of ``x`` and ``t``, >= 0, default=0
@@ -255,14 +259,15 @@ class StrictFeedbackModel:
                     f"SimulationError when |beta[{j}]| falls below BETA_FLOOR = "
                     f"{BETA_FLOOR:g} or changes sign.", UserWarning, stacklevel=2)
 
-        if isinstance(b_sign, (str, bytes)) or not isinstance(b_sign, (list, tuple)):
-            fail(_CALLER, "b_sign", f"a sequence of {self.m} values in {{-1, +1}}",
-                 b_sign, TypeError)
-        if len(b_sign) != self.m or any(
-                isinstance(s, bool) or s not in (-1, 1) for s in b_sign):
-            fail(_CALLER, "b_sign", f"a sequence of {self.m} values in {{-1, +1}}",
-                 b_sign)
-        self.b_sign = tuple(int(s) for s in b_sign)
+        signs = (f"a sequence of {self.m} values in {{-1, +1}}, or None (unknown "
+                 "control directions)")
+        if b_sign is not None and (isinstance(b_sign, (str, bytes))
+                                   or not isinstance(b_sign, (list, tuple))):
+            fail(_CALLER, "b_sign", signs, b_sign, TypeError)
+        if b_sign is not None and (len(b_sign) != self.m or any(
+                isinstance(s, bool) or s not in (-1, 1) for s in b_sign)):
+            fail(_CALLER, "b_sign", signs, b_sign)
+        self.b_sign = None if b_sign is None else tuple(int(s) for s in b_sign)
 
         self.phi0 = _expr("phi0", phi0)
         _check_depends("phi0", self.phi0, self.x + self.xi, "x and xi")
@@ -291,6 +296,11 @@ class StrictFeedbackModel:
                 _check_depends(f"phi_xi[{i}]", self.phi_xi[i, j],
                                self.x + self.xi, "x and xi")
         self.a_symbols = tuple(sp.symbols(f"a1:{self.q + 1}"))
+
+    @property
+    def known_signs(self):
+        """Whether the signs of ``b_j`` are declared (``b_sign`` is not ``None``)."""
+        return self.b_sign is not None
 
     @property
     def nz(self):
@@ -369,7 +379,8 @@ class StrictFeedbackModel:
         return {"name": self.name, "x": [text(s) for s in self.x],
                 "xi": [text(s) for s in self.xi], "t": text(self.t),
                 "phi": text(self.phi), "beta": [text(b) for b in self.beta],
-                "b_sign": list(self.b_sign), "phi0": text(self.phi0),
+                "b_sign": None if self.b_sign is None else list(self.b_sign),
+                "phi0": text(self.phi0),
                 "delta": text(self.delta), "psi": text(self.psi),
                 "phi_xi": text(self.phi_xi)}
 
@@ -403,3 +414,44 @@ class StrictFeedbackModel:
     def __repr__(self):
         return (f"StrictFeedbackModel(name={self.name!r}, rho={self.rho}, "
                 f"q={self.q}, m={self.m}, nz={self.nz})")
+
+
+def require_known_signs(caller: str, model: StrictFeedbackModel) -> StrictFeedbackModel:
+    """``model``, if it declares the signs of ``b_j``; else the house error.
+
+    The paper's law (11) multiplies by ``sign(b_j)``, and so do the designs
+    built on it; a model declared with ``b_sign=None`` (unknown control
+    directions) is refused by them, naming ``caller`` and the one
+    controller that takes it.
+
+    Parameters
+    ----------
+    caller : str
+        The function the user called (named in the message).
+    model : StrictFeedbackModel
+
+    Returns
+    -------
+    StrictFeedbackModel
+        ``model`` itself.
+
+    Raises
+    ------
+    hysteresis_ftc.errors.ParameterError
+        If ``model.b_sign`` is ``None``.
+
+    Examples
+    --------
+    >>> import sympy as sp
+    >>> x1 = sp.Symbol("x1")
+    >>> model = StrictFeedbackModel(x=[x1], phi=[x1], beta=[1], b_sign=None)
+    >>> require_known_signs("backstepping_controller", model)
+    Traceback (most recent call last):
+        ...
+    hysteresis_ftc.errors.ParameterError: The 'model' parameter of backstepping_controller must be a StrictFeedbackModel with known control directions (b_sign): its law multiplies by sign(b_j), and this model declares them unknown (b_sign=None); nussbaum_controller does not need them. Got StrictFeedbackModel(name='model', rho=1, q=1, m=1, nz=0) instead.
+    """
+    if model.b_sign is None:
+        fail(caller, "model", "a StrictFeedbackModel with known control directions "
+             "(b_sign): its law multiplies by sign(b_j), and this model declares them "
+             "unknown (b_sign=None); nussbaum_controller does not need them", model)
+    return model

@@ -228,11 +228,17 @@ class DiscreteModel:
         q, m, rho = model.q, model.m, model.rho
         self.n, self.m = model.n, m
         self.a = np.zeros(q) if a is None else check_vector(caller, "a", a, length=q)
+        if b is None and model.b_sign is None:
+            fail(caller, "b", f"a sequence of m = {m} nonzero floats: the model declares "
+                 "unknown control directions (b_sign=None), so b has no default", b)
         if b is None:
             self.b = np.array(model.b_sign, dtype=float)
         else:
             self.b = check_vector(caller, "b", b, length=m)
-            if np.any(np.sign(self.b) != np.array(model.b_sign)):
+            if model.b_sign is None:
+                if np.any(self.b == 0):
+                    fail(caller, "b", f"a sequence of m = {m} nonzero floats", b)
+            elif np.any(np.sign(self.b) != np.array(model.b_sign)):
                 fail(caller, "b", f"nonzero with the model's signs {list(model.b_sign)}",
                      b)
         self.tau = check_real(caller, "lag", lag, low=0.0, closed="neither")

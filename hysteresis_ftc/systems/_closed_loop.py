@@ -116,9 +116,14 @@ def closed_loop(model, *, a=None, b=None, eta=None, d=None, x0=None, xi0=None,
         ``xi[i]``, ``u[j]`` (actuator outputs after failure), ``v[j]``
         (hysteresis outputs), ``uc[j]``, ``uc_dot[j]``, ``a_hat[i]``,
         ``k_hat[i]``, ``z[i]``, ``alpha_rho``, ``tau[i]``, ``omega[i]`` (the
-        last six when the controller and the update laws give them).
+        last six when the controller and the update laws give them), and
+        ``funnel``, the half-width ``rho(t)`` of a prescribed-performance
+        controller's funnel.
         Signal indices start at 0; block numbers (``actuator1``) at 1.
-        Initial values are recorded per block; see :func:`initial_state`.
+        Initial values are recorded per block; see :func:`initial_state`. A
+        controller with filter states starts them at the values its design
+        gives at the loop's initial point (a filter at the virtual control it
+        filters).
 
     Raises
     ------
@@ -161,7 +166,8 @@ def closed_loop(model, *, a=None, b=None, eta=None, d=None, x0=None, xi0=None,
     loop = ct.interconnect(syslist, connections=connections, inplist=[],
                            outlist=outlist, outputs=outputs, name=name,
                            check_unused=True, ignore_outputs=_extra_outputs(syslist))
-    x0_all = np.concatenate([_initial(s) for s in syslist])
+    x0_all = np.concatenate([_controller_start(s, syslist) if s is ctrl else _initial(s)
+                             for s in syslist])
     events = sorted({e for s in syslist for e in _events(s)})
     return attach(loop, factory="closed_loop", x0=x0_all, events=events,
                   params=dict(model=model, failures=failures, lag=lag, iss=iss_report))
@@ -170,6 +176,30 @@ def closed_loop(model, *, a=None, b=None, eta=None, d=None, x0=None, xi0=None,
 def _initial(block):
     info = block_info(block)
     return info.x0 if info is not None else np.zeros(block.nstates)
+
+
+def _controller_start(ctrl, syslist):
+    """The controller's initial state, from the initial values of what it reads.
+
+    A controller with states of its own (the filters of the filtered
+    designs) records ``start(values)`` (see
+    :func:`~hysteresis_ftc.blocks.controllers._design_block.controller_block`):
+    its initial state from the initial plant state, estimates and reference
+    by name; it may also refuse the loop's initial point (a funnel that does
+    not hold the initial error), with the house error naming its parameter.
+    """
+    record = block_info(ctrl)
+    start = None if record is None else record.params.get("_start")
+    if start is None:
+        return _initial(ctrl)
+    values = {}
+    for block in syslist:
+        if block.name in ("plant", "adaptation"):
+            values.update(zip(block.state_labels, _initial(block)))
+        elif block.name == "reference":
+            values.update(zip(block.output_labels,
+                              np.asarray(block.output(0.0, [], []), dtype=float)))
+    return np.asarray(start(values), dtype=float)
 
 
 def _events(block):
@@ -410,7 +440,7 @@ def _extra_outputs(syslist):
                       if o.split("[")[0] in _CONTROLLER_INPUTS and o not in reads
                       and (source != "adaptation" or o.split("[")[0] not in
                            ("a_hat", "k_hat"))]
-    loop_signals = {"uc", "uc_dot", "z", "alpha_rho", "tau", "omega"}
+    loop_signals = {"uc", "uc_dot", "z", "alpha_rho", "tau", "omega", "funnel"}
     extra += [f"controller.{o}" for o in ctrl.output_labels
               if o.split("[")[0] not in loop_signals]
     for s in syslist:
@@ -435,6 +465,7 @@ _VECTOR_OUTPUTS = (
     ("z", "controller.z[{i}]", lambda md: md.rho), ("alpha_rho", "controller.alpha_rho", None),
     ("tau", "controller.tau[{i}]", lambda md: md.q),
     ("omega", "controller.omega[{i}]", lambda md: md.m + 1),
+    ("funnel", "controller.funnel", None),
 )
 
 
