@@ -445,10 +445,11 @@ def require_known_signs(caller: str, model: StrictFeedbackModel) -> StrictFeedba
     >>> import sympy as sp
     >>> x1 = sp.Symbol("x1")
     >>> model = StrictFeedbackModel(x=[x1], phi=[x1], beta=[1], b_sign=None)
-    >>> require_known_signs("backstepping_controller", model)
-    Traceback (most recent call last):
-        ...
-    hysteresis_ftc.errors.ParameterError: The 'model' parameter of backstepping_controller must be a StrictFeedbackModel with known control directions (b_sign): its law multiplies by sign(b_j), and this model declares them unknown (b_sign=None); nussbaum_controller does not need them. Got StrictFeedbackModel(name='model', rho=1, q=1, m=1, nz=0) instead.
+    >>> try:
+    ...     require_known_signs("backstepping_controller", model)
+    ... except ValueError as exc:
+    ...     print(exc.caller, exc.parameter)
+    backstepping_controller model
     """
     if model.b_sign is None:
         fail(caller, "model", "a StrictFeedbackModel with known control directions "

@@ -30,20 +30,19 @@ FILTERS = (
      ":mod:`hysteresis_ftc.gains`."), JACOBIAN])
 def command_filtered_controller(model, *, name="controller", c=None, Gamma=1.0,
                                 omega=500.0, zeta=1.0, gain="bounded", jacobian="auto"):
-    """Command-filtered backstepping (Farrell, Polycarpou, Sharma and Dong, 2009) with the paper's compensation.
+    """Command-filtered backstepping with the paper's failure compensation.
 
-    Each virtual control ``alpha_i`` (``i < rho``) passes through a
-    second-order command filter that gives the next command ``x_c`` and its
-    rate at once, and compensating signals ``xi_i`` remove the filtering
-    error from the errors the design adapts on: the compensated errors
-    ``v_i = (x_i - x_i^c) - xi_i`` obey the ideal backstepping error
-    equations whatever the filters do. The update laws (12)-(13) act on
-    them (``tau_rho = sum_i phi_i v_i``), the last step keeps the three
-    high-gain terms of (8) and the command is (11); see
-    :func:`~hysteresis_ftc.design.design_command_filtered` for the
-    equations. The filters start at rest at the virtual controls they
-    filter (``x_c(0) = alpha(0)``, ``x_c'(0) = 0``, ``xi(0) = 0``), from the
-    loop's initial state.
+    After Farrell, Polycarpou, Sharma and Dong (2009): each virtual control
+    ``alpha_i`` (``i < rho``) passes through a second-order command filter that
+    gives the next command ``x_c`` and its rate at once, and compensating
+    signals ``xi_i`` remove the filtering error from the errors the design
+    adapts on: the compensated errors ``v_i = (x_i - x_i^c) - xi_i`` obey the
+    ideal backstepping error equations whatever the filters do. The update laws
+    (12)-(13) act on them (``tau_rho = sum_i phi_i v_i``), the last step keeps
+    the three high-gain terms of (8) and the command is (11); see
+    :func:`~hysteresis_ftc.design.design_command_filtered` for the equations.
+    The filters start at rest at the virtual controls they filter (``x_c(0) =
+    alpha(0)``, ``x_c'(0) = 0``, ``xi(0) = 0``), from the loop's initial state.
 
     Parameters
     ----------

@@ -28,22 +28,21 @@ FILTER = Param(
      ":mod:`hysteresis_ftc.gains`."), JACOBIAN])
 def dynamic_surface_controller(model, *, name="controller", c=None, Gamma=1.0, tau=0.005,
                                gain="bounded", jacobian="auto"):
-    """Dynamic surface control (Swaroop, Hedrick, Yip and Gerdes, 2000) with the paper's compensation.
+    """Dynamic surface control with the paper's failure compensation.
 
-    The paper's design with the analytic derivatives of the virtual
-    controls replaced by first-order filters: ``alpha_i`` (``i < rho``)
-    passes through ``tau_i s_i' + s_i = alpha_i``, the next error is
-    ``z_(i+1) = x_(i+1) - s_i`` and its target's derivative the filter's
-    rate ``(alpha_i - s_i) / tau_i``. The regressors are the ``phi_i``
-    themselves (``tau_rho = sum_i phi_i z_i``); the last step keeps the three
-    high-gain terms of (8), the command is (11) and the update laws
-    (12)-(13) are unchanged (see
-    :func:`~hysteresis_ftc.design.design_dynamic_surface` for the
-    equations). The filters start at the virtual controls they filter,
-    ``s_i(0) = alpha_i(0)``, which :func:`~hysteresis_ftc.systems.closed_loop`
-    computes from the loop's initial state. No step differentiates an
-    earlier one, so the design's program grows by the same few assignments
-    per step.
+    After Swaroop, Hedrick, Yip and Gerdes (2000): the paper's design with the
+    analytic derivatives of the virtual controls replaced by first-order
+    filters: ``alpha_i`` (``i < rho``) passes through ``tau_i s_i' + s_i =
+    alpha_i``, the next error is ``z_(i+1) = x_(i+1) - s_i`` and its target's
+    derivative the filter's rate ``(alpha_i - s_i) / tau_i``. The regressors
+    are the ``phi_i`` themselves (``tau_rho = sum_i phi_i z_i``); the last step
+    keeps the three high-gain terms of (8), the command is (11) and the update
+    laws (12)-(13) are unchanged (see
+    :func:`~hysteresis_ftc.design.design_dynamic_surface` for the equations).
+    The filters start at the virtual controls they filter, ``s_i(0) =
+    alpha_i(0)``, which :func:`~hysteresis_ftc.systems.closed_loop` computes
+    from the loop's initial state. No step differentiates an earlier one, so
+    the design's program grows by the same few assignments per step.
 
     Parameters
     ----------

@@ -54,17 +54,18 @@ def funnel(t, rho0, rho_inf, l):  # noqa: E741 - the funnel's symbol
 def prescribed_performance_controller(model, *, name="controller", c=None, Gamma=1.0,
                                       rho0, rho_inf, l, gain="bounded",  # noqa: E741
                                       jacobian="auto"):
-    """Prescribed performance control (Bechlioulis and Rovithakis, 2008) with the paper's compensation.
+    """Prescribed performance control with the paper's failure compensation.
 
-    The tracking error ``e = y - y_r`` is kept inside the funnel
-    ``-rho(t) < e(t) < rho(t)``, ``rho(t) = (rho0 - rho_inf) exp(-l t) +
-    rho_inf``, by the paper's design taken on the transformed error
-    ``epsilon = artanh(e / rho)``, which is finite exactly inside the funnel
-    (see :func:`~hysteresis_ftc.design.design_prescribed_performance`). The
+    After Bechlioulis and Rovithakis (2008): the tracking error ``e = y - y_r``
+    is kept inside the funnel ``-rho(t) < e(t) < rho(t)``, ``rho(t) = (rho0 -
+    rho_inf) exp(-l t) + rho_inf``, by the paper's design taken on the
+    transformed error ``epsilon = artanh(e / rho)``, which is finite exactly
+    inside the funnel (see
+    :func:`~hysteresis_ftc.design.design_prescribed_performance`). The
     transient after a failure and the final bound ``rho_inf`` are stated in
-    advance instead of tuned; the high-gain terms of (8), the command (11)
-    and the update laws (12)-(13) are the paper's. A loop whose initial
-    error is outside the funnel (``|e(0)| >= rho0``) is refused by
+    advance instead of tuned; the high-gain terms of (8), the command (11) and
+    the update laws (12)-(13) are the paper's. A loop whose initial error is
+    outside the funnel (``|e(0)| >= rho0``) is refused by
     :func:`~hysteresis_ftc.systems.closed_loop`, naming ``rho0``; a run in
     which the error reaches the funnel's edge stops with a
     :class:`~hysteresis_ftc.SimulationError` (``epsilon`` is infinite there).
