@@ -64,7 +64,8 @@ def test_controller_comparison_separates_the_sign_from_the_smooth_controllers():
     from hysteresis_ftc.studies import controller_comparison
 
     controllers = ["paper", "nominal", "no_high_gain", "sign_bounds", "sign_robust",
-                   "sign_robust_layer"]
+                   "sign_robust_layer", "dynamic_surface", "command_filtered",
+                   "prescribed_performance", "nussbaum"]
     result = controller_comparison.run(
         t_final=1.5, n_points=15001, engine="serial", progress=False,
         parameters={"controller": controllers, "failures": ["case1"],
@@ -77,5 +78,9 @@ def test_controller_comparison_separates_the_sign_from_the_smooth_controllers():
     assert t.loc["sign_robust", "chattering_u1"] > 1000
     assert (t.drop(index="sign_robust")["chattering_u1"] < 50).all()
     assert (t["floor_max"] < 0.1).all()
+    # the funnel holds (a margin in (0, 1]) and is recorded for its controller only
+    assert 0.0 < t.loc["prescribed_performance", "funnel_margin_min"] <= 1.0
+    assert t.drop(index="prescribed_performance")["funnel_margin_min"].isna().all()
+    assert (t["effort_median"] > 0).all() and (t["transient_max"] < 0.1).all()
     axes = controller_comparison.plot(result)
     plt.close(axes[0].figure)

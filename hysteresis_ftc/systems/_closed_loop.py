@@ -21,7 +21,7 @@ from ..declare import (
     discontinuous_blocks,
     fail,
 )
-from ..design import StrictFeedbackModel
+from ..design import StrictFeedbackModel, require_known_signs
 from ..failures import check_assumption_2, check_failure
 
 __all__ = ["closed_loop", "actuator_block"]
@@ -331,6 +331,7 @@ def _bases(labels):
 def _controller(model, controller, c, gain, Gamma):
     """The controller block, and the ``Gamma`` of the update laws."""
     if controller is None:
+        require_known_signs(_CALLER, model)  # the paper's law (11) needs them
         Gamma = 1.0 if Gamma is None else Gamma
         return (blocks.backstepping_controller(
             model, c=c, Gamma=Gamma, gain="bounded" if gain is None else gain), Gamma)
