@@ -32,6 +32,12 @@
      - as the controller (the nominal one without estimates)
      - ``uc[j]``, ``uc_dot[j]``, ... (baselines; the nominal one gives no
        ``tau``, ``omega``)
+   * - :func:`dynamic_surface_controller`, :func:`command_filtered_controller`,
+       :func:`prescribed_performance_controller`, :func:`nussbaum_controller`
+     - as the controller
+     - as the controller (the field's designs with the paper's compensation;
+       the filtered ones have filter states, the prescribed-performance one
+       also gives ``funnel``)
    * - :func:`adaptive_laws`
      - ``tau[i]``, ``omega[i]``, ``z_rho``
      - ``a_hat[i]``, ``k_hat[i]``, ``a_hat_dot[i]``, ``k_hat_dot[i]``

@@ -4,7 +4,7 @@ Each module builds one controller block for a
 :class:`~hysteresis_ftc.StrictFeedbackModel` with the factory
 ``<module>_controller(model, *, name="controller", ...)``; the module's
 name is the controller's name in study files (``model = "nominal"``). The
-controllers derived from the backstepping design's program share
+controllers derived from a design's program share
 :func:`~hysteresis_ftc.blocks.controllers._design_block.controller_block`.
 
 * :mod:`~hysteresis_ftc.blocks.controllers.backstepping` -- the paper's
@@ -13,7 +13,19 @@ controllers derived from the backstepping design's program share
 * :mod:`~hysteresis_ftc.blocks.controllers.no_high_gain` -- without the
   high-gain terms;
 * :mod:`~hysteresis_ftc.blocks.controllers.sign_robust` -- the robust term
-  ``-K(x) sign(z_rho)`` of the designs the paper contrasts itself with.
+  ``-K(x) sign(z_rho)`` of the designs the paper contrasts itself with;
+
+and the designs of the field beside the paper's, each with the paper's
+failure compensation kept:
+
+* :mod:`~hysteresis_ftc.blocks.controllers.dynamic_surface` -- first-order
+  filters instead of the virtual controls' derivatives;
+* :mod:`~hysteresis_ftc.blocks.controllers.command_filtered` --
+  second-order command filters and compensated errors;
+* :mod:`~hysteresis_ftc.blocks.controllers.prescribed_performance` -- the
+  error kept inside a decaying funnel;
+* :mod:`~hysteresis_ftc.blocks.controllers.nussbaum` -- a Nussbaum gain for
+  unknown control directions.
 
 A new controller is a new module here (see the Controllers page of the
 user guide).
