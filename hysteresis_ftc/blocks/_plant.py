@@ -2,11 +2,14 @@
 
 from __future__ import annotations
 
+from typing import Any
+
+import control as ct
 import numpy as np
 import sympy as sp
 from sympy.utilities.lambdify import implemented_function
 
-from ..declare import Law, Param, block_info, check_expr, check_name, factory, fail
+from ..declare import Law, Param, check_expr, check_name, factory, fail, record_of
 from ..design import StrictFeedbackModel
 
 __all__ = ["plant", "LAW"]
@@ -87,7 +90,7 @@ LAW = Law(
               "``model.b_sign`` (required when the model declares unknown control "
               "directions, ``b_sign=None``).", kind="vector", size=lambda s: s[0].m,
               fill=lambda s: np.array(s[0].b_sign, dtype=float),
-              default_doc="``model.b_sign``"),
+              default_doc="model.b_sign"),
         Param("x0", "Initial chain state.", kind="vector", size=lambda s: s[0].rho,
               initial=True, fill=lambda s: np.zeros(s[0].rho), default_doc="zeros"),
         Param("xi0", "Initial zero-dynamics state.", kind="vector",
@@ -107,7 +110,9 @@ LAW = Law(
      "``model.delta``."),
     ("d", "None, sympy expression of ``t``, or callable ``d(t)``",
      "Bounded disturbance in the last equation.")])
-def plant(model, *, name="plant", a=None, b=None, eta=None, d=None, x0=None, xi0=None):
+def plant(model: StrictFeedbackModel, *, name: str = "plant", a: Any = None, b: Any = None,
+          eta: Any = None, d: Any = None, x0: Any = None,
+          xi0: Any = None) -> ct.NonlinearIOSystem:
     """The plant (1) of ``model`` with its true parameters.
 
     Parameters
@@ -141,5 +146,5 @@ def plant(model, *, name="plant", a=None, b=None, eta=None, d=None, x0=None, xi0
     elif np.any(np.sign(values["b"]) != np.array(model.b_sign)):
         fail(_CALLER, "b", f"nonzero with the model's signs {list(model.b_sign)}", b)
     sys = LAW.build(name, values, structure, info=dict(model=model, eta=eta, d=d))
-    block_info(sys).guards = (model.beta_guard(),)  # simulate stops as beta_j -> 0
+    record_of(sys).guards = (model.beta_guard(),)  # simulate stops as beta_j -> 0
     return sys

@@ -1,6 +1,6 @@
 """Declare a block once: the toolbox's extension API.
 
-A block of this toolbox is a ``control.NonlinearIOSystem`` declared once,
+A block of this toolbox is a :class:`control.NonlinearIOSystem` declared once,
 by its parameters (with their domains) and its equations (sympy
 expressions). Everything else is derived from that one declaration: the
 factory's validation and messages, the ``Parameters`` section of its
@@ -15,7 +15,7 @@ Declaring
     :class:`Constraint` (a condition between parameters) and the decorator
     :func:`factory` (a factory's docstring and record, derived).
 The block record
-    :class:`BlockRecord`, what a block knows about itself beyond its
+    the block record (:func:`block_info`), what a block knows about itself beyond its
     signals, read with :func:`block_info`; :func:`declared` and
     :func:`rebuild` read and remake a block from it.
 The fast path
@@ -59,6 +59,7 @@ from ._record import (
     attach as attach,
     block_info as block_info,
     discontinuous_blocks as discontinuous_blocks,
+    record_of as record_of,
 )
 from ._validation import (
     as_caller as as_caller,
@@ -77,7 +78,7 @@ from ._validation import (
 __all__ = [
     "Law", "Param", "Constraint", "factory", "declared", "rebuild", "check_values",
     "document", "real", "BlockCode", "compile_equations",
-    "BlockRecord", "Guard", "attach", "block_info", "discontinuous_blocks",
+    "BlockRecord", "Guard", "attach", "block_info", "record_of", "discontinuous_blocks",
     "Kernel", "Stage", "Symbolic", "T", "state_symbols", "input_symbols",
     "param_symbols", "generic_kernel", "kernel_of",
     "fail", "as_caller", "check_real", "check_int", "check_vector", "check_spd",

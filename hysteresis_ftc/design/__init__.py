@@ -1,7 +1,7 @@
 """The plant class and the adaptive backstepping designs derived for it.
 
-:class:`StrictFeedbackModel` declares the plant class (1) symbolically;
-:func:`design_backstepping` derives the tuning-function design (5)-(13)
+:class:`~hysteresis_ftc.StrictFeedbackModel` declares the plant class (1) symbolically;
+:func:`~hysteresis_ftc.design_backstepping` derives the tuning-function design (5)-(13)
 for it as a straight-line :class:`Program`, once per model structure
 (cached on disk under :func:`hysteresis_ftc.cache.cache_dir`). The designs
 of the field beside the paper's are programs of the same kind, with the
@@ -31,9 +31,10 @@ from ._prescribed_performance import (
     design_prescribed_performance as design_prescribed_performance,
     funnel_symbols as funnel_symbols,
 )
+from ._quantities import equation_of as equation_of
 
 __all__ = ["StrictFeedbackModel", "BETA_FLOOR", "design_backstepping",
-           "BacksteppingDesign", "Program", "VARIANTS", "require_known_signs",
+           "BacksteppingDesign", "Program", "VARIANTS", "equation_of", "require_known_signs",
            "design_dynamic_surface", "design_command_filtered",
            "design_prescribed_performance", "design_nussbaum", "nussbaum_function",
            "funnel_symbols"]

@@ -36,6 +36,7 @@ import os
 import pickle
 import threading
 from dataclasses import dataclass
+from typing import Any
 
 import sympy as sp
 
@@ -569,20 +570,20 @@ def _restore(model, derivation):
 
 @dataclass(frozen=True, eq=False)
 class BacksteppingDesign:
-    """Result of a design for one :class:`StrictFeedbackModel`.
+    """Result of a design for one :class:`~hysteresis_ftc.StrictFeedbackModel`.
 
-    The design is a straight-line :attr:`program`; the attributes ``z``,
+    The design is a straight-line ``program``; the attributes ``z``,
     ``alpha``, ``w``, ``tau``, ``omega``, ``uc`` and ``uc_dot`` give its
     quantities as expression trees, expanded on first access (their size
     grows steeply with ``rho`` for the tuning-function designs: use them
-    to read the design at low ``rho``, and :attr:`named` with
-    :attr:`program` otherwise). The paper's design
-    (:func:`design_backstepping`) and the designs of the field beside it
+    to read the design at low ``rho``, and ``named`` with
+    ``program`` otherwise). The paper's design
+    (:func:`~hysteresis_ftc.design_backstepping`) and the designs of the field beside it
     (:func:`~hysteresis_ftc.design.design_dynamic_surface`,
     :func:`~hysteresis_ftc.design.design_command_filtered`,
     :func:`~hysteresis_ftc.design.design_prescribed_performance`,
     :func:`~hysteresis_ftc.design.design_nussbaum`) are all of this class;
-    the filtered ones have states of their own (:attr:`states`).
+    the filtered ones have states of their own (``states``).
 
     Attributes
     ----------
@@ -618,7 +619,7 @@ class BacksteppingDesign:
     origin : {"derived", "disk"}
         Whether this process derived the program or loaded it from disk.
     variant : str
-        The last step's term (see :data:`VARIANTS`).
+        The last step's term (see :data:`~hysteresis_ftc.design.VARIANTS`).
     extra : tuple of sympy.Symbol
         Parameters beyond ``c`` and ``Gamma``: the robust variants' ``K_0``,
         ``H``, ``epsilon``, a filtered design's filter constants, the
@@ -699,9 +700,9 @@ class BacksteppingDesign:
     def controller_args(self):
         """Flat argument list of the compiled functions.
 
-        :attr:`states`, :attr:`input_symbols` (in the controller block's
-        input order), then ``t, g, g_dot``, then ``c``, ``Gamma``
-        (row-major) and :attr:`extra`.
+        ``states``, ``input_symbols`` (in the controller block's input
+        order), then ``t, g, g_dot``, then ``c``, ``Gamma`` (row-major) and
+        ``extra``.
         """
         return (list(self.states) + self.input_symbols + [self.model.t, self.g, self.g_dot]
                 + list(self.c) + list(self.Gamma) + list(self.extra))
@@ -801,10 +802,10 @@ class BacksteppingDesign:
     def jacobian_names(self):
         """The Jacobian of the outputs and state rates w.r.t. the states and inputs.
 
-        Rows: :attr:`output_names`, then :attr:`state_rate_names`; columns:
-        :attr:`states`, then :attr:`input_symbols`. Row-major, in terms of
-        the program: one reverse sweep per row (there are fewer rows than
-        columns), appended to :attr:`program`.
+        Rows: ``output_names``, then ``state_rate_names``; columns:
+        ``states``, then ``input_symbols``. Row-major, in terms of the
+        program: one reverse sweep per row (there are fewer rows than
+        columns), appended to ``program``.
         """
         wrt = list(self.states) + self.input_symbols
         with _LOCK:  # the program is shared by the designs of one structure
@@ -821,7 +822,7 @@ class BacksteppingDesign:
 # --------------------------------------------------------------------------
 # caches: in this process, and on disk across processes
 
-_BY_KEY = {}
+_BY_KEY: dict[Any, Any] = {}
 _LOCK = threading.Lock()
 
 
@@ -964,6 +965,17 @@ def design_backstepping(model, *, cache=True, variant="paper"):
     Returns
     -------
     BacksteppingDesign
+
+    Examples
+    --------
+    The design of the paper's Section 5 plant; its named quantities are
+    the paper's symbols:
+
+    >>> import hysteresis_ftc as hf
+    >>> from hysteresis_ftc.systems import paper
+    >>> design = hf.design_backstepping(paper.model())
+    >>> sorted(design.named)[:5]
+    ['alpha', 'dalpha_da', 'omega', 'tau', 'uc']
     """
     if variant not in VARIANTS:
         fail("design_backstepping", "variant", f"one of {list(VARIANTS)}", variant)

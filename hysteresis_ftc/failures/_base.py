@@ -24,7 +24,7 @@ class Failure:
     whether it is a total loss (:attr:`stuck`, which counts for Assumption 2),
     how long it lasts (:meth:`pieces`) and how it reads in words
     (:meth:`describe`). Its numeric fields are declared once in
-    :attr:`PARAMS`; their checks, and the names a study varies
+    ``PARAMS``; their checks, and the names a study varies
     (``failure1.at``, ``failure1.rho``), follow from them.
 
     A new failure pattern is one module of :mod:`hysteresis_ftc.failures`
@@ -119,8 +119,7 @@ class Failure:
 
     # -- study files ------------------------------------------------------------------------
     @classmethod
-    def from_spec(cls, fields: dict[str, Any],
-                  parse: Callable[[Any], Failure | None]) -> Failure:
+    def from_spec(cls, fields: dict[str, Any], parse: Callable[[Any], Any]) -> Failure:
         """The failure of a study file's table (its keys but ``kind``).
 
         ``parse`` reads a nested failure table (for a failure that holds

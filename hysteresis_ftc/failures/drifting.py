@@ -11,7 +11,7 @@ import numpy as np
 from ..declare import check_expr, fail
 from ._base import AT, Failure
 
-__all__ = ["Drifting"]
+__all__ = ["Drifting", "EXAMPLE"]
 
 
 @dataclass(frozen=True)
@@ -88,8 +88,7 @@ class Drifting(Failure):
         return "drifting"
 
     @classmethod
-    def from_spec(cls, fields: dict[str, Any],
-                  parse: Callable[[Any], Failure | None]) -> Failure:
+    def from_spec(cls, fields: dict[str, Any], parse: Callable[[Any], Any]) -> Failure:
         """A study file gives ``rho`` as a string, an expression of ``t``."""
         import sympy as sp
 
@@ -99,3 +98,8 @@ class Drifting(Failure):
             fields["rho"] = sp.sympify(fields["rho"], locals={"t": t})
             fields["t"] = t
         return cls(**fields)
+
+
+#: A typical failure as a study file writes it (its table without ``kind``):
+#: ``Drifting.from_spec(EXAMPLE, ...)``.
+EXAMPLE = {"at": 1.0, "rho": "1 - 0.3 * (1 - exp(-(t - 1)))"}

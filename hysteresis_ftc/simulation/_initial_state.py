@@ -2,6 +2,8 @@
 
 from __future__ import annotations
 
+from typing import Any
+
 import control as ct
 import numpy as np
 
@@ -21,7 +23,8 @@ def _defaults(system):
     return np.zeros(system.nstates)
 
 
-def initial_state(system, values=None):
+def initial_state(system: ct.NonlinearIOSystem,
+                  values: dict[str, Any] | None = None) -> np.ndarray:
     """The initial state vector of ``system``, with values given by name.
 
     Defaults come from the blocks themselves (``x0`` of the plant,
@@ -45,6 +48,7 @@ def initial_state(system, values=None):
 
     Examples
     --------
+    >>> from hysteresis_ftc import initial_state
     >>> from hysteresis_ftc.systems import paper
     >>> loop = paper.closed_loop_case(1)
     >>> x0 = initial_state(loop, {"plant.x": [0.3, 0.0], "adaptation.a_hat[0]": 1.5})

@@ -27,7 +27,8 @@ The zero dynamics are ISS for every :math:`a_2 > 0`: with :math:`V = \xi^2`,
     \dot V = -2 \xi^2 - 2 a_2 \xi^4 + 2 \xi x_1 x_2 \le -\xi^2 + (x_1 x_2)^2.
 
 The SOS layer of :mod:`hysteresis_ftc.iss` finds and verifies such a
-certificate for the whole box (:func:`check`). The closed loop of
+certificate for the whole box
+(:func:`~hysteresis_ftc.systems.zero_dynamics_example.check`). The closed loop of
 :func:`closed_loop_example` tracks :math:`y_r = 0.5 \sin 2t` with two
 Bouc-Wen actuators, the second of which sticks at 0.5 from :math:`t = 1.5`
 s (a total loss of effectiveness that leaves the first actuator alone,
@@ -37,11 +38,14 @@ Assumption 2).
 from __future__ import annotations
 
 import functools
+from typing import Any
 
+import control as ct
 import sympy as sp
 
 from ..design import StrictFeedbackModel
 from ..failures import Stuck
+from ..iss import ISSReport
 from ._closed_loop import closed_loop
 
 __all__ = ["model", "A_BOX", "TRUTH", "PARAMETERS", "FAILURES", "check",
@@ -78,7 +82,7 @@ PARAMETERS = dict(
 FAILURES = (None, Stuck(at=1.5, value=0.5))
 
 
-def model():
+def model() -> StrictFeedbackModel:
     """The plant class as the controller knows it.
 
     Returns
@@ -89,7 +93,7 @@ def model():
     return _MODEL
 
 
-def check(**options):
+def check(**options: Any) -> ISSReport:
     """The full ISS report of the zero dynamics over :data:`A_BOX`.
 
     Parameters
@@ -107,7 +111,8 @@ def check(**options):
     return check_zero_dynamics(_MODEL, a_box=A_BOX, **options)
 
 
-def closed_loop_example(*, failures=FAILURES, gain="bounded", **overrides):
+def closed_loop_example(*, failures: Any = FAILURES, gain: Any = "bounded",
+                        **overrides: Any) -> ct.InterconnectedSystem:
     """The closed loop with Bouc-Wen actuators and the failure :data:`FAILURES`.
 
     Parameters

@@ -7,7 +7,7 @@ import sympy as sp
 
 from ...declare import Law, Param, check_name, factory
 
-__all__ = ["prandtl_ishlinskii_actuator", "play", "LAW"]
+__all__ = ["prandtl_ishlinskii_actuator", "play", "LAW", "EXAMPLE"]
 
 
 def play(w, u, r):
@@ -49,14 +49,18 @@ LAW = Law(
 )
 
 
+#: A typical block's keywords, three plays: ``prandtl_ishlinskii_actuator(**EXAMPLE)``.
+EXAMPLE = dict(p0=1.0, thresholds=[0.0, 1.0, 2.0], weights=[0.5, 0.3, 0.2])
+
+
 @factory(LAW.params, before=[("name", "str", "Block name used in the interconnection.")])
 def prandtl_ishlinskii_actuator(*, name="actuator", p0, thresholds, weights, w0=None):
-    """Prandtl-Ishlinskii hysteretic actuator: a weighted sum of plays.
+    r"""Prandtl-Ishlinskii hysteretic actuator: a weighted sum of plays.
 
     .. math::
 
-        v(t) = p_0 u_c(t) + \\sum_{i=1}^n p_i F_{r_i}[u_c](t), \\qquad
-        F_r[u](t) = \\max\\bigl(u(t) - r, \\min(u(t) + r, F_r[u](t^-))\\bigr).
+        v(t) = p_0 u_c(t) + \sum_{i=1}^n p_i F_{r_i}[u_c](t), \qquad
+        F_r[u](t) = \max\bigl(u(t) - r, \min(u(t) + r, F_r[u](t^-))\bigr).
 
     Unlike the Bouc-Wen law (2) this model is not a differential equation:
     it is rate independent, not smooth, and has as many thresholds as plays.
@@ -78,7 +82,7 @@ def prandtl_ishlinskii_actuator(*, name="actuator", p0, thresholds, weights, w0=
     them in closed form, and declares a *memory*: at every reversal of
     ``uc`` (a local extremum, which :func:`hysteresis_ftc.simulate` finds
     on each solver step's interpolant) each memory takes its play's output
-    (see :mod:`hysteresis_ftc.simulation._memory`).
+    (see :doc:`/user_guide/hysteresis`).
     The plays follow the operator exactly between reversals, never drift
     off a play's boundary and never chatter; the only error is that of
     locating the reversals, and since the input is stationary there it
@@ -88,11 +92,12 @@ def prandtl_ishlinskii_actuator(*, name="actuator", p0, thresholds, weights, w0=
     a ``max_step`` shorter than half the signal's shortest swing, so that
     each solver step sees the reversals in it.
 
-    With ``p0 > 0`` and positive weights the output is bounded by
-    ``|v| <= p0 |uc| + sum_i p_i (|uc| + r_i)`` once every play has been
-    reached by the input (by ``max(|w_i|, ...)`` before), and the loops are
-    counterclockwise: on a branch the slope grows from ``p0`` at the
-    reversal to ``p0 + sum p_i`` once every play moves again.
+    With :math:`p_0 > 0` and positive weights the output is bounded by
+    :math:`|v| \le p_0 |u_c| + \sum_i p_i (|u_c| + r_i)` once every play has been
+    reached by the input (with :math:`\max(|w_i|, \dots)` in place of
+    :math:`|u_c| + r_i` before), and the loops are counterclockwise: on a
+    branch the slope grows from :math:`p_0` at the reversal to
+    :math:`p_0 + \sum_i p_i` once every play moves again.
 
     References
     ----------

@@ -30,7 +30,7 @@ from ...declare import (
     param_symbols,
     state_symbols,
 )
-from ...design import StrictFeedbackModel, design_backstepping, require_known_signs
+from ...design import StrictFeedbackModel, design_backstepping, equation_of, require_known_signs
 
 __all__ = ["controller_block", "output_labels", "PARAMS", "MODEL", "NAME", "JACOBIAN",
            "check_model"]
@@ -70,6 +70,28 @@ def _symbolic_form(design, gain_expr, fixed, keep):
     outputs = [sp.sympify(design.output_names[k]).xreplace(canon) for k in keep]
     update = [sp.sympify(r).xreplace(canon) for r in rates] if rates else None
     return outputs, update, assignments
+
+
+def _labels(design, fixed):
+    """The names of the symbolic form's parameters and temporaries, with the
+    paper's equation of each (see :class:`~hysteresis_ftc.declare.Symbolic`).
+
+    The quantities of the field's other designs are named after their
+    family: their equations are not the paper's."""
+    model = design.model
+    held = [k for k in sorted(fixed) if fixed[k] is not None]
+    consts = [*design.c, *design.Gamma, *design.extra]
+    names = {f"_P{k}": (s.name, "design constant") for k, s in enumerate(consts)}
+    names.update({f"_P{len(consts) + i}": (design.input_symbols[k].name, "frozen")
+                  for i, k in enumerate(held)})
+    names["_C0"], names["_C1"] = ("g", equation_of("g", model.rho)), ("g_dot", "(8)")
+    lines = design.program.lines(design.output_names + design.state_rate_names)
+    family = design.family.replace("_", " ") + " design"
+    for k, (sym, _) in enumerate(lines, start=2):
+        name = sym.name.lstrip("_")
+        names[f"_C{k}"] = (name, equation_of(name, model.rho)
+                           if design.family == "backstepping" else family)
+    return names
 
 
 def _vec(base, n):
@@ -243,7 +265,8 @@ def controller_block(model, *, name, factory, consts, gain, jacobian, variant="p
     symbolic_form = Symbolic(
         key=("backstepping_controller", design.key, gain.expr, fixed_key, tuple(keep)),
         params=(*consts, *(full[k] for k in held)),
-        build=functools.partial(_symbolic_form, design, gain.expr, fixed, tuple(keep)))
+        build=functools.partial(_symbolic_form, design, gain.expr, fixed, tuple(keep)),
+        labels=functools.partial(_labels, design, fixed))
     stages = [Stage(tuple(command_pos), tuple(first), command_stage, v_command_stage)]
     if rate_pos:
         stages.append(Stage(tuple(rate_pos), tuple(range(n_in)), rate_stage, v_rate_stage))

@@ -221,7 +221,7 @@ class CvodeDriver(Driver):
         """Integrate ``[t0, t1]`` from the solver's state ``y0``.
 
         ``times`` are the output times (``t0`` and ``t1`` among them);
-        ``keep`` those to report. Returns an :class:`Outcome`.
+        ``keep`` those to report. Returns an :class:`~hysteresis_ftc.simulation.Outcome`.
         """
         # SUNDIALS reports a failure by printing it (scikit-sundae's handler);
         # the outcome carries it instead
