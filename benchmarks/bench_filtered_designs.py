@@ -134,6 +134,8 @@ def main(argv=None):
     ap.add_argument("--rho", type=int, nargs="*", default=[4, 5, 6])
     ap.add_argument("--tau", type=float, nargs="*", default=[0.01, 0.05, 0.1])
     ap.add_argument("--omega", type=float, nargs="*", default=[20.0, 50.0, 100.0])
+    ap.add_argument("--no-paper", action="store_true",
+                    help="leave out the paper's design (to run the filtered ones apart)")
     ap.add_argument("--quick", action="store_true", help="a 2 s horizon")
     ap.add_argument("--timeout", type=float, default=1200.0)
     ap.add_argument("--out", default=None, help="write the rows to this JSON file")
@@ -143,7 +145,8 @@ def main(argv=None):
         child(int(rho), reference, design, float(value), float(t_final))
         return 0
     t_final = 2.0 if args.quick else 10.0
-    cases = ([("paper", 0.0)] + [("dynamic_surface", v) for v in args.tau]
+    cases = (([] if args.no_paper else [("paper", 0.0)])
+             + [("dynamic_surface", v) for v in args.tau]
              + [("command_filtered", v) for v in args.omega])
     rows = []
     print(f"{'rho':>3}  {'reference':<9} {'design':<27} {'result':<34} "

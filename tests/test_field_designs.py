@@ -277,3 +277,63 @@ def test_docstring_examples_run(module):
     mod = importlib.import_module(module)
     result = doctest.testmod(mod, optionflags=doctest.ELLIPSIS | doctest.NORMALIZE_WHITESPACE)
     assert result.failed == 0 and result.attempted > 0
+
+
+# -- leaving Python: the static designs export to C; the filtered ones are refused ----
+
+@pytest.mark.parametrize("family", ["prescribed_performance", "nussbaum"])
+def test_the_static_designs_export_to_c_and_step_as_their_blocks(family, tmp_path):
+    # the exported step's command and errors are the loop's controller block's
+    # at random points inside the funnel (paper's Case 3, the values (26))
+    from _c_tools import need
+
+    from hysteresis_ftc.codegen import export_c
+
+    need("gcc")
+    p = paper.PARAMETERS
+    model = paper.model()
+    extra = dict(rho0=1.0, rho_inf=0.01, l=1.0) if family == "prescribed_performance" else {}
+    ctrl = blocks.CONTROLLERS[family](model, c=p["c"], Gamma=p["Gamma"], **extra)
+    loop = paper.closed_loop_case(3, controller=ctrl)
+    out = export_c(loop, tmp_path / "c", Ts=1e-3)
+    step = out.load()
+    subs = {s.name: s for s in loop.syslist}
+    block, ref = subs["controller"], subs["reference"]
+    rng = np.random.default_rng(2026)
+    for _ in range(20):
+        t = float(rng.uniform(0.0, 3.0))
+        yr = ref.output(t, [], [])
+        width = (1.0 - 0.01) * np.exp(-t) + 0.01
+        values = {"x[0]": yr[0] + rng.uniform(-0.9, 0.9) * width,
+                  "x[1]": float(rng.normal(scale=0.5))}
+        a_hat = 1.0 + rng.normal(scale=0.3, size=out.estimates["a_hat"])
+        k_hat = 0.5 + rng.normal(scale=0.2, size=out.estimates["k_hat"])
+        step.set_estimates(a_hat, k_hat)
+        values.update({f"a_hat[{i}]": v for i, v in enumerate(a_hat)})
+        values.update({f"k_hat[{i}]": v for i, v in enumerate(k_hat)})
+        values.update({f"yr[{k}]": v for k, v in enumerate(yr)})
+        c_out = dict(zip(block.output_labels,
+                         block.output(t, [], [values.get(s, 0.0) for s in block.input_labels])))
+        status, u = step.step(t, [values[s] for s in out.inputs])
+        assert status == 0
+        want = np.array([c_out[f"uc[{j}]"] for j in range(len(u))])
+        assert np.allclose(u, want, rtol=1e-12, atol=1e-12 * np.abs(want).max())
+        assert np.allclose(step.errors(), [c_out[s] for s in out.errors], rtol=1e-12,
+                           atol=1e-12)
+
+
+@pytest.mark.parametrize("family", ["dynamic_surface", "command_filtered"])
+def test_the_filtered_designs_are_refused_by_the_c_export_naming_their_states(family,
+                                                                              tmp_path):
+    # the digital step holds the update laws' estimates only, not a controller's
+    # own states: one clear error naming them, and nothing written
+    from hysteresis_ftc.codegen import NotExportableError, export_c
+
+    ctrl = blocks.CONTROLLERS[family](paper.model(), c=paper.PARAMETERS["c"],
+                                      Gamma=paper.PARAMETERS["Gamma"])
+    loop = paper.closed_loop_case(3, controller=ctrl)
+    first = "s[0]" if family == "dynamic_surface" else "x_c[0]"
+    with pytest.raises(NotExportableError, match=r"block 'controller' has states \("
+                       + first.replace("[", r"\[").replace("]", r"\]")):
+        export_c(loop, tmp_path / "c", Ts=1e-3)
+    assert not (tmp_path / "c").exists() or not any((tmp_path / "c").iterdir())

@@ -2,9 +2,13 @@
 
 from __future__ import annotations
 
+from typing import Any
+
+import control as ct
+
 from ... import gains as _gains
 from ...declare import Param, check_name, check_values, factory
-from ...design import design_command_filtered
+from ...design import StrictFeedbackModel, design_command_filtered
 from ._design_block import JACOBIAN, MODEL, NAME, PARAMS, check_model, controller_block
 
 __all__ = ["command_filtered_controller", "FILTERS"]
@@ -28,8 +32,10 @@ FILTERS = (
 @factory((*PARAMS, *FILTERS), before=[MODEL, NAME], after=[
     ("gain", "HighGain or str", "The high-gain function ``exp(f(t))`` of (8); see "
      ":mod:`hysteresis_ftc.gains`."), JACOBIAN])
-def command_filtered_controller(model, *, name="controller", c=None, Gamma=1.0,
-                                omega=500.0, zeta=1.0, gain="bounded", jacobian="auto"):
+def command_filtered_controller(model: StrictFeedbackModel, *, name: str = "controller",
+                                c: Any = None, Gamma: Any = 1.0, omega: Any = 500.0,
+                                zeta: Any = 1.0, gain: Any = "bounded",
+                                jacobian: str = "auto") -> ct.NonlinearIOSystem:
     """Command-filtered backstepping with the paper's failure compensation.
 
     After Farrell, Polycarpou, Sharma and Dong (2009): each virtual control

@@ -2,11 +2,14 @@
 
 from __future__ import annotations
 
+from typing import Any
+
+import control as ct
 import numpy as np
 
 from ... import gains as _gains
 from ...declare import Param, check_name, check_values, factory
-from ...design import design_dynamic_surface
+from ...design import StrictFeedbackModel, design_dynamic_surface
 from ._design_block import JACOBIAN, MODEL, NAME, PARAMS, check_model, controller_block
 
 __all__ = ["dynamic_surface_controller", "FILTER"]
@@ -26,8 +29,10 @@ FILTER = Param(
 @factory((*PARAMS, FILTER), before=[MODEL, NAME], after=[
     ("gain", "HighGain or str", "The high-gain function ``exp(f(t))`` of (8); see "
      ":mod:`hysteresis_ftc.gains`."), JACOBIAN])
-def dynamic_surface_controller(model, *, name="controller", c=None, Gamma=1.0, tau=0.005,
-                               gain="bounded", jacobian="auto"):
+def dynamic_surface_controller(model: StrictFeedbackModel, *, name: str = "controller",
+                               c: Any = None, Gamma: Any = 1.0, tau: Any = 0.005,
+                               gain: Any = "bounded",
+                               jacobian: str = "auto") -> ct.NonlinearIOSystem:
     """Dynamic surface control with the paper's failure compensation.
 
     After Swaroop, Hedrick, Yip and Gerdes (2000): the paper's design with the

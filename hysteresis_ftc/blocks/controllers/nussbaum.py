@@ -2,9 +2,13 @@
 
 from __future__ import annotations
 
+from typing import Any
+
+import control as ct
+
 from ... import gains as _gains
 from ...declare import check_name, check_values, factory
-from ...design import design_nussbaum
+from ...design import StrictFeedbackModel, design_nussbaum
 from ._design_block import JACOBIAN, MODEL, NAME, PARAMS, check_model, controller_block
 
 __all__ = ["nussbaum_controller"]
@@ -15,8 +19,9 @@ _CALLER = "nussbaum_controller"
 @factory(PARAMS, before=[MODEL, NAME], after=[
     ("gain", "HighGain or str", "The high-gain function ``exp(f(t))`` of (8); see "
      ":mod:`hysteresis_ftc.gains`."), JACOBIAN])
-def nussbaum_controller(model, *, name="controller", c=None, Gamma=1.0, gain="bounded",
-                        jacobian="auto"):
+def nussbaum_controller(model: StrictFeedbackModel, *, name: str = "controller",
+                        c: Any = None, Gamma: Any = 1.0, gain: Any = "bounded",
+                        jacobian: str = "auto") -> ct.NonlinearIOSystem:
     """The paper's design with a Nussbaum gain for unknown control directions.
 
     For a model declared with ``b_sign=None`` (the signs of the ``b_j`` are

@@ -2,11 +2,14 @@
 
 from __future__ import annotations
 
+from typing import Any
+
+import control as ct
 import numpy as np
 
 from ... import gains as _gains
 from ...declare import Constraint, Param, check_name, check_values, factory, fail
-from ...design import design_prescribed_performance
+from ...design import StrictFeedbackModel, design_prescribed_performance
 from ._design_block import JACOBIAN, MODEL, NAME, PARAMS, check_model, controller_block
 
 __all__ = ["prescribed_performance_controller", "FUNNEL", "funnel"]
@@ -27,7 +30,12 @@ _WIDER = Constraint("rho0", "a float >= rho_inf = {rho_inf!r} (the funnel narrow
                     lambda v: v["rho0"] >= v["rho_inf"])
 
 
-def funnel(t, rho0, rho_inf, l):  # noqa: E741 - the funnel's symbol
+#: A typical block's keywords, a funnel narrowing to 0.01 (below the paper's floors):
+#: ``prescribed_performance_controller(model, **EXAMPLE)``.
+EXAMPLE = dict(rho0=1.0, rho_inf=0.01, l=1.0)
+
+
+def funnel(t: Any, rho0: float, rho_inf: float, l: float) -> Any:  # noqa: E741
     """The funnel's half-width ``rho(t) = (rho0 - rho_inf) exp(-l t) + rho_inf``.
 
     Parameters
@@ -51,9 +59,11 @@ def funnel(t, rho0, rho_inf, l):  # noqa: E741 - the funnel's symbol
 @factory((*PARAMS, *FUNNEL), before=[MODEL, NAME], after=[
     ("gain", "HighGain or str", "The high-gain function ``exp(f(t))`` of (8); see "
      ":mod:`hysteresis_ftc.gains`."), JACOBIAN])
-def prescribed_performance_controller(model, *, name="controller", c=None, Gamma=1.0,
-                                      rho0, rho_inf, l, gain="bounded",  # noqa: E741
-                                      jacobian="auto"):
+def prescribed_performance_controller(model: StrictFeedbackModel, *,
+                                      name: str = "controller", c: Any = None,
+                                      Gamma: Any = 1.0, rho0: float, rho_inf: float,
+                                      l: float, gain: Any = "bounded",  # noqa: E741
+                                      jacobian: str = "auto") -> ct.NonlinearIOSystem:
     """Prescribed performance control with the paper's failure compensation.
 
     After Bechlioulis and Rovithakis (2008): the tracking error ``e = y - y_r``
