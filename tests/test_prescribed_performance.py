@@ -116,3 +116,22 @@ def test_the_funnel_holds_at_every_output_time_in_the_papers_cases(case):
     e, width = np.abs(np.asarray(r.outputs["e"])), funnel(r.time, RHO0, RHO_INF, L)
     assert np.all(e < width)
     assert np.max(e[r.time >= 9.0]) < RHO_INF          # below the paper's floors
+
+
+@pytest.mark.slow
+def test_the_funnel_holds_under_the_comparisons_other_failures_and_the_steep_actuators():
+    # the intermittent and sequential failures of controller_comparison under
+    # Bouc-Wen and the backlash-like actuators (the steepest slope), 10 s, the
+    # study's 1 ms lag: the smallest margin 1 - |e| / rho over the output times
+    # is the start's (|e(0)| = 0.3 against rho0 = 1), and the floor is below rho_inf
+    from hysteresis_ftc.studies import controller_comparison
+
+    result = controller_comparison.run(
+        n_points=20001, engine="serial", progress=False,
+        parameters={"controller": ["prescribed_performance"],
+                    "failures": ["intermittent", "sequential"],
+                    "actuators": ["bouc_wen", "backlash_like"]})
+    t = result.table
+    assert list(t["status"]) == ["ok"] * 4
+    np.testing.assert_allclose(t["funnel_margin"], 0.7, atol=1e-9)
+    assert (t["max_abs_e_final"] < RHO_INF).all()

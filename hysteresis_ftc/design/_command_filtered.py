@@ -145,7 +145,7 @@ def design_command_filtered(model, *, cache=True):
         With ``3 (rho - 1)`` states: the commands ``x_c[k]`` (``x_(k+2)^c``),
         their rates ``x_c_dot[k]`` and the compensating signals ``xi_c[k]``
         (``xi_(k+1)``); the natural frequencies then the dampings as
-        :attr:`~BacksteppingDesign.extra`; ``named["z"]`` the compensated
+        ``extra``; ``named["z"]`` the compensated
         errors and ``named["e"]`` the tracking errors.
 
     Examples

@@ -118,7 +118,7 @@ def design_dynamic_surface(model, *, cache=True):
     -------
     BacksteppingDesign
         With ``rho - 1`` states ``s[i]`` (the filters' outputs), the
-        filters' time constants as :attr:`~BacksteppingDesign.extra`, and
+        filters' time constants as ``extra``, and
         ``named["start"]`` the filters' initial values ``alpha_i(0)``.
 
     Examples

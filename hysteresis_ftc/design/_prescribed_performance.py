@@ -103,7 +103,7 @@ def design_prescribed_performance(model, *, cache=True):
     Rovithakis, which is finite exactly while ``-rho(t) < e < rho(t)``;
     the funnel's parameters ``rho_0``, ``rho_inf`` and ``l`` are symbols of
     the design (after ``c`` and ``Gamma`` in
-    :attr:`~BacksteppingDesign.controller_args`). See the module's
+    ``controller_args``). See the module's
     documentation for the equations.
 
     Parameters
