@@ -106,6 +106,7 @@ def identifier(label: str) -> str:
 
     Examples
     --------
+    >>> from hysteresis_ftc.codegen import identifier
     >>> identifier("x[0]"), identifier("Gamma_k[1,2]"), identifier("yr[0]")
     ('x1', 'Gamma_k_23', 'yr0')
     """

@@ -45,6 +45,7 @@ from __future__ import annotations
 import sympy as sp
 
 from ._backstepping import (
+    BacksteppingDesign,
     _command_rate,
     _derivation,
     _dot,
@@ -55,7 +56,7 @@ from ._backstepping import (
     cached_design,
     source_digest,
 )
-from ._model import require_known_signs
+from ._model import StrictFeedbackModel, require_known_signs
 
 __all__ = ["design_command_filtered"]
 
@@ -120,7 +121,8 @@ def _derive(model):
                        state_labels=labels)
 
 
-def design_command_filtered(model, *, cache=True):
+def design_command_filtered(model: StrictFeedbackModel, *,
+                                  cache: bool = True) -> BacksteppingDesign:
     """Derive the command-filtered backstepping design of ``model``.
 
     Each virtual control ``alpha_1 .. alpha_(rho-1)`` passes through a

@@ -40,6 +40,7 @@ from __future__ import annotations
 import sympy as sp
 
 from ._backstepping import (
+    BacksteppingDesign,
     _command_rate,
     _derivation,
     _dot,
@@ -50,7 +51,7 @@ from ._backstepping import (
     cached_design,
     source_digest,
 )
-from ._model import require_known_signs
+from ._model import StrictFeedbackModel, require_known_signs
 
 __all__ = ["design_dynamic_surface"]
 
@@ -96,7 +97,7 @@ def _derive(model):
                        state_labels=[f"s[{i}]" for i in range(rho - 1)])
 
 
-def design_dynamic_surface(model, *, cache=True):
+def design_dynamic_surface(model: StrictFeedbackModel, *, cache: bool = True) -> BacksteppingDesign:
     """Derive the dynamic surface design of ``model``, with the paper's compensation.
 
     The virtual controls ``alpha_1 .. alpha_(rho-1)`` pass through

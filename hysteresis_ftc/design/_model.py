@@ -443,6 +443,7 @@ def require_known_signs(caller: str, model: StrictFeedbackModel) -> StrictFeedba
     Examples
     --------
     >>> import sympy as sp
+    >>> from hysteresis_ftc.design import StrictFeedbackModel, require_known_signs
     >>> x1 = sp.Symbol("x1")
     >>> model = StrictFeedbackModel(x=[x1], phi=[x1], beta=[1], b_sign=None)
     >>> try:

@@ -33,9 +33,12 @@ does. Along the loop ``V' <= -c V + (1 - b N(k_1)) k_1' / Gamma_k1 +
 
 from __future__ import annotations
 
+from typing import Any
+
 import sympy as sp
 
 from ._backstepping import (
+    BacksteppingDesign,
     _command_rate,
     _derivation,
     _dot,
@@ -45,6 +48,7 @@ from ._backstepping import (
     cached_design,
     source_digest,
 )
+from ._model import StrictFeedbackModel
 
 __all__ = ["design_nussbaum", "nussbaum_function"]
 
@@ -52,7 +56,7 @@ FAMILY = "nussbaum"
 _CODE = source_digest(__file__)
 
 
-def nussbaum_function(kappa):
+def nussbaum_function(kappa: Any) -> Any:
     """The Nussbaum function ``N(kappa) = kappa^2 cos(kappa)`` (a sympy expression).
 
     Parameters
@@ -89,7 +93,7 @@ def _derive(model):
     return _derivation(S, P, named)
 
 
-def design_nussbaum(model, *, cache=True):
+def design_nussbaum(model: StrictFeedbackModel, *, cache: bool = True) -> BacksteppingDesign:
     """Derive the paper's design with a Nussbaum gain in place of the known signs.
 
     For a model with unknown control directions (``b_sign=None``), or one

@@ -41,6 +41,7 @@ from __future__ import annotations
 import sympy as sp
 
 from ._backstepping import (
+    BacksteppingDesign,
     _command_rate,
     _derivation,
     _dot,
@@ -52,7 +53,7 @@ from ._backstepping import (
     cached_design,
     source_digest,
 )
-from ._model import require_known_signs
+from ._model import StrictFeedbackModel, require_known_signs
 
 __all__ = ["design_prescribed_performance", "funnel_symbols"]
 
@@ -60,7 +61,7 @@ FAMILY = "prescribed_performance"
 _CODE = source_digest(__file__)
 
 
-def funnel_symbols():
+def funnel_symbols() -> tuple[sp.Symbol, sp.Symbol, sp.Symbol]:
     """The funnel's parameters ``rho_0``, ``rho_inf`` and ``l`` as design symbols."""
     return sp.symbols("rho_0 rho_inf l_funnel", positive=True)
 
@@ -95,7 +96,8 @@ def _derive(model):
     return _derivation(S, P, named, extra=funnel_symbols())
 
 
-def design_prescribed_performance(model, *, cache=True):
+def design_prescribed_performance(model: StrictFeedbackModel, *,
+                                        cache: bool = True) -> BacksteppingDesign:
     """Derive the prescribed-performance design of ``model``.
 
     The paper's tuning-function design (5)-(13) with its first step on the

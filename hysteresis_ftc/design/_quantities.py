@@ -35,6 +35,7 @@ def equation_of(name: str, rho: int) -> str:
 
     Examples
     --------
+    >>> from hysteresis_ftc.design import equation_of
     >>> equation_of("z2", 2), equation_of("alpha1", 2), equation_of("alpha2", 2)
     ('(5)', '(6)', '(8)')
     """

@@ -49,6 +49,7 @@ def funnel(t: Any, rho0: float, rho_inf: float, l: float) -> Any:  # noqa: E741
 
     Examples
     --------
+    >>> from hysteresis_ftc.blocks.controllers.prescribed_performance import funnel
     >>> funnel(0.0, 1.0, 0.01, 2.0), round(funnel(10.0, 1.0, 0.01, 2.0), 6)
     (1.0, 0.01)
     """

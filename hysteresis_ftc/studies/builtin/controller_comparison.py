@@ -31,6 +31,9 @@ them.
 
 from __future__ import annotations
 
+from collections.abc import Mapping
+from typing import Any
+
 import numpy as np
 
 from ._panels import heatmap_panels
@@ -44,7 +47,7 @@ NAME = "controller_comparison"
 START_UP = 1.0
 
 
-def transient_effort_funnel(response, params):
+def transient_effort_funnel(response: Any, params: Mapping[str, Any]) -> dict[str, float]:
     """The transient, the control effort and the funnel's margin of one run.
 
     Parameters
@@ -71,6 +74,8 @@ def transient_effort_funnel(response, params):
     --------
     >>> import numpy as np
     >>> from types import SimpleNamespace
+    >>> from hysteresis_ftc.studies.builtin.controller_comparison import (
+    ...     transient_effort_funnel)
     >>> t = np.linspace(0.0, 2.0, 201)
     >>> r = SimpleNamespace(time=t, output_labels=["e", "uc[0]"],
     ...                     outputs={"e": np.exp(-t), "uc[0]": np.ones_like(t)})
@@ -82,8 +87,10 @@ def transient_effort_funnel(response, params):
     out = response.outputs
     e = np.abs(np.asarray(out["e"], dtype=float))
     after = tt >= min(START_UP, tt[-1])
-    power = sum(np.asarray(out[lab], dtype=float) ** 2 for lab in response.output_labels
-                if lab.startswith("uc["))
+    power = np.zeros_like(tt)
+    for lab in response.output_labels:
+        if lab.startswith("uc["):
+            power = power + np.asarray(out[lab], dtype=float) ** 2
     effort = float(np.sum((power[1:] + power[:-1]) * np.diff(tt)) / 2.0)
     margin = float("nan")
     if "funnel" in response.output_labels:
@@ -92,7 +99,7 @@ def transient_effort_funnel(response, params):
             "funnel_margin": margin}
 
 
-transient_effort_funnel.labels = {
+transient_effort_funnel.labels = {  # type: ignore[attr-defined]  # read by metric_label
     "transient": r"max $|e|$ after the first second",
     "effort": r"control effort $\int_0^T \sum_j u_{cj}^2\,dt$",
     "funnel_margin": r"funnel margin min $1 - |e| / \varrho$",
