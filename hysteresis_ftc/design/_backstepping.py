@@ -718,7 +718,7 @@ class BacksteppingDesign:
 
     @functools.cached_property
     def state_rate_names(self):
-        """The derivatives of :attr:`states`, in terms of the program."""
+        """The derivatives of ``states``, in terms of the program."""
         return list(self.named.get("state_dot", ()))
 
     @functools.cached_property
@@ -948,7 +948,8 @@ def design_backstepping(model, *, cache=True, variant="paper"):
     ----------
     model : StrictFeedbackModel
         A model with known control directions (``b_sign``; a model declared
-        with ``b_sign=None`` is refused, see :func:`design_nussbaum`).
+        with ``b_sign=None`` is refused, see
+        :func:`~hysteresis_ftc.design.design_nussbaum`).
     variant : {"paper", "sign", "saturation"}, default="paper"
         The last step's term against the disturbance, the modelling error
         and the hysteresis: the paper's three high-gain terms (8), or the
