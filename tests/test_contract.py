@@ -42,6 +42,13 @@ def vec(base, n):
     return [f"{base}[{i}]" for i in range(n)]
 
 
+# the ports of every controller derived from a design program (MODEL: rho = 2, q = 1, m = 2)
+CONTROLLER_INPUTS = (vec("x", 2) + vec("xi", 1) + vec("a_hat", 2) + vec("k_hat", 3)
+                     + vec("yr", 4) + vec("x_dot", 2) + vec("xi_dot", 1)
+                     + vec("a_hat_dot", 2) + vec("k_hat_dot", 3))
+CONTROLLER_OUTPUTS = (vec("uc", 2) + vec("uc_dot", 2) + vec("z", 2) + ["alpha_rho"]
+                      + vec("tau", 2) + vec("omega", 3))
+
 # factory name -> (call with keyword overrides, documented inputs, outputs, states)
 FACTORIES = {
     "bouc_wen_actuator": (
@@ -68,11 +75,8 @@ FACTORIES = {
         vec("x", 2) + vec("xi", 1)),
     "backstepping_controller": (
         lambda model=MODEL, **kw: blocks.backstepping_controller(model, **kw),
-        vec("x", 2) + vec("xi", 1) + vec("a_hat", 2) + vec("k_hat", 3)
-        + vec("yr", 4) + vec("x_dot", 2) + vec("xi_dot", 1) + vec("a_hat_dot", 2)
-        + vec("k_hat_dot", 3),
-        vec("uc", 2) + vec("uc_dot", 2) + vec("z", 2) + ["alpha_rho"]
-        + vec("tau", 2) + vec("omega", 3),
+        CONTROLLER_INPUTS,
+        CONTROLLER_OUTPUTS,
         []),
     "nominal_controller": (
         lambda model=MODEL, **kw: blocks.nominal_controller(model, **kw),
@@ -81,52 +85,34 @@ FACTORIES = {
         []),
     "no_high_gain_controller": (
         lambda model=MODEL, **kw: blocks.no_high_gain_controller(model, **kw),
-        vec("x", 2) + vec("xi", 1) + vec("a_hat", 2) + vec("k_hat", 3)
-        + vec("yr", 4) + vec("x_dot", 2) + vec("xi_dot", 1) + vec("a_hat_dot", 2)
-        + vec("k_hat_dot", 3),
-        vec("uc", 2) + vec("uc_dot", 2) + vec("z", 2) + ["alpha_rho"]
-        + vec("tau", 2) + vec("omega", 3),
+        CONTROLLER_INPUTS,
+        CONTROLLER_OUTPUTS,
         []),
     "sign_robust_controller": (
         lambda model=MODEL, **kw: blocks.sign_robust_controller(model, **kw),
-        vec("x", 2) + vec("xi", 1) + vec("a_hat", 2) + vec("k_hat", 3)
-        + vec("yr", 4) + vec("x_dot", 2) + vec("xi_dot", 1) + vec("a_hat_dot", 2)
-        + vec("k_hat_dot", 3),
-        vec("uc", 2) + vec("uc_dot", 2) + vec("z", 2) + ["alpha_rho"]
-        + vec("tau", 2) + vec("omega", 3),
+        CONTROLLER_INPUTS,
+        CONTROLLER_OUTPUTS,
         []),
     "dynamic_surface_controller": (
         lambda model=MODEL, **kw: blocks.dynamic_surface_controller(model, **kw),
-        vec("x", 2) + vec("xi", 1) + vec("a_hat", 2) + vec("k_hat", 3)
-        + vec("yr", 4) + vec("x_dot", 2) + vec("xi_dot", 1) + vec("a_hat_dot", 2)
-        + vec("k_hat_dot", 3),
-        vec("uc", 2) + vec("uc_dot", 2) + vec("z", 2) + ["alpha_rho"]
-        + vec("tau", 2) + vec("omega", 3),
+        CONTROLLER_INPUTS,
+        CONTROLLER_OUTPUTS,
         ["s[0]"]),
     "command_filtered_controller": (
         lambda model=MODEL, **kw: blocks.command_filtered_controller(model, **kw),
-        vec("x", 2) + vec("xi", 1) + vec("a_hat", 2) + vec("k_hat", 3)
-        + vec("yr", 4) + vec("x_dot", 2) + vec("xi_dot", 1) + vec("a_hat_dot", 2)
-        + vec("k_hat_dot", 3),
-        vec("uc", 2) + vec("uc_dot", 2) + vec("z", 2) + ["alpha_rho"]
-        + vec("tau", 2) + vec("omega", 3),
+        CONTROLLER_INPUTS,
+        CONTROLLER_OUTPUTS,
         ["x_c[0]", "x_c_dot[0]", "xi_c[0]"]),
     "prescribed_performance_controller": (
         lambda model=MODEL, **kw: blocks.prescribed_performance_controller(model, **{
             "rho0": 1.0, "rho_inf": 0.01, "l": 1.0, **kw}),
-        vec("x", 2) + vec("xi", 1) + vec("a_hat", 2) + vec("k_hat", 3)
-        + vec("yr", 4) + vec("x_dot", 2) + vec("xi_dot", 1) + vec("a_hat_dot", 2)
-        + vec("k_hat_dot", 3),
-        vec("uc", 2) + vec("uc_dot", 2) + vec("z", 2) + ["alpha_rho"]
-        + vec("tau", 2) + vec("omega", 3) + ["funnel"],
+        CONTROLLER_INPUTS,
+        CONTROLLER_OUTPUTS + ["funnel"],
         []),
     "nussbaum_controller": (
         lambda model=MODEL, **kw: blocks.nussbaum_controller(model, **kw),
-        vec("x", 2) + vec("xi", 1) + vec("a_hat", 2) + vec("k_hat", 3)
-        + vec("yr", 4) + vec("x_dot", 2) + vec("xi_dot", 1) + vec("a_hat_dot", 2)
-        + vec("k_hat_dot", 3),
-        vec("uc", 2) + vec("uc_dot", 2) + vec("z", 2) + ["alpha_rho"]
-        + vec("tau", 2) + vec("omega", 3),
+        CONTROLLER_INPUTS,
+        CONTROLLER_OUTPUTS,
         []),
     "adaptive_laws": (
         lambda model=MODEL, **kw: blocks.adaptive_laws(model, **kw),
