@@ -11,7 +11,7 @@ from ...declare import Param, check_name, check_values, factory
 from ...design import StrictFeedbackModel, design_command_filtered
 from ._design_block import JACOBIAN, MODEL, NAME, PARAMS, check_model, controller_block
 
-__all__ = ["command_filtered_controller", "FILTERS"]
+__all__ = ["command_filtered_controller"]
 
 _CALLER = "command_filtered_controller"
 

@@ -12,7 +12,7 @@ from ...declare import Param, check_name, check_values, factory
 from ...design import StrictFeedbackModel, design_dynamic_surface
 from ._design_block import JACOBIAN, MODEL, NAME, PARAMS, check_model, controller_block
 
-__all__ = ["dynamic_surface_controller", "FILTER"]
+__all__ = ["dynamic_surface_controller"]
 
 _CALLER = "dynamic_surface_controller"
 

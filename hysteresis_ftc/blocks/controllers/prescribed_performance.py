@@ -12,7 +12,7 @@ from ...declare import Constraint, Param, check_name, check_values, factory, fai
 from ...design import StrictFeedbackModel, design_prescribed_performance
 from ._design_block import JACOBIAN, MODEL, NAME, PARAMS, check_model, controller_block
 
-__all__ = ["prescribed_performance_controller", "FUNNEL", "funnel"]
+__all__ = ["prescribed_performance_controller", "funnel"]
 
 _CALLER = "prescribed_performance_controller"
 
