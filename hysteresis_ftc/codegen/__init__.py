@@ -30,6 +30,7 @@ from ._loop import (
     first_nonfinite as first_nonfinite,
 )
 from ._python import (
+    STOPS as STOPS,
     generate_source as generate_source,
     load as load,
     numba_available as numba_available,
@@ -45,7 +46,8 @@ from ._step import (
 )
 
 __all__ = ["compile_loop", "CompiledLoop", "AlgebraicLoopError", "BACKENDS",
-           "first_nonfinite", "generate_source", "parameters", "load", "numba_available",
-           "CLOCK", "clock_now", "export_c", "CExport", "CompiledStep", "CompilerError",
+           "first_nonfinite", "STOPS", "generate_source", "parameters", "load",
+           "numba_available", "CLOCK", "clock_now", "export_c", "CExport", "CompiledStep",
+           "CompilerError",
            "COMPILE_FLAGS", "c_compiler", "digital_step", "DigitalStep", "Quantity",
            "Assignment", "NotExportableError", "identifier", "CPrinter", "c_lines"]

@@ -18,7 +18,11 @@ that order, as the straight-line source of a single module:
 ``rhs_into(t, x, dx, p)``, ``cvode_rhs(t, x, dx, ud)`` and ``cvode_jac(t, x, fx, J, ud)``
     the derivative written in place, and the right-hand side and Jacobian
     in the form SUNDIALS CVODE calls them, with the run's guards compiled
-    in (see :mod:`~hysteresis_ftc.simulation.drivers.cvode`).
+    in (see :mod:`~hysteresis_ftc.simulation.drivers.cvode`);
+``rk4_segment(...)`` (and ``rk4_segment_memory(...)`` for blocks with a memory)
+    the fixed-step RK4 over a whole segment, with the guards inside and
+    the output times filled as it goes (see
+    :mod:`~hysteresis_ftc.codegen._fixed_step`).
 
 Block parameters (gains, true plant parameters, hysteresis constants,
 failure instants) are not printed into the source but read from the vector
@@ -44,6 +48,7 @@ import numpy as np
 from sympy.printing.pycode import PythonCodePrinter
 
 from ..cache import cache_dir
+from ._fixed_step import fixed_step_source
 from ._fragments import block_lines, live, loop_lines
 
 __all__ = ["generate_source", "parameters", "load", "numba_available"]
@@ -131,6 +136,7 @@ def generate_source(plan):
         function("outputs", rows, "out"), "",
         *([function("events", events, "ev"), "", function("memory", memory, "xm"), ""]
           if events else []),
+        fixed_step_source(memory=bool(events)), "",
         f"@jit({_GRID_SIGNATURE!r})",
         "def outputs_grid(T, X, p):",
         f"    Y = np.empty(({len(rows)}, T.shape[0]))",
@@ -317,6 +323,7 @@ def load(source, backend):
         raise ValueError(f"unknown backend {backend!r}")
     functions = {k: namespace.get(k) for k in ("rhs", "outputs", "outputs_grid",
                                                "jacobian", "events", "memory",
-                                               "rhs_into", "cvode_rhs", "cvode_jac")}
+                                               "rhs_into", "cvode_rhs", "cvode_jac",
+                                               "rk4_segment", "rk4_segment_memory")}
     _LOADED[(digest, backend)] = _LOADED[(source, backend)] = functions
     return functions

@@ -17,13 +17,37 @@ from typing import Any
 
 import numpy as np
 
-__all__ = ["Run", "Outcome", "StepChecks", "max_steps_message"]
+__all__ = ["Run", "Outcome", "StepChecks", "max_steps_message", "stop_message"]
 
 
 def max_steps_message(max_steps: int) -> str:
     """The message of a run that needed more than ``max_steps`` steps."""
     return (f"more than max_steps = {max_steps} solver steps (the loop is too stiff "
             "for the method, or its gain too large)")
+
+
+def stop_message(reason: str, *, max_steps: int, state_bound: float,
+                 timeout: float | None) -> str:
+    """The message of a run stopped by one of the guards of a step.
+
+    Parameters
+    ----------
+    reason : {"max_steps", "nonfinite", "state_bound", "timeout"}
+        The :class:`~hysteresis_ftc.SimulationError` reason.
+    max_steps, state_bound, timeout
+        The run's limits, as given to :func:`~hysteresis_ftc.simulate`.
+
+    Returns
+    -------
+    str
+    """
+    if reason == "max_steps":
+        return max_steps_message(max_steps)
+    if reason == "nonfinite":
+        return "a state became non-finite (NaN or infinite)"
+    if reason == "state_bound":
+        return f"a state exceeded state_bound = {state_bound:g}"
+    return f"the time limit of {timeout:g} s was reached"
 
 
 @dataclass
@@ -140,15 +164,23 @@ class StepChecks:
         """The solver's state at the start of a segment."""
         self.x_prev = self.full(np.array(y, dtype=float)) if self.guards else None
 
+    def message(self, reason):
+        """The message of a stop by ``reason`` (see :func:`stop_message`)."""
+        return stop_message(reason, max_steps=self.max_steps, state_bound=self.state_bound,
+                            timeout=self.timeout)
+
     def __call__(self, t, y, y_prev, steps):
+        reason = None
         if steps > self.max_steps:
-            return "max_steps", max_steps_message(self.max_steps)
-        if not np.all(np.isfinite(y)):
-            return "nonfinite", "a state became non-finite (NaN or infinite)"
-        if not np.max(np.abs(y), initial=0.0) < self.state_bound:
-            return "state_bound", f"a state exceeded state_bound = {self.state_bound:g}"
-        if self.deadline is not None and time.perf_counter() > self.deadline:
-            return "timeout", f"the time limit of {self.timeout:g} s was reached"
+            reason = "max_steps"
+        elif not np.all(np.isfinite(y)):
+            reason = "nonfinite"
+        elif not np.max(np.abs(y), initial=0.0) < self.state_bound:
+            reason = "state_bound"
+        elif self.deadline is not None and time.perf_counter() > self.deadline:
+            reason = "timeout"
+        if reason is not None:
+            return reason, self.message(reason)
         if self.guards:
             x, x_prev = self.full(y), self.x_prev
             self.x_prev = x
@@ -158,16 +190,18 @@ class StepChecks:
                     return "guard", why
         return None
 
-    def first_trip(self, t, X, y_before):
+    def first_trip(self, t, X, y_before, *, x_before=None):
         """``(k, message)`` of the first output time whose state ``X[:, k]`` (full
         states) trips a block guard, the state before the first being
-        ``y_before``; ``None`` if none does. A guard with a ``first_trip``
+        ``y_before`` (the solver's) or ``x_before`` (the full state); ``None``
+        if none does. A guard with a ``first_trip``
         attribute (a vectorised search, as the plant's ``beta`` guard has)
         names its first suspect, which the guard itself then confirms;
         others are called at every output time."""
         if not self.guards or not t.size:
             return None
-        x_before = self.full(np.array(y_before, dtype=float))
+        if x_before is None:
+            x_before = self.full(np.array(y_before, dtype=float))
         found = None
         for first, n, guard in self.guards:
             Xb, xb = X[first:first + n], x_before[first:first + n]

@@ -334,6 +334,7 @@ def simulate(system, t_final, *, initial=None, n_points=1001, method=None,
             why = f"the right-hand side raised {type(exc).__name__}: {exc}"
             raise _stopped(run, label, 0.0, why, "exception",
                            _at_start(system, plan, x, why), at=(0.0, x), exc=exc) from exc
+        driver_cls.prepare(run)
     for first, n, guard in guards:  # the initial state must pass the guards too
         why = guard(0.0, x[first:first + n], x[first:first + n])
         if why:

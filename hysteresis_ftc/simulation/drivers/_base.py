@@ -17,7 +17,8 @@ class Driver(ABC):
     """What integrates one simulation's segments.
 
     A subclass sets the class attributes and implements :meth:`segment`;
-    :meth:`available`, :meth:`refuses` and :meth:`claims` have defaults.
+    :meth:`available`, :meth:`refuses`, :meth:`claims` and :meth:`prepare`
+    have defaults.
 
     Parameters
     ----------
@@ -80,6 +81,12 @@ class Driver(ABC):
     def claims(cls, method: str | None, plan: Any) -> bool:
         """Whether ``driver="auto"`` takes this driver for ``method`` and ``plan``."""
         return cls.available() and cls.refuses(method, plan, compiled=plan is not None) is None
+
+    @classmethod
+    def prepare(cls, run: Run) -> None:
+        """Compile what the driver compiles lazily, before the clock of
+        ``timeout`` starts (nothing by default)."""
+        return None
 
     def method_name(self) -> str:
         """The method in messages and ``solver_stats``."""

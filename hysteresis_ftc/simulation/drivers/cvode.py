@@ -50,8 +50,8 @@ import time
 
 import numpy as np
 
-from ...codegen import CLOCK, clock_now
-from .._run import Outcome, max_steps_message
+from ...codegen import CLOCK, STOPS, clock_now
+from .._run import Outcome
 from ._base import Driver
 
 __all__ = ["available", "CvodeDriver", "NAME"]
@@ -255,7 +255,7 @@ class CvodeDriver(Driver):
         ok = np.isin(T_ok, keep)
         w = self.work
         self.steps = int(w[1])
-        reason = _STOPS.get(float(w[0]))
+        reason = STOPS.get(float(w[0]))
         if sol.success and n_out == grid.size:
             if self.deadline is not None and time.perf_counter() > self.deadline:
                 reason = "timeout"  # done, but after the time limit: as if stopped at t1
@@ -268,8 +268,7 @@ class CvodeDriver(Driver):
                 return None
         if reason in ("max_steps", "timeout"):
             t_stop = float(w[7]) if math.isfinite(w[7]) else float(T[-1])
-            why = (max_steps_message(self.max_steps) if reason == "max_steps"
-                   else f"the time limit of {self.timeout:g} s was reached")
+            why = self.check_step.message(reason)
             return Outcome(T_ok[ok], X_ok[:, ok], reason=reason, why=why,
                            t_reached=max(t_stop, float(T_ok[-1]) if T_ok.size else t0))
         self.steps = steps_before
@@ -376,5 +375,3 @@ def _solve_times(t0, t1, times):
     two, scikit-sundae would return every internal step instead)."""
     return times if times.size > 2 else np.array([t0, 0.5 * (t0 + t1), t1])
 
-
-_STOPS = {1.0: "max_steps", 2.0: "nonfinite", 3.0: "state_bound", 4.0: "timeout"}
