@@ -279,21 +279,27 @@ def numba_available():
 _LOADED: dict[Any, Any] = {}
 
 
-def load(source, backend):
-    """The generated module's functions, as a dict, for ``backend``.
+#: The functions of a loop's module that :func:`load` returns by default.
+LOOP_FUNCTIONS = ("rhs", "outputs", "outputs_grid", "jacobian", "events", "memory",
+                  "rhs_into", "cvode_rhs", "cvode_jac", "rk4_segment", "rk4_segment_memory")
+
+
+def load(source, backend, names=LOOP_FUNCTIONS):
+    """The generated module's functions ``names``, as a dict, for ``backend``
+    (``None`` for a name the module does not define).
 
     ``"python"`` executes the source; ``"numba"`` writes it to
     :func:`cache_dir` (atomically, named by its hash) and imports it with
     ``numba.njit(cache=True)`` applied, so a later process reuses the
     machine code. Loaded modules are kept for the life of the process.
     """
-    hit = _LOADED.get((source, backend))  # a string keeps its hash: O(1) when reused
+    hit = _LOADED.get((source, backend, names))  # a string keeps its hash: O(1) reused
     if hit is not None:
         return hit
     digest = hashlib.sha256(source.encode()).hexdigest()[:20]
-    hit = _LOADED.get((digest, backend))
+    hit = _LOADED.get((digest, backend, names))
     if hit is not None:
-        _LOADED[(source, backend)] = hit
+        _LOADED[(source, backend, names)] = hit
         return hit
     if backend == "python":
         from ._clock import monotonic_for
@@ -321,9 +327,6 @@ def load(source, backend):
         namespace = vars(module)
     else:
         raise ValueError(f"unknown backend {backend!r}")
-    functions = {k: namespace.get(k) for k in ("rhs", "outputs", "outputs_grid",
-                                               "jacobian", "events", "memory",
-                                               "rhs_into", "cvode_rhs", "cvode_jac",
-                                               "rk4_segment", "rk4_segment_memory")}
-    _LOADED[(digest, backend)] = _LOADED[(source, backend)] = functions
+    functions = {k: namespace.get(k) for k in names}
+    _LOADED[(digest, backend, names)] = _LOADED[(source, backend, names)] = functions
     return functions

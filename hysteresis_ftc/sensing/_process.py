@@ -4,11 +4,12 @@ from __future__ import annotations
 
 import control as ct
 import numpy as np
+import sympy as sp
 
 from ..declare import attach, block_info, fail, kernel_of
 
-__all__ = ["loop_blocks", "actuated_plant", "all_outputs", "channels", "flat_process",
-           "memory_projection"]
+__all__ = ["loop_blocks", "actuated_plant", "held_process", "all_outputs", "channels",
+           "flat_process", "memory_projection"]
 
 
 def loop_blocks(caller, loop):
@@ -64,7 +65,45 @@ def actuated_plant(loop, *, name="process"):
         Its states are named as in ``loop`` (``plant_x[0]``, ``lag1_w``,
         ``actuator1_zeta``) and its failure instants are recorded.
     """
-    model, blocks = loop_blocks("actuated_plant", loop)
+    return _wired("actuated_plant", loop, name, hold=False)
+
+
+def held_process(loop, *, name="held_process"):
+    """The process of :func:`actuated_plant` closed by a zero-order hold.
+
+    The same blocks and connections, with the lags' commands read from a
+    block ``hold`` whose states ``uc0 .. uc<m-1>`` are the commands held
+    over a sampling period (their rate is zero): a system without inputs,
+    which :func:`hysteresis_ftc.compile_loop` compiles, so that the
+    compiled sampled-data engine of :func:`simulate_sampled` integrates the
+    process between two instants with the command as the hold's state.
+
+    Parameters
+    ----------
+    loop : control.InterconnectedSystem
+        From :func:`hysteresis_ftc.systems.closed_loop` with ``lag`` set.
+    name : str, default="held_process"
+
+    Returns
+    -------
+    control.InterconnectedSystem
+        The outputs of :func:`actuated_plant`; its states, those of
+        :func:`actuated_plant` in the same order, then the hold's.
+    """
+    return _wired("held_process", loop, name, hold=True)
+
+
+def _zero_order_hold(m):
+    """The hold: ``m`` states of zero rate, each an output ``uc[j]``."""
+    from ..blocks import equations_block
+
+    held = [sp.Symbol(f"uc{j}", real=True) for j in range(m)]
+    return equations_block(name="hold", states=held, update=[sp.Integer(0)] * m,
+                           outputs={f"uc[{j}]": h for j, h in enumerate(held)})
+
+
+def _wired(caller, loop, name, *, hold):
+    model, blocks = loop_blocks(caller, loop)
     m, rho, nz = model.m, model.rho, model.nz
     syslist = [blocks["plant"]]
     connections, inplist, inputs = [], [], []
@@ -76,8 +115,13 @@ def actuated_plant(loop, *, name="process"):
             connections.append([f"actuator{j}.uc_dot", f"lag{j}.w_dot"])
         connections += [[f"failure{j}.v", f"actuator{j}.v"],
                         [f"plant.u[{j - 1}]", f"failure{j}.u"]]
-        inplist.append(f"lag{j}.uc")
-        inputs.append(f"uc[{j - 1}]")
+        if hold:
+            connections.append([f"lag{j}.uc", f"hold.uc[{j - 1}]"])
+        else:
+            inplist.append(f"lag{j}.uc")
+            inputs.append(f"uc[{j - 1}]")
+    if hold:
+        syslist.append(_zero_order_hold(m))
     outlist = ([f"plant.x[{i}]" for i in range(rho)]
                + [f"plant.xi[{i}]" for i in range(nz)] + ["plant.y"]
                + [f"lag{j}.w" for j in range(1, m + 1)]
@@ -93,8 +137,7 @@ def actuated_plant(loop, *, name="process"):
     x0 = np.concatenate([np.zeros(s.nstates) if i is None else i.x0
                          for s, i in zip(syslist, infos)])
     events = sorted({e for i in infos if i is not None for e in i.events})
-    return attach(sys, factory="actuated_plant", x0=x0, events=events,
-                  params=dict(model=model))
+    return attach(sys, factory=caller, x0=x0, events=events, params=dict(model=model))
 
 
 def all_outputs(kernel, nout):
