@@ -1,10 +1,13 @@
-"""The API reference's entries for the blocks found in their folders.
+"""The API reference's page of the blocks found in their folders.
 
 The actuator models and controllers are one module each in
 ``hysteresis_ftc/blocks/actuators`` and ``hysteresis_ftc/blocks/controllers``
 (see :mod:`hysteresis_ftc.blocks.actuators`); ``conf.py`` writes their
 entries into the page ``api/models.rst`` at every build from the package's
 registries, so a new model's module is in the reference without an edit here.
+Each factory is documented under the name users call it by,
+``hysteresis_ftc.blocks.<factory>``; a module's other public names under the
+module.
 """
 
 from __future__ import annotations
@@ -12,13 +15,15 @@ from __future__ import annotations
 import importlib
 from pathlib import Path
 
-#: The generated file, included by ``api/index.rst``.
+#: The generated file, in the toctree of ``api/blocks.rst``.
 TARGET = Path(__file__).with_name("api") / "models.rst"
 
 
-def _table(module, names):
+def _table(module: str, names: list[str]) -> list[str]:
+    if not names:
+        return []
     return [f".. currentmodule:: {module}", "", ".. autosummary::", "   :toctree: generated",
-            "   :nosignatures:", "", *[f"   {name}" for name in names], ""]
+            "   :nosignatures:", "", *(f"   {name}" for name in names), ""]
 
 
 def found_blocks_rst() -> str:
@@ -29,7 +34,8 @@ def found_blocks_rst() -> str:
            "Actuator models, controllers and failure patterns",
            "=================================================", "",
            "One module each, found in their folders: a new module there is a new",
-           "entry of this page.", ""]
+           "entry of this page. Each factory is a name of :mod:`hysteresis_ftc.blocks`",
+           "and each failure class one of :mod:`hysteresis_ftc.failures`.", ""]
     failure_modules = sorted({cls.__module__.rsplit(".", 1)[1]
                               for cls in failures.KINDS.values()})
     # what users write (blocks.bouc_wen_actuator, failures.Stuck) is the name

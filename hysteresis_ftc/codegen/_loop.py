@@ -1,6 +1,6 @@
 """Compile a block diagram into one system that evaluates each block once.
 
-``control.interconnect`` evaluates a loop by sweeping over every block until
+:func:`control.interconnect` evaluates a loop by sweeping over every block until
 the signals stop changing, on every right-hand-side call. The loops of this
 package have no algebraic loop at the level of signals, only at the level of
 blocks (the controller's command drives the actuators, whose outputs drive the
@@ -11,7 +11,7 @@ computed once here. Two back ends then evaluate the pass:
 
 ``"numba"``
     When every block states its equations symbolically, the whole loop is
-    printed as one straight-line function (:mod:`~hysteresis_ftc.codegen._python`)
+    printed as one straight-line function (:func:`~hysteresis_ftc.codegen.generate_source`)
     and compiled by numba, with a Jacobian by forward differences inside the
     compiled code.
 ``"python"``
@@ -45,13 +45,13 @@ class AlgebraicLoopError(ValueError):
 
 
 class CompiledLoop:
-    """Evaluation plan of an interconnected system (see :func:`compile_loop`).
+    """Evaluation plan of an interconnected system (see :func:`~hysteresis_ftc.compile_loop`).
 
     Parameters
     ----------
     loop : control.InterconnectedSystem
     backend : {"auto", "numba", "python"}, default="auto"
-        See :func:`compile_loop`.
+        See :func:`~hysteresis_ftc.compile_loop`.
 
     Attributes
     ----------
@@ -417,7 +417,7 @@ def compile_loop(loop, *, backend="auto"):
     ``loop``; its update and output functions evaluate every block stage
     once, in a topological order computed here, with index maps fixed at
     compile time, instead of python-control's fixed-point sweep. It is
-    simulated with ``control.input_output_response`` like any system.
+    simulated with :func:`control.input_output_response` like any system.
 
     Parameters
     ----------
@@ -431,7 +431,7 @@ def compile_loop(loop, *, backend="auto"):
         blocks' symbolic equations and compiles it with numba (the ``fast``
         extra). The source depends only on the loop's structure, the
         parameters being passed at run time, and the machine code is cached
-        on disk (see :func:`hysteresis_ftc.codegen._python.cache_dir`), so a
+        on disk (see :func:`hysteresis_ftc.cache.cache_dir`), so a
         parameter study compiles once: the first compile of the paper's loop
         takes about 6 s, a cached load under 1 s. ``"python"`` calls the
         blocks' compiled scalar functions from generated glue code and
@@ -442,7 +442,7 @@ def compile_loop(loop, *, backend="auto"):
     -------
     control.NonlinearIOSystem
         The compiled loop. Its ``compiled`` attribute is the
-        :class:`CompiledLoop` plan (order, Jacobian, vectorised outputs).
+        :class:`~hysteresis_ftc.codegen.CompiledLoop` plan (order, Jacobian, vectorised outputs).
 
     Raises
     ------

@@ -190,12 +190,12 @@ def simulate(system, t_final, *, initial=None, n_points=1001, method=None,
     t_final : float, > 0
         Horizon in seconds.
     initial : dict or array_like, optional
-        Initial state, by name (see :func:`initial_state`) or as a full
+        Initial state, by name (see :func:`~hysteresis_ftc.initial_state`) or as a full
         vector; by default the blocks' own initial values.
     n_points : int, >= 2, default=1001
         Number of equally spaced output points on ``[0, t_final]``.
     method : str, optional
-        A ``scipy.integrate.solve_ivp`` method for the
+        A :func:`scipy.integrate.solve_ivp` method for the
         ``"input_output_response"`` driver (``"LSODA"`` when omitted, which
         switches to a stiff method by itself, as the high-gain terms of (8)
         call for); giving one selects that driver under ``driver="auto"``.
@@ -211,14 +211,14 @@ def simulate(system, t_final, *, initial=None, n_points=1001, method=None,
         Largest step; unbounded by default. With ``method="RK4"``, the fixed
         step, and required.
     state_bound : float, > 0, default=1e8
-        The run stops with :class:`SimulationError` when any state exceeds it
+        The run stops with :class:`~hysteresis_ftc.SimulationError` when any state exceeds it
         in magnitude (a finite escape or a diverging gain).
     max_steps : int, >= 1, default=50000
         Limit on the solver's steps over the whole horizon (the paper's
         10 s cases take about 6000 with LSODA and 3000 with CVODE, whose
         count is of step attempts). A run that needs more has stalled, as
         under the literal gain (Theory, item 3), and stops with
-        :class:`SimulationError` instead of grinding on.
+        :class:`~hysteresis_ftc.SimulationError` instead of grinding on.
     timeout : float, > 0 or None, default=120.0
         Wall-clock limit in seconds, a second guard against hanging.
     compiled : bool, default=True
@@ -264,13 +264,32 @@ def simulate(system, t_final, *, initial=None, n_points=1001, method=None,
         or infinite, the time limit is reached, the loop's equations raise
         (a math domain error, an overflow), or a block's guard trips (the
         plant's: ``|beta_j(x)|`` below
-        :data:`hysteresis_ftc.design._model.BETA_FLOOR` ``= 1e-6``, or a change of
+        :data:`hysteresis_ftc.design.BETA_FLOOR` ``= 1e-6``, or a change of
         sign of ``beta_j``). It carries the time reached, the solver's
         message, the ``reason``, the ``block`` and ``signal`` where the
         value first went wrong when that can be found, and the response so
         far (``response``).
     ImportError
         For ``driver="cvode"`` without scikit-sundae.
+
+    See Also
+    --------
+    hysteresis_ftc.systems.closed_loop : builds the loops this integrates.
+    hysteresis_ftc.initial_state : a loop's initial state, by name.
+
+    Examples
+    --------
+    The paper's Case 2 (the first actuator sticks at 45 from :math:`t = 3`
+    s), its outputs read by signal name:
+
+    >>> import numpy as np
+    >>> import hysteresis_ftc as hf
+    >>> from hysteresis_ftc.systems import paper
+    >>> response = hf.simulate(paper.closed_loop_case(2), 5.0, n_points=501)
+    >>> float(response.time[-1]), response.outputs["y"].shape
+    (5.0, (501,))
+    >>> bool(np.all(response.outputs["u[0]"][response.time > 3.0] == 45.0))
+    True
     """
     if not isinstance(system, ct.NonlinearIOSystem):
         fail(_CALLER, "system", "a control.NonlinearIOSystem", system, TypeError)
