@@ -36,6 +36,14 @@ from ._python import (
     numba_available as numba_available,
     parameters as parameters,
 )
+from ._sampled import (
+    SAMPLED_STOPS as SAMPLED_STOPS,
+    SAMPLED_WORK as SAMPLED_WORK,
+    TOO_SMALL_STEP as TOO_SMALL_STEP,
+    SampledModule as SampledModule,
+    sampled_module as sampled_module,
+    step_source as step_source,
+)
 from ._step import (
     Assignment as Assignment,
     DigitalStep as DigitalStep,
@@ -50,4 +58,6 @@ __all__ = ["compile_loop", "CompiledLoop", "AlgebraicLoopError", "BACKENDS",
            "numba_available", "CLOCK", "clock_now", "export_c", "CExport", "CompiledStep",
            "CompilerError",
            "COMPILE_FLAGS", "c_compiler", "digital_step", "DigitalStep", "Quantity",
-           "Assignment", "NotExportableError", "identifier", "CPrinter", "c_lines"]
+           "Assignment", "NotExportableError", "identifier", "CPrinter", "c_lines",
+           "sampled_module", "SampledModule", "step_source", "SAMPLED_WORK",
+           "SAMPLED_STOPS", "TOO_SMALL_STEP"]

@@ -49,7 +49,7 @@ from ._python import _print, generate_source, load
 from ._step import DigitalStep
 
 __all__ = ["SampledModule", "sampled_module", "step_source", "SAMPLED_WORK",
-           "SAMPLED_STOPS"]
+           "SAMPLED_STOPS", "TOO_SMALL_STEP"]
 
 #: Entries of the work array ``w`` of :func:`sampled_run` and
 #: :func:`advance_period`: what stopped the run (0 while it runs, else a key

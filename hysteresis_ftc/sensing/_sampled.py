@@ -19,7 +19,13 @@ from ..simulation import (
 )
 from ._discrete import signal_names
 from ._noise import check_levels, measure
-from ._process import actuated_plant, flat_process, loop_blocks, memory_projection
+from ._process import (
+    actuated_plant,
+    flat_process,
+    held_process,
+    loop_blocks,
+    memory_projection,
+)
 
 __all__ = ["simulate_sampled"]
 
@@ -136,8 +142,17 @@ def simulate_sampled(loop, t_final, *, Ts, noise_std=0.0, quantization=0.0,
     timeout : float, > 0 or None, default=300.0
         Wall-clock limit in seconds.
     fast : bool, default=True
-        Integrate :func:`flat_process` (the same equations evaluated block
-        by block, several times faster) instead of the interconnection.
+        Without an ``estimator``, a ``monitor`` or a ``computer``, and with
+        ``method="RK45"``, run the whole horizon in one call of compiled
+        code when numba is installed and every block is symbolic
+        (:func:`hysteresis_ftc.codegen.sampled_module`: the controller's
+        step printed from the :class:`~hysteresis_ftc.codegen.DigitalStep`
+        that :func:`~hysteresis_ftc.codegen.export_c` prints, the process
+        stepped as ``solve_ivp``'s RK45 steps it; the same record to
+        rounding, about 250 times faster). Otherwise integrate
+        :func:`flat_process` (the same equations evaluated block by block,
+        several times faster than the interconnection). ``False``: the
+        interconnection, through :func:`control.input_output_response`.
     resume : control.TimeResponseData, optional
         A response of this function to continue from its last instant, with
         every internal state (plant, actuators, estimates, held command,
@@ -214,7 +229,37 @@ def simulate_sampled(loop, t_final, *, Ts, noise_std=0.0, quantization=0.0,
                solver=solver, measured=measured, std=std, quantum=quantum, rng=rng,
                estimator=observers[0], monitor=observers[1], computer=compiled)
     run.start(initial, final, t_final)
+    if fast and computer is None and estimator is None and monitor is None \
+            and method == "RK45":
+        engine = _compiled_engine(loop, Ts)
+        if engine is not None:
+            return run.simulate_compiled(engine)
     return run.simulate()
+
+
+def _compiled_engine(loop, Ts):
+    """The compiled sampled-data module of ``loop`` at ``Ts``, or ``None``
+    where the loop cannot be compiled (no numba, a block without symbolic
+    equations, a controller whose step is not exportable)."""
+    from ..codegen import (
+        CompiledLoop,
+        NotExportableError,
+        digital_step,
+        numba_available,
+        sampled_module,
+    )
+
+    if not numba_available():
+        return None
+    try:
+        step = digital_step(loop, Ts=Ts, reference="expression")
+    except NotExportableError:
+        return None
+    try:
+        plan = CompiledLoop(held_process(loop), "numba")
+    except (ValueError, ImportError):  # a block without symbolic equations
+        return None
+    return sampled_module(plan, step)
 
 
 class _Observer:
@@ -362,14 +407,77 @@ class _Run:
                            f"the time limit of {self.solver['timeout']:g} s was reached")
         return self.response()
 
-    def _keep_final(self, t, k):
+    def simulate_compiled(self, engine):
+        """The run of :meth:`simulate` in one call of the compiled module
+        (:func:`hysteresis_ftc.codegen.sampled_module`): the same instants,
+        readings (the noise drawn beforehand from the same generator), step,
+        hold and record, the process integrated by the same RK45 steps."""
+        from ..codegen import SAMPLED_STOPS, TOO_SMALL_STEP, clock_now
+
+        step, f = engine.step, engine.functions
+        model, m, N = self.model, self.model.m, self.N
+        n = self.process.nstates
+        if len(step.errors) != model.rho or [q.name for q in step.estimates] != \
+                [f"a_hat[{i}]" for i in range(model.q)] + \
+                [f"k_hat[{j}]" for j in range(m + 1)]:
+            return self.simulate()
+        x = np.concatenate([self.xp, self.held]).astype(float)
+        est = np.concatenate([self.a_hat, self.k_hat]).astype(float)
+        held = np.array(self.held, dtype=float)
+        k_meas = len(self.measured)
+        noise = np.empty((N + 1, k_meas))
+        for k in range(N):  # as many draws as the interpreted computer makes, in order
+            noise[k] = self.rng.standard_normal(k_meas)
+        rng_final = copy.deepcopy(self.rng.bit_generator.state)
+        noise[N] = self.rng.standard_normal(k_meas)
+        out = {lab: i for i, lab in enumerate(self.proc_out)}
+        out_index = np.array([out["y"]] + [out[f"x[{i}]"] for i in range(model.rho)]
+                             + [out[f"xi[{i}]"] for i in range(model.nz)]
+                             + [out[f"{s}[{j}]"] for s in "wvu" for j in range(m)],
+                             dtype=np.int64)
+        input_index = np.array([self.measured.index(q.name) for q in step.inputs],
+                               dtype=np.int64)
+        timeout = self.solver["timeout"]
+        solver = np.array([self.solver["rtol"], self.solver["atol"],
+                           self.solver["state_bound"],
+                           0.0 if timeout is None else clock_now() + timeout])
+        rows = np.zeros((N + 1, len(self.labels)))
+        states = np.zeros((N + 1, n))
+        w = np.zeros(4)
+        events = np.array(self.events, dtype=float)
+        count = f["sampled_run"](
+            np.ascontiguousarray(self.times, dtype=float), x, n, engine.params, est,
+            engine.constants, held, int(self.delay), noise, self.std.astype(float),
+            self.quantum.astype(float), self.sensor_index.astype(np.int64), input_index,
+            out_index, events, solver, rows, states, w)
+        self.rows, self.states = list(rows[:count]), list(states[:count])
+        if count <= N:
+            reason = SAMPLED_STOPS[float(w[0])]
+            why = {"solver": TOO_SMALL_STEP,
+                   "state_bound": f"a state exceeded state_bound = "
+                                  f"{self.solver['state_bound']:g}",
+                   "timeout": f"the time limit of {timeout} s was reached",
+                   "nonfinite": "a state became non-finite"}[reason]
+            if reason == "timeout":
+                why = f"the time limit of {timeout:g} s was reached"
+            if w[0] == 5.0:
+                self._stop(f"stopped at t = {w[2]:.6g} s", float(w[2]), why)
+            self._stop(f"stopped between t = {w[2]:.6g} s and {w[3]:.6g} s",
+                       float(w[2]), why)
+        self.xp, self.held = x[:n].copy(), held.copy()
+        self.a_hat, self.k_hat = est[:model.q].copy(), est[model.q:].copy()
+        self._keep_final(float(self.times[N]), N, rng_state=rng_final)
+        return self.response()
+
+    def _keep_final(self, t, k, rng_state=None):
         self.final.update(
             t=t, k=self.k0 + k, xp=self.xp.copy(), a_hat=self.a_hat.copy(),
             k_hat=self.k_hat.copy(), held=self.held.copy(),
             est=None if self.est is None else self.est.state.copy(),
             mon=None if self.mon is None else self.mon.state.copy(),
             computer=None if self.computer is None else self.computer.snapshot(),
-            rng=copy.deepcopy(self.rng.bit_generator.state),
+            rng=copy.deepcopy(self.rng.bit_generator.state if rng_state is None
+                              else rng_state),
             loop_states=list(self.loop.state_labels))
 
     def sample(self, t):
