@@ -443,7 +443,7 @@ def sampled_module(plan: Any, step: DigitalStep, backend: str = "numba") -> Samp
     SampledModule
     """
     source, params = generate_source(plan)
-    text = _text(source, step_source(step), plan.memory is not None
+    text = _text(source, _step_text(step), plan.memory is not None
                  or plan.events is not None)
     functions = load(text, backend, names=_NAMES)
     constants = np.array([float(v) for _, v in step.constants], dtype=float)
@@ -453,6 +453,22 @@ def sampled_module(plan: Any, step: DigitalStep, backend: str = "numba") -> Samp
 
 _NAMES = ("controller_step", "reference_value", "rk45_piece", "advance_period",
           "sampled_run", "outputs", "memory")
+
+
+_STEP_TEXTS: dict[Any, str] = {}
+
+
+def _step_text(step):
+    """:func:`step_source`, kept by what it prints (the constants' values are
+    an argument, so a study of gains prints once)."""
+    key = (step.inputs, step.estimates, step.commands, step.errors,
+           tuple(q for q, _ in step.constants),
+           tuple((a.target, a.expr) for a in step.program), step.next_estimates,
+           step.reference)
+    text = _STEP_TEXTS.get(key)
+    if text is None:
+        text = _STEP_TEXTS[key] = step_source(step)
+    return text
 
 
 @functools.lru_cache(maxsize=16)

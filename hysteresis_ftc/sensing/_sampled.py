@@ -425,9 +425,11 @@ class _Run:
         est = np.concatenate([self.a_hat, self.k_hat]).astype(float)
         held = np.array(self.held, dtype=float)
         k_meas = len(self.measured)
+        # one block of draws is the sequence of the interpreted computer's
+        # draws, one a sample (the generator fills it in order); the state
+        # after N of them is what a continuation starts from
         noise = np.empty((N + 1, k_meas))
-        for k in range(N):  # as many draws as the interpreted computer makes, in order
-            noise[k] = self.rng.standard_normal(k_meas)
+        noise[:N] = self.rng.standard_normal((N, k_meas))
         rng_final = copy.deepcopy(self.rng.bit_generator.state)
         noise[N] = self.rng.standard_normal(k_meas)
         out = {lab: i for i, lab in enumerate(self.proc_out)}

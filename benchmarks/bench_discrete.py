@@ -1,0 +1,174 @@
+"""Discrete time at compiled speed: fixed steps and sampled-data loops.
+
+Run ``python benchmarks/bench_discrete.py`` (``--quick`` for a smoke run).
+In one process and one run, interleaved, with the medians of ``--repeat``
+repeats, it times:
+
+(r) the paper's Case 1 on the default path (``studies.paper.run_case``:
+    the generated loop on CVODE), 10 s, the reference of both tables;
+(k) the pure-sign baseline of ``controller_comparison`` (K0 = 50, 1 ms lag)
+    on the fixed-step RK4 with ``h = 1e-5`` (10^6 steps), 10 s:
+    ``simulate(method="RK4")``, one call of the loop module's compiled
+    kernel per segment;
+(f) the same steps by :class:`~hysteresis_ftc.simulation.FixedStepRK4`
+    under ``solve_ivp`` (the path before the kernel, still the path of the
+    ``"python"`` back end), over ``--short`` s and scaled to 10 s;
+(c) the continuous Case 3 with a 1 ms lag (``simulate``, CVODE), 10 s;
+(s) ``simulate_sampled`` of Case 3 (Ts = 1 ms, no noise), 10 s: the
+    compiled sampled-data engine;
+(p) the same on the interpreted computer (the controller block evaluated
+    through python-control, ``solve_ivp`` a period), over ``--short`` s and
+    scaled;
+(u), (d) the interpreted computer with the unscented Kalman filter, and
+    with the multiple-model failure detector, feeding back their estimate
+    (``y`` measured), over ``--short`` s and scaled; the filters' own cost
+    is the difference with (p).
+
+It prints the ratios the issue's targets are about (k/r, s/c) and checks
+that the compiled paths reproduce the interpreted ones (the largest
+difference of the recorded signals, relative to their size).
+"""
+
+from __future__ import annotations
+
+import argparse
+import os
+import platform
+import statistics
+import sys
+import time
+
+import numpy as np
+
+import hysteresis_ftc as hf
+from hysteresis_ftc import blocks
+from hysteresis_ftc.sensing import _sampled, failure_detector, simulate_sampled, ukf_estimator
+from hysteresis_ftc.simulation.drivers import rk4
+from hysteresis_ftc.studies import paper as studies_paper
+from hysteresis_ftc.systems import paper
+
+LAG, TS = 1e-3, 1e-3
+
+
+def sign_loop():
+    """The pure-sign baseline of ``controller_comparison``."""
+    ctrl = blocks.sign_robust_controller(paper.model(), c=[60.0, 60.0], Gamma=0.0005,
+                                         K0=50.0, hysteresis_bound=1.0)
+    return paper.closed_loop_case(1, controller=ctrl, lag=LAG)
+
+
+def _timed(fn):
+    w, c = time.perf_counter(), time.process_time()
+    out = fn()
+    return time.perf_counter() - w, time.process_time() - c, out
+
+
+def interleaved(methods, repeat):
+    """Median wall and CPU time of each method, the repeats taken in turn."""
+    walls = {k: [] for k in methods}
+    cpus = {k: [] for k in methods}
+    outs = {}
+    for _ in range(repeat):
+        for k, fn in methods.items():
+            w, c, outs[k] = _timed(fn)
+            walls[k].append(w)
+            cpus[k].append(c)
+    return ({k: statistics.median(v) for k, v in walls.items()},
+            {k: statistics.median(v) for k, v in cpus.items()}, outs)
+
+
+def _load():
+    return os.getloadavg() if hasattr(os, "getloadavg") else (float("nan"),) * 3
+
+
+def main(argv=None):
+    parser = argparse.ArgumentParser(description=__doc__.split("\n")[0])
+    parser.add_argument("--quick", action="store_true", help="1 s horizons, one repeat")
+    parser.add_argument("--repeat", type=int, default=3)
+    parser.add_argument("--short", type=float, default=0.2,
+                        help="horizon of the interpreted paths, scaled to the full one")
+    args = parser.parse_args(argv)
+    T = 1.0 if args.quick else 10.0
+    repeat = 1 if args.quick else args.repeat
+    short = min(args.short, T)
+    scale = T / short
+    print(f"machine: {platform.machine()}, {os.cpu_count()} cores, Python "
+          f"{platform.python_version()}, numba backend: {hf.codegen.numba_available()}")
+    print(f"load average at the start: {' '.join(f'{v:.2f}' for v in _load())}")
+    print(f"horizon {T:g} s (interpreted paths over {short:g} s, scaled by {scale:g}), "
+          f"median of {repeat} (interleaved)\n")
+
+    sign = sign_loop()
+    case3 = paper.closed_loop_case(3, lag=LAG)
+    rk4_kw = dict(method="RK4", max_step=1e-5, max_steps=1_100_000, n_points=1001)
+
+    def python_rk4(t_final):
+        real = rk4.Rk4Driver._kernel
+        rk4.Rk4Driver._kernel = staticmethod(lambda run: None)
+        try:
+            return hf.simulate(sign, t_final, **rk4_kw)
+        finally:
+            rk4.Rk4Driver._kernel = staticmethod(real)
+
+    def interpreted(t_final, **kw):
+        real = _sampled._compiled_engine
+        _sampled._compiled_engine = lambda loop, Ts: None
+        try:
+            return simulate_sampled(case3, t_final, Ts=TS, **kw)
+        finally:
+            _sampled._compiled_engine = real
+
+    model = paper.model()
+    ukf = ukf_estimator(model, Ts=TS, lag=LAG)
+    imm = failure_detector(model, Ts=TS, lag=LAG)
+    methods = {
+        "r": lambda: studies_paper.run_case(1, t_final=T),
+        "k": lambda: hf.simulate(sign, T, **rk4_kw),
+        "f": lambda: python_rk4(short),
+        "c": lambda: hf.simulate(case3, T, n_points=int(T / TS) + 1),
+        "s": lambda: simulate_sampled(case3, T, Ts=TS),
+        "p": lambda: interpreted(short),
+        "u": lambda: interpreted(short, estimator=ukf),
+        "d": lambda: interpreted(short, estimator=imm),
+    }
+    for fn in methods.values():  # compiled and cached, outside the timings
+        fn()
+    wall, cpu, outs = interleaved(methods, repeat)
+    for k in "fpud":
+        wall[k] *= scale
+        cpu[k] *= scale
+
+    # the compiled paths against the interpreted ones, over the short horizon
+    fk, ff = hf.simulate(sign, short, **rk4_kw), outs["f"]
+    rk4_diff = np.max(np.abs(fk.states - ff.states)) / np.max(np.abs(ff.states))
+    sk, sp = simulate_sampled(case3, short, Ts=TS), outs["p"]
+    sampled_diff = np.max(np.abs(sk.outputs - sp.outputs)) / np.max(np.abs(sp.outputs))
+
+    print("fixed-step RK4, pure sign (h = 1e-5, 10^6 steps / 10 s), wall [CPU] in s:")
+    print(f"  (r) paper Case 1, default path     {wall['r']:9.3f} [{cpu['r']:8.3f}]")
+    print(f"  (k) compiled RK4 kernel            {wall['k']:9.3f} [{cpu['k']:8.3f}]"
+          f"   k/r = {wall['k'] / wall['r']:6.1f}x (target <= 40x), "
+          f"{1e6 * wall['k'] / (T / 1e-5):.2f} us a step")
+    print(f"  (f) FixedStepRK4 under solve_ivp   {wall['f']:9.3f} [{cpu['f']:8.3f}]"
+          f"   f/r = {wall['f'] / wall['r']:6.1f}x, f/k = {wall['f'] / wall['k']:6.1f}x")
+    print(f"      largest state difference k - f over {short:g} s: {rk4_diff:.1e} "
+          "(relative)\n")
+    print("sampled data, Case 3 (Ts = 1 ms, lag 1 ms, no noise), wall [CPU] in s:")
+    print(f"  (c) continuous loop, simulate      {wall['c']:9.3f} [{cpu['c']:8.3f}]")
+    print(f"  (s) compiled engine                {wall['s']:9.3f} [{cpu['s']:8.3f}]"
+          f"   s/c = {wall['s'] / wall['c']:6.2f}x (target <= 2x), "
+          f"{1e6 * wall['s'] * TS / T:.1f} us a period")
+    print(f"  (p) interpreted computer           {wall['p']:9.3f} [{cpu['p']:8.3f}]"
+          f"   p/c = {wall['p'] / wall['c']:6.1f}x, p/s = {wall['p'] / wall['s']:6.1f}x")
+    for k, name in (("u", "unscented Kalman filter"), ("d", "failure detector (IMM)")):
+        own = wall[k] - wall["p"]
+        print(f"  ({k}) interpreted + {name:<24}{wall[k]:9.3f} [{cpu[k]:8.3f}]"
+              f"   the filter alone: {own:8.3f} s, {1e3 * own * TS / T:.2f} ms a period")
+    print(f"      largest output difference s - p over {short:g} s: {sampled_diff:.1e} "
+          "(relative)")
+    print(f"\nload average at the end: {' '.join(f'{v:.2f}' for v in _load())}")
+    return 0 if rk4_diff < 1e-9 and sampled_diff < 1e-8 else 1
+
+
+if __name__ == "__main__":
+    sys.exit(main())
