@@ -24,9 +24,15 @@ repeats, it times:
     (``y`` measured), over ``--short`` s and scaled; the filters' own cost
     is the difference with (p).
 
-It prints the ratios the issue's targets are about (k/r, s/c) and checks
-that the compiled paths reproduce the interpreted ones (the largest
-difference of the recorded signals, relative to their size).
+It prints the ratios the targets are about (k/r, s/c) and checks that the
+compiled paths reproduce the interpreted ones (the largest difference of
+the recorded signals, relative to their size).
+
+``--study`` instead times the built-in sampled-data study
+(``studies.builtin.sampled_data.run``, every state fed back: four sample
+periods by three noise levels, 2 s each) on the compiled engine and on the
+interpreted computer, one after the other, and prints its throughput and
+whether the two tables agree.
 """
 
 from __future__ import annotations
@@ -81,13 +87,48 @@ def _load():
     return os.getloadavg() if hasattr(os, "getloadavg") else (float("nan"),) * 3
 
 
+def study_throughput(t_final):
+    """The sampled-data study's runs a second, compiled and interpreted."""
+    from hysteresis_ftc.studies.builtin import sampled_data
+
+    kw = dict(case=1, t_final=t_final, configurations=("state",))
+    sampled_data.run(**kw, periods=(1e-3,), noise_levels=(0.0,))  # compiled, loaded
+    tables = {}
+    for name in ("compiled", "interpreted"):
+        real = _sampled._compiled_engine
+        if name == "interpreted":
+            _sampled._compiled_engine = lambda loop, Ts: None
+        try:
+            w, c, result = _timed(lambda: sampled_data.run(**kw))
+        finally:
+            _sampled._compiled_engine = real
+        tables[name] = result.table
+        runs = len(result.table)
+        print(f"  {name:<12} {runs} runs of {t_final:g} s in {w:8.2f} s wall "
+              f"[{c:7.2f} s CPU]: {runs / w:7.2f} runs/s "
+              f"({runs * t_final / w:8.1f} simulated s a second)", flush=True)
+    a, b = (tables[k].drop(columns="wall_s").select_dtypes("number").to_numpy(float)
+            for k in ("compiled", "interpreted"))
+    diff = np.nanmax(np.abs(a - b) / (np.abs(b) + 1e-12))
+    print(f"  largest relative difference of the two tables: {diff:.1e}")
+    return diff
+
+
 def main(argv=None):
     parser = argparse.ArgumentParser(description=__doc__.split("\n")[0])
     parser.add_argument("--quick", action="store_true", help="1 s horizons, one repeat")
     parser.add_argument("--repeat", type=int, default=3)
     parser.add_argument("--short", type=float, default=0.2,
                         help="horizon of the interpreted paths, scaled to the full one")
+    parser.add_argument("--study", action="store_true",
+                        help="the sampled-data study's throughput instead")
     args = parser.parse_args(argv)
+    if args.study:
+        print(f"load average at the start: {' '.join(f'{v:.2f}' for v in _load())}")
+        print("the built-in sampled-data study, every state fed back (Case 1):")
+        diff = study_throughput(1.0 if args.quick else 2.0)
+        print(f"load average at the end: {' '.join(f'{v:.2f}' for v in _load())}")
+        return 0 if diff < 1e-6 else 1
     T = 1.0 if args.quick else 10.0
     repeat = 1 if args.quick else args.repeat
     short = min(args.short, T)
