@@ -22,7 +22,7 @@ that order, as the straight-line source of a single module:
 ``rk4_segment(...)`` (and ``rk4_segment_memory(...)`` for blocks with a memory)
     the fixed-step RK4 over a whole segment, with the guards inside and
     the output times filled as it goes (see
-    :mod:`~hysteresis_ftc.codegen._fixed_step`).
+    the module ``_fixed_step`` beside this one).
 
 Block parameters (gains, true plant parameters, hysteresis constants,
 failure instants) are not printed into the source but read from the vector

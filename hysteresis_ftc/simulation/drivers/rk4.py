@@ -10,7 +10,7 @@ does anyway. ``simulate(method="RK4", max_step=h)`` takes this driver.
 On the ``"numba"`` back end a segment between two failure instants is one
 call of the loop module's compiled kernel (``rk4_segment``, or
 ``rk4_segment_memory`` for a loop with memory blocks, see
-:mod:`~hysteresis_ftc.codegen._fixed_step`): the same steps and the same
+:func:`~hysteresis_ftc.codegen.generate_source`): the same steps and the same
 arithmetic as :class:`~hysteresis_ftc.simulation.FixedStepRK4`, the output
 times filled from the same cubic Hermite interpolant, ``max_steps``,
 ``state_bound``, non-finite states and the ``timeout`` checked after every
