@@ -51,8 +51,8 @@ from ._step import DigitalStep
 __all__ = ["SampledModule", "sampled_module", "step_source", "SAMPLED_WORK",
            "SAMPLED_STOPS", "TOO_SMALL_STEP"]
 
-#: Entries of the work array ``w`` of :func:`sampled_run` and
-#: :func:`advance_period`: what stopped the run (0 while it runs, else a key
+#: Entries of the work array ``w`` of ``sampled_run`` and
+#: ``advance_period``: what stopped the run (0 while it runs, else a key
 #: of :data:`SAMPLED_STOPS`), the index of the last instant sampled, and the
 #: ends of the piece of a period where the integration stopped.
 SAMPLED_WORK = ("stop", "k", "t_a", "t_b")
@@ -73,9 +73,9 @@ def step_source(step: DigitalStep) -> str:
     """The digital step as the source of two numba functions.
 
     ``controller_step(t, x, c, est, u, z, est_next)`` reads the measured
-    signals ``x`` (in the order of :attr:`DigitalStep.inputs`), the
-    constants ``c`` (of :attr:`DigitalStep.constants`) and the estimates
-    ``est`` (of :attr:`DigitalStep.estimates`), and writes the commands
+    signals ``x`` (in the order of the step's ``inputs``), the
+    constants ``c`` (of its ``constants``) and the estimates
+    ``est`` (of its ``estimates``), and writes the commands
     ``u``, the error coordinates ``z`` and the estimates one period later
     ``est_next``; ``reference_value(t)`` returns ``y_r(t)``. A step with
     ``reference="input"`` is not printed here (its reference is an input).

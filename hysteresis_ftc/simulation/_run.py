@@ -167,7 +167,7 @@ class StepChecks:
         self.x_prev = self.full(np.array(y, dtype=float)) if self.guards else None
 
     def message(self, reason: str) -> str:
-        """The message of a stop by ``reason`` (see :func:`stop_message`)."""
+        """The message of a stop by ``reason``, the one message of that reason."""
         return stop_message(reason, max_steps=self.max_steps, state_bound=self.state_bound,
                             timeout=self.timeout)
 
