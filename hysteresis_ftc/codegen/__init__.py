@@ -30,10 +30,19 @@ from ._loop import (
     first_nonfinite as first_nonfinite,
 )
 from ._python import (
+    STOPS as STOPS,
     generate_source as generate_source,
     load as load,
     numba_available as numba_available,
     parameters as parameters,
+)
+from ._sampled import (
+    SAMPLED_STOPS as SAMPLED_STOPS,
+    SAMPLED_WORK as SAMPLED_WORK,
+    TOO_SMALL_STEP as TOO_SMALL_STEP,
+    SampledModule as SampledModule,
+    sampled_module as sampled_module,
+    step_source as step_source,
 )
 from ._step import (
     Assignment as Assignment,
@@ -45,7 +54,10 @@ from ._step import (
 )
 
 __all__ = ["compile_loop", "CompiledLoop", "AlgebraicLoopError", "BACKENDS",
-           "first_nonfinite", "generate_source", "parameters", "load", "numba_available",
-           "CLOCK", "clock_now", "export_c", "CExport", "CompiledStep", "CompilerError",
+           "first_nonfinite", "STOPS", "generate_source", "parameters", "load",
+           "numba_available", "CLOCK", "clock_now", "export_c", "CExport", "CompiledStep",
+           "CompilerError",
            "COMPILE_FLAGS", "c_compiler", "digital_step", "DigitalStep", "Quantity",
-           "Assignment", "NotExportableError", "identifier", "CPrinter", "c_lines"]
+           "Assignment", "NotExportableError", "identifier", "CPrinter", "c_lines",
+           "sampled_module", "SampledModule", "step_source", "SAMPLED_WORK",
+           "SAMPLED_STOPS", "TOO_SMALL_STEP"]

@@ -18,7 +18,11 @@ that order, as the straight-line source of a single module:
 ``rhs_into(t, x, dx, p)``, ``cvode_rhs(t, x, dx, ud)`` and ``cvode_jac(t, x, fx, J, ud)``
     the derivative written in place, and the right-hand side and Jacobian
     in the form SUNDIALS CVODE calls them, with the run's guards compiled
-    in (see :mod:`~hysteresis_ftc.simulation.drivers.cvode`).
+    in (see :mod:`~hysteresis_ftc.simulation.drivers.cvode`);
+``rk4_segment(...)`` (and ``rk4_segment_memory(...)`` for blocks with a memory)
+    the fixed-step RK4 over a whole segment, with the guards inside and
+    the output times filled as it goes (see
+    the module ``_fixed_step`` beside this one).
 
 Block parameters (gains, true plant parameters, hysteresis constants,
 failure instants) are not printed into the source but read from the vector
@@ -44,6 +48,7 @@ import numpy as np
 from sympy.printing.pycode import PythonCodePrinter
 
 from ..cache import cache_dir
+from ._fixed_step import fixed_step_source
 from ._fragments import block_lines, live, loop_lines
 
 __all__ = ["generate_source", "parameters", "load", "numba_available"]
@@ -131,6 +136,7 @@ def generate_source(plan):
         function("outputs", rows, "out"), "",
         *([function("events", events, "ev"), "", function("memory", memory, "xm"), ""]
           if events else []),
+        fixed_step_source(memory=bool(events)), "",
         f"@jit({_GRID_SIGNATURE!r})",
         "def outputs_grid(T, X, p):",
         f"    Y = np.empty(({len(rows)}, T.shape[0]))",
@@ -273,21 +279,27 @@ def numba_available():
 _LOADED: dict[Any, Any] = {}
 
 
-def load(source, backend):
-    """The generated module's functions, as a dict, for ``backend``.
+#: The functions of a loop's module that :func:`load` returns by default.
+LOOP_FUNCTIONS = ("rhs", "outputs", "outputs_grid", "jacobian", "events", "memory",
+                  "rhs_into", "cvode_rhs", "cvode_jac", "rk4_segment", "rk4_segment_memory")
+
+
+def load(source, backend, names=LOOP_FUNCTIONS):
+    """The generated module's functions ``names``, as a dict, for ``backend``
+    (``None`` for a name the module does not define).
 
     ``"python"`` executes the source; ``"numba"`` writes it to
     :func:`~hysteresis_ftc.cache.cache_dir` (atomically, named by its hash) and imports it with
     ``numba.njit(cache=True)`` applied, so a later process reuses the
     machine code. Loaded modules are kept for the life of the process.
     """
-    hit = _LOADED.get((source, backend))  # a string keeps its hash: O(1) when reused
+    hit = _LOADED.get((source, backend, names))  # a string keeps its hash: O(1) reused
     if hit is not None:
         return hit
     digest = hashlib.sha256(source.encode()).hexdigest()[:20]
-    hit = _LOADED.get((digest, backend))
+    hit = _LOADED.get((digest, backend, names))
     if hit is not None:
-        _LOADED[(source, backend)] = hit
+        _LOADED[(source, backend, names)] = hit
         return hit
     if backend == "python":
         from ._clock import monotonic_for
@@ -315,8 +327,6 @@ def load(source, backend):
         namespace = vars(module)
     else:
         raise ValueError(f"unknown backend {backend!r}")
-    functions = {k: namespace.get(k) for k in ("rhs", "outputs", "outputs_grid",
-                                               "jacobian", "events", "memory",
-                                               "rhs_into", "cvode_rhs", "cvode_jac")}
-    _LOADED[(digest, backend)] = _LOADED[(source, backend)] = functions
+    functions = {k: namespace.get(k) for k in names}
+    _LOADED[(digest, backend, names)] = _LOADED[(source, backend, names)] = functions
     return functions
