@@ -9,10 +9,12 @@ Python module that numba compiles (:func:`generate_source`, :func:`load`).
 :func:`digital_step` declares as data (:class:`DigitalStep`), as portable
 C99 for a real-time target (:class:`CExport`); :meth:`CExport.load` builds
 it on this machine for processor-in-the-loop runs (:class:`CompiledStep`,
-``simulate_sampled(..., computer=)``).
+``simulate_sampled(..., computer=)``). :func:`loop_source_c` prints a whole
+loop's equations in C (what a Model Exchange FMU evaluates,
+:func:`hysteresis_ftc.fmi.export_fmu`).
 """
 
-from ._c import CPrinter as CPrinter, c_lines as c_lines
+from ._c import CPrinter as CPrinter, c_lines as c_lines, loop_source_c as loop_source_c
 from ._clock import CLOCK as CLOCK, now as clock_now
 from ._export import (
     COMPILE_FLAGS as COMPILE_FLAGS,
@@ -48,4 +50,5 @@ __all__ = ["compile_loop", "CompiledLoop", "AlgebraicLoopError", "BACKENDS",
            "first_nonfinite", "generate_source", "parameters", "load", "numba_available",
            "CLOCK", "clock_now", "export_c", "CExport", "CompiledStep", "CompilerError",
            "COMPILE_FLAGS", "c_compiler", "digital_step", "DigitalStep", "Quantity",
-           "Assignment", "NotExportableError", "identifier", "CPrinter", "c_lines"]
+           "Assignment", "NotExportableError", "identifier", "CPrinter", "c_lines",
+           "loop_source_c"]
