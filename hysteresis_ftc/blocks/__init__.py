@@ -41,6 +41,9 @@
    * - :func:`equations_block`
      - yours
      - yours, from sympy equations
+   * - :func:`fmu_block`
+     - the FMU's inputs
+     - the FMU's outputs (a Model Exchange FMU from another tool)
 """
 
 from typing import Any
@@ -50,6 +53,7 @@ from ._actuator_lag import actuator_lag as actuator_lag
 from ._adaptive_laws import adaptive_laws as adaptive_laws
 from ._equations import equations_block as equations_block
 from ._failure_switch import failure_switch as failure_switch
+from ._fmu_block import fmu_block as fmu_block
 from ._plant import plant as plant
 from ._reference import reference as reference
 from .actuators import MODELS as ACTUATOR_MODELS
@@ -59,7 +63,7 @@ from .controllers import CONTROLLERS as CONTROLLERS
 _FOUND = {fn.__name__: fn for fn in (*ACTUATOR_MODELS.values(), *CONTROLLERS.values())}
 
 __all__ = sorted(["actuator_lag", "adaptive_laws", "equations_block", "failure_switch",
-                  "plant", "reference", *_FOUND]) + [
+                  "fmu_block", "plant", "reference", *_FOUND]) + [
     "ACTUATOR_MODELS", "CONTROLLERS", "PartialLoss", "Stuck"]
 
 

@@ -698,11 +698,11 @@ static fmi2Status initialized(instance *s)
 /* The controller's step at the sampling instant t, from the inputs as set. */
 static fmi2Status sample(instance *s, double t)
 {
-    @N@_real x[@N@_N_X > 0 ? @N@_N_X : 1], u[@N@_N_U];
+    @NAME@_real x[@N@_N_X > 0 ? @N@_N_X : 1], u[@N@_N_U];
     int i, status;
 @ESTIMATES@
     for (i = 0; i < @N@_N_X; i++) {
-        x[i] = (@N@_real)s->in[i];
+        x[i] = (@NAME@_real)s->in[i];
     }
     status = @NAME@_step(&s->ctrl, t, x, u);
     for (i = 0; i < @N@_N_U; i++) {
@@ -823,12 +823,12 @@ def co_simulation_source(name: str, n_a: int, n_k: int, n_z: int) -> str:
     N = name.upper()
     copies, declared = [], []
     if n_a or n_k:
-        declared.append(f"    {N}_real a_hat[{max(1, n_a)}], k_hat[{max(1, n_k)}];")
+        declared.append(f"    {name}_real a_hat[{max(1, n_a)}], k_hat[{max(1, n_k)}];")
         copies.append(f"    {name}_estimates(&s->ctrl, a_hat, k_hat);")
         copies += [f"    s->out[{N}_N_U + {i}] = a_hat[{i}];" for i in range(n_a)]
         copies += [f"    s->out[{N}_N_U + {n_a + i}] = k_hat[{i}];" for i in range(n_k)]
     if n_z:
-        declared.append(f"    {N}_real z[{n_z}];")
+        declared.append(f"    {name}_real z[{n_z}];")
         copies.append(f"    {name}_errors(&s->ctrl, z);")
         copies += [f"    s->out[{N}_N_U + {n_a + n_k + i}] = z[{i}];" for i in range(n_z)]
     return (_CO_SIMULATION.replace("@ESTIMATES@", "\n".join(declared))

@@ -32,7 +32,7 @@ _CALLER = "closed_loop"
 def closed_loop(model, *, a=None, b=None, eta=None, d=None, x0=None, xi0=None,
                 reference=None, controller=None, c=None, gain=None, Gamma=None,
                 Gamma_k=1.0, a_hat0=None, k_hat0=None, actuators=None, failures=None,
-                lag=None, iss="warn", name="closed_loop"):
+                lag=None, iss="warn", name="closed_loop", plant=None):
     """Wire plant, actuators, failure switches, controller and update laws.
 
     Blocks (named as in the interconnection)::
@@ -52,6 +52,7 @@ def closed_loop(model, *, a=None, b=None, eta=None, d=None, x0=None, xi0=None,
     model : StrictFeedbackModel
     a, b, eta, d, x0, xi0
         The plant's truth and initial state; see :func:`blocks.plant`.
+        Refused with ``plant`` (they belong to the plant block).
     reference : sympy expression of ``model.t``, default=``sin(3 t)``
         The reference ``y_r``.
     controller : control.NonlinearIOSystem or None, default=None
@@ -108,6 +109,17 @@ def closed_loop(model, *, a=None, b=None, eta=None, d=None, x0=None, xi0=None,
         or unproved is issued unless the verdict is ``"ISS"``; the report is kept in
         ``block_info(loop).params["iss"]``.
     name : str, default="closed_loop"
+    plant : control.NonlinearIOSystem or None, default=None
+        The plant block, when it is not :func:`blocks.plant` of ``model``:
+        a plant modelled elsewhere, for example a Model Exchange FMU
+        (:func:`blocks.fmu_block`), which the controller designed from
+        ``model`` then controls ("design on the reduced model, verify on
+        the detailed one"). Named ``plant``, with the plant's ports: inputs
+        exactly ``u[0] .. u[m-1]``, outputs ``x[i]`` (``i < rho``), ``y``,
+        ``x_dot[i]``, and ``xi[i]``, ``xi_dot[i]`` (``i < nz``) for zero
+        dynamics; other outputs are left unread. Assumption 4 is not
+        checked for it (its parameters are not the model's ``a``) unless
+        ``iss`` is a report.
 
     Returns
     -------
@@ -135,7 +147,11 @@ def closed_loop(model, *, a=None, b=None, eta=None, d=None, x0=None, xi0=None,
     iss = _check_iss_option(iss)
     actuator_blocks = _actuator_blocks(actuators, model.m)
     with as_caller(_CALLER, _OWN_NAMES):
-        sys_plant = blocks.plant(model, a=a, b=b, eta=eta, d=d, x0=x0, xi0=xi0)
+        if plant is None:
+            sys_plant = blocks.plant(model, a=a, b=b, eta=eta, d=d, x0=x0, xi0=xi0)
+        else:
+            sys_plant = _plant_block(model, plant, dict(a=a, b=b, eta=eta, d=d, x0=x0,
+                                                        xi0=xi0))
         given = dict(Gamma=Gamma, a_hat0=a_hat0, k_hat0=k_hat0)
         ctrl, Gamma = _controller(model, controller, c, gain, Gamma)
         _check_simulable(ctrl, actuator_blocks, lag)
@@ -165,6 +181,29 @@ def closed_loop(model, *, a=None, b=None, eta=None, d=None, x0=None, xi0=None,
     events = sorted({e for s in syslist for e in _events(s)})
     return attach(loop, factory="closed_loop", x0=x0_all, events=events,
                   params=dict(model=model, failures=failures, lag=lag, iss=iss_report))
+
+
+def _plant_block(model, plant, truth):
+    """A plant block given to closed_loop, checked against the plant's ports."""
+    if not isinstance(plant, ct.NonlinearIOSystem):
+        fail(_CALLER, "plant", "None or a control.NonlinearIOSystem (for example "
+             "blocks.fmu_block)", plant, TypeError)
+    for key, value in truth.items():
+        if value is not None:
+            fail(_CALLER, key, "None with a plant block (it belongs to the block)", value)
+    if plant.name != "plant":
+        fail(_CALLER, "plant", "a block named 'plant'", f"a block named {plant.name!r}")
+    inputs = [f"u[{j}]" for j in range(model.m)]
+    outputs = ([f"x[{i}]" for i in range(model.rho)] + ["y"]
+               + [f"x_dot[{i}]" for i in range(model.rho)]
+               + [f"xi[{i}]" for i in range(model.nz)]
+               + [f"xi_dot[{i}]" for i in range(model.nz)])
+    missing = [s for s in outputs if s not in plant.output_labels]
+    if sorted(plant.input_labels) != sorted(inputs) or missing:
+        fail(_CALLER, "plant", f"a block with the plant's ports: inputs exactly {inputs} "
+             f"and outputs {outputs} (it has inputs {list(plant.input_labels)}; missing "
+             f"outputs: {missing or 'none'})", plant)
+    return plant
 
 
 def _initial(block):
@@ -272,8 +311,14 @@ def _assumption_4(model, sys_plant, iss):
     if not model.nz or (isinstance(iss, str) and iss == "off"):
         return None
     report = None
+    record = block_info(sys_plant)
     if isinstance(iss, _iss.ISSReport):
         report = iss
+    elif record is None or "a" not in record.params:
+        warnings.warn(_iss.ISSWarning(
+            f"ISS of the zero dynamics of {model.name!r} was not checked: the plant "
+            f"block {record.factory if record else 'given'!r} does not know the model's "
+            "a (pass iss=a report, or iss='off')"), stacklevel=3)
     else:
         a_true = tuple(float(v) for v in block_info(sys_plant).params["a"])
         try:
@@ -403,6 +448,8 @@ def _extra_outputs(syslist):
     names = {s.name: s for s in syslist}
     extra = []
     ctrl = names["controller"]
+    extra += [f"plant.{o}" for o in names["plant"].output_labels  # a given plant's own
+              if o.split("[")[0] not in ("x", "xi", "x_dot", "xi_dot", "y")]
     reads = set(ctrl.input_labels)
     for source in ("plant", "reference", "adaptation"):
         if source in names:

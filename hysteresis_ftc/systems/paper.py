@@ -69,6 +69,10 @@ CASES = {
 }
 
 
+#: The keywords of closed_loop that a plant block given as ``plant=`` holds.
+_TRUTH_KEYWORDS = ("a", "b", "eta", "d", "x0", "xi0")
+
+
 def failures(case):
     """The failures of Case 1, 2 or 3, one entry per actuator."""
     if case not in CASES:
@@ -104,7 +108,11 @@ def case_keywords(kwargs, model=None):
     When a ``controller`` block replaces the paper's, the paper controller's
     ``c`` and ``gain`` are dropped (they belong to the block's factory), and
     so are the update laws' ``Gamma``, ``Gamma_k``, ``a_hat0`` and ``k_hat0``
-    when the block does not adapt (no update laws are wired).
+    when the block does not adapt (no update laws are wired). When a
+    ``plant`` block replaces :func:`~hysteresis_ftc.blocks.plant` (an FMU,
+    :func:`~hysteresis_ftc.blocks.fmu_block`), the plant's truth ``a``,
+    ``b``, ``eta``, ``d`` and its initial state are dropped (the block holds
+    them).
 
     Parameters
     ----------
@@ -117,6 +125,8 @@ def case_keywords(kwargs, model=None):
     -------
     dict
     """
+    if kwargs.get("plant") is not None:  # a plant block holds its own truth
+        kwargs = {k: v for k, v in kwargs.items() if k not in _TRUTH_KEYWORDS}
     ctrl = kwargs.get("controller")
     if ctrl is not None:
         drop = {"c", "gain"}
