@@ -21,6 +21,7 @@ import math
 import os
 import shutil
 import tempfile
+import xml.etree.ElementTree as ET
 import zipfile
 from dataclasses import dataclass
 from pathlib import Path
@@ -61,16 +62,20 @@ def _description(path):
         fail(_CALLER, "path", _EXPECTED_FILE, str(path))
     with zipfile.ZipFile(path) as zf:
         names = zf.namelist()
-    if "modelDescription.xml" not in names:
-        fail(_CALLER, "path", _EXPECTED_FILE, f"{path} (a zip archive without one)")
+        if "modelDescription.xml" not in names:
+            fail(_CALLER, "path", _EXPECTED_FILE, f"{path} (a zip archive without one)")
+        try:
+            version = ET.fromstring(zf.read("modelDescription.xml")).get("fmiVersion")
+        except ET.ParseError as exc:
+            raise ParameterError(_CALLER, "path", f"{_EXPECTED_FILE} in XML ({exc})",
+                                 str(path)) from exc
+    if version != "2.0":
+        fail(_CALLER, "path", "an FMI 2.0 FMU", f"{path}, an FMU of FMI version {version}")
     try:
         md = fmpy.read_model_description(str(path), validate=False)
     except Exception as exc:  # noqa: BLE001 - reported with its cause
         raise ParameterError(_CALLER, "path", f"{_EXPECTED_FILE} that fmpy can read "
                              f"({type(exc).__name__}: {exc})", str(path)) from exc
-    if md.fmiVersion != "2.0":
-        fail(_CALLER, "path", "an FMI 2.0 FMU", f"{path}, an FMU of FMI version "
-             f"{md.fmiVersion}")
     if md.modelExchange is None:
         fail(_CALLER, "path", "a Model Exchange FMU (a block's solver integrates its "
              "states)", f"{path}, a Co-Simulation FMU only")
