@@ -31,7 +31,7 @@ _NAMES = {
 
 #: Subpackages and modules loaded when first used.
 _LAZY = ("blocks", "cache", "cli", "codegen", "declare", "design", "errors", "failures",
-         "gains", "iss", "sensing", "simulation", "studies", "systems")
+         "fmi", "gains", "iss", "sensing", "simulation", "studies", "systems")
 
 __all__ = sorted([*_NAMES, *_LAZY])
 

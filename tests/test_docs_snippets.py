@@ -11,7 +11,8 @@ from pathlib import Path
 import pytest
 
 DOCS = Path(__file__).resolve().parent.parent / "docs"
-PAGES = ["user_guide/controllers.rst", "user_guide/results.rst", "user_guide/deployment.rst"]
+PAGES = ["user_guide/controllers.rst", "user_guide/results.rst", "user_guide/deployment.rst",
+         "user_guide/fmi.rst"]
 
 
 def python_blocks(text):

@@ -29,7 +29,7 @@ def test_studies_and_sensing_are_attributes_loaded_when_first_used():
 
 
 @pytest.mark.parametrize("name", ["blocks", "cache", "cli", "codegen", "declare", "design",
-                                  "errors", "failures", "gains", "iss", "sensing",
+                                  "errors", "failures", "fmi", "gains", "iss", "sensing",
                                   "simulation", "studies", "systems"])
 def test_every_subpackage_is_an_attribute_of_the_package(name):
     import importlib
