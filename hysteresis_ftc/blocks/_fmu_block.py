@@ -365,7 +365,7 @@ def fmu_block(path, *, name: str = "plant", parameters: dict | None = None,
         x0 = np.array([float(starts[s]) if starts[s] is not None else 0.0
                        for s in ports.states])
     else:
-        x0 = check_vector(_CALLER, "x0", x0, size=nx)
+        x0 = check_vector(_CALLER, "x0", x0, length=nx)
 
     def update(t, x, u, params):
         return np.array(instance.derivatives(t, x, u))

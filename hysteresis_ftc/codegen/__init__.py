@@ -23,6 +23,7 @@ from ._export import (
     CompilerError as CompilerError,
     c_compiler as c_compiler,
     export_c as export_c,
+    shared_library as shared_library,
 )
 from ._loop import (
     BACKENDS as BACKENDS,
@@ -49,6 +50,7 @@ from ._step import (
 __all__ = ["compile_loop", "CompiledLoop", "AlgebraicLoopError", "BACKENDS",
            "first_nonfinite", "generate_source", "parameters", "load", "numba_available",
            "CLOCK", "clock_now", "export_c", "CExport", "CompiledStep", "CompilerError",
-           "COMPILE_FLAGS", "c_compiler", "digital_step", "DigitalStep", "Quantity",
+           "COMPILE_FLAGS", "c_compiler", "shared_library", "digital_step", "DigitalStep",
+           "Quantity",
            "Assignment", "NotExportableError", "identifier", "CPrinter", "c_lines",
            "loop_source_c"]

@@ -33,7 +33,7 @@ from ._c import PRECISIONS, state_fields, step_sources
 from ._step import REFERENCES, RESERVED, DigitalStep, digital_step
 
 __all__ = ["export_c", "CExport", "CompiledStep", "CompilerError", "c_compiler",
-           "COMPILE_FLAGS"]
+           "COMPILE_FLAGS", "shared_library"]
 
 _CALLER = "export_c"
 _NAME = re.compile(r"^[a-z][a-z0-9_]{0,19}$")
@@ -356,35 +356,74 @@ def c_compiler(preferred: str | None = None) -> str | None:
     return None
 
 
-def _build(export, compiler):
-    """The path of the shared library of ``export``'s files (built once)."""
+def shared_library(files: dict[str, str], library: str, *, what: str,
+                   flags: tuple[str, ...] | list[str] = COMPILE_FLAGS,
+                   include: tuple[str, ...] | list[str] = (),
+                   compiler: str | None = None) -> Path:
+    """The shared library built from ``files``, once per content, in the cache.
+
+    Parameters
+    ----------
+    files : dict of str to str
+        File name to text; the ``.c`` files are compiled and linked with
+        ``-lm``, the others (headers) are beside them.
+    library : str
+        The library's file name (``libcontroller.so``).
+    what : str
+        What is built, for the messages (``"the exported controller
+        'controller'"``).
+    flags : sequence of str, default=COMPILE_FLAGS
+    include : sequence of str, default=()
+        More include directories.
+    compiler : str, optional
+        See :func:`c_compiler`.
+
+    Returns
+    -------
+    pathlib.Path
+        The library, under :func:`~hysteresis_ftc.cache.cache_dir`, named by
+        the hash of the compiler, the flags and the files.
+
+    Raises
+    ------
+    CompilerError
+        When no compiler is found or it refuses the code.
+    """
     cc = c_compiler(compiler)
     if cc is None:
-        raise CompilerError("No C compiler was found to build the exported controller "
-                            "(looked for $CC, cc, gcc, clang): install one (Debian: "
-                            "apt-get install gcc), or pass compiler=.")
-    flags = list(COMPILE_FLAGS) + (["-Wdouble-promotion"] if export.precision == "float"
-                                   else [])
-    header, source = export.texts[export.header.name], export.texts[export.source.name]
-    digest = hashlib.sha256("\0".join([cc, *flags, header, source]).encode()).hexdigest()
+        raise CompilerError(f"No C compiler was found to build {what} (looked for $CC, "
+                            "cc, gcc, clang): install one (Debian: apt-get install gcc), "
+                            "or pass compiler=.")
+    flags = [*flags, *(f"-I{d}" for d in include)]
+    digest = hashlib.sha256("\0".join(
+        [cc, *flags, *(f"{name}\0{text}" for name, text in files.items())]).encode()
+    ).hexdigest()
     out_dir = cache_dir() / "c" / digest[:20]
-    lib = out_dir / f"lib{export.name}.so"
+    lib = out_dir / library
     if lib.exists():
         return lib
     out_dir.mkdir(parents=True, exist_ok=True)
-    with tempfile.TemporaryDirectory(dir=out_dir) as work:
-        work = Path(work)
-        (work / f"{export.name}.h").write_text(header)
-        (work / f"{export.name}.c").write_text(source)
+    with tempfile.TemporaryDirectory(dir=out_dir) as scratch:
+        work = Path(scratch)
+        for name, text in files.items():
+            (work / name).write_text(text)
         tmp_lib = work / lib.name
         cmd = [cc, *flags, "-fPIC", "-shared", "-o", str(tmp_lib),
-               str(work / f"{export.name}.c"), "-lm"]
+               *(str(work / name) for name in files if name.endswith(".c")), "-lm"]
         proc = subprocess.run(cmd, capture_output=True, text=True)
         if proc.returncode != 0:
-            raise CompilerError(f"{Path(cc).name} refused the exported controller "
-                                f"{export.name!r}:\n{proc.stderr.strip()}")
+            raise CompilerError(f"{Path(cc).name} refused {what}:\n{proc.stderr.strip()}")
         os.replace(tmp_lib, lib)
     return lib
+
+
+def _build(export, compiler):
+    """The path of the shared library of ``export``'s files (built once)."""
+    flags = list(COMPILE_FLAGS) + (["-Wdouble-promotion"] if export.precision == "float"
+                                   else [])
+    files = {name: export.texts[name] for name in (export.header.name, export.source.name)}
+    return shared_library(files, f"lib{export.name}.so", flags=flags, compiler=compiler,
+                          what=f"the exported controller {export.name!r}")
 
 
 class CompiledStep:

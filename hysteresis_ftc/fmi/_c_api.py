@@ -18,6 +18,7 @@ global but constant tables.
 from __future__ import annotations
 
 import math
+import re
 
 __all__ = ["common_source", "model_exchange_source", "co_simulation_source", "c_double",
            "c_array"]
@@ -268,54 +269,7 @@ static fmi2Status none(instance *s, size_t nvr, const char *function)
     return fmi2Error;
 }
 
-fmi2Status fmi2GetInteger(fmi2Component c, const fmi2ValueReference vr[], size_t nvr,
-                          fmi2Integer value[])
-{
-    UNUSED(vr);
-    UNUSED(value);
-    return none((instance *)c, nvr, "fmi2GetInteger");
-}
-
-fmi2Status fmi2GetBoolean(fmi2Component c, const fmi2ValueReference vr[], size_t nvr,
-                          fmi2Boolean value[])
-{
-    UNUSED(vr);
-    UNUSED(value);
-    return none((instance *)c, nvr, "fmi2GetBoolean");
-}
-
-fmi2Status fmi2GetString(fmi2Component c, const fmi2ValueReference vr[], size_t nvr,
-                         fmi2String value[])
-{
-    UNUSED(vr);
-    UNUSED(value);
-    return none((instance *)c, nvr, "fmi2GetString");
-}
-
-fmi2Status fmi2SetInteger(fmi2Component c, const fmi2ValueReference vr[], size_t nvr,
-                          const fmi2Integer value[])
-{
-    UNUSED(vr);
-    UNUSED(value);
-    return none((instance *)c, nvr, "fmi2SetInteger");
-}
-
-fmi2Status fmi2SetBoolean(fmi2Component c, const fmi2ValueReference vr[], size_t nvr,
-                          const fmi2Boolean value[])
-{
-    UNUSED(vr);
-    UNUSED(value);
-    return none((instance *)c, nvr, "fmi2SetBoolean");
-}
-
-fmi2Status fmi2SetString(fmi2Component c, const fmi2ValueReference vr[], size_t nvr,
-                         const fmi2String value[])
-{
-    UNUSED(vr);
-    UNUSED(value);
-    return none((instance *)c, nvr, "fmi2SetString");
-}
-
+@TYPED@
 /* What the model description says this FMU cannot do. */
 static fmi2Status unsupported(fmi2Component c, const char *function)
 {
@@ -329,65 +283,57 @@ static fmi2Status unsupported(fmi2Component c, const char *function)
     return fmi2Error;
 }
 
-fmi2Status fmi2GetFMUstate(fmi2Component c, fmi2FMUstate *FMUstate)
-{
-    UNUSED(FMUstate);
-    return unsupported(c, "fmi2GetFMUstate");
-}
-
-fmi2Status fmi2SetFMUstate(fmi2Component c, fmi2FMUstate FMUstate)
-{
-    UNUSED(FMUstate);
-    return unsupported(c, "fmi2SetFMUstate");
-}
-
-fmi2Status fmi2FreeFMUstate(fmi2Component c, fmi2FMUstate *FMUstate)
-{
-    UNUSED(FMUstate);
-    return unsupported(c, "fmi2FreeFMUstate");
-}
-
-fmi2Status fmi2SerializedFMUstateSize(fmi2Component c, fmi2FMUstate FMUstate, size_t *size)
-{
-    UNUSED(FMUstate);
-    UNUSED(size);
-    return unsupported(c, "fmi2SerializedFMUstateSize");
-}
-
-fmi2Status fmi2SerializeFMUstate(fmi2Component c, fmi2FMUstate FMUstate,
-                                 fmi2Byte serializedState[], size_t size)
-{
-    UNUSED(FMUstate);
-    UNUSED(serializedState);
-    UNUSED(size);
-    return unsupported(c, "fmi2SerializeFMUstate");
-}
-
-fmi2Status fmi2DeSerializeFMUstate(fmi2Component c, const fmi2Byte serializedState[],
-                                   size_t size, fmi2FMUstate *FMUstate)
-{
-    UNUSED(serializedState);
-    UNUSED(size);
-    UNUSED(FMUstate);
-    return unsupported(c, "fmi2DeSerializeFMUstate");
-}
-
-fmi2Status fmi2GetDirectionalDerivative(fmi2Component c,
-                                        const fmi2ValueReference vUnknown_ref[],
-                                        size_t nUnknown,
-                                        const fmi2ValueReference vKnown_ref[],
-                                        size_t nKnown, const fmi2Real dvKnown[],
-                                        fmi2Real dvUnknown[])
-{
-    UNUSED(vUnknown_ref);
-    UNUSED(nUnknown);
-    UNUSED(vKnown_ref);
-    UNUSED(nKnown);
-    UNUSED(dvKnown);
-    UNUSED(dvUnknown);
-    return unsupported(c, "fmi2GetDirectionalDerivative");
-}
+@UNSUPPORTED@
 """
+
+
+def _stubs(functions, call, *, counts=False):
+    """``fmi2Status <name>(fmi2Component c, <parameters>)`` for each ``(name,
+    parameters)``, each returning ``call(c, "<name>")`` (``call(c, nvr,
+    "<name>")`` with ``counts``)."""
+    out = []
+    for name, params in functions:
+        names = [re.sub(r"\W", "", p.split()[-1].split("[")[0].lstrip("*")) for p in params]
+        unused = [n for n in names if not (counts and n == "nvr")]
+        args = "nvr, " if counts else ""
+        out += [f"fmi2Status {name}({', '.join(['fmi2Component c', *params])})", "{",
+                *[f"    UNUSED({n});" for n in unused],
+                f'    return {call}(c, {args}"{name}");', "}", ""]
+    return "\n".join(out)
+
+
+#: The getters and setters of the types this FMU has no variable of.
+_TYPED = [(f"fmi2{verb}{kind}", ["const fmi2ValueReference vr[]", "size_t nvr",
+                                 f"{'const ' if verb == 'Set' else ''}fmi2{kind} value[]"])
+          for verb in ("Get", "Set") for kind in ("Integer", "Boolean", "String")]
+
+#: What the model description says every FMU of this package cannot do.
+_UNSUPPORTED = [
+    ("fmi2GetFMUstate", ["fmi2FMUstate *FMUstate"]),
+    ("fmi2SetFMUstate", ["fmi2FMUstate FMUstate"]),
+    ("fmi2FreeFMUstate", ["fmi2FMUstate *FMUstate"]),
+    ("fmi2SerializedFMUstateSize", ["fmi2FMUstate FMUstate", "size_t *size"]),
+    ("fmi2SerializeFMUstate", ["fmi2FMUstate FMUstate", "fmi2Byte serializedState[]",
+                               "size_t size"]),
+    ("fmi2DeSerializeFMUstate", ["const fmi2Byte serializedState[]", "size_t size",
+                                 "fmi2FMUstate *FMUstate"]),
+    ("fmi2GetDirectionalDerivative", [
+        "const fmi2ValueReference vUnknown_ref[]", "size_t nUnknown",
+        "const fmi2ValueReference vKnown_ref[]", "size_t nKnown", "const fmi2Real dvKnown[]",
+        "fmi2Real dvUnknown[]"]),
+]
+
+#: What a Co-Simulation FMU of this package cannot do.
+_CO_SIMULATION_UNSUPPORTED = [
+    ("fmi2SetRealInputDerivatives", ["const fmi2ValueReference vr[]", "size_t nvr",
+                                     "const fmi2Integer order[]", "const fmi2Real value[]"]),
+    ("fmi2GetRealOutputDerivatives", ["const fmi2ValueReference vr[]", "size_t nvr",
+                                      "const fmi2Integer order[]", "fmi2Real value[]"]),
+    ("fmi2GetStatus", ["const fmi2StatusKind kind", "fmi2Status *value"]),
+]
+_CO_SIMULATION_MORE = [
+    (f"fmi2Get{kind}Status", ["const fmi2StatusKind kind", f"fmi2{kind} *value"])
+    for kind in ("Integer", "Boolean", "String")]
 
 
 def common_source(*, kind: str, fields: list[str]) -> str:
@@ -395,6 +341,8 @@ def common_source(*, kind: str, fields: list[str]) -> str:
     of the instance struct that the kind adds (C declarations)."""
     me = kind == "model-exchange"
     text = _COMMON.replace("@FIELDS@", "\n".join(f"    {f}" for f in fields))
+    text = text.replace("@TYPED@", _stubs(_TYPED, "none", counts=True))
+    text = text.replace("@UNSUPPORTED@", _stubs(_UNSUPPORTED, "unsupported"))
     text = text.replace("@TYPE@", "fmi2ModelExchange" if me else "fmi2CoSimulation")
     text = text.replace("@KIND@", "Model Exchange" if me else "Co-Simulation")
     # the kind's own work at the end of initialisation, declared before use
@@ -526,21 +474,31 @@ fmi2Status fmi2SetContinuousStates(fmi2Component c, const fmi2Real x[], size_t n
     return fmi2OK;
 }
 
-fmi2Status fmi2GetContinuousStates(fmi2Component c, fmi2Real x[], size_t nx)
+/* The states or their derivatives into the caller's array of nx entries. */
+static fmi2Status copy_out(instance *s, const double *from, fmi2Real to[], size_t nx,
+                           const char *function)
 {
-    instance *s = (instance *)c;
     size_t i;
-    if (!allowed(s, ANY_MODE & ~IN(MODE_INSTANTIATED), "fmi2GetContinuousStates")) {
+    if (!allowed(s, ANY_MODE & ~IN(MODE_INSTANTIATED), function)) {
         return fmi2Error;
     }
     if (nx != (size_t)N_X) {
-        report(s, fmi2Error, "fmi2GetContinuousStates: wrong number of states");
+        report(s, fmi2Error, "wrong number of states");
         return fmi2Error;
     }
+    if (from == s->dx) {
+        evaluate(s);
+    }
     for (i = 0; i < nx; i++) {
-        x[i] = s->x[i];
+        to[i] = from[i];
     }
     return fmi2OK;
+}
+
+fmi2Status fmi2GetContinuousStates(fmi2Component c, fmi2Real x[], size_t nx)
+{
+    instance *s = (instance *)c;
+    return s == NULL ? fmi2Error : copy_out(s, s->x, x, nx, "fmi2GetContinuousStates");
 }
 
 fmi2Status fmi2GetNominalsOfContinuousStates(fmi2Component c, fmi2Real x_nominal[],
@@ -560,19 +518,7 @@ fmi2Status fmi2GetNominalsOfContinuousStates(fmi2Component c, fmi2Real x_nominal
 fmi2Status fmi2GetDerivatives(fmi2Component c, fmi2Real derivatives[], size_t nx)
 {
     instance *s = (instance *)c;
-    size_t i;
-    if (!allowed(s, ANY_MODE & ~IN(MODE_INSTANTIATED), "fmi2GetDerivatives")) {
-        return fmi2Error;
-    }
-    if (nx != (size_t)N_X) {
-        report(s, fmi2Error, "fmi2GetDerivatives: wrong number of states");
-        return fmi2Error;
-    }
-    evaluate(s);
-    for (i = 0; i < nx; i++) {
-        derivatives[i] = s->dx[i];
-    }
-    return fmi2OK;
+    return s == NULL ? fmi2Error : copy_out(s, s->dx, derivatives, nx, "fmi2GetDerivatives");
 }
 
 fmi2Status fmi2GetEventIndicators(fmi2Component c, fmi2Real eventIndicators[], size_t ni)
@@ -746,39 +692,7 @@ fmi2Status fmi2DoStep(fmi2Component c, fmi2Real currentCommunicationPoint,
     return status;
 }
 
-fmi2Status fmi2CancelStep(fmi2Component c)
-{
-    return unsupported(c, "fmi2CancelStep");
-}
-
-fmi2Status fmi2SetRealInputDerivatives(fmi2Component c, const fmi2ValueReference vr[],
-                                       size_t nvr, const fmi2Integer order[],
-                                       const fmi2Real value[])
-{
-    UNUSED(vr);
-    UNUSED(nvr);
-    UNUSED(order);
-    UNUSED(value);
-    return unsupported(c, "fmi2SetRealInputDerivatives");
-}
-
-fmi2Status fmi2GetRealOutputDerivatives(fmi2Component c, const fmi2ValueReference vr[],
-                                        size_t nvr, const fmi2Integer order[],
-                                        fmi2Real value[])
-{
-    UNUSED(vr);
-    UNUSED(nvr);
-    UNUSED(order);
-    UNUSED(value);
-    return unsupported(c, "fmi2GetRealOutputDerivatives");
-}
-
-fmi2Status fmi2GetStatus(fmi2Component c, const fmi2StatusKind kind, fmi2Status *value)
-{
-    UNUSED(kind);
-    UNUSED(value);
-    return unsupported(c, "fmi2GetStatus");
-}
+@UNSUPPORTED@
 
 fmi2Status fmi2GetRealStatus(fmi2Component c, const fmi2StatusKind kind, fmi2Real *value)
 {
@@ -790,29 +704,7 @@ fmi2Status fmi2GetRealStatus(fmi2Component c, const fmi2StatusKind kind, fmi2Rea
     return unsupported(c, "fmi2GetRealStatus");
 }
 
-fmi2Status fmi2GetIntegerStatus(fmi2Component c, const fmi2StatusKind kind,
-                                fmi2Integer *value)
-{
-    UNUSED(kind);
-    UNUSED(value);
-    return unsupported(c, "fmi2GetIntegerStatus");
-}
-
-fmi2Status fmi2GetBooleanStatus(fmi2Component c, const fmi2StatusKind kind,
-                                fmi2Boolean *value)
-{
-    UNUSED(kind);
-    UNUSED(value);
-    return unsupported(c, "fmi2GetBooleanStatus");
-}
-
-fmi2Status fmi2GetStringStatus(fmi2Component c, const fmi2StatusKind kind,
-                               fmi2String *value)
-{
-    UNUSED(kind);
-    UNUSED(value);
-    return unsupported(c, "fmi2GetStringStatus");
-}
+@MORE_UNSUPPORTED@
 """
 
 
@@ -831,6 +723,9 @@ def co_simulation_source(name: str, n_a: int, n_k: int, n_z: int) -> str:
         declared.append(f"    {name}_real z[{n_z}];")
         copies.append(f"    {name}_errors(&s->ctrl, z);")
         copies += [f"    s->out[{N}_N_U + {n_a + n_k + i}] = z[{i}];" for i in range(n_z)]
+    stubs = _stubs([("fmi2CancelStep", []), *_CO_SIMULATION_UNSUPPORTED], "unsupported")
     return (_CO_SIMULATION.replace("@ESTIMATES@", "\n".join(declared))
+            .replace("@UNSUPPORTED@", stubs)
+            .replace("@MORE_UNSUPPORTED@", _stubs(_CO_SIMULATION_MORE, "unsupported"))
             .replace("@COPY@", "\n".join(copies)).replace("@NAME@", name)
             .replace("@N@", N))

@@ -15,7 +15,6 @@ import contextlib
 import hashlib
 import os
 import re
-import subprocess
 import tempfile
 import uuid
 import zipfile
@@ -24,8 +23,7 @@ from pathlib import Path
 
 import control as ct
 
-from ..cache import cache_dir
-from ..codegen import COMPILE_FLAGS, CompilerError, c_compiler
+from ..codegen import COMPILE_FLAGS, shared_library
 from ..declare import check_real, fail
 from ..errors import ParameterError
 from ._co_simulation import co_simulation
@@ -200,13 +198,14 @@ def export_fmu(system, path, *, kind: str = "model-exchange", fmi_version: str =
               " * Equation numbers are the paper's (the documentation's Theory page).\n"
               " * Generated code: export again rather than edit it.\n */\n")
     placeholder = "@GUID@"
-    with tempfile.TemporaryDirectory(prefix="hysteresis_ftc_fmu_") as work:
-        work = Path(work)
+    with tempfile.TemporaryDirectory(prefix="hysteresis_ftc_fmu_") as scratch:
+        work = Path(scratch)
         if kind == "model-exchange":
             me = model_exchange(system, caller=_CALLER, guid=placeholder, banner=banner)
             variables, sources, events = me.variables, {"fmu.c": me.source}, me.events
             what, experiment = me.description, {"startTime": 0.0, "stopTime": 10.0}
         else:
+            assert Ts is not None  # checked above
             cs = co_simulation(system, Ts=Ts, guid=placeholder, banner=banner,
                                directory=work / "step")
             variables, sources, events = cs.variables, cs.sources, ()
@@ -221,7 +220,7 @@ def export_fmu(system, path, *, kind: str = "model-exchange", fmi_version: str =
         guid = "{" + str(uuid.UUID(digest[:32])) + "}"
         xml = xml.replace(placeholder, guid)
         sources = {k: v.replace(placeholder, guid) for k, v in sources.items()}
-        binary = _build(identifier, sources, digest)
+        binary = _build(identifier, sources)
         files = {"modelDescription.xml": xml.encode()}
         files.update({f"sources/{k}": v.encode() for k, v in sources.items()})
         files.update({f"sources/{h}": (fmi_headers() / h).read_bytes() for h in _HEADERS})
@@ -254,32 +253,12 @@ def _check_path(path):
     return path
 
 
-def _build(identifier, sources, digest):
-    """The shared library of ``sources``, built once per source in the cache."""
-    cc = c_compiler()
-    if cc is None:
-        raise CompilerError("No C compiler was found to build the FMU's binary (looked "
-                            "for $CC, cc, gcc, clang): install one (Debian: apt-get "
-                            "install gcc).")
-    out = cache_dir() / "fmu" / digest[:20]
-    lib = out / f"{identifier}.so"
-    if lib.exists():
-        return lib
-    out.mkdir(parents=True, exist_ok=True)
-    with tempfile.TemporaryDirectory(dir=out) as work:
-        work = Path(work)
-        for name, text in sources.items():
-            (work / name).write_text(text)
-        tmp = work / lib.name
-        cmd = [cc, *COMPILE_FLAGS, "-fPIC", "-shared", "-fvisibility=hidden",
-               f"-I{fmi_headers()}", "-o", str(tmp),
-               *[str(work / n) for n in sources if n.endswith(".c")], "-lm"]
-        proc = subprocess.run(cmd, capture_output=True, text=True)
-        if proc.returncode != 0:
-            raise CompilerError(f"{Path(cc).name} refused the FMU's sources "
-                                f"({identifier}):\n{proc.stderr.strip()}")
-        os.replace(tmp, lib)
-    return lib
+def _build(identifier, sources):
+    """The shared library of ``sources``, built once per source in the cache:
+    hidden symbols but the FMI functions (``FMI2_Export``)."""
+    return shared_library(sources, f"{identifier}.so", what=f"the FMU's sources ({identifier})",
+                          flags=[*COMPILE_FLAGS, "-fvisibility=hidden"],
+                          include=[str(fmi_headers())])
 
 
 def _write_zip(path, files):

@@ -110,6 +110,17 @@ def _plan(caller, system):
     return loop, single, CompiledLoop(loop, "python")
 
 
+def _initial(system):
+    """The initial state its blocks record (zeros for a block without a record)."""
+    record = block_info(system)
+    if record is not None and record.x0.size == system.nstates:
+        return record.x0
+    subs = getattr(system, "syslist", None)
+    if subs is None:
+        return np.zeros(system.nstates)
+    return np.concatenate([_initial(s) for s in subs] or [np.zeros(0)])
+
+
 def _parameter_names(plan):
     """``[(block, label)]`` of every entry of ``p``, in order."""
     names = []
@@ -199,11 +210,9 @@ def model_exchange(system, *, caller: str, guid: str, banner: str) -> ModelExcha
     names = _parameter_names(plan)
     n_x, n_y, n_p = loop.nstates, loop.noutputs, len(values)
     vr_dx, vr_y, vr_p = n_x, 2 * n_x, 2 * n_x + n_y
-    x0 = np.asarray(block_info(loop).x0 if block_info(loop) is not None else
-                    np.concatenate([block_info(s).x0 for s in loop.syslist]), dtype=float)
+    x0 = _initial(loop)
     if single:
-        record = block_info(system)
-        x0 = record.x0 if record is not None else np.zeros(system.nstates)
+        x0 = _initial(system)
         states = list(system.state_labels)
         is_state, is_derivative, depends = _block_ports(system, states)
     else:
