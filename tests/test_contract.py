@@ -6,9 +6,11 @@ names, takes keyword-only parameters, and rejects bad values with the house
 message naming the parameter and the factory (:class:`hysteresis_ftc.errors.ParameterError`).
 """
 
+import functools
 import importlib
 import inspect
 import math
+import os
 import re
 import warnings
 
@@ -105,7 +107,32 @@ FACTORIES = {
             "update": [-x1 + q_sym * x2], "outputs": {"y": x1},
             "params": {q_sym: 2.0}, **kw}),
         ["x2"], ["y"], ["x1"]),
+    "fmu_block": (
+        lambda **kw: blocks.fmu_block(_plant_fmu(), **kw),
+        vec("u", 2),
+        vec("x", 2) + vec("xi", 1) + ["y"] + vec("x_dot", 2) + vec("xi_dot", 1),
+        vec("x", 2) + vec("xi", 1)),
 }
+
+
+@functools.cache
+def _plant_fmu():
+    """The contract's plant exported as an FMU, once (fmpy and a C compiler)."""
+    import tempfile
+
+    from _c_tools import need
+
+    try:
+        import fmpy  # noqa: F401
+    except ImportError:
+        if os.environ.get("CI", "").lower() == "true":
+            pytest.fail("fmpy is not installed (the fmi extra)")
+        pytest.skip("fmpy is not installed (the fmi extra)")
+    need("cc")
+    from hysteresis_ftc.fmi import export_fmu
+
+    path = os.path.join(tempfile.mkdtemp(prefix="contract_"), "plant.fmu")
+    return export_fmu(blocks.plant(MODEL), path).path
 
 
 def _found_entries():
@@ -187,7 +214,7 @@ def test_parameters_are_keyword_only(factory):
     sig = inspect.signature(getattr(blocks, factory))
     positional = [p.name for p in sig.parameters.values()
                   if p.kind is not inspect.Parameter.KEYWORD_ONLY]
-    assert positional in ([], ["model"], ["expr"])
+    assert positional in ([], ["model"], ["expr"], ["path"])
     assert not any(p.kind is inspect.Parameter.VAR_KEYWORD
                    for p in sig.parameters.values())
 
@@ -230,6 +257,9 @@ BAD = [
                                      PartialLoss(at=2.0, rho=0.5)]),
      ValueError, "failure"),                                   # overlapping
     ("failure_switch", dict(failure=[Stuck(at=1.0), None]), TypeError, "failure"),
+    ("fmu_block", dict(parameters={"plant.q": 1.0}), ValueError, "parameters"),
+    ("fmu_block", dict(parameters=[1.0]), TypeError, "parameters"),
+    ("fmu_block", dict(x0=[0.0]), ValueError, "x0"),
     ("plant", dict(model="paper"), TypeError, "model"),
     ("plant", dict(a=[1.0]), ValueError, "a"),                 # q = 2
     ("plant", dict(a=[1.0, 2.0, 3.0]), ValueError, "a"),

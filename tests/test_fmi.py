@@ -107,7 +107,7 @@ def test_an_fmu_carries_its_sources_and_a_binary_for_this_platform(fmus, name):
 def test_the_loop_s_variables_are_named_after_its_states_outputs_and_parameters(fmus):
     out, loop = fmus["case3"], paper.closed_loop_case(3)
     assert out.states == list(loop.state_labels)
-    assert out.names("output") == list(loop.output_labels)
+    assert list(out.outputs) == out.names("output") == list(loop.output_labels)
     params = {v.name: v for v in out.variables if v.causality == "parameter"}
     assert params["controller.c1"].start == 60.0
     assert params["actuator1.chi1"].variability == "tunable"
@@ -243,7 +243,9 @@ def test_a_communication_step_takes_every_sampling_instant_it_crosses(fmus):
 def test_the_paper_s_plant_brought_back_as_an_fmu_gives_the_paper_s_loop(fmus):
     plant = blocks.fmu_block(fmus["paper_plant"].path)
     assert plant.input_labels == ["u[0]", "u[1]"]
-    assert set(plant.output_labels) == {"x[0]", "x[1]", "y", "x_dot[0]", "x_dot[1]"}
+    # the plant's own order of outputs (the model structure's)
+    assert plant.output_labels == _paper_plant().output_labels == list(
+        fmus["paper_plant"].outputs)
     reads = {plant.output_labels[o]: st.inputs for st in block_info(plant).kernel.stages
              for o in st.outputs}
     # x and y are read before the command, x_dot after it: no algebraic loop

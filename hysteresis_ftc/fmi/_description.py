@@ -74,7 +74,8 @@ def _number(value: float) -> str:
 def model_description(*, model_name: str, identifier: str, guid: str, kind: str,
                       variables: list[Variable], description: str, tool: str,
                       source_files: list[str], n_event_indicators: int = 0,
-                      default_experiment: dict[str, float] | None = None) -> str:
+                      default_experiment: dict[str, float] | None = None,
+                      output_order: list[str] | None = None) -> str:
     """The text of ``modelDescription.xml`` (FMI 2.0) for ``variables``.
 
     Parameters
@@ -92,6 +93,11 @@ def model_description(*, model_name: str, identifier: str, guid: str, kind: str,
     n_event_indicators : int, default=0
     default_experiment : dict, optional
         ``startTime``, ``stopTime``, ``stepSize``, ``tolerance``.
+    output_order : list of str, optional
+        The outputs' names in the order ``ModelStructure/Outputs`` lists
+        them (the system's order of outputs, which an importer such as
+        :func:`~hysteresis_ftc.blocks.fmu_block` keeps); by default the
+        variables' order.
 
     Returns
     -------
@@ -143,6 +149,9 @@ def model_description(*, model_name: str, identifier: str, guid: str, kind: str,
         ET.SubElement(scalar, "Real", real)
     structure = ET.SubElement(root, "ModelStructure")
     outputs = [v for v in variables if v.causality == "output"]
+    if output_order is not None:
+        rank = {name: k for k, name in enumerate(output_order)}
+        outputs.sort(key=lambda v: rank[v.name])
     derivatives = [v for v in variables if v.derivative_of is not None]
     if outputs:
         group = ET.SubElement(structure, "Outputs")

@@ -75,6 +75,10 @@ class FMUExport:
     guid : str
     variables : tuple of Variable
         Every variable of the model description, in order.
+    outputs : tuple of str
+        The outputs' names in the order the model structure lists them: the
+        system's order of outputs (``y``, ``y_r``, ``e``, ... for a loop;
+        ``x[0]``, ``x[1]``, ``y``, ``x_dot[0]``, ``x_dot[1]`` for the plant).
     platform : str
         The ``binaries/`` folder of the binary built here (``linux64``).
     events : tuple of float
@@ -89,6 +93,7 @@ class FMUExport:
     identifier: str
     guid: str
     variables: tuple[Variable, ...]
+    outputs: tuple[str, ...]
     platform: str
     events: tuple[float, ...] = ()
     Ts: float | None = None
@@ -167,8 +172,8 @@ def export_fmu(system, path, *, kind: str = "model-exchange", fmi_version: str =
     >>> from hysteresis_ftc.systems import paper
     >>> out = export_fmu(paper.closed_loop_case(3),
     ...                  pathlib.Path(tempfile.mkdtemp()) / "case3.fmu")
-    >>> out.names("output")[:4], out.events
-    (['y', 'y_r', 'e', 'x[0]'], (3.0, 6.0))
+    >>> out.outputs[:4], out.events
+    (('y', 'y_r', 'e', 'x[0]'), (3.0, 6.0))
     """
     if not isinstance(kind, str) or kind not in KINDS:
         fail(_CALLER, "kind", f"one of {list(KINDS)}", kind)
@@ -203,19 +208,21 @@ def export_fmu(system, path, *, kind: str = "model-exchange", fmi_version: str =
         if kind == "model-exchange":
             me = model_exchange(system, caller=_CALLER, guid=placeholder, banner=banner)
             variables, sources, events = me.variables, {"fmu.c": me.source}, me.events
+            order = me.outputs
             what, experiment = me.description, {"startTime": 0.0, "stopTime": 10.0}
         else:
             assert Ts is not None  # checked above
             cs = co_simulation(system, Ts=Ts, guid=placeholder, banner=banner,
                                directory=work / "step")
             variables, sources, events = cs.variables, cs.sources, ()
+            order = None
             what = cs.description
             experiment = {"startTime": 0.0, "stopTime": 10.0, "stepSize": cs.Ts}
         compiled = [name for name in sources if name.endswith(".c")]
         xml = model_description(
             model_name=system.name, identifier=identifier, guid=placeholder, kind=kind,
             variables=variables, description=what, tool=tool, source_files=compiled,
-            default_experiment=experiment)
+            default_experiment=experiment, output_order=order)
         digest = hashlib.sha256("\0".join([xml, *sources.values()]).encode()).hexdigest()
         guid = "{" + str(uuid.UUID(digest[:32])) + "}"
         xml = xml.replace(placeholder, guid)
@@ -228,7 +235,10 @@ def export_fmu(system, path, *, kind: str = "model-exchange", fmi_version: str =
             binary.read_bytes())
         _write_zip(path, files)
     return FMUExport(path=path, kind=kind, fmi_version=fmi_version, identifier=identifier,
-                     guid=guid, variables=tuple(variables), platform=platform,
+                     guid=guid, variables=tuple(variables),
+                     outputs=tuple(order or [v.name for v in variables
+                                             if v.causality == "output"]),
+                     platform=platform,
                      events=tuple(events), Ts=Ts)
 
 

@@ -53,6 +53,8 @@ class ModelExchange:
     Attributes
     ----------
     variables : list of Variable
+    outputs : list of str
+        The output variables' names in the system's order of outputs.
     source : str
         The C source of the model (the equations and the FMI functions).
     events : tuple of float
@@ -61,6 +63,7 @@ class ModelExchange:
     """
 
     variables: list
+    outputs: list
     source: str
     events: tuple
     description: str
@@ -290,7 +293,8 @@ def model_exchange(system, *, caller: str, guid: str, banner: str) -> ModelExcha
                       body, common_source(kind="model-exchange", fields=fields),
                       model_exchange_source()])
     events = tuple(sorted({values[k] for k in event_entries} | set(event_fixed)))
-    return ModelExchange(variables=variables, source=text, events=events,
+    return ModelExchange(variables=variables, outputs=list(loop.output_labels), source=text,
+                         events=events,
                          description=f"{loop.name}: {n_x} states, {n_y} outputs, "
                                      f"{len(events)} time events")
 
