@@ -132,7 +132,7 @@ class Quantity:
         What the loop calls it: a signal (``"x[0]"``, ``"a_hat[0]"``,
         ``"uc[1]"``) or a parameter (``"c1"``, ``"Gamma_k[0,0]"``).
     symbol : sympy.Symbol
-        Its symbol in :attr:`DigitalStep.program`, named by :func:`identifier`.
+        Its symbol in ``DigitalStep.program``, named by :func:`identifier`.
     note : str
         What it is, with the paper's equation when there is one.
     """
@@ -167,13 +167,13 @@ class Assignment:
 class DigitalStep:
     """The digital controller of a loop, one sampling instant of it, as data.
 
-    At the instant ``t`` (:attr:`time`), the :attr:`program` computes, in
-    order, every quantity the :attr:`commands`, the :attr:`errors` and the
-    :attr:`rates` need from the :attr:`inputs` (the measured signals), the
-    :attr:`references` (with ``reference="input"``), the :attr:`estimates`
-    and the :attr:`constants`. The estimates then advance one period by
+    At the instant ``t`` (``time``), the ``program`` computes, in
+    order, every quantity the ``commands``, the ``errors`` and the
+    ``rates`` need from the ``inputs`` (the measured signals), the
+    ``references`` (with ``reference="input"``), the ``estimates``
+    and the ``constants``. The estimates then advance one period by
     forward Euler: the next value of ``estimates[i]`` is
-    ``estimates[i] + Ts * rates[i]`` (:attr:`next_estimates`), exactly what
+    ``estimates[i] + Ts * rates[i]`` (``next_estimates``), exactly what
     :func:`~hysteresis_ftc.sensing.simulate_sampled`'s computer does.
 
     Attributes
@@ -181,7 +181,7 @@ class DigitalStep:
     loop : str
         The loop's name.
     key : str
-        The model's structure key (:meth:`StrictFeedbackModel.structure_key`).
+        The model's structure key (:meth:`~hysteresis_ftc.StrictFeedbackModel.structure_key`).
     controller : str
         The factory of the loop's controller block.
     Ts : float
@@ -193,7 +193,7 @@ class DigitalStep:
     references : tuple of Quantity
         ``yr[0] .. yr[rho]``, the reference and its derivatives, when they
         are inputs of the step; empty when it computes them from
-        :attr:`reference`.
+        ``reference``.
     estimates : tuple of Quantity
         The step's state: ``a_hat[i]`` then ``k_hat[i]`` (empty for a
         controller that does not adapt).
@@ -204,7 +204,7 @@ class DigitalStep:
         adaptation gains, ``Ts``).
     program : tuple of Assignment
         The straight-line program, each line reading only earlier targets,
-        inputs, references, estimates, constants and :attr:`time`.
+        inputs, references, estimates, constants and ``time``.
     commands : tuple of Quantity
         ``uc[j]``, the command of each actuator (11).
     errors : tuple of Quantity
@@ -212,7 +212,7 @@ class DigitalStep:
     rates : tuple of sympy.Expr
         The derivative of each estimate by the update laws (12)-(13).
     reference : sympy.Expr or None
-        The reference ``y_r`` as an expression of :attr:`time` (``None``
+        The reference ``y_r`` as an expression of ``time`` (``None``
         with ``reference="input"``).
     gain : sympy.Expr or None
         The high-gain function of (8), for the record.

@@ -443,13 +443,13 @@ def _restore(model, derivation):
 
 @dataclass(frozen=True, eq=False)
 class BacksteppingDesign:
-    """Result of the design for one :class:`StrictFeedbackModel`.
+    """Result of the design for one :class:`~hysteresis_ftc.StrictFeedbackModel`.
 
-    The design is a straight-line :attr:`program`; the attributes ``z``,
+    The design is a straight-line ``program``; the attributes ``z``,
     ``alpha``, ``w``, ``tau``, ``omega``, ``uc`` and ``uc_dot`` give its
     quantities as expression trees, expanded on first access (their size
     grows steeply with ``rho``: use them to read the design at low ``rho``,
-    and :attr:`named` with :attr:`program` otherwise).
+    and ``named`` with ``program`` otherwise).
 
     Attributes
     ----------
@@ -482,7 +482,7 @@ class BacksteppingDesign:
     origin : {"derived", "disk"}
         Whether this process derived the program or loaded it from disk.
     variant : str
-        The last step's term (see :data:`VARIANTS`).
+        The last step's term (see :data:`~hysteresis_ftc.design.VARIANTS`).
     extra : tuple of sympy.Symbol
         The robust variants' parameters (``K_0``, ``H``, ``epsilon``), after
         ``c`` and ``Gamma`` in :attr:`controller_args`.
@@ -550,7 +550,7 @@ class BacksteppingDesign:
         """Flat argument list of the compiled functions.
 
         :attr:`input_symbols` (in the controller block's input order), then
-        ``t, g, g_dot``, then ``c``, ``Gamma`` (row-major) and :attr:`extra`.
+        ``t, g, g_dot``, then ``c``, ``Gamma`` (row-major) and ``extra``.
         """
         return (self.input_symbols + [self.model.t, self.g, self.g_dot]
                 + list(self.c) + list(self.Gamma) + list(self.extra))
@@ -614,7 +614,7 @@ class BacksteppingDesign:
 
         Row-major ``(n_outputs, n_inputs)``, in terms of the program: one
         reverse sweep per output (there are fewer outputs than inputs),
-        appended to :attr:`program`.
+        appended to ``program``.
         """
         with _LOCK:  # the program is shared by the designs of one structure
             rows = [self.program.gradient(o, self.input_symbols)
@@ -699,6 +699,17 @@ def design_backstepping(model, *, cache=True, variant="paper"):
     Returns
     -------
     BacksteppingDesign
+
+    Examples
+    --------
+    The design of the paper's Section 5 plant; its named quantities are
+    the paper's symbols:
+
+    >>> import hysteresis_ftc as hf
+    >>> from hysteresis_ftc.systems import paper
+    >>> design = hf.design_backstepping(paper.model())
+    >>> sorted(design.named)[:5]
+    ['alpha', 'dalpha_da', 'omega', 'tau', 'uc']
     """
     if variant not in VARIANTS:
         fail("design_backstepping", "variant", f"one of {list(VARIANTS)}", variant)

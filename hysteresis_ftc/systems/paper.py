@@ -23,6 +23,9 @@ values (26). The three failure cases:
 
 from __future__ import annotations
 
+from typing import Any
+
+import control as ct
 import sympy as sp
 
 from ..declare import fail
@@ -37,7 +40,7 @@ t = sp.Symbol("t")
 x1, x2 = sp.symbols("x1 x2")
 
 
-def model():
+def model() -> StrictFeedbackModel:
     """The plant class (25) as the controller knows it."""
     return _MODEL
 
@@ -73,15 +76,16 @@ CASES = {
 _TRUTH_KEYWORDS = ("a", "b", "eta", "d", "x0", "xi0")
 
 
-def failures(case):
+def failures(case: int) -> list[Any]:
     """The failures of Case 1, 2 or 3, one entry per actuator."""
     if case not in CASES:
         fail("paper.failures", "case", f"one of {sorted(CASES)}", case)
     return list(CASES[case])
 
 
-def closed_loop_case(case, *, gain="bounded", **overrides):
-    """The closed loop of Case ``case`` with the values (26).
+def closed_loop_case(case: int, *, gain: Any = "bounded",
+                     **overrides: Any) -> ct.InterconnectedSystem:
+    """The closed loop of Case ``case`` with the values (26) (see :ref:`paper-values`).
 
     Parameters
     ----------
@@ -89,12 +93,22 @@ def closed_loop_case(case, *, gain="bounded", **overrides):
     gain : HighGain or str, default="bounded"
         High-gain reading; see :mod:`hysteresis_ftc.gains`.
     **overrides
-        Any keyword of :func:`closed_loop` to replace the paper's value
+        Any keyword of :func:`~hysteresis_ftc.systems.closed_loop` to replace the paper's value
         (for example ``Gamma=0.05`` or ``lag=1e-3``).
 
     Returns
     -------
     control.InterconnectedSystem
+
+    Examples
+    --------
+    Case 3 with a 1 ms actuator lag in front of each actuator:
+
+    >>> from hysteresis_ftc.systems import paper
+    >>> loop = paper.closed_loop_case(3, lag=1e-3)
+    >>> sorted(block.name for block in loop.syslist)  # doctest: +NORMALIZE_WHITESPACE
+    ['actuator1', 'actuator2', 'adaptation', 'controller', 'failure1', 'failure2',
+     'lag1', 'lag2', 'plant', 'reference']
     """
     kwargs = dict(TRUTH, **PARAMETERS, failures=failures(case), gain=gain,
                   name=f"paper_case{case}")
@@ -102,7 +116,8 @@ def closed_loop_case(case, *, gain="bounded", **overrides):
     return closed_loop(_MODEL, **case_keywords(kwargs))
 
 
-def case_keywords(kwargs, model=None):
+def case_keywords(kwargs: dict[str, Any],
+                  model: StrictFeedbackModel | None = None) -> dict[str, Any]:
     """The keywords of ``closed_loop`` from ``kwargs``, for a controller block.
 
     When a ``controller`` block replaces the paper's, the paper controller's
