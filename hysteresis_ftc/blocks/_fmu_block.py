@@ -23,6 +23,7 @@ import shutil
 import tempfile
 import xml.etree.ElementTree as ET
 import zipfile
+from collections.abc import Sequence
 from dataclasses import dataclass
 from pathlib import Path
 
@@ -287,8 +288,9 @@ def _derivative_outputs(ports):
     return None if not hits or any(h is None for h in hits) else tuple(hits)
 
 
-def fmu_block(path, *, name: str = "plant", parameters: dict | None = None,
-              x0=None) -> ct.NonlinearIOSystem:
+def fmu_block(path: str | os.PathLike[str], *, name: str = "plant",
+              parameters: dict[str, float] | None = None,
+              x0: Sequence[float] | None = None) -> ct.NonlinearIOSystem:
     """A Model Exchange FMU as a block: its states, inputs and outputs from its model description.
 
     A plant modelled in another tool (Simulink, OpenModelica, Dymola, any
@@ -362,10 +364,10 @@ def fmu_block(path, *, name: str = "plant", parameters: dict | None = None,
     nx = len(ports.states)
     if x0 is None:
         starts = {v.name: v.start for v in md.modelVariables}
-        x0 = np.array([float(starts[s]) if starts[s] is not None else 0.0
-                       for s in ports.states])
+        initial = np.array([float(starts[s]) if starts[s] is not None else 0.0
+                            for s in ports.states])
     else:
-        x0 = check_vector(_CALLER, "x0", x0, length=nx)
+        initial = check_vector(_CALLER, "x0", x0, length=nx)
 
     def update(t, x, u, params):
         return np.array(instance.derivatives(t, x, u))
@@ -383,5 +385,5 @@ def fmu_block(path, *, name: str = "plant", parameters: dict | None = None,
     return attach(sys, factory=_CALLER,
                   params=dict(path=str(path), parameters=dict(values),
                               model=md.modelName, guid=md.guid),
-                  x0=x0, events=instance.events, kernel=kernel,
-                  call=(fmu_block, (path,), dict(name=name, parameters=parameters, x0=x0)))
+                  x0=initial, events=instance.events, kernel=kernel,
+                  call=(fmu_block, (path,), dict(name=name, parameters=parameters, x0=initial)))

@@ -19,6 +19,7 @@ what each function does and which signal each index is.
 from __future__ import annotations
 
 from dataclasses import dataclass
+from typing import TYPE_CHECKING
 
 import numpy as np
 import sympy as sp
@@ -27,6 +28,9 @@ from sympy.printing.c import C99CodePrinter
 from sympy.printing.precedence import precedence
 
 from ._fragments import block_lines, live, loop_lines
+
+if TYPE_CHECKING:
+    from ._loop import CompiledLoop
 
 __all__ = ["CPrinter", "c_lines", "step_sources", "state_fields", "PRECISIONS",
            "Field", "STATUS", "loop_source_c"]
@@ -491,14 +495,14 @@ def _c_fragment(key, stage_io, n_states, n_inputs, n_params, derivative_outputs,
     return hit
 
 
-def loop_source_c(plan, *, prefix: str = "loop", static: bool = False,
+def loop_source_c(plan: CompiledLoop, *, prefix: str = "loop", static: bool = False,
                   combined: bool = False) -> tuple[str, np.ndarray]:
     """The whole loop of ``plan`` as C99 functions, in double precision.
 
-    The same pass as the module :mod:`~hysteresis_ftc.codegen._python`
-    prints for numba (the blocks' stages in the loop's order, the canonical
-    names renamed alike, :func:`~hysteresis_ftc.codegen._fragments.loop_lines`),
-    printed by :class:`CPrinter`:
+    The same pass as the module that numba compiles
+    (:func:`~hysteresis_ftc.codegen.generate_source`: the blocks' stages in
+    the loop's order, the canonical names renamed alike), printed by
+    :class:`CPrinter`:
 
     ``void <prefix>_rhs(double t, const double x[], const double p[], double dx[])``
         the state derivative;

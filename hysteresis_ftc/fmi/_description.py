@@ -41,12 +41,10 @@ class Variable:
         Its start value (``initial="exact"``), or ``None`` for a value the
         FMU calculates (``initial="calculated"``; inputs always have one).
     description : str
-    derivative : int or None
-        For a state derivative, the 1-based index of its state among the
-        variables (filled in by :func:`model_description`: give the state's
-        name in :attr:`derivative_of`).
     derivative_of : str or None
-        The name of the state this variable is the derivative of.
+        For a state derivative, the name of its state; the model
+        description's ``derivative`` attribute (the state's 1-based index
+        among the variables) is written from it.
     dependencies : tuple of str or None
         For an output: the names of the inputs and states it depends on
         (``None``: all of them, which FMI assumes when nothing is said).

@@ -109,7 +109,8 @@ class FMUExport:
         return [v.derivative_of for v in self.variables if v.derivative_of is not None]
 
 
-def export_fmu(system, path, *, kind: str = "model-exchange", fmi_version: str = "2.0",
+def export_fmu(system: ct.NonlinearIOSystem, path: str | os.PathLike[str], *,
+               kind: str = "model-exchange", fmi_version: str = "2.0",
                Ts: float | None = None) -> FMUExport:
     """Write ``system`` as an FMI 2.0 FMU, with its C sources and a binary for this platform.
 
@@ -194,8 +195,8 @@ def export_fmu(system, path, *, kind: str = "model-exchange", fmi_version: str =
     elif Ts is not None:
         fail(_CALLER, "Ts", "None with kind='model-exchange' (a continuous loop has no "
              "sample period)", Ts)
-    path = _check_path(path)
-    identifier = path.stem
+    target = _check_path(path)
+    identifier = target.stem
     fmpy = _fmpy()
     platform = fmpy.platform  # the FMI 2.0 name of this platform's binaries/ folder
     tool = f"hysteresis_ftc {_version()} (hysteresis_ftc.fmi.export_fmu)"
@@ -233,8 +234,8 @@ def export_fmu(system, path, *, kind: str = "model-exchange", fmi_version: str =
         files.update({f"sources/{h}": (fmi_headers() / h).read_bytes() for h in _HEADERS})
         files[f"binaries/{platform}/{identifier}{fmpy.sharedLibraryExtension}"] = (
             binary.read_bytes())
-        _write_zip(path, files)
-    return FMUExport(path=path, kind=kind, fmi_version=fmi_version, identifier=identifier,
+        _write_zip(target, files)
+    return FMUExport(path=target, kind=kind, fmi_version=fmi_version, identifier=identifier,
                      guid=guid, variables=tuple(variables),
                      outputs=tuple(order or [v.name for v in variables
                                              if v.causality == "output"]),
@@ -242,7 +243,7 @@ def export_fmu(system, path, *, kind: str = "model-exchange", fmi_version: str =
                      events=tuple(events), Ts=Ts)
 
 
-def _check_path(path):
+def _check_path(path: object) -> Path:
     if not isinstance(path, (str, os.PathLike)):
         fail(_CALLER, "path", "a path (str or os.PathLike) ending in '.fmu'", path,
              TypeError)
