@@ -55,10 +55,11 @@ print(f"fmpy's CVODE against hf.simulate over 10 s: max |dy| = {gap:.1e}")
 # then 3.5, which the controller's estimate must find.
 truth = plant(paper.model(), **paper.TRUTH, x0=paper.PARAMETERS["x0"])
 plant_fmu = export_fmu(truth, directory / "paper_plant.fmu")
-T = 4.0
+T, tight = 4.0, dict(rtol=1e-8, atol=1e-10)
 runs = {a: hf.simulate(paper.closed_loop_case(3, plant=fmu_block(
-    plant_fmu.path, parameters={"plant.a[0]": a})), T, n_points=401) for a in (2.0, 3.5)}
-original = hf.simulate(loop, T, n_points=401)
+    plant_fmu.path, parameters={"plant.a[0]": a})), T, n_points=401, **tight)
+    for a in (2.0, 3.5)}
+original = hf.simulate(loop, T, n_points=401, **tight)
 print("round trip, a = 2: max |y_fmu - y| =",
       f"{np.max(np.abs(runs[2.0].outputs['y'] - original.outputs['y'])):.1e}")
 
