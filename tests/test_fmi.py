@@ -262,6 +262,20 @@ def test_the_paper_s_plant_brought_back_as_an_fmu_gives_the_paper_s_loop(fmus):
     assert max(errors.values()) < 1e-6, errors
 
 
+def test_the_plant_s_fmu_in_a_sampled_data_loop_gives_the_paper_s_plant_s(fmus):
+    # simulate_sampled takes the FMU's block where a plant block is: the
+    # digital controller of Case 3 (its failures early) around the FMU
+    make = EXPORTS["controller"][0]
+    loop = paper.closed_loop_case(3, lag=LAG, failures=EARLY,
+                                  plant=blocks.fmu_block(fmus["paper_plant"].path))
+    tol = dict(rtol=1e-10, atol=1e-12)
+    got, want = simulate_sampled(loop, 0.3, Ts=TS, **tol), simulate_sampled(make(), 0.3,
+                                                                            Ts=TS, **tol)
+    errors = {s: _relative(got.outputs[s], want.outputs[s])
+              for s in ("y", "x[1]", "u[0]", "u[1]", "a_hat[0]")}
+    assert max(errors.values()) < 1e-6, errors
+
+
 def test_an_exported_loop_is_a_block_simulate_runs_across_its_events(fmus):
     block = blocks.fmu_block(fmus["case3"].path, name="case3")
     assert block_info(block).events == (3.0, 6.0)
