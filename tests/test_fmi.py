@@ -293,11 +293,22 @@ def test_an_exported_loop_is_a_block_simulate_runs_across_its_events(fmus):
 
 # -- bad input ------------------------------------------------------------------------
 
-def test_export_fmu_refuses_bad_arguments_naming_them(fmus, tmp_path):
+def _directory_named(factory, name):
+    folder = factory.mktemp("taken") / name
+    folder.mkdir()
+    return folder
+
+
+def test_export_fmu_refuses_bad_arguments_naming_them(fmus, tmp_path, tmp_path_factory):
     loop = paper.closed_loop_case(1)
     with pytest.raises(ValueError, match=r"The 'path' parameter of export_fmu must be a "
                        r"file in a directory that can be written \(.*does not exist\)"):
         export_fmu(loop, tmp_path / "missing" / "loop.fmu")
+    with pytest.raises(ValueError, match=r"a file in a directory that can be written "
+                       r"\(.*is not a directory\)"):
+        export_fmu(loop, __file__ + "/loop.fmu")  # under a file
+    with pytest.raises(ValueError, match=r"must be a file, not a directory"):
+        export_fmu(loop, _directory_named(tmp_path_factory, "loop.fmu"))
     if os.geteuid() != 0:  # root writes anywhere
         locked = tmp_path / "locked"
         locked.mkdir(mode=0o500)
