@@ -9,10 +9,12 @@ Python module that numba compiles (:func:`generate_source`, :func:`load`).
 :func:`digital_step` declares as data (:class:`DigitalStep`), as portable
 C99 for a real-time target (:class:`CExport`); :meth:`CExport.load` builds
 it on this machine for processor-in-the-loop runs (:class:`CompiledStep`,
-``simulate_sampled(..., computer=)``).
+``simulate_sampled(..., computer=)``). :func:`loop_source_c` prints a whole
+loop's equations in C (what a Model Exchange FMU evaluates,
+:func:`hysteresis_ftc.fmi.export_fmu`).
 """
 
-from ._c import CPrinter as CPrinter, c_lines as c_lines
+from ._c import CPrinter as CPrinter, c_lines as c_lines, loop_source_c as loop_source_c
 from ._clock import CLOCK as CLOCK, now as clock_now
 from ._export import (
     COMPILE_FLAGS as COMPILE_FLAGS,
@@ -21,6 +23,7 @@ from ._export import (
     CompilerError as CompilerError,
     c_compiler as c_compiler,
     export_c as export_c,
+    shared_library as shared_library,
 )
 from ._loop import (
     BACKENDS as BACKENDS,
@@ -56,8 +59,7 @@ from ._step import (
 __all__ = ["compile_loop", "CompiledLoop", "AlgebraicLoopError", "BACKENDS",
            "first_nonfinite", "STOPS", "generate_source", "parameters", "load",
            "numba_available", "CLOCK", "clock_now", "export_c", "CExport", "CompiledStep",
-           "CompilerError",
-           "COMPILE_FLAGS", "c_compiler", "digital_step", "DigitalStep", "Quantity",
-           "Assignment", "NotExportableError", "identifier", "CPrinter", "c_lines",
-           "sampled_module", "SampledModule", "step_source", "SAMPLED_WORK",
-           "SAMPLED_STOPS", "TOO_SMALL_STEP"]
+           "CompilerError", "COMPILE_FLAGS", "c_compiler", "shared_library", "digital_step",
+           "DigitalStep", "Quantity", "Assignment", "NotExportableError", "identifier",
+           "CPrinter", "c_lines", "loop_source_c", "sampled_module", "SampledModule",
+           "step_source", "SAMPLED_WORK", "SAMPLED_STOPS", "TOO_SMALL_STEP"]
