@@ -50,7 +50,7 @@ FACTORIES = {
     "prandtl_ishlinskii_actuator": (
         lambda **kw: blocks.prandtl_ishlinskii_actuator(**{
             "p0": 1.0, "thresholds": [0.0, 1.0, 2.0], "weights": [0.5, 0.3, 0.2], **kw}),
-        ["uc"], ["v"], ["w[0]", "w[1]", "w[2]"]),
+        ["uc", "uc_dot"], ["v"], ["w[0]", "w[1]", "w[2]"]),
     "actuator_lag": (
         lambda **kw: blocks.actuator_lag(**kw),
         ["uc"], ["w", "w_dot"], ["w"]),

@@ -128,7 +128,7 @@ def plays_exact(T, u_fn, thresholds, weights, p0, n=400_001):
 @pytest.mark.parametrize("backend", ["python", "numba"])
 def test_prandtl_ishlinskii_follows_the_play_operator(backend):
     act = blocks.prandtl_ishlinskii_actuator(name="actuator1", **PI)
-    r = hf.simulate(driven(act, rate=False), 20.0, n_points=2001, backend=backend,
+    r = hf.simulate(driven(act), 20.0, n_points=2001, backend=backend,
                     max_step=0.5)
     exact = plays_exact(r.time, lambda s: 3.0 * np.sin(s), **PI)
     assert np.max(np.abs(r.outputs["v"] - exact)) / np.ptp(exact) < 1e-6
@@ -136,7 +136,7 @@ def test_prandtl_ishlinskii_follows_the_play_operator(backend):
 
 def test_prandtl_ishlinskii_memories_are_the_plays_at_each_reversal():
     act = blocks.prandtl_ishlinskii_actuator(name="actuator1", **PI)
-    r = hf.simulate(driven(act, rate=False), 8.0, n_points=801, max_step=0.5)
+    r = hf.simulate(driven(act), 8.0, n_points=801, max_step=0.5)
     assert r.state_labels == [f"actuator1_w[{i}]" for i in range(4)]
     after_max = (r.time > np.pi / 2 + 0.01) & (r.time < 3 * np.pi / 2 - 0.01)
     for i, ri in enumerate(PI["thresholds"][1:], start=1):
@@ -145,9 +145,9 @@ def test_prandtl_ishlinskii_memories_are_the_plays_at_each_reversal():
 
 def test_prandtl_ishlinskii_is_rate_independent():
     act = blocks.prandtl_ishlinskii_actuator(name="actuator1", **PI)
-    slow = hf.simulate(driven(act, omega=1.0, rate=False), 8.0, n_points=801,
+    slow = hf.simulate(driven(act, omega=1.0), 8.0, n_points=801,
                        max_step=0.5)
-    fast = hf.simulate(driven(act, omega=4.0, rate=False), 2.0, n_points=801,
+    fast = hf.simulate(driven(act, omega=4.0), 2.0, n_points=801,
                        max_step=0.125)
     np.testing.assert_allclose(fast.outputs["v"], slow.outputs["v"],
                                atol=1e-9 * np.ptp(slow.outputs["v"]))
@@ -155,7 +155,7 @@ def test_prandtl_ishlinskii_is_rate_independent():
 
 def test_prandtl_ishlinskii_output_bound():
     act = blocks.prandtl_ishlinskii_actuator(name="actuator1", **PI)
-    r = hf.simulate(driven(act, rate=False), 12.0, n_points=1201, max_step=0.5)
+    r = hf.simulate(driven(act), 12.0, n_points=1201, max_step=0.5)
     u, v = r.outputs["uc"], r.outputs["v"]
     bound = PI["p0"] * np.abs(u) + sum(p * (np.abs(u) + ri) for p, ri in
                                        zip(PI["weights"], PI["thresholds"]))
@@ -165,7 +165,7 @@ def test_prandtl_ishlinskii_output_bound():
 def test_a_play_without_threshold_is_the_identity():
     act = blocks.prandtl_ishlinskii_actuator(name="actuator1", p0=1.0, thresholds=[0.0],
                                              weights=[1.0])
-    r = hf.simulate(driven(act, rate=False), 6.0, n_points=601, max_step=0.5)
+    r = hf.simulate(driven(act), 6.0, n_points=601, max_step=0.5)
     np.testing.assert_allclose(r.outputs["v"], 2.0 * r.outputs["uc"], rtol=1e-12,
                                atol=1e-12)
 
@@ -174,15 +174,15 @@ def test_prandtl_ishlinskii_needs_the_compiled_loop():
     act = blocks.prandtl_ishlinskii_actuator(name="actuator1", **PI)
     with pytest.raises(ValueError, match=r"'compiled' parameter of simulate must be "
                        r"True for a loop with memory blocks"):
-        hf.simulate(driven(act, rate=False), 1.0, compiled=False)
+        hf.simulate(driven(act), 1.0, compiled=False)
 
 
 def test_the_generated_loop_has_event_and_memory_functions():
     act = blocks.prandtl_ishlinskii_actuator(name="actuator1", **PI)
-    plan = hf.compile_loop(driven(act, rate=False), backend="numba").compiled
+    plan = hf.compile_loop(driven(act), backend="numba").compiled
     assert plan.backend == "numba"
     assert "def events(t, x, p):" in plan.source and "def memory(t, x, p):" in plan.source
-    python = hf.compile_loop(driven(act, rate=False), backend="python").compiled
+    python = hf.compile_loop(driven(act), backend="python").compiled
     x = np.array([0.3, -0.2, 2.0, 0.1])
     for tt in (0.1, 1.0, 2.5):
         np.testing.assert_allclose(plan.events(tt, x), python.events(tt, x), rtol=1e-14)

@@ -8,8 +8,8 @@ import math
 import numpy as np
 import sympy as sp
 
-from ..declare import Law, Param, check_name, factory
-from ..failures import check_failure, segments
+from ..declare import Law, Param, block_info, check_name, factory, fail
+from ..failures import check_failure, failure_entries, segments, with_failure_entry
 
 __all__ = ["failure_switch", "LAW"]
 
@@ -95,7 +95,24 @@ def failure_switch(*, name="failure", failure=None):
     }
     checks = [functools.partial(_check_failure, f, s, e) for s, e, f in pieces
               if f is not None]
-    return LAW.build(name, values, drifts, info=dict(failure=failure), checks=checks)
+    sys = LAW.build(name, values, drifts, info=dict(failure=failure), checks=checks)
+    record = block_info(sys)
+    # the switch's parameters are its pattern's fields (failure1.at, failure1.value)
+    record.entries = lambda: [(k, v) for k, v, _ in failure_entries(failure)]
+    record.rebuild = functools.partial(_with_fields, name, failure)
+    return sys
+
+
+def _with_fields(name, failure, **changes):
+    """The switch ``name`` with some fields of its pattern changed (``at``, ``at[1]``)."""
+    for entry, value in changes.items():
+        try:
+            failure = with_failure_entry(failure, entry, value)
+        except KeyError:
+            fields = [k for k, _, _ in failure_entries(failure)]
+            fail(LAW.factory, entry, f"a field of the failure {failure!r} "
+                 f"(its fields are {fields})", value)
+    return failure_switch(name=name, failure=failure)
 
 
 def _check_failure(failure, start, end, t_final):

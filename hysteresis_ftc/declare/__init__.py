@@ -18,6 +18,11 @@ The block record
     :class:`BlockRecord`, what a block knows about itself beyond its
     signals, read with :func:`block_info`; :func:`declared` and
     :func:`rebuild` read and remake a block from it.
+python-control's ``params``
+    :class:`DeclaredSystem`, the python-control system every declared block
+    is, whose ``params`` are its parameters under keys that carry its name
+    (:func:`param_key`: ``"actuator1.mu1"``; :func:`block_params`), and
+    :func:`with_params`, a block or loop with new values.
 The fast path
     :class:`Kernel`, :class:`Stage` and :class:`Symbolic`, what a block
     gives the loop compiler; :func:`kernel_of` reads it off any block.
@@ -60,6 +65,12 @@ from ._record import (
     block_info as block_info,
     discontinuous_blocks as discontinuous_blocks,
 )
+from ._system import (
+    DeclaredSystem as DeclaredSystem,
+    block_params as block_params,
+    param_key as param_key,
+    with_params as with_params,
+)
 from ._validation import (
     as_caller as as_caller,
     check_callable as check_callable,
@@ -78,6 +89,7 @@ __all__ = [
     "Law", "Param", "Constraint", "factory", "declared", "rebuild", "check_values",
     "document", "real", "BlockCode", "compile_equations",
     "BlockRecord", "Guard", "attach", "block_info", "discontinuous_blocks",
+    "DeclaredSystem", "block_params", "param_key", "with_params",
     "Kernel", "Stage", "Symbolic", "T", "state_symbols", "input_symbols",
     "param_symbols", "generic_kernel", "kernel_of",
     "fail", "as_caller", "check_real", "check_int", "check_vector", "check_spd",

@@ -34,7 +34,6 @@ from __future__ import annotations
 import functools
 import inspect
 
-import control as ct
 import numpy as np
 import sympy as sp
 from sympy.core.function import AppliedUndef
@@ -42,6 +41,7 @@ from sympy.core.function import AppliedUndef
 from ._kernel import Kernel, Stage, Symbolic, T, input_symbols, param_symbols, state_symbols
 from ._params import check_values, document
 from ._record import attach, block_info
+from ._system import DeclaredSystem
 
 __all__ = ["Law", "BlockCode", "compile_equations", "declared", "factory", "rebuild", "real"]
 
@@ -256,6 +256,15 @@ class Law:
         whose states change only when its input reverses (a memory): the
         input whose extrema are the reversals, and the states projected at
         such an instant (see :class:`~hysteresis_ftc.declare._kernel.Kernel`).
+        The ``update`` of such a block is still the states' rate (the
+        rate form of its memories, which python-control integrates);
+        :func:`hysteresis_ftc.simulate` holds the memories beside its
+        solver instead and projects them.
+    describing : callable, optional
+        ``describing(values) -> N``, with ``N(A) -> complex`` the describing
+        function of the block's law in closed form, for a hysteresis model
+        that has one (see
+        :func:`hysteresis_ftc.blocks.describing_function`).
 
     Notes
     -----
@@ -265,9 +274,10 @@ class Law:
     """
 
     def __init__(self, factory, *, params, ports, equations, constraints=(),
-                 events=None, memory=None):
+                 events=None, memory=None, describing=None):
         self.factory = factory
         self.memory = memory
+        self.describing = describing
         self.params = tuple(params)
         self.ports = ports
         self.equations = equations
@@ -321,7 +331,10 @@ class Law:
 
         Returns
         -------
-        control.NonlinearIOSystem
+        DeclaredSystem
+            A ``control.NonlinearIOSystem`` whose python-control ``params``
+            are its declared parameters (see
+            :mod:`~hysteresis_ftc.declare._system`).
         """
         code = self.code(values, structure)
         states, inputs, outputs = self.ports(structure)
@@ -329,27 +342,13 @@ class Law:
                    for v in np.ravel(values[p.name])]
         x0 = [v for p in self.params if p.initial for v in np.ravel(values[p.name])]
         kernel = code.kernel(runtime, name)
-        n_x = len(states)
-        out_fns = [(outs, st.fn) for (outs, _), st in zip(code.stage_io, kernel.stages)]
-        n_y = len(outputs)
-
-        def output(t, x, u, params):
-            xs, us = np.asarray(x, float).tolist(), np.asarray(u, float).tolist()
-            y = np.empty(n_y)
-            for outs, fn in out_fns:
-                y[list(outs)] = fn(t, xs, us)
-            return y
-
-        def update(t, x, u, params):
-            return np.array(kernel.update(t, np.asarray(x, float).tolist(),
-                                          np.asarray(u, float).tolist()), dtype=float)
-
-        sys = ct.nlsys(update if n_x else None, output, name=name, inputs=list(inputs),
-                       outputs=list(outputs), states=list(states) if n_x else None)
+        sys = DeclaredSystem(kernel, name=name, inputs=inputs, outputs=outputs,
+                             states=states)
         events = tuple(self.events(values)) if self.events is not None else ()
+        describing = self.describing(values) if self.describing is not None else None
         return attach(sys, factory=self.factory, params={**values, **(info or {})},
                       x0=x0, events=events, kernel=kernel, declared=declared,
-                      checks=checks)
+                      checks=checks, describing=describing)
 
 
 def factory(params, *, before=(), after=()):

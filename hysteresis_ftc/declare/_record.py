@@ -80,6 +80,18 @@ class BlockRecord:
     guards : tuple of Guard
         Checks of the block's states after every accepted step (the plant's
         floor on ``|beta_j(x)|``).
+    entries : callable or None
+        ``entries() -> [(name, value)]``: the block's parameters when they are
+        not its :attr:`declared` ones (the failure switch's are its pattern's
+        fields, ``at``, ``value``), which :meth:`rebuild` takes by the same
+        names; they are the block's python-control ``params`` (see
+        :func:`~hysteresis_ftc.declare.block_params`).
+    describing : callable or None
+        ``describing(A) -> complex``: the describing function of a
+        hysteresis model in closed form (a Prandtl-Ishlinskii actuator's,
+        a weighted sum of backlash describing functions), which
+        :func:`hysteresis_ftc.blocks.describing_function` uses instead of
+        computing it on the steady cycle.
     plans : dict
         For a closed loop: its compiled evaluation plans
         (:class:`~hysteresis_ftc.codegen.CompiledLoop`), by back end, made
@@ -96,6 +108,8 @@ class BlockRecord:
     rebuild: Callable[..., Any] | None = None
     checks: tuple[Callable[[float], None], ...] = ()
     guards: tuple[Guard, ...] = ()
+    entries: Callable[[], list[tuple[str, Any]]] | None = None
+    describing: Callable[[float], complex] | None = None
     plans: dict[str, Any] = field(default_factory=dict, repr=False)
 
     @property
@@ -110,7 +124,9 @@ def attach(sys: ct.NonlinearIOSystem, *, factory: str, params: dict[str, Any] | 
            call: tuple[Callable[..., Any], tuple[Any, ...], dict[str, Any]] | None = None,
            rebuild: Callable[..., Any] | None = None,
            checks: Sequence[Callable[[float], None]] = (),
-           guards: Sequence[Guard] = ()) -> ct.NonlinearIOSystem:
+           guards: Sequence[Guard] = (),
+           entries: Callable[[], list[tuple[str, Any]]] | None = None,
+           describing: Callable[[float], complex] | None = None) -> ct.NonlinearIOSystem:
     """Attach a :class:`BlockRecord` to ``sys`` and return ``sys``.
 
     Parameters
@@ -118,6 +134,7 @@ def attach(sys: ct.NonlinearIOSystem, *, factory: str, params: dict[str, Any] | 
     sys : control.NonlinearIOSystem
         The block.
     factory, params, x0, events, kernel, declared, call, rebuild, checks, guards
+    entries, describing
         The fields of :class:`BlockRecord`.
 
     Returns
@@ -130,7 +147,8 @@ def attach(sys: ct.NonlinearIOSystem, *, factory: str, params: dict[str, Any] | 
         x0=np.asarray(x0, dtype=float).reshape(-1),
         events=tuple(float(e) for e in events), kernel=kernel,
         declared=None if declared is None else tuple(declared), call=call,
-        rebuild=rebuild, checks=tuple(checks), guards=tuple(guards)))
+        rebuild=rebuild, checks=tuple(checks), guards=tuple(guards), entries=entries,
+        describing=describing))
     return sys
 
 

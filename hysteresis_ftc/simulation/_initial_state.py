@@ -5,7 +5,8 @@ from __future__ import annotations
 import control as ct
 import numpy as np
 
-from ..declare import block_info, fail
+from ..codegen import CompiledLoop
+from ..declare import block_info, fail, kernel_of
 
 __all__ = ["initial_state"]
 
@@ -26,7 +27,15 @@ def initial_state(system, values=None):
 
     Defaults come from the blocks themselves (``x0`` of the plant,
     ``zeta0`` of each actuator, ``a_hat0`` and ``k_hat0`` of the update
-    laws); ``values`` overrides any of them.
+    laws); ``values`` overrides any of them. In a loop without inputs, the
+    memories of a memory block (the plays of a Prandtl-Ishlinskii
+    actuator) are then projected at ``t = 0``, as
+    :func:`~hysteresis_ftc.simulate` projects them when it starts: each
+    memory is clamped to its play's band around the block's input at
+    ``t = 0``, which is the play's own condition on its initial state and
+    what python-control's integrators need of it
+    (``control.input_output_response(loop, T, 0, X0=initial_state(loop))``
+    is then the operator's, to the solver's tolerance).
 
     Parameters
     ----------
@@ -51,7 +60,7 @@ def initial_state(system, values=None):
     """
     x0 = _defaults(system)
     if values is None:
-        return x0
+        return _projected(system, x0)
     if not isinstance(values, dict):
         fail(_CALLER, "values", "a dict of state names to values", values, TypeError)
     labels = list(system.state_labels)
@@ -84,4 +93,14 @@ def initial_state(system, values=None):
         if not np.all(np.isfinite(vals)):
             fail(_CALLER, "values", f"a dict whose value of {key!r} is finite", values)
         x0[targets] = vals if vals.size == len(targets) else vals[0]
-    return x0
+    return _projected(system, x0)
+
+
+def _projected(system, x0):
+    """``x0`` with the memories of a closed loop's memory blocks projected at ``t = 0``."""
+    if not isinstance(system, ct.InterconnectedSystem) or system.ninputs:
+        return x0
+    if all(kernel_of(s).event is None for s in system.syslist):
+        return x0
+    plan = CompiledLoop(system, "python")
+    return np.asarray(plan.memory(0.0, x0), dtype=float)

@@ -48,6 +48,12 @@ class Run:
         The guards of an accepted step.
     guards : list
         ``(first state, number of states, guard)`` of the blocks' guards.
+    params : dict
+        The python-control ``params`` the run was given (its blocks were
+        made again with them before compiling; empty for none).
+    inputs : InputSignals or None
+        For a system with inputs, their signals; ``system`` is then the
+        system with its source block in front (no external input).
     """
 
     system: Any
@@ -65,6 +71,8 @@ class Run:
     deadline: float | None
     checks: StepChecks
     guards: list[tuple[int, int, Callable[..., Any]]] = field(default_factory=list)
+    params: dict[str, Any] = field(default_factory=dict)
+    inputs: Any = None
 
     @property
     def n_solver(self) -> int:

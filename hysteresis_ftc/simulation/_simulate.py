@@ -16,9 +16,9 @@ import control as ct
 import numpy as np
 
 from ..codegen import BACKENDS, CompiledLoop, first_nonfinite
-from ..declare import block_info, check_int, check_real, fail
+from ..declare import block_info, check_int, check_real, fail, with_params
 from ..errors import SimulationError
-from . import _memory, drivers
+from . import _inputs, _memory, drivers
 from ._initial_state import initial_state
 from ._run import Run, StepChecks
 from ._solver_names import DRIVERS, METHODS, method_conflict
@@ -53,12 +53,16 @@ def check_horizon(system, t_final):
         check_horizon(sub, t_final)
 
 
-def _response(system, t, y, x, success=True, message=None):
+def _response(system, t, y, x, success=True, message=None, inputs=None):
+    if inputs is None:
+        u, labels = np.zeros((0, t.size)), []
+    else:
+        u, labels = inputs.values(t), list(inputs.labels)
     return ct.TimeResponseData(
-        t, y, x, np.zeros((0, t.size)), issiso=False, output_labels=system.output_labels,
-        state_labels=system.state_labels, input_labels=[],
+        t, y, x, u, issiso=False, output_labels=system.output_labels,
+        state_labels=system.state_labels, input_labels=labels,
         title=f"Response of {system.name}", sysname=system.name,
-        success=success, message=message, plot_inputs=False)
+        success=success, message=message, plot_inputs=inputs is not None)
 
 
 def check_solver_options(caller, method, rtol, atol, state_bound, timeout):
@@ -157,10 +161,10 @@ def _plan(system, backend):
     return plans[backend]
 
 
-def simulate(system, t_final, *, initial=None, n_points=1001, method=None,
-             rtol=1e-6, atol=1e-8, max_step=None, state_bound=1e8,
+def simulate(system, t_final, *, inputs=None, params=None, initial=None, n_points=1001,
+             method=None, rtol=1e-6, atol=1e-8, max_step=None, state_bound=1e8,
              max_steps=50_000, timeout=120.0, compiled=True, backend="auto",
-             jacobian=True, driver="auto"):
+             jacobian=True, driver="auto", input_times=None):
     """Simulate a closed loop, segment by segment across its failure instants.
 
     The horizon is cut at every failure instant recorded by the blocks, and
@@ -185,10 +189,41 @@ def simulate(system, t_final, *, initial=None, n_points=1001, method=None,
     Parameters
     ----------
     system : control.NonlinearIOSystem
-        A loop without external inputs, typically from
-        :func:`hysteresis_ftc.systems.closed_loop`.
+        A closed loop, typically from :func:`hysteresis_ftc.systems.closed_loop`,
+        or any block or interconnection with inputs, driven by ``inputs``.
     t_final : float, > 0
         Horizon in seconds.
+    inputs : array_like, callable, sympy expression, sequence or dict, optional
+        The signals of the inputs of ``system`` (required when it has any),
+        in the forms python-control takes them and more:
+
+        * an array of shape ``(ninputs, n_points)`` (or ``(n_points,)`` for
+          one input) on the output grid, interpolated linearly between its
+          points as ``control.input_output_response`` does (give
+          ``input_times`` for another grid);
+        * a function ``f(t)`` returning the ``ninputs`` values;
+        * a sympy expression of ``t`` (one input), or a sequence with one
+          entry per input, or a dict by input name, whose entries are
+          numbers (constants), sympy expressions of ``t``, functions of
+          ``t`` or arrays on the grid.
+
+        Expressions and numbers only make a source that is compiled with
+        the loop (``backend="numba"``); arrays and functions run on the
+        ``"python"`` back end. The response carries the inputs
+        (``response.inputs``). A system with a memory block (a
+        Prandtl-Ishlinskii actuator) driven by an array is stepped no
+        further than the array's spacing, where its reversals are.
+    params : dict, optional
+        python-control parameter values, by the keys of ``system.params``
+        (``"actuator1.mu1"``: a block's parameters carry its name, see
+        :mod:`hysteresis_ftc.declare._system`). The blocks concerned are
+        made again by their factories with these values, checked against
+        their declarations (a bad value raises their message, naming
+        ``params['<key>']``); what the blocks derive from their values
+        follows (failure instants, checks of the horizon), and the compiled
+        code is reused: a loop whose blocks keep their structure is not
+        compiled again. The trajectory is that of
+        ``control.input_output_response(system, ..., params=params)``.
     initial : dict or array_like, optional
         Initial state, by name (see :func:`initial_state`) or as a full
         vector; by default the blocks' own initial values.
@@ -247,11 +282,14 @@ def simulate(system, t_final, *, initial=None, n_points=1001, method=None,
         cannot finish, is integrated again one step at a time with every
         guard after every step, as on ``"input_output_response"``, to say
         where and why it stopped.
+    input_times : array_like, optional
+        The times of the columns of ``inputs`` given as an array, when they
+        are not the output grid (increasing, covering ``[0, t_final]``).
 
     Returns
     -------
     control.TimeResponseData
-        Outputs and states on the grid, indexable by name
+        Outputs, states and inputs (if any) on the grid, indexable by name
         (``response.outputs["y"]``). ``response.solver_stats`` records the
         ``driver`` and ``method`` used, the solver's ``steps`` (step
         attempts on ``"cvode"``) and, on ``"cvode"``, its right-hand-side
@@ -271,14 +309,47 @@ def simulate(system, t_final, *, initial=None, n_points=1001, method=None,
         far (``response``).
     ImportError
         For ``driver="cvode"`` without scikit-sundae.
+    hysteresis_ftc.errors.ParameterError
+        For bad input: a key of ``params`` that ``system`` does not have, a
+        value outside its domain, ``inputs`` of the wrong shape or length,
+        or inputs missing for a system that has some.
+
+    Examples
+    --------
+    A Bouc-Wen actuator driven open loop, and again with another ``chi1``:
+
+    >>> import sympy as sp
+    >>> import hysteresis_ftc as hf
+    >>> from hysteresis_ftc.blocks import bouc_wen_actuator
+    >>> t = sp.Symbol("t")
+    >>> act = bouc_wen_actuator(name="actuator1")
+    >>> drive = {"uc": 2 * sp.sin(t), "uc_dot": 2 * sp.cos(t)}
+    >>> r = hf.simulate(act, 6.0, inputs=drive, n_points=61)
+    >>> soft = hf.simulate(act, 6.0, inputs=drive, params={"actuator1.chi1": 0.5},
+    ...                    n_points=61)
+    >>> r.input_labels, bool(abs(soft.outputs[0, -1] - r.outputs[0, -1]) > 0.1)
+    (['uc', 'uc_dot'], True)
     """
     if not isinstance(system, ct.NonlinearIOSystem):
         fail(_CALLER, "system", "a control.NonlinearIOSystem", system, TypeError)
-    if system.ninputs:
-        fail(_CALLER, "system", "a system without external inputs (a closed loop)",
-             system)
     t_final = check_real(_CALLER, "t_final", t_final, low=0.0, closed="neither")
     n_points = check_int(_CALLER, "n_points", n_points, low=2)
+    grid = np.linspace(0.0, t_final, n_points)
+    if params:
+        system = with_params(system, params, caller=_CALLER)
+    else:
+        with_params(system, params, caller=_CALLER)  # the type of params, checked
+        # python-control's own calls start from the systems' default params
+        system._update_params(None)
+    signals = None
+    if system.ninputs and inputs is None:
+        fail(_CALLER, "inputs", f"the signals of the inputs {list(system.input_labels)} "
+             f"of {system.name} (an array on the time grid, a function of t, or sympy "
+             "expressions of t)", inputs)
+    if not system.ninputs and (inputs is not None or input_times is not None):
+        fail(_CALLER, "inputs" if inputs is not None else "input_times",
+             f"None for a system without inputs ({system.name} has none)",
+             inputs if inputs is not None else input_times)
     if driver not in DRIVERS:
         fail(_CALLER, "driver", f"one of {list(DRIVERS)}", driver)
     why = method_conflict(driver, method)
@@ -295,6 +366,8 @@ def simulate(system, t_final, *, initial=None, n_points=1001, method=None,
         if x.size != system.nstates or not np.all(np.isfinite(x)):
             fail(_CALLER, "initial", f"a dict of state names or {system.nstates} "
                  "finite floats", initial)
+    if system.ninputs:
+        system, signals = _inputs.driven(system, inputs, grid, input_times=input_times)
 
     max_steps = check_int(_CALLER, "max_steps", max_steps, low=1)
     if backend not in BACKENDS:
@@ -309,17 +382,21 @@ def simulate(system, t_final, *, initial=None, n_points=1001, method=None,
     memory = None
     if plan is not None and plan.events is not None:
         memory = _memory.MemoryTrack(plan, system.nstates)
+        if max_step is None:
+            max_step = _memory_step(memory, grid, signals)
     elif _has_memory(system):
         fail(_CALLER, "compiled", "True for a loop with memory blocks (a "
-             "Prandtl-Ishlinskii actuator): their memories are carried by the "
-             "compiled loop", compiled)
+             "Prandtl-Ishlinskii actuator): simulate carries their memories in the "
+             "compiled loop, exactly (python-control's own evaluation integrates "
+             "their rate form: call control.input_output_response for that)", compiled)
     guards = _guards(system if plan is None else plan.loop)
     full = (lambda y: y) if memory is None else memory.full
     checks = StepChecks(max_steps, state_bound, None, timeout, guards, full)
     run = Run(system=system, plan=plan, memory=memory, method=method, t_final=t_final,
               rtol=rtol, atol=atol, max_step=max_step, max_steps=max_steps,
               state_bound=state_bound, timeout=timeout, jacobian=bool(jacobian),
-              deadline=None, checks=checks, guards=guards)
+              deadline=None, checks=checks, guards=guards, params=dict(params or {}),
+              inputs=signals)
     label = method or driver_cls.default_method or driver_cls.label
     if plan is not None:
         # what the blocks compile lazily (a symbolic Jacobian takes seconds),
@@ -333,16 +410,15 @@ def simulate(system, t_final, *, initial=None, n_points=1001, method=None,
         except Exception as exc:  # noqa: BLE001 - the equations fail at t = 0
             why = f"the right-hand side raised {type(exc).__name__}: {exc}"
             raise _stopped(run, label, 0.0, why, "exception",
-                           _at_start(system, plan, x, why), at=(0.0, x), exc=exc) from exc
+                           _at_start(run, x, why), at=(0.0, x), exc=exc) from exc
     for first, n, guard in guards:  # the initial state must pass the guards too
         why = guard(0.0, x[first:first + n], x[first:first + n])
         if why:
-            raise _stopped(run, label, 0.0, why, "guard", _at_start(system, plan, x, why))
+            raise _stopped(run, label, 0.0, why, "guard", _at_start(run, x, why))
     check_horizon(system, t_final)
     run.deadline = checks.deadline = (None if timeout is None
                                       else time.perf_counter() + timeout)
     engine = driver_cls(run)
-    grid = np.linspace(0.0, t_final, n_points)
     cuts = [e for e in event_times(system) if 0.0 < e < t_final]
     bounds = [0.0, *cuts, t_final]
     ts, ys, xs = [], [], []
@@ -359,10 +435,27 @@ def simulate(system, t_final, *, initial=None, n_points=1001, method=None,
         if out.reason is not None:
             raise _failed(run, engine.method_name(), out, ts, ys, xs)
         x = full(out.x_end)
-    response = _assemble(system, plan, ts, ys, xs)
+    response = _assemble(system, plan, ts, ys, xs, inputs=run.inputs)
     response.solver_stats = dict(driver=engine.name, method=engine.method_name(),
                                  steps=engine.steps, nfev=engine.nfev, njev=engine.njev)
     return response
+
+
+def _memory_step(memory, grid, signals):
+    """The longest step of a loop with memory blocks, when none is given.
+
+    The memories are projected at the extrema of their inputs found on each
+    step; a loop whose other states do not move (a memory block driven by a
+    signal of time) would otherwise be integrated in one step, and inputs
+    given as an array have their extrema at the array's times. The output
+    grid, or the inputs' own grid, bounds the steps then.
+    """
+    steps = []
+    if memory.idle:
+        steps.append(float(grid[1] - grid[0]))
+    if signals is not None and signals.grid is not None:
+        steps.append(float(np.min(np.diff(signals.grid))))
+    return min(steps) if steps else None
 
 
 def _driver(driver, method, plan, compiled):
@@ -383,7 +476,7 @@ def _driver(driver, method, plan, compiled):
 def _failed(run, label, out, ts, ys, xs):
     """The :class:`SimulationError` of a segment's outcome that stopped the run."""
     system, plan = run.system, run.plan
-    partial = _partial(system, plan, ts, ys, xs, out.why)
+    partial = _partial(system, plan, ts, ys, xs, out.why, run.inputs)
     at = out.at
     if out.at_finite is not None and _where(system, plan, *out.at_finite)[0] is not None:
         at = out.at_finite  # its derivative is not finite
@@ -413,14 +506,15 @@ def _stopped(run, label, t_reached, why, reason, partial, *, at=None, exc=None):
         solver_message=why, response=partial, reason=reason, block=block, signal=signal)
 
 
-def _partial(system, plan, ts, ys, xs, why):
+def _partial(system, plan, ts, ys, xs, why, inputs=None):
     """The response so far; its outputs are NaN where they cannot be evaluated."""
     if plan is None:  # the failed segment's outputs, point by point
         ys = [y if y is not None else _outputs_pointwise(system, t, X)
               for t, y, X in zip(ts, ys, xs)]
     try:
         with np.errstate(all="ignore"):
-            return _assemble(system, plan, ts, ys, xs, success=False, message=why)
+            return _assemble(system, plan, ts, ys, xs, success=False, message=why,
+                             inputs=inputs)
     except Exception:  # noqa: BLE001 - the outputs raise at a bad state
         t = np.concatenate(ts) if ts else np.zeros(0)
         X = np.hstack(xs) if xs else np.zeros((system.nstates, 0))
@@ -428,9 +522,10 @@ def _partial(system, plan, ts, ys, xs, why):
                          success=False, message=why)
 
 
-def _at_start(system, plan, x, why):
+def _at_start(run, x, why):
     """The response of a run stopped before its first step: the initial point."""
-    return _partial(system, plan, [np.zeros(1)], [None], [np.reshape(x, (-1, 1))], why)
+    return _partial(run.system, run.plan, [np.zeros(1)], [None], [np.reshape(x, (-1, 1))],
+                    why, run.inputs)
 
 
 def _outputs_pointwise(system, t, X):
@@ -443,7 +538,7 @@ def _outputs_pointwise(system, t, X):
     return Y
 
 
-def _assemble(system, plan, ts, ys, xs, success=True, message=None):
+def _assemble(system, plan, ts, ys, xs, success=True, message=None, inputs=None):
     t, X = np.concatenate(ts), np.hstack(xs)
     if plan is None:
         Y = np.hstack(ys)
@@ -451,4 +546,4 @@ def _assemble(system, plan, ts, ys, xs, success=True, message=None):
         Y = plan.outputs_vectorized(t, X)
     else:
         Y = np.zeros((system.noutputs, 0))
-    return _response(system, t, Y, X, success=success, message=message)
+    return _response(system, t, Y, X, success=success, message=message, inputs=inputs)

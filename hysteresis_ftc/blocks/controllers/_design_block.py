@@ -11,11 +11,11 @@ from __future__ import annotations
 
 import functools
 
-import control as ct
 import numpy as np
 import sympy as sp
 
 from ...declare import (
+    DeclaredSystem,
     Kernel,
     Param,
     Stage,
@@ -155,13 +155,6 @@ def controller_block(model, *, name, factory, consts, gain, jacobian, variant="p
     rate_pos = [position[k] for k in rate_keep]
     n_out, n_in = len(keep), len(free)
 
-    def output(t, x, u, params):
-        ul = u.tolist()
-        y = np.empty(n_out)
-        y[command_pos] = command_stage(t, (), ul)
-        y[rate_pos] = rate_stage(t, (), ul)
-        return y
-
     if jacobian not in ("auto", "symbolic", "differences"):
         fail(factory, "jacobian", "one of 'auto', 'symbolic', 'differences'", jacobian)
     symbolic = jacobian == "symbolic" or (jacobian == "auto" and rho <= 4)
@@ -204,8 +197,8 @@ def controller_block(model, *, name, factory, consts, gain, jacobian, variant="p
                     name=name, symbolic=symbolic_form)
     all_outputs = (_vec("uc", m) + _vec("uc_dot", m) + _vec("z", rho) + ["alpha_rho"]
                    + _vec("tau", q) + _vec("omega", m + 1))
-    sys = ct.nlsys(None, output, name=name, inputs=[all_inputs[k] for k in free],
-                   outputs=[all_outputs[k] for k in keep])
+    sys = DeclaredSystem(kernel, name=name, inputs=[all_inputs[k] for k in free],
+                         outputs=[all_outputs[k] for k in keep])
     return attach(sys, factory=factory, kernel=kernel,
                   params=dict(model=model, gain=gain, jacobian=jacobian, **(info or {})))
 
