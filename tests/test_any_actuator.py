@@ -61,13 +61,21 @@ def test_any_actuator_runs_as_one_numba_function_and_tracks(make):
 
 
 def test_the_rate_is_connected_only_to_actuators_whose_law_reads_it():
-    loop = paper.closed_loop_case(1, actuators=[pi("actuator1"), backlash("actuator2")])
+    loop = paper.closed_loop_case(1, actuators=[saturated("actuator1"), backlash("actuator2")])
     assert blocks_of(loop)["actuator1"].input_labels == ["uc"]
     assert blocks_of(loop)["actuator2"].input_labels == ["uc", "uc_dot"]
+    rates = {row[0] for row in _connected_inputs(loop)}
+    assert "actuator2.uc_dot" in rates and "actuator1.uc_dot" not in rates
     lagged = paper.closed_loop_case(1, lag=1e-3,
-                                    actuators=[pi("actuator1"), backlash("actuator2")])
+                                    actuators=[saturated("actuator1"), backlash("actuator2")])
     r = hf.simulate(lagged, 1.0, n_points=101)
     assert r.success
+
+
+def _connected_inputs(loop):
+    """``[(block.input,)]`` of the inputs of ``loop``'s blocks that something drives."""
+    names = [f"{s.name}.{lab}" for s in loop.syslist for lab in s.input_labels]
+    return [(names[i],) for i in np.flatnonzero(np.any(loop.connect_map != 0, axis=1))]
 
 
 def test_dicts_and_blocks_mix():

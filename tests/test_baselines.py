@@ -174,12 +174,26 @@ def test_pure_sign_without_a_lag_is_refused_naming_lag_and_why():
 
 
 def test_pure_sign_is_accepted_by_actuators_that_do_not_read_the_rate():
+    import sympy as sp
+
+    uc, k = sp.symbols("uc k")
+    static = [blocks.equations_block(name=f"actuator{j + 1}", inputs=[uc],
+                                     outputs={"v": k * uc}, params={k: 1.5})
+              for j in range(2)]
+    loop = _paper_loop(controller=blocks.sign_robust_controller(MODEL, c=[60.0, 60.0], Gamma=GAMMA),
+                       actuators=static)
+    assert {s.name for s in loop.syslist} >= {"actuator1", "adaptation"}
+
+
+def test_pure_sign_needs_a_lag_before_a_prandtl_ishlinskii_actuator():
+    # its plays' rate form reads uc_dot, which misses the jumps of a pure sign
     pi = [blocks.prandtl_ishlinskii_actuator(name=f"actuator{j + 1}", p0=0.5,
                                              thresholds=[0.5, 1.5], weights=[0.25, 0.25])
           for j in range(2)]
-    loop = _paper_loop(controller=blocks.sign_robust_controller(MODEL, c=[60.0, 60.0], Gamma=GAMMA),
-                       actuators=pi)
-    assert {s.name for s in loop.syslist} >= {"actuator1", "adaptation"}
+    ctrl = blocks.sign_robust_controller(MODEL, c=[60.0, 60.0], Gamma=GAMMA)
+    with pytest.raises(ValueError, match=r"The 'lag' parameter of closed_loop.*actuator1"):
+        _paper_loop(controller=ctrl, actuators=pi)
+    assert _paper_loop(controller=ctrl, actuators=pi, lag=1e-3).nstates
 
 
 def _sign_loop(K0, **kw):

@@ -204,7 +204,8 @@ def test_bad_argument_types_are_rejected(kwargs, match):
         simulate(_loop(), t_final, **args)
 
 
-def test_system_with_inputs_is_rejected():
+def test_system_with_inputs_needs_their_signals():
     from hysteresis_ftc.blocks import bouc_wen_actuator
-    with pytest.raises(ValueError, match=r"'system' parameter of simulate"):
+    with pytest.raises(ValueError, match=r"'inputs' parameter of simulate must be the "
+                       r"signals of the inputs \['uc', 'uc_dot'\] of actuator"):
         simulate(bouc_wen_actuator(), 1.0)

@@ -41,6 +41,10 @@
    * - :func:`equations_block`
      - yours
      - yours, from sympy equations
+
+:func:`describing_function` gives an actuator block's describing function
+for python-control's describing function analysis
+(:mod:`~hysteresis_ftc.blocks.describing`).
 """
 
 from typing import Any
@@ -52,6 +56,10 @@ from ._equations import equations_block as equations_block
 from ._failure_switch import failure_switch as failure_switch
 from ._plant import plant as plant
 from ._reference import reference as reference
+from .describing import (
+    HysteresisDescribingFunction as HysteresisDescribingFunction,
+    describing_function as describing_function,
+)
 from .actuators import MODELS as ACTUATOR_MODELS
 from .controllers import CONTROLLERS as CONTROLLERS
 
@@ -59,7 +67,8 @@ from .controllers import CONTROLLERS as CONTROLLERS
 _FOUND = {fn.__name__: fn for fn in (*ACTUATOR_MODELS.values(), *CONTROLLERS.values())}
 
 __all__ = sorted(["actuator_lag", "adaptive_laws", "equations_block", "failure_switch",
-                  "plant", "reference", *_FOUND]) + [
+                  "plant", "reference", "describing_function", *_FOUND]) + [
+    "HysteresisDescribingFunction",
     "ACTUATOR_MODELS", "CONTROLLERS", "PartialLoss", "Stuck"]
 
 
