@@ -93,7 +93,12 @@ def test_flat_process_agrees_with_the_interconnection(kind):
 def test_the_rate_is_wired_only_to_actuators_that_read_it():
     process = actuated_plant(loop_of("mixed"))
     blocks_ = {s.name: s for s in process.syslist}
-    assert blocks_["actuator2"].input_labels == ["uc"]
+    # the Prandtl-Ishlinskii block reads the rate (its plays' rate form)
+    assert blocks_["actuator2"].input_labels == ["uc", "uc_dot"]
+    inputs = [f"{s.name}.{lab}" for s in process.syslist for lab in s.input_labels]
+    outputs = [f"{s.name}.{lab}" for s in process.syslist for lab in s.output_labels]
+    row = process.connect_map[inputs.index("actuator2.uc_dot")]
+    assert [outputs[j] for j in np.flatnonzero(row)] == ["lag2.w_dot"]
     # the user's block reads uc_dot first: each input gets the lag's signal by name
     user_loop = actuated_plant(loop_of("user"))
     x = np.zeros(user_loop.nstates)

@@ -78,7 +78,7 @@ class HysteresisDescribingFunction(ct.DescribingFunctionNonlinearity):
         Whether ``describing_function(A)`` is the model's closed form.
     """
 
-    def __init__(self, actuator, *, omega: float = 1.0, rtol: float = 1e-10):
+    def __init__(self, actuator, *, omega: float = 1.0, rtol: float = 1e-8):
         super().__init__()
         self.actuator = actuator
         self.omega, self.rtol = omega, rtol
@@ -90,9 +90,12 @@ class HysteresisDescribingFunction(ct.DescribingFunctionNonlinearity):
         self._uc, self._rate = labels.index("uc"), (
             labels.index("uc_dot") if "uc_dot" in labels else None)
         self._v = list(actuator.output_labels).index("v")
+        self._v_stage = next((st.fn, list(st.outputs).index(self._v))
+                             for st in self._kernel.stages if self._v in st.outputs)
         self._x0 = (record.x0.copy() if record is not None and record.x0.size == actuator.nstates
                     else np.zeros(actuator.nstates))
         self._cache: dict[float, complex] = {}
+        self._periodic: dict[float, np.ndarray] = {}  # periodic states, by amplitude
         self.reset()
 
     # -- python-control's interface ------------------------------------------
@@ -170,22 +173,24 @@ class HysteresisDescribingFunction(ct.DescribingFunctionNonlinearity):
         return u
 
     def _output(self, t, x, uc, uc_dot):
-        xs, us = [float(v) for v in x], self._inputs(uc, uc_dot)
-        for st in self._kernel.stages:
-            if self._v in st.outputs:
-                return float(st.fn(t, xs, us)[list(st.outputs).index(self._v)])
-        raise AssertionError("no stage computes v")  # pragma: no cover
+        fn, k = self._v_stage
+        return float(fn(t, [float(v) for v in x], self._inputs(uc, uc_dot))[k])
 
     def _rhs(self, A):
         """``d[x, I_s, I_c]/dtheta`` along ``uc = A sin(theta)``."""
         w, n = self.omega, self.actuator.nstates
         update = self._kernel.update
 
+        (out, k), uc, rate, m = self._v_stage, self._uc, self._rate, self.actuator.ninputs
+
         def rhs(theta, y):
             s, c = math.sin(theta), math.cos(theta)
             t, xs = theta / w, y[:n].tolist()
-            us = self._inputs(A * s, A * w * c)
-            v = self._output(t, xs, A * s, A * w * c)
+            us = [0.0] * m
+            us[uc] = A * s
+            if rate is not None:
+                us[rate] = A * w * c
+            v = out(t, xs, us)[k]
             dx = [d / w for d in update(t, xs, us)] if n else []
             return [*dx, v * s, v * c]
 
@@ -212,41 +217,54 @@ class HysteresisDescribingFunction(ct.DescribingFunctionNonlinearity):
         return y, pieces
 
     def _periodic_state(self, A):
-        """The state at ``theta = 0`` of the periodic cycle.
+        """The state at ``theta = 0`` of the periodic cycle."""
+        return self._periodic_cycle(A)[0]
 
-        A few periods from the block's initial state, then Newton's method on
-        the period map ``x -> x(2 pi)`` with its Jacobian by differences.
+    def _periodic_cycle(self, A):
+        """``(x, y)``: the periodic state at ``theta = 0``, and the state and the
+        Fourier integrals after one period from it.
+
+        Newton's method on the period map ``g(x) = x(2 pi) - x``, from the
+        periodic state of the nearest amplitude already done (with its
+        Jacobian, while it serves), or after a few periods from the block's
+        initial state; the Jacobian by differences.
         """
         n = self.actuator.nstates
         if n == 0:
-            return np.zeros(0)
+            return np.zeros(0), self._cycle(A, np.zeros(0))[0]
         if self._kernel.memory is not None:
             # a memory block: its memories after a full swing of the input, at uc = 0
             x = self._moved(self._moved(self._x0.copy(), 0.0, -A), -A, A)
-            return self._moved(self._moved(x, A, -A), -A, 0.0)
-        x = self._x0.copy()
-        for _ in range(_WARM_UP):
-            x = self._cycle(A, x)[0][:n]
-        for _ in range(8):
-            fx = self._cycle(A, x)[0][:n]
-            g = fx - x
-            scale = max(1.0, float(np.max(np.abs(fx))))
-            if np.max(np.abs(g)) <= 100.0 * self.rtol * scale:
-                return fx
-            J = np.empty((n, n))
-            for j in range(n):
-                h = 1e-6 * max(1.0, abs(x[j]))
-                xp = x.copy()
-                xp[j] += h
-                J[:, j] = (self._cycle(A, xp)[0][:n] - xp - g) / h
+            x = self._moved(self._moved(x, A, -A), -A, 0.0)
+            return x, self._cycle(A, x)[0]
+        if self._periodic:
+            near = min(self._periodic, key=lambda a: abs(math.log(a / A)))
+            x, J = self._periodic[near]
+        else:
+            x, J = self._x0.copy(), None
+            for _ in range(_WARM_UP):
+                x = self._cycle(A, x)[0][:n]
+        for _ in range(12):
+            y = self._cycle(A, x)[0]
+            g = y[:n] - x
+            if np.max(np.abs(g)) <= 10.0 * self.rtol * max(1.0, float(np.max(np.abs(x)))):
+                break
+            if J is None or _ > 1:  # a new Jacobian when the old one does not serve
+                J = np.empty((n, n))
+                for j in range(n):
+                    h = 1e-6 * max(1.0, abs(x[j]))
+                    xp = x.copy()
+                    xp[j] += h
+                    J[:, j] = (self._cycle(A, xp)[0][:n] - xp - g) / h
             x = x - np.linalg.solve(J, g)
-        return self._cycle(A, x)[0][:n]
+        self._periodic[A] = (x, J)
+        return x, y
 
     def _first_harmonic(self, A):
         n = self.actuator.nstates
         if self._kernel.memory is not None:
             return self._memory_harmonic(A)
-        y = self._cycle(A, self._periodic_state(A))[0][n:]
+        y = self._periodic_cycle(A)[1][n:]
         return (y[0] + 1j * y[1]) / (math.pi * A)
 
     def _memory_harmonic(self, A):
@@ -286,7 +304,7 @@ class HysteresisDescribingFunction(ct.DescribingFunctionNonlinearity):
 
 
 def describing_function(actuator: Any, *, omega: float = 1.0,
-                        rtol: float = 1e-10) -> HysteresisDescribingFunction:
+                        rtol: float = 1e-8) -> HysteresisDescribingFunction:
     """The describing function of a hysteretic actuator block.
 
     Parameters
@@ -304,8 +322,9 @@ def describing_function(actuator: Any, *, omega: float = 1.0,
         it; a law that reads the rate otherwise than through a factor
         ``|uc_dot|`` or ``uc_dot`` (a lag) has the describing function of
         this frequency.
-    rtol : float, > 0, default=1e-10
-        Tolerance of the steady cycle's integration.
+    rtol : float, > 0, default=1e-8
+        Tolerance of the steady cycle's integration (the describing function
+        is as accurate).
 
     Returns
     -------
