@@ -24,6 +24,7 @@ import sys  # noqa: E402
 
 sys.path.insert(0, str(HERE))
 import api_found  # noqa: E402
+import gallery  # noqa: E402
 
 api_found.write()  # the found models' and controllers' entries (api/models.rst)
 
@@ -36,16 +37,60 @@ version = ".".join(release.split(".")[:2])
 extensions = [
     "sphinx.ext.autodoc",
     "sphinx.ext.autosummary",
+    "sphinx.ext.intersphinx",
     "sphinx.ext.mathjax",
     "sphinx.ext.viewcode",
     "numpydoc",
     "sphinx_gallery.gen_gallery",
+    "sphinxarg.ext",
     "matplotlib.sphinxext.plot_directive",
 ]
 
 templates_path = ["_templates"]
-exclude_patterns = ["_build", "Thumbs.db", ".DS_Store"]
+exclude_patterns = ["_build", "_inventories", "Thumbs.db", ".DS_Store"]
 root_doc = "index"
+
+# Every cross-reference must resolve (with -W, one that does not fails the
+# build): to a page of these docs or, through the inventories below, to the
+# documentation of the libraries the toolbox builds on.
+nitpicky = True
+
+# -- Links to other projects' documentation, offline ---------------------------
+# The inventories live in docs/_inventories (see its README.rst): two as the
+# projects ship them, the others written by hand in Sphinx's plain format
+# with the names these pages cite, compressed here at every build.
+INVENTORIES = HERE / "_inventories"
+_BUILT_INVENTORIES = HERE / "_build" / "inventories"
+
+
+def _inventory(name: str) -> str:
+    """The path of the ``objects.inv`` of ``name``, compressed from its text when hand-made."""
+    import zlib
+
+    shipped = INVENTORIES / f"{name}.inv"
+    if shipped.is_file():
+        return str(shipped)
+    lines = (INVENTORIES / f"{name}.txt").read_text().splitlines(keepends=True)
+    head, body = "".join(lines[:4]), "".join(lines[4:])
+    _BUILT_INVENTORIES.mkdir(parents=True, exist_ok=True)
+    target = _BUILT_INVENTORIES / f"{name}.inv"
+    target.write_bytes(head.encode() + zlib.compress(body.encode(), 9))
+    return str(target)
+
+
+intersphinx_mapping = {
+    name: (url, _inventory(name)) for name, url in {
+        "python": "https://docs.python.org/3/",
+        "scipy": "https://docs.scipy.org/doc/scipy/",
+        "control": "https://python-control.readthedocs.io/en/stable/",
+        "numpy": "https://numpy.org/doc/stable/",
+        "matplotlib": "https://matplotlib.org/stable/",
+        "filterpy": "https://filterpy.readthedocs.io/en/latest/",
+        "sympy": "https://docs.sympy.org/latest/",
+        "pandas": "https://pandas.pydata.org/docs/",
+    }.items()
+}
+intersphinx_timeout = 1
 
 # -- API reference ------------------------------------------------------------
 autosummary_generate = True
@@ -134,8 +179,8 @@ html_theme_options = {
     "show_toc_level": 2,
     "navbar_align": "left",
     # one row of navbar at 1400 px however many pages there are: the first
-    # five toctree entries of index.rst (short titles), the rest under "More"
-    "header_links_before_dropdown": 5,
+    # eight toctree entries of index.rst (short titles), the rest under "More"
+    "header_links_before_dropdown": 8,
     "footer_start": ["copyright"],
     "footer_end": ["sphinx-version"],
     "secondary_sidebar_items": ["page-toc"],
@@ -152,7 +197,8 @@ plot_html_show_source_link = False
 plot_html_show_formats = False
 plot_formats = [("png", 96)]
 plot_rcparams = {"figure.figsize": (6.4, 3.6), "figure.autolayout": True}
-plot_pre_code = "import numpy as np\nimport matplotlib.pyplot as plt\n"
+# each block imports what it uses, as the reader who copies it must
+plot_pre_code = ""
 
 # -- Gallery ------------------------------------------------------------------
 # The examples live in examples/ at the root of the repository (as in
@@ -162,7 +208,9 @@ sphinx_gallery_conf = {
     "gallery_dirs": ["auto_examples"],
     "filename_pattern": r"/plot_",
     "ignore_pattern": r"__init__\.py",
-    "within_subsection_order": "FileNameSortKey",
+    # sections in the order of gallery.SECTIONS, examples in gallery.FIRST's
+    "subsection_order": [f"../examples/{name}" for name in gallery.SECTIONS],
+    "within_subsection_order": "gallery.ExampleOrder",
     "doc_module": ("hysteresis_ftc",),
     "backreferences_dir": "gen_modules/backreferences",
     "reference_url": {"hysteresis_ftc": None},
@@ -170,14 +218,18 @@ sphinx_gallery_conf = {
     "only_warn_on_example_error": False,
     "remove_config_comments": True,
     "download_all_examples": False,
-    "min_reported_time": 1,
+    # every example page states its run time (the gallery lists them all)
+    "min_reported_time": 0,
     # the timing page loads DataTables from a CDN: the site must work offline
     "write_computation_times": False,
     "show_memory": False,
     "image_scrapers": ("matplotlib",),
     "matplotlib_animations": False,
     "first_notebook_cell": None,
-    "capture_repr": ("_repr_html_", "__repr__"),
+    # a cell's last value is shown only when it renders as a table (pandas);
+    # a matplotlib object's repr ("<matplotlib.legend.Legend object at ...>")
+    # is never printed
+    "capture_repr": ("_repr_html_",),
 }
 
 # Examples run with the same headless backend as the test suite.
@@ -203,5 +255,79 @@ def _breakable_titles(app, pagename, templatename, context, doctree):
             body, count=1)
 
 
+# -- Names re-exported by a package ------------------------------------------------
+
+
+def _public_bases(app, name, obj, options, bases):
+    """Show a class's first public ancestors in "Bases:", never a private class.
+
+    ``Morris`` derives from ``_SALibDesign``, which the reference does not
+    document (a link to it would resolve nowhere): each private base is
+    replaced by its own bases, until the names are public.
+    """
+    out = []
+    for base in bases:
+        while base.__name__.startswith("_") and base.__bases__:
+            base = base.__bases__[0]
+        if base not in out and base is not object:
+            out.append(base)
+    bases[:] = out or [object]
+
+
+def _reexported_module(package: str, attr: str) -> str | None:
+    """The module a package's ``__init__`` imports ``attr`` from, read from its source."""
+    import ast
+    import importlib.util
+
+    spec = importlib.util.find_spec(package)
+    if spec is None or not spec.origin or not spec.origin.endswith("__init__.py"):
+        return None
+    tree = ast.parse(Path(spec.origin).read_text())
+    for node in ast.walk(tree):
+        if isinstance(node, ast.ImportFrom) and any(a.name == attr for a in node.names):
+            base = package.split(".")
+            if node.level:
+                base = base[:len(base) - node.level + 1]
+                return ".".join(base + ([node.module] if node.module else []))
+            return node.module
+    return None
+
+
+def _data_docs(app, what, name, obj, options, lines):
+    """A module constant's ``#:`` comment, also where a package re-exports it.
+
+    Sphinx reads the ``#:`` comment of a constant from the module that
+    documents it; for ``hysteresis_ftc.iss.LAYERS``, defined in a private
+    module and imported by the package, it finds none and shows the
+    docstring of the value's type ("Built-in immutable sequence...").
+    This reads the comment where the constant is defined, and shows nothing
+    rather than the type's docstring.
+    """
+    import inspect
+
+    from sphinx.pycode import ModuleAnalyzer
+
+    if what not in ("data", "attribute"):
+        return
+    type_doc = (inspect.getdoc(type(obj)) or "").strip()
+    # numpydoc may have reformatted the docstring already: compare its first line
+    first = type_doc.splitlines()[0] if type_doc else None
+    if lines and not (first and any(first in line for line in lines)):
+        return
+    module, _, attr = name.rpartition(".")
+    source = _reexported_module(module, attr)
+    doc = None
+    if source:
+        try:
+            doc = ModuleAnalyzer.for_module(source).find_attr_docs().get(("", attr))
+        except Exception:  # the source cannot be analysed: show nothing
+            doc = None
+    lines[:] = list(doc or [])
+
+
 def setup(app):
+    app.connect("autodoc-process-bases", _public_bases)
+    app.connect("autodoc-process-docstring", _data_docs)
     app.connect("html-page-context", _breakable_titles)
+    # after sphinx-gallery has run the examples (its handler has priority 500)
+    app.connect("builder-inited", gallery.add_run_times, priority=900)

@@ -41,7 +41,9 @@ paper's figures (Theory, item 3).
 from __future__ import annotations
 
 import math
+from collections.abc import Callable
 from dataclasses import dataclass, field
+from typing import Any
 
 import numpy as np
 import sympy as sp
@@ -53,7 +55,7 @@ __all__ = ["HighGain", "bounded", "literal", "polynomial", "constant", "by_name"
 
 _t = sp.Symbol("t")
 #: The compiled value and rate of each gain expression, made once per expression.
-_FUNCTIONS = {}
+_FUNCTIONS: dict[Any, Any] = {}
 
 
 @dataclass(frozen=True)
@@ -80,10 +82,10 @@ class HighGain:
     bounded: bool
     integral_condition: bool
     description: str
-    _value: object = field(init=False, repr=False, compare=False)
-    _rate: object = field(init=False, repr=False, compare=False)
-    _values: object = field(init=False, repr=False, compare=False)
-    _rates: object = field(init=False, repr=False, compare=False)
+    _value: Callable[[float], Any] = field(init=False, repr=False, compare=False)
+    _rate: Callable[[float], Any] = field(init=False, repr=False, compare=False)
+    _values: Callable[[np.ndarray], Any] = field(init=False, repr=False, compare=False)
+    _rates: Callable[[np.ndarray], Any] = field(init=False, repr=False, compare=False)
 
     def __post_init__(self):
         functions = _FUNCTIONS.get(self.expr)
@@ -95,26 +97,26 @@ class HighGain:
         for name, fn in zip(("_value", "_rate", "_values", "_rates"), functions):
             object.__setattr__(self, name, fn)
 
-    def values(self, t):
+    def values(self, t: np.ndarray) -> np.ndarray:
         """``g`` at every entry of the array ``t`` (``inf`` on overflow)."""
         t = np.asarray(t, dtype=float)
         with np.errstate(over="ignore"):
-            return np.broadcast_to(np.asarray(self._values(t), dtype=float), t.shape)
+            return np.broadcast_to(np.asarray(self._values(t), dtype=np.float64), t.shape)
 
-    def rates(self, t):
+    def rates(self, t: np.ndarray) -> np.ndarray:
         """``g'`` at every entry of the array ``t`` (``inf`` on overflow)."""
         t = np.asarray(t, dtype=float)
         with np.errstate(over="ignore", invalid="ignore"):
-            return np.broadcast_to(np.asarray(self._rates(t), dtype=float), t.shape)
+            return np.broadcast_to(np.asarray(self._rates(t), dtype=np.float64), t.shape)
 
-    def value(self, t):
+    def value(self, t: float) -> float:
         """``g(t)``; ``inf`` where it overflows a float."""
         try:
             return float(self._value(t))
         except OverflowError:
             return math.inf
 
-    def rate(self, t):
+    def rate(self, t: float) -> float:
         """``g'(t)``; ``inf`` where it overflows a float."""
         try:
             return float(self._rate(t))
@@ -125,10 +127,10 @@ class HighGain:
         return self.value(t)
 
 
-def bounded(k=2.5):
-    """``exp(k atan t)``: the gain of Section 5 read as intended (default).
+def bounded(k: float = 2.5) -> HighGain:
+    r"""The gain :math:`e^{k \arctan t}`: Section 5 read as intended (default).
 
-    Bounded by ``exp(k pi / 2)`` (about 50.8 for ``k = 2.5``); meets the
+    Bounded by :math:`e^{k \pi / 2}` (about 50.8 for :math:`k = 2.5`); meets the
     boundedness condition but not the integral condition, so the proof gives
     uniformly ultimately bounded tracking, not asymptotic tracking.
 
@@ -146,10 +148,10 @@ def bounded(k=2.5):
                     f"exp({k:g} atan t), bounded by {math.exp(k * math.pi / 2):.4g}")
 
 
-def literal(k=2.5):
-    """``exp(exp(k atan t))``: Section 5's text read literally.
+def literal(k: float = 2.5) -> HighGain:
+    r"""The gain :math:`e^{e^{k \arctan t}}`: Section 5's text read literally.
 
-    Bounded only by ``exp(exp(k pi / 2))`` (about 1e22); it reaches 3e8 at
+    Bounded only by :math:`e^{e^{k \pi / 2}}` (about 1e22); it reaches 3e8 at
     t = 2.5 s and no double-precision solver gets far with it.
 
     Parameters
@@ -166,7 +168,7 @@ def literal(k=2.5):
                     f"exp(exp({k:g} atan t)), the paper's text read literally")
 
 
-def polynomial(p=2.0):
+def polynomial(p: float = 2.0) -> HighGain:
     """``(1 + t)**p`` with ``p > 1``: unbounded, meets the integral condition.
 
     ``int_0^oo (1 + t)**(-p) dt = 1 / (p - 1)``, so (24) holds and the
@@ -187,7 +189,7 @@ def polynomial(p=2.0):
                     f"(1 + t)**{p:g}, unbounded; asymptotic tracking")
 
 
-def constant(g=10.0):
+def constant(g: float = 10.0) -> HighGain:
     """A constant gain ``g > 0``: bounded, integral condition not met.
 
     Parameters
@@ -210,7 +212,7 @@ _FACTORIES = {"bounded": bounded, "literal": literal, "polynomial": polynomial,
 READINGS = tuple(_FACTORIES)
 
 
-def by_name(gain, caller="gains.by_name"):
+def by_name(gain: HighGain | str, caller: str = "gains.by_name") -> HighGain:
     """Return ``gain`` if it is a :class:`HighGain`, else build it by name.
 
     Parameters

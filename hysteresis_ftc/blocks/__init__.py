@@ -1,4 +1,4 @@
-"""Block factories: each returns a ``control.NonlinearIOSystem``.
+"""Block factories: each returns a :class:`control.NonlinearIOSystem`.
 
 .. list-table::
    :header-rows: 1
@@ -13,7 +13,7 @@
      - ``uc``, ``uc_dot``
      - ``v``
    * - :func:`prandtl_ishlinskii_actuator`
-     - ``uc``
+     - ``uc``, ``uc_dot``
      - ``v``
    * - :func:`actuator_lag`
      - ``uc``

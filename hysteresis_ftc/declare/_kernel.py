@@ -1,4 +1,4 @@
-"""Fast evaluation protocol of a block, used by :func:`compile_loop`.
+"""Fast evaluation protocol of a block, used by :func:`~hysteresis_ftc.compile_loop`.
 
 A python-control system evaluates its outputs as one function of numpy
 arrays. A :class:`Kernel` says more about a block of this package:
@@ -11,15 +11,16 @@ arrays. A :class:`Kernel` says more about a block of this package:
   per-call numpy overhead on scalars;
 * optional vectorised variants evaluate all time points at once, and an
   optional Jacobian serves the stiff solvers;
-* a :class:`Symbolic` form gives the block's equations as sympy
+* a :class:`~hysteresis_ftc.declare.Symbolic` form gives the block's equations as sympy
   expressions in canonical symbols (:data:`T`, :func:`state_symbols`,
   :func:`input_symbols`, :func:`param_symbols`), from which
-  :mod:`~hysteresis_ftc.codegen._python` prints the whole loop as one function.
+  :func:`~hysteresis_ftc.codegen.generate_source` prints the whole loop as one function.
 """
 
 from __future__ import annotations
 
 from dataclasses import dataclass, field
+from typing import Any
 
 import numpy as np
 import sympy as sp
@@ -28,21 +29,21 @@ __all__ = ["Kernel", "Stage", "Symbolic", "T", "state_symbols", "input_symbols",
            "param_symbols", "generic_kernel", "kernel_of"]
 
 
-#: The time symbol of every :class:`Symbolic` block.
+#: The time symbol of every :class:`~hysteresis_ftc.declare.Symbolic` block.
 T = sp.Symbol("_T", real=True)
 
 
-def state_symbols(n):
+def state_symbols(n: int) -> tuple[sp.Symbol, ...]:
     """Canonical symbols ``_X0 .. _X{n-1}`` of a block's states."""
     return tuple(sp.Symbol(f"_X{i}", real=True) for i in range(n))
 
 
-def input_symbols(n):
+def input_symbols(n: int) -> tuple[sp.Symbol, ...]:
     """Canonical symbols ``_U0 .. _U{n-1}`` of a block's inputs."""
     return tuple(sp.Symbol(f"_U{i}", real=True) for i in range(n))
 
 
-def param_symbols(n):
+def param_symbols(n: int) -> tuple[sp.Symbol, ...]:
     """Canonical symbols ``_P0 .. _P{n-1}`` of a block's parameters."""
     return tuple(sp.Symbol(f"_P{i}", real=True) for i in range(n))
 
@@ -65,16 +66,28 @@ class Symbolic:
         outputs (all of them, in output order) and of the state derivative
         (``None`` without states), in :data:`T`, :func:`state_symbols`,
         :func:`input_symbols` and :func:`param_symbols`. Called once per key.
+        A third item, when present, is the block's own straight-line
+        program, ``(_C<k>, expression)`` assignments in order, in which the
+        outputs are written (the controller's design).
     memory_build : callable or None
         ``memory_build() -> (event, memory)`` for a block with a memory
         (see :class:`Kernel`): the event signal and the projected states,
         in the same symbols.
+    labels : callable or None
+        ``labels() -> dict``: readable names for printed code, mapping the
+        name of a parameter ``_P<k>`` or of a temporary ``_C<k>`` of the
+        block's program to ``(name, note)``: the quantity's name
+        (``"z2"``, ``"Gamma[0,0]"``) and what it is (the paper's equation
+        number, or ``""``). Printers for people (C for targets, see
+        :func:`hysteresis_ftc.codegen.export_c`) make identifiers of them;
+        symbols without a label keep a generic name.
     """
 
     key: object
     params: tuple
     build: object
     memory_build: object = None
+    labels: object = None
 
 
 @dataclass(frozen=True)
@@ -129,10 +142,10 @@ class Kernel:
         instant since which the input has been monotone, so
         :func:`hysteresis_ftc.simulate` applies it at every extremum of the
         input it finds and at every segment's start (see
-        :mod:`~hysteresis_ftc.simulation._memory`).
+        the memories of :doc:`/user_guide/hysteresis`).
     symbolic : Symbolic or None
         The block's equations as sympy expressions, from which
-        :mod:`~hysteresis_ftc.codegen._python` generates the whole loop as one
+        :func:`~hysteresis_ftc.codegen.generate_source` generates the whole loop as one
         function; ``None`` for a block that has only callables.
     """
 
@@ -140,7 +153,7 @@ class Kernel:
     update: object = None
     jacobian: object = None
     name: str = field(default="")
-    derivative_outputs: tuple = None
+    derivative_outputs: tuple | None = None
     symbolic: object = None
     event: object = None
     memory: object = None
@@ -173,7 +186,7 @@ def _has_feedthrough(sys, trials=5):
     return False
 
 
-def generic_kernel(sys):
+def generic_kernel(sys: Any) -> Kernel:
     """A kernel for any python-control system: one stage for all outputs.
 
     Used for blocks from outside the package; correct, not fast, and
@@ -199,8 +212,8 @@ def generic_kernel(sys):
                   update=update, name=sys.name)
 
 
-def kernel_of(sys):
-    """The kernel a block recorded with :func:`~hysteresis_ftc.declare._record.attach`,
+def kernel_of(sys: Any) -> Kernel:
+    """The kernel a block recorded with :func:`~hysteresis_ftc.declare.attach`,
     or a :func:`generic_kernel` for a block from outside the package."""
     from ._record import block_info
 

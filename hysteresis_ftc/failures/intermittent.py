@@ -10,7 +10,7 @@ from typing import Any, ClassVar
 from ..declare import Param, fail
 from ._base import Failure
 
-__all__ = ["Intermittent"]
+__all__ = ["Intermittent", "EXAMPLE"]
 
 
 @dataclass(frozen=True)
@@ -76,10 +76,14 @@ class Intermittent(Failure):
         return f"{self.failure.describe()} until t = {self.until:g} s"
 
     @classmethod
-    def from_spec(cls, fields: dict[str, Any],
-                  parse: Callable[[Any], Failure | None]) -> Failure:
+    def from_spec(cls, fields: dict[str, Any], parse: Callable[[Any], Any]) -> Failure:
         """The nested ``failure`` table is read with ``parse``."""
         fields = dict(fields)
         if "failure" in fields:
             fields["failure"] = parse(fields["failure"])
         return cls(**fields)
+
+
+#: A typical failure as a study file writes it (its table without ``kind``):
+#: ``Intermittent.from_spec(EXAMPLE, ...)``.
+EXAMPLE = {"failure": {"kind": "Stuck", "at": 1.0, "value": 2.0}, "until": 2.0}

@@ -4,8 +4,8 @@ Each module builds one controller block for a
 :class:`~hysteresis_ftc.StrictFeedbackModel` with the factory
 ``<module>_controller(model, *, name="controller", ...)``; the module's
 name is the controller's name in study files (``model = "nominal"``). The
-controllers derived from the backstepping design's program share
-:func:`~hysteresis_ftc.blocks.controllers._design_block.controller_block`.
+controllers derived from the backstepping design's program share one
+block builder, so a baseline is a few lines.
 
 * :mod:`~hysteresis_ftc.blocks.controllers.backstepping` -- the paper's
   controller, (5)-(11), with its three high-gain terms;
@@ -21,13 +21,16 @@ user guide).
 
 from typing import Any
 
-from .._registry import discover as _discover
+from .._registry import discover as _discover, examples as _examples
 
 #: The controller factories, by name (the module's name).
 CONTROLLERS = _discover(__name__, __path__, "_controller")
 _BY_NAME = {fn.__name__: fn for fn in CONTROLLERS.values()}
+#: The keywords of a typical block of each, beyond the factory's defaults
+#: (a module's ``EXAMPLE``).
+EXAMPLES = _examples(__name__, list(CONTROLLERS))
 
-__all__ = ["CONTROLLERS", *sorted(fn.__name__ for fn in CONTROLLERS.values())]
+__all__ = ["CONTROLLERS", "EXAMPLES", *sorted(fn.__name__ for fn in CONTROLLERS.values())]
 
 
 def __getattr__(name: str) -> Any:

@@ -1,21 +1,21 @@
 """The drivers that integrate a loop's segments, one module each.
 
-A driver is a :class:`Driver` subclass in a module of this package, found
+A driver is a :class:`~hysteresis_ftc.simulation.Driver` subclass in a module of this package, found
 by being there (:data:`DRIVERS`): :func:`~hysteresis_ftc.simulate` takes
-it by its :attr:`~Driver.name` (``driver="cvode"``), or chooses it under
-``driver="auto"`` by :meth:`Driver.claims`, in the order of
-:attr:`~Driver.rank`. A driver is built for one run (a
+it by its ``name`` (``driver="cvode"``), or chooses it under
+``driver="auto"`` by :meth:`~hysteresis_ftc.simulation.Driver.claims`, in the order of
+``rank``. A driver is built for one run (a
 :class:`~hysteresis_ftc.simulation.Run`) and integrates each segment
-between two failure instants (:meth:`Driver.segment`), returning what it
+between two failure instants (:meth:`~hysteresis_ftc.simulation.Driver.segment`), returning what it
 reached (:class:`~hysteresis_ftc.simulation.Outcome`); the response, the
 error and its partial response are assembled from the outcomes the same
 way whatever the driver.
 
-* :mod:`~hysteresis_ftc.simulation.drivers.cvode` -- SUNDIALS CVODE on the
+* :class:`~hysteresis_ftc.simulation.drivers.cvode.CvodeDriver` -- SUNDIALS CVODE on the
   loop's generated code (the default with the ``fast`` extra);
-* :mod:`~hysteresis_ftc.simulation.drivers.solve_ivp` -- python-control's
+* :class:`~hysteresis_ftc.simulation.drivers.solve_ivp.SolveIvpDriver` -- python-control's
   ``input_output_response`` over ``scipy.integrate.solve_ivp``;
-* :mod:`~hysteresis_ftc.simulation.drivers.rk4` -- the classical Runge-Kutta
+* :class:`~hysteresis_ftc.simulation.drivers.rk4.Rk4Driver` -- the classical Runge-Kutta
   method with a fixed step, for a controller that switches.
 
 A new integrator is a new module here.
@@ -56,7 +56,7 @@ def choose(driver: str, method: str | None, plan: object) -> type[Driver]:
     ----------
     driver : str
         A name of :data:`DRIVERS`, or ``"auto"``: the first driver that
-        :meth:`~Driver.claims` the method and plan.
+        :meth:`~hysteresis_ftc.simulation.Driver.claims` the method and plan.
     method : str or None
         The method asked for.
     plan : CompiledLoop or None
@@ -66,7 +66,7 @@ def choose(driver: str, method: str | None, plan: object) -> type[Driver]:
     Returns
     -------
     type
-        A :class:`Driver` subclass.
+        A :class:`~hysteresis_ftc.simulation.Driver` subclass.
     """
     if driver != "auto":
         return DRIVERS[driver]

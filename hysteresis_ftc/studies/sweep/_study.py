@@ -10,6 +10,7 @@ import time
 import traceback
 import warnings
 from pathlib import Path
+from typing import Any
 
 import numpy as np
 
@@ -200,7 +201,7 @@ class RunParams(dict):
         return self._loop.nominal(name)
 
 
-_WORKER_LOOPS = {}
+_WORKER_LOOPS: dict[Any, Any] = {}
 
 
 def warm_worker(loop=None):
@@ -318,7 +319,7 @@ class Study:
 
     # ----------------------------------------------------------------- spec
     def spec(self):
-        """The specification, as a study file holds it (see :mod:`._spec`)."""
+        """The specification, as a study file holds it (see :doc:`/user_guide/study_files`)."""
         if self._spec is not None:
             return self._spec
         d = self.design.to_dict()
