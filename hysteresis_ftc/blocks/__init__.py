@@ -56,12 +56,12 @@ from ._equations import equations_block as equations_block
 from ._failure_switch import failure_switch as failure_switch
 from ._plant import plant as plant
 from ._reference import reference as reference
+from .actuators import MODELS as ACTUATOR_MODELS
+from .controllers import CONTROLLERS as CONTROLLERS
 from .describing import (
     HysteresisDescribingFunction as HysteresisDescribingFunction,
     describing_function as describing_function,
 )
-from .actuators import MODELS as ACTUATOR_MODELS
-from .controllers import CONTROLLERS as CONTROLLERS
 
 #: The factories found in :mod:`.actuators` and :mod:`.controllers`.
 _FOUND = {fn.__name__: fn for fn in (*ACTUATOR_MODELS.values(), *CONTROLLERS.values())}

@@ -99,6 +99,7 @@ def failure_switch(*, name: str = "failure", failure: Any = None) -> ct.Nonlinea
               if f is not None]
     sys = LAW.build(name, values, drifts, info=dict(failure=failure), checks=checks)
     record = block_info(sys)
+    assert record is not None  # LAW.build attaches it
     # the switch's parameters are its pattern's fields (failure1.at, failure1.value)
     record.entries = lambda: [(k, v) for k, v, _ in failure_entries(failure)]
     record.rebuild = functools.partial(_with_fields, name, failure)

@@ -95,8 +95,9 @@ class HysteresisDescribingFunction(ct.DescribingFunctionNonlinearity):
         self._x0 = (record.x0.copy() if record is not None and record.x0.size == actuator.nstates
                     else np.zeros(actuator.nstates))
         self._cache: dict[float, complex] = {}
-        self._periodic: dict[float, np.ndarray] = {}  # periodic states, by amplitude
-        self.reset()
+        self._periodic: dict[float, tuple] = {}  # periodic states, by amplitude
+        self._u: float = 0.0
+        self._state: np.ndarray = self._x0.copy()
 
     # -- python-control's interface ------------------------------------------
     def describing_function(self, A: float) -> complex:
@@ -156,7 +157,7 @@ class HysteresisDescribingFunction(ct.DescribingFunctionNonlinearity):
         _, pieces = self._cycle(A, self._periodic_state(A), dense=True)
 
         def state(th):
-            for a, b, sol in pieces:
+            for _, b, sol in pieces:
                 if th <= b:
                     return sol(th)[:-2]
             return pieces[-1][2](th)[:-2]  # pragma: no cover
@@ -276,9 +277,11 @@ class HysteresisDescribingFunction(ct.DescribingFunctionNonlinearity):
         for x, lo, hi in ((low, -0.5 * np.pi, 0.5 * np.pi), (high, 0.5 * np.pi, 1.5 * np.pi)):
             xs = x.tolist()
             for weight, target in ((math.sin, "b"), (math.cos, "a")):
-                value, _ = scipy.integrate.quad(
-                    lambda th: self._output(0.0, xs, A * math.sin(th), 0.0) * weight(th),
-                    lo, hi, limit=400, epsabs=self.rtol * A, epsrel=self.rtol)
+                def integrand(th, xs=xs, weight=weight):
+                    return self._output(0.0, xs, A * math.sin(th), 0.0) * weight(th)
+
+                value, _ = scipy.integrate.quad(integrand, lo, hi, limit=400,
+                                                epsabs=self.rtol * A, epsrel=self.rtol)
                 if target == "b":
                     b1 += value
                 else:

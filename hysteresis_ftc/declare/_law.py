@@ -41,7 +41,7 @@ from sympy.core.function import AppliedUndef
 
 from ._kernel import Kernel, Stage, Symbolic, T, input_symbols, param_symbols, state_symbols
 from ._params import check_values, document
-from ._record import attach, block_info
+from ._record import attach, block_info, rebuild
 from ._system import DeclaredSystem
 
 __all__ = ["Law", "BlockCode", "compile_equations", "declared", "factory", "rebuild", "real"]
@@ -406,22 +406,3 @@ def declared(block):
     if info is None or info.declared is None:
         return []
     return [(p, info.params[p.name]) for p in info.declared]
-
-
-def rebuild(block, **changes):
-    """``block`` made again by its factory, with some parameters changed.
-
-    Raises
-    ------
-    ValueError
-        If ``block`` did not record how it was made (a foreign block).
-    """
-    info = block_info(block)
-    if info is None or info.call is None:
-        raise ValueError(f"The block {block.name!r} cannot be rebuilt: it did not "
-                         "record its factory (build it with a factory of "
-                         "hysteresis_ftc.blocks or equations_block).")
-    if info.rebuild is not None:
-        return info.rebuild(**changes)
-    fn, args, kwargs = info.call
-    return fn(*args, **{**kwargs, **changes})

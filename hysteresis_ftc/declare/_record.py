@@ -23,7 +23,7 @@ if TYPE_CHECKING:  # pragma: no cover - for the annotations only
     from ._kernel import Kernel
     from ._params import Param
 
-__all__ = ["BlockRecord", "Guard", "attach", "block_info", "record_of",
+__all__ = ["BlockRecord", "Guard", "attach", "block_info", "record_of", "rebuild",
            "discontinuous_blocks"]
 
 #: The attribute of a python-control system that holds its record.
@@ -214,3 +214,22 @@ def discontinuous_blocks(sys: Any) -> list[str]:
     own = [sys.name] if info is not None and info.discontinuous else []
     return own + [name for sub in getattr(sys, "syslist", ())
                   for name in discontinuous_blocks(sub)]
+
+
+def rebuild(block, **changes):
+    """``block`` made again by its factory, with some parameters changed.
+
+    Raises
+    ------
+    ValueError
+        If ``block`` did not record how it was made (a foreign block).
+    """
+    info = block_info(block)
+    if info is None or info.call is None:
+        raise ValueError(f"The block {block.name!r} cannot be rebuilt: it did not "
+                         "record its factory (build it with a factory of "
+                         "hysteresis_ftc.blocks or equations_block).")
+    if info.rebuild is not None:
+        return info.rebuild(**changes)
+    fn, args, kwargs = info.call
+    return fn(*args, **{**kwargs, **changes})

@@ -39,7 +39,7 @@ import numpy as np
 
 from ..errors import ParameterError
 from ._kernel import Kernel
-from ._record import attach, block_info
+from ._record import attach, block_info, rebuild
 from ._validation import as_caller, fail
 
 __all__ = ["DeclaredSystem", "block_params", "with_params", "param_key"]
@@ -255,8 +255,6 @@ class DeclaredSystem(ct.NonlinearIOSystem):
             message naming the key, or a value that changes the block's
             signals (the number of plays of a Prandtl-Ishlinskii actuator).
         """
-        from ._law import rebuild
-
         record = block_info(self)
         caller = caller or (record.factory if record is not None else self.name)
         label = label or (lambda key: key)
@@ -430,6 +428,8 @@ def with_params(system: Any, params: Mapping[str, Any] | None, *,
                kernel=record.kernel, declared=record.declared, call=record.call,
                rebuild=record.rebuild, checks=record.checks, guards=record.guards)
         # the instants of the failures are the blocks' own, made again
-        block_info(new).events = ()
+        made = block_info(new)
+        assert made is not None  # attached just above
+        made.events = ()
     return new
 

@@ -47,19 +47,21 @@ class InputSignals:
     """
 
     labels: list
-    source: object
+    source: ct.NonlinearIOSystem
     grid: np.ndarray | None = None
 
     def values(self, t: np.ndarray) -> np.ndarray:
         """The inputs at the times ``t``, shape ``(ninputs, len(t))``."""
         t = np.asarray(t, dtype=float)
-        kernel = block_info(self.source).kernel if block_info(self.source) else None
+        record = block_info(self.source)
+        kernel = record.kernel if record is not None else None
         stage = kernel.stages[0] if kernel is not None else None
         if stage is not None and stage.vfn is not None and t.size:
             rows = stage.vfn(t, [], [])
             return np.array([np.broadcast_to(np.asarray(r, dtype=float), t.shape)
                              for r in rows])
-        return np.array([self.source._out(tk, np.zeros(0), np.zeros(0)) for tk in t]
+        out = self.source._out
+        return np.array([out(tk, np.zeros(0), np.zeros(0)) for tk in t]
                         ).T.reshape(len(self.labels), t.size)
 
 
@@ -193,6 +195,8 @@ def _source(entries, labels, grid, name):
     def output(t, x, u, params):
         return np.array(scalar(t, (), ()), dtype=float)
 
+    if any(kind in ("all", "call") for kind, _ in entries):
+        scalar(float(grid[0]), (), ())  # a function of the wrong shape fails here, plainly
     sys = ct.nlsys(None, output, name=name, inputs=0, outputs=list(labels))
     kernel = Kernel(stages=(Stage(tuple(range(m)), (), scalar, vector),), name=name)
     return attach(sys, factory="simulate inputs", kernel=kernel)
@@ -251,18 +255,19 @@ def driven(system, inputs, grid, *, input_times=None):
     m = len(labels)
     if isinstance(system, ct.InterconnectedSystem):
         subs = list(system.syslist)
-        C, B, O = system.connect_map, system.input_map, system.output_map
+        C, B, out_map = system.connect_map, system.input_map, system.output_map
         ny = sum(s.noutputs for s in subs)
     else:
         subs = [system]
         ny = system.noutputs
         C, B = np.zeros((m, ny)), np.eye(m)
-        O = np.hstack([np.eye(ny), np.zeros((ny, m))])
+        out_map = np.hstack([np.eye(ny), np.zeros((ny, m))])
     loop = ct.InterconnectedSystem(
         [source, *subs], inputs=[], outputs=list(system.output_labels),
         states=list(system.state_labels), name=system.name, params=system.params)
     loop.set_connect_map(np.hstack([B, C]))
-    loop.set_output_map(np.hstack([np.zeros((O.shape[0], m)), O[:, :ny], O[:, ny:]]))
+    loop.set_output_map(np.hstack([np.zeros((out_map.shape[0], m)), out_map[:, :ny],
+                                   out_map[:, ny:]]))
     record = block_info(system)
     if record is not None and isinstance(system, ct.InterconnectedSystem):
         attach(loop, factory=record.factory, params=record.params, x0=record.x0,
