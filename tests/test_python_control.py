@@ -102,7 +102,9 @@ def exact(model, T, **kw):
 # the grid holds the extrema (4 pi / 800 * 100 = pi / 2), where the plays reverse
 T = np.linspace(0.0, 4.0 * np.pi, 801)
 U = np.vstack([A * np.sin(T), A * np.cos(T)])
-IVP = dict(solve_ivp_kwargs=dict(rtol=1e-8, atol=1e-10, max_step=0.05))
+# rtol 1e-6: the rate form of the plays is discontinuous where a memory meets an edge
+# of its band, and tighter tolerances cost the solver many short steps there
+IVP = dict(solve_ivp_kwargs=dict(rtol=1e-6, atol=1e-8, max_step=0.05))
 
 
 def test_the_references_are_what_they_claim():
@@ -150,6 +152,26 @@ def test_the_memories_under_input_output_response_are_the_plays():
         w = np.clip(w, x - np.asarray(PI["thresholds"]), x + np.asarray(PI["thresholds"]))
         if k % 50 == 0:
             np.testing.assert_allclose(r.states[:, k], w, atol=5e-4)  # 2e-4 of A
+
+
+@pytest.mark.slow
+def test_the_paper_loop_with_plays_is_the_same_under_both_simulators():
+    # the paper's loop with two Prandtl-Ishlinskii actuators: python-control's own
+    # simulator (the plays' rate form) against simulate (memories projected at the
+    # reversals); they differed by 0.26 in u1 over 3 s before the rate form
+    from hysteresis_ftc.systems import paper
+
+    plays = [blocks.prandtl_ishlinskii_actuator(name=f"actuator{j}", p0=0.5,
+                                                thresholds=[0.5, 1.5, 2.5, 3.5],
+                                                weights=[0.125] * 4) for j in (1, 2)]
+    loop = paper.closed_loop_case(1, actuators=plays)
+    exact = hf.simulate(loop, 1.5, n_points=151, rtol=1e-9, atol=1e-11)
+    own = ct.input_output_response(loop, exact.time, 0, hf.initial_state(loop),
+                                   solve_ivp_kwargs=dict(rtol=1e-6, atol=1e-8))
+    for name in ("u[0]", "u[1]"):
+        row = list(loop.output_labels).index(name)
+        assert (np.max(np.abs(own.outputs[row] - exact.outputs[name]))
+                < 1e-4 * np.ptp(exact.outputs[name])), name
 
 
 # ---------------------------------------------------------------------------
@@ -227,6 +249,24 @@ def test_simulate_params_on_a_loop_match_input_output_response():
     np.testing.assert_allclose(got.outputs["y"], ref.outputs[y], atol=1e-6)
     default = hf.simulate(loop, 0.5, n_points=51, rtol=1e-9, atol=1e-11)
     assert np.max(np.abs(got.outputs["u[0]"] - default.outputs["u[0]"])) > 1e-3
+
+
+def test_a_loops_controller_and_failure_params_are_those_of_the_rebuilt_loop():
+    from hysteresis_ftc.failures import Stuck
+    from hysteresis_ftc.systems import paper
+
+    loop = paper.closed_loop_case(2)
+    assert loop.params["controller.c"].tolist() == [60.0, 60.0]
+    new = {"controller.c": [40.0, 50.0], "failure1.at": 1.0, "failure1.value": 30.0}
+    given = hf.simulate(loop, 2.0, params=new, n_points=201)
+    rebuilt = hf.simulate(paper.closed_loop_case(2, c=[40.0, 50.0],
+                                                 failures=[Stuck(at=1.0, value=30.0), None]),
+                          2.0, n_points=201)
+    for name in ("y", "u[0]", "u[1]"):
+        np.testing.assert_allclose(given.outputs[name], rebuilt.outputs[name], rtol=0,
+                                   atol=1e-9 * np.ptp(rebuilt.outputs[name]))
+    stuck = given.time > 1.0
+    assert np.all(given.outputs["u[0]"][stuck] == 30.0)
 
 
 # ---------------------------------------------------------------------------

@@ -99,6 +99,11 @@ plt.show()
 # crossings). :func:`hysteresis_ftc.simulate` keeps the plays' memories
 # exact (``control.input_output_response`` would integrate them in their
 # rate form, to its tolerance).
+#
+# The prediction comes within 1 % of the simulated amplitude and frequency
+# for both models (the script checks 10 %): the plant's triple lag filters
+# the harmonics the hysteresis makes, which is what describing function
+# analysis assumes.
 
 t_final = 200.0
 fig, axes = plt.subplots(2, 2, figsize=(10, 6), layout="constrained",
@@ -132,8 +137,3 @@ for row, (label, act) in zip(axes, actuators.items()):
     row[1].set_title("its steady loop", fontsize=10)
 axes[1][0].set_xlabel("time [s]")
 plt.show()
-
-# %%
-# The prediction is within 1 % of the simulated amplitude and frequency for
-# both models: the plant's triple lag filters the harmonics the hysteresis
-# makes, which is what describing function analysis assumes.

@@ -347,7 +347,7 @@ class Law:
         DeclaredSystem
             A ``control.NonlinearIOSystem`` whose python-control ``params``
             are its declared parameters (see
-            :mod:`~hysteresis_ftc.declare._system`).
+            :class:`~hysteresis_ftc.declare.DeclaredSystem`).
         """
         code = self.code(values, structure)
         states, inputs, outputs = self.ports(structure)

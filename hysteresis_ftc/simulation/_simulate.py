@@ -216,7 +216,7 @@ def simulate(system, t_final, *, inputs=None, params=None, initial=None, n_point
     params : dict, optional
         python-control parameter values, by the keys of ``system.params``
         (``"actuator1.mu1"``: a block's parameters carry its name, see
-        :mod:`hysteresis_ftc.declare._system`). The blocks concerned are
+        :doc:`/user_guide/python_control`). The blocks concerned are
         made again by their factories with these values, checked against
         their declarations (a bad value raises their message, naming
         ``params['<key>']``); what the blocks derive from their values
