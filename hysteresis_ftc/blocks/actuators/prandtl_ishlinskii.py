@@ -70,6 +70,8 @@ def play_describing_function(A: float, r: float) -> complex:
     >>> round(play_describing_function(2.0, 1.0).imag, 6)  # -(4 / pi)(1/2)(1/2)
     -0.31831
     """
+    if r == 0.0:  # the identity
+        return 1 + 0j
     if A <= r:
         return 0j
     beta = 1.0 - 2.0 * r / A
