@@ -64,10 +64,11 @@ def block_params(block: Any) -> dict[str, Any]:
     """The parameters of ``block`` by their own names, with their values.
 
     The declared numeric parameters of the block that are not initial
-    states (:attr:`~hysteresis_ftc.declare.BlockRecord.declared`), or, for a
-    block whose parameters are not its declarations (the failure switch,
-    whose parameters are its pattern's fields), what its record's
-    :attr:`~hysteresis_ftc.declare.BlockRecord.entries` gives. Empty for a
+    states (the ``declared`` of its
+    :class:`~hysteresis_ftc.declare.BlockRecord`), or, for a block whose
+    parameters are not its declarations (the failure switch, whose
+    parameters are its pattern's fields), what its record's ``entries``
+    gives. Empty for a
     block without a record.
 
     Parameters

@@ -160,8 +160,9 @@ def prandtl_ishlinskii_actuator(*, name="actuator", p0, thresholds, weights, w0=
 
     * python-control's own (``control.input_output_response``,
       ``linearize``, ``find_eqpt``) integrates them in the play's *rate
-      form* (:func:`play_rate`): a memory moves with the input, ``w' =
-      uc'``, while it lies on the edge of the band ``[uc - r, uc + r]`` the
+      form*
+      (:func:`~hysteresis_ftc.blocks.actuators.prandtl_ishlinskii.play_rate`):
+      a memory moves with the input, ``w' = uc'``, while it lies on the edge of the band ``[uc - r, uc + r]`` the
       input moves towards, and stays otherwise. That is why the block reads
       ``uc_dot``. The output is the operator's to the solver's tolerance,
       provided the memories start in the band, ``|w_i(0) - uc(0)| <= r_i``
@@ -183,7 +184,7 @@ def prandtl_ishlinskii_actuator(*, name="actuator", p0, thresholds, weights, w0=
 
     Its describing function is the weighted sum of the plays' (a play of
     threshold ``r`` is a backlash of width ``2 r``; see
-    :func:`play_describing_function` and
+    :func:`~hysteresis_ftc.blocks.actuators.prandtl_ishlinskii.play_describing_function` and
     :func:`hysteresis_ftc.blocks.describing_function`),
 
     .. math::
