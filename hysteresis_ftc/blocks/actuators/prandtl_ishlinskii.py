@@ -162,8 +162,9 @@ def prandtl_ishlinskii_actuator(*, name="actuator", p0, thresholds, weights, w0=
       ``linearize``, ``find_eqpt``) integrates them in the play's *rate
       form*
       (:func:`~hysteresis_ftc.blocks.actuators.prandtl_ishlinskii.play_rate`):
-      a memory moves with the input, ``w' = uc'``, while it lies on the edge of the band ``[uc - r, uc + r]`` the
-      input moves towards, and stays otherwise. That is why the block reads
+      a memory moves with the input, ``w' = uc'``, while it lies on the
+      edge of the band ``[uc - r, uc + r]`` the input moves towards, and
+      stays otherwise. That is why the block reads
       ``uc_dot``. The output is the operator's to the solver's tolerance,
       provided the memories start in the band, ``|w_i(0) - uc(0)| <= r_i``
       (the play's own condition on its initial state):
