@@ -18,7 +18,7 @@ input passes through, not on how fast (its law is homogeneous of degree one
 in ``uc_dot``), so ``N`` depends on the amplitude only, as describing
 function analysis assumes.
 
-:func:`describing_function` gives a block's describing function as a
+:func:`~hysteresis_ftc.blocks.describing_function` gives a block's describing function as a
 ``control.DescribingFunctionNonlinearity``, usable in
 ``control.describing_function``, ``control.describing_function_response``
 and ``control.describing_function_plot``. It is exact where the model
