@@ -78,7 +78,8 @@ class HysteresisDescribingFunction(ct.DescribingFunctionNonlinearity):
         Whether ``describing_function(A)`` is the model's closed form.
     """
 
-    def __init__(self, actuator, *, omega: float = 1.0, rtol: float = 1e-8):
+    def __init__(self, actuator: ct.NonlinearIOSystem, *, omega: float = 1.0,
+                 rtol: float = 1e-8) -> None:
         super().__init__()
         self.actuator = actuator
         self.omega, self.rtol = omega, rtol

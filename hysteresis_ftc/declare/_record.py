@@ -216,7 +216,7 @@ def discontinuous_blocks(sys: Any) -> list[str]:
                   for name in discontinuous_blocks(sub)]
 
 
-def rebuild(block, **changes):
+def rebuild(block: Any, **changes: Any) -> Any:
     """``block`` made again by its factory, with some parameters changed.
 
     Raises

@@ -31,7 +31,7 @@ for a whole loop, for :func:`hysteresis_ftc.simulate`.
 from __future__ import annotations
 
 import copy
-from collections.abc import Mapping
+from collections.abc import Callable, Mapping, Sequence
 from typing import Any
 
 import control as ct
@@ -175,7 +175,8 @@ class DeclaredSystem(ct.NonlinearIOSystem):
     True
     """
 
-    def __init__(self, kernel: Kernel, *, name: str, inputs, outputs, states=()):
+    def __init__(self, kernel: Kernel, *, name: str, inputs: Sequence[str],
+                 outputs: Sequence[str], states: Sequence[str] = ()) -> None:
         self._default_kernel = kernel
         self._rebuilt: dict[Any, Kernel] = {}
         self._assigned: dict[str, Any] = {}
@@ -231,7 +232,7 @@ class DeclaredSystem(ct.NonlinearIOSystem):
         return kernel
 
     def rebuilt(self, changes: Mapping[str, Any], *, caller: str | None = None,
-                label=None) -> DeclaredSystem:
+                label: Callable[[str], str] | None = None) -> DeclaredSystem:
         """This block made again by its factory with some parameters changed.
 
         Parameters
