@@ -446,6 +446,15 @@ def test_describing_function_response_finds_the_intersection(model):
     assert response.intersections, model
     a, w = response.intersections[0]
     assert abs(H(1j * w) * F.describing_function(a) + 1.0) < 1e-4
+    # and python-control's plot draws the same curve -1/N(A) through it
+    import matplotlib.pyplot as plt
+
+    cplt = ct.describing_function_plot(H, F, np.linspace(0.05, 10.0, 40), refine=True)
+    lines = [line for group in cplt.lines.ravel() for line in group if line is not None]
+    points = np.concatenate([ln.get_xydata() for ln in lines])
+    target = -1.0 / F.describing_function(a)
+    assert np.min(np.hypot(points[:, 0] - target.real, points[:, 1] - target.imag)) < 0.05
+    plt.close("all")
 
 
 def test_describing_function_refuses_what_is_not_an_actuator():
