@@ -350,7 +350,7 @@ def test_linearize_on_a_branch_is_the_branch_slope():
         np.testing.assert_allclose(lin.D, [[1.3, 0.0]], atol=1e-9)
 
 
-def test_find_eqpt_of_a_loop_with_hysteresis_keeps_its_memory():
+def test_find_eqpt_of_a_loop_with_hysteresis_finds_one_of_its_continuum():
     # x' = -x + v, uc = r held (uc_dot = 0): every zeta is an equilibrium, x = v
     plant = ct.nlsys(lambda tt, x, u, p: -x + u, lambda tt, x, u, p: x, inputs=["v"],
                      outputs=["x"], states=["x"], name="plant")
