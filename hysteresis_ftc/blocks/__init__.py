@@ -13,7 +13,7 @@
      - ``uc``, ``uc_dot``
      - ``v``
    * - :func:`prandtl_ishlinskii_actuator`
-     - ``uc``
+     - ``uc``, ``uc_dot``
      - ``v``
    * - :func:`actuator_lag`
      - ``uc``
@@ -50,6 +50,10 @@
    * - :func:`fmu_block`
      - the FMU's inputs
      - the FMU's outputs (a Model Exchange FMU from another tool)
+
+:func:`describing_function` gives an actuator block's describing function
+for python-control's describing function analysis
+(:mod:`~hysteresis_ftc.blocks.describing`).
 """
 
 from typing import Any
@@ -64,12 +68,17 @@ from ._plant import plant as plant
 from ._reference import reference as reference
 from .actuators import MODELS as ACTUATOR_MODELS
 from .controllers import CONTROLLERS as CONTROLLERS
+from .describing import (
+    HysteresisDescribingFunction as HysteresisDescribingFunction,
+    describing_function as describing_function,
+)
 
 #: The factories found in :mod:`.actuators` and :mod:`.controllers`.
 _FOUND = {fn.__name__: fn for fn in (*ACTUATOR_MODELS.values(), *CONTROLLERS.values())}
 
 __all__ = sorted(["actuator_lag", "adaptive_laws", "equations_block", "failure_switch",
-                  "fmu_block", "plant", "reference", *_FOUND]) + [
+                  "fmu_block", "plant", "reference", "describing_function", *_FOUND]) + [
+    "HysteresisDescribingFunction",
     "ACTUATOR_MODELS", "CONTROLLERS", "PartialLoss", "Stuck"]
 
 

@@ -14,11 +14,11 @@ from __future__ import annotations
 
 import functools
 
-import control as ct
 import numpy as np
 import sympy as sp
 
 from ...declare import (
+    DeclaredSystem,
     Kernel,
     Param,
     Stage,
@@ -215,17 +215,6 @@ def controller_block(model, *, name, factory, consts, gain, jacobian, variant="p
     rate_pos = [position[k] for k in rate_keep]
     n_out, n_in = len(keep), len(free)
 
-    def output(t, x, u, params):
-        xl, ul = np.asarray(x, float).tolist(), u.tolist()
-        y = np.empty(n_out)
-        y[command_pos] = command_stage(t, xl, ul)
-        y[rate_pos] = rate_stage(t, xl, ul)
-        return y
-
-    def update(t, x, u, params):
-        return np.array(update_stage(t, np.asarray(x, float).tolist(),
-                                     np.asarray(u, float).tolist()), dtype=float)
-
     if jacobian not in ("auto", "symbolic", "differences"):
         fail(factory, "jacobian", "one of 'auto', 'symbolic', 'differences'", jacobian)
     symbolic = jacobian == "symbolic" or (jacobian == "auto" and rho <= 4)
@@ -285,9 +274,9 @@ def controller_block(model, *, name, factory, consts, gain, jacobian, variant="p
         args = [0.0] * n_s + expand(us) + [0.0, g_value(0.0), g_rate(0.0), *consts]
         return np.array(design.initial_states(args), dtype=float)
 
-    sys = ct.nlsys(update if n_s else None, output, name=name, inputs=free_labels,
-                   outputs=[all_outputs[k] for k in keep],
-                   states=list(design.state_labels) if n_s else None)
+    sys = DeclaredSystem(kernel, name=name, inputs=free_labels,
+                         outputs=[all_outputs[k] for k in keep],
+                         states=list(design.state_labels) if n_s else ())
     return attach(sys, factory=factory, kernel=kernel, x0=np.zeros(n_s),
                   params=dict(model=model, gain=gain, jacobian=jacobian, _start=start,
                               **(info or {})))
