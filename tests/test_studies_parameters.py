@@ -160,3 +160,26 @@ def test_a_worker_does_not_mistake_a_fixed_loop_for_its_base():
     rows = [_run_batch((pickle.loads(pickle.dumps(loop)), options, [(0, {}, "g")]))[0]
             for loop in (base, fixed)]
     assert [r["failure1_value"] for r in rows] == [45.0, -5.0]
+
+
+def test_any_loop_names_its_own_cases_and_pickles_with_them():
+    from hysteresis_ftc.systems import paper
+
+    cases = {"calm": {"failures": [None, None]},
+             "stuck": {"failures": [Stuck(at=1.5, value=3.0), None], "name": "stuck_loop"}}
+    loop = Loop(paper.model(), cases=cases, case="stuck", **paper.TRUTH, **paper.PARAMETERS)
+    assert loop.names()[-1] == "case" and loop.nominal("case") == "stuck"
+    assert loop.failure_times({}) == {0: 1.5} and loop.failure_times({"case": "calm"}) == {}
+    assert loop.build({}).name == "stuck_loop"
+    # a run's case sets the case's keywords; its failures take the run's values
+    failures = block_info(loop.build({"case": "stuck", "failure1.value": 7.0})).params["failures"]
+    assert failures[0] == Stuck(at=1.5, value=7.0)
+    again = pickle.loads(pickle.dumps(loop))
+    assert again.failure_times({"case": "calm"}) == {} and again.nominal("case") == "stuck"
+    with pytest.raises(ParameterError, match=r"'case' must be one of \['calm', 'stuck'\]"):
+        loop.build({"case": 3})
+    # a loop without cases has no parameter 'case'
+    plain = Loop(paper.model(), **paper.TRUTH, **paper.PARAMETERS)
+    assert "case" not in plain.names()
+    with pytest.raises(ParameterError, match="'case' parameter of Loop needs 'cases'"):
+        Loop(paper.model(), case=1, **paper.TRUTH, **paper.PARAMETERS)

@@ -18,7 +18,8 @@ more belong to the loop itself:
     the parameter of that reading's factory in :mod:`hysteresis_ftc.gains`
     (``gain.k``, ``gain.p``, ``gain.g``);
 ``case``
-    the paper's failure case 1, 2 or 3 (loops made with :meth:`Loop.paper`);
+    the name of one of the loop's cases (``cases=``): the paper's failure
+    case 1, 2 or 3 for loops made with :meth:`Loop.paper`;
 ``<keyword>`` of a choice
     the name of one of the alternatives given for a keyword of
     ``closed_loop`` (``Loop.paper(1, choices={"actuators": {"bouc_wen": {},
@@ -32,12 +33,13 @@ validates a set of runs before any starts, with the blocks' own validation.
 from __future__ import annotations
 
 import copy
+import dataclasses
 import inspect
 import json
 import math
 import numbers
 import uuid
-from collections.abc import Iterable, Mapping
+from collections.abc import Callable, Hashable, Iterable, Mapping
 from typing import TYPE_CHECKING, Any
 
 import numpy as np
@@ -122,6 +124,56 @@ def _unrecipe(value):
     return value
 
 
+@dataclasses.dataclass(frozen=True)
+class _Origin:
+    """How a loop was made by a named constructor, to make it again.
+
+    A loop made this way pickles as its constructor and arguments (a worker
+    then makes it again, designing the controller once), describes itself
+    in a saved specification by ``description`` and shows itself as
+    ``text``.
+    """
+
+    make: Callable[..., Loop]
+    args: tuple[Any, ...]
+    kwargs: dict[str, Any]
+    description: dict[str, Any]
+    text: str
+
+    def __call__(self) -> Loop:
+        return self.make(*self.args, **self.kwargs)
+
+    def packed(self) -> _Origin:
+        """This origin with the blocks in its keywords replaced by their factory calls."""
+        return dataclasses.replace(self, kwargs=_recipe(self.kwargs))
+
+    def unpacked(self) -> _Origin:
+        """The inverse of :meth:`packed`."""
+        return dataclasses.replace(self, kwargs=_unrecipe(self.kwargs))
+
+
+def _check_cases(cases, case):
+    """``(cases, case)``: named sets of keywords, and the loop's own case among them."""
+    if cases is None:
+        if case is not None:
+            raise ParameterError("The 'case' parameter of Loop needs 'cases' to choose "
+                                 f"from. Got {case!r} instead.")
+        return {}, None
+    if not isinstance(cases, Mapping) or not cases or not all(
+            isinstance(kw, Mapping) and all(isinstance(k, str) for k in kw)
+            for kw in cases.values()):
+        raise ParameterError("The 'cases' parameter of Loop must be a non-empty dict of "
+                             "case names to dicts of closed_loop keywords. "
+                             f"Got {cases!r} instead.")
+    cases = {name: dict(kw) for name, kw in cases.items()}
+    if case is None:
+        case = next(iter(cases))
+    if isinstance(case, bool) or not isinstance(case, Hashable) or case not in cases:
+        raise ParameterError(f"The 'case' parameter of Loop must be one of {list(cases)}. "
+                             f"Got {case!r} instead.")
+    return cases, case
+
+
 class Loop:
     """A closed loop described by its keywords, rebuilt with parameters by name.
 
@@ -139,13 +191,21 @@ class Loop:
         ``c``, ``Gamma``, ``actuators``, ``failures``, ``lag``, ``gain``,
         ...). ``gain`` may also be a dict ``{"name": "polynomial", "p": 3}``;
         ``actuators`` may hold actuator blocks of any model.
+    cases : dict, optional
+        Named sets of keywords of ``closed_loop`` (``{"calm": {"failures":
+        [None, None]}, "stuck": {"failures": [Stuck(at=3.0), None]}}``),
+        among which a run chooses by the parameter ``case``. The loop's own
+        keywords are those of its ``case``, with the keywords given here
+        over them.
+    case : optional
+        The loop's own case, a key of ``cases`` (default: the first).
 
     Notes
     -----
-    Use :meth:`paper` for the paper's Section 5 loop. A loop pickles
-    without its compiled blocks, so it can be sent to worker processes: its
-    actuator blocks travel as their factory and arguments, and the paper's
-    loop by reference to :func:`hysteresis_ftc.systems.paper.model` so that
+    Use :meth:`paper` for the paper's Section 5 loop, whose cases are the
+    paper's Cases 1-3. A loop pickles without its compiled blocks, so it can
+    be sent to worker processes: its actuator blocks travel as their factory
+    and arguments, and a loop made by :meth:`paper` as that call, so that
     each worker designs the controller once.
 
     Examples
@@ -159,13 +219,16 @@ class Loop:
     """
 
     def __init__(self, model: StrictFeedbackModel, *,
-                 choices: dict[str, dict[str, Any]] | None = None, **kwargs: Any) -> None:
+                 choices: dict[str, dict[str, Any]] | None = None,
+                 cases: Mapping[Any, Mapping[str, Any]] | None = None,
+                 case: Hashable | None = None, **kwargs: Any) -> None:
         if not isinstance(model, StrictFeedbackModel):
             raise TypeError("The 'model' parameter of Loop must be a "
                             f"StrictFeedbackModel. Got {model!r} instead.")
         self.model = model
-        self._paper_case: tuple[Any, ...] | None = None
-        self.kwargs = dict(kwargs)
+        self.cases, self.case = _check_cases(cases, case)
+        self._origin: _Origin | None = None
+        self.kwargs = {**self.cases.get(self.case, {}), **kwargs}
         self.choices = _check_choices(choices)
         self._fixed: dict[str, Any] = {}
         self.token = uuid.uuid4().hex
@@ -189,12 +252,18 @@ class Loop:
         if case not in _paper.CASES:
             raise ParameterError(f"The 'case' parameter of Loop.paper must be one of "
                                  f"{sorted(_paper.CASES)}. Got {case!r} instead.")
-        kwargs = dict(_paper.TRUTH, **_paper.PARAMETERS,
-                      failures=_paper.failures(case), gain=gain,
-                      name=f"paper_case{case}")
-        kwargs.update(overrides)
-        loop = cls(_paper.model(), choices=choices, **kwargs)
-        loop._paper_case = (case, gain, dict(overrides), choices)
+        cases = {k: {"failures": _paper.failures(k), "name": f"paper_case{k}"}
+                 for k in _paper.CASES}
+        loop = cls(_paper.model(), choices=choices, cases=cases, case=case,
+                   **{**_paper.TRUTH, **_paper.PARAMETERS, "gain": gain, **overrides})
+        description: dict[str, Any] = {"case": case, "gain": _jsonable(gain)}
+        if overrides:
+            description["overrides"] = {k: _jsonable(v) for k, v in overrides.items()}
+        text = f"Loop.paper({case}, gain={gain!r}" + "".join(
+            f", {k}={v!r}" for k, v in overrides.items()) + (
+            f", choices={sorted(choices)})" if choices else ")")
+        loop._origin = _Origin(cls.paper, (case,), dict(gain=gain, choices=choices,
+                                                        **overrides), description, text)
         loop.token = f"paper-{case}-{gain!r}-{overrides!r}"
         if choices:
             loop.token += f"-{_jsonable(choices)!r}"
@@ -214,7 +283,7 @@ class Loop:
         names += list(self.choices)
         if self.kwargs.get("controller") is None:
             names += ["gain"] + [f"gain.{gain_parameter(k)[0]}" for k in _GAINS]
-        self._names = tuple(dict.fromkeys(names + ["case"]))
+        self._names = tuple(dict.fromkeys(names + (["case"] if self.cases else [])))
 
     def _base_combo(self):
         return tuple(next(iter(alternatives)) for alternatives in self.choices.values())
@@ -239,25 +308,25 @@ class Loop:
         state = dict(self.__dict__)
         for key in ("_system", "_systems", "_entries", "_aliases", "_names"):
             state.pop(key, None)
-        if self._paper_case is not None:
-            state["model"] = state["kwargs"] = state["choices"] = None
-            case, gain, overrides, choices = self._paper_case
-            state["_paper_case"] = (case, gain, _recipe(overrides), _recipe(choices))
+        if self._origin is not None:
+            for key in ("model", "kwargs", "choices", "cases"):
+                state[key] = None
+            state["_origin"] = self._origin.packed()
         else:
-            state["kwargs"] = _recipe(self.kwargs)
-            state["choices"] = _recipe(self.choices)
+            for key in ("kwargs", "choices", "cases"):
+                state[key] = _recipe(state[key])
         return state
 
     def __setstate__(self, state):
         self.__dict__.update(state)
-        if self._paper_case is not None:
-            case, gain, overrides, choices = self._paper_case
-            overrides, choices = _unrecipe(overrides), _unrecipe(choices)
-            self._paper_case = (case, gain, overrides, choices)
-            fresh = Loop.paper(case, gain=gain, choices=choices, **overrides)
-            self.model, self.kwargs, self.choices = fresh.model, fresh.kwargs, fresh.choices
+        if self._origin is not None:
+            self._origin = self._origin.unpacked()
+            fresh = self._origin()
+            self.model, self.kwargs = fresh.model, fresh.kwargs
+            self.choices, self.cases = fresh.choices, fresh.cases
         else:
-            self.kwargs, self.choices = _unrecipe(self.kwargs), _unrecipe(self.choices)
+            for key in ("kwargs", "choices", "cases"):
+                setattr(self, key, _unrecipe(getattr(self, key)))
         self._init_base()
 
     def signals(self) -> tuple[int, int]:
@@ -270,10 +339,7 @@ class Loop:
     # ------------------------------------------------------------------ names
     def names(self) -> list[str]:
         """The parameter names this loop accepts, in a stable order."""
-        names = list(self._names)
-        if self._paper_case is None:
-            names = [n for n in names if n != "case"]
-        return names
+        return list(self._names)
 
     def canonical(self, name: str) -> str:
         """The canonical spelling of ``name``; raises :class:`ParameterError` if unknown."""
@@ -301,8 +367,8 @@ class Loop:
         name = self.canonical(name)
         if name in self._fixed:
             return self._fixed[name]
-        if name == "case" and self._paper_case is not None:  # "case" names a paper loop
-            return self._paper_case[0]
+        if name == "case":
+            return self.case
         if name in self.choices:
             return next(iter(self.choices[name]))
         if name == "gain" or name.startswith("gain."):
@@ -320,10 +386,11 @@ class Loop:
                                      f"{list(self.choices[name])}. Got {value!r} instead.")
             return value
         if name == "case":
-            if value not in _paper.CASES or isinstance(value, bool):
+            if (isinstance(value, bool) or not isinstance(value, Hashable)
+                    or value not in self.cases):
                 raise ParameterError(f"Parameter 'case' must be one of "
-                                     f"{sorted(_paper.CASES)}. Got {value!r} instead.")
-            return int(value)
+                                     f"{list(self.cases)}. Got {value!r} instead.")
+            return next(k for k in self.cases if k == value)
         if name == "gain":
             if not isinstance(value, str) or value not in _GAINS:
                 raise ParameterError(f"Parameter 'gain' must be one of {sorted(_GAINS)}. "
@@ -389,8 +456,9 @@ class Loop:
             raise ParameterError("Parameters 'case' and 'failures' both choose the "
                                  "failures; give one of them.")
         if "case" in canon:
-            failures = _paper.failures(canon["case"])
-            kw["name"] = f"paper_case{canon['case']}"
+            own = dict(self.cases[canon["case"]])
+            failures = own.pop("failures", None)
+            kw.update(own)
         if "gain" in canon and canon["gain"] != kind:
             kind, gkw, gobj = canon["gain"], {}, None
         pname = gain_parameter(kind)[0]
@@ -510,14 +578,13 @@ class Loop:
 
     def describe(self) -> dict[str, Any]:
         """A JSON-ready description of the loop, for the saved specification."""
-        if self._paper_case is not None:
-            case, gain, overrides, _ = self._paper_case
-            out = {"case": case, "gain": _jsonable(gain)}
-            if overrides:
-                out["overrides"] = {k: _jsonable(v) for k, v in overrides.items()}
+        if self._origin is not None:
+            out = dict(self._origin.description)
         else:
             out = {"model": _jsonable(self.model),
                    "kwargs": {k: _jsonable(v) for k, v in self.kwargs.items()}}
+            if self.cases:
+                out["cases"] = {str(k): _jsonable(v) for k, v in self.cases.items()}
         if self.choices:
             out["choices"] = _jsonable(self.choices)
         if self._fixed:
@@ -525,12 +592,8 @@ class Loop:
         return out
 
     def __repr__(self):
-        if self._paper_case is not None:
-            case, gain, overrides, choices = self._paper_case
-            extra = "".join(f", {k}={v!r}" for k, v in overrides.items())
-            if choices:
-                extra += f", choices={sorted(choices)}"
-            text = f"Loop.paper({case}, gain={gain!r}{extra})"
+        if self._origin is not None:
+            text = self._origin.text
         else:
             text = f"Loop({self.model!r}, ...)"
         return text + (f".fix({self._fixed!r})" if self._fixed else "")
