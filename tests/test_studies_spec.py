@@ -350,16 +350,17 @@ def test_discontinuous_solver_options_apply_to_the_pure_sign_runs_only():
     sign = run_solver(solver, study.loop.build({"controller": "sign"}))
     smooth = run_solver(solver, study.loop.build({"controller": "paper"}))
     assert sign["method"] == "RK4" and sign["max_step"] == 1e-5
-    assert sign["driver"] == "input_output_response"
+    assert sign["driver"] == "rk4"  # its own driver, the compiled kernel
     assert "method" not in smooth and "discontinuous" not in smooth
     assert smooth["driver"] == "auto"
     result = study.run(engine="serial", progress=False)
     assert list(result.table["status"]) == ["ok", "ok"]
 
 
-def test_a_discontinuous_method_takes_the_solve_ivp_driver_from_cvode():
-    """RK4 is a solve_ivp method: the runs that get it leave the CVODE driver
-    the other runs keep (simulate refuses a method on CVODE)."""
+def test_a_discontinuous_method_takes_its_driver_from_cvode():
+    """The runs that get a method leave the CVODE driver the other runs keep
+    (simulate refuses a method on CVODE): RK4 for its own driver, another
+    method for solve_ivp's."""
     from hysteresis_ftc.studies.sweep._study import run_solver
     data = _toml(MODELS.format(
         loop='lag = 0.001\n[loop.choices.controller]\n'
@@ -372,8 +373,11 @@ def test_a_discontinuous_method_takes_the_solve_ivp_driver_from_cvode():
     solver = study.solver_options()
     sign = run_solver(solver, study.loop.build({"controller": "sign"}))
     smooth = run_solver(solver, study.loop.build({"controller": "paper"}))
-    assert (sign["driver"], sign["method"]) == ("input_output_response", "RK4")
+    assert (sign["driver"], sign["method"]) == ("rk4", "RK4")
     assert smooth["driver"] == "cvode" and "method" not in smooth
+    solver["discontinuous"] = {"method": "Radau"}
+    sign = run_solver(solver, study.loop.build({"controller": "sign"}))
+    assert (sign["driver"], sign["method"]) == ("input_output_response", "Radau")
 
 
 @pytest.mark.parametrize("table, key, pattern", [

@@ -15,7 +15,7 @@ from typing import Any
 import numpy as np
 
 from ...declare import discontinuous_blocks
-from ...simulation import SimulationError, method_conflict, simulate
+from ...simulation import DRIVER_CLASSES, SimulationError, method_conflict, simulate
 from ..metrics import study_metrics
 from . import _objects, _spec
 from ._designs import DESIGNS, Design, LocalSensitivity
@@ -74,14 +74,16 @@ def _where(exc):
 def run_solver(solver, system):
     """The solver keywords of one run: ``solver``, with its ``discontinuous``
     options on top when ``system`` has a block whose output jumps (a
-    ``method`` there without a ``driver`` takes the ``solve_ivp`` driver,
-    the only one with methods to choose)."""
+    ``method`` there without a ``driver`` takes the first driver that
+    offers it: ``"RK4"`` its own compiled driver, the others ``solve_ivp``)."""
     solver = dict(solver)
     jumps = solver.pop("discontinuous", None)
     if jumps and discontinuous_blocks(system):
         solver.update(jumps)
         if "method" in jumps and "driver" not in jumps:
-            solver["driver"] = "input_output_response"
+            solver["driver"] = next((name for name, cls in DRIVER_CLASSES.items()
+                                     if jumps["method"] in cls.methods),
+                                    "input_output_response")
     return solver
 
 
