@@ -33,3 +33,17 @@ def test_benchmark_quick_run_agrees_and_reports(tmp_path):
         assert entry["rows"]["i"]["driver"] == "input_output_response"
     assert "(a) runs the 'numba' back end" in run.stdout  # the test extra has numba
     assert "load average at the start" in run.stdout
+
+
+@pytest.mark.slow
+def test_discrete_benchmark_quick_run_agrees_and_reports():
+    # exit status 1: the compiled RK4 kernel or the compiled sampled-data
+    # engine disagreed with the interpreted path it replaces
+    run = subprocess.run(
+        [sys.executable, str(ROOT / "benchmarks" / "bench_discrete.py"), "--quick",
+         "--short", "0.02"], capture_output=True, text=True, timeout=900, cwd=ROOT)
+    assert run.returncode == 0, run.stdout[-3000:] + run.stderr[-3000:]
+    for line in ("(k) compiled RK4 kernel", "(f) FixedStepRK4 under solve_ivp",
+                 "(s) compiled engine", "(p) interpreted computer",
+                 "unscented Kalman filter", "failure detector (IMM)", "k/r =", "s/c ="):
+        assert line in run.stdout, run.stdout
