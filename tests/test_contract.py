@@ -6,9 +6,11 @@ names, takes keyword-only parameters, and rejects bad values with the house
 message naming the parameter and the factory (:class:`hysteresis_ftc.errors.ParameterError`).
 """
 
+import functools
 import importlib
 import inspect
 import math
+import os
 import re
 import warnings
 
@@ -32,11 +34,22 @@ SIN_3T = sp.sin(3 * sp.Symbol("t"))
 MODEL = StrictFeedbackModel(
     x=[x1, x2], phi=[[x1, 0], [0, x1 * x2]], beta=[1, 2 + sp.sin(x1)],
     b_sign=[1, -1], xi=[z1], psi=[-z1 + x1], phi_xi=[[0, x2]], name="small")
+#: The same with unknown control directions (``b_sign=None``).
+UNSIGNED = StrictFeedbackModel(
+    x=[x1, x2], phi=[[x1, 0], [0, x1 * x2]], beta=[1, 2 + sp.sin(x1)],
+    b_sign=None, xi=[z1], psi=[-z1 + x1], phi_xi=[[0, x2]], name="unsigned")
 
 
 def vec(base, n):
     return [f"{base}[{i}]" for i in range(n)]
 
+
+# the ports of every controller derived from a design program (MODEL: rho = 2, q = 1, m = 2)
+CONTROLLER_INPUTS = (vec("x", 2) + vec("xi", 1) + vec("a_hat", 2) + vec("k_hat", 3)
+                     + vec("yr", 4) + vec("x_dot", 2) + vec("xi_dot", 1)
+                     + vec("a_hat_dot", 2) + vec("k_hat_dot", 3))
+CONTROLLER_OUTPUTS = (vec("uc", 2) + vec("uc_dot", 2) + vec("z", 2) + ["alpha_rho"]
+                      + vec("tau", 2) + vec("omega", 3))
 
 # factory name -> (call with keyword overrides, documented inputs, outputs, states)
 FACTORIES = {
@@ -64,11 +77,8 @@ FACTORIES = {
         vec("x", 2) + vec("xi", 1)),
     "backstepping_controller": (
         lambda model=MODEL, **kw: blocks.backstepping_controller(model, **kw),
-        vec("x", 2) + vec("xi", 1) + vec("a_hat", 2) + vec("k_hat", 3)
-        + vec("yr", 4) + vec("x_dot", 2) + vec("xi_dot", 1) + vec("a_hat_dot", 2)
-        + vec("k_hat_dot", 3),
-        vec("uc", 2) + vec("uc_dot", 2) + vec("z", 2) + ["alpha_rho"]
-        + vec("tau", 2) + vec("omega", 3),
+        CONTROLLER_INPUTS,
+        CONTROLLER_OUTPUTS,
         []),
     "nominal_controller": (
         lambda model=MODEL, **kw: blocks.nominal_controller(model, **kw),
@@ -77,19 +87,34 @@ FACTORIES = {
         []),
     "no_high_gain_controller": (
         lambda model=MODEL, **kw: blocks.no_high_gain_controller(model, **kw),
-        vec("x", 2) + vec("xi", 1) + vec("a_hat", 2) + vec("k_hat", 3)
-        + vec("yr", 4) + vec("x_dot", 2) + vec("xi_dot", 1) + vec("a_hat_dot", 2)
-        + vec("k_hat_dot", 3),
-        vec("uc", 2) + vec("uc_dot", 2) + vec("z", 2) + ["alpha_rho"]
-        + vec("tau", 2) + vec("omega", 3),
+        CONTROLLER_INPUTS,
+        CONTROLLER_OUTPUTS,
         []),
     "sign_robust_controller": (
         lambda model=MODEL, **kw: blocks.sign_robust_controller(model, **kw),
-        vec("x", 2) + vec("xi", 1) + vec("a_hat", 2) + vec("k_hat", 3)
-        + vec("yr", 4) + vec("x_dot", 2) + vec("xi_dot", 1) + vec("a_hat_dot", 2)
-        + vec("k_hat_dot", 3),
-        vec("uc", 2) + vec("uc_dot", 2) + vec("z", 2) + ["alpha_rho"]
-        + vec("tau", 2) + vec("omega", 3),
+        CONTROLLER_INPUTS,
+        CONTROLLER_OUTPUTS,
+        []),
+    "dynamic_surface_controller": (
+        lambda model=MODEL, **kw: blocks.dynamic_surface_controller(model, **kw),
+        CONTROLLER_INPUTS,
+        CONTROLLER_OUTPUTS,
+        ["s[0]"]),
+    "command_filtered_controller": (
+        lambda model=MODEL, **kw: blocks.command_filtered_controller(model, **kw),
+        CONTROLLER_INPUTS,
+        CONTROLLER_OUTPUTS,
+        ["x_c[0]", "x_c_dot[0]", "xi_c[0]"]),
+    "prescribed_performance_controller": (
+        lambda model=MODEL, **kw: blocks.prescribed_performance_controller(model, **{
+            "rho0": 1.0, "rho_inf": 0.01, "l": 1.0, **kw}),
+        CONTROLLER_INPUTS,
+        CONTROLLER_OUTPUTS + ["funnel"],
+        []),
+    "nussbaum_controller": (
+        lambda model=MODEL, **kw: blocks.nussbaum_controller(model, **kw),
+        CONTROLLER_INPUTS,
+        CONTROLLER_OUTPUTS,
         []),
     "adaptive_laws": (
         lambda model=MODEL, **kw: blocks.adaptive_laws(model, **kw),
@@ -105,7 +130,32 @@ FACTORIES = {
             "update": [-x1 + q_sym * x2], "outputs": {"y": x1},
             "params": {q_sym: 2.0}, **kw}),
         ["x2"], ["y"], ["x1"]),
+    "fmu_block": (
+        lambda **kw: blocks.fmu_block(_plant_fmu(), **kw),
+        vec("u", 2),
+        vec("x", 2) + vec("xi", 1) + ["y"] + vec("x_dot", 2) + vec("xi_dot", 1),
+        vec("x", 2) + vec("xi", 1)),
 }
+
+
+@functools.cache
+def _plant_fmu():
+    """The contract's plant exported as an FMU, once (fmpy and a C compiler)."""
+    import tempfile
+
+    from _c_tools import need
+
+    try:
+        import fmpy  # noqa: F401
+    except ImportError:
+        if os.environ.get("CI", "").lower() == "true":
+            pytest.fail("fmpy is not installed (the fmi extra)")
+        pytest.skip("fmpy is not installed (the fmi extra)")
+    need("cc")
+    from hysteresis_ftc.fmi import export_fmu
+
+    path = os.path.join(tempfile.mkdtemp(prefix="contract_"), "plant.fmu")
+    return export_fmu(blocks.plant(MODEL), path).path
 
 
 def _found_entries():
@@ -187,7 +237,7 @@ def test_parameters_are_keyword_only(factory):
     sig = inspect.signature(getattr(blocks, factory))
     positional = [p.name for p in sig.parameters.values()
                   if p.kind is not inspect.Parameter.KEYWORD_ONLY]
-    assert positional in ([], ["model"], ["expr"])
+    assert positional in ([], ["model"], ["expr"], ["path"])
     assert not any(p.kind is inspect.Parameter.VAR_KEYWORD
                    for p in sig.parameters.values())
 
@@ -230,6 +280,9 @@ BAD = [
                                      PartialLoss(at=2.0, rho=0.5)]),
      ValueError, "failure"),                                   # overlapping
     ("failure_switch", dict(failure=[Stuck(at=1.0), None]), TypeError, "failure"),
+    ("fmu_block", dict(parameters={"plant.q": 1.0}), ValueError, "parameters"),
+    ("fmu_block", dict(parameters=[1.0]), TypeError, "parameters"),
+    ("fmu_block", dict(x0=[0.0]), ValueError, "x0"),
     ("plant", dict(model="paper"), TypeError, "model"),
     ("plant", dict(a=[1.0]), ValueError, "a"),                 # q = 2
     ("plant", dict(a=[1.0, 2.0, 3.0]), ValueError, "a"),
@@ -319,8 +372,44 @@ BAD = [
     ("sign_robust_controller", dict(boundary_layer=0.0), ValueError, "boundary_layer"),
     ("sign_robust_controller", dict(boundary_layer=-0.1), ValueError, "boundary_layer"),
     ("sign_robust_controller", dict(boundary_layer="0.1"), TypeError, "boundary_layer"),
-] + [(factory, dict(name=3), TypeError, "name") for factory in sorted(FACTORIES)
-     ] + _declared_bad_values()
+    ("dynamic_surface_controller", dict(model="paper"), TypeError, "model"),
+    ("dynamic_surface_controller", dict(c=[1.0, -1.0]), ValueError, "c"),
+    ("dynamic_surface_controller", dict(Gamma=0.0), ValueError, "Gamma"),
+    ("dynamic_surface_controller", dict(tau=0.0), ValueError, "tau"),
+    ("dynamic_surface_controller", dict(tau=-0.01), ValueError, "tau"),
+    ("dynamic_surface_controller", dict(tau=math.inf), ValueError, "tau"),
+    ("dynamic_surface_controller", dict(tau=[0.01, 0.01]), ValueError, "tau"),  # rho - 1 = 1
+    ("dynamic_surface_controller", dict(tau="0.01"), TypeError, "tau"),
+    ("dynamic_surface_controller", dict(gain="fast"), ValueError, "gain"),
+    ("dynamic_surface_controller", dict(jacobian="exact"), ValueError, "jacobian"),
+    ("command_filtered_controller", dict(model=None), TypeError, "model"),
+    ("command_filtered_controller", dict(c=[1.0]), ValueError, "c"),
+    ("command_filtered_controller", dict(omega=0.0), ValueError, "omega"),
+    ("command_filtered_controller", dict(omega=-100.0), ValueError, "omega"),
+    ("command_filtered_controller", dict(omega=math.nan), ValueError, "omega"),
+    ("command_filtered_controller", dict(omega=[100.0, 100.0]), ValueError, "omega"),
+    ("command_filtered_controller", dict(zeta=0.0), ValueError, "zeta"),
+    ("command_filtered_controller", dict(zeta=-1.0), ValueError, "zeta"),
+    ("command_filtered_controller", dict(zeta=None), TypeError, "zeta"),
+    ("prescribed_performance_controller", dict(model=1.0), TypeError, "model"),
+    ("prescribed_performance_controller", dict(rho0=0.0), ValueError, "rho0"),
+    ("prescribed_performance_controller", dict(rho0=-1.0), ValueError, "rho0"),
+    ("prescribed_performance_controller", dict(rho0=0.005), ValueError, "rho0"),  # < rho_inf
+    ("prescribed_performance_controller", dict(rho0="1"), TypeError, "rho0"),
+    ("prescribed_performance_controller", dict(rho_inf=0.0), ValueError, "rho_inf"),
+    ("prescribed_performance_controller", dict(rho_inf=math.inf), ValueError, "rho_inf"),
+    ("prescribed_performance_controller", dict(l=-1.0), ValueError, "l"),
+    ("prescribed_performance_controller", dict(l=math.nan), ValueError, "l"),
+    ("prescribed_performance_controller", dict(Gamma=-1.0), ValueError, "Gamma"),
+    ("nussbaum_controller", dict(model="paper"), TypeError, "model"),
+    ("nussbaum_controller", dict(c=[1.0, 0.0]), ValueError, "c"),
+    ("nussbaum_controller", dict(Gamma=[1.0, -1.0]), ValueError, "Gamma"),
+    ("nussbaum_controller", dict(gain=2.0), TypeError, "gain"),
+] + [(factory, dict(name=3), TypeError, "name") for factory in sorted(FACTORIES)] + [
+    # unknown control directions: every controller that multiplies by sign(b_j)
+    (factory, dict(model=UNSIGNED), ValueError, "model")
+    for factory in sorted(FACTORIES) if factory.endswith("_controller")
+    and factory != "nussbaum_controller"] + _declared_bad_values()
 
 
 @pytest.mark.parametrize(
@@ -329,6 +418,20 @@ BAD = [
 def test_rejects_bad_value_naming_the_parameter(factory, kw, exc, param):
     with pytest.raises(exc, match=re.escape(f"The '{param}' parameter of {factory}")):
         FACTORIES[factory][0](**kw)
+
+
+def test_the_nussbaum_controller_takes_unknown_control_directions():
+    ctrl = blocks.nussbaum_controller(UNSIGNED)
+    assert ctrl.output_labels == FACTORIES["nussbaum_controller"][2]
+
+
+def test_unknown_directions_are_refused_naming_the_controller_that_takes_them():
+    with pytest.raises(ValueError, match=re.escape(
+            "The 'model' parameter of dynamic_surface_controller must be a "
+            "StrictFeedbackModel with known control directions (b_sign): its law "
+            "multiplies by sign(b_j), and this model declares them unknown "
+            "(b_sign=None); nussbaum_controller does not need them.")):
+        blocks.dynamic_surface_controller(UNSIGNED)
 
 
 def test_message_shape():

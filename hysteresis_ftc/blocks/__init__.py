@@ -32,6 +32,12 @@
      - as the controller (the nominal one without estimates)
      - ``uc[j]``, ``uc_dot[j]``, ... (baselines; the nominal one gives no
        ``tau``, ``omega``)
+   * - :func:`dynamic_surface_controller`, :func:`command_filtered_controller`,
+       :func:`prescribed_performance_controller`, :func:`nussbaum_controller`
+     - as the controller
+     - as the controller (the field's designs with the paper's compensation;
+       the filtered ones have filter states, the prescribed-performance one
+       also gives ``funnel``)
    * - :func:`adaptive_laws`
      - ``tau[i]``, ``omega[i]``, ``z_rho``
      - ``a_hat[i]``, ``k_hat[i]``, ``a_hat_dot[i]``, ``k_hat_dot[i]``
@@ -41,6 +47,9 @@
    * - :func:`equations_block`
      - yours
      - yours, from sympy equations
+   * - :func:`fmu_block`
+     - the FMU's inputs
+     - the FMU's outputs (a Model Exchange FMU from another tool)
 """
 
 from typing import Any
@@ -50,6 +59,7 @@ from ._actuator_lag import actuator_lag as actuator_lag
 from ._adaptive_laws import adaptive_laws as adaptive_laws
 from ._equations import equations_block as equations_block
 from ._failure_switch import failure_switch as failure_switch
+from ._fmu_block import fmu_block as fmu_block
 from ._plant import plant as plant
 from ._reference import reference as reference
 from .actuators import MODELS as ACTUATOR_MODELS
@@ -59,7 +69,7 @@ from .controllers import CONTROLLERS as CONTROLLERS
 _FOUND = {fn.__name__: fn for fn in (*ACTUATOR_MODELS.values(), *CONTROLLERS.values())}
 
 __all__ = sorted(["actuator_lag", "adaptive_laws", "equations_block", "failure_switch",
-                  "plant", "reference", *_FOUND]) + [
+                  "fmu_block", "plant", "reference", *_FOUND]) + [
     "ACTUATOR_MODELS", "CONTROLLERS", "PartialLoss", "Stuck"]
 
 

@@ -109,7 +109,8 @@ def from_spec(spec: Any) -> Pattern:
         return None
     if isinstance(spec, list):
         return [from_spec(s) for s in spec]  # type: ignore[return-value]
-    if not isinstance(spec, dict) or spec.get("kind") not in KINDS:
+    if not isinstance(spec, dict) or not isinstance(spec.get("kind"), str) \
+            or spec["kind"] not in KINDS:
         raise ValueError(f"a failure must be \"none\", a table whose kind is one of "
                          f"{sorted(KINDS)}, or an array of such tables; got {spec!r}")
     fields = {k: v for k, v in spec.items() if k != "kind"}

@@ -54,12 +54,12 @@ def import_ref(ref, what):
 
 
 def _factory(model):
-    if model in MODELS:
+    if isinstance(model, str) and model in MODELS:
         return MODELS[model]
     if isinstance(model, str) and ":" in model:
         return import_ref(model, "the actuator model")
     raise ValueError(f"the actuator model must be one of {sorted(MODELS)} or a "
-                     f"'module:function'; got {model!r}")
+                     f"'module:function' (a string); got {model!r}")
 
 
 def actuator_from_spec(spec, j):
@@ -93,13 +93,13 @@ def controller_from_spec(spec, model):
         raise ValueError(f"a controller must be a table with a 'model' key and the "
                          f"controller's keywords; got {spec!r}")
     kind = spec["model"]
-    if kind in CONTROLLERS:
+    if isinstance(kind, str) and kind in CONTROLLERS:
         make = CONTROLLERS[kind]
     elif isinstance(kind, str) and ":" in kind:
         make = import_ref(kind, "the controller")
     else:
         raise ValueError(f"the controller must be one of {sorted(CONTROLLERS)} or a "
-                         f"'module:function'; got {kind!r}")
+                         f"'module:function' (a string); got {kind!r}")
     kwargs = {k: v for k, v in spec.items() if k != "model"}
     return make(model, name="controller", **kwargs)
 
