@@ -26,7 +26,7 @@ from typing import Any
 import numpy as np
 
 from ... import gains as _gains
-from ...simulation import check_run_options
+from ...simulation import DRIVER_CLASSES, check_run_options
 from ._designs import DESIGNS
 from ._loop import gain_parameter
 from ._size import too_many_runs
@@ -217,15 +217,18 @@ def discontinuous_options(solver):
     """The solver keywords of a run whose loop has a block that jumps.
 
     ``solver`` with its ``discontinuous`` options on top (without them, it
-    is itself); a ``method`` there without a ``driver`` takes the
-    ``solve_ivp`` driver, the only one with methods to choose.
+    is itself); a ``method`` there without a ``driver`` takes the first
+    driver that offers it: ``"RK4"`` its own compiled driver, the others
+    the ``solve_ivp`` driver.
     """
     solver = dict(solver)
     jumps = solver.pop("discontinuous", None)
     if jumps:
         solver.update(jumps)
         if "method" in jumps and "driver" not in jumps:
-            solver["driver"] = "input_output_response"
+            solver["driver"] = next((name for name, cls in DRIVER_CLASSES.items()
+                                     if jumps["method"] in cls.methods),
+                                    "input_output_response")
     return solver
 
 
