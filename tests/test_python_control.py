@@ -154,6 +154,28 @@ def test_the_memories_under_input_output_response_are_the_plays():
             np.testing.assert_allclose(r.states[:, k], w, atol=5e-4)  # 2e-4 of A
 
 
+def test_memories_outside_their_bands_are_refused_under_python_control():
+    """The rate form follows the play only from a memory within its band: a
+    state outside it would give a wrong answer without a word, so it is refused."""
+    act = blocks.prandtl_ishlinskii_actuator(name="actuator1", p0=1.0,
+                                             thresholds=[0.0, 1.0, 2.0],
+                                             weights=[0.5, 0.3, 0.2])
+    T = np.linspace(0.0, 2.0, 201)
+    U = [2.5 * np.sin(T), 2.5 * np.cos(T)]
+    with pytest.raises(ParameterError, match=r"'X0' parameter of the block 'actuator1'.*"
+                       r"\[0\.0, 1\.0, 0\.0\]"):
+        ct.input_output_response(act, T, U, X0=[0.0, 1.5, 0.0])
+    # on the edge of a band, and inside, the start is the play's own
+    edge = ct.input_output_response(act, T, U, X0=[0.0, 1.0, -2.0], **IVP)
+    assert np.all(np.abs(edge.states[1] - U[0]) <= 1.0 + 1e-3)
+    # inside a loop too: python-control hands each block its first state
+    source = ct.nlsys(None, lambda t, x, u, params: [2.5 * np.sin(t), 2.5 * np.cos(t)],
+                      inputs=[], outputs=["uc", "uc_dot"], name="source")
+    loop = ct.interconnect([source, act], inplist=[], outlist=["actuator1.v"])
+    with pytest.raises(ParameterError, match="'X0' parameter of the block 'actuator1'"):
+        ct.input_output_response(loop, T, X0=[3.0, 0.0, 0.0])
+
+
 @pytest.mark.slow
 def test_the_paper_loop_with_plays_is_the_same_under_both_simulators():
     # the paper's loop with two Prandtl-Ishlinskii actuators: python-control's own

@@ -205,6 +205,9 @@ class DeclaredSystem(ct.NonlinearIOSystem):
         own = self.params
         self._current_params = {**own, **incoming}
         self._bind(self._kernel_for(incoming, own))
+        # python-control calls this before it integrates, linearizes or
+        # searches from a state: the first evaluation is at that state
+        self._start_unchecked = self._kernel.memory is not None
 
     def _kernel_for(self, incoming, own, *, caller=None, label=None):
         """The kernel of this block with the values of ``incoming`` (python-control keys)."""
@@ -306,9 +309,31 @@ class DeclaredSystem(ct.NonlinearIOSystem):
         return self._kernel
 
     def _rhs(self, t, x, u):
-        return np.array(self._kernel.update(t, np.asarray(x, dtype=float).tolist(),
-                                            np.asarray(u, dtype=float).tolist()),
-                        dtype=float)
+        xs, us = np.asarray(x, dtype=float).tolist(), np.asarray(u, dtype=float).tolist()
+        if getattr(self, "_start_unchecked", False):
+            self._check_start(t, xs, us)
+        return np.array(self._kernel.update(t, xs, us), dtype=float)
+
+    def _check_start(self, t, xs, us):
+        """A memory block starts python-control's integration from its own memory.
+
+        python-control integrates a memory block's rate form (the plays of
+        a Prandtl-Ishlinskii model), which follows the operator only from a
+        state its memory would keep: the state must equal its projection
+        (each play's memory within its band around the input). Anything
+        else would give a wrong answer without a word.
+        """
+        self._start_unchecked = False
+        projected = np.asarray(self._kernel.memory(t, xs, us), dtype=float)
+        off = np.abs(np.asarray(xs) - projected) > 1e-12 * (1.0 + np.abs(projected))
+        if np.any(off):
+            record = block_info(self)
+            who = f"the block {self.name!r}" + (f" ({record.factory})" if record else "")
+            fail(who, "X0", "a state its memory keeps at the start, here "
+                 f"{projected.tolist()} for the input {us} (python-control integrates "
+                 "the plays' rate form, which follows the operator only from memories "
+                 "within their bands; hysteresis_ftc.initial_state gives such a state, "
+                 "and hysteresis_ftc.simulate projects any state itself)", xs)
 
     def _out(self, t, x, u):
         xs = np.asarray(x, dtype=float).tolist()

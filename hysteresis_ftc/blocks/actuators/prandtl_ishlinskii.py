@@ -169,7 +169,9 @@ def prandtl_ishlinskii_actuator(*, name="actuator", p0, thresholds, weights, w0=
       provided the memories start in the band, ``|w_i(0) - uc(0)| <= r_i``
       (the play's own condition on its initial state):
       :func:`hysteresis_ftc.initial_state` gives a loop such a state, and
-      the default ``w0 = 0`` is one for an input that starts at 0;
+      the default ``w0 = 0`` is one for an input that starts at 0; a start
+      outside the band is refused with an error naming the memories
+      expected;
     * :func:`hysteresis_ftc.simulate` holds the memories beside its solver
       instead, and at every reversal of ``uc`` (a local extremum, which it
       finds on each solver step's interpolant), and at the start of every
