@@ -3,22 +3,28 @@
 from __future__ import annotations
 
 import math
+from typing import TYPE_CHECKING
 
 import numpy as np
 import sympy as sp
 
 from ...declare import Law, Param, check_name, factory
 
+if TYPE_CHECKING:  # pragma: no cover - for the annotations only
+    import control as ct
+    from numpy.typing import ArrayLike
+
 __all__ = ["prandtl_ishlinskii_actuator", "play", "play_rate", "play_describing_function",
            "LAW", "EXAMPLE"]
 
 
-def play(w, u, r):
+def play(w: sp.Expr | float, u: sp.Expr | float, r: sp.Expr | float) -> sp.Expr:
     """The play operator's output ``max(u - r, min(u + r, w))`` as a sympy expression."""
     return sp.Piecewise((u - r, w < u - r), (u + r, w > u + r), (w, True))
 
 
-def play_rate(w, u, u_dot, r):
+def play_rate(w: sp.Expr | float, u: sp.Expr | float, u_dot: sp.Expr | float,
+              r: sp.Expr | float) -> sp.Expr:
     """The rate of a play's memory ``w`` (its rate form), as a sympy expression.
 
     The memory moves with the input when it lies on the edge of the band
@@ -130,7 +136,9 @@ EXAMPLE = dict(p0=1.0, thresholds=[0.0, 1.0, 2.0], weights=[0.5, 0.3, 0.2])
 
 
 @factory(LAW.params, before=[("name", "str", "Block name used in the interconnection.")])
-def prandtl_ishlinskii_actuator(*, name="actuator", p0, thresholds, weights, w0=None):
+def prandtl_ishlinskii_actuator(*, name: str = "actuator", p0: float, thresholds: ArrayLike,
+                                weights: ArrayLike,
+                                w0: ArrayLike | None = None) -> ct.NonlinearIOSystem:
     r"""Prandtl-Ishlinskii hysteretic actuator: a weighted sum of plays.
 
     .. math::
