@@ -33,7 +33,7 @@ from __future__ import annotations
 
 import functools
 import inspect
-from typing import Any
+from typing import TYPE_CHECKING, Any
 
 import numpy as np
 import sympy as sp
@@ -44,10 +44,17 @@ from ._params import check_values, document
 from ._record import attach, block_info, rebuild
 from ._system import DeclaredSystem
 
+if TYPE_CHECKING:  # pragma: no cover - for the annotations only
+    from collections.abc import Callable, Hashable, Iterable, Mapping, Sequence
+
+    import control as ct
+
+    from ._params import F, Constraint, Param
+
 __all__ = ["Law", "BlockCode", "compile_equations", "declared", "factory", "rebuild", "real"]
 
 
-def real(symbol):
+def real(symbol: sp.Basic) -> sp.Basic:
     """``symbol`` as a real symbol of the same name (others pass unchanged)."""
     if isinstance(symbol, sp.Symbol) and not symbol.is_real:
         return sp.Symbol(symbol.name, real=True)
@@ -93,8 +100,10 @@ class BlockCode:
         ``tau``), for printed code (:meth:`labels`).
     """
 
-    def __init__(self, key, outputs, update, n_states, n_inputs, n_params, memory=None,
-                 param_names=()):
+    def __init__(self, key: Hashable, outputs: Sequence[sp.Expr], update: Sequence[sp.Expr],
+                 n_states: int, n_inputs: int, n_params: int,
+                 memory: tuple[sp.Expr, Sequence[sp.Expr]] | None = None,
+                 param_names: Iterable[str] = ()) -> None:
         self.key = key
         self.param_names = tuple(param_names)
         self.outputs, self.update = tuple(outputs), tuple(update)
@@ -131,19 +140,19 @@ class BlockCode:
         J = sp.Matrix(rows).jacobian(self.wrt)
         return sp.lambdify(self.args, list(J), modules="math", cse=True)
 
-    def symbolic_form(self):
+    def symbolic_form(self) -> tuple[list[sp.Expr], list[sp.Expr] | None]:
         """``(outputs, update)`` in canonical symbols, for code generation."""
         return list(self.outputs), list(self.update) if self.n_x else None
 
-    def labels(self):
+    def labels(self) -> dict[str, tuple[str, str]]:
         """The parameters' own names, ``{"_P<k>": (name, "")}``, for printed code."""
         return {f"_P{k}": (name, "") for k, name in enumerate(self.param_names)}
 
-    def memory_form(self):
+    def memory_form(self) -> tuple[sp.Expr, list[sp.Expr]]:
         """``(event, memory)`` in canonical symbols, for code generation."""
-        return self.memory[0], list(self.memory[1])
+        return self.memory[0], list(self.memory[1])  # type: ignore[index]  # only with a memory
 
-    def kernel(self, params, name):
+    def kernel(self, params: Iterable[float], name: str) -> Kernel:
         """The :class:`~hysteresis_ftc.declare._kernel.Kernel` of a block with ``params``."""
         p = tuple(float(v) for v in params)
         n_x, n_u, n_y = self.n_x, self.n_u, len(self.outputs)
@@ -181,7 +190,11 @@ class BlockCode:
                       event=event, memory=bind(self.memory_fn) if memory else None)
 
 
-def compile_equations(key, t, states, inputs, params, outputs, update, memory=None):
+def compile_equations(key: Hashable, t: sp.Symbol, states: Sequence[sp.Symbol],
+                      inputs: Sequence[sp.Symbol], params: Sequence[sp.Symbol],
+                      outputs: Iterable[sp.Expr | float], update: Iterable[sp.Expr | float],
+                      memory: tuple[sp.Expr | float, Iterable[sp.Expr | float]] | None = None
+                      ) -> BlockCode:
     """A :class:`BlockCode` from equations in the block's own symbols.
 
     ``t``, ``states``, ``inputs`` and ``params`` (flat, in the order of the
@@ -286,8 +299,16 @@ class Law:
     writes from the declarations and that returns :meth:`build`.
     """
 
-    def __init__(self, factory, *, params, ports, equations, constraints=(),
-                 events=None, memory=None, describing=None):
+    def __init__(self, factory: str, *, params: Iterable[Param],
+                 ports: Callable[[Any], tuple[Sequence[str], Sequence[str], Sequence[str]]],
+                 equations: Callable[..., tuple[Iterable[sp.Expr | float],
+                                                Iterable[sp.Expr | float]]],
+                 constraints: Iterable[Constraint] = (),
+                 events: Callable[[Mapping[str, Any]], Iterable[float]] | None = None,
+                 memory: Callable[..., tuple[sp.Expr | float,
+                                             Iterable[sp.Expr | float]]] | None = None,
+                 describing: Callable[[Mapping[str, Any]],
+                                      Callable[[float], complex]] | None = None) -> None:
         self.factory = factory
         self.memory = memory
         self.describing = describing
@@ -300,12 +321,13 @@ class Law:
     def __repr__(self):
         return f"Law({self.factory!r})"
 
-    def check(self, values, structure=None, *, caller=None, labels=None):
+    def check(self, values: dict[str, Any], structure: Any = None, *, caller: str | None = None,
+              labels: dict[str, str] | None = None) -> dict[str, Any]:
         """The declared parameters of ``values`` checked; see :func:`check_values`."""
         return check_values(caller or self.factory, self.params, values, structure,
                             self.constraints, labels)
 
-    def code(self, values, structure=None):
+    def code(self, values: Mapping[str, Any], structure: Any = None) -> BlockCode:
         """The :class:`BlockCode` of this structure (compiled once)."""
         runtime = [p for p in self.params if not p.initial]
         shapes = tuple(np.shape(values[p.name]) for p in runtime)
@@ -323,7 +345,9 @@ class Law:
         flat = [s for q in runtime for s in _flat(p[q.name])]
         return compile_equations(key, t, x, u, flat, outputs, update, memory)
 
-    def build(self, name, values, structure=None, *, info=None, declared=None, checks=()):
+    def build(self, name: str, values: Mapping[str, Any], structure: Any = None, *,
+              info: Mapping[str, Any] | None = None, declared: Sequence[Param] | None = None,
+              checks: Sequence[Callable[[float], None]] = ()) -> DeclaredSystem:
         """The block ``name`` with checked ``values``.
 
         Parameters
@@ -364,7 +388,8 @@ class Law:
                       checks=checks, describing=describing)
 
 
-def factory(params, *, before=(), after=()):
+def factory(params: Sequence[Param] | None, *, before: Sequence[tuple[str, str, str]] = (),
+            after: Sequence[tuple[str, str, str]] = ()) -> Callable[[F], F]:
     """Decorate a block factory: its documentation and its record, derived.
 
     The ``Parameters`` entries of the docstring are written from
@@ -397,7 +422,7 @@ def factory(params, *, before=(), after=()):
     return decorate
 
 
-def declared(block):
+def declared(block: ct.InputOutputSystem) -> list[tuple[Param, Any]]:
     """``[(param, value)]``: the declared numeric parameters of ``block``.
 
     Empty for a block without declarations (a foreign :func:`control.nlsys`).
