@@ -49,7 +49,7 @@ if TYPE_CHECKING:  # pragma: no cover - for the annotations only
 
     import control as ct
 
-    from ._params import F, Constraint, Param
+    from ._params import Constraint, F, Param
 
 __all__ = ["Law", "BlockCode", "compile_equations", "declared", "factory", "rebuild", "real"]
 
