@@ -30,6 +30,8 @@ from sympy.printing.precedence import precedence
 from ._fragments import block_lines, live, loop_lines
 
 if TYPE_CHECKING:
+    from collections.abc import Iterable
+
     from ._loop import CompiledLoop
 
 __all__ = ["CPrinter", "c_lines", "step_sources", "state_fields", "PRECISIONS",
@@ -90,7 +92,7 @@ class CPrinter(C99CodePrinter):
             text = f"(({self._print(c)}) ? ({self._print(e)}) : ({text}))"
         return text
 
-    def expression(self, expr) -> str:
+    def expression(self, expr: sp.Basic | float) -> str:
         """``expr`` as C, refusing what C cannot say (an undefined function)."""
         self._not_supported: set = set()
         text = self._print(sp.sympify(expr))
@@ -99,7 +101,8 @@ class CPrinter(C99CodePrinter):
         return text
 
 
-def c_lines(assignments, ctype: str, printer: CPrinter, *, indent: str = "    ") -> list[str]:
+def c_lines(assignments: Iterable[tuple[str, sp.Basic | float, str]], ctype: str,
+            printer: CPrinter, *, indent: str = "    ") -> list[str]:
     """One ``const <ctype> target = expr;`` line per assignment.
 
     Parameters
