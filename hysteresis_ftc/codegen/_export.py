@@ -23,6 +23,7 @@ import subprocess
 import tempfile
 from dataclasses import dataclass, field
 from pathlib import Path
+from typing import TYPE_CHECKING
 
 import numpy as np
 
@@ -31,6 +32,11 @@ from ..declare import fail
 from ..errors import ParameterError
 from ._c import PRECISIONS, state_fields, step_sources
 from ._step import REFERENCES, RESERVED, DigitalStep, digital_step
+
+if TYPE_CHECKING:  # pragma: no cover - for the annotations only
+    from collections.abc import Sequence
+
+    import control as ct
 
 __all__ = ["export_c", "CExport", "CompiledStep", "CompilerError", "c_compiler",
            "COMPILE_FLAGS", "shared_library"]
@@ -128,7 +134,8 @@ class CExport:
         return CompiledStep(self, compiler=compiler)
 
 
-def export_c(loop, directory, *, Ts: float, precision: str = "double",
+def export_c(loop: ct.InterconnectedSystem, directory: str | os.PathLike[str], *, Ts: float,
+             precision: str = "double",
              name: str = "controller", reference: str = "expression",
              compensated: bool | None = None) -> CExport:
     """Write the designed controller of ``loop`` as C99 for a real-time target.
@@ -483,7 +490,8 @@ class CompiledStep:
         """``<name>_init``: the estimates at their initial values."""
         self._init(ctypes.byref(self.state))
 
-    def step(self, t: float, x, yr=None) -> tuple[int, np.ndarray]:
+    def step(self, t: float, x: Sequence[float] | np.ndarray,
+             yr: Sequence[float] | np.ndarray | None = None) -> tuple[int, np.ndarray]:
         """``<name>_step`` at ``t`` with the measured ``x`` (and ``yr``).
 
         Returns
@@ -499,7 +507,7 @@ class CompiledStep:
         args = [ctypes.byref(self.state), float(t), self._x]
         if self.export.references:
             for i in range(sizes["yr"]):
-                self._yr[i] = yr[i]
+                self._yr[i] = yr[i]  # type: ignore[index]  # given with references
             args.append(self._yr)
         status = self._step(*args, self._u)
         return int(status), np.array(self._u[:sizes["u"]], dtype=float)
@@ -516,7 +524,8 @@ class CompiledStep:
         self._errors(ctypes.byref(self.state), self._z)
         return np.array(self._z[:self.export.step.sizes["z"]], dtype=float)
 
-    def set_estimates(self, a_hat, k_hat) -> None:
+    def set_estimates(self, a_hat: Sequence[float] | np.ndarray,
+                      k_hat: Sequence[float] | np.ndarray) -> None:
         """Set the estimates in the state (rounded to the precision), with no
         pending compensation."""
         for base, values in (("a_hat", a_hat), ("k_hat", k_hat)):
