@@ -42,7 +42,7 @@ import hashlib
 import importlib.util
 import os
 import sys
-from typing import Any
+from typing import TYPE_CHECKING, Any
 
 import numpy as np
 from sympy.printing.pycode import PythonCodePrinter
@@ -50,6 +50,11 @@ from sympy.printing.pycode import PythonCodePrinter
 from ..cache import cache_dir
 from ._fixed_step import fixed_step_source
 from ._fragments import block_lines, live, loop_lines
+
+if TYPE_CHECKING:  # pragma: no cover - for the annotations only
+    from collections.abc import Callable
+
+    from ._loop import CompiledLoop
 
 __all__ = ["generate_source", "parameters", "load", "numba_available"]
 
@@ -89,13 +94,13 @@ def _make_fragment(key, stage_io, n_states, n_inputs, n_params, derivative_outpu
     return tuple(tuple((target, _print(e)) for target, e in group) for group in groups)
 
 
-def parameters(plan):
+def parameters(plan: CompiledLoop) -> np.ndarray:
     """The parameter vector ``p`` of the generated functions of ``plan``."""
-    return np.array([float(v) for k in plan.kernels for v in k.symbolic.params],
+    return np.array([float(v) for k in plan.kernels for v in k.symbolic.params],  # type: ignore[attr-defined]
                     dtype=float)
 
 
-def generate_source(plan):
+def generate_source(plan: CompiledLoop) -> tuple[str, np.ndarray]:
     """Source of the module for the :class:`~hysteresis_ftc.codegen.CompiledLoop`
     ``plan``, whose kernels all have a :class:`~hysteresis_ftc.declare.Symbolic` form.
 
@@ -284,7 +289,8 @@ LOOP_FUNCTIONS = ("rhs", "outputs", "outputs_grid", "jacobian", "events", "memor
                   "rhs_into", "cvode_rhs", "cvode_jac", "rk4_segment", "rk4_segment_memory")
 
 
-def load(source, backend, names=LOOP_FUNCTIONS):
+def load(source: str, backend: str, names: tuple[str, ...] = LOOP_FUNCTIONS
+         ) -> dict[str, Callable[..., Any] | None]:
     """The generated module's functions ``names``, as a dict, for ``backend``
     (``None`` for a name the module does not define).
 
@@ -317,13 +323,14 @@ def load(source, backend, names=LOOP_FUNCTIONS):
             os.replace(tmp, path)
         name = f"hysteresis_ftc_loop_{digest}"
         spec = importlib.util.spec_from_file_location(name, path)
-        module = importlib.util.module_from_spec(spec)
+        module = importlib.util.module_from_spec(spec)  # type: ignore[arg-type]
         from ._clock import monotonic_for
 
-        module.jit = functools.partial(numba.njit, cache=True, error_model="numpy")
-        module.monotonic = monotonic_for("numba")
+        module.jit = functools.partial(  # type: ignore[attr-defined]
+            numba.njit, cache=True, error_model="numpy")
+        module.monotonic = monotonic_for("numba")  # type: ignore[attr-defined]
         sys.modules[name] = module
-        spec.loader.exec_module(module)
+        spec.loader.exec_module(module)  # type: ignore[union-attr]
         namespace = vars(module)
     else:
         raise ValueError(f"unknown backend {backend!r}")
