@@ -2,11 +2,18 @@
 
 from __future__ import annotations
 
+from typing import TYPE_CHECKING
+
 import control as ct
 import numpy as np
 import sympy as sp
 
 from ..declare import attach, block_info, fail, kernel_of
+
+if TYPE_CHECKING:  # pragma: no cover - for the annotations only
+    from collections.abc import Callable, Sequence
+
+    from numpy.typing import ArrayLike
 
 __all__ = ["loop_blocks", "actuated_plant", "held_process", "all_outputs", "channels",
            "flat_process", "memory_projection"]
@@ -40,7 +47,8 @@ def loop_blocks(caller, loop):
     return model, blocks
 
 
-def actuated_plant(loop, *, name="process"):
+def actuated_plant(loop: ct.InterconnectedSystem, *,
+                   name: str = "process") -> ct.InterconnectedSystem:
     """The loop's plant with its lags, actuators and failure switches.
 
     The blocks of ``loop`` are wired again with :func:`control.interconnect`:
@@ -197,7 +205,8 @@ def channels(process):
     return out
 
 
-def memory_projection(process):
+def memory_projection(process: ct.InterconnectedSystem) -> Callable[
+        [float, ArrayLike, Sequence[float] | np.ndarray], np.ndarray] | None:
     """The projection of the memories of ``process`` at an instant.
 
     A memory block (a Prandtl-Ishlinskii actuator's plays, see
@@ -240,7 +249,7 @@ def memory_projection(process):
     return project
 
 
-def flat_process(process):
+def flat_process(process: ct.InterconnectedSystem) -> ct.NonlinearIOSystem:
     """The same system as ``process``, evaluated block by block in order.
 
     :func:`control.interconnect` resolves the signals of a diagram generically,
@@ -263,7 +272,7 @@ def flat_process(process):
     control.NonlinearIOSystem
     """
     info = block_info(process)
-    model = info.params["model"]
+    model = info.params["model"]  # type: ignore[union-attr]  # recorded by actuated_plant
     m, n = model.m, model.n
     plant_update = kernel_of(next(s for s in process.syslist
                                   if s.name == "plant")).update
@@ -297,5 +306,5 @@ def flat_process(process):
                    inputs=list(process.input_labels),
                    outputs=list(process.output_labels),
                    states=list(process.state_labels))
-    return attach(sys, factory="flat_process", x0=info.x0, events=info.events,
+    return attach(sys, factory="flat_process", x0=info.x0, events=info.events,  # type: ignore[union-attr]
                   params=dict(model=model))
