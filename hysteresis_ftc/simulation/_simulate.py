@@ -12,7 +12,7 @@ from __future__ import annotations
 
 import math
 import time
-from typing import Any
+from typing import TYPE_CHECKING, Any
 
 import control as ct
 import numpy as np
@@ -26,6 +26,12 @@ from ._initial_state import initial_state
 from ._run import Run, StepChecks
 from ._solver_names import DRIVERS, METHODS, method_conflict
 
+if TYPE_CHECKING:  # pragma: no cover - for the annotations only
+    from collections.abc import Callable, Mapping, Sequence
+
+    import sympy as sp
+    from numpy.typing import ArrayLike
+
 __all__ = ["simulate", "SimulationError", "event_times", "check_solver_options",
            "check_run_options", "check_horizon"]
 
@@ -33,7 +39,7 @@ _CALLER = "simulate"
 _METHODS = METHODS
 
 
-def event_times(system):
+def event_times(system: ct.InputOutputSystem) -> tuple[float, ...]:
     """Instants of the discontinuities recorded by the blocks of ``system``."""
     info = block_info(system)
     times = set(info.events) if info is not None else set()
@@ -42,7 +48,7 @@ def event_times(system):
     return tuple(sorted(times))
 
 
-def check_horizon(system, t_final):
+def check_horizon(system: ct.InputOutputSystem, t_final: float) -> None:
     """Run the horizon checks the blocks of ``system`` recorded.
 
     A block whose parameters may leave their domain in time (a drifting
@@ -68,7 +74,9 @@ def _response(system, t, y, x, success=True, message=None, inputs=None):
         success=success, message=message, plot_inputs=inputs is not None)
 
 
-def check_solver_options(caller, method, rtol, atol, state_bound, timeout):
+def check_solver_options(caller: str, method: str | None, rtol: float, atol: float,
+                         state_bound: float, timeout: float | None
+                         ) -> tuple[float, float, float, float | None]:
     """Validate the solver options shared by the simulators.
 
     Returns
@@ -287,10 +295,16 @@ def _plan(system, backend):
     return plans[backend]
 
 
-def simulate(system, t_final, *, inputs=None, params=None, initial=None, n_points=1001,
-             method=None, rtol=1e-6, atol=1e-8, max_step=None, state_bound=1e8,
-             max_steps=50_000, timeout=120.0, compiled=True, backend="auto",
-             jacobian=True, driver="auto", input_times=None):
+def simulate(system: ct.NonlinearIOSystem, t_final: float, *,
+             inputs: (ArrayLike | Callable[[float], ArrayLike] | sp.Expr | Sequence[Any]
+                      | Mapping[str, Any] | None) = None,
+             params: Mapping[str, Any] | None = None,
+             initial: dict[str, Any] | ArrayLike | None = None, n_points: int = 1001,
+             method: str | None = None, rtol: float = 1e-6, atol: float = 1e-8,
+             max_step: float | None = None, state_bound: float = 1e8,
+             max_steps: int = 50_000, timeout: float | None = 120.0, compiled: bool = True,
+             backend: str = "auto", jacobian: bool = True, driver: str = "auto",
+             input_times: ArrayLike | None = None) -> ct.TimeResponseData:
     """Simulate a closed loop, segment by segment across its failure instants.
 
     The horizon is cut at every failure instant recorded by the blocks, and
