@@ -30,12 +30,16 @@ from __future__ import annotations
 
 import math
 import time
+from typing import TYPE_CHECKING, Any
 
 import numpy as np
 
 from ...codegen import CLOCK, STOPS, clock_now
 from .._run import Outcome
 from .solve_ivp import SolveIvpDriver
+
+if TYPE_CHECKING:  # pragma: no cover - for the annotations only
+    from .._run import Run
 
 __all__ = ["Rk4Driver"]
 
@@ -55,7 +59,7 @@ class Rk4Driver(SolveIvpDriver):
     default_method = "RK4"
 
     @classmethod
-    def claims(cls, method, plan):
+    def claims(cls, method: str | None, plan: Any) -> bool:
         """Only for ``method="RK4"``."""
         return method == "RK4"
 
@@ -70,7 +74,7 @@ class Rk4Driver(SolveIvpDriver):
         return None if fns is None else fns.get(name)
 
     @classmethod
-    def prepare(cls, run):
+    def prepare(cls, run: Run) -> None:
         """Compile the kernel of a loop with memory blocks (compiled when first
         called) by a call over no time."""
         kernel = cls._kernel(run)
@@ -81,7 +85,7 @@ class Rk4Driver(SolveIvpDriver):
                    np.asarray(run.memory.index, dtype=np.int64),
                    np.zeros(len(run.memory.index)))
 
-    def __init__(self, run):
+    def __init__(self, run: Run) -> None:
         super().__init__(run)
         self.kernel = self._kernel(run)
         self.n = run.system.nstates
@@ -94,7 +98,8 @@ class Rk4Driver(SolveIvpDriver):
         """Whether the segments run in the compiled kernel."""
         return self.kernel is not None
 
-    def segment(self, t0, t1, times, y0, keep):
+    def segment(self, t0: float, t1: float, times: np.ndarray, y0: np.ndarray,
+                keep: np.ndarray) -> Outcome:
         if self.kernel is None:
             return super().segment(t0, t1, times, y0, keep)
         run, memory = self.run, self.run.memory
