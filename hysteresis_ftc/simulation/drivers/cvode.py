@@ -47,12 +47,16 @@ import importlib.util
 import io
 import math
 import time
+from typing import TYPE_CHECKING, Any
 
 import numpy as np
 
 from ...codegen import CLOCK, STOPS, clock_now
 from .._run import Outcome
 from ._base import Driver
+
+if TYPE_CHECKING:  # pragma: no cover - for the annotations only
+    from .._run import Run
 
 __all__ = ["available", "CvodeDriver", "NAME"]
 
@@ -111,28 +115,28 @@ class CvodeDriver(Driver):
     label = NAME
 
     @classmethod
-    def available(cls):
+    def available(cls) -> bool:
         """Whether scikit-sundae can be imported."""
         return available()
 
     @classmethod
-    def missing(cls):
+    def missing(cls) -> str:
         return ("scikit-sundae cannot be imported; install it with pip install "
                 "'hysteresis-ftc[fast]'")
 
     @classmethod
-    def refuses(cls, method, plan, *, compiled):
+    def refuses(cls, method: str | None, plan: Any, *, compiled: bool) -> str | None:
         if not compiled:
             return "CVODE integrates the compiled loop (compiled=True)"
         return super().refuses(method, plan, compiled=compiled)
 
     @classmethod
-    def claims(cls, method, plan):
+    def claims(cls, method: str | None, plan: Any) -> bool:
         """With no method, on the ``"numba"`` back end, when scikit-sundae is there."""
         return (method is None and plan is not None and plan.backend == "numba"
                 and available())
 
-    def __init__(self, run):
+    def __init__(self, run: Run) -> None:
         import sksundae.cvode
 
         super().__init__(run)
@@ -194,7 +198,7 @@ class CvodeDriver(Driver):
         self.solver = sksundae.cvode.CVODE(rhsfn, **options)
 
     @property
-    def uses_jacobian(self):
+    def uses_jacobian(self) -> bool:
         """Whether CVODE was given the loop's Jacobian."""
         return self.run.jacobian and self.plan.jacobian is not None
 
@@ -217,7 +221,8 @@ class CvodeDriver(Driver):
         return None
 
     # -------------------------------------------------------------- segments
-    def segment(self, t0, t1, times, y0, keep):
+    def segment(self, t0: float, t1: float, times: np.ndarray, y0: np.ndarray,
+                keep: np.ndarray) -> Outcome:
         """Integrate ``[t0, t1]`` from the solver's state ``y0``.
 
         ``times`` are the output times (``t0`` and ``t1`` among them);
