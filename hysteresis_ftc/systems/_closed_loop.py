@@ -5,6 +5,7 @@ from __future__ import annotations
 import functools
 import inspect
 import warnings
+from typing import TYPE_CHECKING, Any
 
 import control as ct
 import numpy as np
@@ -24,15 +25,34 @@ from ..declare import (
 from ..design import StrictFeedbackModel, require_known_signs
 from ..failures import check_assumption_2, check_failure
 
+if TYPE_CHECKING:  # pragma: no cover - for the annotations only
+    from collections.abc import Sequence
+
+    from numpy.typing import ArrayLike
+
+    from ..failures import Failure
+    from ..gains import HighGain
+    from ..iss import ISSReport
+
 __all__ = ["closed_loop", "actuator_block"]
 
 _CALLER = "closed_loop"
 
 
-def closed_loop(model, *, a=None, b=None, eta=None, d=None, x0=None, xi0=None,
-                reference=None, controller=None, c=None, gain=None, Gamma=None,
-                Gamma_k=1.0, a_hat0=None, k_hat0=None, actuators=None, failures=None,
-                lag=None, iss="warn", name="closed_loop", plant=None):
+def closed_loop(model: StrictFeedbackModel, *, a: ArrayLike | None = None,
+                b: ArrayLike | None = None, eta: Any = None, d: Any = None,
+                x0: ArrayLike | None = None, xi0: ArrayLike | None = None,
+                reference: sp.Expr | None = None,
+                controller: ct.NonlinearIOSystem | None = None, c: ArrayLike | None = None,
+                gain: HighGain | str | None = None, Gamma: ArrayLike | None = None,
+                Gamma_k: ArrayLike = 1.0, a_hat0: ArrayLike | None = None,
+                k_hat0: ArrayLike | None = None,
+                actuators: (dict[str, Any] | ct.NonlinearIOSystem
+                            | Sequence[dict[str, Any] | ct.NonlinearIOSystem] | None) = None,
+                failures: Sequence[Failure | Sequence[Failure] | None] | None = None,
+                lag: float | None = None, iss: str | ISSReport = "warn",
+                name: str = "closed_loop",
+                plant: ct.NonlinearIOSystem | None = None) -> ct.InterconnectedSystem:
     """Wire plant, actuators, failure switches, controller and update laws.
 
     The blocks, named as in the interconnection: ``reference`` gives
@@ -286,7 +306,8 @@ def _failure_patterns(failures, m):
     return patterns
 
 
-def actuator_block(spec, j, *, caller=_CALLER, name="actuators"):
+def actuator_block(spec: dict[str, Any] | ct.NonlinearIOSystem | None, j: int, *,
+                   caller: str = _CALLER, name: str = "actuators") -> ct.NonlinearIOSystem:
     """The block of actuator ``j`` (0-based) from a dict or a block.
 
     Parameters

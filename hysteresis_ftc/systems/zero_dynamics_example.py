@@ -131,8 +131,8 @@ def closed_loop_example(*, failures: Any = FAILURES, gain: Any = "bounded",
         As :func:`hysteresis_ftc.systems.closed_loop`; outputs include
         ``y``, ``e``, ``xi[0]`` and ``u[j]``.
     """
-    kwargs = dict(TRUTH, **PARAMETERS, failures=list(failures), gain=gain,
-                  name="zero_dynamics_example")
+    kwargs: dict[str, Any] = dict(TRUTH, **PARAMETERS, failures=list(failures), gain=gain,
+                                  name="zero_dynamics_example")
     kwargs.update(overrides)
     # A_BOX contains the true a, so the full report covers this plant.
     kwargs.setdefault("iss", _cached_check())
