@@ -32,12 +32,21 @@ them.
 from __future__ import annotations
 
 from collections.abc import Mapping
-from typing import Any
+from typing import TYPE_CHECKING, Any
 
 import numpy as np
 
 from ._panels import heatmap_panels
 from ._registry import run_builtin
+
+if TYPE_CHECKING:  # pragma: no cover - for the annotations only
+    from collections.abc import Sequence
+    from os import PathLike
+
+    import pandas as pd
+    from matplotlib.axes import Axes
+
+    from ..sweep import StudyResult
 
 __all__ = ["run", "table", "plot", "transient_effort_funnel"]
 
@@ -106,7 +115,9 @@ transient_effort_funnel.labels = {  # type: ignore[attr-defined]  # read by metr
 }
 
 
-def run(out=None, *, engine="joblib", workers=None, progress=True, **overrides):
+def run(out: str | PathLike[str] | None = None, *, engine: str | Any = "joblib",
+        workers: int | None = None, progress: bool = True,
+        **overrides: Any) -> StudyResult:
     """Run the study; returns a :class:`~hysteresis_ftc.studies.sweep.StudyResult`.
 
     Parameters as in :func:`hysteresis_ftc.studies.builtin.adaptation_gain.run`.
@@ -115,7 +126,7 @@ def run(out=None, *, engine="joblib", workers=None, progress=True, **overrides):
                        **overrides)
 
 
-def table(result):
+def table(result: StudyResult) -> pd.DataFrame:
     """Per controller: runs that completed, and the medians and worst values.
 
     Parameters
@@ -156,7 +167,7 @@ def table(result):
     return pd.DataFrame(rows).set_index("controller")
 
 
-def plot(result, ax=None):
+def plot(result: StudyResult, ax: Sequence[Axes] | None = None) -> np.ndarray:
     """Error floor and chattering, controllers against failure patterns (Bouc-Wen).
 
     Parameters
