@@ -6,11 +6,17 @@ import functools
 import hashlib
 import json
 import warnings
+from typing import TYPE_CHECKING
 
 import numpy as np
 import sympy as sp
 
 from ..declare import check_expr, fail
+
+if TYPE_CHECKING:  # pragma: no cover - for the annotations only
+    from collections.abc import Sequence
+
+    from ..declare import Guard
 
 __all__ = ["StrictFeedbackModel", "BETA_FLOOR", "require_known_signs"]
 
@@ -210,8 +216,16 @@ class StrictFeedbackModel:
     (2, 1, 2)
     """
 
-    def __init__(self, *, x, phi, beta, b_sign, phi0=0, delta=0, xi=(),
-                 psi=(), phi_xi=None, t=None, name="model"):
+    def __init__(self, *, x: sp.Symbol | Sequence[sp.Symbol],
+                 phi: (sp.Expr | float | Sequence[sp.Expr | float | Sequence[sp.Expr | float]]
+                       | sp.MatrixBase),
+                 beta: Sequence[sp.Expr | float], b_sign: Sequence[int] | None,
+                 phi0: sp.Expr | float = 0, delta: sp.Expr | float = 0,
+                 xi: sp.Symbol | Sequence[sp.Symbol] = (),
+                 psi: Sequence[sp.Expr | float] | sp.MatrixBase = (),
+                 phi_xi: (Sequence[sp.Expr | float | Sequence[sp.Expr | float]]
+                          | sp.MatrixBase | None) = None,
+                 t: sp.Symbol | None = None, name: str = "model") -> None:
         if not isinstance(name, str) or not name:
             fail(_CALLER, "name", "a non-empty string", name, TypeError)
         self.name = name
@@ -298,21 +312,22 @@ class StrictFeedbackModel:
         self.a_symbols = tuple(sp.symbols(f"a1:{self.q + 1}"))
 
     @property
-    def known_signs(self):
+    def known_signs(self) -> bool:
         """Whether the signs of ``b_j`` are declared (``b_sign`` is not ``None``)."""
         return self.b_sign is not None
 
     @property
-    def nz(self):
+    def nz(self) -> int:
         """Number of zero-dynamics states."""
         return len(self.xi)
 
     @property
-    def n(self):
+    def n(self) -> int:
         """Plant order, ``rho + nz``."""
         return self.rho + self.nz
 
-    def zero_dynamics(self):
+    def zero_dynamics(self) -> tuple[sp.Matrix, tuple[sp.Symbol, ...],
+                                     tuple[sp.Symbol, ...], tuple[sp.Symbol, ...]]:
         """The zero-dynamics field of Assumption 4.
 
         Returns
@@ -325,7 +340,7 @@ class StrictFeedbackModel:
         a = sp.Matrix(self.a_symbols)
         return self.psi + self.phi_xi * a, self.xi, self.x, self.a_symbols
 
-    def beta_guard(self, floor=None):
+    def beta_guard(self, floor: float | None = None) -> Guard:
         """A guard for :func:`hysteresis_ftc.declare.attach`: ``beta_j`` must not vanish.
 
         ``guard(t, x, x_prev)`` on the plant's states (``x_1 .. x_rho``
@@ -364,10 +379,10 @@ class StrictFeedbackModel:
             hits = np.flatnonzero(bad.any(axis=0))
             return int(hits[0]) if hits.size else None
 
-        guard.first_trip = first_trip
+        guard.first_trip = first_trip  # type: ignore[attr-defined]  # see Guard
         return guard
 
-    def describe(self):
+    def describe(self) -> dict[str, str | list[str] | list[int] | None]:
         """The declaration as a JSON-ready dict of strings (``sympy.srepr``).
 
         Two models with the same description are the same model; a study's
@@ -384,7 +399,7 @@ class StrictFeedbackModel:
                 "delta": text(self.delta), "psi": text(self.psi),
                 "phi_xi": text(self.phi_xi)}
 
-    def structure_text(self):
+    def structure_text(self) -> str:
         """The model's structure as canonical text: what :meth:`structure_key` digests.
 
         :meth:`describe` (every symbol, with its assumptions, and every
@@ -394,7 +409,7 @@ class StrictFeedbackModel:
         described = {k: v for k, v in self.describe().items() if k != "name"}
         return json.dumps({"StrictFeedbackModel": 1, **described}, sort_keys=True)
 
-    def structure_key(self):
+    def structure_key(self) -> str:
         """A digest of the model's structure, the same in every process.
 
         Two models have the same key exactly when their declarations are
