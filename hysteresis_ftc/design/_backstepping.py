@@ -36,13 +36,18 @@ import os
 import pickle
 import threading
 from dataclasses import dataclass
-from typing import Any
+from typing import TYPE_CHECKING, Any
 
 import sympy as sp
 
 from ..cache import cache_dir
 from ..declare import fail
 from ._model import require_known_signs
+
+if TYPE_CHECKING:  # pragma: no cover - for the annotations only
+    from collections.abc import Iterable, Mapping, Sequence
+
+    from ._model import StrictFeedbackModel
 
 __all__ = ["BacksteppingDesign", "Program", "design_backstepping", "cached_design",
            "source_digest"]
@@ -81,7 +86,17 @@ class Program:
         Any other free symbol (a design constant) is held constant.
     """
 
-    def __init__(self, independent):
+    assignments: list[tuple[sp.Symbol, sp.Expr]]
+    _def: dict[sp.Symbol, sp.Expr]
+    _ops: dict[sp.Symbol, tuple[sp.Symbol, ...]]
+    _deps: dict[sp.Symbol, frozenset[sp.Symbol]]
+    _pos: dict[sp.Symbol, int]
+    _memo: dict[sp.Expr, sp.Symbol]
+    _partials: dict[tuple[sp.Symbol, sp.Symbol], sp.Expr]
+    _raw: dict[sp.Symbol, dict[sp.Symbol, sp.Expr]]
+    _names: set[str]
+
+    def __init__(self, independent: Iterable[sp.Symbol]) -> None:
         self.independent = frozenset(independent)
         self.assignments = []
         self._def, self._ops, self._deps, self._pos = {}, {}, {}, {}
@@ -94,9 +109,9 @@ class Program:
         return tuple(s for s in expr.free_symbols
                      if s in self._def or s in self.independent)
 
-    def deps(self, expr):
+    def deps(self, expr: sp.Expr) -> frozenset[sp.Symbol]:
         """The independent variables ``expr`` depends on."""
-        out = set()
+        out: set[sp.Symbol] = set()
         for s in expr.free_symbols:
             if s in self._def:
                 out |= self._deps[s]
@@ -104,7 +119,7 @@ class Program:
                 out.add(s)
         return frozenset(out)
 
-    def let(self, expr, name=None):
+    def let(self, expr: sp.Expr | float, name: str | None = None) -> sp.Expr:
         """Name ``expr``: the symbol of a new (or equal earlier) assignment."""
         expr = sp.sympify(expr)
         if _inline(expr):
@@ -119,7 +134,7 @@ class Program:
         sym = sp.Symbol(label, real=True)
         self._names.add(label)
         ops = self._operands(expr)
-        deps = set()
+        deps: set[sp.Symbol] = set()
         for s in ops:
             deps |= self._deps[s] if s in self._def else {s}
         self._pos[sym] = len(self.assignments)
@@ -142,7 +157,8 @@ class Program:
     def _reaches(self, u, wrt):
         return u in wrt or (u in self._def and not self._deps[u].isdisjoint(wrt))
 
-    def gradient(self, expr, wrt, names=None):
+    def gradient(self, expr: sp.Expr | float, wrt: Sequence[sp.Symbol],
+                 names: Sequence[str | None] | None = None) -> list[sp.Expr]:
         """Partial derivatives of ``expr`` with respect to ``wrt``: one reverse sweep.
 
         Each assignment that ``expr`` depends on, from the last back, gets
@@ -156,7 +172,7 @@ class Program:
             One named quantity (or 0) per entry of ``wrt``.
         """
         wrt_set = frozenset(wrt)
-        adjoint = {}
+        adjoint: dict[sp.Symbol, list[sp.Expr]] = {}
         expr = sp.sympify(expr)
         for u in self._operands(expr):
             if self._reaches(u, wrt_set):
@@ -178,7 +194,7 @@ class Program:
         names = names or [None] * len(wrt)
         return [self.let(sp.Add(*adjoint.get(w, ())), n) for w, n in zip(wrt, names)]
 
-    def needed(self, exprs):
+    def needed(self, exprs: Iterable[sp.Expr | float]) -> list[sp.Symbol]:
         """The assignments (symbols, in program order) that ``exprs`` depend on."""
         need = set()
         stack = [s for e in exprs for s in sp.sympify(e).free_symbols if s in self._def]
@@ -189,7 +205,8 @@ class Program:
                 stack.extend(o for o in self._ops[s] if o in self._def)
         return sorted(need, key=self._pos.__getitem__)
 
-    def jvp(self, exprs, seeds, names=None):
+    def jvp(self, exprs: Sequence[sp.Expr | float], seeds: Mapping[sp.Symbol, sp.Expr | float],
+            names: Sequence[str | None] | None = None) -> list[sp.Expr]:
         """Directional derivatives of ``exprs``: one forward (tangent) sweep.
 
         Parameters
@@ -222,13 +239,13 @@ class Program:
             out.append(self.let(sp.Add(*terms), n))
         return out
 
-    def lines(self, exprs):
+    def lines(self, exprs: Iterable[sp.Expr | float]) -> list[tuple[sp.Symbol, sp.Expr]]:
         """The ``(symbol, expression)`` assignments ``exprs`` need, in order."""
         return [(s, self._def[s]) for s in self.needed(exprs)]
 
-    def expand(self, exprs):
+    def expand(self, exprs: Sequence[sp.Expr | float]) -> list[sp.Expr]:
         """``exprs`` as expression trees, every named quantity substituted."""
-        tree = {}
+        tree: dict[sp.Symbol, sp.Expr] = {}
         for s, e in self.lines(exprs):
             tree[s] = e.xreplace(tree)
         return [sp.sympify(e).xreplace(tree) for e in exprs]
@@ -636,7 +653,7 @@ class BacksteppingDesign:
         Their signal names in the controller block.
     """
 
-    model: object
+    model: StrictFeedbackModel
     yr: tuple
     a_hat: tuple
     k_hat: tuple
@@ -697,7 +714,7 @@ class BacksteppingDesign:
         return self._tree(self.named["uc_dot"])
 
     @property
-    def controller_args(self):
+    def controller_args(self) -> list[sp.Symbol]:
         """Flat argument list of the compiled functions.
 
         ``states``, ``input_symbols`` (in the controller block's input
@@ -765,7 +782,7 @@ class BacksteppingDesign:
         value, from the inputs and the states before it (see :meth:`initial_states`)."""
         return [self._function([e]) for e in self.named.get("start", ())]
 
-    def initial_states(self, args):
+    def initial_states(self, args: Sequence[float]) -> list[float]:
         """The states' initial values at the point ``args`` of :attr:`controller_args`.
 
         The entries of ``args`` for the states are ignored: each state is set
@@ -941,7 +958,8 @@ def cached_design(model, *, family, derive, cache=True, variant="paper", code=No
     return design
 
 
-def design_backstepping(model, *, cache=True, variant="paper"):
+def design_backstepping(model: StrictFeedbackModel, *, cache: bool = True,
+                        variant: str = "paper") -> BacksteppingDesign:
     """Derive the tuning-function design (5)-(13) for ``model``.
 
     Parameters
