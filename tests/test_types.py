@@ -4,8 +4,8 @@ The annotations of every public function and class are part of its
 contract; mypy checks that they agree with the code and with each other.
 The check is shown to fail on a module that contradicts its annotations, so
 that a clean result is not a checker that reads nothing. Every public
-function and class is annotated (parameters and return), but for the
-modules of :data:`PENDING`; that check, too, is shown to fail.
+function and class is annotated (parameters and return); that check, too,
+is shown to fail.
 """
 
 import importlib
@@ -48,27 +48,6 @@ def test_the_type_check_can_fail(tmp_path):
 # --------------------------------------------------------------------------
 # Every public function and class is annotated
 # --------------------------------------------------------------------------
-
-#: Modules (where the functions are defined, private ones among them) whose
-#: public functions are being annotated on other branches right now; each is
-#: annotated, and removed from here, when its branch lands. The list only
-#: shrinks: a module here that is already fully annotated fails the test.
-PENDING = (
-    "hysteresis_ftc.blocks.actuators.prandtl_ishlinskii",
-    "hysteresis_ftc.codegen._c",
-    "hysteresis_ftc.codegen._export",
-    "hysteresis_ftc.codegen._python",
-    "hysteresis_ftc.declare._law",
-    "hysteresis_ftc.design._backstepping",
-    "hysteresis_ftc.design._model",
-    "hysteresis_ftc.sensing._process",
-    "hysteresis_ftc.simulation._simulate",
-    "hysteresis_ftc.simulation.drivers.cvode",
-    "hysteresis_ftc.simulation.drivers.rk4",
-    "hysteresis_ftc.studies.builtin.controller_comparison",
-    "hysteresis_ftc.systems._closed_loop",
-)
-
 
 def public_modules(package):
     """``package`` and every module under it whose dotted path has no private part."""
@@ -135,29 +114,24 @@ def missing_annotations(package="hysteresis_ftc"):
     return missing
 
 
-def annotation_problems(missing, pending):
-    """What fails the check: a module not in ``pending`` with a missing
-    annotation (naming the functions), and a module in ``pending`` that is
-    fully annotated already."""
-    problems = [f"{module}: not annotated: {'; '.join(labels)}"
-                for module, labels in sorted(missing.items()) if module not in pending]
-    problems += [f"{module}: fully annotated, remove it from PENDING"
-                 for module in pending if module not in missing]
-    return problems
+def annotation_problems(missing):
+    """What fails the check: each module with a missing annotation, naming
+    the functions."""
+    return [f"{module}: not annotated: {'; '.join(labels)}"
+            for module, labels in sorted(missing.items())]
 
 
 def test_every_public_function_is_annotated():
-    problems = annotation_problems(missing_annotations(), PENDING)
+    problems = annotation_problems(missing_annotations())
     assert not problems, "\n".join(problems)
 
 
 def test_the_annotation_check_names_what_is_missing():
-    missing = {"pkg.late": ["f (x, return)"], "pkg.other": ["g (return)"]}
-    assert annotation_problems(missing, ("pkg.late",)) == [
+    missing = {"pkg.other": ["g (return)"], "pkg.late": ["f (x, return)", "h (y)"]}
+    assert annotation_problems(missing) == [
+        "pkg.late: not annotated: f (x, return); h (y)",
         "pkg.other: not annotated: g (return)"]
-    assert annotation_problems(missing, ("pkg.late", "pkg.other", "pkg.done")) == [
-        "pkg.done: fully annotated, remove it from PENDING"]
-    assert annotation_problems({}, ()) == []
+    assert annotation_problems({}) == []
 
 
 def test_the_annotation_check_finds_an_unannotated_function(tmp_path, monkeypatch):
@@ -230,6 +204,7 @@ def test_the_annotation_check_finds_an_unannotated_function(tmp_path, monkeypatc
         # the decorator's (*args, **kwargs) would hide it without inspect.unwrap
         "annotated_probe._hidden.impl": ["wrapped (name)"],
     }
-    problems = annotation_problems(missing, ("annotated_probe._hidden.impl",))
-    assert problems == ["annotated_probe.tools: not annotated: bare (x, return); "
+    problems = annotation_problems(missing)
+    assert problems == ["annotated_probe._hidden.impl: not annotated: wrapped (name)",
+                        "annotated_probe.tools: not annotated: bare (x, return); "
                         "Thing.loose (k, return); Thing.size (return)"]
