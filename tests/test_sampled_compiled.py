@@ -79,7 +79,11 @@ def test_compiled_engine_projects_the_memories(monkeypatch):
                                   failures=[PartialLoss(at=0.0405, rho=0.4), None])
     fast = _compiled(monkeypatch, loop, 0.08, Ts=1e-3)
     slow = _interpreted(monkeypatch, loop, 0.08, Ts=1e-3)
-    _same(fast, slow)
+    # both integrate the plays' rate form between the projections, whose
+    # right-hand side is discontinuous where a memory meets its band: a branch
+    # taken differently at rounding level moves an accepted step, so the two
+    # paths agree to the solver's tolerance (rtol = 1e-5), not to rounding
+    _same(fast, slow, rtol=1e-5, atol=1e-7)
     # the plays move: the projection is exercised
     plays = [i for i, s in enumerate(fast.state_labels) if "actuator" in s]
     assert plays and np.ptp(fast.states[plays], axis=1).max() > 1e-3
