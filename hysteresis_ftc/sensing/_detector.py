@@ -142,6 +142,21 @@ def failure_detector(model: Any, *, Ts: float, lag: float, measured: Any = ("y",
     the probability of switching from hypothesis ``i`` to ``j`` (rows sum
     to one), which is what filterpy's code computes with (its docstring
     says the reverse).
+
+    Examples
+    --------
+    >>> from hysteresis_ftc.sensing import failure_detector, simulate_sampled
+    >>> from hysteresis_ftc.systems import paper
+    >>> detector = failure_detector(paper.model(), Ts=2e-3, lag=1e-3, measured=["y"],
+    ...                             noise_std=1e-3, a=paper.TRUTH["a"], b=paper.TRUTH["b"],
+    ...                             x0=paper.PARAMETERS["x0"])
+    >>> detector.output_labels[8:11]
+    ['p_base', 'p_stuck[0]', 'p_stuck[1]']
+    >>> loop = paper.closed_loop_case(2, lag=1e-3)
+    >>> response = simulate_sampled(loop, 0.05, Ts=2e-3, noise_std=1e-3, seed=0,
+    ...                             monitor=detector)
+    >>> round(float(response.outputs["p_base"][-1]), 3)
+    1.0
     """
     setup = filter_setup(
         _CALLER, model, Ts=Ts, a=a, b=b, actuators=actuators, lag=lag,
@@ -610,6 +625,19 @@ def detection_report(response: Any, failures: Any, *,
         confirmed before the actuator failed, or of the wrong kind),
         ``monitored_healthy_s`` (actuator-seconds observed before failure,
         the denominator of a false-alarm rate).
+
+    Examples
+    --------
+    >>> from hysteresis_ftc.sensing import detection_report, failure_detector, simulate_sampled
+    >>> from hysteresis_ftc.systems import paper
+    >>> detector = failure_detector(paper.model(), Ts=2e-3, lag=1e-3, noise_std=1e-3,
+    ...                             a=paper.TRUTH["a"], b=paper.TRUTH["b"])
+    >>> loop = paper.closed_loop_case(2, lag=1e-3)
+    >>> response = simulate_sampled(loop, 0.05, Ts=2e-3, noise_std=1e-3, seed=0,
+    ...                             monitor=detector)
+    >>> report = detection_report(response, paper.failures(2))
+    >>> [row["outcome"] for row in report["actuators"]], report["n_false_alarms"]
+    (['quiet', 'quiet'], 0)
     """
     out = response.outputs
     t_end = float(response.time[-1])

@@ -218,6 +218,20 @@ def ukf_estimator(model: Any, *, Ts: float, lag: float, measured: Any = ("y",),
     ValueError
         For a non-positive ``Ts``, a signal that the plant does not have,
         or a ``Q``, ``R`` or ``P0`` that is not positive definite.
+
+    Examples
+    --------
+    >>> from hysteresis_ftc.sensing import simulate_sampled, ukf_estimator
+    >>> from hysteresis_ftc.systems import paper
+    >>> estimator = ukf_estimator(paper.model(), Ts=2e-3, lag=1e-3, measured=["y"],
+    ...                           noise_std=1e-3)
+    >>> estimator.dt, estimator.output_labels[:4]
+    (0.002, ['x_hat[0]', 'x_hat[1]', 'x_std[0]', 'x_std[1]'])
+    >>> loop = paper.closed_loop_case(1, lag=1e-3)
+    >>> response = simulate_sampled(loop, 0.05, Ts=2e-3, noise_std=1e-3, seed=0,
+    ...                             estimator=estimator)
+    >>> "x_hat[1]" in response.output_labels and "nis" in response.output_labels
+    True
     """
     setup = filter_setup(
         _CALLER, model, Ts=Ts, a=a, b=b, actuators=actuators, lag=lag,

@@ -57,6 +57,13 @@ def bouc_wen_response(w: Any, *, chi1: float, chi2: float, zeta0: float = 0.0) -
     Returns
     -------
     numpy.ndarray, shape (N,)
+
+    Examples
+    --------
+    >>> import numpy as np
+    >>> from hysteresis_ftc.sensing import bouc_wen_response
+    >>> bouc_wen_response(np.linspace(0.0, 2.0, 5), chi1=1.0, chi2=0.5).round(3)
+    array([0.   , 0.352, 0.518, 0.596, 0.633])
     """
     w = np.asarray(w, dtype=float)
     zeta = np.empty_like(w)
@@ -87,6 +94,15 @@ class BoucWenFit:
         Whether the optimiser reported convergence.
     message : str
         The optimiser's message.
+
+    Examples
+    --------
+    >>> from hysteresis_ftc.sensing import BoucWenFit
+    >>> fit = BoucWenFit(mu1=0.5, mu2=1.5, chi1=2.0, chi2=0.5)
+    >>> fit.as_dict()
+    {'mu1': 0.5, 'mu2': 1.5, 'chi1': 2.0, 'chi2': 0.5, 'L': 1.0}
+    >>> round(fit.errors({"chi1": 2.5})["chi1"]["relative"], 3)
+    -0.2
     """
 
     mu1: float
@@ -160,6 +176,16 @@ def identify_bouc_wen(w: Any, v: Any, *, zeta0: float = 0.0, guess: Any = None,
         For records of different lengths, fewer than 10 samples, non-finite
         values, or an input that never reverses direction (the loop shape
         is then not identifiable).
+
+    Examples
+    --------
+    >>> import numpy as np
+    >>> from hysteresis_ftc.sensing import bouc_wen_response, identify_bouc_wen
+    >>> w = np.concatenate([np.linspace(0, 2, 50), np.linspace(2, -2, 100)])
+    >>> v = 0.5 * w + 1.5 * bouc_wen_response(w, chi1=2.0, chi2=0.5)
+    >>> fit = identify_bouc_wen(w, v)
+    >>> fit.success, {key: round(value, 3) for key, value in fit.as_dict().items()}
+    (True, {'mu1': 0.5, 'mu2': 1.5, 'chi1': 2.0, 'chi2': 0.5, 'L': 1.0})
     """
     w = np.asarray(w, dtype=float).reshape(-1)
     v = np.asarray(v, dtype=float).reshape(-1)

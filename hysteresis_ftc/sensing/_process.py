@@ -64,6 +64,16 @@ def actuated_plant(loop, *, name="process"):
         outputs), ``v[j]`` (hysteresis outputs), ``u[j]`` (after failure).
         Its states are named as in ``loop`` (``plant_x[0]``, ``lag1_w``,
         ``actuator1_zeta``) and its failure instants are recorded.
+
+    Examples
+    --------
+    >>> from hysteresis_ftc.sensing import actuated_plant
+    >>> from hysteresis_ftc.systems import paper
+    >>> process = actuated_plant(paper.closed_loop_case(1, lag=1e-3))
+    >>> process.input_labels
+    ['uc[0]', 'uc[1]']
+    >>> process.state_labels
+    ['plant_x[0]', 'plant_x[1]', 'lag1_w', 'actuator1_zeta', 'lag2_w', 'actuator2_zeta']
     """
     return _wired("actuated_plant", loop, name, hold=False)
 
@@ -223,6 +233,20 @@ def memory_projection(process):
         states of each memory actuator replaced by their projection at
         ``t``, the actuator's inputs being the lag's outputs under the
         command ``uc``; ``None`` when no actuator has a memory.
+
+    Examples
+    --------
+    >>> from hysteresis_ftc import blocks
+    >>> from hysteresis_ftc.sensing import actuated_plant, memory_projection
+    >>> from hysteresis_ftc.systems import paper
+    >>> memory_projection(actuated_plant(paper.closed_loop_case(1, lag=1e-3))) is None
+    True
+    >>> actuators = [blocks.prandtl_ishlinskii_actuator(name=f"actuator{j}", p0=0.5,
+    ...                                                 thresholds=[0.5, 1.5],
+    ...                                                 weights=[0.25, 0.25]) for j in (1, 2)]
+    >>> loop = paper.closed_loop_case(1, lag=1e-3, actuators=actuators)
+    >>> callable(memory_projection(actuated_plant(loop)))
+    True
     """
     held = [(j, ch) for j, ch in enumerate(channels(process))
             if ch.act_memory is not None]
@@ -261,6 +285,17 @@ def flat_process(process):
     Returns
     -------
     control.NonlinearIOSystem
+
+    Examples
+    --------
+    >>> import numpy as np
+    >>> from hysteresis_ftc.sensing import actuated_plant, flat_process
+    >>> from hysteresis_ftc.systems import paper
+    >>> process = actuated_plant(paper.closed_loop_case(1, lag=1e-3))
+    >>> flat = flat_process(process)
+    >>> x, u = np.full(process.nstates, 0.1), np.array([0.5, -0.5])
+    >>> bool(np.allclose(flat.dynamics(0.0, x, u), process.dynamics(0.0, x, u)))
+    True
     """
     info = block_info(process)
     model = info.params["model"]

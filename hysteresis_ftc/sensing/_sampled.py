@@ -215,6 +215,17 @@ def simulate_sampled(loop: ct.InterconnectedSystem, t_final: float, *, Ts: float
     under a held command the lag output ``uc + (w0 - uc) exp(-s / tau)`` is
     monotone within a period, so that is exact, and the recorded memories
     are the plays of the sampled lag output (see :func:`memory_projection`).
+
+    Examples
+    --------
+    >>> from hysteresis_ftc.sensing import simulate_sampled
+    >>> from hysteresis_ftc.systems import paper
+    >>> loop = paper.closed_loop_case(1, lag=1e-3)
+    >>> response = simulate_sampled(loop, 0.1, Ts=2e-3, noise_std=1e-3, seed=0)
+    >>> response.time.size, response.output_labels[:3]
+    (51, ['y', 'y_r', 'e'])
+    >>> f"{abs(response.outputs['e'][-1]):.3g}"
+    '0.0179'
     """
     model, blocks = loop_blocks(_CALLER, loop)
     t_final, Ts, solver = _check_options(t_final, Ts, delay, seed, method, rtol, atol,
