@@ -108,7 +108,16 @@ def _default(cls, name):
 
 
 class Design:
-    """Base class: a list of runs and the analysis of their table."""
+    """Base class: a list of runs and the analysis of their table.
+
+    Examples
+    --------
+    >>> from hysteresis_ftc.studies.sweep import Design, Grid, Sobol
+    >>> issubclass(Grid, Design), Grid.kind
+    (True, 'grid')
+    >>> Grid.size([2, 3]), Sobol.size([1, 1], n=8)
+    (6, 32)
+    """
 
     kind = "design"
 
@@ -179,6 +188,15 @@ class OneAtATime(Design):
     ----------
     values : dict of str to sequence
         Parameter name -> values to run.
+
+    Examples
+    --------
+    >>> from hysteresis_ftc.studies.sweep import Loop, OneAtATime
+    >>> design = OneAtATime({"adaptation.Gamma": [5e-4, 5e-2], "lag.tau": [1e-3, 2e-3]})
+    >>> design.count(), design.parameters()
+    (4, ['adaptation.Gamma', 'lag.tau'])
+    >>> design.runs(Loop.paper(1))[1]
+    ({'adaptation.Gamma': 0.05}, 'adaptation.Gamma')
     """
 
     kind = "oat"
@@ -217,6 +235,15 @@ class Grid(Design):
     Parameters
     ----------
     values : dict of str to sequence
+
+    Examples
+    --------
+    >>> from hysteresis_ftc.studies.sweep import Grid, Loop
+    >>> design = Grid({"adaptation.Gamma": [5e-4, 5e-2], "actuator1.chi1": [0.5, 1.0, 1.5]})
+    >>> design.count()
+    6
+    >>> design.runs(Loop.paper(1))[1]
+    ({'adaptation.Gamma': 0.0005, 'actuator1.chi1': 1.0}, 'grid')
     """
 
     kind = "grid"
@@ -285,6 +312,13 @@ class LocalSensitivity(Design):
         The point (name -> value); the loop's own values by default.
     rtol, atol : float, optional
         Solver tolerances; ``rel_step * 1e-4`` and ``rtol * 1e-2`` by default.
+
+    Examples
+    --------
+    >>> from hysteresis_ftc.studies.sweep import LocalSensitivity, Loop
+    >>> design = LocalSensitivity(["adaptation.Gamma"])
+    >>> [group for _, group in design.runs(Loop.paper(1))]
+    ['base', 'adaptation.Gamma-', 'adaptation.Gamma+']
     """
 
     kind = "local"
@@ -514,6 +548,14 @@ class Morris(_SALibDesign):
     seed : int, default=0
     conf_level, num_resamples
         Bootstrap confidence interval of ``mu*``.
+
+    Examples
+    --------
+    >>> from hysteresis_ftc.studies.sweep import Morris
+    >>> design = Morris({"actuator1.chi1": (0.5, 1.5), "adaptation.Gamma": (1e-3, 1e-1)},
+    ...                 trajectories=2)
+    >>> design.count(), design.samples().shape
+    (6, (6, 2))
     """
 
     kind = "morris"
@@ -563,6 +605,13 @@ class Sobol(_SALibDesign):
     seed : int, default=0
     conf_level, num_resamples
         Bootstrap confidence intervals of ``S1`` and ``ST``.
+
+    Examples
+    --------
+    >>> from hysteresis_ftc.studies.sweep import Sobol
+    >>> design = Sobol({"actuator1.chi1": (0.5, 1.5), "adaptation.Gamma": (1e-3, 1e-1)}, n=8)
+    >>> design.count(), design.samples().shape
+    (32, (32, 2))
     """
 
     kind = "sobol"
@@ -613,6 +662,12 @@ class FAST(_SALibDesign):
     M : int, default=4
         Interference parameter (number of harmonics).
     seed : int, default=0
+
+    Examples
+    --------
+    >>> from hysteresis_ftc.studies.sweep import FAST
+    >>> FAST({"actuator1.chi1": (0.5, 1.5), "adaptation.Gamma": (1e-3, 1e-1)}).count()
+    130
     """
 
     kind = "fast"

@@ -121,7 +121,15 @@ def batches(items, workers, batch_size=None, *, per_worker=10, largest=32):
 
 
 class SerialEngine:
-    """Evaluate the batches one after the other in this process."""
+    """Evaluate the batches one after the other in this process.
+
+    Examples
+    --------
+    >>> from hysteresis_ftc.studies.sweep import SerialEngine
+    >>> engine = SerialEngine()
+    >>> list(engine.map(abs, [-1, 2, -3])), engine.describe()
+    ([1, 2, 3], {'engine': 'serial', 'workers': 1})
+    """
 
     name = "serial"
 
@@ -148,6 +156,14 @@ class JoblibEngine:
     ----------
     workers : int, optional
         Number of processes; all cores (``os.sched_getaffinity``) by default.
+
+    Examples
+    --------
+    >>> from hysteresis_ftc.studies.sweep import JoblibEngine
+    >>> engine = JoblibEngine(workers=1)
+    >>> engine.describe()
+    {'engine': 'joblib', 'workers': 1}
+    >>> engine.close()
     """
 
     name = "joblib"
@@ -206,6 +222,12 @@ class DaskEngine:
         Wait for workers without bound instead (said once, in one line).
     poll : float, > 0, default=0.25
         Seconds between two looks at the cluster while no batch finishes.
+
+    Examples
+    --------
+    >>> from hysteresis_ftc.studies.sweep import DaskEngine
+    >>> DaskEngine(workers=1).describe()  # no cluster is started until the first map
+    {'engine': 'dask', 'workers': 1, 'scheduler': None}
     """
 
     name = "dask"

@@ -66,6 +66,12 @@ def parameter_label(name: str) -> str:
     ``"actuator1.chi1"`` -> ``"actuator1 $\\chi_1$"``,
     ``"failure1.at"`` -> ``"failure1 instant $t_F$ [s]"``; a name without a
     block (``"case"``, ``"gain"``) is returned as it is.
+
+    Examples
+    --------
+    >>> from hysteresis_ftc.studies.sweep import parameter_label
+    >>> parameter_label("lag.tau"), parameter_label("gain")
+    ('lag time constant $\\\\tau$ [s]', 'gain reading')
     """
     if not isinstance(name, str) or "." not in name:
         return {"gain": "gain reading"}.get(name, str(name))
@@ -146,6 +152,15 @@ def plot_sweep(result: StudyResult, metric: str | None = None, parameter: str | 
         Legend label of the curve.
     mark_failed : bool, default=True
         Mark the runs that are not ok with red crosses.
+
+    Examples
+    --------
+    >>> from hysteresis_ftc.studies.sweep import Loop, OneAtATime, Study, plot_sweep
+    >>> study = Study(Loop.paper(1), OneAtATime({"adaptation.Gamma": [5e-4, 5e-2]}),
+    ...               t_final=0.05, n_points=11, name="doc")
+    >>> ax = plot_sweep(study.run(engine="serial", progress=False))
+    >>> ax.get_xlabel(), len(ax.lines)
+    ('adaptation $\\\\Gamma$', 1)
     """
     ax = _axes(ax)
     metric = _metric(result, metric)
@@ -204,6 +219,15 @@ def plot_sobol(result: StudyResult, metric: str | None = None, *,
     """First-order and total indices with their confidence intervals as bars.
 
     Works for Sobol and eFAST results (``S1``, ``ST`` and their ``_conf``).
+
+    Examples
+    --------
+    >>> from hysteresis_ftc.studies.sweep import Loop, Sobol, Study, plot_sobol
+    >>> study = Study(Loop.paper(1), Sobol({"adaptation.Gamma": (1e-3, 1e-1)}, n=2),
+    ...               t_final=0.05, n_points=11, name="doc")
+    >>> ax = plot_sobol(study.run(engine="serial", progress=False))
+    >>> ax.get_title()
+    'doc: Sobol indices (6 runs)'
     """
     ax = _axes(ax)
     metric, e = _indices(result, metric)
@@ -226,7 +250,18 @@ def plot_sobol(result: StudyResult, metric: str | None = None, *,
 
 def plot_morris(result: StudyResult, metric: str | None = None, *,
                 ax: Axes | None = None) -> Axes:
-    """Morris screening: ``sigma`` against ``mu*``, each parameter labelled."""
+    """Morris screening: ``sigma`` against ``mu*``, each parameter labelled.
+
+    Examples
+    --------
+    >>> from hysteresis_ftc.studies.sweep import Loop, Morris, Study, plot_morris
+    >>> design = Morris({"adaptation.Gamma": (1e-3, 1e-1), "actuator1.chi1": (0.5, 1.5)},
+    ...                 trajectories=2)
+    >>> study = Study(Loop.paper(1), design, t_final=0.05, n_points=11, name="doc")
+    >>> ax = plot_morris(study.run(engine="serial", progress=False))
+    >>> ax.get_xlabel()
+    '$\\\\mu^*$ (mean |elementary effect|)'
+    """
     ax = _axes(ax)
     metric, e = _indices(result, metric)
     mu, sigma = np.asarray(e["mu_star"]), np.asarray(e["sigma"])
@@ -270,6 +305,15 @@ def plot_heatmap(result: StudyResult, metric: str | None = None, x: str | None =
     first two) with each cell the median over the other parameters' values,
     as the title says; a cell where some of those runs failed says how many.
     With ``annotate``, each cell that has a value shows it.
+
+    Examples
+    --------
+    >>> from hysteresis_ftc.studies.sweep import Grid, Loop, Study, plot_heatmap
+    >>> design = Grid({"adaptation.Gamma": [5e-4, 5e-2], "actuator1.chi1": [0.5, 1.5]})
+    >>> study = Study(Loop.paper(1), design, t_final=0.05, n_points=11, name="doc")
+    >>> ax = plot_heatmap(study.run(engine="serial", progress=False))
+    >>> ax.get_xlabel(), ax.get_ylabel()
+    ('adaptation $\\\\Gamma$', 'actuator1 $\\\\chi_{1}$')
     """
     import matplotlib.colors as mcolors
     from matplotlib.patches import Rectangle
@@ -330,7 +374,17 @@ def plot_heatmap(result: StudyResult, metric: str | None = None, x: str | None =
 
 def plot_local(result: StudyResult, metric: str | None = None, *,
                ax: Axes | None = None) -> Axes:
-    """Normalised local sensitivities as bars; unresolved ones hatched."""
+    """Normalised local sensitivities as bars; unresolved ones hatched.
+
+    Examples
+    --------
+    >>> from hysteresis_ftc.studies.sweep import LocalSensitivity, Loop, Study, plot_local
+    >>> study = Study(Loop.paper(1), LocalSensitivity(["adaptation.Gamma"]), t_final=0.05,
+    ...               n_points=11, name="doc")
+    >>> ax = plot_local(study.run(engine="serial", progress=False))
+    >>> ax.get_title()
+    'doc: local sensitivities'
+    """
     ax = _axes(ax)
     metric, e = _indices(result, metric)
     names = list(e)
@@ -352,7 +406,16 @@ def plot_local(result: StudyResult, metric: str | None = None, *,
 
 def plot_result(result: StudyResult, metric: str | None = None, *,
                 ax: Axes | None = None) -> Axes:
-    """The plot that suits the design of ``result``."""
+    """The plot that suits the design of ``result``.
+
+    Examples
+    --------
+    >>> from hysteresis_ftc.studies.sweep import Loop, OneAtATime, Study, plot_result
+    >>> study = Study(Loop.paper(1), OneAtATime({"adaptation.Gamma": [5e-4, 5e-2]}),
+    ...               t_final=0.05, n_points=11, name="doc")
+    >>> plot_result(study.run(engine="serial", progress=False)).get_xlabel()
+    'adaptation $\\\\Gamma$'
+    """
     d = result.design
     if d in ("sobol", "fast"):
         return plot_sobol(result, metric, ax=ax)
@@ -390,6 +453,15 @@ def plot_study(result: StudyResult, metrics: Sequence[str] | None = None) -> Fig
     matplotlib.figure.Figure
         One panel per metric, two columns from two metrics on, at least
         8.5 in wide (1700 px at 200 dpi).
+
+    Examples
+    --------
+    >>> from hysteresis_ftc.studies.sweep import Loop, OneAtATime, Study, plot_study
+    >>> study = Study(Loop.paper(1), OneAtATime({"adaptation.Gamma": [5e-4, 5e-2]}),
+    ...               t_final=0.05, n_points=11, name="doc")
+    >>> figure = plot_study(study.run(engine="serial", progress=False))
+    >>> len(figure.axes)  # one panel per output: ise, max_abs_e_final
+    2
     """
     import matplotlib.pyplot as plt
 

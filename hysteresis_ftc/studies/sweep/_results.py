@@ -384,6 +384,18 @@ def read_results(out_dir: str | os.PathLike[str]) -> pd.DataFrame:
         For a folder without ``results.parquet`` (a study not finished) or
         whose ``results.parquet`` cannot be read, in one line: running the
         study again on the folder writes it from the saved runs.
+
+    Examples
+    --------
+    >>> import tempfile
+    >>> from hysteresis_ftc.studies.sweep import Loop, OneAtATime, Study, read_results
+    >>> study = Study(Loop.paper(1), OneAtATime({"adaptation.Gamma": [5e-4, 5e-2]}),
+    ...               t_final=0.05, n_points=11, name="doc")
+    >>> with tempfile.TemporaryDirectory() as out:
+    ...     _ = study.run(out, engine="serial", progress=False, plot=False)
+    ...     table = read_results(out)
+    >>> len(table), list(table["status"])
+    (2, ['ok', 'ok'])
     """
     import pyarrow as pa
     import pyarrow.parquet as pq
@@ -928,6 +940,17 @@ class StudyResult:
         The figure of every output, when the study drew it (``plot=True``).
     plot_note : str
         Why there is no figure, when the table gave nothing to draw.
+
+    Examples
+    --------
+    >>> from hysteresis_ftc.studies.sweep import Loop, OneAtATime, Study
+    >>> study = Study(Loop.paper(1), OneAtATime({"adaptation.Gamma": [5e-4, 5e-2]}),
+    ...               t_final=0.05, n_points=11, name="doc")
+    >>> result = study.run(engine="serial", progress=False)
+    >>> result.design, result.parameters, result.outputs, result.n_failed
+    ('oat', ('adaptation.Gamma',), ('ise', 'max_abs_e_final'), 0)
+    >>> result.table[["adaptation.Gamma", "status"]].values.tolist()
+    [[0.0005, 'ok'], [0.05, 'ok']]
     """
 
     name: str

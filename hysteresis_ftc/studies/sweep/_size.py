@@ -67,6 +67,16 @@ class StudySize:
         Local worker processes, each holding one run's grid at a time.
     resamples : int
         Bootstrap draws of every run's output the analysis holds (0: none).
+
+    Examples
+    --------
+    >>> from hysteresis_ftc.studies.sweep import Grid, Loop, Study
+    >>> study = Study(Loop.paper(1), Grid({"adaptation.Gamma": [5e-4, 5e-2]}), n_points=11)
+    >>> size = study.size()
+    >>> size.runs, size.large
+    (2, False)
+    >>> size.describe()
+    '2 runs of 11 points (528 output values; 8.19 kB of table in memory)'
     """
 
     runs: int

@@ -190,6 +190,18 @@ def load(source: str | os.PathLike[str] | dict[str, Any],
     """``(spec, source_name)`` from a path or a dict; validated.
 
     ``name`` is a dict's name in messages (default ``"<spec>"``).
+
+    Examples
+    --------
+    >>> import pathlib, tempfile
+    >>> from hysteresis_ftc.studies.sweep import load_spec
+    >>> with tempfile.TemporaryDirectory() as folder:
+    ...     path = pathlib.Path(folder, "doc.toml")
+    ...     _ = path.write_text('[study]\\nname = "doc"\\ndesign = "oat"\\n[loop]\\ncase = 1\\n'
+    ...                         '[parameters]\\n"adaptation.Gamma" = [5e-4, 5e-2]\\n')
+    ...     spec, source = load_spec(path)
+    >>> spec["parameters"], spec["simulation"], source.endswith("doc.toml")
+    ({'adaptation.Gamma': [0.0005, 0.05]}, {'t_final': 10.0, 'n_points': 1001}, True)
     """
     if isinstance(source, dict):
         name = name or "<spec>"
@@ -273,7 +285,16 @@ def _simulation(c, data):
 
 
 def parse(data: dict[str, Any], source: str = "<spec>") -> dict[str, Any]:
-    """Validate a parsed study file and return it normalised (defaults filled)."""
+    """Validate a parsed study file and return it normalised (defaults filled).
+
+    Examples
+    --------
+    >>> from hysteresis_ftc.studies.sweep import parse_spec
+    >>> spec = parse_spec({"study": {"name": "doc", "design": "oat"}, "loop": {"case": 1},
+    ...                    "parameters": {"adaptation.Gamma": [5e-4, 5e-2]}})
+    >>> spec["study"]["outputs"], spec["loop"]
+    (['ise', 'max_abs_e_final'], {'case': 1, 'gain': 'bounded', 'set': {}})
+    """
     c = Checker(source)
     c.table(data, "", _TABLES, required=("study", "loop", "parameters"))
     out = {}

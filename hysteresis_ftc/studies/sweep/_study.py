@@ -125,6 +125,14 @@ def evaluate_run(loop: Loop, values: dict[str, Any], *, t_final: float, n_points
     dict
         The row: metrics, ``success``, ``status``, ``message``, ``t_reached``,
         ``wall_s``.
+
+    Examples
+    --------
+    >>> from hysteresis_ftc.studies.sweep import Loop, evaluate_run
+    >>> row = evaluate_run(Loop.paper(1), {"adaptation.Gamma": 0.05}, t_final=0.05,
+    ...                    n_points=11, solver={})
+    >>> row["status"], round(row["ise"], 6)
+    ('ok', 0.001743)
     """
     start = time.perf_counter()
     row = {"status": "ok", "message": "", "t_reached": math.nan}
@@ -194,7 +202,15 @@ def _scalar(v):
 
 
 class RunParams(dict):
-    """The parameter values of one run; other names give the loop's value."""
+    """The parameter values of one run; other names give the loop's value.
+
+    Examples
+    --------
+    >>> from hysteresis_ftc.studies.sweep import Loop, RunParams
+    >>> params = RunParams(Loop.paper(1), {"adaptation.Gamma": 0.01})
+    >>> params["adaptation.Gamma"], params["actuator1.chi1"]
+    (0.01, 1.0)
+    """
 
     def __init__(self, loop: Loop, values: dict[str, Any]) -> None:
         super().__init__(values)
@@ -270,6 +286,17 @@ class Study:
     spec : dict, optional
         The specification to save (set by :func:`load_study`; built from
         the arguments otherwise).
+
+    Examples
+    --------
+    >>> from hysteresis_ftc.studies.sweep import Loop, OneAtATime, Study
+    >>> study = Study(Loop.paper(1), OneAtATime({"adaptation.Gamma": [5e-4, 5e-2]}),
+    ...               t_final=0.05, n_points=11, name="doc")
+    >>> study.size().runs
+    2
+    >>> result = study.run(engine="serial", progress=False)
+    >>> result.n_failed, [round(x, 6) for x in result.table["ise"]]
+    (0, [0.001862, 0.001743])
     """
 
     def __init__(self, loop: Loop, design: Design, *, name: str = "study",
@@ -768,6 +795,15 @@ def load_study(path_or_spec: str | os.PathLike[str] | dict[str, Any], *,
     SpecError
         Naming the offending key (also for an unknown parameter name or a
         value outside its domain).
+
+    Examples
+    --------
+    >>> from hysteresis_ftc.studies.sweep import load_study
+    >>> study = load_study({"study": {"name": "doc", "design": "oat"}, "loop": {"case": 1},
+    ...                     "simulation": {"t_final": 0.05, "n_points": 11},
+    ...                     "parameters": {"adaptation.Gamma": [5e-4, 5e-2]}})
+    >>> study
+    Study('doc', Loop.paper(1, gain='bounded'), OneAtATime, 2 runs, t_final=0.05)
     """
     spec, source = _spec.load(path_or_spec, name=source)
     return study_from_spec(spec, source)
@@ -779,6 +815,16 @@ def run_study(study: Study | str | os.PathLike[str] | dict[str, Any],
 
     The ``[engine]`` table of a study file gives the defaults of ``engine``,
     ``workers``, ``scheduler`` and ``batch_size``; keywords given here win.
+
+    Examples
+    --------
+    >>> from hysteresis_ftc.studies.sweep import run_study
+    >>> spec = {"study": {"name": "doc", "design": "oat"}, "loop": {"case": 1},
+    ...         "simulation": {"t_final": 0.05, "n_points": 11},
+    ...         "parameters": {"adaptation.Gamma": [5e-4, 5e-2]}}
+    >>> result = run_study(spec, engine="serial", progress=False)
+    >>> list(result.table["status"])
+    ['ok', 'ok']
     """
     if not isinstance(study, Study):
         study = load_study(study)
@@ -891,6 +937,16 @@ def study_from_spec(spec: dict[str, Any], source: str = "<spec>") -> Study:
     whose ends make the same loop, which would not act); the solver options
     against the loop's output grid (:func:`~hysteresis_ftc.simulation.check_run_options`);
     the study's size against the machine's memory.
+
+    Examples
+    --------
+    >>> from hysteresis_ftc.studies.sweep import parse_spec, study_from_spec
+    >>> spec = parse_spec({"study": {"name": "doc", "design": "grid"}, "loop": {"case": 2},
+    ...                    "parameters": {"adaptation.Gamma": [5e-4, 5e-2],
+    ...                                   "lag.tau": [1e-3, 2e-3]}})
+    >>> study = study_from_spec(spec)
+    >>> study.design.count(), study.t_final
+    (4, 10.0)
     """
     c = _spec.Checker(source)
     lp = spec["loop"]
