@@ -19,7 +19,14 @@ __all__ = ["paper_metrics", "total_variation", "chattering", "integral_squared_e
 
 
 def total_variation(signal: ArrayLike) -> float:
-    """``sum |s[k+1] - s[k]|``: a chattering measure of a sampled signal."""
+    """``sum |s[k+1] - s[k]|``: a chattering measure of a sampled signal.
+
+    Examples
+    --------
+    >>> from hysteresis_ftc.studies.metrics import total_variation
+    >>> total_variation([0.0, 1.0, 0.0, 2.0])
+    4.0
+    """
     s = np.asarray(signal, dtype=float)
     return float(np.sum(np.abs(np.diff(s))))
 
@@ -52,6 +59,14 @@ def chattering(signal: ArrayLike, time: ArrayLike, *, start: float = 1.0,
     float
         Reversals per second over ``[start, time[-1]]``; 0 for a window
         shorter than two samples or a constant signal.
+
+    Examples
+    --------
+    >>> import numpy as np
+    >>> from hysteresis_ftc.studies.metrics import chattering
+    >>> t = np.linspace(0.0, 2.0, 401)
+    >>> chattering(np.sin(3 * t), t, start=0.0), chattering(np.sign(np.sin(50 * t)), t, start=0.0)
+    (1.0, 15.5)
     """
     s, t = np.asarray(signal, dtype=float), np.asarray(time, dtype=float)
     keep = t >= start
@@ -95,6 +110,14 @@ def paper_metrics(response: ct.TimeResponseData, *,
         ``rms_e`` (root mean square of ``e`` over the horizon, trapezoidal),
         ``max_abs_u`` and ``u_total_variation`` (one entry per actuator),
         ``a_hat_final``, ``k_hat_final``.
+
+    Examples
+    --------
+    >>> from hysteresis_ftc.studies.metrics import paper_metrics
+    >>> from hysteresis_ftc.studies.paper import run_case
+    >>> metrics = paper_metrics(run_case(2, t_final=4.0, n_points=401))
+    >>> round(metrics["rms_e"], 4), [round(u) for u in metrics["max_abs_u"]]
+    (0.0309, [213, 305])
     """
     t = np.asarray(response.time)
     out = response.outputs
@@ -124,14 +147,30 @@ def _trapezoid(y, t):
 
 
 def integral_squared_error(response: ct.TimeResponseData) -> float:
-    r""":math:`\int_0^T e(t)^2\,dt` by the trapezoidal rule on the output grid."""
+    r""":math:`\int_0^T e(t)^2\,dt` by the trapezoidal rule on the output grid.
+
+    Examples
+    --------
+    >>> from hysteresis_ftc.studies.metrics import integral_squared_error
+    >>> from hysteresis_ftc.studies.paper import run_case
+    >>> round(integral_squared_error(run_case(2, t_final=4.0, n_points=401)), 5)
+    0.00383
+    """
     t = np.asarray(response.time)
     e = np.asarray(response.outputs["e"])
     return _trapezoid(e**2, t)
 
 
 def max_error_final(response: ct.TimeResponseData, *, window: float = 1.0) -> float:
-    r""":math:`\max |e(t)|` over the final ``window`` seconds of the horizon."""
+    r""":math:`\max |e(t)|` over the final ``window`` seconds of the horizon.
+
+    Examples
+    --------
+    >>> from hysteresis_ftc.studies.metrics import max_error_final
+    >>> from hysteresis_ftc.studies.paper import run_case
+    >>> round(max_error_final(run_case(2, t_final=4.0, n_points=401), window=1.0), 4)
+    0.0344
+    """
     t = np.asarray(response.time)
     e = np.asarray(response.outputs["e"])
     return float(np.max(np.abs(e[t >= t[-1] - window])))
@@ -159,6 +198,14 @@ def recovery_time(response: ct.TimeResponseData, at: float, *, tol: float = 0.05
         ``|e| <= tol`` up to ``until``; ``0.0`` if the error never leaves
         the band, ``nan`` if the failure falls outside the horizon or the
         error is outside the band at the end of the window.
+
+    Examples
+    --------
+    >>> from hysteresis_ftc.studies.metrics import recovery_time
+    >>> from hysteresis_ftc.studies.paper import run_case
+    >>> response = run_case(2, t_final=4.0, n_points=401)
+    >>> recovery_time(response, 3.0), recovery_time(response, 3.0, tol=0.01)  # nan: never settles
+    (0.0, nan)
     """
     t = np.asarray(response.time)
     e = np.abs(np.asarray(response.outputs["e"]))
@@ -206,6 +253,14 @@ def study_metrics(response: ct.TimeResponseData, *, window: float = 1.0,
         ``recovery_failure<j+1>`` (time from the failure of actuator ``j``
         until ``|e| <= recovery_tol`` for good, up to the next failure),
         ``a_hat_final[i]``, ``k_hat_final[i]`` (final estimates).
+
+    Examples
+    --------
+    >>> from hysteresis_ftc.studies.metrics import study_metrics
+    >>> from hysteresis_ftc.studies.paper import run_case
+    >>> metrics = study_metrics(run_case(2, t_final=4.0, n_points=401))
+    >>> round(metrics["ise"], 5), round(metrics["max_abs_e_final"], 4), "uc_tv[0]" in metrics
+    (0.00383, 0.0344, True)
     """
     out = response.outputs
     e = np.asarray(out["e"], dtype=float)

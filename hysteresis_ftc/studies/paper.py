@@ -42,6 +42,13 @@ def solver_options() -> dict[str, Any]:
         ``driver``, read from the signature of :func:`hysteresis_ftc.simulate`
         (``method`` ``None`` and ``driver`` ``"auto"``: :func:`run_case`
         records the driver and method a run used).
+
+    Examples
+    --------
+    >>> from hysteresis_ftc.studies.paper import solver_options
+    >>> options = solver_options()
+    >>> options["rtol"], options["atol"], options["driver"]
+    (1e-06, 1e-08, 'auto')
     """
     defaults = inspect.signature(simulate).parameters
     return {k: defaults[k].default for k in ("method", "rtol", "atol", "max_step",
@@ -285,6 +292,17 @@ def plot_case(response: ct.TimeResponseData, axes: Sequence[Axes] | np.ndarray |
     -------
     list of matplotlib.figure.Figure
         The figures drawn on (two when ``axes`` is omitted).
+
+    Examples
+    --------
+    >>> import matplotlib
+    >>> matplotlib.use("Agg")
+    >>> from hysteresis_ftc.studies.paper import plot_case, run_case
+    >>> figures = plot_case(run_case(2, t_final=4.0, n_points=401))
+    >>> [len(figure.axes) for figure in figures]
+    [1, 2]
+    >>> figures[0].axes[0].get_title().splitlines()
+    ['Case 2: u1 stuck at 45 from t = 3 s', 'output, reference and error']
     """
     import matplotlib.pyplot as plt
 
@@ -356,7 +374,18 @@ def plot_case(response: ct.TimeResponseData, axes: Sequence[Axes] | np.ndarray |
 
 
 def write_json_atomic(path: str | os.PathLike[str], data: Any) -> None:
-    """Write ``data`` as JSON so that an interrupted write leaves no corrupt file."""
+    """Write ``data`` as JSON so that an interrupted write leaves no corrupt file.
+
+    Examples
+    --------
+    >>> import json, pathlib, tempfile
+    >>> from hysteresis_ftc.studies.paper import write_json_atomic
+    >>> with tempfile.TemporaryDirectory() as folder:
+    ...     path = pathlib.Path(folder, "metrics.json")
+    ...     write_json_atomic(path, {"case1": {"rms_e": 0.03}})
+    ...     json.loads(path.read_text())
+    {'case1': {'rms_e': 0.03}}
+    """
     write_atomic(path, json.dumps(data, indent=2, sort_keys=True) + "\n")
 
 
@@ -396,6 +425,17 @@ def reproduce(out_dir: str | os.PathLike[str], cases: Iterable[int] = (1, 2, 3),
         ``t_final``, ``n_points``, ``solver`` (:func:`solver_options`, with
         the driver and method the run used),
         ``package_version``, ``date`` (UTC, ISO 8601) and ``wall_s``.
+
+    Examples
+    --------
+    >>> import os, tempfile
+    >>> from hysteresis_ftc.studies.paper import reproduce
+    >>> with tempfile.TemporaryDirectory() as folder:
+    ...     results = reproduce(folder, cases=(1,), t_final=0.5, n_points=51, log=None)
+    ...     sorted(os.listdir(folder))
+    ['fig1.png', 'fig2.png', 'metrics.json']
+    >>> results["case1"]["status"]
+    'ok'
     """
     import matplotlib.pyplot as plt
 
