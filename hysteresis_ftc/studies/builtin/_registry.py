@@ -22,12 +22,26 @@ SPECS = Path(__file__).with_name("specs")
 
 
 def names() -> list[str]:
-    """The names of the built-in studies, sorted."""
+    """The names of the built-in studies, sorted.
+
+    Examples
+    --------
+    >>> from hysteresis_ftc.studies import builtin
+    >>> builtin.names()[:3]
+    ['actuator_lag', 'adaptation_gain', 'case3_robustness']
+    """
     return sorted(p.stem for p in SPECS.glob("*.toml"))
 
 
 def describe() -> dict[str, str]:
-    """``{name: description}`` of every built-in study, from its file."""
+    """``{name: description}`` of every built-in study, from its file.
+
+    Examples
+    --------
+    >>> from hysteresis_ftc.studies import builtin
+    >>> builtin.describe()["adaptation_gain"][:45]
+    'Case 1: tracking-error floor against the adap'
+    """
     import tomllib
 
     return {name: tomllib.loads(spec_path(name).read_text())["study"]["description"]
@@ -35,7 +49,14 @@ def describe() -> dict[str, str]:
 
 
 def spec_path(name: str) -> Path:
-    """Path of the built-in study file ``specs/<name>.toml``."""
+    """Path of the built-in study file ``specs/<name>.toml``.
+
+    Examples
+    --------
+    >>> from hysteresis_ftc.studies import builtin
+    >>> builtin.spec_path("adaptation_gain").name
+    'adaptation_gain.toml'
+    """
     path = SPECS / f"{name}.toml" if isinstance(name, str) else None
     if path is None or "/" in name or not path.exists():
         raise FileNotFoundError(
@@ -54,6 +75,15 @@ def load_builtin(name: str, *, t_final: float | None = None, n_points: int | Non
     for tests and quick looks); ``parameters`` replaces the ``[parameters]``
     table, ``design`` updates ``[design]`` and ``loop_set`` updates
     ``[loop.set]``.
+
+    Examples
+    --------
+    >>> from hysteresis_ftc.studies import builtin
+    >>> spec, source = builtin.load_builtin("adaptation_gain", t_final=0.05, n_points=11)
+    >>> spec["study"]["design"], spec["simulation"]["t_final"], spec["simulation"]["n_points"]
+    ('oat', 0.05, 11)
+    >>> len(spec["parameters"]["adaptation.Gamma"]), source.endswith("adaptation_gain.toml")
+    (11, True)
     """
     from ..sweep import load_spec, parse_spec
 
@@ -76,7 +106,17 @@ def run_builtin(name: str, out: str | PathLike[str] | None = None, *,
                 engine: str | Any = "joblib", workers: int | None = None,
                 scheduler: str | Any | None = None, progress: bool = True,
                 **overrides: Any) -> StudyResult:
-    """Run a built-in study file (see :func:`load_builtin` for ``overrides``)."""
+    """Run a built-in study file (see :func:`load_builtin` for ``overrides``).
+
+    Examples
+    --------
+    >>> from hysteresis_ftc.studies import builtin
+    >>> result = builtin.run_builtin("adaptation_gain", engine="serial", progress=False,
+    ...                              t_final=0.05, n_points=11,
+    ...                              parameters={"adaptation.Gamma": [5e-4, 5e-2]})
+    >>> result.name, list(result.table["status"])
+    ('adaptation_gain', ['ok', 'ok'])
+    """
     from ..sweep import load_study, run_study
 
     spec, source = load_builtin(name, **overrides)

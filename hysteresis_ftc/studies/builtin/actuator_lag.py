@@ -79,7 +79,18 @@ deviation_from_exact.labels = {  # type: ignore[attr-defined]  # read by metric_
 
 
 def convergence_order(result: StudyResult, metric: str = "dev_y", smallest: int = 3) -> float:
-    """Slope of ``log metric`` against ``log tau`` over the ``smallest`` values of tau."""
+    """Slope of ``log metric`` against ``log tau`` over the ``smallest`` values of tau.
+
+    Examples
+    --------
+    >>> from types import SimpleNamespace
+    >>> import pandas as pd
+    >>> from hysteresis_ftc.studies.builtin.actuator_lag import convergence_order
+    >>> table = pd.DataFrame({"lag.tau": [1e-3, 2e-3, 4e-3], "dev_y": [1e-4, 4e-4, 1.6e-3],
+    ...                       "status": ["ok", "ok", "ok"]})
+    >>> round(convergence_order(SimpleNamespace(table=table)), 3)  # a StudyResult's table
+    2.0
+    """
     t = result.table[result.table["status"] == "ok"].sort_values("lag.tau")
     t = t[np.isfinite(t[metric]) & (t[metric] > 0)].head(smallest)
     if len(t) < 2:

@@ -54,6 +54,14 @@ def run(out: str | PathLike[str] | None = None, *, engine: str | Any = "joblib",
         ``t_final``, ``n_points``, ``parameters``, ``design``, ``loop_set``
         replacing the study file's (see
         :func:`~hysteresis_ftc.studies.builtin.load_builtin`).
+
+    Examples
+    --------
+    >>> from hysteresis_ftc.studies.builtin import adaptation_gain
+    >>> result = adaptation_gain.run(engine="serial", progress=False, t_final=0.05,
+    ...                              n_points=11, parameters={"adaptation.Gamma": [5e-4, 5e-2]})
+    >>> result.table["adaptation.Gamma"].tolist(), result.n_failed
+    ([0.0005, 0.05], 0)
     """
     return run_builtin(NAME, out, engine=engine, workers=workers, progress=progress,
                        **overrides)
@@ -63,6 +71,12 @@ def predicted_floor(a_hat_final: ArrayLike) -> np.ndarray:
     r"""The floor :math:`(\theta - \hat a) \max \varphi_1 / c_1` of Theory, item 4.
 
     With the paper's :math:`\theta = 2` and :math:`c_1 = 60`.
+
+    Examples
+    --------
+    >>> from hysteresis_ftc.studies.builtin.adaptation_gain import predicted_floor
+    >>> predicted_floor([1.0, 2.0]).round(4).tolist()
+    [0.0333, 0.0]
     """
     theta = _paper.TRUTH["a"][0]
     c1 = _paper.PARAMETERS["c"][0]
@@ -70,7 +84,18 @@ def predicted_floor(a_hat_final: ArrayLike) -> np.ndarray:
 
 
 def plot(result: StudyResult, ax: Axes | None = None) -> Axes:
-    """Error floor against ``Gamma`` (log-log), with the predicted floor."""
+    """Error floor against ``Gamma`` (log-log), with the predicted floor.
+
+    Examples
+    --------
+    >>> import matplotlib
+    >>> matplotlib.use("Agg")
+    >>> from hysteresis_ftc.studies.builtin import adaptation_gain
+    >>> result = adaptation_gain.run(engine="serial", progress=False, t_final=0.05,
+    ...                              n_points=11, parameters={"adaptation.Gamma": [5e-4, 5e-2]})
+    >>> adaptation_gain.plot(result).get_xlabel()
+    'adaptation gain $\\\\Gamma$'
+    """
     ax = plot_sweep(result, "max_abs_e_final", "adaptation.Gamma", ax=ax,
                     label="max |e| over the last second", logy=True)
     t = result.table[result.table["status"] == "ok"].sort_values("adaptation.Gamma")

@@ -47,6 +47,14 @@ def error_envelope(response: ct.TimeResponseData,
 
     Each window is ``min(1, T/10)`` long; keys ``max_abs_e_t<time>``
     (``max_abs_e_t2``, ``max_abs_e_t5``, ``max_abs_e_t10`` for ``T = 10``).
+
+    Examples
+    --------
+    >>> from hysteresis_ftc.studies.builtin.gain_readings import error_envelope
+    >>> from hysteresis_ftc.studies.paper import run_case
+    >>> envelope = error_envelope(run_case(2, t_final=4.0, n_points=401), {})
+    >>> {key: round(value, 4) for key, value in envelope.items()}
+    {'max_abs_e_t0.8': 0.027, 'max_abs_e_t2': 0.0222, 'max_abs_e_t4': 0.0344}
     """
     t = np.asarray(response.time)
     e = np.abs(np.asarray(response.outputs["e"]))

@@ -221,6 +221,16 @@ def largest_workable_period(table: pd.DataFrame, factor: float = 2.0,
     pandas.DataFrame
         ``configuration``, ``noise``, ``reference_max_abs_e`` (at the
         smallest period), ``largest_Ts`` (``nan`` if none).
+
+    Examples
+    --------
+    >>> import pandas as pd
+    >>> from hysteresis_ftc.studies.builtin.sampled_data import largest_workable_period
+    >>> table = pd.DataFrame({"configuration": ["full state"] * 3, "noise": [0.0] * 3,
+    ...                       "Ts": [1e-3, 2e-3, 5e-3], "status": ["ok"] * 3,
+    ...                       "max_abs_e": [0.010, 0.015, 0.030], "chattering": [1.0] * 3})
+    >>> largest_workable_period(table)["largest_Ts"].tolist()
+    [0.002]
     """
     import pandas as pd
 
