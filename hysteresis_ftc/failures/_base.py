@@ -45,6 +45,15 @@ class Failure:
         The word a failure detector's diagnosis of this failure is
         (``"stuck"``, ``"partial"``), or ``"unknown"`` for a pattern that
         none of its hypotheses describes.
+
+    Examples
+    --------
+    >>> from hysteresis_ftc.failures import Failure, Stuck
+    >>> failure = Stuck(at=1.0, value=3.0)
+    >>> isinstance(failure, Failure), failure.stuck, failure.diagnosis
+    (True, True, 'stuck')
+    >>> failure.effectiveness, failure.stuck_value, failure.describe()
+    (0.0, 3.0, 'stuck at 3')
     """
 
     PARAMS: ClassVar[tuple[Param, ...]] = (AT,)

@@ -37,6 +37,14 @@ def check_failure(caller: str, name: str, failure: Any) -> Pattern:
     hysteresis_ftc.errors.ParameterError
         For a list not sorted by ``at``, or whose items overlap (a failure
         that lasts beyond the next one's ``at``).
+
+    Examples
+    --------
+    >>> from hysteresis_ftc.failures import PartialLoss, Stuck, check_failure
+    >>> check_failure("demo", "failure", [Stuck(at=1.0, value=3.0)])
+    Stuck(at=1.0, value=3.0)
+    >>> check_failure("demo", "failure", [PartialLoss(at=2.0, rho=0.5), Stuck(at=5.0, value=10.0)])
+    (PartialLoss(at=2.0, rho=0.5), Stuck(at=5.0, value=10.0))
     """
     if failure is None or isinstance(failure, Failure):
         return failure
@@ -88,6 +96,14 @@ def segments(pattern: Pattern) -> list[tuple[float, float, Failure]]:
     Returns
     -------
     list of (float, float, Failure)
+
+    Examples
+    --------
+    >>> from hysteresis_ftc.failures import Intermittent, PartialLoss, Stuck, segments
+    >>> segments((PartialLoss(at=2.0, rho=0.5), Stuck(at=5.0, value=10.0)))
+    [(2.0, 5.0, PartialLoss(at=2.0, rho=0.5)), (5.0, inf, Stuck(at=5.0, value=10.0))]
+    >>> segments(Intermittent(Stuck(at=1.0, value=3.0), until=2.0))
+    [(1.0, 2.0, Stuck(at=1.0, value=3.0))]
     """
     items = _items(pattern)
     out = []
@@ -98,7 +114,14 @@ def segments(pattern: Pattern) -> list[tuple[float, float, Failure]]:
 
 
 def stuck_intervals(pattern: Pattern) -> list[tuple[float, float]]:
-    """``[(start, end)]`` during which the actuator is stuck (a total loss)."""
+    """``[(start, end)]`` during which the actuator is stuck (a total loss).
+
+    Examples
+    --------
+    >>> from hysteresis_ftc.failures import PartialLoss, Stuck, stuck_intervals
+    >>> stuck_intervals((PartialLoss(at=2.0, rho=0.5), Stuck(at=5.0, value=10.0)))
+    [(5.0, inf)]
+    """
     return [(s, e) for s, e, f in segments(pattern) if f.stuck]
 
 
@@ -109,6 +132,16 @@ def check_assumption_2(caller: str, name: str, patterns: list[Pattern]) -> None:
     ------
     hysteresis_ftc.errors.ParameterError
         Naming the instant and the actuators stuck then.
+
+    Examples
+    --------
+    >>> from hysteresis_ftc.failures import Stuck, check_assumption_2
+    >>> check_assumption_2("demo", "failures", [Stuck(at=1.0, value=3.0), None])  # passes
+    >>> check_assumption_2("demo", "failures", [Stuck(at=1.0, value=3.0), Stuck(at=2.0, value=0.0)])
+    Traceback (most recent call last):
+        ...
+    hysteresis_ftc.errors.ParameterError: The 'failures' parameter of demo must be ...
+    (actuators [1, 2] at t = 2 s). Got ... instead.
     """
     m = len(patterns)
     edges = sorted({s for p in patterns for s, _ in stuck_intervals(p)})
@@ -128,6 +161,13 @@ def failure_entries(pattern: Pattern) -> list[tuple[str, float, Param]]:
 
     One failure gives its fields (``at``, ``rho``, ``value``, ``until``); a
     sequence indexes them by position (``at[0]``, ``value[1]``).
+
+    Examples
+    --------
+    >>> from hysteresis_ftc.failures import PartialLoss, Stuck, failure_entries
+    >>> pattern = (PartialLoss(at=2.0, rho=0.5), Stuck(at=5.0, value=10.0))
+    >>> [(name, value) for name, value, _ in failure_entries(pattern)]
+    [('at[0]', 2.0), ('rho[0]', 0.5), ('at[1]', 5.0), ('value[1]', 10.0)]
     """
     items = _items(pattern)
     out = []
@@ -145,6 +185,14 @@ def with_failure_entry(pattern: Pattern, entry: str, value: float) -> Pattern:
     ------
     KeyError
         If ``pattern`` has no such entry.
+
+    Examples
+    --------
+    >>> from hysteresis_ftc.failures import PartialLoss, Stuck, with_failure_entry
+    >>> with_failure_entry(Stuck(at=1.0, value=3.0), "value", 4.0)
+    Stuck(at=1.0, value=4.0)
+    >>> with_failure_entry((PartialLoss(at=2.0, rho=0.5), Stuck(at=5.0, value=10.0)), "at[1]", 6.0)
+    (PartialLoss(at=2.0, rho=0.5), Stuck(at=6.0, value=10.0))
     """
     names = {name for name, _, _ in failure_entries(pattern)}
     if entry not in names:
