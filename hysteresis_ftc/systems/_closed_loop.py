@@ -309,6 +309,16 @@ def actuator_block(spec, j, *, caller=_CALLER, name="actuators"):
     ------
     TypeError, ValueError
         Naming ``name`` and what is wrong.
+
+    Examples
+    --------
+    >>> from hysteresis_ftc import blocks
+    >>> from hysteresis_ftc.systems import actuator_block
+    >>> block = actuator_block({"chi1": 2.0}, 0)  # Bouc-Wen keywords
+    >>> block.name, block.input_labels, block.output_labels
+    ('actuator1', ['uc', 'uc_dot'], ['v'])
+    >>> actuator_block(blocks.bouc_wen_actuator(name="actuator2"), 1).name
+    'actuator2'
     """
     label = f"actuator{j + 1}"
     if spec is None:

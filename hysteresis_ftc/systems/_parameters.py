@@ -67,6 +67,17 @@ def loop_parameters(loop: ct.InterconnectedSystem,
     aliases : dict
         Other names of some entries (``controller.Gamma`` for
         ``adaptation.Gamma``).
+
+    Examples
+    --------
+    >>> from hysteresis_ftc.systems import loop_parameters, paper
+    >>> entries, aliases = loop_parameters(paper.closed_loop_case(3))
+    >>> [(name, value) for name, value, _ in entries][:3]
+    [('plant.a[0]', 2.0), ('plant.b[0]', 1.0), ('plant.b[1]', 1.0)]
+    >>> [name for name, _, _ in entries if name.startswith("failure")]
+    ['failure1.at', 'failure1.rho', 'failure2.at', 'failure2.value']
+    >>> aliases["controller.Gamma"]
+    'adaptation.Gamma'
     """
     blocks = {s.name: s for s in loop.syslist}
     entries: list[tuple[str, Any, Param]] = []
@@ -133,6 +144,15 @@ def apply_parameters(kwargs: dict[str, Any], loop: ct.InterconnectedSystem,
     KeyError
         For a failure field the actuator's failure does not have (its
         message names the failure).
+
+    Examples
+    --------
+    >>> from hysteresis_ftc.systems import apply_parameters, paper
+    >>> kwargs = dict(paper.TRUTH, **paper.PARAMETERS, failures=paper.failures(3))
+    >>> loop = paper.closed_loop_case(3)
+    >>> changed = apply_parameters(kwargs, loop, {"failure2.value": 30.0})
+    >>> changed["failures"]
+    [PartialLoss(at=6.0, rho=0.4), Stuck(at=3.0, value=30.0)]
     """
     kw = dict(kwargs)
     blocks = {s.name: s for s in loop.syslist}

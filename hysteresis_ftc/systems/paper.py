@@ -41,7 +41,14 @@ x1, x2 = sp.symbols("x1 x2")
 
 
 def model() -> StrictFeedbackModel:
-    """The plant class (25) as the controller knows it."""
+    """The plant class (25) as the controller knows it.
+
+    Examples
+    --------
+    >>> from hysteresis_ftc.systems import paper
+    >>> paper.model()
+    StrictFeedbackModel(name='paper (25)', rho=2, q=1, m=2, nz=0)
+    """
     return _MODEL
 
 
@@ -77,7 +84,14 @@ _TRUTH_KEYWORDS = ("a", "b", "eta", "d", "x0", "xi0")
 
 
 def failures(case: int) -> list[Any]:
-    """The failures of Case 1, 2 or 3, one entry per actuator."""
+    """The failures of Case 1, 2 or 3, one entry per actuator.
+
+    Examples
+    --------
+    >>> from hysteresis_ftc.systems import paper
+    >>> paper.failures(3)
+    [PartialLoss(at=6.0, rho=0.4), Stuck(at=3.0, value=40.0)]
+    """
     if case not in CASES:
         fail("paper.failures", "case", f"one of {sorted(CASES)}", case)
     return list(CASES[case])
@@ -139,6 +153,14 @@ def case_keywords(kwargs: dict[str, Any],
     Returns
     -------
     dict
+
+    Examples
+    --------
+    >>> from hysteresis_ftc import blocks
+    >>> from hysteresis_ftc.systems import paper
+    >>> controller = blocks.sign_robust_controller(paper.model())
+    >>> sorted(paper.case_keywords({"controller": controller, "c": [5, 5], "gain": "bounded"}))
+    ['controller']
     """
     if kwargs.get("plant") is not None:  # a plant block holds its own truth
         kwargs = {k: v for k, v in kwargs.items() if k not in _TRUTH_KEYWORDS}

@@ -89,6 +89,13 @@ def model() -> StrictFeedbackModel:
     -------
     StrictFeedbackModel
         ``rho = 2``, ``q = 2``, ``m = 2``, ``nz = 1``.
+
+    Examples
+    --------
+    >>> from hysteresis_ftc.systems import zero_dynamics_example
+    >>> model = zero_dynamics_example.model()
+    >>> model.n, model.m, model.nz
+    (3, 2, 1)
     """
     return _MODEL
 
@@ -105,6 +112,12 @@ def check(**options: Any) -> ISSReport:
     -------
     hysteresis_ftc.iss.ISSReport
         Verdict ``"ISS"``, by a verified SOS certificate.
+
+    Examples
+    --------
+    >>> from hysteresis_ftc.systems import zero_dynamics_example
+    >>> zero_dynamics_example.check().verdict
+    'ISS'
     """
     from ..iss import check_zero_dynamics
 
@@ -130,6 +143,13 @@ def closed_loop_example(*, failures: Any = FAILURES, gain: Any = "bounded",
     control.InterconnectedSystem
         As :func:`hysteresis_ftc.systems.closed_loop`; outputs include
         ``y``, ``e``, ``xi[0]`` and ``u[j]``.
+
+    Examples
+    --------
+    >>> from hysteresis_ftc.systems import zero_dynamics_example
+    >>> loop = zero_dynamics_example.closed_loop_example()
+    >>> loop.output_labels[:4], loop.nstates
+    (['y', 'y_r', 'e', 'x[0]'], 10)
     """
     kwargs = dict(TRUTH, **PARAMETERS, failures=list(failures), gain=gain,
                   name="zero_dynamics_example")
