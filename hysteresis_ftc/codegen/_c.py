@@ -51,6 +51,14 @@ class CPrinter(C99CodePrinter):
         ``"float"`` prints every literal with ``f`` and calls the ``f``
         variants of ``<math.h>`` (``sinf``, ``expf``), so that the code
         builds with ``-Wdouble-promotion`` as an error.
+
+    Examples
+    --------
+    >>> import sympy as sp
+    >>> from hysteresis_ftc.codegen import CPrinter
+    >>> x = sp.Symbol("x")
+    >>> CPrinter().doprint(sp.sin(x) + 1.5 * x), CPrinter("float").doprint(sp.sin(x) + 1.5 * x)
+    ('1.5*x + sin(x)', '1.5f*x + sinf(x)')
     """
 
     def __init__(self, precision: str = "double"):
@@ -113,6 +121,14 @@ def c_lines(assignments, ctype: str, printer: CPrinter, *, indent: str = "    ")
     Returns
     -------
     list of str
+
+    Examples
+    --------
+    >>> import sympy as sp
+    >>> from hysteresis_ftc.codegen import CPrinter, c_lines
+    >>> x, y = sp.symbols("x y")
+    >>> c_lines([(y, sp.sin(x) + 1, "(5)")], "double", CPrinter())
+    ['    const double y = sin(x) + 1;  /* (5) */']
     """
     out = []
     for target, expr, note in assignments:
@@ -532,6 +548,15 @@ def loop_source_c(plan: CompiledLoop, *, prefix: str = "loop", static: bool = Fa
     source : str
     params : numpy.ndarray
         The parameter vector ``p``.
+
+    Examples
+    --------
+    >>> from hysteresis_ftc.codegen import CompiledLoop, loop_source_c
+    >>> from hysteresis_ftc.systems import paper
+    >>> source, params = loop_source_c(CompiledLoop(paper.closed_loop_case(1), "python"))
+    >>> [line for line in source.splitlines() if line.startswith("void")]
+    ['void loop_rhs(double t, const double x[], const double p[], double dx[])',
+     'void loop_outputs(double t, const double x[], const double p[], double y[])']
     """
     loop = loop_lines(plan, _c_fragment)
     storage = "static " if static else ""

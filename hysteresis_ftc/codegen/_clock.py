@@ -26,7 +26,15 @@ CLOCK = getattr(time, "CLOCK_MONOTONIC", None) if hasattr(time, "clock_gettime")
 
 
 def now() -> float:
-    """The time in seconds on the clock compiled code reads."""
+    """The time in seconds on the clock compiled code reads.
+
+    Examples
+    --------
+    >>> from hysteresis_ftc.codegen import clock_now
+    >>> start = clock_now()
+    >>> clock_now() >= start
+    True
+    """
     # CLOCK is None only on a platform without clock_gettime (or CLOCK_MONOTONIC)
     return time.clock_gettime(CLOCK)  # type: ignore[arg-type]
 

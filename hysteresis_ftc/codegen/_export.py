@@ -87,6 +87,19 @@ class CExport:
         Whether the estimates' sums are compensated (single precision).
     step : DigitalStep
         What the code computes, as data.
+
+    Examples
+    --------
+    >>> import tempfile
+    >>> from hysteresis_ftc.codegen import export_c
+    >>> from hysteresis_ftc.systems import paper
+    >>> with tempfile.TemporaryDirectory() as folder:
+    ...     export = export_c(paper.closed_loop_case(1), folder, Ts=1e-3)
+    ...     names = sorted(path.name for path in export.directory.iterdir())
+    >>> names
+    ['CMakeLists.txt', 'README.md', 'controller.c', 'controller.h']
+    >>> export.estimates, export.errors, export.precision
+    ({'a_hat': 1, 'k_hat': 3}, ('z[0]', 'z[1]'), 'double')
     """
 
     directory: Path
@@ -349,7 +362,16 @@ void on_tick(unsigned long k)
 @functools.lru_cache(maxsize=8)
 def c_compiler(preferred: str | None = None) -> str | None:
     """The command of the system's C compiler: ``preferred``, ``$CC``, then
-    ``cc``, ``gcc``, ``clang``; ``None`` when there is none."""
+    ``cc``, ``gcc``, ``clang``; ``None`` when there is none.
+
+    Examples
+    --------
+    >>> from hysteresis_ftc.codegen import c_compiler
+    >>> c_compiler() is not None  # the path of cc, gcc or clang on this machine
+    True
+    >>> c_compiler("no-such-compiler") == c_compiler()  # an absent preference falls through
+    True
+    """
     for candidate in (preferred, os.environ.get("CC"), "cc", "gcc", "clang"):
         if candidate and shutil.which(candidate):
             return shutil.which(candidate)
@@ -388,6 +410,19 @@ def shared_library(files: dict[str, str], library: str, *, what: str,
     ------
     CompilerError
         When no compiler is found or it refuses the code.
+
+    Examples
+    --------
+    >>> import tempfile
+    >>> from hysteresis_ftc.codegen import COMPILE_FLAGS, export_c, shared_library
+    >>> from hysteresis_ftc.systems import paper
+    >>> with tempfile.TemporaryDirectory() as folder:
+    ...     export = export_c(paper.closed_loop_case(1), folder, Ts=1e-3)
+    >>> files = {name: export.texts[name] for name in ("controller.h", "controller.c")}
+    >>> library = shared_library(files, "libcontroller.so", what="the controller",
+    ...                          flags=COMPILE_FLAGS)  # built once, then found in the cache
+    >>> library.name, library.exists()
+    ('libcontroller.so', True)
     """
     cc = c_compiler(compiler)
     if cc is None:
@@ -442,6 +477,19 @@ class CompiledStep:
         The shared library.
     state : ctypes.Structure
         The ``<name>_state`` this object owns (its fields as in the header).
+
+    Examples
+    --------
+    >>> import tempfile
+    >>> from hysteresis_ftc.codegen import export_c
+    >>> from hysteresis_ftc.systems import paper
+    >>> with tempfile.TemporaryDirectory() as folder:
+    ...     step = export_c(paper.closed_loop_case(1), folder, Ts=1e-3).load()
+    >>> step.init()
+    >>> status, u = step.step(0.0, [0.3, 0.0])
+    >>> a_hat, k_hat = step.estimates()  # one period of the update laws later
+    >>> status, round(float(a_hat[0]), 4), round(float(k_hat[0]), 4)
+    (0, 1.5006, 0.4017)
     """
 
     def __init__(self, export: CExport, *, compiler: str | None = None):

@@ -85,6 +85,18 @@ class CompiledLoop:
         projected; ``None`` otherwise.
     memory_index : numpy.ndarray
         The indices of the memory blocks' states.
+
+    Examples
+    --------
+    >>> import numpy as np
+    >>> from hysteresis_ftc.codegen import CompiledLoop
+    >>> from hysteresis_ftc.systems import paper
+    >>> loop = paper.closed_loop_case(1)
+    >>> plan = CompiledLoop(loop, "python")
+    >>> plan.backend, plan.order[:3]
+    ('python', [('plant', 0), ('reference', 0), ('adaptation', 0)])
+    >>> plan.rhs(0.0, np.zeros(loop.nstates))[:2].tolist()
+    [2.0, 2.0]
     """
 
     def __init__(self, loop: ct.InterconnectedSystem, backend: str = "auto") -> None:
@@ -494,6 +506,20 @@ def first_nonfinite(
         ``d/dt`` of the state) that raised (``exception`` set) or first came
         out NaN or infinite (``exception`` is ``None``); ``None`` when every
         signal is finite.
+
+    Examples
+    --------
+    >>> import numpy as np
+    >>> from hysteresis_ftc.codegen import CompiledLoop, first_nonfinite
+    >>> from hysteresis_ftc.systems import paper
+    >>> loop = paper.closed_loop_case(1)
+    >>> plan = CompiledLoop(loop, "python")
+    >>> x = np.zeros(loop.nstates)
+    >>> first_nonfinite(plan, 0.0, x) is None
+    True
+    >>> x[0] = np.nan
+    >>> first_nonfinite(plan, 0.0, x)
+    ('plant', 'x[0]', None)
     """
     import math
 

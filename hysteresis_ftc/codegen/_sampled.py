@@ -88,6 +88,14 @@ def step_source(step: DigitalStep) -> str:
     Returns
     -------
     str
+
+    Examples
+    --------
+    >>> from hysteresis_ftc.codegen import digital_step, step_source
+    >>> from hysteresis_ftc.systems import paper
+    >>> source = step_source(digital_step(paper.closed_loop_case(1), Ts=1e-3))
+    >>> [line for line in source.splitlines() if line.startswith("def ")]
+    ['def controller_step(t, x, c, est, u, z, est_next):', 'def reference_value(t):']
     """
     if step.references or step.reference is None:
         raise ValueError("the sampled-data module prints a step whose reference is "

@@ -140,6 +140,14 @@ class Quantity:
         Its symbol in ``DigitalStep.program``, named by :func:`identifier`.
     note : str
         What it is, with the paper's equation when there is one.
+
+    Examples
+    --------
+    >>> from hysteresis_ftc.codegen import Quantity, digital_step
+    >>> from hysteresis_ftc.systems import paper
+    >>> quantity = digital_step(paper.closed_loop_case(1), Ts=1e-3).inputs[0]
+    >>> quantity
+    Quantity(name='x[0]', symbol=x1, note='measured')
     """
 
     name: str
@@ -160,6 +168,16 @@ class Assignment:
     block : str
         The loop's block the line belongs to (``"reference"``,
         ``"controller"``, ``"adaptation"``).
+
+    Examples
+    --------
+    >>> from hysteresis_ftc.codegen import Assignment, digital_step
+    >>> from hysteresis_ftc.systems import paper
+    >>> step = digital_step(paper.closed_loop_case(1), Ts=1e-3)
+    >>> sorted({line.block for line in step.program})
+    ['adaptation', 'controller', 'reference']
+    >>> next(line for line in step.program if line.note == "(8)")
+    Assignment(target=g, expr=exp(2.5*atan(t)), note='(8)', block='controller')
     """
 
     target: sp.Symbol
@@ -223,6 +241,14 @@ class DigitalStep:
         The high-gain function of (8), for the record.
     sizes : dict
         ``{"x": .., "yr": .., "u": .., "a_hat": .., "k_hat": .., "z": ..}``.
+
+    Examples
+    --------
+    >>> from hysteresis_ftc.codegen import DigitalStep, digital_step
+    >>> from hysteresis_ftc.systems import paper
+    >>> step = digital_step(paper.closed_loop_case(1), Ts=1e-3)
+    >>> isinstance(step, DigitalStep), [q.name for q in step.estimates][:2]
+    (True, ['a_hat[0]', 'k_hat[0]'])
     """
 
     loop: str
@@ -338,6 +364,16 @@ def digital_step(loop: ct.InterconnectedSystem, *, Ts: float,
     ------
     NotExportableError
         (a ``ValueError``) naming the block that cannot be printed, and why.
+
+    Examples
+    --------
+    >>> from hysteresis_ftc.codegen import digital_step
+    >>> from hysteresis_ftc.systems import paper
+    >>> step = digital_step(paper.closed_loop_case(1), Ts=1e-3)
+    >>> [q.name for q in step.inputs], [q.name for q in step.commands], step.Ts
+    (['x[0]', 'x[1]'], ['uc[0]', 'uc[1]'], 0.001)
+    >>> len(step.program) > 0
+    True
     """
     from ._loop import CompiledLoop
 
