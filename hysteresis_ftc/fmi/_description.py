@@ -48,6 +48,17 @@ class Variable:
     dependencies : tuple of str or None
         For an output: the names of the inputs and states it depends on
         (``None``: all of them, which FMI assumes when nothing is said).
+
+    Examples
+    --------
+    >>> import pathlib, tempfile
+    >>> from hysteresis_ftc.fmi import export_fmu
+    >>> from hysteresis_ftc.systems import paper
+    >>> with tempfile.TemporaryDirectory() as folder:
+    ...     out = export_fmu(paper.closed_loop_case(3), pathlib.Path(folder) / "case3.fmu")
+    >>> derivative = next(v for v in out.variables if v.derivative_of is not None)
+    >>> derivative.name, derivative.derivative_of, derivative.causality
+    ('der(plant_x[0])', 'plant_x[0]', 'local')
     """
 
     name: str

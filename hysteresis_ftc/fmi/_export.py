@@ -47,7 +47,14 @@ def _fmpy():
 
 
 def fmi_headers() -> Path:
-    """The directory of the FMI 2.0 headers fmpy ships (``fmi2Functions.h``)."""
+    """The directory of the FMI 2.0 headers fmpy ships (``fmi2Functions.h``).
+
+    Examples
+    --------
+    >>> from hysteresis_ftc.fmi import fmi_headers
+    >>> (fmi_headers() / "fmi2Functions.h").exists()
+    True
+    """
     return Path(_fmpy().__file__).parent / "c-code"
 
 
@@ -85,6 +92,18 @@ class FMUExport:
         The time events at the start values (Model Exchange).
     Ts : float or None
         The sample period (Co-Simulation).
+
+    Examples
+    --------
+    >>> import pathlib, tempfile
+    >>> from hysteresis_ftc.fmi import export_fmu
+    >>> from hysteresis_ftc.systems import paper
+    >>> with tempfile.TemporaryDirectory() as folder:  # the same build as export_fmu's example
+    ...     out = export_fmu(paper.closed_loop_case(3), pathlib.Path(folder) / "case3.fmu")
+    >>> out.kind, out.fmi_version, out.identifier, out.platform
+    ('model-exchange', '2.0', 'case3', 'linux64')
+    >>> out.names("parameter")[:3], len(out.variables)
+    (['plant.a[0]', 'plant.b[0]', 'plant.b[1]'], 71)
     """
 
     path: Path
