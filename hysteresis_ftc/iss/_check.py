@@ -292,6 +292,14 @@ def check_zero_dynamics(model: Any, *, a_box: Sequence[tuple[float, float]] | No
     Returns
     -------
     ISSReport
+
+    Examples
+    --------
+    >>> from hysteresis_ftc.iss import check_zero_dynamics
+    >>> from hysteresis_ftc.systems import zero_dynamics_example as example
+    >>> report = check_zero_dynamics(example.model(), a_box=example.A_BOX)
+    >>> report.verdict, [layer.layer for layer in report.layers]
+    ('ISS', ['linearization', 'lmi', 'sos'])
     """
     f, xi, x, a = _zero_dynamics("check_zero_dynamics", model)
     options.setdefault("equilibrium", "auto")
@@ -323,6 +331,14 @@ def quick_check(model: Any, *, a_box: Sequence[tuple[float, float]] | None = Non
     Returns
     -------
     ISSReport
+
+    Examples
+    --------
+    >>> from hysteresis_ftc.iss import quick_check
+    >>> from hysteresis_ftc.systems import zero_dynamics_example as example
+    >>> report = quick_check(example.model(), a_box=example.A_BOX)
+    >>> report.verdict, [layer.layer for layer in report.layers]
+    ('locally ISS', ['linearization', 'lmi', 'region'])
     """
     start = time.perf_counter()
     f, xi, x, a = _zero_dynamics("quick_check", model)
@@ -373,6 +389,14 @@ def budgeted_check(model: Any, *, a_box: Sequence[tuple[float, float]] | None = 
     -------
     ISSReport
         The quick layers' evidence, and the SOS layer's when it ran.
+
+    Examples
+    --------
+    >>> from hysteresis_ftc.iss import budgeted_check
+    >>> from hysteresis_ftc.systems import zero_dynamics_example as example
+    >>> report = budgeted_check(example.model(), a_box=example.A_BOX, sos_budget=2.0)
+    >>> report.verdict, report.layers[-1].layer  # the SOS layer settles it
+    ('ISS', 'sos')
     """
     sos_budget = check_real("budgeted_check", "sos_budget", sos_budget, low=0.0,
                             closed="neither")
@@ -410,6 +434,18 @@ def warn_unless_iss(report: ISSReport, *, name: str = "the zero dynamics",
     -------
     bool
         Whether a warning was issued.
+
+    Examples
+    --------
+    >>> import warnings
+    >>> from hysteresis_ftc.iss import ISSWarning, quick_check, warn_unless_iss
+    >>> from hysteresis_ftc.systems import zero_dynamics_example as example
+    >>> report = quick_check(example.model(), a_box=example.A_BOX)
+    >>> with warnings.catch_warnings(record=True) as caught:
+    ...     warnings.simplefilter("always")
+    ...     warned = warn_unless_iss(report)
+    >>> warned, caught[0].category is ISSWarning
+    (True, True)
     """
     if not isinstance(report, ISSReport):
         fail("warn_unless_iss", "report", "an ISSReport", report, TypeError)

@@ -57,6 +57,15 @@ class Evidence:
         One sentence saying what was found.
     wall_time : float
         Seconds spent in the layer.
+
+    Examples
+    --------
+    >>> import sympy as sp
+    >>> from hysteresis_ftc.iss import Evidence, linearization
+    >>> xi, x = sp.symbols("xi x")
+    >>> evidence = linearization(-2 * xi + x, [xi], [x])
+    >>> isinstance(evidence, Evidence), evidence.result, evidence.kind
+    (True, 'ISS', 'proof')
     """
 
     result: str
@@ -93,6 +102,15 @@ class LinearPoint:
         (Routh-Hurwitz on the characteristic polynomial, with the
         imaginary-axis roots split off by a gcd) rather than from
         floating-point eigenvalues.
+
+    Examples
+    --------
+    >>> import sympy as sp
+    >>> from hysteresis_ftc.iss import linearization
+    >>> xi, x = sp.symbols("xi x")
+    >>> point = linearization(-xi**3 + x, [xi], [x]).points[0]
+    >>> point.jacobian, point.stability, point.exact
+    (Matrix([[0]]), 'critical', True)
     """
 
     parameters: dict
@@ -117,6 +135,15 @@ class LinearizationEvidence(Evidence):
     points : tuple of LinearPoint
     covers_box : bool
         True only when there is no parameter range to cover.
+
+    Examples
+    --------
+    >>> import sympy as sp
+    >>> from hysteresis_ftc.iss import linearization
+    >>> xi, x = sp.symbols("xi x")
+    >>> evidence = linearization(-2 * xi + x, [xi], [x])  # affine: Hurwitz proves ISS
+    >>> evidence.layer, evidence.result, evidence.points[0].stability, evidence.covers_box
+    ('linearization', 'ISS', 'stable', True)
     """
 
     points: tuple = ()
@@ -147,6 +174,15 @@ class LMIEvidence(Evidence):
         linearisation (that of ``|e|`` is half of it).
     status : str
         The solver's status.
+
+    Examples
+    --------
+    >>> from hysteresis_ftc.iss import check_zero_dynamics
+    >>> from hysteresis_ftc.systems import zero_dynamics_example as example
+    >>> report = check_zero_dynamics(example.model(), a_box=example.A_BOX)
+    >>> lmi = next(layer for layer in report.layers if layer.layer == "lmi")
+    >>> lmi.result, lmi.kind, len(lmi.vertices), round(lmi.margin, 3)
+    ('locally ISS', 'verified certificate', 2, 2.0)
     """
 
     P: object = None
@@ -176,6 +212,15 @@ class SOSAttempt:
         Sizes of the Gram matrices after the Newton-polytope and zero-
         diagonal reductions.
     wall_time : float
+
+    Examples
+    --------
+    >>> from hysteresis_ftc.iss import check_zero_dynamics
+    >>> from hysteresis_ftc.systems import zero_dynamics_example as example
+    >>> report = check_zero_dynamics(example.model(), a_box=example.A_BOX)
+    >>> sos = next(layer for layer in report.layers if layer.layer == "sos")
+    >>> [(attempt.degree, attempt.outcome) for attempt in sos.attempts]
+    [(2, 'verified certificate')]
     """
 
     degree: int
@@ -211,6 +256,15 @@ class SOSEvidence(Evidence):
     degree : int or None
         Degree of ``V``.
     attempts : tuple of SOSAttempt
+
+    Examples
+    --------
+    >>> from hysteresis_ftc.iss import check_zero_dynamics
+    >>> from hysteresis_ftc.systems import zero_dynamics_example as example
+    >>> report = check_zero_dynamics(example.model(), a_box=example.A_BOX)
+    >>> sos = next(layer for layer in report.layers if layer.layer == "sos")
+    >>> sos.result, sos.kind, sos.degree
+    ('ISS', 'verified certificate', 2)
     """
 
     V: object = None
@@ -247,6 +301,15 @@ class RegionEvidence(Evidence):
     state_radius, input_radius : float
         The region: ``|e|_d <= state_radius`` and ``|x|_inf <=
         input_radius`` (``inf`` for the whole space).
+
+    Examples
+    --------
+    >>> import sympy as sp
+    >>> from hysteresis_ftc.iss import region_check
+    >>> xi, x = sp.symbols("xi x")
+    >>> evidence = region_check(-2 * xi + sp.sin(xi) + sp.tanh(x), [xi], [x])
+    >>> evidence.result, evidence.rate, evidence.gain, evidence.state_radius
+    ('ISS', 1.0, 1.0, inf)
     """
 
     rate: float = float("nan")
@@ -284,6 +347,15 @@ class Counterexample:
         Its zero-dynamics state, shape ``(nz, time.size)``.
     x : numpy.ndarray or None
         The input along it, shape ``(nx, time.size)``.
+
+    Examples
+    --------
+    >>> import sympy as sp
+    >>> from hysteresis_ftc.iss import falsify
+    >>> xi, x = sp.symbols("xi x")
+    >>> escape = falsify(-xi + xi**2 * x, [xi], [x]).counterexample
+    >>> escape.xi0.tolist(), escape.input_bound, round(escape.escape_time, 3), escape.reproduced
+    ([2.0], 1.0, 0.693, True)
     """
 
     xi0: np.ndarray
@@ -316,6 +388,15 @@ class FalsificationEvidence(Evidence):
         xi*| / sup |x|``.
     max_norm : float
         Largest ``|xi - xi*|`` seen in runs that did not escape.
+
+    Examples
+    --------
+    >>> import sympy as sp
+    >>> from hysteresis_ftc.iss import falsify
+    >>> xi, x = sp.symbols("xi x")
+    >>> evidence = falsify(-xi + xi**2 * x, [xi], [x])
+    >>> evidence.layer, evidence.result, evidence.kind
+    ('falsification', 'not ISS', 'evidence')
     """
 
     counterexample: object = None
