@@ -75,6 +75,15 @@ class HighGain:
         of asymptotic tracking (24) needs.
     description : str
         What the gain is and what it gives.
+
+    Examples
+    --------
+    >>> from hysteresis_ftc import gains
+    >>> g = gains.bounded()
+    >>> g.name, g.expr, g.bounded, g.integral_condition
+    ('bounded', exp(2.5*atan(t)), True, False)
+    >>> round(g.value(1.0), 4), round(g.rate(1.0), 4), g.values([0.0, 1.0, 2.0]).round(3).tolist()
+    (7.1242, 8.9052, [1.0, 7.124, 15.925])
     """
 
     name: str
@@ -142,6 +151,13 @@ def bounded(k: float = 2.5) -> HighGain:
     Returns
     -------
     HighGain
+
+    Examples
+    --------
+    >>> from hysteresis_ftc import gains
+    >>> g = gains.bounded(k=2.5)
+    >>> g.description, round(g.value(1e6), 2)
+    ('exp(2.5 atan t), bounded by 50.75', 50.75)
     """
     k = check_real("gains.bounded", "k", k, low=0.0, closed="neither")
     return HighGain("bounded", sp.exp(k * sp.atan(_t)), True, False,
@@ -162,6 +178,13 @@ def literal(k: float = 2.5) -> HighGain:
     Returns
     -------
     HighGain
+
+    Examples
+    --------
+    >>> from hysteresis_ftc import gains
+    >>> g = gains.literal()
+    >>> g.expr, f"{g.value(2.5):.3g}"
+    (exp(exp(2.5*atan(t))), '3.26e+08')
     """
     k = check_real("gains.literal", "k", k, low=0.0, closed="neither")
     return HighGain("literal", sp.exp(sp.exp(k * sp.atan(_t))), True, False,
@@ -183,6 +206,13 @@ def polynomial(p: float = 2.0) -> HighGain:
     Returns
     -------
     HighGain
+
+    Examples
+    --------
+    >>> from hysteresis_ftc import gains
+    >>> g = gains.polynomial(p=2.0)
+    >>> g.value(1.0), g.rate(1.0), g.bounded, g.integral_condition
+    (4.0, 4.0, False, True)
     """
     p = check_real("gains.polynomial", "p", p, low=1.0, closed="neither")
     return HighGain("polynomial", (1 + _t) ** sp.Float(p), False, True,
@@ -200,6 +230,13 @@ def constant(g: float = 10.0) -> HighGain:
     Returns
     -------
     HighGain
+
+    Examples
+    --------
+    >>> from hysteresis_ftc import gains
+    >>> g = gains.constant(5.0)
+    >>> g.value(3.0), g.rate(3.0), g.description
+    (5.0, 0.0, 'constant 5')
     """
     g = check_real("gains.constant", "g", g, low=0.0, closed="neither")
     return HighGain("constant", sp.Float(g), True, False, f"constant {g:g}")
@@ -232,6 +269,15 @@ def by_name(gain: HighGain | str, caller: str = "gains.by_name") -> HighGain:
         If ``gain`` is neither a HighGain nor a string.
     ValueError
         If ``gain`` is an unknown name.
+
+    Examples
+    --------
+    >>> from hysteresis_ftc import gains
+    >>> gains.by_name("polynomial").description
+    '(1 + t)**2, unbounded; asymptotic tracking'
+    >>> g = gains.bounded(k=1.0)
+    >>> gains.by_name(g) is g
+    True
     """
     if isinstance(gain, HighGain):
         return gain
