@@ -79,6 +79,17 @@ class Program:
     independent : iterable of sympy.Symbol
         The variables that may be differentiated with respect to (seeded).
         Any other free symbol (a design constant) is held constant.
+
+    Examples
+    --------
+    >>> import sympy as sp
+    >>> from hysteresis_ftc.design import Program
+    >>> x, y = sp.symbols("x y")
+    >>> program = Program([x, y])
+    >>> f = program.let(sp.sin(x) * y, "f")
+    >>> gradient = program.gradient(f, [x, y])
+    >>> program.assignments[0], program.expand(gradient)
+    ((_f, y*sin(x)), [y*cos(x), sin(x)])
     """
 
     def __init__(self, independent):
@@ -634,6 +645,16 @@ class BacksteppingDesign:
         :attr:`controller_args`; empty for a static controller.
     state_labels : tuple of str
         Their signal names in the controller block.
+
+    Examples
+    --------
+    >>> from hysteresis_ftc import BacksteppingDesign, design_backstepping
+    >>> from hysteresis_ftc.systems import paper
+    >>> design = design_backstepping(paper.model())
+    >>> isinstance(design, BacksteppingDesign), design.c, design.a_hat
+    (True, (c1, c2), (a_hat1,))
+    >>> design.z
+    [x1 - y_r0, a_hat1*(x1**2 + 1) + c1*(x1 - y_r0) + x2 - y_r1]
     """
 
     model: object

@@ -62,7 +62,14 @@ _CODE = source_digest(__file__)
 
 
 def funnel_symbols() -> tuple[sp.Symbol, sp.Symbol, sp.Symbol]:
-    """The funnel's parameters ``rho_0``, ``rho_inf`` and ``l`` as design symbols."""
+    """The funnel's parameters ``rho_0``, ``rho_inf`` and ``l`` as design symbols.
+
+    Examples
+    --------
+    >>> from hysteresis_ftc.design import funnel_symbols
+    >>> funnel_symbols()
+    (rho_0, rho_inf, l_funnel)
+    """
     return sp.symbols("rho_0 rho_inf l_funnel", positive=True)
 
 
