@@ -60,6 +60,15 @@ def fail(caller: str, name: str, expected: str, value: Any,
     ------
     hysteresis_ftc.errors.ParameterError
         Always, carrying ``caller``, ``name``, ``expected`` and ``value``.
+
+    Examples
+    --------
+    >>> from hysteresis_ftc.declare import fail
+    >>> fail("my_block", "gain", "a float > 0", -1.0)
+    Traceback (most recent call last):
+        ...
+    hysteresis_ftc.errors.ParameterError: The 'gain' parameter of my_block must be a float > 0.
+    Got -1.0 instead.
     """
     raise parameter_error(caller, name, expected, value, exc)
 
@@ -81,6 +90,16 @@ def as_caller(caller: str, renames: dict[str, str]) -> Iterator[None]:
     renames : dict
         The factory's parameter names that the caller forwards, mapped to
         the caller's names for them (``{"chi1": "actuators[0]['chi1']"}``).
+
+    Examples
+    --------
+    >>> from hysteresis_ftc.declare import as_caller, check_real
+    >>> with as_caller("my_loop", {"k": "gain"}):
+    ...     check_real("my_block", "k", -1.0, low=0.0)
+    Traceback (most recent call last):
+        ...
+    hysteresis_ftc.errors.ParameterError: The 'gain' parameter of my_loop must be a finite float
+    >= 0.0. Got -1.0 instead.
     """
     try:
         yield
@@ -119,6 +138,17 @@ def check_real(caller: str, name: str, value: Any, *, low: float | None = None,
         Bounds of the domain; ``None`` means unbounded.
     closed : {"both", "left", "right", "neither"}
         Which bounds belong to the domain.
+
+    Examples
+    --------
+    >>> from hysteresis_ftc.declare import check_real
+    >>> check_real("my_block", "gain", 2, low=0.0, closed="neither")
+    2.0
+    >>> check_real("my_block", "gain", -1.0, low=0.0, closed="neither")
+    Traceback (most recent call last):
+        ...
+    hysteresis_ftc.errors.ParameterError: The 'gain' parameter of my_block must be a finite
+    float > 0.0. Got -1.0 instead.
     """
     domain = _domain(low, high, closed)
     expected = "a finite float" + (f" {domain}" if domain else "")
@@ -137,7 +167,19 @@ def check_real(caller: str, name: str, value: Any, *, low: float | None = None,
 
 
 def check_int(caller: str, name: str, value: Any, *, low: int | None = None) -> int:
-    """Return ``value`` as an int ``>= low``."""
+    """Return ``value`` as an int ``>= low``.
+
+    Examples
+    --------
+    >>> from hysteresis_ftc.declare import check_int
+    >>> check_int("my_block", "n", 3, low=1)
+    3
+    >>> check_int("my_block", "n", 2.5, low=1)
+    Traceback (most recent call last):
+        ...
+    hysteresis_ftc.errors.ParameterTypeError: The 'n' parameter of my_block must be an integer
+    >= 1. Got 2.5 instead.
+    """
     expected = "an integer" + (f" >= {low}" if low is not None else "")
     if not isinstance(value, numbers.Integral) or isinstance(value, bool):
         fail(caller, name, expected, value, TypeError)
@@ -152,6 +194,14 @@ def check_vector(caller: str, name: str, value: Any, *, length: int,
     """Return ``value`` as a finite float array of shape ``(length,)``.
 
     A scalar is broadcast to ``length`` entries when ``scalar_ok`` is true.
+
+    Examples
+    --------
+    >>> from hysteresis_ftc.declare import check_vector
+    >>> check_vector("my_block", "c", [5, 5], length=2, low=0.0).tolist()
+    [5.0, 5.0]
+    >>> check_vector("my_block", "c", 5.0, length=2, scalar_ok=True).tolist()
+    [5.0, 5.0]
     """
     domain = _domain(low, high, closed)
     expected = (f"a sequence of {length} finite floats"
@@ -182,6 +232,17 @@ def check_spd(caller: str, name: str, value: Any, *, size: int) -> np.ndarray:
 
     A positive scalar ``g`` means ``g * I``; a vector of positive entries a
     diagonal matrix.
+
+    Examples
+    --------
+    >>> from hysteresis_ftc.declare import check_spd
+    >>> check_spd("my_block", "Gamma", 0.5, size=2).tolist()
+    [[0.5, 0.0], [0.0, 0.5]]
+    >>> check_spd("my_block", "Gamma", [[1, 2], [2, 1]], size=2)
+    Traceback (most recent call last):
+        ...
+    hysteresis_ftc.errors.ParameterError: The 'Gamma' parameter of my_block must be ... (it is
+    not positive definite). Got [[1, 2], [2, 1]] instead.
     """
     expected = (f"a positive float, {size} positive floats (a diagonal), or "
                 f"a symmetric positive definite {size}x{size} matrix")
@@ -210,14 +271,38 @@ def check_spd(caller: str, name: str, value: Any, *, size: int) -> np.ndarray:
 
 
 def check_callable(caller: str, name: str, value: Any, expected: str) -> Any:
-    """Return ``value`` if it is callable."""
+    """Return ``value`` if it is callable.
+
+    Examples
+    --------
+    >>> from hysteresis_ftc.declare import check_callable
+    >>> check_callable("my_block", "f", abs, "a function") is abs
+    True
+    >>> check_callable("my_block", "f", 3, "a function")
+    Traceback (most recent call last):
+        ...
+    hysteresis_ftc.errors.ParameterTypeError: The 'f' parameter of my_block must be a function.
+    Got 3 instead.
+    """
     if not callable(value):
         fail(caller, name, expected, value, TypeError)
     return value
 
 
 def check_name(caller: str, value: Any, name: str = "name") -> str:
-    """Return ``value`` if it is a non-empty string (a block or system name)."""
+    """Return ``value`` if it is a non-empty string (a block or system name).
+
+    Examples
+    --------
+    >>> from hysteresis_ftc.declare import check_name
+    >>> check_name("my_block", "actuator1")
+    'actuator1'
+    >>> check_name("my_block", "")
+    Traceback (most recent call last):
+        ...
+    hysteresis_ftc.errors.ParameterError: The 'name' parameter of my_block must be a non-empty
+    string. Got '' instead.
+    """
     if not isinstance(value, str):
         fail(caller, name, "a non-empty string", value, TypeError)
     if not value:
@@ -226,7 +311,21 @@ def check_name(caller: str, value: Any, name: str = "name") -> str:
 
 
 def check_finite_expr(caller: str, name: str, expr: Any) -> Any:
-    """Reject a sympy expression that contains ``nan``, ``oo`` or ``zoo``."""
+    """Reject a sympy expression that contains ``nan``, ``oo`` or ``zoo``.
+
+    Examples
+    --------
+    >>> import sympy as sp
+    >>> from hysteresis_ftc.declare import check_finite_expr
+    >>> t = sp.Symbol("t")
+    >>> check_finite_expr("my_block", "reference", sp.sin(t))
+    sin(t)
+    >>> check_finite_expr("my_block", "reference", sp.oo * t)
+    Traceback (most recent call last):
+        ...
+    hysteresis_ftc.errors.ParameterError: The 'reference' parameter of my_block must be a finite
+    expression (no nan, oo or zoo). Got oo*t instead.
+    """
     import sympy as sp
 
     if expr.has(sp.nan, sp.oo, -sp.oo, sp.zoo):
@@ -241,6 +340,19 @@ def check_expr(caller: str, name: str, value: Any,
     A string, bytes or bool, anything ``sympify`` rejects, and a non-scalar
     result are a ``TypeError``; with ``finite`` an expression containing
     ``nan``, ``oo`` or ``zoo`` is a ``ValueError`` (:func:`check_finite_expr`).
+
+    Examples
+    --------
+    >>> import sympy as sp
+    >>> from hysteresis_ftc.declare import check_expr
+    >>> t = sp.Symbol("t")
+    >>> check_expr("my_block", "reference", sp.sin(3 * t)), check_expr("my_block", "reference", 2)
+    (sin(3*t), 2)
+    >>> check_expr("my_block", "reference", "sin(3*t)")  # a string is not parsed
+    Traceback (most recent call last):
+        ...
+    hysteresis_ftc.errors.ParameterTypeError: The 'reference' parameter of my_block must be a
+    sympy expression or a number. Got 'sin(3*t)' instead.
     """
     import sympy as sp
 
@@ -263,6 +375,19 @@ def check_regular_at(caller: str, name: str, expr: Any, t: Any, order: int,
     ``1/t``, ``log(t)``, ``sqrt(t)`` (whose derivative is infinite at 0) and
     0/0 forms such as ``sin(t)/t`` are refused at ``at = 0``, naming the
     derivative that is not finite.
+
+    Examples
+    --------
+    >>> import sympy as sp
+    >>> from hysteresis_ftc.declare import check_regular_at
+    >>> t = sp.Symbol("t")
+    >>> check_regular_at("my_block", "reference", sp.sin(t), t, 2)
+    sin(t)
+    >>> check_regular_at("my_block", "reference", sp.sqrt(t), t, 1)
+    Traceback (most recent call last):
+        ...
+    hysteresis_ftc.errors.ParameterError: The 'reference' parameter of my_block must be ... (its
+    derivative of order 1 is not). Got sqrt(t) instead.
     """
     k = _first_singular_derivative(expr, t, order, at)
     if k is not None:
