@@ -34,17 +34,38 @@ T = sp.Symbol("_T", real=True)
 
 
 def state_symbols(n: int) -> tuple[sp.Symbol, ...]:
-    """Canonical symbols ``_X0 .. _X{n-1}`` of a block's states."""
+    """Canonical symbols ``_X0 .. _X{n-1}`` of a block's states.
+
+    Examples
+    --------
+    >>> from hysteresis_ftc.declare import state_symbols
+    >>> state_symbols(2)
+    (_X0, _X1)
+    """
     return tuple(sp.Symbol(f"_X{i}", real=True) for i in range(n))
 
 
 def input_symbols(n: int) -> tuple[sp.Symbol, ...]:
-    """Canonical symbols ``_U0 .. _U{n-1}`` of a block's inputs."""
+    """Canonical symbols ``_U0 .. _U{n-1}`` of a block's inputs.
+
+    Examples
+    --------
+    >>> from hysteresis_ftc.declare import input_symbols
+    >>> input_symbols(2)
+    (_U0, _U1)
+    """
     return tuple(sp.Symbol(f"_U{i}", real=True) for i in range(n))
 
 
 def param_symbols(n: int) -> tuple[sp.Symbol, ...]:
-    """Canonical symbols ``_P0 .. _P{n-1}`` of a block's parameters."""
+    """Canonical symbols ``_P0 .. _P{n-1}`` of a block's parameters.
+
+    Examples
+    --------
+    >>> from hysteresis_ftc.declare import param_symbols
+    >>> param_symbols(3)
+    (_P0, _P1, _P2)
+    """
     return tuple(sp.Symbol(f"_P{i}", real=True) for i in range(n))
 
 
@@ -81,6 +102,16 @@ class Symbolic:
         number, or ``""``). Printers for people (C for targets, see
         :func:`hysteresis_ftc.codegen.export_c`) make identifiers of them;
         symbols without a label keep a generic name.
+
+    Examples
+    --------
+    >>> from hysteresis_ftc.blocks import bouc_wen_actuator
+    >>> from hysteresis_ftc.declare import Symbolic, kernel_of
+    >>> symbolic = kernel_of(bouc_wen_actuator(name="actuator1")).symbolic
+    >>> isinstance(symbolic, Symbolic), symbolic.params
+    (True, (1.0, 1.0, 1.0, 0.0, 1.0))
+    >>> symbolic.build()  # outputs and update in the canonical symbols
+    ([_P0*_U0 + _P1*_X0], [-_P2*_X0*Abs(_U1) - _P3*_U1*Abs(_X0) + _U1])
     """
 
     key: object
@@ -107,6 +138,16 @@ class Stage:
         ``vfn(t, xs, us) -> list`` where ``t`` and every entry of ``xs``,
         ``us`` are 1-D arrays over time points; entries of the result may be
         scalars (broadcast).
+
+    Examples
+    --------
+    >>> from hysteresis_ftc.blocks import bouc_wen_actuator
+    >>> from hysteresis_ftc.declare import Stage, kernel_of
+    >>> stage = kernel_of(bouc_wen_actuator(name="actuator1")).stages[0]
+    >>> isinstance(stage, Stage), stage.outputs, stage.inputs
+    (True, (0,), (0,))
+    >>> stage.fn(0.0, [0.0], [1.0, 2.0])  # v = mu1 uc + mu2 zeta at zeta = 0, uc = 1
+    [1.0]
     """
 
     outputs: tuple
@@ -147,6 +188,16 @@ class Kernel:
         The block's equations as sympy expressions, from which
         :func:`~hysteresis_ftc.codegen.generate_source` generates the whole loop as one
         function; ``None`` for a block that has only callables.
+
+    Examples
+    --------
+    >>> from hysteresis_ftc.blocks import bouc_wen_actuator
+    >>> from hysteresis_ftc.declare import Kernel, kernel_of
+    >>> kernel = kernel_of(bouc_wen_actuator(name="actuator1"))
+    >>> isinstance(kernel, Kernel), kernel.name, len(kernel.stages)
+    (True, 'actuator1', 1)
+    >>> kernel.update(0.0, [0.0], [1.0, 2.0])  # zeta' at zeta = 0, uc' = 2
+    [2.0]
     """
 
     stages: tuple
@@ -194,6 +245,17 @@ def generic_kernel(sys: Any) -> Kernel:
     The stage reads all inputs, unless probing shows the outputs do not
     depend on them (a strictly proper block), which keeps a loop of such
     blocks free of false algebraic loops.
+
+    Examples
+    --------
+    >>> import control as ct
+    >>> from hysteresis_ftc.declare import generic_kernel
+    >>> block = ct.nlsys(lambda t, x, u, p: -x + u, lambda t, x, u, p: 2 * x, inputs=1,
+    ...                  outputs=1, states=1, name="mine")
+    >>> kernel = generic_kernel(block)
+    >>> stage = kernel.stages[0]  # reads no input: the block is strictly proper
+    >>> stage.inputs, stage.fn(0.0, [1.0], [0.5]), kernel.update(0.0, [1.0], [0.5])
+    ((), [2.0], [-0.5])
     """
     nin, nout = sys.ninputs, sys.noutputs
 
@@ -214,7 +276,19 @@ def generic_kernel(sys: Any) -> Kernel:
 
 def kernel_of(sys: Any) -> Kernel:
     """The kernel a block recorded with :func:`~hysteresis_ftc.declare.attach`,
-    or a :func:`generic_kernel` for a block from outside the package."""
+    or a :func:`generic_kernel` for a block from outside the package.
+
+    Examples
+    --------
+    >>> import control as ct
+    >>> from hysteresis_ftc.blocks import bouc_wen_actuator
+    >>> from hysteresis_ftc.declare import kernel_of
+    >>> kernel_of(bouc_wen_actuator()).symbolic is not None  # declared: symbolic equations
+    True
+    >>> foreign = ct.nlsys(lambda t, x, u, p: -x, None, states=1, outputs=1, name="foreign")
+    >>> kernel_of(foreign).symbolic is None  # a generic kernel
+    True
+    """
     from ._record import block_info
 
     info = block_info(sys)

@@ -48,7 +48,16 @@ __all__ = ["Law", "BlockCode", "compile_equations", "declared", "factory", "rebu
 
 
 def real(symbol):
-    """``symbol`` as a real symbol of the same name (others pass unchanged)."""
+    """``symbol`` as a real symbol of the same name (others pass unchanged).
+
+    Examples
+    --------
+    >>> import sympy as sp
+    >>> from hysteresis_ftc.declare import real
+    >>> x = sp.Symbol("x")
+    >>> real(x).is_real, real(x) == x, real(x).name
+    (True, False, 'x')
+    """
     if isinstance(symbol, sp.Symbol) and not symbol.is_real:
         return sp.Symbol(symbol.name, real=True)
     return symbol
@@ -91,6 +100,18 @@ class BlockCode:
     param_names : sequence of str, optional
         The parameters' names in the declaration (``Gamma[0,0]``, a user's
         ``tau``), for printed code (:meth:`labels`).
+
+    Examples
+    --------
+    >>> import sympy as sp
+    >>> from hysteresis_ftc.declare import BlockCode, compile_equations
+    >>> t, w, uc, tau = sp.symbols("t w uc tau")
+    >>> code = compile_equations("doc_lag", t, [w], [uc], [tau], [w], [(uc - w) / tau])
+    >>> isinstance(code, BlockCode), code.update
+    (True, ((_U0 - _X0)/_P0,))
+    >>> kernel = code.kernel((0.1,), "lag")  # the functions at tau = 0.1
+    >>> kernel.update(0.0, [0.0], [1.0])
+    [10.0]
     """
 
     def __init__(self, key, outputs, update, n_states, n_inputs, n_params, memory=None,
@@ -191,6 +212,17 @@ def compile_equations(key, t, states, inputs, params, outputs, update, memory=No
     rewritten in canonical real symbols, so
     two blocks of one structure compile once whatever their symbols'
     names (the result is cached by ``key``).
+
+    Examples
+    --------
+    >>> import sympy as sp
+    >>> from hysteresis_ftc.declare import compile_equations
+    >>> t, w, uc, tau = sp.symbols("t w uc tau")
+    >>> code = compile_equations("doc_lag", t, [w], [uc], [tau], [w], [(uc - w) / tau])
+    >>> code.outputs, code.update  # in the canonical symbols
+    ((_X0,), ((_U0 - _X0)/_P0,))
+    >>> code.update_fn(0.0, 0.0, 1.0, 0.1)  # t, w, uc, tau
+    [10.0]
     """
     hit = _CODE.get(key)
     if hit is not None:
@@ -284,6 +316,18 @@ class Law:
     Adding a block is one module: its :class:`Law`, and a factory whose
     docstring's parameter entries :func:`~hysteresis_ftc.declare.document`
     writes from the declarations and that returns :meth:`build`.
+
+    Examples
+    --------
+    >>> from hysteresis_ftc.declare import Law, Param
+    >>> law = Law("my_lag", params=[Param("tau", "Time constant in seconds.", low=0.0,
+    ...                                   closed="neither"),
+    ...                             Param("w0", "Initial state.", initial=True)],
+    ...           ports=lambda structure: (["w"], ["uc"], ["y"]),
+    ...           equations=lambda t, x, u, p, structure: ([x[0]], [(u[0] - x[0]) / p["tau"]]))
+    >>> block = law.build("lag", law.check({"tau": 0.1, "w0": 0.0}))
+    >>> block.state_labels, block.input_labels, block.output_labels
+    (['w'], ['uc'], ['y'])
     """
 
     def __init__(self, factory, *, params, ports, equations, constraints=(),
@@ -376,6 +420,30 @@ def factory(params, *, before=(), after=()):
     the declarations, from which a study names its parameters
     (:func:`declared`) and makes it again with other values
     (:func:`rebuild`).
+
+    Examples
+    --------
+    >>> from hysteresis_ftc.declare import Law, Param, declared, factory
+    >>> law = Law("my_lag", params=[Param("tau", "Time constant in seconds.", low=0.0,
+    ...                                   closed="neither")],
+    ...           ports=lambda structure: (["w"], ["uc"], ["y"]),
+    ...           equations=lambda t, x, u, p, structure: ([x[0]], [(u[0] - x[0]) / p["tau"]]))
+    >>> @factory(law.params, before=[("name", "str", "Block name.")])
+    ... def my_lag(*, name="lag", tau=0.1):
+    ...     '''A first-order lag.
+    ...
+    ...     Parameters
+    ...     ----------
+    ...     {parameters}
+    ...     '''
+    ...     return law.build(name, law.check(locals()))
+    >>> print(my_lag.__doc__.split("----------")[1].strip())
+    name : str, default='lag'
+            Block name.
+        tau : float, > 0, default=0.1
+            Time constant in seconds.
+    >>> [(p.name, value) for p, value in declared(my_lag(tau=0.2))]
+    [('tau', 0.2)]
     """
     def decorate(fn):
         fn = document(params or (), before=before, after=after)(fn)
@@ -401,6 +469,13 @@ def declared(block):
     """``[(param, value)]``: the declared numeric parameters of ``block``.
 
     Empty for a block without declarations (a foreign :func:`control.nlsys`).
+
+    Examples
+    --------
+    >>> from hysteresis_ftc.blocks import bouc_wen_actuator
+    >>> from hysteresis_ftc.declare import declared
+    >>> [(p.name, value) for p, value in declared(bouc_wen_actuator(chi1=2.0))][:3]
+    [('mu1', 1.0), ('mu2', 1.0), ('chi1', 2.0)]
     """
     info = block_info(block)
     if info is None or info.declared is None:

@@ -78,6 +78,18 @@ class Param:
     optional : bool, default=False
         ``None`` is a value of its own (a feature switched off): it passes
         the check, and a study has no name for it.
+
+    Examples
+    --------
+    >>> from hysteresis_ftc.declare import Param
+    >>> tau = Param("tau", "Time constant in seconds.", low=0.0, closed="neither")
+    >>> tau.check("my_lag", 1)
+    1.0
+    >>> tau.check("my_lag", -1.0)
+    Traceback (most recent call last):
+        ...
+    hysteresis_ftc.errors.ParameterError: The 'tau' parameter of my_lag must be a finite float >
+    0.0. Got -1.0 instead.
     """
 
     name: str
@@ -214,6 +226,18 @@ class Constraint:
     ``holds(values) -> bool`` is checked after every parameter's own
     domain; when it fails, the message names ``name`` (the parameter it is
     about) and says ``expected``.
+
+    Examples
+    --------
+    >>> from hysteresis_ftc.declare import Constraint, Param, check_values
+    >>> params = [Param("chi1", "Loop shape."), Param("chi2", "Loop shape.")]
+    >>> bounded = Constraint("chi1", "a float >= abs(chi2) = {chi2}",
+    ...                      lambda values: values["chi1"] >= abs(values["chi2"]))
+    >>> check_values("my_block", params, {"chi1": 0.2, "chi2": 0.5}, constraints=[bounded])
+    Traceback (most recent call last):
+        ...
+    hysteresis_ftc.errors.ParameterError: The 'chi1' parameter of my_block must be a float >=
+    abs(chi2) = 0.5. Got 0.2 instead.
     """
 
     name: str
@@ -234,6 +258,14 @@ def check_values(caller: str, params: Sequence[Param], values: dict[str, Any],
     -------
     dict
         The checked values, by name, in the order of ``params``.
+
+    Examples
+    --------
+    >>> from hysteresis_ftc.declare import Param, check_values
+    >>> params = [Param("tau", "Time constant.", low=0.0, closed="neither"),
+    ...           Param("w0", "Initial state.", initial=True)]
+    >>> check_values("my_lag", params, {"tau": 1, "w0": 0})
+    {'tau': 1.0, 'w0': 0.0}
     """
     labels = labels or {}
     out = {p.name: p.check(caller, values.get(p.name), structure, labels.get(p.name))
@@ -257,6 +289,21 @@ def document(params: Sequence[Param], *, before: Sequence[tuple[str, str, str]] 
     ``model``). The decorator checks at import that the signature has
     exactly these arguments, so a declaration and its factory cannot drift
     apart.
+
+    Examples
+    --------
+    >>> from hysteresis_ftc.declare import Param, document
+    >>> @document([Param("tau", "Time constant in seconds.", low=0.0, closed="neither")])
+    ... def my_lag(*, tau=0.1):
+    ...     '''A first-order lag.
+    ...
+    ...     Parameters
+    ...     ----------
+    ...     {parameters}
+    ...     '''
+    >>> print(my_lag.__doc__.split("----------")[1].strip())
+    tau : float, > 0, default=0.1
+            Time constant in seconds.
     """
     def decorate(fn):
         sig = inspect.signature(fn)

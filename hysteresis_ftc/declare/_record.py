@@ -39,6 +39,18 @@ class Guard(Protocol):
     ``None``. A guard may carry ``first_trip(t, X, x_before)``, a
     vectorised search over output times that returns the index of its
     first suspect or ``None``.
+
+    Examples
+    --------
+    >>> import numpy as np
+    >>> def no_sign_change(t, x, x_prev):  # a guard: a message stops the run
+    ...     if np.any(np.sign(x) != np.sign(x_prev)):
+    ...         return f"a state changed sign at t = {t:g} s"
+    ...     return None
+    >>> no_sign_change(0.1, np.array([1.0]), np.array([2.0])) is None
+    True
+    >>> no_sign_change(0.2, np.array([-1.0]), np.array([1.0]))
+    'a state changed sign at t = 0.2 s'
     """
 
     def __call__(self, t: float, x: np.ndarray, x_prev: np.ndarray) -> str | None: ...
@@ -97,6 +109,14 @@ class BlockRecord:
         For a closed loop: its compiled evaluation plans
         (:class:`~hysteresis_ftc.codegen.CompiledLoop`), by back end, made
         once by :func:`hysteresis_ftc.simulate` and kept with the loop.
+
+    Examples
+    --------
+    >>> from hysteresis_ftc.blocks import bouc_wen_actuator
+    >>> from hysteresis_ftc.declare import BlockRecord, block_info
+    >>> record = block_info(bouc_wen_actuator(name="actuator1", chi1=2.0))
+    >>> isinstance(record, BlockRecord), record.factory, record.params["chi1"], record.x0.tolist()
+    (True, 'bouc_wen_actuator', 2.0, [0.0])
     """
 
     factory: str
@@ -142,6 +162,16 @@ def attach(sys: ct.NonlinearIOSystem, *, factory: str, params: dict[str, Any] | 
     -------
     control.NonlinearIOSystem
         ``sys`` itself, with its record.
+
+    Examples
+    --------
+    >>> import control as ct
+    >>> from hysteresis_ftc.declare import attach, block_info
+    >>> block = ct.nlsys(lambda t, x, u, p: -x + u, lambda t, x, u, p: 2 * x, inputs=1,
+    ...                  outputs=1, states=1, name="mine")
+    >>> block = attach(block, factory="mine", params={"k": 2.0}, x0=[1.0])
+    >>> block_info(block).factory, block_info(block).x0.tolist()
+    ('mine', [1.0])
     """
     setattr(sys, _ATTR, BlockRecord(
         factory=factory, params=dict(params or {}),
@@ -165,6 +195,16 @@ def block_info(sys: Any) -> BlockRecord | None:
     Returns
     -------
     BlockRecord or None
+
+    Examples
+    --------
+    >>> import control as ct
+    >>> from hysteresis_ftc.blocks import bouc_wen_actuator
+    >>> from hysteresis_ftc.declare import block_info
+    >>> block_info(bouc_wen_actuator()).factory
+    'bouc_wen_actuator'
+    >>> block_info(ct.nlsys(lambda t, x, u, p: -x, None, states=1, outputs=1)) is None
+    True
     """
     record = getattr(sys, _ATTR, None)
     return record if isinstance(record, BlockRecord) else None
@@ -186,6 +226,18 @@ def record_of(sys: Any) -> BlockRecord:
     ------
     TypeError
         For a system made elsewhere, naming it.
+
+    Examples
+    --------
+    >>> import control as ct
+    >>> from hysteresis_ftc.declare import record_of
+    >>> from hysteresis_ftc.systems import paper
+    >>> record_of(paper.closed_loop_case(1)).factory
+    'closed_loop'
+    >>> record_of(ct.nlsys(lambda t, x, u, p: -x, None, states=1, outputs=1, name="foreign"))
+    Traceback (most recent call last):
+        ...
+    TypeError: The system 'foreign' has no record of how it was made: ...
     """
     record = block_info(sys)
     if record is None:
@@ -209,6 +261,16 @@ def discontinuous_blocks(sys: Any) -> list[str]:
     Returns
     -------
     list of str
+
+    Examples
+    --------
+    >>> from hysteresis_ftc import blocks
+    >>> from hysteresis_ftc.declare import discontinuous_blocks
+    >>> from hysteresis_ftc.systems import paper
+    >>> discontinuous_blocks(paper.closed_loop_case(1))
+    []
+    >>> discontinuous_blocks(blocks.sign_robust_controller(paper.model()))
+    ['controller']
     """
     info = block_info(sys)
     own = [sys.name] if info is not None and info.discontinuous else []
@@ -223,6 +285,14 @@ def rebuild(block: Any, **changes: Any) -> Any:
     ------
     ValueError
         If ``block`` did not record how it was made (a foreign block).
+
+    Examples
+    --------
+    >>> from hysteresis_ftc.blocks import bouc_wen_actuator
+    >>> from hysteresis_ftc.declare import rebuild
+    >>> actuator = bouc_wen_actuator(name="actuator1")
+    >>> rebuild(actuator, chi1=2.0).params["actuator1.chi1"], actuator.params["actuator1.chi1"]
+    (2.0, 1.0)
     """
     info = block_info(block)
     if info is None or info.call is None:
