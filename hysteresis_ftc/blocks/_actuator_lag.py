@@ -43,6 +43,18 @@ def actuator_lag(*, name: str = "lag", tau: float = 0.01,
     -------
     control.NonlinearIOSystem
         Input ``uc``; outputs ``w`` and ``w_dot``; state ``w``.
+
+    Examples
+    --------
+    >>> import control as ct
+    >>> import numpy as np
+    >>> from hysteresis_ftc.blocks import actuator_lag
+    >>> lag = actuator_lag(name="lag1", tau=0.01)
+    >>> lag.input_labels, lag.output_labels, lag.params
+    (['uc'], ['w', 'w_dot'], {'lag1.tau': 0.01})
+    >>> t = np.linspace(0.0, 0.05, 6)
+    >>> ct.input_output_response(lag, t, np.ones_like(t)).outputs[0].round(3).tolist()
+    [0.0, 0.632, 0.865, 0.95, 0.982, 0.993]
     """
     values = LAW.check(locals())
     return LAW.build(check_name(LAW.factory, name), values)

@@ -70,6 +70,16 @@ def adaptive_laws(model: StrictFeedbackModel, *, name: str = "adaptation", Gamma
         Inputs ``tau[i]`` (q), ``omega[i]`` (m + 1), ``z_rho``; states and
         outputs ``a_hat[i]``, ``k_hat[i]``; outputs also ``a_hat_dot[i]``,
         ``k_hat_dot[i]``.
+
+    Examples
+    --------
+    >>> from hysteresis_ftc.blocks import adaptive_laws
+    >>> from hysteresis_ftc.systems import paper
+    >>> laws = adaptive_laws(paper.model(), Gamma=5e-4)
+    >>> laws.input_labels
+    ['tau[0]', 'omega[0]', 'omega[1]', 'omega[2]', 'z_rho']
+    >>> laws.state_labels
+    ['a_hat[0]', 'k_hat[0]', 'k_hat[1]', 'k_hat[2]']
     """
     if not isinstance(model, StrictFeedbackModel):
         fail(LAW.factory, "model", "a StrictFeedbackModel", model, TypeError)

@@ -128,6 +128,16 @@ def plant(model: StrictFeedbackModel, *, name: str = "plant", a: Any = None, b: 
         algebraic loop: Theory, item 5). With a callable ``eta`` or ``d``
         the block has no symbolic form and runs on the ``"python"`` back
         end.
+
+    Examples
+    --------
+    >>> from hysteresis_ftc.blocks import plant
+    >>> from hysteresis_ftc.systems import paper
+    >>> block = plant(paper.model(), a=[2.0], b=[1.0, 1.0], x0=[0.3, 0.0])
+    >>> block.input_labels, block.output_labels
+    (['u[0]', 'u[1]'], ['x[0]', 'x[1]', 'y', 'x_dot[0]', 'x_dot[1]'])
+    >>> block.dynamics(0.0, [0.3, 0.0], [1.0, 1.0]).round(4).tolist()
+    [2.18, 5.8705]
     """
     if not isinstance(model, StrictFeedbackModel):
         fail(_CALLER, "model", "a StrictFeedbackModel", model, TypeError)

@@ -53,6 +53,15 @@ def reference(expr: Any, *, name: str = "reference", order: int = 3,
     -------
     control.NonlinearIOSystem
         No input, no state; outputs ``yr[0]`` (``y_r``) .. ``yr[order]``.
+
+    Examples
+    --------
+    >>> import sympy as sp
+    >>> from hysteresis_ftc.blocks import reference
+    >>> t = sp.Symbol("t")
+    >>> ref = reference(sp.sin(3 * t), order=2)
+    >>> ref.output_labels, ref.output(0.0, [], []).round(3).tolist()  # y_r, y_r', y_r''
+    (['yr[0]', 'yr[1]', 'yr[2]'], [0.0, 3.0, -0.0])
     """
     name = check_name(LAW.factory, name)
     order = check_int(LAW.factory, "order", order, low=0)

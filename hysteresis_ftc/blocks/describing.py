@@ -76,6 +76,18 @@ class HysteresisDescribingFunction(ct.DescribingFunctionNonlinearity):
     actuator : control.NonlinearIOSystem
     closed_form : bool
         Whether ``describing_function(A)`` is the model's closed form.
+
+    Examples
+    --------
+    >>> from hysteresis_ftc import blocks
+    >>> actuator = blocks.prandtl_ishlinskii_actuator(name="actuator1", p0=0.5, thresholds=[0.5],
+    ...                                               weights=[0.5])
+    >>> N = blocks.describing_function(actuator)
+    >>> isinstance(N, blocks.HysteresisDescribingFunction), N.closed_form
+    (True, True)
+    >>> value = N.describing_function(1.0)  # amplitude 1
+    >>> round(value.real, 4), round(value.imag, 4)
+    (0.75, -0.1592)
     """
 
     def __init__(self, actuator: ct.NonlinearIOSystem, *, omega: float = 1.0,
