@@ -33,6 +33,12 @@ def cache_dir() -> Path:
     ------
     OSError
         When no candidate directory can be created and written.
+
+    Examples
+    --------
+    >>> from hysteresis_ftc.cache import cache_dir
+    >>> cache_dir().is_dir()  # .../hysteresis-ftc/loops unless $HYSTERESIS_FTC_CACHE_DIR is set
+    True
     """
     env = os.environ.get("HYSTERESIS_FTC_CACHE_DIR")
     if env:

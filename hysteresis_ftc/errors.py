@@ -105,6 +105,15 @@ def parameter_error(caller: str, parameter: str, expected: str, value: Any = _UN
     Returns
     -------
     ParameterError
+
+    Examples
+    --------
+    >>> from hysteresis_ftc.errors import ParameterTypeError, parameter_error
+    >>> error = parameter_error("my_block", "gain", "a float", "x", TypeError)
+    >>> isinstance(error, ParameterTypeError), isinstance(error, TypeError)
+    (True, True)
+    >>> str(error)
+    "The 'gain' parameter of my_block must be a float. Got 'x' instead."
     """
     cls = ParameterTypeError if issubclass(kind, TypeError) else ParameterError
     return cls(caller, parameter, expected, value)

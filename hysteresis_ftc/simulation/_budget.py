@@ -24,6 +24,13 @@ def available_memory() -> int | None:
 
     ``MemAvailable`` of ``/proc/meminfo`` (what the kernel can give without
     swapping), else the free physical pages.
+
+    Examples
+    --------
+    >>> from hysteresis_ftc.simulation import available_memory
+    >>> memory = available_memory()
+    >>> memory is None or memory > 0
+    True
     """
     try:
         with open("/proc/meminfo", encoding="ascii") as fh:
@@ -40,12 +47,26 @@ def available_memory() -> int | None:
 
 def grid_bytes(n_points: int, n_signals: int) -> int:
     """Bytes a run of ``n_points`` output times of ``n_signals`` signals
-    (outputs and states, and the time) holds at once."""
+    (outputs and states, and the time) holds at once.
+
+    Examples
+    --------
+    >>> from hysteresis_ftc.simulation import format_bytes, grid_bytes
+    >>> grid_bytes(1001, 31), format_bytes(grid_bytes(1001, 31))
+    (1025024, '1.03 MB')
+    """
     return GRID_COPIES * 8 * int(n_points) * (int(n_signals) + 1)
 
 
 def format_bytes(n: float) -> str:
-    """``"1.5 GB"``: a size for a message (powers of 1000)."""
+    """``"1.5 GB"``: a size for a message (powers of 1000).
+
+    Examples
+    --------
+    >>> from hysteresis_ftc.simulation import format_bytes
+    >>> format_bytes(512), format_bytes(1.5e9)
+    ('512 B', '1.5 GB')
+    """
     for unit in ("B", "kB", "MB", "GB", "TB", "PB"):
         if abs(n) < 1000 or unit == "PB":
             return f"{n:.3g} {unit}" if unit != "B" else f"{int(n)} B"

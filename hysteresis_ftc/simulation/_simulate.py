@@ -34,7 +34,15 @@ _METHODS = METHODS
 
 
 def event_times(system):
-    """Instants of the discontinuities recorded by the blocks of ``system``."""
+    """Instants of the discontinuities recorded by the blocks of ``system``.
+
+    Examples
+    --------
+    >>> from hysteresis_ftc.simulation import event_times
+    >>> from hysteresis_ftc.systems import paper
+    >>> event_times(paper.closed_loop_case(3))  # the two failure instants
+    (3.0, 6.0)
+    """
     info = block_info(system)
     times = set(info.events) if info is not None else set()
     for sub in getattr(system, "syslist", ()):
@@ -48,6 +56,13 @@ def check_horizon(system, t_final):
     A block whose parameters may leave their domain in time (a drifting
     effectiveness must stay in (0, 1]) records a check of its horizon;
     each raises ``ValueError`` naming what fails and when.
+
+    Examples
+    --------
+    >>> from hysteresis_ftc.simulation import check_horizon
+    >>> from hysteresis_ftc.systems import paper
+    >>> check_horizon(paper.closed_loop_case(3), 10.0) is None  # no block refuses 10 s
+    True
     """
     info = block_info(system)
     for check in (info.checks if info is not None else ()):
@@ -74,6 +89,17 @@ def check_solver_options(caller, method, rtol, atol, state_bound, timeout):
     Returns
     -------
     rtol, atol, state_bound, timeout : float (timeout may be None)
+
+    Examples
+    --------
+    >>> from hysteresis_ftc.simulation import check_solver_options
+    >>> check_solver_options("demo", "RK45", 1e-6, 1e-8, 1e8, 60.0)
+    (1e-06, 1e-08, 100000000.0, 60.0)
+    >>> check_solver_options("demo", "Euler", 1e-6, 1e-8, 1e8, 60.0)
+    Traceback (most recent call last):
+        ...
+    hysteresis_ftc.errors.ParameterError: The 'method' parameter of demo must be one of
+    ['RK4', ...]. Got 'Euler' instead.
     """
     if method not in _METHODS:
         fail(caller, "method", f"one of {list(_METHODS)}", method)
@@ -150,6 +176,18 @@ def check_run_options(caller: str, *, t_final: Any, n_points: Any = 1001,
     ------
     TypeError, ValueError
         Naming the parameter, the caller, the domain and the value.
+
+    Examples
+    --------
+    >>> from hysteresis_ftc.simulation import check_run_options
+    >>> options = check_run_options("demo", t_final=5, n_points=101)
+    >>> options["t_final"], options["n_points"], options["driver"]
+    (5.0, 101, 'auto')
+    >>> check_run_options("demo", t_final=5.0, method="RK4")
+    Traceback (most recent call last):
+        ...
+    hysteresis_ftc.errors.ParameterError: The 'max_step' parameter of demo must be the fixed step (a
+    finite float > 0) with method='RK4'. Got None instead.
     """
     t_final = check_real(caller, "t_final", t_final, low=0.0, closed="neither")
     n_points = _check_points(caller, n_points, n_signals)

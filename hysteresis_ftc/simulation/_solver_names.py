@@ -25,6 +25,15 @@ def method_conflict(driver: str | None, method: str | None) -> str | None:
     A driver with one method of its own (CVODE's BDF) takes none; another
     integrates with its own list. :func:`~hysteresis_ftc.simulate`, a
     study's solver options and a study file all refuse with this reason.
+
+    Examples
+    --------
+    >>> from hysteresis_ftc.simulation import method_conflict
+    >>> method_conflict("input_output_response", "RK45") is None
+    True
+    >>> print(method_conflict("cvode", "RK45"))  # doctest: +NORMALIZE_WHITESPACE
+    CVODE integrates with its own method; a solve_ivp method needs
+    driver='input_output_response' or 'auto'
     """
     cls = None if driver is None else _FOUND.get(driver)
     if cls is None or method is None:

@@ -67,6 +67,14 @@ def choose(driver: str, method: str | None, plan: object) -> type[Driver]:
     -------
     type
         A :class:`~hysteresis_ftc.simulation.Driver` subclass.
+
+    Examples
+    --------
+    >>> from hysteresis_ftc.simulation.drivers import choose
+    >>> choose("input_output_response", "RK45", None).__name__
+    'SolveIvpDriver'
+    >>> choose("auto", None, None).__name__  # no compiled plan: python-control's evaluation
+    'SolveIvpDriver'
     """
     if driver != "auto":
         return DRIVERS[driver]

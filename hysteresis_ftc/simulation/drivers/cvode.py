@@ -67,7 +67,14 @@ _TO_COEFFS = np.linalg.inv(np.vander(_NODES, 6, increasing=True))
 
 @functools.lru_cache(maxsize=1)
 def available():
-    """Whether scikit-sundae (CVODE) can be imported (the ``fast`` extra)."""
+    """Whether scikit-sundae (CVODE) can be imported (the ``fast`` extra).
+
+    Examples
+    --------
+    >>> from hysteresis_ftc.simulation import cvode_available
+    >>> isinstance(cvode_available(), bool)  # True with the ``fast`` extra installed
+    True
+    """
     if importlib.util.find_spec("sksundae") is None:
         return False
     try:
