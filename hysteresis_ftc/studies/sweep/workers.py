@@ -25,7 +25,14 @@ _PENDING: list[Any] = []
 
 
 def cpu_count() -> int:
-    """The cores this process may run on."""
+    """The cores this process may run on.
+
+    Examples
+    --------
+    >>> from hysteresis_ftc.studies.sweep import workers
+    >>> workers.cpu_count() >= 1
+    True
+    """
     try:
         return len(os.sched_getaffinity(0))
     except AttributeError:  # pragma: no cover - not Linux
@@ -33,7 +40,15 @@ def cpu_count() -> int:
 
 
 def alive(pid: int) -> bool:
-    """Whether process ``pid`` runs (a zombie, killed but not yet reaped, does not)."""
+    """Whether process ``pid`` runs (a zombie, killed but not yet reaped, does not).
+
+    Examples
+    --------
+    >>> import os
+    >>> from hysteresis_ftc.studies.sweep import workers
+    >>> workers.alive(os.getpid())
+    True
+    """
     try:
         with open(f"/proc/{pid}/stat", "rb") as fh:
             return fh.read().rpartition(b")")[2].split()[0] != b"Z"
@@ -78,6 +93,13 @@ def parallel(workers: int, pre_dispatch: str = "all") -> Any:
     call, so that loky reuses its workers. ``pre_dispatch`` bounds the tasks
     sent ahead (``"4*n_jobs"``: a study's tasks are made as they are sent,
     so that the first results come in seconds even for millions of runs).
+
+    Examples
+    --------
+    >>> from joblib import delayed
+    >>> from hysteresis_ftc.studies.sweep import workers
+    >>> sorted(workers.parallel(1)(delayed(abs)(v) for v in [-1, 2, -3]))  # in any order
+    [1, 2, 3]
     """
     from joblib import Parallel
 
@@ -88,7 +110,14 @@ def parallel(workers: int, pre_dispatch: str = "all") -> Any:
 
 def start(workers: int, func: Callable[..., Any], *args: Any) -> None:
     """Start ``workers`` processes now, each running ``func(*args)`` once, in the
-    background; :func:`wait_started` waits for them."""
+    background; :func:`wait_started` waits for them.
+
+    Examples
+    --------
+    >>> from hysteresis_ftc.studies.sweep import workers
+    >>> workers.start(1, abs, -1)  # one worker, warmed by abs(-1)
+    >>> workers.wait_started()
+    """
     import warnings
 
     from joblib import delayed
@@ -102,7 +131,14 @@ def start(workers: int, func: Callable[..., Any], *args: Any) -> None:
 
 def wait_started() -> None:
     """Wait for the calls of :func:`start` (their results are dropped; a first
-    task that fails leaves the study's own tasks to report the problem)."""
+    task that fails leaves the study's own tasks to report the problem).
+
+    Examples
+    --------
+    >>> from hysteresis_ftc.studies.sweep import workers
+    >>> workers.start(1, abs, -1)
+    >>> workers.wait_started()  # returns once the head start is done; its result is dropped
+    """
     while _PENDING:
         try:
             for _ in _PENDING.pop(0):
@@ -120,6 +156,12 @@ def abandon_started() -> None:
     its manager thread), and leaving them to the garbage collector at exit
     makes loky's shutdown fail noisily; a daemon thread that reads them to the
     end does neither, and ends with the process.
+
+    Examples
+    --------
+    >>> from hysteresis_ftc.studies.sweep import workers
+    >>> workers.start(1, abs, -1)
+    >>> workers.abandon_started()  # a study refused before it ran: drain in the background
     """
     def drain(pending):
         try:
