@@ -23,7 +23,15 @@ __all__ = ["main", "build_parser", "COMMANDS"]
 
 
 def build_parser() -> argparse.ArgumentParser:
-    """The argument parser with every subcommand of :mod:`hysteresis_ftc.cli`."""
+    """The argument parser with every subcommand of :mod:`hysteresis_ftc.cli`.
+
+    Examples
+    --------
+    >>> from hysteresis_ftc.cli import build_parser
+    >>> args = build_parser().parse_args(["sweep", "adaptation_gain", "--workers", "2"])
+    >>> args.command, args.study, args.workers, args.engine
+    ('sweep', 'adaptation_gain', 2, None)
+    """
     parser = argparse.ArgumentParser(
         prog="hysteresis-ftc",
         description="Adaptive failure compensation of hysteretic actuators.")
@@ -39,6 +47,16 @@ def main(argv: Sequence[str] | None = None) -> int:
     Returns the exit status: 0 on success, 1 when a run failed, 2 for a
     user's mistake (reported in one line on stderr, argparse's shape), 130
     when interrupted.
+
+    Examples
+    --------
+    >>> from hysteresis_ftc.cli import main
+    >>> main(["sweep", "--list"])  # as ``hysteresis-ftc sweep --list``; returns the exit status
+    built-in studies (hysteresis-ftc sweep NAME):
+      actuator_lag            Case 2: lagged actuators tau w' = uc - w against the exact derivative
+      adaptation_gain         Case 1: tracking-error floor against the adaptation gain Gamma
+    ...
+    0
     """
     args = build_parser().parse_args(argv)
     try:
