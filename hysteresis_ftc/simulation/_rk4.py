@@ -42,6 +42,15 @@ class FixedStepRK4(OdeSolver):
     **extraneous
         ``rtol``, ``atol``, ``first_step``, ``jac``: accepted for the
         signature ``solve_ivp`` calls with, and unused.
+
+    Examples
+    --------
+    >>> import numpy as np
+    >>> from scipy.integrate import solve_ivp
+    >>> from hysteresis_ftc.simulation import FixedStepRK4
+    >>> solution = solve_ivp(lambda t, y: -y, (0.0, 1.0), [1.0], method=FixedStepRK4, max_step=0.1)
+    >>> solution.t.size, round(float(solution.y[0, -1]), 6), round(float(np.exp(-1.0)), 6)
+    (11, 0.36788, 0.367879)
     """
 
     def __init__(self, fun: Callable[[float, np.ndarray], np.ndarray], t0: float,

@@ -137,6 +137,14 @@ class Outcome:
         derivative may show which signal went wrong first.
     exc : Exception or None
         What the right-hand side raised.
+
+    Examples
+    --------
+    >>> import numpy as np
+    >>> from hysteresis_ftc.simulation import Outcome
+    >>> done = Outcome(t=np.array([0.0, 1.0]), X=np.zeros((2, 1)), x_end=np.zeros(1))
+    >>> done.reason is None, done.Y is None  # a finished segment; simulate computes the outputs
+    (True, True)
     """
 
     t: np.ndarray
@@ -160,6 +168,17 @@ class StepChecks:
     clock, and the blocks' own ``guards`` on the loop's full state
     (``full(y)``) now and at the previous step (:meth:`start` sets the
     state a segment starts from).
+
+    Examples
+    --------
+    >>> import numpy as np
+    >>> from hysteresis_ftc.simulation import StepChecks
+    >>> checks = StepChecks(max_steps=10, state_bound=1.0, deadline=None, timeout=None, guards=[],
+    ...                     full=lambda y: y)
+    >>> checks(0.1, np.array([0.5]), np.array([0.4]), 1) is None  # the step passes
+    True
+    >>> checks(0.1, np.array([2.0]), np.array([0.5]), 1)
+    ('state_bound', 'a state exceeded state_bound = 1')
     """
 
     def __init__(self, max_steps: int, state_bound: float, deadline: float | None,

@@ -44,6 +44,15 @@ class Driver(ABC):
     steps, nfev, njev : int or None
         Solver steps (or step attempts), right-hand-side and Jacobian
         evaluations so far, reported in ``response.solver_stats``.
+
+    Examples
+    --------
+    >>> from hysteresis_ftc.simulation import Driver
+    >>> from hysteresis_ftc.simulation.drivers import DRIVERS
+    >>> all(issubclass(cls, Driver) for cls in DRIVERS.values())
+    True
+    >>> sorted(DRIVERS)
+    ['cvode', 'input_output_response', 'rk4']
     """
 
     name: ClassVar[str] = ""

@@ -111,6 +111,12 @@ class CvodeDriver(Driver):
     ----------
     run : Run
         The simulation (its plan, memories, options and guards).
+
+    Examples
+    --------
+    >>> from hysteresis_ftc.simulation.drivers.cvode import CvodeDriver
+    >>> CvodeDriver.name, CvodeDriver.label, CvodeDriver.methods  # CVODE's BDF: no method to choose
+    ('cvode', 'CVODE', ())
     """
 
     name = "cvode"

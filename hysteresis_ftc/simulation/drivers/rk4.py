@@ -47,7 +47,14 @@ _STATE = 10
 class Rk4Driver(SolveIvpDriver):
     """RK4 with the fixed step ``max_step``: the loop module's compiled kernel on
     the ``"numba"`` back end, else :class:`~hysteresis_ftc.simulation.FixedStepRK4`
-    under ``solve_ivp``, every guard after every step."""
+    under ``solve_ivp``, every guard after every step.
+
+    Examples
+    --------
+    >>> from hysteresis_ftc.simulation.drivers.rk4 import Rk4Driver
+    >>> Rk4Driver.name, Rk4Driver.methods, Rk4Driver.available()
+    ('rk4', ('RK4',), True)
+    """
 
     name = "rk4"
     rank = 20

@@ -158,6 +158,12 @@ class SolveIvpDriver(Driver):
     terms of (8) call for), and the fixed-step ``"RK4"``. The implicit
     methods (LSODA, Radau, BDF) get the loop's Jacobian when ``jacobian``
     is set and the plan has one.
+
+    Examples
+    --------
+    >>> from hysteresis_ftc.simulation.drivers.solve_ivp import SolveIvpDriver
+    >>> SolveIvpDriver.name, SolveIvpDriver.methods[:3]
+    ('input_output_response', ('LSODA', 'Radau', 'BDF'))
     """
 
     name = "input_output_response"
