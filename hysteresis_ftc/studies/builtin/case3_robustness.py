@@ -46,6 +46,16 @@ class Result:
         ``None`` when run with ``top=0``.
     selected : tuple of str
         The parameters kept for the Sobol stage, by decreasing ``mu*``.
+
+    Examples
+    --------
+    >>> from hysteresis_ftc.studies.builtin import case3_robustness
+    >>> result = case3_robustness.run(engine="serial", progress=False, top=0, t_final=0.05,
+    ...                               n_points=11, design={"trajectories": 2},
+    ...                               parameters={"failure2.value": [20.0, 60.0],
+    ...                                           "actuator1.chi1": [0.6, 2.0]})
+    >>> isinstance(result, case3_robustness.Result), result.morris.parameters, result.selected
+    (True, ('failure2.value', 'actuator1.chi1'), ())
     """
 
     morris: StudyResult
@@ -74,6 +84,16 @@ def run(out: str | PathLike[str] | None = None, *, engine: str | Any = "joblib",
     **overrides
         ``t_final``, ``n_points``, ``design``, ``parameters`` for both stages
         (``design`` only for the Morris stage).
+
+    Examples
+    --------
+    >>> from hysteresis_ftc.studies.builtin import case3_robustness
+    >>> result = case3_robustness.run(engine="serial", progress=False, top=0, t_final=0.05,
+    ...                               n_points=11, design={"trajectories": 2},
+    ...                               parameters={"failure2.value": [20.0, 60.0],
+    ...                                           "actuator1.chi1": [0.6, 2.0]})
+    >>> result.morris.design, len(result.morris.table), result.sobol  # top=0: Morris only
+    ('morris', 6, None)
     """
     def sub(name):
         return None if out is None else f"{out}/{name}"
@@ -104,6 +124,18 @@ def plot(result: Result,
     """Morris ``mu*``-``sigma`` and Sobol bars side by side.
 
     ``ax`` is a sequence of two Axes (new figure when omitted). Returns them.
+
+    Examples
+    --------
+    >>> import matplotlib
+    >>> matplotlib.use("Agg")
+    >>> from hysteresis_ftc.studies.builtin import case3_robustness
+    >>> result = case3_robustness.run(engine="serial", progress=False, top=0, t_final=0.05,
+    ...                               n_points=11, design={"trajectories": 2},
+    ...                               parameters={"failure2.value": [20.0, 60.0],
+    ...                                           "actuator1.chi1": [0.6, 2.0]})
+    >>> case3_robustness.plot(result).shape  # the Morris panel, and the Sobol one (empty here)
+    (2,)
     """
     import matplotlib.pyplot as plt
 

@@ -101,6 +101,14 @@ class Result:
         the fit's residual.
     params : dict
         The settings of the study.
+
+    Examples
+    --------
+    >>> from hysteresis_ftc.studies.builtin import sampled_data
+    >>> result = sampled_data.run(t_final=0.1, settle=0.05, periods=(2e-3,), noise_levels=(0.0,),
+    ...                           configurations=["state"])
+    >>> isinstance(result, sampled_data.Result), len(result.table), len(result.identification)
+    (True, 1, 2)
     """
 
     table: pd.DataFrame
@@ -301,6 +309,16 @@ def run(*, case: int = 1, t_final: float = 2.0,
     -------
     Result
         A failed run is recorded (status and message) and the sweep goes on.
+
+    Examples
+    --------
+    >>> from hysteresis_ftc.studies.builtin import sampled_data
+    >>> result = sampled_data.run(t_final=0.1, settle=0.05, periods=(1e-3, 2e-3),
+    ...                           noise_levels=(0.0,), configurations=["state"])
+    >>> result.table[["Ts", "status"]].values.tolist()
+    [[0.001, 'ok'], [0.002, 'ok']]
+    >>> result.workable["largest_Ts"].tolist()
+    [0.002]
     """
     import pandas as pd
 
@@ -394,6 +412,16 @@ def plot(result: Result, ax: Axes | Sequence[Axes] | None = None) -> list[Axes]:
     Returns
     -------
     list of matplotlib Axes
+
+    Examples
+    --------
+    >>> import matplotlib
+    >>> matplotlib.use("Agg")
+    >>> from hysteresis_ftc.studies.builtin import sampled_data
+    >>> result = sampled_data.run(t_final=0.1, settle=0.05, periods=(1e-3, 2e-3),
+    ...                           noise_levels=(0.0,), configurations=["state"])
+    >>> [ax.get_xlabel() for ax in sampled_data.plot(result)]
+    ['sample period $T_s$ [s]', 'sample period $T_s$ [s]']
     """
     import matplotlib.pyplot as plt
 
