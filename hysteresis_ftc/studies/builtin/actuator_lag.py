@@ -60,6 +60,16 @@ def deviation_from_exact(response: ct.TimeResponseData,
     ``y_exact``, ``u_exact`` come from the same loop with ``lag.tau = None``
     (exact command derivative), simulated on the same grid with the same
     solver options (once per worker process).
+
+    Examples
+    --------
+    >>> from hysteresis_ftc.studies.builtin import actuator_lag
+    >>> result = actuator_lag.run(engine="serial", progress=False, t_final=0.05, n_points=11,
+    ...                           parameters={"lag.tau": [1e-3, 2e-3]})
+    >>> [round(dev, 4) for dev in result.table["dev_y"]]  # this metric, one value per run
+    [0.0027, 0.0057]
+    >>> round(actuator_lag.convergence_order(result), 2)  # dev_y ~ tau: first order
+    1.09
     """
     exact = _exact(response)
     out, ref = response.outputs, exact.outputs
@@ -104,13 +114,32 @@ def run(out: str | PathLike[str] | None = None, *, engine: str | Any = "joblib",
     """Run the study; returns a :class:`~hysteresis_ftc.studies.sweep.StudyResult`.
 
     Parameters as in :func:`hysteresis_ftc.studies.builtin.adaptation_gain.run`.
+
+    Examples
+    --------
+    >>> from hysteresis_ftc.studies.builtin import actuator_lag
+    >>> result = actuator_lag.run(engine="serial", progress=False, t_final=0.05, n_points=11,
+    ...                           parameters={"lag.tau": [1e-3, 2e-3]})
+    >>> result.table[["lag.tau", "dev_y"]].round(6).values.tolist()
+    [[0.001, 0.002655], [0.002, 0.005652]]
     """
     return run_builtin(NAME, out, engine=engine, workers=workers, progress=progress,
                        **overrides)
 
 
 def plot(result: StudyResult, ax: Axes | None = None) -> Axes:
-    """Deviation from the exact loop against ``tau`` (log-log), slope-1 guide."""
+    """Deviation from the exact loop against ``tau`` (log-log), slope-1 guide.
+
+    Examples
+    --------
+    >>> import matplotlib
+    >>> matplotlib.use("Agg")
+    >>> from hysteresis_ftc.studies.builtin import actuator_lag
+    >>> result = actuator_lag.run(engine="serial", progress=False, t_final=0.05, n_points=11,
+    ...                           parameters={"lag.tau": [1e-3, 2e-3]})
+    >>> actuator_lag.plot(result).get_ylabel()
+    'deviation from the exact-derivative loop'
+    """
     ax = plot_sweep(result, "dev_y", "lag.tau", ax=ax, label=r"max $|y - y_{exact}|$",
                     logy=True)
     plot_sweep(result, "dev_u", "lag.tau", ax=ax, label=r"max $|u - u_{exact}|$",

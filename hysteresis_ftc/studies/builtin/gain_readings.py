@@ -81,6 +81,14 @@ def run(out: str | PathLike[str] | None = None, *, engine: str | Any = "joblib",
     """Run the study; returns a :class:`~hysteresis_ftc.studies.sweep.StudyResult`.
 
     Parameters as in :func:`hysteresis_ftc.studies.builtin.adaptation_gain.run`.
+
+    Examples
+    --------
+    >>> from hysteresis_ftc.studies.builtin import gain_readings
+    >>> result = gain_readings.run(engine="serial", progress=False, t_final=0.05, n_points=11,
+    ...                            parameters={"case": [1, 2], "gain": ["bounded"]})
+    >>> result.table[["case", "gain", "status"]].values.tolist()
+    [[1, 'bounded', 'ok'], [2, 'bounded', 'ok']]
     """
     return run_builtin(NAME, out, engine=engine, workers=workers, progress=progress,
                        **overrides)
@@ -92,6 +100,16 @@ def plot(result: StudyResult, ax: Axes | None = None) -> Axes:
     Each curve is ``max |e|`` over the windows of :func:`error_envelope`
     against the window's end; a run that stopped is a red cross at the time
     it reached.
+
+    Examples
+    --------
+    >>> import matplotlib
+    >>> matplotlib.use("Agg")
+    >>> from hysteresis_ftc.studies.builtin import gain_readings
+    >>> result = gain_readings.run(engine="serial", progress=False, t_final=0.05, n_points=11,
+    ...                            parameters={"case": [1, 2], "gain": ["bounded"]})
+    >>> gain_readings.plot(result).get_title()
+    'Readings of the high-gain function'
     """
     import matplotlib.pyplot as plt
 

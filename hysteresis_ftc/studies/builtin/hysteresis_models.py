@@ -47,6 +47,15 @@ def run(out: str | PathLike[str] | None = None, *, engine: str | Any = "joblib",
     """Run the study; returns a :class:`~hysteresis_ftc.studies.sweep.StudyResult`.
 
     Parameters as in :func:`hysteresis_ftc.studies.builtin.adaptation_gain.run`.
+
+    Examples
+    --------
+    >>> from hysteresis_ftc.studies.builtin import hysteresis_models
+    >>> result = hysteresis_models.run(engine="serial", progress=False, t_final=0.05, n_points=11,
+    ...                                parameters={"actuators": ["bouc_wen"],
+    ...                                            "failures": ["case1", "case2"]})
+    >>> result.table[["actuators", "failures", "status"]].values.tolist()
+    [['bouc_wen', 'case1', 'ok'], ['bouc_wen', 'case2', 'ok']]
     """
     return run_builtin(NAME, out, engine=engine, workers=workers, progress=progress,
                        **overrides)
@@ -65,6 +74,18 @@ def plot(result: StudyResult, ax: Sequence[Axes] | None = None) -> np.ndarray:
     Returns
     -------
     numpy.ndarray of Axes
+
+    Examples
+    --------
+    >>> import matplotlib
+    >>> matplotlib.use("Agg")
+    >>> from hysteresis_ftc.studies.builtin import hysteresis_models
+    >>> result = hysteresis_models.run(engine="serial", progress=False, t_final=0.05, n_points=11,
+    ...                                parameters={"actuators": ["bouc_wen"],
+    ...                                            "failures": ["case1", "case2"]})
+    >>> [ax.get_title() for ax in hysteresis_models.plot(result)]  # doctest: +NORMALIZE_WHITESPACE
+    ['error floor: max |e| over the last second',
+     'effort: total variation of the actuator output u_1']
     """
     return heatmap_panels(result, [
         ("max_abs_e_final", "error floor: max |e| over the last second"),
