@@ -110,6 +110,16 @@ def run(out=None, *, engine="joblib", workers=None, progress=True, **overrides):
     """Run the study; returns a :class:`~hysteresis_ftc.studies.sweep.StudyResult`.
 
     Parameters as in :func:`hysteresis_ftc.studies.builtin.adaptation_gain.run`.
+
+    Examples
+    --------
+    >>> from hysteresis_ftc.studies.builtin import controller_comparison
+    >>> result = controller_comparison.run(engine="serial", progress=False, t_final=0.05,
+    ...                                    n_points=11, parameters={
+    ...                                        "controller": ["paper"], "actuators": ["bouc_wen"],
+    ...                                        "failures": ["case1", "case2"]})
+    >>> result.table[["controller", "failures", "status"]].values.tolist()
+    [['paper', 'case1', 'ok'], ['paper', 'case2', 'ok']]
     """
     return run_builtin(NAME, out, engine=engine, workers=workers, progress=progress,
                        **overrides)
@@ -132,6 +142,17 @@ def table(result):
         study recorded them (:func:`transient_effort_funnel`), the median
         and largest ``transient``, the median ``effort`` and the smallest
         ``funnel_margin``, over the runs that completed.
+
+    Examples
+    --------
+    >>> from hysteresis_ftc.studies.builtin import controller_comparison
+    >>> result = controller_comparison.run(engine="serial", progress=False, t_final=0.05,
+    ...                                    n_points=11, parameters={
+    ...                                        "controller": ["paper"], "actuators": ["bouc_wen"],
+    ...                                        "failures": ["case1", "case2"]})
+    >>> summary = controller_comparison.table(result)
+    >>> summary.index.tolist(), summary["runs"].tolist(), list(summary.columns)[:4]
+    (['paper'], [2], ['runs', 'ok', 'floor_median', 'floor_max'])
     """
     import pandas as pd
 
@@ -169,6 +190,18 @@ def plot(result, ax=None):
     Returns
     -------
     numpy.ndarray of Axes
+
+    Examples
+    --------
+    >>> import matplotlib
+    >>> matplotlib.use("Agg")
+    >>> from hysteresis_ftc.studies.builtin import controller_comparison
+    >>> result = controller_comparison.run(engine="serial", progress=False, t_final=0.05,
+    ...                                    n_points=11, parameters={
+    ...                                        "controller": ["paper"], "actuators": ["bouc_wen"],
+    ...                                        "failures": ["case1", "case2"]})
+    >>> controller_comparison.plot(result).shape  # two panels
+    (2,)
     """
     from ..sweep import StudyResult
 

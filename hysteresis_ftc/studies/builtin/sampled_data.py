@@ -133,6 +133,13 @@ class DetectionResult:
         ``false_alarms_per_s`` (per actuator-second of healthy operation),
         ``mean_delay``, ``max_delay``.
     params : dict
+
+    Examples
+    --------
+    >>> from hysteresis_ftc.studies.builtin import sampled_data
+    >>> result = sampled_data.run_detection(cases=(2,), seeds=(0,), horizon=0.1)
+    >>> isinstance(result, sampled_data.DetectionResult), list(result.summary.columns)[:4]
+    (True, ['case', 'noise', 'runs', 'failed_runs'])
     """
 
     table: pd.DataFrame
@@ -499,6 +506,13 @@ def run_detection(*, cases: Sequence[int] = (1, 2, 3), seeds: Sequence[int] = (0
     Returns
     -------
     DetectionResult
+
+    Examples
+    --------
+    >>> from hysteresis_ftc.studies.builtin import sampled_data
+    >>> result = sampled_data.run_detection(cases=(2,), seeds=(0,), horizon=0.1)  # no failure yet
+    >>> result.table[["actuator", "truth", "outcome"]].values.tolist()
+    [[0, 'healthy', 'quiet'], [1, 'healthy', 'quiet']]
     """
     import pandas as pd
 
@@ -611,6 +625,20 @@ def plot_diagnosis(response: ct.TimeResponseData,
     Returns
     -------
     matplotlib Axes
+
+    Examples
+    --------
+    >>> import matplotlib
+    >>> matplotlib.use("Agg")
+    >>> from hysteresis_ftc.sensing import failure_detector, simulate_sampled
+    >>> from hysteresis_ftc.studies.builtin.sampled_data import plot_diagnosis
+    >>> from hysteresis_ftc.systems import paper
+    >>> detector = failure_detector(paper.model(), Ts=2e-3, lag=1e-3, noise_std=1e-3,
+    ...                             a=paper.TRUTH["a"], b=paper.TRUTH["b"])
+    >>> response = simulate_sampled(paper.closed_loop_case(2, lag=1e-3), 0.05, Ts=2e-3,
+    ...                             noise_std=1e-3, seed=0, monitor=detector)
+    >>> plot_diagnosis(response, paper.failures(2)).get_ylabel()
+    'hypothesis probability'
     """
     import matplotlib.pyplot as plt
 
