@@ -341,6 +341,18 @@ def fmu_block(path: str | os.PathLike[str], *, name: str = "plant",
         only), without a binary for this platform or with state events, a
         parameter name the FMU does not have, a value that is not a finite
         float, an ``x0`` of the wrong size.
+
+    Examples
+    --------
+    >>> import pathlib, tempfile
+    >>> from hysteresis_ftc.blocks import fmu_block
+    >>> from hysteresis_ftc.fmi import export_fmu
+    >>> from hysteresis_ftc.systems import paper
+    >>> with tempfile.TemporaryDirectory() as folder:  # the build export_fmu's example makes
+    ...     fmu = export_fmu(paper.closed_loop_case(3), pathlib.Path(folder) / "case3.fmu")
+    ...     block = fmu_block(fmu.path, name="case3")
+    >>> block.input_labels, block.output_labels[:3], block.nstates
+    ([], ['y', 'y_r', 'e'], 8)
     """
     if not isinstance(path, (str, os.PathLike)):
         fail(_CALLER, "path", "a path (str or os.PathLike) to an FMU", path, TypeError)

@@ -42,6 +42,22 @@ class MemoryTrack:
         with every memory projected) and ``memory_index``.
     n_states : int
         The loop's number of states.
+
+    Examples
+    --------
+    >>> from hysteresis_ftc import blocks, initial_state
+    >>> from hysteresis_ftc.codegen import CompiledLoop
+    >>> from hysteresis_ftc.simulation import MemoryTrack
+    >>> from hysteresis_ftc.systems import paper
+    >>> actuators = [blocks.prandtl_ishlinskii_actuator(name=f"actuator{j}", p0=0.5,
+    ...                                                 thresholds=[0.5, 1.5], weights=[0.25, 0.25])
+    ...              for j in (1, 2)]
+    >>> loop = paper.closed_loop_case(1, actuators=actuators)
+    >>> track = MemoryTrack(CompiledLoop(loop, "python"), loop.nstates)
+    >>> [loop.state_labels[i] for i in track.index]  # the plays, held beside the solver
+    ['actuator1_w[0]', 'actuator1_w[1]', 'actuator2_w[0]', 'actuator2_w[1]']
+    >>> track.start(0.0, initial_state(loop)).shape, loop.nstates  # the solver integrates the rest
+    ((6,), 10)
     """
 
     def __init__(self, plan: Any, n_states: int) -> None:
