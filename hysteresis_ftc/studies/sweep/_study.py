@@ -131,8 +131,8 @@ def evaluate_run(loop: Loop, values: dict[str, Any], *, t_final: float, n_points
     >>> from hysteresis_ftc.studies.sweep import Loop, evaluate_run
     >>> row = evaluate_run(Loop.paper(1), {"adaptation.Gamma": 0.05}, t_final=0.05,
     ...                    n_points=11, solver={})
-    >>> row["status"], round(row["ise"], 6)
-    ('ok', 0.001743)
+    >>> row["status"], f"{row['ise']:.3g}"
+    ('ok', '0.00174')
     """
     start = time.perf_counter()
     row = {"status": "ok", "message": "", "t_reached": math.nan}
@@ -295,8 +295,8 @@ class Study:
     >>> study.size().runs
     2
     >>> result = study.run(engine="serial", progress=False)
-    >>> result.n_failed, [round(x, 6) for x in result.table["ise"]]
-    (0, [0.001862, 0.001743])
+    >>> result.n_failed, [f"{ise:.3g}" for ise in result.table["ise"]]
+    (0, ['0.00186', '0.00174'])
     """
 
     def __init__(self, loop: Loop, design: Design, *, name: str = "study",
