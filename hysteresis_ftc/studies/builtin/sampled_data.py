@@ -101,6 +101,14 @@ class Result:
         the fit's residual.
     params : dict
         The settings of the study.
+
+    Examples
+    --------
+    >>> from hysteresis_ftc.studies.builtin import sampled_data
+    >>> result = sampled_data.run(t_final=0.1, settle=0.05, periods=(2e-3,), noise_levels=(0.0,),
+    ...                           configurations=["state"])
+    >>> isinstance(result, sampled_data.Result), len(result.table), len(result.identification)
+    (True, 1, 2)
     """
 
     table: pd.DataFrame
@@ -125,6 +133,13 @@ class DetectionResult:
         ``false_alarms_per_s`` (per actuator-second of healthy operation),
         ``mean_delay``, ``max_delay``.
     params : dict
+
+    Examples
+    --------
+    >>> from hysteresis_ftc.studies.builtin import sampled_data
+    >>> result = sampled_data.run_detection(cases=(2,), seeds=(0,), horizon=0.1)
+    >>> isinstance(result, sampled_data.DetectionResult), list(result.summary.columns)[:4]
+    (True, ['case', 'noise', 'runs', 'failed_runs'])
     """
 
     table: pd.DataFrame
@@ -221,6 +236,16 @@ def largest_workable_period(table: pd.DataFrame, factor: float = 2.0,
     pandas.DataFrame
         ``configuration``, ``noise``, ``reference_max_abs_e`` (at the
         smallest period), ``largest_Ts`` (``nan`` if none).
+
+    Examples
+    --------
+    >>> import pandas as pd
+    >>> from hysteresis_ftc.studies.builtin.sampled_data import largest_workable_period
+    >>> table = pd.DataFrame({"configuration": ["full state"] * 3, "noise": [0.0] * 3,
+    ...                       "Ts": [1e-3, 2e-3, 5e-3], "status": ["ok"] * 3,
+    ...                       "max_abs_e": [0.010, 0.015, 0.030], "chattering": [1.0] * 3})
+    >>> largest_workable_period(table)["largest_Ts"].tolist()
+    [0.002]
     """
     import pandas as pd
 
@@ -291,6 +316,16 @@ def run(*, case: int = 1, t_final: float = 2.0,
     -------
     Result
         A failed run is recorded (status and message) and the sweep goes on.
+
+    Examples
+    --------
+    >>> from hysteresis_ftc.studies.builtin import sampled_data
+    >>> result = sampled_data.run(t_final=0.1, settle=0.05, periods=(1e-3, 2e-3),
+    ...                           noise_levels=(0.0,), configurations=["state"])
+    >>> result.table[["Ts", "status"]].values.tolist()
+    [[0.001, 'ok'], [0.002, 'ok']]
+    >>> result.workable["largest_Ts"].tolist()
+    [0.002]
     """
     import pandas as pd
 
@@ -384,6 +419,16 @@ def plot(result: Result, ax: Axes | Sequence[Axes] | None = None) -> list[Axes]:
     Returns
     -------
     list of matplotlib Axes
+
+    Examples
+    --------
+    >>> import matplotlib
+    >>> matplotlib.use("Agg")
+    >>> from hysteresis_ftc.studies.builtin import sampled_data
+    >>> result = sampled_data.run(t_final=0.1, settle=0.05, periods=(1e-3, 2e-3),
+    ...                           noise_levels=(0.0,), configurations=["state"])
+    >>> [ax.get_xlabel() for ax in sampled_data.plot(result)]
+    ['sample period $T_s$ [s]', 'sample period $T_s$ [s]']
     """
     import matplotlib.pyplot as plt
 
@@ -461,6 +506,13 @@ def run_detection(*, cases: Sequence[int] = (1, 2, 3), seeds: Sequence[int] = (0
     Returns
     -------
     DetectionResult
+
+    Examples
+    --------
+    >>> from hysteresis_ftc.studies.builtin import sampled_data
+    >>> result = sampled_data.run_detection(cases=(2,), seeds=(0,), horizon=0.1)  # no failure yet
+    >>> result.table[["actuator", "truth", "outcome"]].values.tolist()
+    [[0, 'healthy', 'quiet'], [1, 'healthy', 'quiet']]
     """
     import pandas as pd
 
@@ -573,6 +625,20 @@ def plot_diagnosis(response: ct.TimeResponseData,
     Returns
     -------
     matplotlib Axes
+
+    Examples
+    --------
+    >>> import matplotlib
+    >>> matplotlib.use("Agg")
+    >>> from hysteresis_ftc.sensing import failure_detector, simulate_sampled
+    >>> from hysteresis_ftc.studies.builtin.sampled_data import plot_diagnosis
+    >>> from hysteresis_ftc.systems import paper
+    >>> detector = failure_detector(paper.model(), Ts=2e-3, lag=1e-3, noise_std=1e-3,
+    ...                             a=paper.TRUTH["a"], b=paper.TRUTH["b"])
+    >>> response = simulate_sampled(paper.closed_loop_case(2, lag=1e-3), 0.05, Ts=2e-3,
+    ...                             noise_std=1e-3, seed=0, monitor=detector)
+    >>> plot_diagnosis(response, paper.failures(2)).get_ylabel()
+    'hypothesis probability'
     """
     import matplotlib.pyplot as plt
 
