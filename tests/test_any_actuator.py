@@ -338,6 +338,15 @@ def test_a_wrong_controller_block_is_refused(make, pattern):
         paper.closed_loop_case(1, controller=make())
 
 
+@pytest.mark.parametrize("build", [lambda c: paper.closed_loop_case(1, controller=c),
+                                   lambda c: Loop.paper(1, controller=c)],
+                         ids=["closed_loop_case", "Loop.paper"])
+def test_a_controller_that_is_not_a_block_is_refused_naming_it(build):
+    with pytest.raises(TypeError, match=r"'controller' parameter of closed_loop must be "
+                       r"None or a control.NonlinearIOSystem. Got 'yes' instead"):
+        build("yes")
+
+
 def test_a_study_varies_the_parameters_of_ones_own_controller():
     loop = Loop(LINEAR, a=[0.5], controller=pd_controller())
     assert "controller.kp" in loop.names() and "adaptation.Gamma" not in loop.names()

@@ -165,7 +165,8 @@ def case_keywords(kwargs: dict[str, Any],
     if kwargs.get("plant") is not None:  # a plant block holds its own truth
         kwargs = {k: v for k, v in kwargs.items() if k not in _TRUTH_KEYWORDS}
     ctrl = kwargs.get("controller")
-    if ctrl is not None:
+    # anything but a block is left to closed_loop, which names what it expected
+    if isinstance(ctrl, ct.NonlinearIOSystem):
         drop = {"c", "gain"}
         if not adapts(ctrl, _MODEL if model is None else model):
             drop |= {"Gamma", "Gamma_k", "a_hat0", "k_hat0"}
