@@ -467,11 +467,11 @@ def documented_names(doc):
     return names
 
 
-@pytest.mark.parametrize("path", sorted(PUBLIC))
+# data (a constant) is documented by its #: comment, which the docs build renders
+@pytest.mark.parametrize("path", sorted(p for p, o in PUBLIC.items()
+                                        if callable(o) or inspect.ismodule(o)))
 def test_public_name_has_numpydoc_docstring(path):
     obj = PUBLIC[path]
-    if not (callable(obj) or inspect.ismodule(obj)):
-        pytest.skip("data: documented by its #: comment, which the docs build renders")
     assert inspect.getdoc(obj), f"{path} has no docstring"
     if inspect.ismodule(obj):
         return

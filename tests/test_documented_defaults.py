@@ -48,7 +48,16 @@ def _public_callables():
     return out
 
 
-CALLABLES = _public_callables()
+def _has_signature(target):
+    try:
+        inspect.signature(target)
+    except (TypeError, ValueError):
+        return False
+    return True
+
+
+# a callable without a signature (a C type) has no defaults to document
+CALLABLES = [c for c in _public_callables() if _has_signature(c[2])]
 
 
 _NAMES = {"inf": math.inf, "nan": math.nan, "True": True, "False": False, "None": None}
@@ -116,10 +125,7 @@ def _entries(path, obj):
 
 @pytest.mark.parametrize("path, obj, target", CALLABLES, ids=[c[0] for c in CALLABLES])
 def test_documented_defaults_are_the_signatures(path, obj, target):
-    try:
-        sig = inspect.signature(target)
-    except (TypeError, ValueError):
-        pytest.skip("no signature")
+    sig = inspect.signature(target)
     wrong = []
     for name, text in _entries(path, obj):
         if name not in sig.parameters:

@@ -356,7 +356,7 @@ def test_export_fmu_refuses_a_block_without_equations(tmp_path):
 def test_an_existing_fmu_is_replaced_whole(fmus, tmp_path):
     target = tmp_path / "loop.fmu"
     target.write_bytes(b"old")
-    with pytest.raises(NotExportableError):
+    with pytest.raises(NotExportableError, match=r"block 'plant' has no symbolic form"):
         export_fmu(paper.closed_loop_case(1, eta=lambda t, x: 0.0), target)
     assert target.read_bytes() == b"old"
     export_fmu(paper.closed_loop_case(1), target)

@@ -111,7 +111,7 @@ def test_compiled_engine_stops_as_the_interpreted_one(monkeypatch):
     loop = paper.closed_loop_case(2, lag=LAG)
     errors = []
     for run in (_compiled, _interpreted):
-        with pytest.raises(SimulationError) as info:
+        with pytest.raises(SimulationError, match="state_bound") as info:
             run(monkeypatch, loop, 0.05, Ts=1e-3, state_bound=3.0)
         errors.append(info.value)
     fast, slow = errors

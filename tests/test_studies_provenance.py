@@ -187,6 +187,8 @@ def _checkout(tmp_path):
     import shutil
 
     if shutil.which("git") is None:  # pragma: no cover - git is in every image we use
+        if os.environ.get("CI", "").lower() == "true":
+            pytest.fail("git is not installed")
         pytest.skip("git is not installed")
     root = tmp_path / "checkout"
     (root / "pkg").mkdir(parents=True)

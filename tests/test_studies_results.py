@@ -169,7 +169,7 @@ def test_read_results_refuses_in_one_line_and_a_second_run_writes_the_table_agai
     study = Study(loop, OneAtATime({"controller.c[0]": [2.0, 3.0]}), **SHORT)
     first = study.run(tmp_path, engine="serial", progress=False).table
     (tmp_path / "results.parquet").write_bytes(b"not parquet")  # bit rot of the table
-    with pytest.raises(StudyFolderError) as info:
+    with pytest.raises(StudyFolderError, match="cannot be read") as info:
         read_results(tmp_path)
     assert "\n" not in str(info.value) and "cannot be read (ArrowInvalid: " in str(info.value)
     assert "run the study again with this folder" in str(info.value)
