@@ -97,9 +97,11 @@ def _failed_summary(result):
 
 
 def _start_workers_early(args):
-    """Start the study's joblib workers before this process imports the study
+    """Start the study's loky workers before this process imports the study
     machinery (seconds, which the workers spend importing it too), when the
-    command line and the study file choose joblib on more than one worker.
+    command line and the study file choose joblib on more than one worker and
+    this process cannot fork them once it has loaded the study (see
+    :func:`~hysteresis_ftc.studies.sweep.workers.can_fork`).
 
     Only the file's ``[engine]`` table is read here (a file that cannot be
     read is left to :func:`~hysteresis_ftc.studies.sweep.load_study` to report);
@@ -111,8 +113,8 @@ def _start_workers_early(args):
     from ..studies import builtin
     from ..studies.sweep import workers as _workers
 
-    if args.scheduler or args.engine not in (None, "joblib"):
-        return
+    if args.scheduler or args.engine not in (None, "joblib") or _workers.can_fork():
+        return  # (forked workers start once this process has loaded the study)
     path = Path(args.study)
     try:
         if not path.exists():  # a built-in study's name

@@ -42,7 +42,7 @@ import sympy as sp
 
 from ..cache import cache_dir
 from ..declare import fail
-from ._model import require_known_signs
+from ._model import require_known_signs, structure_digest
 
 if TYPE_CHECKING:  # pragma: no cover - for the annotations only
     from collections.abc import Iterable, Mapping, Sequence
@@ -948,7 +948,7 @@ def cached_design(model, *, family, derive, cache=True, variant="paper", code=No
     BacksteppingDesign
     """
     text = model.structure_text()
-    key = (model.structure_key() + ("" if variant == "paper" else f"-{variant}")
+    key = (structure_digest(text) + ("" if variant == "paper" else f"-{variant}")
            + ("" if family == "backstepping" else f"-{family}"))
     with _LOCK:
         entry = _BY_KEY.get(key)

@@ -148,6 +148,12 @@ def _check_depends(name, expr, allowed, what):
         fail(_CALLER, name, f"an expression of {what} only (it depends on {names})", expr)
 
 
+def structure_digest(text: str) -> str:
+    """The :meth:`StrictFeedbackModel.structure_key` of a model whose
+    :meth:`~StrictFeedbackModel.structure_text` is ``text``."""
+    return hashlib.sha256(text.encode()).hexdigest()[:32]
+
+
 class StrictFeedbackModel:
     """A plant of the strict-feedback class (1), declared once in sympy.
 
@@ -424,7 +430,7 @@ class StrictFeedbackModel:
             32 hexadecimal digits (a truncated SHA-256 of
             :meth:`structure_text`).
         """
-        return hashlib.sha256(self.structure_text().encode()).hexdigest()[:32]
+        return structure_digest(self.structure_text())
 
     def __repr__(self):
         return (f"StrictFeedbackModel(name={self.name!r}, rho={self.rho}, "

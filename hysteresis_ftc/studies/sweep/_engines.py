@@ -7,8 +7,9 @@ that scheduling overhead stays small and small enough that every worker
 stays busy and an interruption loses little.
 
 * :class:`SerialEngine` -- in this process, in order;
-* :class:`JoblibEngine` -- the default: local worker processes (loky), all
-  cores by default;
+* :class:`JoblibEngine` -- the default: local worker processes, all cores
+  by default (forked from this process where that is safe, loky's
+  otherwise);
 * :class:`DaskEngine` -- Dask distributed: a ``LocalCluster`` it starts
   itself, one it is given, or a scheduler at an address
   (``tcp://host:8786``), so the same study scales past one machine with no
@@ -150,12 +151,25 @@ class SerialEngine:
 
 
 class JoblibEngine:
-    """Evaluate the batches in local worker processes with joblib (loky).
+    """Evaluate the batches in local worker processes.
+
+    On Linux, in a process that runs a single thread (a script, the command
+    line), the workers are forked from this process once it has warmed
+    itself (imported the study machinery, designed the controller and loaded
+    the loop's compiled code: :meth:`start`), so they start with all of it
+    in milliseconds (:class:`~hysteresis_ftc.studies.sweep.workers.ForkedPool`).
+    Elsewhere -- macOS, Windows, a process with threads such as a notebook's
+    kernel, where a fork is not safe -- they are joblib's loky workers, each
+    importing the package (seconds), kept for the next study.
 
     Parameters
     ----------
     workers : int, optional
         Number of processes; all cores (``os.sched_getaffinity``) by default.
+    processes : {"auto", "fork", "loky"}, default="auto"
+        ``"auto"``: forked where that is safe (see above), loky otherwise;
+        ``"fork"``: forked (Linux and macOS; the caller answers for its
+        threads); ``"loky"``: loky's.
 
     Examples
     --------
@@ -168,25 +182,53 @@ class JoblibEngine:
 
     name = "joblib"
 
-    def __init__(self, workers: int | None = None) -> None:
+    def __init__(self, workers: int | None = None, *, processes: str = "auto") -> None:
         self.workers = _check_workers("JoblibEngine", workers) or _cpu_count()
+        if processes not in ("auto", "fork", "loky"):
+            raise ValueError(f"The 'processes' parameter of JoblibEngine must be one of "
+                             f"'auto', 'fork', 'loky'. Got {processes!r} instead.")
+        if processes == "fork":
+            import multiprocessing
+
+            if "fork" not in multiprocessing.get_all_start_methods():
+                raise ValueError("The 'processes' parameter of JoblibEngine must be "
+                                 "'auto' or 'loky' on a system without fork. Got 'fork' "
+                                 "instead.")
+        self.processes = processes
+        self._pool: _workers.ForkedPool | None = None
+
+    def _forks(self) -> bool:
+        return self.workers > 1 and (self.processes == "fork" or (
+            self.processes == "auto" and _workers.can_fork()))
 
     def start(self, func: Callable[..., Any], *args: Any) -> None:
-        """Start the workers now, each running ``func(*args)`` once, in the background.
+        """Start the workers, each having run ``func(*args)`` once.
 
-        A new worker imports the package and loads the loop's generated code
-        (seconds); started early, it does so while this process checks the
-        study and opens its folder. :meth:`map` waits for these first.
+        Forked workers: ``func(*args)`` runs here, then they are forked and
+        inherit what it loaded. Loky's: it runs in each of them, in the
+        background (a new worker imports the package and loads the loop's
+        generated code, seconds), while this process checks the study and
+        opens its folder; :meth:`map` waits for these first.
         """
-        if self.workers > 1:
+        if self.workers == 1 or self._pool is not None:
+            return
+        if self._forks():
+            func(*args)
+            self._pool = _workers.ForkedPool(self.workers)
+        else:
             _workers.start(self.workers, func, *args)
 
     def map(self, func: Callable[[Any], Any], tasks: Iterable[Any]) -> Iterator[Any]:
         """Yield ``func(task)`` for each task as the workers finish them (any order)."""
-        from joblib import delayed
-
         tasks = iter(tasks)
         head = list(itertools.islice(tasks, 2))
+        if self._pool is None and len(head) > 1 and self._forks():
+            self._pool = _workers.ForkedPool(self.workers)
+        if self._pool is not None:
+            yield from self._pool.map_unordered(func, itertools.chain(head, tasks))
+            return
+        from joblib import delayed
+
         _workers.wait_started()  # let the workers finish starting
         if self.workers == 1 or len(head) <= 1:
             yield from (func(t) for t in itertools.chain(head, tasks))
@@ -195,7 +237,10 @@ class JoblibEngine:
             delayed(func)(t) for t in itertools.chain(head, tasks))
 
     def close(self) -> None:
-        """Nothing to release: loky keeps its workers for the next study."""
+        """Let forked workers end (loky keeps its workers for the next study)."""
+        if self._pool is not None:
+            self._pool.close()
+            self._pool = None
 
     def describe(self) -> dict[str, Any]:
         """Engine name and number of workers, for the saved metadata."""

@@ -5,6 +5,7 @@ from __future__ import annotations
 import math
 import numbers
 import os
+import pickle
 import socket
 import time
 import traceback
@@ -233,9 +234,40 @@ def warm_worker(loop=None):
     return evaluate_run(loop, {}, t_final=1e-3, n_points=2, solver={})["status"]
 
 
+class _SentLoop:
+    """A study's loop as its tasks carry it: the loop here, its token and its
+    pickle (made once) in a worker.
+
+    A worker that has met the loop (in a task before, or in the process it
+    was forked from) takes its own and leaves the pickle alone: unpickling a
+    loop rebuilds its blocks.
+    """
+
+    __slots__ = ("token", "loop", "_blob")
+
+    def __init__(self, loop):
+        self.token, self.loop, self._blob = loop.token, loop, None
+
+    def __getstate__(self):
+        if self._blob is None:
+            self._blob = pickle.dumps(self.loop)
+        return self.token, self._blob
+
+    def __setstate__(self, state):
+        (self.token, self._blob), self.loop = state, None
+
+    def resolve(self):
+        if self.loop is None:
+            self.loop = _WORKER_LOOPS.get(self.token) or pickle.loads(self._blob)
+        return self.loop
+
+
 def _run_batch(task):
-    """Evaluate one batch in a worker: ``task = (loop, options, [(run, values, group)])``."""
+    """Evaluate one batch in a worker: ``task = (loop, options, [(run, values, group)])``
+    (the loop, or a :class:`_SentLoop` of it)."""
     loop, options, items = task
+    if isinstance(loop, _SentLoop):
+        loop = loop.resolve()
     loop = _WORKER_LOOPS.setdefault(loop.token, loop)
     if len(_WORKER_LOOPS) > 16:  # keep the cache small
         _WORKER_LOOPS.pop(next(iter(_WORKER_LOOPS)))
@@ -616,7 +648,8 @@ class Study:
             try:
                 if len(done) < n_runs:
                     size = batch_length(n_runs - len(done), eng.workers, batch_size)
-                    tasks = ((self.loop, options, b) for b in iter_batches(todo, size))
+                    sent = _SentLoop(self.loop)
+                    tasks = ((sent, options, b) for b in iter_batches(todo, size))
                     try:
                         if isinstance(eng, DaskEngine):
                             eng.client()

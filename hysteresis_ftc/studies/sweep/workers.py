@@ -1,23 +1,30 @@
-"""Local worker processes of a study (joblib's loky), light enough to start first.
+"""Local worker processes of a study, light enough to start first.
 
-This module imports nothing heavy (nor does the package's ``__init__``,
-which loads its names when first used), so that the command line can start a
-study's workers before it imports the study machinery itself: the workers
-(each importing python-control, sympy, numba and the loop's generated code,
-seconds) and the command line then start at the same time. The workers are
-loky's reusable ones: every :func:`parallel` has the same arguments, so the
-study's own calls reuse the workers started here.
+Two kinds. On Linux, a process that runs a single thread forks its workers
+(:class:`ForkedPool`) once it has imported the study machinery and loaded
+the loop's compiled code: they start with all of it, in milliseconds, as
+the floor's pool of the Performance page does. Elsewhere (macOS, Windows, a
+process with threads such as a notebook's kernel, where a fork could copy a
+lock held by another thread) they are joblib's loky workers, which import
+the package afresh (seconds each). This module imports nothing heavy (nor
+does the package's ``__init__``, which loads its names when first used), so
+that the command line can start loky workers before it imports the study
+machinery itself: the workers and the command line then start at the same
+time. The loky workers are reusable: every :func:`parallel` has the same
+arguments, so the study's own calls reuse the workers started here.
 """
 
 from __future__ import annotations
 
 import os
+import sys
 import threading
 import time
-from collections.abc import Callable
+from collections.abc import Callable, Iterable, Iterator
 from typing import Any
 
-__all__ = ["cpu_count", "alive", "watch_owner", "parallel", "start", "wait_started",
+__all__ = ["cpu_count", "alive", "watch_owner", "can_fork", "ForkedPool", "parallel",
+           "start", "wait_started",
            "abandon_started"]
 
 #: Background calls of :func:`start` not yet waited for.
@@ -83,6 +90,99 @@ def watch_owner(pid: int, interval: float = 0.5) -> None:
                 os._exit(1)
 
     threading.Thread(target=watch, name="hysteresis-ftc-watch-owner", daemon=True).start()
+
+
+def can_fork() -> bool:
+    """Whether this process may fork its study's workers: on Linux, with no
+    thread but the one running.
+
+    A fork copies the memory of every thread but runs only the caller's: a
+    lock another thread held (a logger's, a queue's) stays locked in the
+    child for ever. Native threads of the libraries (OpenBLAS's pool) are
+    not Python threads and prepare themselves for a fork.
+
+    Examples
+    --------
+    >>> from hysteresis_ftc.studies.sweep import workers
+    >>> isinstance(workers.can_fork(), bool)
+    True
+    """
+    import multiprocessing
+
+    return (sys.platform.startswith("linux")
+            and "fork" in multiprocessing.get_all_start_methods()
+            and threading.active_count() == 1)
+
+
+class ForkedPool:
+    """``workers`` processes forked from this one now, for a study's batches.
+
+    They inherit what this process has imported and loaded (the study
+    machinery, the loop's generated code), so they start in milliseconds,
+    and they end with it (:func:`watch_owner`), even when it is killed.
+    Forked at once, before this process starts a thread of its own (a
+    progress bar's); see :func:`can_fork`.
+
+    Parameters
+    ----------
+    workers : int, >= 1
+
+    Examples
+    --------
+    >>> from hysteresis_ftc.studies.sweep import workers
+    >>> pool = workers.ForkedPool(2)
+    >>> sorted(pool.map_unordered(abs, [-1, 2, -3]))  # in any order
+    [1, 2, 3]
+    >>> pool.close()
+    """
+
+    def __init__(self, workers: int) -> None:
+        import concurrent.futures
+        import multiprocessing
+        import warnings
+
+        self.workers = workers
+        with warnings.catch_warnings():
+            # Python 3.12 counts the libraries' native threads too
+            warnings.filterwarnings("ignore", message=r".*multi-threaded, use of fork\(\)",
+                                    category=DeprecationWarning)
+            self._pool = concurrent.futures.ProcessPoolExecutor(
+                workers, mp_context=multiprocessing.get_context("fork"),
+                initializer=watch_owner, initargs=(os.getpid(),))
+            # with "fork", the first submission forks every worker at once
+            pids = {f.result() for f in [self._pool.submit(os.getpid)
+                                         for _ in range(workers)]}
+        self.pids = pids
+
+    def map_unordered(self, func: Callable[[Any], Any], tasks: Iterable[Any], *,
+                      ahead: int | None = None) -> Iterator[Any]:
+        """Yield ``func(task)`` for each task as the workers finish them.
+
+        At most ``ahead`` tasks (four per worker by default) are sent ahead,
+        so a study's tasks are made as they are sent. A task that raises
+        raises here; a worker that dies raises
+        ``concurrent.futures.process.BrokenProcessPool``.
+        """
+        import concurrent.futures
+
+        ahead = ahead or 4 * self.workers
+        pending: set[Any] = set()
+        tasks = iter(tasks)
+        while True:
+            for task in tasks:
+                pending.add(self._pool.submit(func, task))
+                if len(pending) >= ahead:
+                    break
+            if not pending:
+                return
+            done, pending = concurrent.futures.wait(
+                pending, return_when=concurrent.futures.FIRST_COMPLETED)
+            for future in done:
+                yield future.result()
+
+    def close(self) -> None:
+        """Cancel what was not started, and let the workers end."""
+        self._pool.shutdown(wait=True, cancel_futures=True)
 
 
 def parallel(workers: int, pre_dispatch: str = "all") -> Any:
