@@ -55,6 +55,32 @@ def solver_options() -> dict[str, Any]:
                                              "max_steps", "driver")}
 
 
+#: The loops :func:`run_case` built, by their arguments (a few: one per
+#: case and gain reading a script compares).
+_LOOPS: dict[Any, Any] = {}
+
+
+def _case_loop(case, gain, overrides):
+    """The loop of ``case``, built once for the same (hashable) arguments.
+
+    Building it (the blocks, their interconnection) costs about a third of
+    what simulating the paper's 10 s costs on the compiled path; a script
+    that runs a case again, or each case for several readings of the gain,
+    builds each loop once. A loop is not changed by simulating it.
+    """
+    try:
+        key = (case, gain, tuple(sorted(overrides.items())))
+        hash(key)
+    except TypeError:  # a list, an array or a block among the overrides
+        return _paper.closed_loop_case(case, gain=gain, **overrides)
+    loop = _LOOPS.get(key)
+    if loop is None:
+        while len(_LOOPS) >= 16:
+            _LOOPS.pop(next(iter(_LOOPS)))
+        loop = _LOOPS[key] = _paper.closed_loop_case(case, gain=gain, **overrides)
+    return loop
+
+
 def run_case(case: int, gain: str | HighGain = "bounded", t_final: float = 10.0,
              n_points: int = 2001, **overrides: Any) -> ct.TimeResponseData:
     """Simulate Case 1, 2 or 3 with the parameters of (26) (see :ref:`paper-values`).
@@ -102,7 +128,7 @@ def run_case(case: int, gain: str | HighGain = "bounded", t_final: float = 10.0,
         fail("run_case", "case", f"one of {sorted(_paper.CASES)}", case)
     t_final = check_real("run_case", "t_final", t_final, low=0.0, closed="neither")
     n_points = check_int("run_case", "n_points", n_points, low=2)
-    loop = _paper.closed_loop_case(case, gain=gain, **overrides)
+    loop = _case_loop(case, gain, overrides)
     gain_name = gain if isinstance(gain, str) else gain.name
     params: dict[str, Any] = dict(case=case, gain=gain_name, t_final=t_final,
                                   n_points=n_points, solver=solver_options(),

@@ -45,7 +45,7 @@ from typing import TYPE_CHECKING, Any
 import numpy as np
 
 from ... import gains as _gains
-from ...declare import block_info, record_of
+from ...declare import block_info, record_of, with_params
 from ...design import StrictFeedbackModel
 from ...failures import segments
 from ...systems import apply_parameters, closed_loop, loop_parameters, paper as _paper
@@ -306,7 +306,7 @@ class Loop:
 
     def __getstate__(self):
         state = dict(self.__dict__)
-        for key in ("_system", "_systems", "_entries", "_aliases", "_names"):
+        for key in ("_system", "_systems", "_entries", "_aliases", "_names", "_by_key"):
             state.pop(key, None)
         if self._origin is not None:
             for key in ("model", "kwargs", "choices", "cases"):
@@ -495,6 +495,15 @@ class Loop:
     def build(self, values: dict[str, Any] | None = None) -> ct.NonlinearIOSystem:
         """A fresh closed loop with ``values`` (a dict name -> value) applied.
 
+        Values that are python-control parameters of one block each (an
+        actuator's, the controller's gains, the update laws' gains) are set on
+        the loop already built, whose blocks concerned are made again by their
+        factories (:func:`~hysteresis_ftc.declare.with_params`), five times
+        faster than building the loop anew; the others (the plant's, whose
+        true ``a`` the ISS check reads, a failure's, the lag's, a case, a
+        gain, a choice, an initial state) build it anew with
+        :func:`~hysteresis_ftc.systems.closed_loop`.
+
         Raises
         ------
         ParameterError
@@ -502,6 +511,9 @@ class Loop:
             value outside the domain of its block (the message carries the
             block factory's own).
         """
+        fast = self._with_params(values)
+        if fast is not None:
+            return fast
         kw = self.closed_loop_kwargs(values)
         try:
             return closed_loop(self.model, **kw)
@@ -510,6 +522,50 @@ class Loop:
                               for k, v in {**self._fixed, **(values or {})}.items())
             raise ParameterError(f"The loop cannot be built with {shown or 'its own values'}: "
                                  f"{exc}") from exc
+
+    #: Blocks whose values the loop's own record restates (the plant's true
+    #: ``a`` is the ISS check's): set by building the loop anew.
+    _REBUILT_BLOCKS = ("plant", "lag", "actuators")
+
+    def _params_of(self):
+        """``{name: [(python-control key, Param, entry suffix)]}`` for the names
+        that :meth:`build` sets on the built loop."""
+        if "_by_key" not in self.__dict__:
+            system, keys = self._system, {}
+            for name, (_, p) in self._entries.items():
+                block = name.split(".")[0]
+                key = f"{block}.{p.name}"
+                if (block in self._REBUILT_BLOCKS or block.startswith("failure")
+                        or key not in system.params or not name.startswith(key)):
+                    continue
+                keys[name] = [(key, p, name[len(key):])]
+            for alias, name in self._aliases.items():  # one value in two blocks
+                block, p = alias.split(".")[0], self._entries.get(name, (None, None))[1]
+                key = f"{block}.{getattr(p, 'name', '')}"
+                if name in keys and key in system.params and alias.startswith(key):
+                    keys[name].append((key, p, alias[len(key):]))
+                else:
+                    keys.pop(name, None)
+            self._by_key = keys
+        return self._by_key
+
+    def _with_params(self, values):
+        """The loop with ``values`` set on the built one, or ``None`` where it
+        must be built anew (see :meth:`build`)."""
+        canon = self._given(values)
+        keys = self._params_of()
+        if not canon or any(name not in keys for name in canon):
+            return None
+        base = self._system
+        params: dict[str, Any] = {}
+        for name, value in canon.items():
+            for key, p, suffix in keys[name]:
+                params[key] = p.with_entry(params.get(key, base.params[key]), suffix,
+                                           value)
+        try:
+            return with_params(base, params, caller="Loop.build")
+        except (TypeError, ValueError):  # building anew says it in the loop's words
+            return None
 
     def failure_times(self, values: dict[str, Any] | None = None) -> dict[int, float]:
         """``{j: at}``: when each failing actuator ``j`` (0-based) first fails."""
