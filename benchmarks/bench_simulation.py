@@ -38,11 +38,43 @@ The repeats go round the columns in turn, so that each ratio of a row is
 measured on the same machine state; it prints wall and CPU medians (this
 process's CPU time, which other jobs on a shared machine inflate less),
 right-hand-side calls, the load average before and after each row, and
-checks that all trajectories agree (exit status 1 if one of the toolbox's
-is less accurate than the one-function right-hand side on the same solver:
-(a) and (s) against (v), (i) and (p) against (c)). It then reports how the
-cost of (a), (i), (p), (c), (d) and (v) grows with the relative degree (1 to
-4) and the number of actuators (1 to 8), as a table and a plot.
+each trajectory's error: the largest over the states and output times of
+its distance to a reference (the one-function right-hand side on LSODA at
+rtol 1e-10, atol 1e-12), relative to each state's range. It then reports
+how the cost of (a), (i), (p), (c), (d) and (v) grows with the relative
+degree (1 to 4) and the number of actuators (1 to 8), as a table and a
+plot.
+
+Accuracy. The exit status is 1 if one of the toolbox's columns is less
+accurate than the one-function right-hand side on the same solver ((a) and
+(s) against (v) on CVODE, (i) and (p) against (c) on LSODA), or if (a) at
+rtol 1e-10, atol 1e-12 is more than 1e-3 from the reference (it would be if
+the toolbox integrated another loop: another right-hand side, other
+segments, other outputs). "Less accurate" is judged on a ladder of nine
+relative tolerances around 1e-6 (0.63x to 1.58x, log-spaced): the
+geometric mean of a column's errors over the ladder more than 10x the other
+column's. One run's error is not a measure of a path's accuracy on the
+stiff loops: at relative degree 4 (``chain_spec(4, 2, c=1.0)``) it is a
+draw. There the rate of the hysteresis states, ``du_c/dt - |du_c/dt| zeta``
+with ``zeta`` saturated at 1, turns on the sign of a ``du_c/dt`` that
+moves by about 50 per 1e-8 of ``x1`` (its partial derivative is 5.6e9 at
+t = 1.5 s), and whether an implicit step leaves the saturation on time
+turns on the last bits of the step sequence: on CVODE at rtol 1e-6, the
+toolbox's error is 0.29 (of ``zeta``'s range; ``zeta`` leaves the
+saturation 0.05 s late near t = 1.7 s) and 0.0086 at rtol 1e-6 x (1 +
+1e-12); the one function's is 0.012 at rtol 1e-6 and 0.51 at rtol 1e-6 x
+(1 - 1e-9). Over 31 tolerances from 5e-7 to 2e-6, 42 % of the toolbox's
+runs and 48 % of the one function's have an error above 0.05; the
+geometric means are 0.032 and 0.050, and the plant's and the adaptation's
+states are within 8e-4 of the reference in every run of the toolbox (1.5e-3
+of the one function). The loop itself is not sensitive: a kick of 1e-9 to
+1e-6 to ``x1``, ``x4`` or ``zeta1`` at t = 0.5 s or 1.5 s moves the
+rtol-1e-10 solution's ``zeta`` by less than 4e-4, and at rtol 1e-10 the
+toolbox is within 7e-5 of the reference (LSODA and Radau there agree to
+7e-5). So a single run at 1e-6 flagged the toolbox wrongly about one time
+in nine (the geometric mean over nine tolerances, about three in 100 000,
+estimated by resampling those 31 runs), and a row where one run at 1e-6
+alone would flag is printed as a note with both ladders.
 
 Timings are for reading side by side, not for pass/fail: the machine is
 shared and noisy.
@@ -445,7 +477,9 @@ def measure(spec, t_final, n_points, repeat, with_plain=True, with_numba=True,
     # of the one-function form, relative to each state's range. The loop's
     # hysteresis states switch fast under the high gain, so the global error
     # at rtol 1e-6 is far above 1e-6 for every method alike (about 1e-2 on
-    # zeta); what matters is that the toolbox is as accurate as (c).
+    # zeta); what matters is that the toolbox is as accurate as the one
+    # function on the same solver, judged on the tolerance ladder (see
+    # accuracy), and that it converges to the reference.
     _, X_ref, _ = one.simulate(x0, t_final, grid, segs, "numpy", rtol=1e-10,
                                atol=1e-12)
     span = np.max(np.abs(X_ref), axis=1, keepdims=True) + ATOL
@@ -457,7 +491,77 @@ def measure(spec, t_final, n_points, repeat, with_plain=True, with_numba=True,
     for k, value in results.items():
         X = value[1] if k in "cdv" else value if k == "e" else _states(value)
         agree[k] = err(X)
-    return rows, agree
+
+    # (a)'s loop as run_case built it, to run it again at other tolerances
+    a_loop = getattr(results["a"], "system", None) or build_loop(spec)
+
+    def states_at(k, rtol, atol=ATOL):
+        """Column ``k``'s states with the tolerances ``rtol``, ``atol``."""
+        o = dict(opts, rtol=rtol, atol=atol)
+        if k in "cv":
+            kind = "numpy" if k == "c" else "cvode"
+            return one.simulate(x0, t_final, grid, segs, kind, rtol=rtol, atol=atol)[1]
+        extra = {"i": dict(driver="input_output_response"),
+                 "p": dict(backend="python")}.get(k, {})
+        return _states(hf.simulate(a_loop if k == "a" else loop, t_final, **o, **extra))
+
+    return rows, agree, accuracy(agree, states_at, err)
+
+
+def accuracy(agree, states_at, err):
+    """The same-solver errors on the tolerance ladder, and (a) at ``TIGHT``.
+
+    ``agree`` holds each column's error at ``RTOL``; ``states_at(k, rtol,
+    atol)`` runs column ``k`` again; ``err`` measures a trajectory against
+    the reference. Returns ``ladder`` (column -> its errors at
+    ``LADDER * RTOL``), ``typical`` (column -> their geometric mean) and
+    ``tight`` ((a)'s error at the tolerances ``TIGHT``).
+    """
+    columns = sorted({k for pair in _SAME_SOLVER for k in pair if k in agree})
+    ladder = {k: [agree[k] if f == 1.0 else err(states_at(k, f * RTOL)) for f in LADDER]
+              for k in columns}
+    return dict(ladder=ladder,
+                typical={k: float(np.exp(np.mean(np.log(np.maximum(v, 1e-16)))))
+                         for k, v in ladder.items()},
+                tight=err(states_at("a", *TIGHT)))
+
+
+def less_accurate(agree, acc):
+    """The verdicts of one row: ``(ok, lines)`` to print under it.
+
+    A toolbox column is less accurate than the one-function column on the
+    same solver (``_SAME_SOLVER``) when its typical error on the ladder
+    (the geometric mean) is more than 10x the other's, and (a) does not compute the reference's
+    solution when its error at the tolerances ``TIGHT`` is above
+    ``TIGHT_LIMIT``. A single run at ``RTOL`` that is more than 10x worse
+    while the typical errors are not is printed as a note, not a failure (see the
+    module's docstring: one run's error is a draw on these loops).
+    """
+    ok, lines = True, []
+    med = acc["typical"]
+    for mine, theirs in _SAME_SOLVER:
+        if mine not in med or theirs not in med:
+            continue
+        if med[mine] > 10 * med[theirs] + 1e-9:
+            ok = False
+            lines.append(f"  !! the toolbox's ({mine}) is less accurate than ({theirs}) on the "
+                         f"same solver: {med[mine]:.3g} against {med[theirs]:.3g}, the "
+                         f"geometric means over rtol x {_fmt_ladder(LADDER)}")
+        elif agree[mine] > 10 * agree[theirs] + 1e-9:
+            lines.append(f"  note: at rtol {RTOL:g} alone ({mine}) {agree[mine]:.3g} against "
+                         f"({theirs}) {agree[theirs]:.3g}, but on the ladder "
+                         f"{_fmt_ladder(acc['ladder'][mine])} against "
+                         f"{_fmt_ladder(acc['ladder'][theirs])} (geometric means "
+                         f"{med[mine]:.2g} and {med[theirs]:.2g})")
+    if acc["tight"] > TIGHT_LIMIT:
+        ok = False
+        lines.append(f"  !! the toolbox's (a) at rtol {TIGHT[0]:g}, atol {TIGHT[1]:g} is "
+                     f"{acc['tight']:.3g} from the reference (more than {TIGHT_LIMIT:g})")
+    return ok, lines
+
+
+def _fmt_ladder(errors):
+    return "[" + " ".join(f"{e:.2g}" for e in errors) + "]"
 
 
 def _numba_version():
@@ -482,9 +586,20 @@ RATIOS = (("a", "v"), ("s", "v"), ("i", "v"), ("a", "d"), ("a", "c"), ("p", "c")
 
 
 #: The toolbox's columns and the one-function column on the same solver:
-#: each must be as accurate (within 10x; the hysteresis states of the stiff
-#: loops amplify errors erratically, differently on each solver).
+#: each must be as accurate, within 10x of the median error on the ladder
+#: (one run's error on the stiff loops is a draw: see the module's docstring).
 _SAME_SOLVER = (("a", "v"), ("s", "v"), ("i", "c"), ("p", "c"))
+#: The relative tolerances, as multiples of ``RTOL``, of the ladder on which
+#: the same-solver accuracy is judged: nine, log-spaced over 0.63x to 1.58x,
+#: ``RTOL`` itself in the middle (``atol`` stays ``ATOL``).
+LADDER = tuple(float(f) for f in 10.0 ** np.linspace(-0.2, 0.2, 9))
+#: The tolerances at which (a) must converge to the reference, and how
+#: close (relative to each state's range): independent solvers at these
+#: tolerances agree to about 1e-4 on these loops (LSODA and Radau at rtol
+#: 1e-10 differ by 7e-5 at relative degree 4).
+TIGHT, TIGHT_LIMIT = (1e-10, 1e-12), 1e-3
+
+
 
 
 def _load():
@@ -535,8 +650,8 @@ def main(argv=None):
         if args.quick and spec["model"].rho == 4:
             continue
         load = _load()[0]
-        rows, agree = measure(spec, t_final, n_points, repeat, case=case,
-                              with_plain=with_plain, with_numba=with_numba)
+        rows, agree, acc = measure(spec, t_final, n_points, repeat, case=case,
+                                   with_plain=with_plain, with_numba=with_numba)
         w = "".join(f"{rows[k]['wall']:8.3f}" if k in rows else "       -" for k in COLUMNS)
         calls = "/".join(str(rows[k]["rhs"]) if k in rows and rows[k]["rhs"] is not None
                          else "-" for k in "aidv")
@@ -545,36 +660,40 @@ def main(argv=None):
         print(f"{spec['name']:<14}{w}{ratios}  |    {cpu}   {calls:<20}"
               f" {', '.join(f'{agree[k]:.1e}' if k in agree else '-' for k in COLUMNS)}"
               f"   (load {load:.2f} -> {_load()[0]:.2f})", flush=True)
-        for mine, theirs in _SAME_SOLVER:
-            if mine in agree and theirs in agree and agree[mine] > 10 * agree[theirs] + 1e-9:
-                ok = False
-                print(f"  !! the toolbox's ({mine}) is less accurate than ({theirs}) on the "
-                      f"same solver: {agree[mine]:.3g} against {agree[theirs]:.3g}")
-        report.append(dict(loop=spec["name"], rows=rows, agree=agree,
+        print(f"{'':<14}rel. error, geometric mean over rtol x {_fmt_ladder(LADDER)}: "
+              + ", ".join(f"({k}) {v:.1e}" for k, v in acc["typical"].items())
+              + f"; (a) at rtol {TIGHT[0]:g}: {acc['tight']:.1e}")
+        row_ok, lines = less_accurate(agree, acc)
+        ok = ok and row_ok
+        for line in lines:
+            print(line)
+        report.append(dict(loop=spec["name"], rows=rows, agree=agree, accuracy=acc,
                            load=[load, _load()[0]]))
 
     if not args.quick and not args.no_scaling:
         scaling = []
         print("\nscaling (chains with c_i = 1, 10 s, one failure at 2 s), wall time in s:")
         print(f"{'rho':>4}{'m':>4}{'states':>7}{'(a)':>9}{'(i)':>9}{'(p)':>9}{'(c)':>9}"
-              f"{'(d)':>9}{'(v)':>9}{'a/v':>7}{'a/d':>7}{'a/c':>7}{'rhs a':>8}")
+              f"{'(d)':>9}{'(v)':>9}{'a/v':>7}{'a/d':>7}{'a/c':>7}{'rhs a':>8}"
+              f"{'err a':>9}{'err v':>9}{'tight a':>9}")
         cases = [(r, 2) for r in (1, 2, 3, 4)] + [(2, m) for m in (1, 4, 8)]
         for r, m in cases:
             spec = chain_spec(r, m, c=1.0)
-            rows, agree = measure(spec, t_final, n_points, max(1, repeat // 2),
-                                  with_plain=False, with_numba=with_numba)
+            rows, agree, acc = measure(spec, t_final, n_points, max(1, repeat // 2),
+                                       with_plain=False, with_numba=with_numba)
+            med = acc["typical"]
             n_states = r + 2 * m + 2
             get = {k: rows.get(k, {}).get("wall", float("nan")) for k in "aipcdv"}
             print(f"{r:>4}{m:>4}{n_states:>7}" + "".join(f"{get[k]:9.3f}" for k in "aipcdv")
                   + f"{fmt_ratio(rows, 'a', 'v'):>7}{fmt_ratio(rows, 'a', 'd'):>7}"
                   f"{fmt_ratio(rows, 'a', 'c'):>7}{rows['a']['rhs'] or 0:>8}"
+                  f"{med['a']:9.1e}{med.get('v', float('nan')):9.1e}{acc['tight']:9.1e}"
                   f"   (load {_load()[0]:.2f})", flush=True)
-            scaling.append(dict(rho=r, m=m, **get, agree=agree))
-            for mine, theirs in _SAME_SOLVER:
-                if mine in agree and theirs in agree and \
-                        agree[mine] > 10 * agree[theirs] + 1e-9:
-                    ok = False
-                    print(f"  !! the toolbox's ({mine}) is less accurate than ({theirs})")
+            scaling.append(dict(rho=r, m=m, **get, agree=agree, accuracy=acc))
+            row_ok, lines = less_accurate(agree, acc)
+            ok = ok and row_ok
+            for line in lines:
+                print(line)
         import matplotlib
 
         matplotlib.use("Agg")
