@@ -26,9 +26,16 @@ def test_benchmark_quick_run_agrees_and_reports(tmp_path):
     for entry in rows.values():
         assert set(entry["rows"]) == set("asipbcdve")
         # the toolbox is as accurate as the one-function right-hand side on
-        # the same solver: CVODE (a, s against v), LSODA (i, p against c)
+        # the same solver: CVODE (a, s against v), LSODA (i, p against c),
+        # judged by the geometric means of the errors on the benchmark's
+        # ladder of nine tolerances (one run's error is a draw on the stiff
+        # loops); and (a) converges to the reference at rtol 1e-10
+        accuracy = entry["accuracy"]
         for mine, theirs in (("a", "v"), ("s", "v"), ("i", "c"), ("p", "c")):
-            assert entry["agree"][mine] <= 10 * entry["agree"][theirs] + 1e-9
+            assert len(accuracy["ladder"][mine]) == 9
+            assert accuracy["ladder"][mine][4] == entry["agree"][mine]  # rtol 1e-6
+            assert accuracy["typical"][mine] <= 10 * accuracy["typical"][theirs] + 1e-9
+        assert accuracy["tight"] <= 1e-3
         assert entry["rows"]["a"]["driver"] == "cvode"
         assert entry["rows"]["i"]["driver"] == "input_output_response"
     assert "(a) runs the 'numba' back end" in run.stdout  # the test extra has numba
