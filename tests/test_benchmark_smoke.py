@@ -54,3 +54,50 @@ def test_discrete_benchmark_quick_run_agrees_and_reports():
                  "(s) compiled engine", "(p) interpreted computer",
                  "unscented Kalman filter", "failure detector (IMM)", "k/r =", "s/c ="):
         assert line in run.stdout, run.stdout
+
+
+def _bench():
+    """The simulation benchmark as a module, for its accuracy verdicts."""
+    import importlib.util
+
+    spec = importlib.util.spec_from_file_location(
+        "bench_simulation", ROOT / "benchmarks" / "bench_simulation.py")
+    module = importlib.util.module_from_spec(spec)
+    sys.modules.setdefault("bench_simulation", module)
+    spec.loader.exec_module(module)
+    return module
+
+
+def test_the_benchmark_judges_accuracy_on_the_ladder_not_on_one_run():
+    bench = _bench()
+    assert len(bench.LADDER) == 9 and bench.LADDER[4] == 1.0
+
+    def verdict(ladders, tight=1e-5):
+        # each column's errors on the ladder, served as the runs would be:
+        # a "trajectory" here is its own error, looked up by the run's rtol
+        agree = {k: v[4] for k, v in ladders.items()}  # LADDER[4] is RTOL itself
+        at = {f * bench.RTOL: i for i, f in enumerate(bench.LADDER)}
+
+        def states_at(k, rtol, atol=bench.ATOL):
+            return tight if rtol == bench.TIGHT[0] else ladders[k][at[rtol]]
+
+        acc = bench.accuracy(agree, states_at, lambda error: error)
+        assert acc["ladder"] == {k: ladders[k] for k in acc["ladder"]}
+        return bench.less_accurate(agree, acc)
+
+    good, bad = [0.01] * 9, [0.3] * 9
+    # the rho = 4 pattern: one run at rtol 1e-6 is 25x worse, the ladders agree
+    drawn = [0.004, 0.006, 0.3, 0.006, 0.287, 0.006, 0.3, 0.004, 0.01]
+    floor = [0.005, 0.012, 0.012, 0.36, 0.0119, 0.005, 0.3, 0.02, 0.01]
+    ok, lines = verdict({"a": drawn, "s": drawn, "v": floor, "i": good, "p": good,
+                         "c": good})
+    assert ok, lines
+    assert [line.split(":")[0].strip() for line in lines] == ["note", "note"]
+    assert "(a) 0.287 against (v) 0.0119" in lines[0]
+    # a toolbox column 30x worse at every tolerance is a failure, named
+    ok, lines = verdict({"a": good, "s": good, "v": good, "i": bad, "p": good, "c": good})
+    assert not ok and len(lines) == 1, lines
+    assert "!! the toolbox's (i) is less accurate than (c)" in lines[0]
+    # and so is a default path that does not converge to the reference
+    ok, lines = verdict({k: good for k in "asvipc"}, tight=0.02)
+    assert not ok and "at rtol 1e-10" in lines[0], lines
