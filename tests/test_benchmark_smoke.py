@@ -5,6 +5,7 @@ import subprocess
 import sys
 from pathlib import Path
 
+import _benchmarks
 import pytest
 
 ROOT = Path(__file__).resolve().parents[1]
@@ -56,20 +57,8 @@ def test_discrete_benchmark_quick_run_agrees_and_reports():
         assert line in run.stdout, run.stdout
 
 
-def _bench():
-    """The simulation benchmark as a module, for its accuracy verdicts."""
-    import importlib.util
-
-    spec = importlib.util.spec_from_file_location(
-        "bench_simulation", ROOT / "benchmarks" / "bench_simulation.py")
-    module = importlib.util.module_from_spec(spec)
-    sys.modules.setdefault("bench_simulation", module)
-    spec.loader.exec_module(module)
-    return module
-
-
 def test_the_benchmark_judges_accuracy_on_the_ladder_not_on_one_run():
-    bench = _bench()
+    bench = _benchmarks.load("bench_simulation")
     assert len(bench.LADDER) == 9 and bench.LADDER[4] == 1.0
 
     def verdict(ladders, tight=1e-5):

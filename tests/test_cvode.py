@@ -12,11 +12,10 @@ normalised scipy-style by ``atol + rtol * max|signal|``, and bounds are
 calibrated on each driver's own error (as in ``test_paper_reference.py``).
 """
 
-import importlib.util
 import math
-import sys
 from pathlib import Path
 
+import _benchmarks
 import control as ct
 import numpy as np
 import pytest
@@ -87,16 +86,6 @@ def test_at_the_default_tolerances_the_paper_metrics_agree():
         assert new["rms_e"] == pytest.approx(old["rms_e"], rel=0.01)
 
 
-def _bench():
-    """The benchmark module, for its chain loops and one-function references."""
-    spec = importlib.util.spec_from_file_location(
-        "bench_simulation", ROOT / "benchmarks" / "bench_simulation.py")
-    module = importlib.util.module_from_spec(spec)
-    sys.modules.setdefault("bench_simulation", module)
-    spec.loader.exec_module(module)
-    return module
-
-
 @pytest.mark.parametrize("rho, c", [(3, 5.0), pytest.param(4, 1.0, marks=pytest.mark.slow)])
 def test_the_chains_of_relative_degree_3_and_4_are_as_accurate_as_a_fused_rhs(rho, c):
     # The benchmark's rho = 3 loop and its rho = 4 scaling loop against the
@@ -110,7 +99,7 @@ def test_the_chains_of_relative_degree_3_and_4_are_as_accurate_as_a_fused_rhs(rh
     # seven tolerances against the fused function's on the same solver (the
     # benchmark's (a) against (v), (i) against (d)), and must converge: at
     # rtol 1e-9 within 1e-3 of the range.
-    bench = _bench()
+    bench = _benchmarks.load("bench_simulation")
     spec = bench.chain_spec(rho, 2, c=c)
     t_final, n = 3.0, 301  # across the failure at 2 s
     grid = np.linspace(0.0, t_final, n)
