@@ -531,11 +531,12 @@ def less_accurate(agree, acc):
 
     A toolbox column is less accurate than the one-function column on the
     same solver (``_SAME_SOLVER``) when its typical error on the ladder
-    (the geometric mean) is more than 10x the other's, and (a) does not compute the reference's
-    solution when its error at the tolerances ``TIGHT`` is above
-    ``TIGHT_LIMIT``. A single run at ``RTOL`` that is more than 10x worse
-    while the typical errors are not is printed as a note, not a failure (see the
-    module's docstring: one run's error is a draw on these loops).
+    (the geometric mean) is more than 10x the other's, and (a) does not
+    compute the reference's solution when its error at the tolerances
+    ``TIGHT`` is above ``TIGHT_LIMIT``. A single run at ``RTOL`` that is
+    more than 10x worse while the typical errors are not is printed as a
+    note, not a failure (see the module's docstring: one run's error is a
+    draw on these loops).
     """
     ok, lines = True, []
     med = acc["typical"]
@@ -586,8 +587,9 @@ RATIOS = (("a", "v"), ("s", "v"), ("i", "v"), ("a", "d"), ("a", "c"), ("p", "c")
 
 
 #: The toolbox's columns and the one-function column on the same solver:
-#: each must be as accurate, within 10x of the median error on the ladder
-#: (one run's error on the stiff loops is a draw: see the module's docstring).
+#: each must be as accurate, within 10x of the geometric mean of the errors
+#: on the ladder (one run's error on the stiff loops is a draw: see the
+#: module's docstring).
 _SAME_SOLVER = (("a", "v"), ("s", "v"), ("i", "c"), ("p", "c"))
 #: The relative tolerances, as multiples of ``RTOL``, of the ladder on which
 #: the same-solver accuracy is judged: nine, log-spaced over 0.63x to 1.58x,
@@ -672,7 +674,9 @@ def main(argv=None):
 
     if not args.quick and not args.no_scaling:
         scaling = []
-        print("\nscaling (chains with c_i = 1, 10 s, one failure at 2 s), wall time in s:")
+        print("\nscaling (chains with c_i = 1, 10 s, one failure at 2 s), wall time in s; "
+              "err: geometric mean of the errors on the ladder; tight a: (a) at rtol "
+              f"{TIGHT[0]:g}:")
         print(f"{'rho':>4}{'m':>4}{'states':>7}{'(a)':>9}{'(i)':>9}{'(p)':>9}{'(c)':>9}"
               f"{'(d)':>9}{'(v)':>9}{'a/v':>7}{'a/d':>7}{'a/c':>7}{'rhs a':>8}"
               f"{'err a':>9}{'err v':>9}{'tight a':>9}")
