@@ -20,7 +20,7 @@ def check_levels(caller, name, value, n):
     return check_vector(caller, name, value, length=n, low=0.0, scalar_ok=True)
 
 
-def measure(clean, std, quantum, rng):
+def measure(clean, std, quantum, rng, normal=None):
     """One sampled sensor reading: ``Q(clean + std * N(0, 1))``.
 
     Parameters
@@ -34,12 +34,18 @@ def measure(clean, std, quantum, rng):
         to the nearest multiple of its step.
     rng : numpy.random.Generator
         The source of the noise (seeded by the caller).
+    normal : ndarray, shape (k,), optional
+        The standard normal draws, when they were drawn beforehand from
+        ``rng`` in a block (the generator fills a block in the order of
+        one draw a reading); ``rng`` is then not used.
 
     Returns
     -------
     numpy.ndarray, shape (k,)
     """
-    value = np.asarray(clean, dtype=float) + std * rng.standard_normal(std.shape)
+    if normal is None:
+        normal = rng.standard_normal(std.shape)
+    value = np.asarray(clean, dtype=float) + std * normal
     q = quantum > 0
     if np.any(q):
         value = value.copy()

@@ -252,11 +252,12 @@ def simulate_sampled(loop: ct.InterconnectedSystem, t_final: float, *, Ts: float
                solver=solver, measured=measured, std=std, quantum=quantum, rng=rng,
                estimator=observers[0], monitor=observers[1], computer=compiled)
     run.start(initial, final, t_final)
-    if fast and computer is None and estimator is None and monitor is None \
-            and method == "RK45":
+    if fast and computer is None and method == "RK45":
         engine = _compiled_engine(loop, Ts)
-        if engine is not None:
-            return run.simulate_compiled(engine)
+        if engine is not None and run.use_engine(engine):
+            if estimator is None and monitor is None:
+                return run.simulate_compiled(engine)
+            return run.simulate()
     return run.simulate()
 
 
@@ -342,6 +343,7 @@ class _Run:
                             if not lab.startswith(("x_hat[", "x_std[", "cov["))])
         self.labels = self._labels()
         self.rows, self.states, self.final = [], [], {}
+        self.engine = None
 
     def _labels(self):
         md, n, m = self.model, self.model.n, self.model.m
@@ -412,7 +414,8 @@ class _Run:
         for k in range(self.N + 1):
             t = float(self.times[k])
             if k == self.N:  # what a continuation starts from
-                self._keep_final(t, k)
+                self._keep_final(t, k, None if self.engine is None
+                                 else self.engine.rng_final)
             reading, command, applied, estimates = self.sample(t)
             if k == self.N:
                 break
@@ -423,7 +426,10 @@ class _Run:
                                              np.concatenate([reading[obs.meas], applied]))
             self.a_hat, self.k_hat = estimates
             t_next = float(self.times[k + 1])
-            self.advance(t, t_next, applied)
+            if self.engine is None:
+                self.advance(t, t_next, applied)
+            else:
+                self.xp = self.engine.advance(self, t, t_next, self.xp, applied)
             self.held = command
             if self.deadline is not None and time.perf_counter() > self.deadline:
                 self._stop(f"stopped at t = {t_next:.6g} s", t_next,
@@ -435,15 +441,12 @@ class _Run:
         (:func:`hysteresis_ftc.codegen.sampled_module`): the same instants,
         readings (the noise drawn beforehand from the same generator), step,
         hold and record, the process integrated by the same RK45 steps."""
-        from ..codegen import SAMPLED_STOPS, TOO_SMALL_STEP, clock_now
+        from ..codegen import clock_now
 
         step, f = engine.step, engine.functions
         model, m, N = self.model, self.model.m, self.N
         n = self.process.nstates
-        if len(step.errors) != model.rho or [q.name for q in step.estimates] != \
-                [f"a_hat[{i}]" for i in range(model.q)] + \
-                [f"k_hat[{j}]" for j in range(m + 1)]:
-            return self.simulate()
+        self.engine = None  # the whole run is one call: nothing per period
         x = np.concatenate([self.xp, self.held]).astype(float)
         est = np.concatenate([self.a_hat, self.k_hat]).astype(float)
         held = np.array(self.held, dtype=float)
@@ -477,22 +480,41 @@ class _Run:
             out_index, events, solver, rows, states, w)
         self.rows, self.states = list(rows[:count]), list(states[:count])
         if count <= N:
-            reason = SAMPLED_STOPS[float(w[0])]
-            why = {"solver": TOO_SMALL_STEP,
-                   "state_bound": f"a state exceeded state_bound = "
-                                  f"{self.solver['state_bound']:g}",
-                   "timeout": f"the time limit of {timeout} s was reached",
-                   "nonfinite": "a state became non-finite"}[reason]
-            if reason == "timeout":
-                why = f"the time limit of {timeout:g} s was reached"
-            if w[0] == 5.0:
-                self._stop(f"stopped at t = {w[2]:.6g} s", float(w[2]), why)
-            self._stop(f"stopped between t = {w[2]:.6g} s and {w[3]:.6g} s",
-                       float(w[2]), why)
+            self.compiled_stop(w)
         self.xp, self.held = x[:n].copy(), held.copy()
         self.a_hat, self.k_hat = est[:model.q].copy(), est[model.q:].copy()
         self._keep_final(float(self.times[N]), N, rng_state=rng_final)
         return self.response()
+
+    def use_engine(self, engine):
+        """Take the compiled module for the continuous part and the step
+        (:class:`_Stepper`); ``False`` when its step does not fit the loop."""
+        step, model = engine.step, self.model
+        if len(step.errors) != model.rho or [q.name for q in step.estimates] != \
+                [f"a_hat[{i}]" for i in range(model.q)] + \
+                [f"k_hat[{j}]" for j in range(model.m + 1)]:
+            return False
+        self.engine = _Stepper(engine, self)
+        return True
+
+    def compiled_stop(self, w):
+        """Raise the :class:`SimulationError` of a stop of the compiled module,
+        from its work array ``w`` (:data:`~hysteresis_ftc.codegen.SAMPLED_WORK`)."""
+        from ..codegen import SAMPLED_STOPS, TOO_SMALL_STEP
+
+        reason = SAMPLED_STOPS[float(w[0])]
+        if reason == "solver":
+            why = TOO_SMALL_STEP
+        elif reason == "state_bound":
+            why = f"a state exceeded state_bound = {self.solver['state_bound']:g}"
+        elif reason == "timeout":
+            why = f"the time limit of {self.solver['timeout']:g} s was reached"
+        else:
+            why = "a state became non-finite"
+        if w[0] == 5.0:
+            self._stop(f"stopped at t = {w[2]:.6g} s", float(w[2]), why)
+        self._stop(f"stopped between t = {w[2]:.6g} s and {w[3]:.6g} s",
+                   float(w[2]), why)
 
     def _keep_final(self, t, k, rng_state=None):
         self.final.update(
@@ -509,9 +531,14 @@ class _Run:
         """What the computer does at ``t``, recorded; the command it computes."""
         n, m, held, out = self.model.n, self.model.m, self.held, self.proc_out
         # 1. sensors
-        y_true = self.proc.output(t, self.xp, held)
+        engine = self.engine
+        if engine is None:
+            y_true = self.proc.output(t, self.xp, held)
+        else:
+            y_true = engine.outputs(t, np.concatenate([self.xp, held]), engine.params)
         x_true = y_true[self.i_true]
-        reading = measure(x_true[self.sensor_index], self.std, self.quantum, self.rng)
+        reading = measure(x_true[self.sensor_index], self.std, self.quantum, self.rng,
+                          None if engine is None else engine.noise(self.rng))
         # 2. the state fed back
         if self.est is not None:
             est_y = self.digital(self.est.block, "output", t, self.est.state,
@@ -520,11 +547,13 @@ class _Run:
         else:
             x_fb = reading.copy()
         # 3. the controller and 4. the update laws (12)-(13), forward Euler
-        yr = self.ref.output(t, [], [])
+        yr = self.ref.output(t, [], []) if engine is None else [engine.reference(t)]
         if self.computer is not None:
             status, command = self.computer.step(t, x_fb[self.c_index], yr[:self.n_yr])
             z = self.computer.errors()
             estimates = self.computer.estimates()
+        elif engine is not None:
+            command, z, estimates = engine.step(t, x_fb, self.a_hat, self.k_hat)
         else:
             u_ctrl = np.concatenate([x_fb, self.a_hat, self.k_hat, yr, self.x_rates])
             c_out = self.ctrl.output(t, [], u_ctrl)
@@ -636,6 +665,74 @@ class _Run:
                                                      else self.computer.export))
         resp.final = self.final or None
         return resp
+
+
+class _Stepper:
+    """The compiled module of a loop, called once a period by :meth:`_Run.simulate`.
+
+    Used where Python must act at every instant (an estimator or a monitor
+    between the periods): the process's outputs at the instant, the
+    controller's step (:func:`hysteresis_ftc.codegen.step_source`) and the
+    period under the held command (``advance_period``: solve_ivp's RK45
+    steps, cut at the failure instants, the memories projected) are the
+    module's functions, the held command their argument. The noise is
+    drawn in one block from the run's generator at the start, as
+    :meth:`_Run.simulate_compiled` draws it: the same stream, and the
+    generator's state after the last period's draws kept for a
+    continuation.
+    """
+
+    def __init__(self, engine, run):
+        from ..codegen import clock_now
+
+        f = engine.functions
+        self.outputs, self.reference = f["outputs"], f["reference_value"]
+        self._step, self._advance = f["controller_step"], f["advance_period"]
+        self.params, self.constants = engine.params, engine.constants
+        model, step = run.model, engine.step
+        names = signal_names(model)[1:]
+        self.fb_index = np.array([names.index(q.name) for q in step.inputs],
+                                 dtype=np.int64)
+        self.q, self.n = model.q, run.process.nstates
+        self.u = np.empty(len(step.commands))
+        self.z = np.empty(len(step.errors))
+        self.est_next = np.empty(len(step.estimates))
+        self.events = np.array(run.events, dtype=float)
+        timeout = run.solver["timeout"]
+        self.solver = np.array([run.solver["rtol"], run.solver["atol"],
+                                run.solver["state_bound"],
+                                0.0 if timeout is None else clock_now() + timeout])
+        self.w = np.zeros(4)
+        self.k_meas, self.N = len(run.measured), run.N
+        self.draws, self.rng_final, self.k = None, None, 0
+
+    def noise(self, rng):
+        """The next instant's standard normal draws (the first call draws all)."""
+        if self.draws is None:
+            k_meas, N = self.k_meas, self.N
+            self.draws = np.empty((N + 1, k_meas))
+            self.draws[:N] = rng.standard_normal((N, k_meas))
+            self.rng_final = copy.deepcopy(rng.bit_generator.state)
+            self.draws[N] = rng.standard_normal(k_meas)
+        row = self.draws[self.k]
+        self.k += 1
+        return row
+
+    def step(self, t, x_fb, a_hat, k_hat):
+        """The command, the error coordinates and the estimates one period later."""
+        est = np.concatenate([a_hat, k_hat])
+        self._step(t, np.ascontiguousarray(x_fb[self.fb_index], dtype=float),
+                   self.constants, est, self.u, self.z, self.est_next)
+        nxt = self.est_next.copy()
+        return self.u.copy(), self.z.copy(), (nxt[:self.q], nxt[self.q:])
+
+    def advance(self, run, t, t_next, xp, applied):
+        """The process state at ``t_next``; a stop raises through ``run``."""
+        x = np.concatenate([xp, applied]).astype(float)
+        if self._advance(t, t_next, x, self.n, self.params, self.events, self.solver,
+                         self.w) != 0:
+            run.compiled_stop(self.w)
+        return x[:self.n].copy()
 
 
 def _check_options(t_final, Ts, delay, seed, method, rtol, atol, state_bound, timeout):
