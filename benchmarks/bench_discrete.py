@@ -19,10 +19,16 @@ repeats, it times:
 (p) the same on the interpreted computer (the controller block evaluated
     through python-control, ``solve_ivp`` a period), over ``--short`` s and
     scaled;
-(u), (d) the interpreted computer with the unscented Kalman filter, and
-    with the multiple-model failure detector, feeding back their estimate
-    (``y`` measured), over ``--short`` s and scaled; the filters' own cost
-    is the difference with (p).
+(su), (pu) Case 3 sampled with the unscented Kalman filter feeding back
+    its estimate (``y`` measured): the compiled module once a period with
+    the filter between (over the full horizon), and the interpreted
+    computer (over ``--short`` s and scaled);
+(sd), (pd) the same with the multiple-model failure detector as a monitor
+    beside the loop (every state fed back).
+
+For (su) to (pd) the filter's own time is measured inside the run (every
+call of the filter's block, its correction and its prediction, timed) and
+printed per period beside the loop's (the rest of the run).
 
 It prints the ratios the targets are about (k/r, s/c) and checks that the
 compiled paths reproduce the interpreted ones (the largest difference of
@@ -81,6 +87,31 @@ def interleaved(methods, repeat):
             cpus[k].append(c)
     return ({k: statistics.median(v) for k, v in walls.items()},
             {k: statistics.median(v) for k, v in cpus.items()}, outs)
+
+
+class FilterClock:
+    """The time spent in the filters' blocks during a run (every call of
+    ``_Run.digital``, through which a run calls its estimator and monitor)."""
+
+    def __init__(self):
+        self.total = 0.0
+
+    def __enter__(self):
+        self.real = real = _sampled._Run.digital
+
+        def timed(run, *args):
+            start = time.perf_counter()
+            try:
+                return real(run, *args)
+            finally:
+                self.total += time.perf_counter() - start
+
+        _sampled._Run.digital = timed
+        self.total = 0.0
+        return self
+
+    def __exit__(self, *exc):
+        _sampled._Run.digital = self.real
 
 
 def _load():
@@ -162,6 +193,17 @@ def main(argv=None):
     model = paper.model()
     ukf = ukf_estimator(model, Ts=TS, lag=LAG)
     imm = failure_detector(model, Ts=TS, lag=LAG)
+    filter_s = {}
+
+    def with_filter(key, run, t_final, **kw):
+        with FilterClock() as clock:
+            out = run(t_final, **kw)
+        filter_s.setdefault(key, []).append(clock.total)
+        return out
+
+    def compiled(t_final, **kw):
+        return simulate_sampled(case3, t_final, Ts=TS, **kw)
+
     methods = {
         "r": lambda: studies_paper.run_case(1, t_final=T),
         "k": lambda: hf.simulate(sign, T, **rk4_kw),
@@ -169,21 +211,29 @@ def main(argv=None):
         "c": lambda: hf.simulate(case3, T, n_points=int(T / TS) + 1),
         "s": lambda: simulate_sampled(case3, T, Ts=TS),
         "p": lambda: interpreted(short),
-        "u": lambda: interpreted(short, estimator=ukf),
-        "d": lambda: interpreted(short, estimator=imm),
+        "su": lambda: with_filter("su", compiled, T, estimator=ukf),
+        "pu": lambda: with_filter("pu", interpreted, short, estimator=ukf),
+        "sd": lambda: with_filter("sd", compiled, T, monitor=imm),
+        "pd": lambda: with_filter("pd", interpreted, short, monitor=imm),
     }
     for fn in methods.values():  # compiled and cached, outside the timings
         fn()
+    filter_s.clear()
     wall, cpu, outs = interleaved(methods, repeat)
-    for k in "fpud":
+    own = {k: statistics.median(v) for k, v in filter_s.items()}
+    for k in ("f", "p", "pu", "pd"):
         wall[k] *= scale
         cpu[k] *= scale
+        if k in own:
+            own[k] *= scale
 
     # the compiled paths against the interpreted ones, over the short horizon
     fk, ff = hf.simulate(sign, short, **rk4_kw), outs["f"]
     rk4_diff = np.max(np.abs(fk.states - ff.states)) / np.max(np.abs(ff.states))
     sk, sp = simulate_sampled(case3, short, Ts=TS), outs["p"]
     sampled_diff = np.max(np.abs(sk.outputs - sp.outputs)) / np.max(np.abs(sp.outputs))
+    filter_diff = max(_difference(compiled(short, **kw), outs[k])
+                      for k, kw in (("pu", dict(estimator=ukf)), ("pd", dict(monitor=imm))))
 
     print("fixed-step RK4, pure sign (h = 1e-5, 10^6 steps / 10 s), wall [CPU] in s:")
     print(f"  (r) paper Case 1, default path     {wall['r']:9.3f} [{cpu['r']:8.3f}]")
@@ -201,14 +251,34 @@ def main(argv=None):
           f"{1e6 * wall['s'] * TS / T:.1f} us a period")
     print(f"  (p) interpreted computer           {wall['p']:9.3f} [{cpu['p']:8.3f}]"
           f"   p/c = {wall['p'] / wall['c']:6.1f}x, p/s = {wall['p'] / wall['s']:6.1f}x")
-    for k, name in (("u", "unscented Kalman filter"), ("d", "failure detector (IMM)")):
-        own = wall[k] - wall["p"]
-        print(f"  ({k}) interpreted + {name:<24}{wall[k]:9.3f} [{cpu[k]:8.3f}]"
-              f"   the filter alone: {own:8.3f} s, {1e3 * own * TS / T:.2f} ms a period")
     print(f"      largest output difference s - p over {short:g} s: {sampled_diff:.1e} "
-          "(relative)")
+          "(relative)\n")
+    print("with a filter (no noise), wall [CPU] in s for the horizon; per period, in "
+          "ms, the filter's own time and the loop's (the rest):")
+    for k, name in (("su", "UKF estimator, compiled"), ("pu", "UKF estimator, interpreted"),
+                    ("sd", "IMM monitor, compiled"), ("pd", "IMM monitor, interpreted")):
+        period = 1e3 * TS / T
+        print(f"  ({k}) {name:<27}{wall[k]:9.3f} [{cpu[k]:8.3f}]   "
+              f"filter {own[k] * period:6.3f}  loop {(wall[k] - own[k]) * period:6.3f}"
+              f"   {k}/c = {wall[k] / wall['c']:6.1f}x")
+    for a, b in (("su", "pu"), ("sd", "pd")):
+        print(f"      ({b})/({a}): the run {wall[b] / wall[a]:5.1f}x, the loop "
+              f"{(wall[b] - own[b]) / (wall[a] - own[a]):5.1f}x, the filter "
+              f"{own[b] / own[a]:5.2f}x")
+    print(f"      largest output difference compiled - interpreted over {short:g} s: "
+          f"{filter_diff:.1e} (relative to each signal's size)")
     print(f"\nload average at the end: {' '.join(f'{v:.2f}' for v in _load())}")
-    return 0 if rk4_diff < 1e-9 and sampled_diff < 1e-8 else 1
+    return 0 if rk4_diff < 1e-9 and sampled_diff < 1e-8 and filter_diff < 1e-8 else 1
+
+
+def _difference(a, b):
+    """The largest difference of two records, relative to each signal's size
+    (a detector's NaNs, where it has nothing to say, compared as equal)."""
+    x, y = np.asarray(a.outputs), np.asarray(b.outputs)
+    if not np.array_equal(np.isnan(x), np.isnan(y)):
+        return np.inf
+    scale = np.max(np.nan_to_num(np.abs(y)), axis=1, keepdims=True) + 1.0
+    return float(np.max(np.nan_to_num(np.abs(x - y)) / scale))
 
 
 if __name__ == "__main__":
