@@ -1,5 +1,6 @@
 """The UKF estimator: its process model, a linear exact reference, consistency."""
 
+import _plants
 import control as ct
 import numpy as np
 import pytest
@@ -12,6 +13,7 @@ from hysteresis_ftc import StrictFeedbackModel, blocks
 from hysteresis_ftc.declare._record import block_info
 from hysteresis_ftc.sensing import actuated_plant, simulate_sampled, ukf_estimator
 from hysteresis_ftc.sensing._discrete import DiscreteModel
+from hysteresis_ftc.sensing._prediction import InputMap
 from hysteresis_ftc.systems import paper
 
 
@@ -48,11 +50,15 @@ def test_actuator_path_is_the_block_solution(act, A0, uc):
     np.testing.assert_allclose(A_end[[0, 2]], x_end, rtol=0, atol=tol * max(1, abs(uc)))
 
 
-def test_one_period_prediction_converges_to_the_plant_blocks_at_fourth_order():
-    # the estimator's compiled model against the package's plant, lag and
-    # actuator blocks integrated tightly (truth without eta: the model is
-    # exact). The actuator path is exact; the plant's Runge-Kutta steps
+@pytest.mark.parametrize("path", ["numpy", "compiled"])
+def test_one_period_prediction_converges_to_the_plant_blocks_at_fourth_order(path):
+    # the estimator's model against the package's plant, lag and actuator
+    # blocks integrated tightly (truth without eta: the model is exact), with
+    # the plant's steps in numpy or in the compiled loop (an InputMap and
+    # numba). The actuator path is exact; the plant's Runge-Kutta steps
     # converge at fourth order in the substep.
+    if path == "compiled":
+        pytest.importorskip("numba")
     Ts = 2e-3
     loop = paper.closed_loop_case(1, lag=1e-3, eta=None)
     process = actuated_plant(loop)
@@ -66,13 +72,44 @@ def test_one_period_prediction_converges_to_the_plant_blocks_at_fourth_order():
     for substeps in (4, 8, 16):
         dm = DiscreteModel("test", paper.model(), Ts=Ts, a=[2.0], b=[1.0, 1.0],
                            lag=1e-3, substeps=substeps)
-        X, A = dm.predict(x0[None, :2], x0[[2, 4, 3, 5]], uc,
-                          lambda v, X: np.broadcast_to(v, (X.shape[0], 2)))
+        healthy = (InputMap.healthy(1, 2) if path == "compiled" else
+                   (lambda v, X: np.broadcast_to(v, (X.shape[0], 2))))
+        X, A = dm.predict(x0[None, :2], x0[[2, 4, 3, 5]], uc, healthy)
+        assert bool(dm._rk4) == (path == "compiled")
         np.testing.assert_allclose(A, ref[[2, 4, 3, 5]], rtol=0, atol=1e-11)
         errors.append(np.max(np.abs(X[0] - ref[:2])))
     order = np.log2(np.array(errors[:-1]) / np.array(errors[1:]))
     assert np.all(order > 3.5), (errors, order)
     assert errors[-1] < 1e-8
+
+
+@pytest.mark.parametrize("plant", ["paper", "rho3_zero_dynamics"])
+def test_the_compiled_prediction_takes_the_numpy_prediction_s_steps(plant):
+    # many sigma points with parameter columns, each input healthy, partial
+    # (r v) or stuck (a value): the compiled loop, its rate printed from the
+    # model's expressions, against the numpy steps of the lambdified rate
+    pytest.importorskip("numba")
+    model = paper.model() if plant == "paper" else _plants.get(plant).model
+    n, m = model.n, model.m
+    rng = np.random.default_rng(2)
+    X = np.hstack([rng.normal(0.0, 0.5, (40, n)), rng.uniform(-3, 3, (40, 2 * m))])
+    A = np.concatenate([rng.normal(0.0, 1.0, m), rng.normal(0.0, 0.3, m)])
+    uc = rng.normal(0.0, 5.0, m)
+    mode = rng.integers(0, 3, (40, m))
+    inputs = InputMap(mode, np.where(mode == 2, X[:, n:n + m],
+                                     np.where(mode == 1, np.abs(X[:, n + m:]), 1.0)))
+    out = {}
+    for compiled in (True, False):
+        dm = DiscreteModel("test", model, Ts=3e-3, lag=1e-3, a=[0.7] * model.q,
+                           b=np.array(model.b_sign, dtype=float))
+        dm.compiled = compiled
+        out[compiled] = dm.predict(X, A, uc, inputs, t=0.25)
+        assert bool(dm._rk4) == compiled
+    (X1, A1), (X0, A0) = out[True], out[False]
+    assert dm.substeps == 2 and np.ptp(X1[:, :n] - X[:, :n]) > 1e-3
+    np.testing.assert_array_equal(X1[:, n:], X[:, n:])  # the parameters stay
+    np.testing.assert_allclose(X1, X0, rtol=1e-13, atol=1e-14)
+    np.testing.assert_array_equal(A1, A0)
 
 
 def test_on_a_linear_plant_the_ukf_is_the_kalman_filter():

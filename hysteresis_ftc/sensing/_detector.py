@@ -11,6 +11,7 @@ import numpy as np
 
 from ..declare import attach, check_real, check_vector, fail
 from ._estimator import filter_setup
+from ._prediction import InputMap
 from ._ukf import BatchUKF, IMMEstimator, sigma_points, unscented_transform
 
 __all__ = ["failure_detector", "IMMDetector", "detection_report", "HEALTHY", "STUCK",
@@ -429,12 +430,11 @@ class IMMDetector:
         X = np.vstack(sig)
         mode = np.vstack(rows)
         stuck, partial = mode == STUCK, mode == PARTIAL
-
-        def plant_input(v, X):
-            U = np.broadcast_to(v, (X.shape[0], m))
-            r = np.clip(X[:, i_r:i_r + m], 0.0, r_max)
-            return np.where(stuck, X[:, i_s:i_s + m], np.where(partial, r * v, U))
-
+        # a stuck actuator's input is its value, a partial one's r v, else v
+        plant_input = InputMap(
+            np.where(stuck, 2, np.where(partial, 1, 0)).astype(np.int64),
+            np.where(stuck, X[:, i_s:i_s + m],
+                     np.where(partial, np.clip(X[:, i_r:i_r + m], 0.0, r_max), 1.0)))
         X, A1 = self.dm.predict(X, A, uc, plant_input, t=t)
         v_end = self.dm.output(A1, uc, t + self.dm.Ts)
         X[:, i_s:i_s + m] = np.where(stuck, X[:, i_s:i_s + m], v_end)

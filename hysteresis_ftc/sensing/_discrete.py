@@ -19,6 +19,7 @@ import sympy as sp
 
 from ..declare import block_info, check_int, check_real, check_vector, fail, kernel_of
 from ..design import StrictFeedbackModel
+from ._prediction import InputMap, plant_rk4
 from ._process import all_outputs
 
 __all__ = ["DiscreteModel", "actuator_blocks", "measurement_index", "signal_names"]
@@ -262,6 +263,12 @@ class DiscreteModel:
         self._path_key, self._path = None, None
         self._f = sp.lambdify([*model.x, *model.xi, *u], rhs, modules="numpy",
                               cse=True)
+        self._rates = ([*model.x, *model.xi], list(u), rhs)
+        #: integrate the plant by the compiled ``plant_rk4``
+        #: (:mod:`~hysteresis_ftc.sensing._prediction`) when numba is
+        #: installed and the inputs are an :class:`InputMap`; ``False``: numpy
+        self.compiled = True
+        self._rk4 = None
 
     # -- plant -----------------------------------------------------------
     def plant_rate(self, X, U):
@@ -404,8 +411,11 @@ class DiscreteModel:
         effectiveness). ``plant_input(v, X) -> U`` maps the actuator outputs
         (m,) to the plant inputs (N, m) of each row. The actuators follow
         :meth:`actuator_path` from the instant ``t``; the plant is
-        integrated with ``substeps`` classical Runge-Kutta steps.
-        Returns the new ``X`` and ``A``.
+        integrated with ``substeps`` classical Runge-Kutta steps: by the
+        compiled loop of :func:`~hysteresis_ftc.sensing._prediction.plant_rk4`
+        when ``plant_input`` is an :class:`InputMap` (the same steps, the
+        rate printed from the same expressions) and numba is there, else
+        with numpy. Returns the new ``X`` and ``A``.
         """
         dt = self.Ts if dt is None else dt
         S = self.substeps
@@ -417,6 +427,14 @@ class DiscreteModel:
             self._path_key = key
         v, A_end = self._path
         n = self.n
+        if self.compiled and isinstance(plant_input, InputMap):
+            if self._rk4 is None:
+                self._rk4 = plant_rk4(*self._rates) or False
+            if self._rk4:
+                X = np.array(X, dtype=float, order="C")
+                self._rk4(X, n, np.ascontiguousarray(v, dtype=float), plant_input.mode,
+                          plant_input.coef, h, S)
+                return X, A_end.copy()
 
         def rate(X, vk):
             dX = np.zeros_like(X)

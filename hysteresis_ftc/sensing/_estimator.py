@@ -11,6 +11,7 @@ import numpy as np
 from ..declare import attach, check_real, check_vector, fail
 from ._discrete import DiscreteModel, measurement_index
 from ._noise import check_covariance, check_levels, measurement_covariance
+from ._prediction import InputMap
 from ._ukf import BatchUKF, sigma_points
 
 __all__ = ["ukf_estimator", "UKFEstimator", "default_process_covariance"]
@@ -278,6 +279,7 @@ class UKFEstimator:
         self.dm, self.ukf, self.k = dm, ukf, k
         self.n, self.m = dm.n, dm.m
         self._last = {}
+        self._healthy = None  # every sigma point driven by the actuator outputs
 
     def input_labels(self):
         return [f"meas[{i}]" for i in range(self.k)] + [f"uc[{j}]" for j in range(self.m)]
@@ -328,12 +330,11 @@ class UKFEstimator:
         k, m, dm, ukf = self.k, self.m, self.dm, self.ukf
         uc = np.asarray(u[k:k + m], dtype=float)
         box = {}
-
-        def healthy(v, X):
-            return np.broadcast_to(v, (X.shape[0], m))
+        if self._healthy is None:
+            self._healthy = InputMap.healthy(ukf.points_fn.num_sigmas(), m)
 
         def fx_batch(sigmas, dt):
-            X, A1 = dm.predict(sigmas, A, uc, healthy, dt, t=t)
+            X, A1 = dm.predict(sigmas, A, uc, self._healthy, dt, t=t)
             box["A"] = A1
             return X
 
