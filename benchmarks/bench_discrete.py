@@ -21,10 +21,13 @@ repeats, it times:
     scaled;
 (su), (pu) Case 3 sampled with the unscented Kalman filter feeding back
     its estimate (``y`` measured): the compiled module once a period with
-    the filter between (over the full horizon), and the interpreted
-    computer (over ``--short`` s and scaled);
+    the filter between, and the interpreted computer, both over
+    ``--filtered`` s and scaled (the filters' work changes along a run: a
+    detector drops hypotheses once a failure is confirmed);
 (sd), (pd) the same with the multiple-model failure detector as a monitor
-    beside the loop (every state fed back).
+    beside the loop (every state fed back);
+(nu), (nd) the compiled rows with the filters' plant prediction in numpy
+    (``DiscreteModel.compiled = False``): what its compiled loop buys.
 
 For (su) to (pd) the filter's own time is measured inside the run (every
 call of the filter's block, its correction and its prediction, timed) and
@@ -153,6 +156,8 @@ def main(argv=None):
                         help="horizon of the interpreted paths, scaled to the full one")
     parser.add_argument("--study", action="store_true",
                         help="the sampled-data study's throughput instead")
+    parser.add_argument("--filtered", type=float, default=1.0,
+                        help="horizon of the runs with a filter, scaled to the full one")
     args = parser.parse_args(argv)
     if args.study:
         print(f"load average at the start: {' '.join(f'{v:.2f}' for v in _load())}")
@@ -164,6 +169,7 @@ def main(argv=None):
     repeat = 1 if args.quick else args.repeat
     short = min(args.short, T)
     scale = T / short
+    filtered = min(args.filtered, T)
     print(f"machine: {platform.machine()}, {os.cpu_count()} cores, Python "
           f"{platform.python_version()}, numba backend: {hf.codegen.numba_available()}")
     print(f"load average at the start: {' '.join(f'{v:.2f}' for v in _load())}")
@@ -204,6 +210,16 @@ def main(argv=None):
     def compiled(t_final, **kw):
         return simulate_sampled(case3, t_final, Ts=TS, **kw)
 
+    def numpy_prediction(t_final, **kw):
+        models = [block.updfcn.__self__.dm for block in kw.values()]
+        for dm in models:
+            dm.compiled = False
+        try:
+            return compiled(t_final, **kw)
+        finally:
+            for dm in models:
+                dm.compiled = True
+
     methods = {
         "r": lambda: studies_paper.run_case(1, t_final=T),
         "k": lambda: hf.simulate(sign, T, **rk4_kw),
@@ -211,29 +227,33 @@ def main(argv=None):
         "c": lambda: hf.simulate(case3, T, n_points=int(T / TS) + 1),
         "s": lambda: simulate_sampled(case3, T, Ts=TS),
         "p": lambda: interpreted(short),
-        "su": lambda: with_filter("su", compiled, T, estimator=ukf),
-        "pu": lambda: with_filter("pu", interpreted, short, estimator=ukf),
-        "sd": lambda: with_filter("sd", compiled, T, monitor=imm),
-        "pd": lambda: with_filter("pd", interpreted, short, monitor=imm),
+        "su": lambda: with_filter("su", compiled, filtered, estimator=ukf),
+        "pu": lambda: with_filter("pu", interpreted, filtered, estimator=ukf),
+        "sd": lambda: with_filter("sd", compiled, filtered, monitor=imm),
+        "pd": lambda: with_filter("pd", interpreted, filtered, monitor=imm),
+        "nu": lambda: with_filter("nu", numpy_prediction, filtered, estimator=ukf),
+        "nd": lambda: with_filter("nd", numpy_prediction, filtered, monitor=imm),
     }
     for fn in methods.values():  # compiled and cached, outside the timings
         fn()
     filter_s.clear()
     wall, cpu, outs = interleaved(methods, repeat)
     own = {k: statistics.median(v) for k, v in filter_s.items()}
-    for k in ("f", "p", "pu", "pd"):
+    for k in ("f", "p"):
         wall[k] *= scale
         cpu[k] *= scale
-        if k in own:
-            own[k] *= scale
+    for k in own:
+        wall[k] *= T / filtered
+        cpu[k] *= T / filtered
+        own[k] *= T / filtered
 
     # the compiled paths against the interpreted ones, over the short horizon
     fk, ff = hf.simulate(sign, short, **rk4_kw), outs["f"]
     rk4_diff = np.max(np.abs(fk.states - ff.states)) / np.max(np.abs(ff.states))
     sk, sp = simulate_sampled(case3, short, Ts=TS), outs["p"]
     sampled_diff = np.max(np.abs(sk.outputs - sp.outputs)) / np.max(np.abs(sp.outputs))
-    filter_diff = max(_difference(compiled(short, **kw), outs[k])
-                      for k, kw in (("pu", dict(estimator=ukf)), ("pd", dict(monitor=imm))))
+    filter_diff = max(_difference(outs[a], outs[b])
+                      for a, b in (("su", "pu"), ("sd", "pd"), ("su", "nu"), ("sd", "nd")))
 
     print("fixed-step RK4, pure sign (h = 1e-5, 10^6 steps / 10 s), wall [CPU] in s:")
     print(f"  (r) paper Case 1, default path     {wall['r']:9.3f} [{cpu['r']:8.3f}]")
@@ -253,19 +273,22 @@ def main(argv=None):
           f"   p/c = {wall['p'] / wall['c']:6.1f}x, p/s = {wall['p'] / wall['s']:6.1f}x")
     print(f"      largest output difference s - p over {short:g} s: {sampled_diff:.1e} "
           "(relative)\n")
-    print("with a filter (no noise), wall [CPU] in s for the horizon; per period, in "
-          "ms, the filter's own time and the loop's (the rest):")
+    print(f"with a filter (no noise; over {filtered:g} s, scaled), wall [CPU] in s; per "
+          "period, in ms, the filter's own time and the loop's (the rest):")
     for k, name in (("su", "UKF estimator, compiled"), ("pu", "UKF estimator, interpreted"),
-                    ("sd", "IMM monitor, compiled"), ("pd", "IMM monitor, interpreted")):
+                    ("nu", "  prediction in numpy"),
+                    ("sd", "IMM monitor, compiled"), ("pd", "IMM monitor, interpreted"),
+                    ("nd", "  prediction in numpy")):
         period = 1e3 * TS / T
         print(f"  ({k}) {name:<27}{wall[k]:9.3f} [{cpu[k]:8.3f}]   "
               f"filter {own[k] * period:6.3f}  loop {(wall[k] - own[k]) * period:6.3f}"
               f"   {k}/c = {wall[k] / wall['c']:6.1f}x")
-    for a, b in (("su", "pu"), ("sd", "pd")):
+    for a, b in (("su", "pu"), ("sd", "pd"), ("su", "nu"), ("sd", "nd")):
         print(f"      ({b})/({a}): the run {wall[b] / wall[a]:5.1f}x, the loop "
               f"{(wall[b] - own[b]) / (wall[a] - own[a]):5.1f}x, the filter "
               f"{own[b] / own[a]:5.2f}x")
-    print(f"      largest output difference compiled - interpreted over {short:g} s: "
+    print(f"      largest output difference of (su) with (pu) and (nu), (sd) with (pd) "
+          f"and (nd) over {filtered:g} s: "
           f"{filter_diff:.1e} (relative to each signal's size)")
     print(f"\nload average at the end: {' '.join(f'{v:.2f}' for v in _load())}")
     return 0 if rk4_diff < 1e-9 and sampled_diff < 1e-8 and filter_diff < 1e-8 else 1

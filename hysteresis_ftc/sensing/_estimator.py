@@ -174,7 +174,10 @@ def ukf_estimator(model: Any, *, Ts: float, lag: float, measured: Any = ("y",),
         actuator is predicted by its exact closed form along the lag's
         path, a memory block (Prandtl-Ishlinskii) by projecting its memories
         at the period's ends, any other by integrating its declared
-        equations along that path (see :doc:`/user_guide/sensing`).
+        equations along that path (see :doc:`/user_guide/sensing`). With
+        numba installed, the plant's Runge-Kutta steps over all the sigma
+        points are one compiled loop, the rate printed from the same
+        expressions.
     x0 : sequence of n floats, default=zeros
         Initial estimate of ``[x, xi]``.
     P0 : covariance (n, n), default=identity

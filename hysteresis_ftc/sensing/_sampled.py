@@ -154,17 +154,24 @@ def simulate_sampled(loop: ct.InterconnectedSystem, t_final: float, *, Ts: float
     timeout : float, > 0 or None, default=300.0
         Wall-clock limit in seconds.
     fast : bool, default=True
-        Without an ``estimator``, a ``monitor`` or a ``computer``, and with
-        ``method="RK45"``, run the whole horizon in one call of compiled
-        code when numba is installed and every block is symbolic
+        With ``method="RK45"``, no ``computer``, numba installed and every
+        block symbolic, run the loop in compiled code
         (:func:`hysteresis_ftc.codegen.sampled_module`: the controller's
         step printed from the :class:`~hysteresis_ftc.codegen.DigitalStep`
         that :func:`~hysteresis_ftc.codegen.export_c` prints, the process
-        stepped as ``solve_ivp``'s RK45 steps it; the same record to
-        rounding, about 250 times faster). Otherwise integrate
-        :func:`flat_process` (the same equations evaluated block by block,
-        several times faster than the interconnection). ``False``: the
-        interconnection, through :func:`control.input_output_response`.
+        stepped as ``solve_ivp``'s RK45 steps it, the noise drawn in one
+        block; the same record to rounding). Without an ``estimator`` and a
+        ``monitor`` the whole horizon is one call (a few microseconds a
+        period); with them the module is called once a period for the
+        process's outputs, the step and the period under the held command,
+        and the filters run between the calls in Python (filterpy's sigma
+        points, transform and update; their plant prediction compiled, see
+        :func:`ukf_estimator`), which are then most of the cost. Otherwise
+        (another ``method``, a ``computer``, no numba) integrate
+        :func:`flat_process` with ``solve_ivp`` a period (the same
+        equations evaluated block by block, several times faster than the
+        interconnection). ``False``: the interconnection, through
+        :func:`control.input_output_response`, a period at a time.
     resume : control.TimeResponseData, optional
         A response of this function to continue from its last instant, with
         every internal state (plant, actuators, estimates, held command,
