@@ -41,9 +41,12 @@ def test_discrete_benchmark_quick_run_agrees_and_reports():
     # engine disagreed with the interpreted path it replaces
     run = subprocess.run(
         [sys.executable, str(ROOT / "benchmarks" / "bench_discrete.py"), "--quick",
-         "--short", "0.02"], capture_output=True, text=True, timeout=900, cwd=ROOT)
+         "--short", "0.02", "--filtered", "0.05"], capture_output=True, text=True,
+        timeout=900, cwd=ROOT)
     assert run.returncode == 0, run.stdout[-3000:] + run.stderr[-3000:]
     for line in ("(k) compiled RK4 kernel", "(f) FixedStepRK4 under solve_ivp",
                  "(s) compiled engine", "(p) interpreted computer",
-                 "unscented Kalman filter", "failure detector (IMM)", "k/r =", "s/c ="):
+                 "(su) UKF estimator, compiled", "(pu) UKF estimator, interpreted",
+                 "(sd) IMM monitor, compiled", "(pd) IMM monitor, interpreted",
+                 "(nu)   prediction in numpy", "k/r =", "s/c =", "filter  0."):
         assert line in run.stdout, run.stdout
