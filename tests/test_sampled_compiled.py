@@ -283,9 +283,12 @@ def _scalar_loop(phi, a):
     return closed_loop(model, a=[a], c=[2.0], Gamma=1.0, Gamma_k=1.0, x0=[0.0], lag=LAG)
 
 
-def _both_stop(monkeypatch, loop, match, **kw):
+def _both_stop(monkeypatch, loop, match, estimated, **kw):
+    if estimated:  # the same stop with a UKF between the compiled periods
+        model, _ = _sampled.loop_blocks("test", loop)
+        kw["estimator"] = ukf_estimator(model, Ts=1e-3, lag=LAG, measured=["y"])
     errors = []
-    for run in (_compiled, _interpreted):
+    for run in (_stepped if estimated else _compiled, _interpreted):
         with pytest.raises(SimulationError, match=match) as info:
             run(monkeypatch, loop, 1.0, Ts=1e-3, **kw)
         errors.append(info.value)
@@ -298,19 +301,23 @@ def _both_stop(monkeypatch, loop, match, **kw):
 
 
 @pytest.mark.filterwarnings("ignore::RuntimeWarning")
-def test_compiled_engine_stops_where_the_state_is_not_finite(monkeypatch):
+@pytest.mark.parametrize("estimated", [False, True], ids=["fed-back", "estimated"])
+def test_compiled_engine_stops_where_the_state_is_not_finite(monkeypatch, estimated):
     # a constant rate of 1e308: every step of the first period is exact and
     # accepted (the state stays below the bound), but the dense output at the
     # period's end sums stages times coefficients above the largest float
     # (inf - inf): the state at the sampling instant is NaN on both paths
     loop = _scalar_loop(sp.Integer(1), 1e308)
     err = _both_stop(monkeypatch, loop, r"stopped between t = 0 s and 0\.001 s of 1 s "
-                     r"\(Ts = 0\.001\): a state became non-finite$", state_bound=1.7e308)
+                     r"\(Ts = 0\.001\): a state became non-finite$", estimated,
+                     state_bound=1.7e308)
     assert err.response.time.tolist() == [0.0]
 
 
 @pytest.mark.filterwarnings("ignore::RuntimeWarning")
-def test_compiled_engine_stops_where_the_step_falls_below_the_float_spacing(monkeypatch):
+@pytest.mark.parametrize("estimated", [False, True], ids=["fed-back", "estimated"])
+def test_compiled_engine_stops_where_the_step_falls_below_the_float_spacing(monkeypatch,
+                                                                            estimated):
     # the rate jumps to 1e308 where x1 crosses 0.2 (at t = 0.054 s): no step
     # across the jump meets the tolerance, and the step size shrinks below
     # the spacing of the floats, as solve_ivp reports it
@@ -318,7 +325,7 @@ def test_compiled_engine_stops_where_the_step_falls_below_the_float_spacing(monk
     loop = _scalar_loop(gate, 1e308)
     err = _both_stop(monkeypatch, loop, r"stopped between t = 0\.054 s and 0\.055 s of "
                      r"1 s \(Ts = 0\.001\): solve_ivp failed: Required step size is less "
-                     r"than spacing between numbers\.$", state_bound=1.7e308)
+                     r"than spacing between numbers\.$", estimated, state_bound=1.7e308)
     y = err.response.outputs[err.response.output_labels.index("y")]
     assert err.response.time[-1] == pytest.approx(0.054) and y.size == 55
     assert np.all(y < 0.2) and y[-1] > 0.19  # up to the instant before the jump
