@@ -343,6 +343,8 @@ class _Run:
         self.proc_out = {lab: i for i, lab in enumerate(self.proc.output_labels)}
         self.i_true = ([self.proc_out[f"x[{i}]"] for i in range(rho)]
                        + [self.proc_out[f"xi[{i}]"] for i in range(model.nz)])
+        self.i_y = self.proc_out["y"]
+        self.i_wvu = [self.proc_out[f"{s}[{j}]"] for s in "wvu" for j in range(m)]
         self.detector = next((o for o in (estimator, monitor)
                               if o is not None and o.detects), None)
         self.det_labels = ([] if self.detector is None else
@@ -536,7 +538,7 @@ class _Run:
 
     def sample(self, t):
         """What the computer does at ``t``, recorded; the command it computes."""
-        n, m, held, out = self.model.n, self.model.m, self.held, self.proc_out
+        n, held = self.model.n, self.held
         # 1. sensors
         engine = self.engine
         if engine is None:
@@ -573,10 +575,8 @@ class _Run:
             estimates = (self.a_hat + self.Ts * rates[:q], self.k_hat + self.Ts * rates[q:])
         # 5. hold
         applied = held if self.delay else command
-        row = [y_true[out["y"]], yr[0], y_true[out["y"]] - yr[0], *x_true,
-               *(y_true[out[f"w[{j}]"]] for j in range(m)),
-               *(y_true[out[f"v[{j}]"]] for j in range(m)),
-               *(y_true[out[f"u[{j}]"]] for j in range(m)),
+        y = y_true[self.i_y]
+        row = [y, yr[0], y - yr[0], *x_true, *y_true[self.i_wvu],
                *applied, *self.a_hat, *self.k_hat, *z, *reading, *x_fb]
         if self.computer is not None:
             row.append(float(status))
