@@ -350,6 +350,9 @@ class _Run:
         self.det_labels = ([] if self.detector is None else
                            [lab for lab in self.detector.block.output_labels
                             if not lab.startswith(("x_hat[", "x_std[", "cov["))])
+        self.i_det = ([] if self.detector is None else
+                      [self.detector.block.output_labels.index(lab)
+                       for lab in self.det_labels])
         self.labels = self._labels()
         self.rows, self.states, self.final = [], [], {}
         self.engine = None
@@ -576,10 +579,10 @@ class _Run:
         # 5. hold
         applied = held if self.delay else command
         y = y_true[self.i_y]
-        row = [y, yr[0], y - yr[0], *x_true, *y_true[self.i_wvu],
-               *applied, *self.a_hat, *self.k_hat, *z, *reading, *x_fb]
+        row = [(y, yr[0], y - yr[0]), x_true, y_true[self.i_wvu], applied, self.a_hat,
+               self.k_hat, z, reading, x_fb]
         if self.computer is not None:
-            row.append(float(status))
+            row.append((float(status),))
         if self.est is not None:
             cov = est_y[2 * n:2 * n + n * n].reshape(n, n)
             err = x_true - x_fb
@@ -587,15 +590,14 @@ class _Run:
                 nees = float(err @ np.linalg.solve(cov, err))
             except np.linalg.LinAlgError:
                 nees = math.inf
-            row += [*x_fb, *est_y[n:2 * n], est_y[2 * n + n * n], nees]
+            row += [x_fb, est_y[n:2 * n], (est_y[2 * n + n * n], nees)]
         det = self.detector
         if det is not None:
             d_y = (est_y if det is self.est else
                    self.digital(det.block, "output", t, det.state,
                                 np.concatenate([reading[det.meas], held])))
-            d_out = dict(zip(det.block.output_labels, d_y))
-            row += [d_out[lab] for lab in self.det_labels]
-        self.rows.append(row)
+            row.append(d_y[self.i_det])
+        self.rows.append(np.concatenate(row, dtype=float))
         self.states.append(self.xp)
         return reading, command, applied, estimates
 
