@@ -217,6 +217,10 @@ STOPS = {1.0: "max_steps", 2.0: "nonfinite", 3.0: "state_bound", 4.0: "timeout"}
 # guard trips, every later derivative is NaN, so that CVODE fails at once and
 # returns what it has. A derivative that is not finite only records where it
 # happened: CVODE rejects such a step and retries a shorter one.
+# cvode_rhs_c and cvode_jac_c are the same two as the C functions CVODE calls
+# on the direct path (hysteresis_ftc.simulation.drivers._sundials): ud is its
+# header of addresses (codegen._ffi), the Jacobian is written column by column
+# into CVODE's dense matrix.
 _CVODE_SOURCE = f"""\
 @jit({_CVODE_RHS_SIGNATURE!r})
 def cvode_rhs(t, x, dx, ud):
@@ -273,6 +277,33 @@ def cvode_jac(t, x, fx, J, ud):
         for i in range(n):
             J[i, j] = (f1[i] - fx[i]) / step
         xp[j] = x[j]
+
+
+@cfunc('int32(float64, voidptr, voidptr, voidptr)')
+def cvode_rhs_c(t, y, yp, ud):
+    h = carray(ud, 8, np.int64)
+    n = h[6]
+    x = carray(call_pointer(h[0], y), n, np.float64)
+    dx = carray(call_pointer(h[0], yp), n, np.float64)
+    cvode_rhs(t, x, dx, (carray(pointer(h[2]), h[3], np.float64),
+                         carray(pointer(h[4]), h[5], np.float64)))
+    return 0
+
+
+@cfunc('int32(float64, voidptr, voidptr, voidptr, voidptr, voidptr, voidptr, voidptr)')
+def cvode_jac_c(t, y, fy, jac, ud, tmp1, tmp2, tmp3):
+    h = carray(ud, 8, np.int64)
+    n = h[6]
+    x = carray(call_pointer(h[0], y), n, np.float64)
+    fx = carray(call_pointer(h[0], fy), n, np.float64)
+    columns = carray(call_pointer(h[1], jac), (n, n), np.float64)
+    J = np.empty((n, n))
+    cvode_jac(t, x, fx, J, (carray(pointer(h[2]), h[3], np.float64),
+                            carray(pointer(h[4]), h[5], np.float64)))
+    for i in range(n):
+        for j in range(n):
+            columns[j, i] = J[i, j]
+    return 0
 """
 
 
@@ -311,7 +342,8 @@ _LOADED: dict[Any, Any] = {}
 
 #: The functions of a loop's module that :func:`load` returns by default.
 LOOP_FUNCTIONS = ("rhs", "outputs", "outputs_grid", "jacobian", "events", "memory",
-                  "rhs_into", "cvode_rhs", "cvode_jac", "rk4_segment", "rk4_segment_memory")
+                  "rhs_into", "cvode_rhs", "cvode_jac", "cvode_rhs_c", "cvode_jac_c",
+                  "rk4_segment", "rk4_segment_memory")
 
 
 def load(source: str, backend: str, names: tuple[str, ...] = LOOP_FUNCTIONS
@@ -345,6 +377,7 @@ def load(source: str, backend: str, names: tuple[str, ...] = LOOP_FUNCTIONS
         from ._clock import monotonic_for
 
         namespace = {"jit": lambda signature: (lambda f: f),
+                     "cfunc": lambda signature: (lambda f: None),  # C callbacks: numba only
                      "monotonic": monotonic_for("python")}
         exec(compile(source, f"<hysteresis_ftc loop {digest}>", "exec"), namespace)
     elif backend == "numba":
@@ -359,10 +392,15 @@ def load(source: str, backend: str, names: tuple[str, ...] = LOOP_FUNCTIONS
         spec = importlib.util.spec_from_file_location(name, path)
         module = importlib.util.module_from_spec(spec)  # type: ignore[arg-type]
         from ._clock import monotonic_for
+        from ._ffi import intrinsics
 
         module.jit = functools.partial(  # type: ignore[attr-defined]
             numba.njit, cache=True, error_model="numpy")
         module.monotonic = monotonic_for("numba")  # type: ignore[attr-defined]
+        module.cfunc = functools.partial(  # type: ignore[attr-defined]
+            numba.cfunc, cache=True, error_model="numpy")
+        module.carray = numba.carray  # type: ignore[attr-defined]
+        vars(module).update(intrinsics())
         sys.modules[name] = module
         spec.loader.exec_module(module)  # type: ignore[union-attr]
         namespace = vars(module)

@@ -62,6 +62,9 @@ __all__ = ["available", "CvodeDriver", "NAME"]
 
 #: The solver's name in messages.
 NAME = "CVODE"
+#: Whether the fast mode steps CVODE from compiled code where it can
+#: (:mod:`._sundials`; scikit-sundae's ``solve`` otherwise: the same steps).
+DIRECT = True
 
 # Chebyshev-Lobatto nodes on [-1, 1], and the map from values at them to
 # the monomial coefficients of the interpolating quintic.
@@ -209,6 +212,17 @@ class CvodeDriver(Driver):
         if userdata is not None:
             options["userdata"] = userdata
         self.solver = sksundae.cvode.CVODE(rhsfn, **options)
+        #: the fast mode's solver when CVODE can be stepped from compiled code
+        #: (:mod:`._sundials`), else scikit-sundae's (the stepwise mode's always)
+        self.direct = None
+        if userdata is not None and DIRECT and fns.get("cvode_rhs_c") is not None:
+            from . import _sundials
+
+            if _sundials.library() is not None:
+                self.direct = _sundials.DirectCvode(
+                    n, fns["cvode_rhs_c"], fns["cvode_jac_c"] if jacobian else None,
+                    userdata[0], self.work, rtol=options["rtol"], atol=options["atol"],
+                    max_num_steps=options["max_num_steps"], max_step=options["max_step"])
 
     @property
     def uses_jacobian(self) -> bool:
@@ -264,7 +278,7 @@ class CvodeDriver(Driver):
         self._reset_work()
         steps_before = self.steps
         grid = _solve_times(t0, t1, times)
-        sol = self.solver.solve(grid, np.asarray(y0, dtype=float))
+        sol = (self.direct or self.solver).solve(grid, np.asarray(y0, dtype=float))
         self.nfev, self.njev = self.nfev + int(sol.nfev), self.njev + int(sol.njev)
         T, Y = np.asarray(sol.t, dtype=float), np.asarray(sol.y, dtype=float)
         n_out = T.size if sol.success else T.size - 1  # a failure adds where it stopped
