@@ -29,7 +29,12 @@ tolerances (rtol 1e-6, atol 1e-8, 2001 output points):
     ``solve_ivp`` (LSODA) as it is;
 (v) the same numba function, in place (``f(t, y, yp, c)``), on SUNDIALS
     CVODE through scikit-sundae (BDF, dense linear solver, CVODE's own
-    difference Jacobian), stepped to the output times in C: the floor;
+    difference Jacobian), stepped to the output times in C: the floor of
+    scikit-sundae, which calls the function back through Python;
+(w) the same function as a C callback (``numba.cfunc``) on the same
+    SUNDIALS, stepped to the output times from compiled code (the
+    toolbox's ``DirectCvode``, the path (a) takes): the floor of a
+    fused right-hand side with no Python per call;
 (e) the toolbox's compiled loop and Jacobian driven by ``solve_ivp``
     directly, which separates python-control's per-call driver overhead
     (i against e) from the block diagram's cost (e against d).
@@ -225,12 +230,16 @@ class OneFunction:
         exec(compile(self.source, "<one function>", "exec"), namespace)
         self.plain = numba.njit(cache=False)(namespace["plain"])
         self.inplace = numba.njit(cache=False)(namespace["inplace"])
+        self.c_rhs = _c_callback(self.inplace)
         return self
 
     def simulate(self, x0, t_final, grid, segments, kind, rtol=RTOL, atol=ATOL):
-        """``kind``: "numpy" (c) or "numba" (d) on solve_ivp, "cvode" (v)."""
+        """``kind``: "numpy" (c) or "numba" (d) on solve_ivp, "cvode" (v),
+        "cvode-c" (w)."""
         if kind == "cvode":
             return self._cvode(x0, grid, segments, rtol, atol)
+        if kind == "cvode-c":
+            return self._cvode_c(x0, grid, segments, rtol, atol)
         calls = [0]
         xs, ts = [], []
         x = np.asarray(x0, float)
@@ -280,6 +289,54 @@ class OneFunction:
             x = sol.y[-1]
             calls += sol.nfev
         return np.concatenate(ts), np.hstack(xs), calls
+
+    def _cvode_c(self, x0, grid, segments, rtol, atol):
+        """The same function as a C callback (``numba.cfunc``) on the same
+        SUNDIALS, stepped to the output times from compiled code (the
+        toolbox's :class:`~hysteresis_ftc.simulation.drivers._sundials.DirectCvode`,
+        its own difference Jacobian): no Python per step and no call back
+        into it either."""
+        from hysteresis_ftc.simulation.drivers._sundials import DirectCvode
+
+        xs, ts, calls = [], [], 0
+        x = np.asarray(x0, float)
+        for (t0, t1, consts, last) in segments:
+            keep = (grid >= t0) & ((grid <= t1) if last else (grid < t1))
+            teval = np.unique(np.r_[t0, grid[keep], t1])
+            solver = DirectCvode(x.size, self.c_rhs, None, np.asarray(consts, dtype=float),
+                                 np.zeros(1), rtol=rtol, atol=atol, max_num_steps=10**7,
+                                 max_step=0.0)
+            sol = solver.solve(teval, x)
+            if not sol.success:
+                raise RuntimeError(f"CVODE failed with flag {sol.status}")
+            ok = np.isin(sol.t, grid[keep])
+            ts.append(sol.t[ok])
+            xs.append(sol.y[ok].T)
+            x = sol.y[-1]
+            calls += sol.nfev
+        return np.concatenate(ts), np.hstack(xs), calls
+
+
+def _c_callback(inplace):
+    """``inplace(t, y, yp, (c,))`` as the C right-hand side CVODE calls, with
+    the header of :class:`~hysteresis_ftc.simulation.drivers._sundials.DirectCvode`
+    (its parameters are ``c``)."""
+    import numba
+
+    from hysteresis_ftc.codegen._ffi import intrinsics
+
+    ffi = intrinsics()
+    pointer, call_pointer = ffi["pointer"], ffi["call_pointer"]
+
+    @numba.cfunc("int32(float64, voidptr, voidptr, voidptr)", error_model="numpy")
+    def c_rhs(t, y, yp, ud):
+        h = numba.carray(ud, 8, np.int64)
+        n = h[6]
+        inplace(t, numba.carray(call_pointer(h[0], y), n, np.float64),
+                numba.carray(call_pointer(h[0], yp), n, np.float64),
+                (numba.carray(pointer(h[2]), h[3], np.float64),))
+        return 0
+    return c_rhs
 
 
 def segments_for(failures, t_final):
@@ -458,8 +515,10 @@ def measure(spec, t_final, n_points, repeat, with_plain=True, with_numba=True,
         small = segments_for([None] * spec["model"].m, short)
         one.simulate(x0, short, np.array([0.0, short]), small, "numba")
         one.simulate(x0, short, np.array([0.0, short]), small, "cvode")
+        one.simulate(x0, short, np.array([0.0, short]), small, "cvode-c")
         methods["d"] = (lambda: one.simulate(x0, t_final, grid, segs, "numba"), repeat)
         methods["v"] = (lambda: one.simulate(x0, t_final, grid, segs, "cvode"), repeat)
+        methods["w"] = (lambda: one.simulate(x0, t_final, grid, segs, "cvode-c"), repeat)
     run_a()  # run_case's own first call (the gain's functions, the plan's structure)
     times, results = interleaved(methods, repeat)
     rows = {k: dict(wall=w, cpu=c, rhs=None, jac=None) for k, (w, c) in times.items()}
@@ -469,7 +528,7 @@ def measure(spec, t_final, n_points, repeat, with_plain=True, with_numba=True,
                        driver=st.get("driver"))
     rows["s"]["backend"] = plan.backend
     rows["e"].update(rhs=counts["rhs"], jac=counts["jac"])
-    for k in "cdv":
+    for k in "cdvw":
         if k in results:
             rows[k]["rhs"] = results[k][2]
 
@@ -489,7 +548,7 @@ def measure(spec, t_final, n_points, repeat, with_plain=True, with_numba=True,
 
     agree = {}
     for k, value in results.items():
-        X = value[1] if k in "cdv" else value if k == "e" else _states(value)
+        X = value[1] if k in "cdvw" else value if k == "e" else _states(value)
         agree[k] = err(X)
 
     # (a)'s loop as run_case built it, to run it again at other tolerances
@@ -580,10 +639,10 @@ def fmt_ratio(rows, num, den, key="wall"):
 
 
 #: Columns of the table, in order.
-COLUMNS = "asipbcdve"
+COLUMNS = "asipbcdvwe"
 #: Ratios printed, numerator and denominator.
-RATIOS = (("a", "v"), ("s", "v"), ("i", "v"), ("a", "d"), ("a", "c"), ("p", "c"),
-          ("b", "c"))
+RATIOS = (("a", "v"), ("s", "v"), ("a", "w"), ("s", "w"), ("i", "v"), ("a", "d"),
+          ("a", "c"), ("p", "c"), ("b", "c"))
 
 
 #: The toolbox's columns and the one-function column on the same solver:
@@ -642,7 +701,7 @@ def main(argv=None):
     header = (f"{'loop':<14}" + "".join(f"{f'({k}) s':>8}" for k in COLUMNS)
               + "".join(f"{f'{n}/{d}':>7}" for n, d in RATIOS)
               + "  | cpu" + "".join(f"{f'{n}/{d}':>7}" for n, d in RATIOS[:4])
-              + "   rhs calls a/i/d/v    rel. error " + ", ".join(COLUMNS))
+              + "   rhs calls a/i/d/v/w    rel. error " + ", ".join(COLUMNS))
     print(header)
     cases = [(paper_spec(1), 1, True), (paper_spec(2), 2, True), (paper_spec(3), 3, True),
              (chain_spec(3, 2, name="rho=3, m=2"), None, True),
@@ -656,7 +715,7 @@ def main(argv=None):
                                    with_plain=with_plain, with_numba=with_numba)
         w = "".join(f"{rows[k]['wall']:8.3f}" if k in rows else "       -" for k in COLUMNS)
         calls = "/".join(str(rows[k]["rhs"]) if k in rows and rows[k]["rhs"] is not None
-                         else "-" for k in "aidv")
+                         else "-" for k in "aidvw")
         ratios = "".join(f"{fmt_ratio(rows, n, d):>7}" for n, d in RATIOS)
         cpu = "".join(f"{fmt_ratio(rows, n, d, 'cpu'):>7}" for n, d in RATIOS[:4])
         print(f"{spec['name']:<14}{w}{ratios}  |    {cpu}   {calls:<20}"

@@ -134,13 +134,17 @@ def _check_positive_or_inf(caller, name, value):
     return check_real(caller, name, value, low=0.0, closed="neither")
 
 
+#: An output grid this small fits on any machine: its memory is not read.
+_SMALL_GRID = 32 * 2**20
+
+
 def _check_points(caller, n_points, n_signals):
     """``n_points`` as an int >= 2 whose output grid fits in the memory available."""
     n_points = check_int(caller, "n_points", n_points, low=2)
     if n_signals is None:
         return n_points
-    avail = available_memory()
     need = grid_bytes(n_points, n_signals)
+    avail = available_memory() if need > _SMALL_GRID else None
     if avail is not None and need > avail:
         most = max(2, avail // grid_bytes(1, n_signals))
         fail(caller, "n_points", f"an integer >= 2 whose output grid fits in memory: at "

@@ -2,13 +2,16 @@
 
 CVODE (the variable-order BDF solver of SUNDIALS, here through
 scikit-sundae, the ``fast`` extra) steps in C and calls back only for the
-right-hand side and the Jacobian. Given the loop's generated numba
-functions directly (``cvode_rhs``, ``cvode_jac`` of
-:func:`~hysteresis_ftc.codegen.generate_source`), one segment between two failure instants
-is one call into CVODE that returns the states at every output time: no
-Python runs per solver step. That is the *fast* mode, and it is what makes
-this driver several times faster than ``input_output_response`` (whose
-solvers step in Python).
+right-hand side and the Jacobian. On the loop's generated numba functions,
+one segment between two failure instants is one call that returns the
+states at every output time: no Python runs per solver step. That is the
+*fast* mode. Where scikit-sundae's SUNDIALS libraries can be found, the
+fast mode drives them from compiled code (:mod:`._sundials`): CVODE calls
+the loop's ``cvode_rhs_c`` and ``cvode_jac_c`` as C functions and a
+compiled loop calls CVODE for each output time, the same steps as
+scikit-sundae's ``solve`` makes (which calls ``cvode_rhs`` and
+``cvode_jac`` through Python, about five times slower on the paper's
+loop, and serves where the libraries are not found).
 
 The run's guards then live where the steps are:
 
@@ -153,8 +156,6 @@ class CvodeDriver(Driver):
                 and available())
 
     def __init__(self, run: Run) -> None:
-        import sksundae.cvode
-
         super().__init__(run)
         plan, memory, n = run.plan, run.memory, run.n_solver
         self.plan, self.memory, self.n = plan, memory, n
@@ -211,7 +212,8 @@ class CvodeDriver(Driver):
                        jacfn=jacfn)
         if userdata is not None:
             options["userdata"] = userdata
-        self.solver = sksundae.cvode.CVODE(rhsfn, **options)
+        self._solver_args = (rhsfn, options)
+        self._solver = None
         #: the fast mode's solver when CVODE can be stepped from compiled code
         #: (:mod:`._sundials`), else scikit-sundae's (the stepwise mode's always)
         self.direct = None
@@ -223,6 +225,17 @@ class CvodeDriver(Driver):
                     n, fns["cvode_rhs_c"], fns["cvode_jac_c"] if jacobian else None,
                     userdata[0], self.work, rtol=options["rtol"], atol=options["atol"],
                     max_num_steps=options["max_num_steps"], max_step=options["max_step"])
+
+    @property
+    def solver(self) -> Any:
+        """scikit-sundae's solver (made when first needed: the direct path
+        leaves it to the stepwise mode)."""
+        if self._solver is None:
+            import sksundae.cvode
+
+            rhsfn, options = self._solver_args
+            self._solver = sksundae.cvode.CVODE(rhsfn, **options)
+        return self._solver
 
     @property
     def uses_jacobian(self) -> bool:
@@ -282,8 +295,11 @@ class CvodeDriver(Driver):
         self.nfev, self.njev = self.nfev + int(sol.nfev), self.njev + int(sol.njev)
         T, Y = np.asarray(sol.t, dtype=float), np.asarray(sol.y, dtype=float)
         n_out = T.size if sol.success else T.size - 1  # a failure adds where it stopped
-        reached = np.isin(T[:n_out], times)
-        T_ok, X_ok = T[:n_out][reached], Y[:n_out][reached].T
+        if n_out == times.size and grid is times:  # every output time, in order
+            T_ok, X_ok = T, Y.T
+        else:
+            reached = np.isin(T[:n_out], times)
+            T_ok, X_ok = T[:n_out][reached], Y[:n_out][reached].T
         ok = np.isin(T_ok, keep)
         w = self.work
         self.steps = int(w[1])
