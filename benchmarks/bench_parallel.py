@@ -12,9 +12,12 @@ with ``chi1`` of the first actuator an argument, printed as straight-line
 code, compiled by numba) on SUNDIALS CVODE (BDF, dense linear solver,
 through scikit-sundae), spread over the same number of processes
 (``concurrent.futures``, forked after the compilation), the pool's start
-included. The two are run in turn ``--rounds`` times (2), so that both see
-the same machine; the ratio of each round is reported, with the load
-average, wall times and the CPU time of the child processes.
+included; **floor-c** is the same function as a C callback on the same
+SUNDIALS stepped from compiled code (as the toolbox's CVODE driver steps
+it), the floor with no Python per solver call. The three are run in turn
+``--rounds`` times (2), so that all see the same machine; the ratios of
+each round are reported, with the load average, wall times and the CPU
+time of the child processes.
 
 **The speedup** (``--speedup``): a ``--grid``-run study (200) over the
 adaptation gain and the first design gain of Case 3, serially and with
@@ -94,27 +97,35 @@ def _floor_setup(t_final, n_points):
     x0 = hf.initial_state(bench.build_loop(spec))
     _FLOOR.update(one=one, x0=x0, grid=np.linspace(0.0, t_final, n_points),
                   segments=bench.segments_for(spec["failures"], t_final), t_final=t_final)
-    _floor_runs([1.0])  # compile outside the timing
+    for kind in FLOORS.values():
+        _floor_runs([1.0], kind)  # compile outside the timing
 
 
-def _floor_runs(values):
+#: The two floors: the fused function called back through scikit-sundae's
+#: Python wrappers, and the same function as a C callback on the same
+#: SUNDIALS stepped from compiled code (the path the toolbox takes).
+FLOORS = {"floor": "cvode", "floor-c": "cvode-c"}
+
+
+def _floor_runs(values, kind="cvode"):
     """The floor's runs for the chi1 ``values`` (in a forked worker or here)."""
     f = _FLOOR
     out = []
     for chi1 in values:
         segs = [(t0, t1, list(c) + [float(chi1)], last) for t0, t1, c, last in f["segments"]]
-        t, X, calls = f["one"].simulate(f["x0"], f["t_final"], f["grid"], segs, "cvode")
+        t, X, calls = f["one"].simulate(f["x0"], f["t_final"], f["grid"], segs, kind)
         out.append(float(X[0, -1]))
     return out
 
 
-def floor(values, workers):
+def floor(values, workers, kind="cvode"):
     """Wall time of the floor's runs of ``values`` over ``workers`` processes."""
     start = time.perf_counter()
     parts = np.array_split(np.asarray(values), workers)
     ctx = multiprocessing.get_context("fork")
     with concurrent.futures.ProcessPoolExecutor(workers, mp_context=ctx) as pool:
-        results = list(pool.map(_floor_runs, [p.tolist() for p in parts]))
+        results = list(pool.map(_floor_runs, [p.tolist() for p in parts],
+                                [kind] * len(parts)))
     wall = time.perf_counter() - start
     assert sum(len(r) for r in results) == len(values)
     return wall
@@ -155,33 +166,36 @@ def against_floor(args):
     # user's second study finds it
     study(spec, tmp / "warm", workers)
     values = np.linspace(0.5, 2.0, runs)
-    ratios = []
+    ratios = {name: [] for name in FLOORS}
     for r in range(args.rounds):
-        order = ("floor", "study") if r % 2 == 0 else ("study", "floor")
+        order = ("floor", "floor-c", "study")
+        order = order if r % 2 == 0 else order[::-1]
         times = {}
         for which in order:
             load = os.getloadavg()[0]
             cpu0 = _children_cpu()
-            if which == "floor":
-                wall, line = floor(values, workers), ""
+            if which in FLOORS:
+                wall, line = floor(values, workers, FLOORS[which]), ""
             else:
                 wall, line = study(spec, tmp / "out", workers)
             times[which] = (wall, _children_cpu() - cpu0, load, os.getloadavg()[0], line)
-        ratio = times["study"][0] / times["floor"][0]
-        ratios.append(ratio)
-        for which in ("floor", "study"):
+        for name in FLOORS:
+            ratios[name].append(times["study"][0] / times[name][0])
+        for which in ("floor", "floor-c", "study"):
             wall, cpu, l0, l1, line = times[which]
-            print(f"round {r + 1} {which:>5}: {wall:6.1f} s wall, {cpu:6.1f} s CPU of the "
+            print(f"round {r + 1} {which:>7}: {wall:6.1f} s wall, {cpu:6.1f} s CPU of the "
                   f"child processes (load {l0:.2f} -> {l1:.2f}) {line}")
-        print(f"round {r + 1}: study / floor = {ratio:.2f}")
+        print(f"round {r + 1}: study / floor = {ratios['floor'][-1]:.2f}, "
+              f"study / floor-c = {ratios['floor-c'][-1]:.2f}")
     table = tmp / "out" / "results.parquet"
     if table.exists():
         import pandas as pd
 
         t = pd.read_parquet(table)
         print(f"the study's table: {len(t)} rows, {int((t['status'] == 'ok').sum())} ok")
-    print(f"study / floor, each round: {', '.join(f'{x:.2f}' for x in ratios)}; load "
-          f"average after {' '.join(f'{v:.2f}' for v in os.getloadavg())}")
+    for name in FLOORS:
+        print(f"study / {name}, each round: {', '.join(f'{x:.2f}' for x in ratios[name])}")
+    print(f"load average after {' '.join(f'{v:.2f}' for v in os.getloadavg())}")
     shutil.rmtree(tmp, ignore_errors=True)
 
 
