@@ -97,3 +97,21 @@ def test_chattering_of_a_constant_or_too_short_signal_is_zero():
     t = np.linspace(0.0, 2.0, 201)
     assert chattering(np.ones_like(t), t) == 0.0
     assert chattering(np.sin(t), t, start=5.0) == 0.0
+
+
+def test_the_compiled_reversal_count_is_the_interpreted_one():
+    # with numba, chattering counts in compiled code; the Python loop it is
+    # compiled from is the reference, on random walks, switching signals,
+    # plateaus and a NaN
+    from hysteresis_ftc.studies import metrics
+
+    compiled = metrics._reversal_counter()
+    assert compiled is not metrics._reversals  # the test extras install numba
+    rng = np.random.default_rng(7)
+    signals = [np.cumsum(rng.standard_normal(5000)),
+               np.sign(np.sin(np.linspace(0.0, 300.0, 4001))),
+               np.repeat(rng.standard_normal(50), 40),
+               np.r_[np.sin(np.linspace(0.0, 20.0, 300)), np.nan, np.cos(np.linspace(0, 9, 99))]]
+    for s in signals:
+        for delta in (0.0, 1e-3, 0.5):
+            assert compiled(s, delta) == metrics._reversals(s, delta)

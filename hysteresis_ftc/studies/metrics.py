@@ -2,6 +2,7 @@
 
 from __future__ import annotations
 
+import functools
 import math
 import re
 from typing import TYPE_CHECKING, Any
@@ -73,18 +74,35 @@ def chattering(signal: ArrayLike, time: ArrayLike, *, start: float = 1.0,
     s, t = s[keep], t[keep]
     if s.size < 2 or t[-1] <= t[0] or np.ptp(s) == 0.0:
         return 0.0
-    delta = threshold * np.ptp(s)
+    count = _reversal_counter()(np.ascontiguousarray(s), float(threshold * np.ptp(s)))
+    return count / float(t[-1] - t[0])
+
+
+def _reversals(s, delta):
+    """How many times ``s`` turns and then moves back by more than ``delta``."""
     count, direction, extreme = 0, 0.0, s[0]
-    for value in s[1:]:
+    for k in range(1, s.size):
+        value = s[k]
         if direction >= 0 and value > extreme or direction <= 0 and value < extreme:
             if direction == 0 and abs(value - extreme) > delta:
-                direction = np.sign(value - extreme)
+                direction = 1.0 if value > extreme else -1.0
             extreme = value if direction != 0 else extreme
             continue
         if direction != 0 and abs(value - extreme) > delta:
             count += 1
             direction, extreme = -direction, value
-    return count / float(t[-1] - t[0])
+    return count
+
+
+@functools.lru_cache(maxsize=1)
+def _reversal_counter():
+    """:func:`_reversals`, compiled by numba where it is installed (a study
+    counts two signals of thousands of samples in every run)."""
+    try:
+        import numba
+    except ImportError:
+        return _reversals
+    return numba.njit(cache=True)(_reversals)
 
 
 def _labels(response, base):
