@@ -13,7 +13,11 @@ repeats, it times:
 (f) the same steps by :class:`~hysteresis_ftc.simulation.FixedStepRK4`
     under ``solve_ivp`` (the path before the kernel, still the path of the
     ``"python"`` back end), over ``--short`` s and scaled to 10 s;
+(r0) the same on CVODE through scikit-sundae's ``solve``, which calls the
+    loop back through Python (the default path before CVODE was stepped
+    from compiled code, the reference the targets were set against);
 (c) the continuous Case 3 with a 1 ms lag (``simulate``, CVODE), 10 s;
+(c0) the same through scikit-sundae's ``solve``;
 (s) ``simulate_sampled`` of Case 3 (Ts = 1 ms, no noise), 10 s: the
     compiled sampled-data engine;
 (p) the same on the interpreted computer (the controller block evaluated
@@ -33,7 +37,8 @@ For (su) to (pd) the filter's own time is measured inside the run (every
 call of the filter's block, its correction and its prediction, timed) and
 printed per period beside the loop's (the rest of the run).
 
-It prints the ratios the targets are about (k/r, s/c) and checks that the
+It prints the ratios the targets are about (k/r, s/c, and k/r0, s/c0
+against the references of the time they were set) and checks that the
 compiled paths reproduce the interpreted ones (the largest difference of
 the recorded signals, relative to their size).
 
@@ -58,7 +63,7 @@ import numpy as np
 import hysteresis_ftc as hf
 from hysteresis_ftc import blocks
 from hysteresis_ftc.sensing import _sampled, failure_detector, simulate_sampled, ukf_estimator
-from hysteresis_ftc.simulation.drivers import rk4
+from hysteresis_ftc.simulation.drivers import cvode, rk4
 from hysteresis_ftc.studies import paper as studies_paper
 from hysteresis_ftc.systems import paper
 
@@ -220,8 +225,18 @@ def main(argv=None):
             for dm in models:
                 dm.compiled = True
 
+    def through_sksundae(run):
+        cvode.DIRECT = False
+        try:
+            return run()
+        finally:
+            cvode.DIRECT = True
+
     methods = {
         "r": lambda: studies_paper.run_case(1, t_final=T),
+        "r0": lambda: through_sksundae(lambda: studies_paper.run_case(1, t_final=T)),
+        "c0": lambda: through_sksundae(
+            lambda: hf.simulate(case3, T, n_points=int(T / TS) + 1)),
         "k": lambda: hf.simulate(sign, T, **rk4_kw),
         "f": lambda: python_rk4(short),
         "c": lambda: hf.simulate(case3, T, n_points=int(T / TS) + 1),
@@ -257,18 +272,20 @@ def main(argv=None):
 
     print("fixed-step RK4, pure sign (h = 1e-5, 10^6 steps / 10 s), wall [CPU] in s:")
     print(f"  (r) paper Case 1, default path     {wall['r']:9.3f} [{cpu['r']:8.3f}]")
+    print(f"  (r0) the same through scikit-sundae{wall['r0']:9.3f} [{cpu['r0']:8.3f}]")
     print(f"  (k) compiled RK4 kernel            {wall['k']:9.3f} [{cpu['k']:8.3f}]"
-          f"   k/r = {wall['k'] / wall['r']:6.1f}x (target <= 40x), "
-          f"{1e6 * wall['k'] / (T / 1e-5):.2f} us a step")
+          f"   k/r = {wall['k'] / wall['r']:6.1f}x, k/r0 = {wall['k'] / wall['r0']:6.1f}x "
+          f"(target <= 40x), {1e6 * wall['k'] / (T / 1e-5):.2f} us a step")
     print(f"  (f) FixedStepRK4 under solve_ivp   {wall['f']:9.3f} [{cpu['f']:8.3f}]"
           f"   f/r = {wall['f'] / wall['r']:6.1f}x, f/k = {wall['f'] / wall['k']:6.1f}x")
     print(f"      largest state difference k - f over {short:g} s: {rk4_diff:.1e} "
           "(relative)\n")
     print("sampled data, Case 3 (Ts = 1 ms, lag 1 ms, no noise), wall [CPU] in s:")
     print(f"  (c) continuous loop, simulate      {wall['c']:9.3f} [{cpu['c']:8.3f}]")
+    print(f"  (c0) the same through scikit-sundae{wall['c0']:9.3f} [{cpu['c0']:8.3f}]")
     print(f"  (s) compiled engine                {wall['s']:9.3f} [{cpu['s']:8.3f}]"
-          f"   s/c = {wall['s'] / wall['c']:6.2f}x (target <= 2x), "
-          f"{1e6 * wall['s'] * TS / T:.1f} us a period")
+          f"   s/c = {wall['s'] / wall['c']:6.2f}x, s/c0 = {wall['s'] / wall['c0']:6.2f}x "
+          f"(target <= 2x), {1e6 * wall['s'] * TS / T:.1f} us a period")
     print(f"  (p) interpreted computer           {wall['p']:9.3f} [{cpu['p']:8.3f}]"
           f"   p/c = {wall['p'] / wall['c']:6.1f}x, p/s = {wall['p'] / wall['s']:6.1f}x")
     print(f"      largest output difference s - p over {short:g} s: {sampled_diff:.1e} "
