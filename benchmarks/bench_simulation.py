@@ -323,9 +323,9 @@ def _c_callback(inplace):
     (its parameters are ``c``)."""
     import numba
 
-    from hysteresis_ftc.codegen._ffi import intrinsics
+    from hysteresis_ftc.codegen import ffi_intrinsics
 
-    ffi = intrinsics()
+    ffi = ffi_intrinsics()
     pointer, call_pointer = ffi["pointer"], ffi["call_pointer"]
 
     @numba.cfunc("int32(float64, voidptr, voidptr, voidptr)", error_model="numpy")

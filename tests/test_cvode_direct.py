@@ -17,8 +17,7 @@ import pytest
 import sympy as sp
 
 from hysteresis_ftc import SimulationError, StrictFeedbackModel, simulate
-from hysteresis_ftc.simulation.drivers import _sundials
-from hysteresis_ftc.simulation.drivers import cvode as _cvode
+from hysteresis_ftc.simulation.drivers import _sundials, cvode as _cvode
 from hysteresis_ftc.systems import closed_loop, paper
 
 

@@ -24,13 +24,25 @@ __all__ = ["intrinsics"]
 
 @functools.lru_cache(maxsize=1)
 def intrinsics() -> dict[str, Any]:
-    """``{"pointer", "call_pointer", "call_cvode"}``: the numba intrinsics.
+    """The numba intrinsics through which compiled code follows pointers and calls C.
 
-    ``pointer(address)`` is the ``void*`` at the integer ``address``;
-    ``call_pointer(function, argument)`` calls the C function at the integer
-    ``function`` that takes one pointer and returns one
-    (``N_VGetArrayPointer``, ``SUNDenseMatrix_Data``);
-    ``call_cvode(function, mem, tout, yout, tret, itask)`` calls ``CVode``.
+    Returns
+    -------
+    dict
+        ``"pointer"``: ``pointer(address)``, the ``void*`` at the integer
+        ``address``; ``"call_pointer"``: ``call_pointer(function, argument)``
+        calls the C function at the integer ``function`` that takes one
+        pointer and returns one (``N_VGetArrayPointer``,
+        ``SUNDenseMatrix_Data``); ``"call_cvode"``: ``call_cvode(function,
+        mem, tout, yout, tret, itask)`` calls ``CVode``. Usable in
+        ``numba.njit`` and ``numba.cfunc`` code only (numba is imported
+        on the first call).
+
+    Examples
+    --------
+    >>> from hysteresis_ftc.codegen import ffi_intrinsics
+    >>> sorted(ffi_intrinsics())
+    ['call_cvode', 'call_pointer', 'pointer']
     """
     from llvmlite import ir
     from numba import types

@@ -30,7 +30,7 @@ from typing import Any, NamedTuple
 import numba
 import numpy as np
 
-from ...codegen._ffi import intrinsics
+from ...codegen import ffi_intrinsics
 
 __all__ = ["library", "DirectCvode"]
 
@@ -131,7 +131,7 @@ def library() -> Any:
     return type("Sundials", (), {**funcs, "address": address})
 
 
-_ffi = intrinsics()
+_ffi = ffi_intrinsics()
 _pointer, _call_pointer, _call_cvode = (_ffi["pointer"], _ffi["call_pointer"],
                                         _ffi["call_cvode"])
 
