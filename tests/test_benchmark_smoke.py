@@ -25,7 +25,11 @@ def test_benchmark_quick_run_agrees_and_reports(tmp_path):
     report = json.loads((tmp_path / "results.json").read_text())
     rows = {entry["loop"]: entry for entry in report if "loop" in entry}
     for entry in rows.values():
-        assert set(entry["rows"]) == set("asipbcdve")
+        assert set(entry["rows"]) == set("asipbcdvwe")
+        # (w) steps the same function on the same SUNDIALS as (v), from
+        # compiled code instead of through scikit-sundae: the same steps
+        assert entry["rows"]["w"]["rhs"] == entry["rows"]["v"]["rhs"]
+        assert entry["agree"]["w"] == entry["agree"]["v"]
         # the toolbox is as accurate as the one-function right-hand side on
         # the same solver: CVODE (a, s against v), LSODA (i, p against c),
         # judged by the geometric means of the errors on the benchmark's
@@ -56,7 +60,8 @@ def test_discrete_benchmark_quick_run_agrees_and_reports():
                  "(s) compiled engine", "(p) interpreted computer",
                  "(su) UKF estimator, compiled", "(pu) UKF estimator, interpreted",
                  "(sd) IMM monitor, compiled", "(pd) IMM monitor, interpreted",
-                 "(nu)   prediction in numpy", "k/r =", "s/c =", "filter  0."):
+                 "(nu)   prediction in numpy", "k/r =", "s/c =", "k/r0 =", "s/c0 =",
+                 "(r0) the same through scikit-sundae", "filter  0."):
         assert line in run.stdout, run.stdout
 
 
