@@ -239,7 +239,7 @@ class OneFunction:
         if kind == "cvode":
             return self._cvode(x0, grid, segments, rtol, atol)
         if kind == "cvode-c":
-            return self._cvode_c(x0, grid, segments, rtol, atol)
+            return self._cvode(x0, grid, segments, rtol, atol, direct=True)
         calls = [0]
         xs, ts = [], []
         x = np.asarray(x0, float)
@@ -267,46 +267,31 @@ class OneFunction:
             x = sol.y[:, -1]
         return np.concatenate(ts), np.hstack(xs), calls[0]
 
-    def _cvode(self, x0, grid, segments, rtol, atol):
+    def _cvode(self, x0, grid, segments, rtol, atol, direct=False):
         """The in-place numba function on SUNDIALS CVODE (BDF, dense Newton,
-        its own difference Jacobian), stepped to the output times in C."""
+        its own difference Jacobian), stepped to the output times in C:
+        through scikit-sundae (v), which calls the function back through
+        Python, or with ``direct`` as a C callback stepped from compiled code
+        by the toolbox's
+        :class:`~hysteresis_ftc.simulation.drivers._sundials.DirectCvode` (w)."""
         import sksundae
 
-        xs, ts, calls = [], [], 0
-        x = np.asarray(x0, float)
-        for (t0, t1, consts, last) in segments:
-            keep = (grid >= t0) & ((grid <= t1) if last else (grid < t1))
-            teval = np.unique(np.r_[t0, grid[keep], t1])
-            solver = sksundae.cvode.CVODE(
-                self.inplace, userdata=(np.asarray(consts, dtype=float),), method="BDF",
-                rtol=rtol, atol=atol, linsolver="dense", max_num_steps=10**7)
-            sol = solver.solve(teval, x)
-            if not sol.success:
-                raise RuntimeError(sol.message)
-            ok = np.isin(sol.t, grid[keep])
-            ts.append(sol.t[ok])
-            xs.append(sol.y[ok].T)
-            x = sol.y[-1]
-            calls += sol.nfev
-        return np.concatenate(ts), np.hstack(xs), calls
-
-    def _cvode_c(self, x0, grid, segments, rtol, atol):
-        """The same function as a C callback (``numba.cfunc``) on the same
-        SUNDIALS, stepped to the output times from compiled code (the
-        toolbox's :class:`~hysteresis_ftc.simulation.drivers._sundials.DirectCvode`,
-        its own difference Jacobian): no Python per step and no call back
-        into it either."""
         from hysteresis_ftc.simulation.drivers._sundials import DirectCvode
 
+        def solver(consts):
+            if direct:
+                return DirectCvode(x.size, self.c_rhs, None, consts, np.zeros(1), rtol=rtol,
+                                   atol=atol, max_num_steps=10**7, max_step=0.0)
+            return sksundae.cvode.CVODE(self.inplace, userdata=(consts,), method="BDF",
+                                        rtol=rtol, atol=atol, linsolver="dense",
+                                        max_num_steps=10**7)
+
         xs, ts, calls = [], [], 0
         x = np.asarray(x0, float)
         for (t0, t1, consts, last) in segments:
             keep = (grid >= t0) & ((grid <= t1) if last else (grid < t1))
             teval = np.unique(np.r_[t0, grid[keep], t1])
-            solver = DirectCvode(x.size, self.c_rhs, None, np.asarray(consts, dtype=float),
-                                 np.zeros(1), rtol=rtol, atol=atol, max_num_steps=10**7,
-                                 max_step=0.0)
-            sol = solver.solve(teval, x)
+            sol = solver(np.asarray(consts, dtype=float)).solve(teval, x)
             if not sol.success:
                 raise RuntimeError(f"CVODE failed with flag {sol.status}")
             ok = np.isin(sol.t, grid[keep])

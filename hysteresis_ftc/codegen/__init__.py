@@ -16,7 +16,6 @@ loop's equations in C (what a Model Exchange FMU evaluates,
 
 from ._c import CPrinter as CPrinter, c_lines as c_lines, loop_source_c as loop_source_c
 from ._clock import CLOCK as CLOCK, now as clock_now
-from ._ffi import intrinsics as ffi_intrinsics
 from ._export import (
     COMPILE_FLAGS as COMPILE_FLAGS,
     CExport as CExport,
@@ -26,6 +25,7 @@ from ._export import (
     export_c as export_c,
     shared_library as shared_library,
 )
+from ._ffi import intrinsics as ffi_intrinsics
 from ._loop import (
     BACKENDS as BACKENDS,
     AlgebraicLoopError as AlgebraicLoopError,
@@ -59,7 +59,8 @@ from ._step import (
 
 __all__ = ["compile_loop", "CompiledLoop", "AlgebraicLoopError", "BACKENDS",
            "first_nonfinite", "STOPS", "generate_source", "parameters", "load",
-           "numba_available", "CLOCK", "clock_now", "ffi_intrinsics", "export_c", "CExport", "CompiledStep",
+           "numba_available", "CLOCK", "clock_now", "ffi_intrinsics", "export_c", "CExport",
+           "CompiledStep",
            "CompilerError", "COMPILE_FLAGS", "c_compiler", "shared_library", "digital_step",
            "DigitalStep", "Quantity", "Assignment", "NotExportableError", "identifier",
            "CPrinter", "c_lines", "loop_source_c", "sampled_module", "SampledModule",

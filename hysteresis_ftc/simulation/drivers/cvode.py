@@ -205,11 +205,13 @@ class CvodeDriver(Driver):
 
             jacfn = jac_py if jac is not None and jacobian else None
             userdata = None
-        options = dict(method="BDF", rtol=float(run.rtol), atol=float(run.atol),
-                       linsolver="dense",
-                       max_num_steps=int(min(run.max_steps + 1, 2**31 - 1)),
-                       max_step=0.0 if run.max_step is None else float(run.max_step),
-                       jacfn=jacfn)
+        tolerances: dict[str, Any] = dict(rtol=float(run.rtol), atol=float(run.atol),
+                                          max_num_steps=int(min(run.max_steps + 1,
+                                                                2**31 - 1)),
+                                          max_step=0.0 if run.max_step is None
+                                          else float(run.max_step))
+        options: dict[str, Any] = dict(method="BDF", linsolver="dense", jacfn=jacfn,
+                                       **tolerances)
         if userdata is not None:
             options["userdata"] = userdata
         self._solver_args = (rhsfn, options)
@@ -217,14 +219,14 @@ class CvodeDriver(Driver):
         #: the fast mode's solver when CVODE can be stepped from compiled code
         #: (:mod:`._sundials`), else scikit-sundae's (the stepwise mode's always)
         self.direct = None
-        if userdata is not None and DIRECT and fns.get("cvode_rhs_c") is not None:
+        if (userdata is not None and fns is not None and DIRECT
+                and fns.get("cvode_rhs_c") is not None):
             from . import _sundials
 
             if _sundials.library() is not None:
                 self.direct = _sundials.DirectCvode(
                     n, fns["cvode_rhs_c"], fns["cvode_jac_c"] if jacobian else None,
-                    userdata[0], self.work, rtol=options["rtol"], atol=options["atol"],
-                    max_num_steps=options["max_num_steps"], max_step=options["max_step"])
+                    userdata[0], self.work, **tolerances)
 
     @property
     def solver(self) -> Any:
