@@ -156,6 +156,10 @@ _PIECE_SIGNATURE = ("int64(float64, float64, float64[::1], int64, float64[::1], 
                     "float64[::1], float64[::1])")
 _PERIOD_SIGNATURE = ("int64(float64, float64, float64[::1], int64, float64[::1], "
                      "float64[::1], float64[::1], float64[::1])")
+# the same with the work space of the steps (13 rows of the state's size),
+# which a whole run allocates once instead of once a period
+_PIECE_INTO_SIGNATURE = _PIECE_SIGNATURE.replace(")", ", float64[:, ::1])")
+_PERIOD_INTO_SIGNATURE = _PERIOD_SIGNATURE.replace(")", ", float64[:, ::1])")
 
 # ``solver`` holds rtol, atol, the state bound and the deadline on the clock
 # of codegen._clock (0: none). One piece is one solve_ivp call of the
@@ -173,20 +177,24 @@ def _rms(v, scale, n):
     return math.sqrt(total) / math.sqrt(n)
 
 
-@jit({_PIECE_SIGNATURE!r})
-def rk45_piece(t0, t1, x, n, p, solver, w):
+@jit({_PIECE_INTO_SIGNATURE!r})
+def _rk45_piece_into(t0, t1, x, n, p, solver, w, ws):
     rtol = solver[0]
     atol = solver[1]
     bound = solver[2]
     deadline = solver[3]
     size = x.shape[0]
-    K = np.empty((7, size))
-    y = x.copy()
-    y_new = x.copy()
-    ys = x.copy()
-    f = np.empty(size)
-    scale = np.empty(size)
-    err = np.empty(size)
+    K = ws[0:7]
+    y = ws[7]
+    y_new = ws[8]
+    ys = ws[9]
+    f = ws[10]
+    scale = ws[11]
+    err = ws[12]
+    for i in range(size):
+        y[i] = x[i]
+        y_new[i] = x[i]
+        ys[i] = x[i]
     rhs_into(t0, y, f, p)
     # select_initial_step (error estimator order 4)
     interval = abs(t1 - t0)
@@ -291,8 +299,13 @@ def rk45_piece(t0, t1, x, n, p, solver, w):
     return 0
 
 
-@jit({_PERIOD_SIGNATURE!r})
-def advance_period(t, t_next, x, n, p, events, solver, w):
+@jit({_PIECE_SIGNATURE!r})
+def rk45_piece(t0, t1, x, n, p, solver, w):
+    return _rk45_piece_into(t0, t1, x, n, p, solver, w, np.empty((13, x.shape[0])))
+
+
+@jit({_PERIOD_INTO_SIGNATURE!r})
+def _advance_period_into(t, t_next, x, n, p, events, solver, w, ws):
     a = t
     for e in range(events.shape[0] + 1):
         if e < events.shape[0]:
@@ -301,7 +314,7 @@ def advance_period(t, t_next, x, n, p, events, solver, w):
                 continue
         else:
             b = t_next
-        code = rk45_piece(a, b, x, n, p, solver, w)
+        code = _rk45_piece_into(a, b, x, n, p, solver, w, ws)
         if code == 0:
 {{project}}
             big = 0.0
@@ -320,6 +333,12 @@ def advance_period(t, t_next, x, n, p, events, solver, w):
             return code
         a = b
     return 0
+
+
+@jit({_PERIOD_SIGNATURE!r})
+def advance_period(t, t_next, x, n, p, events, solver, w):
+    return _advance_period_into(t, t_next, x, n, p, events, solver, w,
+                                np.empty((13, x.shape[0])))
 """
 
 _PROJECT = """\
@@ -349,6 +368,7 @@ def sampled_run(times, x, n, p, est, c, held, delay, noise, std, quantum,
     est_next = np.empty(n_est)
     reading = np.empty(n_meas)
     x_in = np.empty(input_index.shape[0])
+    ws = np.empty((13, x.shape[0]))
     last = times.shape[0] - 1
     for k in range(times.shape[0]):
         t = times[k]
@@ -395,7 +415,7 @@ def sampled_run(times, x, n, p, est, c, held, delay, noise, std, quantum,
                 x[n + j] = held[j]
             else:
                 x[n + j] = u[j]
-        if advance_period(t, times[k + 1], x, n, p, events, solver, w) != 0:
+        if _advance_period_into(t, times[k + 1], x, n, p, events, solver, w, ws) != 0:
             return k + 1
         for i in range(n_est):
             est[i] = est_next[i]
