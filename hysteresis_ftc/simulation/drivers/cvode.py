@@ -217,7 +217,8 @@ class CvodeDriver(Driver):
         self._solver_args = (rhsfn, options)
         self._solver = None
         #: the fast mode's solver when CVODE can be stepped from compiled code
-        #: (:mod:`._sundials`), else scikit-sundae's (the stepwise mode's always)
+        #: (``_sundials.DirectCvode``), else None: scikit-sundae's (which the
+        #: stepwise mode always uses)
         self.direct = None
         if (userdata is not None and fns is not None and DIRECT
                 and fns.get("cvode_rhs_c") is not None):
