@@ -131,3 +131,23 @@ def test_the_solvers_are_freed(monkeypatch):
     assert len(made) == 5
     assert all(ref() is None for ref in made)
     assert len(freed) == 5
+
+
+def test_another_sundials_than_7_is_left_to_scikit_sundae(monkeypatch):
+    # the signatures are SUNDIALS 7's: a library of another major version is
+    # not driven directly (its functions could take other arguments)
+    monkeypatch.setattr(_sundials, "_MAJOR", 8)
+    _sundials.library.cache_clear()
+    try:
+        assert _sundials.library() is None
+        loop = paper.closed_loop_case(1)
+        calls = []
+        monkeypatch.setattr(_sundials.DirectCvode, "solve", lambda *a: calls.append(a))
+        through_sksundae = simulate(loop, 0.5, n_points=51)
+        assert calls == []
+    finally:
+        monkeypatch.undo()
+        _sundials.library.cache_clear()
+    assert _sundials.library() is not None
+    np.testing.assert_array_equal(through_sksundae.states,
+                                  simulate(loop, 0.5, n_points=51).states)

@@ -43,13 +43,16 @@ _CV_ROOT_RETURN = 2
 _FIRST_STEP, _MIN_STEP, _MAX_ORDER = 0.0, 0.0, 5
 _MAX_NONLIN_ITERS, _MAX_CONV_FAILS = 3, 10
 
-#: The libraries, by the name their file begins with, and what each gives.
+#: The libraries, by the name their file begins with.
 _LIBRARIES = ("libsundials_core", "libsundials_nvecserial", "libsundials_sunmatrixdense",
               "libsundials_sunlinsoldense", "libsundials_cvode")
 
 _p, _i, _l, _d = ctypes.c_void_p, ctypes.c_int, ctypes.c_long, ctypes.c_double
 _idx = ctypes.c_int64  # sunindextype (64-bit in scikit-sundae's builds)
+#: The SUNDIALS whose interface the signatures below are (scikit-sundae 1.x).
+_MAJOR = 7
 _SIGNATURES = {
+    "SUNDIALSGetVersionNumber": (_i, [ctypes.POINTER(_i)] * 3 + [ctypes.c_char_p, _i]),
     "SUNContext_Create": (_i, [_i, ctypes.POINTER(_p)]),
     "SUNContext_Free": (_i, [ctypes.POINTER(_p)]),
     "SUNContext_ClearErrHandlers": (_i, [_p]),
@@ -127,6 +130,12 @@ def library() -> Any:
             funcs[name] = fn
     except (ImportError, OSError):
         return None
+    major, minor, patch = ctypes.c_int(), ctypes.c_int(), ctypes.c_int()
+    label = ctypes.create_string_buffer(32)
+    if (funcs["SUNDIALSGetVersionNumber"](ctypes.byref(major), ctypes.byref(minor),
+                                          ctypes.byref(patch), label, 32) != 0
+            or major.value != _MAJOR):
+        return None  # another interface than these signatures: scikit-sundae's solve
     address = {name: ctypes.cast(fn, ctypes.c_void_p).value for name, fn in funcs.items()}
     return type("Sundials", (), {**funcs, "address": address})
 
