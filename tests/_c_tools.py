@@ -8,11 +8,10 @@ tool is missing.
 
 from __future__ import annotations
 
-import os
 import shutil
 import subprocess
 
-import pytest
+from _required import missing
 
 #: What every build of the exported code must pass.
 STRICT = ["-std=c99", "-Wall", "-Wextra", "-Wpedantic", "-Werror"]
@@ -24,11 +23,8 @@ def need(tool):
     """The path of ``tool``; fails under CI, skips elsewhere, when it is missing."""
     path = shutil.which(tool)
     if path is None:
-        why = (f"{tool} is not installed (scripts/setup-and-test installs it when it "
-               "runs as root)")
-        if os.environ.get("CI", "").lower() == "true":
-            pytest.fail(why)
-        pytest.skip(why)
+        missing(f"{tool} is not installed (scripts/setup-and-test installs it when it "
+                "runs as root)")
     return path
 
 

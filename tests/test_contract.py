@@ -144,13 +144,12 @@ def _plant_fmu():
     import tempfile
 
     from _c_tools import need
+    from _required import missing
 
     try:
         import fmpy  # noqa: F401
     except ImportError:
-        if os.environ.get("CI", "").lower() == "true":
-            pytest.fail("fmpy is not installed (the fmi extra)")
-        pytest.skip("fmpy is not installed (the fmi extra)")
+        missing("fmpy is not installed (the fmi extra)")
     need("cc")
     from hysteresis_ftc.fmi import export_fmu
 

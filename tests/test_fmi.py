@@ -16,6 +16,7 @@ import zipfile
 import numpy as np
 import pytest
 from _c_tools import need, run
+from _required import missing
 from scipy.integrate import solve_ivp
 
 import hysteresis_ftc as hf
@@ -34,10 +35,7 @@ def _fmpy():
         import fmpy
         import fmpy.validation  # noqa: F401
     except ImportError:
-        why = "fmpy is not installed (the fmi extra: pip install -e '.[test,fmi]')"
-        if os.environ.get("CI", "").lower() == "true":
-            pytest.fail(why)
-        pytest.skip(why)
+        missing("fmpy is not installed (the fmi extra: pip install -e '.[test,fmi]')")
     return fmpy
 
 

@@ -22,6 +22,7 @@ import pyarrow as pa
 import pyarrow.feather as feather
 import pyarrow.ipc as ipc
 import pytest
+from _required import missing
 
 from hysteresis_ftc.cli import main
 from hysteresis_ftc.studies.sweep import _results
@@ -237,9 +238,7 @@ def test_a_real_full_disk_is_one_line_keeps_the_runs_and_resumes(tmp_path, capsy
     disk = tmp_path / "disk"
     why = _mount_tmpfs(disk, "204k")
     if why:
-        if os.environ.get("CI") == "true":
-            pytest.fail(f"the full-disk test must run in CI: {why}")
-        pytest.skip(why)
+        missing(f"the full-disk test must run in CI: {why}")
     try:
         out = disk / "out"
         spec = H.study_file(tmp_path / "tiny.toml", values=_values(20))

@@ -186,10 +186,10 @@ def _checkout(tmp_path):
     import os
     import shutil
 
+    from _required import missing
+
     if shutil.which("git") is None:  # pragma: no cover - git is in every image we use
-        if os.environ.get("CI", "").lower() == "true":
-            pytest.fail("git is not installed")
-        pytest.skip("git is not installed")
+        missing("git is not installed")
     root = tmp_path / "checkout"
     (root / "pkg").mkdir(parents=True)
     (root / "pkg" / "mod.py").write_text("x = 1\n")
